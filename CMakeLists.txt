@@ -1,0 +1,45 @@
+cmake_minimum_required(VERSION 3.20)
+project(wam_separability VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG")
+
+option(WAM_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
+option(WAM_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(WAM_BUILD_BENCH "Build the benchmarks in bench/" ON)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(Spectra REQUIRED PATHS /usr/share/spectra/cmake)
+find_package(Boost REQUIRED COMPONENTS program_options)
+find_package(fmt REQUIRED)
+find_package(Threads REQUIRED)
+
+# The Python interpreter used by the differential tests: Debian's, which has
+# numpy / h5py / scikit-learn from apt (a pyenv shim on PATH may not).
+set(WAM_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with numpy, h5py, scikit-learn")
+
+add_library(wam_warnings INTERFACE)
+target_compile_options(wam_warnings INTERFACE -Wall -Wextra -Wpedantic)
+if(WAM_NATIVE)
+  target_compile_options(wam_warnings INTERFACE -march=native)
+endif()
+
+add_subdirectory(io)
+add_subdirectory(pca)
+add_subdirectory(svm)
+add_subdirectory(analysis)
+add_subdirectory(cli)
+
+if(WAM_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(WAM_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,27 @@
+#pragma once
+// Streaming randomized SVD (Halko, Martinsson, Tropp 2011) of a matrix given as row blocks.
+// Pure numerics; the matrix is only touched through RowBlockSource::for_each_block.
+#include <cstdint>
+#include "pca/row_block_source.hpp"
+
+namespace wam::pca {
+
+struct RandomizedSvdOptions {
+  int k = 64;
+  int oversampling = 10;        // p
+  int power_iterations = -1;    // q; -1 = documented default (see .cpp)
+  std::uint64_t seed = 20260101;
+  int threads = 1;              // result identical for any value
+};
+
+struct RandomizedSvdResult {
+  Eigen::MatrixXd V;                // D x k orthonormal top right singular vectors
+  Eigen::VectorXd singular_values;  // k, descending
+  double total_squared_norm = 0.0;  // ||A||_F^2, for explained variance
+  Eigen::Index rows = 0;
+  int passes = 0;                   // passes over the source
+};
+
+RandomizedSvdResult randomized_svd(const RowBlockSource& source, const RandomizedSvdOptions& options = {});
+
+}  // namespace wam::pca

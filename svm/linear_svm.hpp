@@ -1,0 +1,33 @@
+#pragma once
+// Linear soft-margin SVM trained by a gradient-descent-family method:
+//   minimise 0.5 w'w + C * sum_i max(0, 1 - y_i (w'x_i + b))   from w = 0, b = 0.
+// Pure numerics on Eigen types; no file or CLI knowledge.
+#include <Eigen/Dense>
+
+namespace wam::svm {
+
+struct SvmOptions {
+  double C = 10.0;
+  // Converged when the relative duality gap (primal - dual) / max(primal, 1e-12) is below this.
+  double tolerance = 1e-7;
+  int max_iterations = 200000;
+};
+
+struct SvmResult {
+  Eigen::VectorXd w;        // d
+  double b = 0.0;
+  double objective = 0.0;   // 0.5 w'w + C sum hinge
+  double mean_hinge = 0.0;  // (1/N) sum max(0, 1 - y (w'x + b))
+  double accuracy = 0.0;    // fraction with y (w'x + b) > 0
+  double duality_gap = 0.0; // relative gap at the returned point (certificate of optimality)
+  int iterations = 0;
+  bool converged = false;
+};
+
+// X: N x d points (rows), y: N labels in {+1, -1}. Both classes may be empty or degenerate;
+// the result is always finite.
+SvmResult train_linear_svm(const Eigen::Ref<const Eigen::MatrixXd>& X,
+                           const Eigen::Ref<const Eigen::VectorXd>& y,
+                           const SvmOptions& options = {});
+
+}  // namespace wam::svm

@@ -1,0 +1,26 @@
+find_package(Catch2 REQUIRED)
+include(Catch)
+
+add_library(wam_catch_main OBJECT catch_main.cpp)
+target_link_libraries(wam_catch_main PUBLIC Catch2::Catch2)
+
+# One executable per component: tests/test_<component>.cpp -> test_<component>.
+file(GLOB WAM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(source ${WAM_TEST_SOURCES})
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source} $<TARGET_OBJECTS:wam_catch_main>)
+  target_link_libraries(${name} PRIVATE wam_analysis Catch2::Catch2 wam_warnings)
+  target_compile_definitions(${name} PRIVATE
+    WAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    WAM_BINARY_DIR="${PROJECT_BINARY_DIR}"
+    WAM_CLI="$<TARGET_FILE:wam-separability>"
+    WAM_PYTHON="${WAM_PYTHON}")
+  add_dependencies(${name} wam-separability)
+  catch_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
+endforeach()
+
+# Differential checks against numpy / scikit-learn: tests/reference/*.cmake add their own tests.
+file(GLOB WAM_REFERENCE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/reference/*.cmake)
+foreach(script ${WAM_REFERENCE_TESTS})
+  include(${script})
+endforeach()
