@@ -25,7 +25,8 @@ find_package(Threads REQUIRED)
 set(WAM_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with numpy, h5py, scikit-learn")
 
 add_library(wam_warnings INTERFACE)
-target_compile_options(wam_warnings INTERFACE -Wall -Wextra -Wpedantic)
+# -Wmaybe-uninitialized: GCC 12 false positives inside Eigen's AVX-512 kernels.
+target_compile_options(wam_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-maybe-uninitialized)
 if(WAM_NATIVE)
   target_compile_options(wam_warnings INTERFACE -march=native)
 endif()

@@ -1,0 +1,39 @@
+#pragma once
+// The subcommand table and the shared parsing helpers of the wam-separability CLI.
+#include <boost/program_options.hpp>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace wam::cli {
+
+namespace po = boost::program_options;
+
+// Exit codes (README.md, "Exit codes").
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitBadInput = 1;   // a file or its contents is unusable
+inline constexpr int kExitUsage = 2;      // unknown option, bad option value
+inline constexpr int kExitInternal = 3;   // a bug: please report
+
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct Command {
+  const char* name;
+  const char* summary;
+  int (*run)(const std::vector<std::string>& args);
+};
+
+const std::vector<Command>& commands();
+
+// Parses args against `options` (plus -h/--help), with `positional` naming the option that takes
+// the remaining arguments (empty for none). Returns false if help was printed.
+bool parse_options(const std::string& command, const std::string& usage, po::options_description& options,
+                   const std::string& positional, const std::vector<std::string>& args, po::variables_map& values);
+
+int run_inspect(const std::vector<std::string>& args);
+int run_synth(const std::vector<std::string>& args);
+
+}  // namespace wam::cli

@@ -1,0 +1,49 @@
+// wam-separability: linear separability, task grouping and steering bases for WAM activation dumps.
+#include <fmt/format.h>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "cli/command.hpp"
+#include "io/error.hpp"
+
+namespace {
+
+void print_usage() {
+  fmt::print("usage: wam-separability <command> [options]   ('<command> --help' for its options)\n\ncommands:\n");
+  for (const auto& command : wam::cli::commands()) fmt::print("  {:<14}{}\n", command.name, command.summary);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::vector<std::string> all(argv + 1, argv + argc);
+  if (all.empty() || all[0] == "-h" || all[0] == "--help" || all[0] == "help") {
+    print_usage();
+    return all.empty() ? wam::cli::kExitUsage : wam::cli::kExitOk;
+  }
+  if (all[0] == "--version") {
+    fmt::print("wam-separability 0.1.0\n");
+    return wam::cli::kExitOk;
+  }
+  for (const auto& command : wam::cli::commands()) {
+    if (all[0] != command.name) continue;
+    try {
+      return command.run(std::vector<std::string>(all.begin() + 1, all.end()));
+    } catch (const wam::cli::UsageError& error) {
+      fmt::print(stderr, "wam-separability: error: {}\n", error.what());
+      return wam::cli::kExitUsage;
+    } catch (const wam::InputError& error) {
+      fmt::print(stderr, "wam-separability: error: {}\n", error.what());
+      return wam::cli::kExitBadInput;
+    } catch (const std::bad_alloc&) {
+      fmt::print(stderr, "wam-separability: error: out of memory\n");
+      return wam::cli::kExitBadInput;
+    } catch (const std::exception& error) {
+      fmt::print(stderr, "wam-separability: internal error: {} (please report)\n", error.what());
+      return wam::cli::kExitInternal;
+    }
+  }
+  fmt::print(stderr, "wam-separability: error: unknown command '{}' (see 'wam-separability --help')\n", all[0]);
+  return wam::cli::kExitUsage;
+}

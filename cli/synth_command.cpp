@@ -1,0 +1,46 @@
+// wam-separability synth -o FILE : a synthetic dump with planted groups and per-layer strength.
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <sstream>
+
+#include "analysis/synthetic_dump.hpp"
+#include "cli/command.hpp"
+#include "cli/progress.hpp"
+
+namespace wam::cli {
+
+int run_synth(const std::vector<std::string>& args) {
+  analysis::SyntheticDumpSpec spec;
+  std::string output, perturbations = "camera", groups = "0,2,4,5,9;1,3,7";
+  po::options_description options("synth options");
+  options.add_options()("output,o", po::value(&output)->required(), "output dump file (.h5)")(
+      "model", po::value(&spec.model)->default_value(spec.model), "model name attribute")(
+      "module", po::value(&spec.module)->default_value(spec.module), "module attribute (action, video, ...)")(
+      "perturbations", po::value(&perturbations)->default_value(perturbations), "comma-separated perturbation names")(
+      "tasks", po::value(&spec.tasks)->default_value(spec.tasks), "number of tasks")(
+      "layers", po::value(&spec.layers)->default_value(spec.layers), "number of layers L")(
+      "timesteps", po::value(&spec.timesteps)->default_value(spec.timesteps), "number of denoising timesteps T")(
+      "pairs", po::value(&spec.pairs)->default_value(spec.pairs), "samples per side N (paired by index)")(
+      "dim", po::value(&spec.dim)->default_value(spec.dim), "activation width D")(
+      "rows", po::value(&spec.rows)->default_value(spec.rows), "unpooled rows per sample R (0 = none)")(
+      "groups", po::value(&groups)->default_value(groups),
+      "planted task groups, ';' between groups, ',' between tasks; 'none' for no shared structure")(
+      "strength", po::value(&spec.strength)->default_value(spec.strength), "peak shift along a group's direction")(
+      "dtype", po::value(&spec.dtype)->default_value(spec.dtype), "float16, float32 or float64")(
+      "gzip", po::bool_switch(&spec.gzip), "compress with shuffle + gzip (slow to read; see FORMAT.md)")(
+      "no-checksum", po::bool_switch(), "omit the fletcher32 chunk checksums (faster reads, no damage detection)")(
+      "seed", po::value(&spec.seed)->default_value(spec.seed), "random seed");
+  po::variables_map values;
+  if (!parse_options("synth", "-o FILE [options]", options, "", args, values)) return kExitOk;
+  spec.checksum = !values["no-checksum"].as<bool>();
+  spec.perturbations.clear();
+  std::stringstream names(perturbations);
+  for (std::string name; std::getline(names, name, ',');) spec.perturbations.push_back(name);
+  spec.groups = groups == "none" ? std::vector<std::vector<int>>{} : analysis::parse_groups(groups, spec.tasks, "--groups");
+  spec.command = fmt::format("wam-separability synth {}", fmt::join(args, " "));
+  Progress progress("synth");
+  analysis::write_synthetic_dump(output, spec, [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });
+  return kExitOk;
+}
+
+}  // namespace wam::cli

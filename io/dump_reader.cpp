@@ -1,0 +1,148 @@
+#include "io/dump_reader.hpp"
+
+#include <Eigen/Core>
+#include <cmath>
+#include <fmt/format.h>
+
+#include "io/dump_state.hpp"
+#include "io/error.hpp"
+
+namespace wam::io {
+
+DumpSet::DumpSet(std::unique_ptr<State> state) : state_(std::move(state)) {}
+DumpSet::DumpSet(DumpSet&&) noexcept = default;
+DumpSet& DumpSet::operator=(DumpSet&&) noexcept = default;
+DumpSet::~DumpSet() = default;
+
+DumpSet DumpSet::open_collecting(const std::vector<std::string>& paths, std::vector<std::string>& problems) {
+  silence_hdf5_errors();
+  auto state = std::make_unique<State>();
+  for (const auto& path : paths) load_dump_file(path, *state, problems);
+  check_files_agree(*state, problems);
+  return DumpSet(std::move(state));
+}
+
+DumpSet DumpSet::open(const std::vector<std::string>& paths) {
+  if (paths.empty()) throw InputError("no dump file given; expected one or more .h5 activation dumps");
+  std::vector<std::string> problems;
+  DumpSet set = open_collecting(paths, problems);
+  if (!problems.empty()) {
+    std::string message = problems.front();
+    if (problems.size() > 1)
+      message += fmt::format(" (and {} more problem{}; 'wam-separability inspect' lists them all)", problems.size() - 1,
+                             problems.size() > 2 ? "s" : "");
+    throw InputError(message);
+  }
+  if (set.entries().empty()) throw InputError(fmt::format("{}: no tasks found in the dump", paths.front()));
+  return set;
+}
+
+const std::vector<FileInfo>& DumpSet::files() const { return state_->files; }
+const std::vector<TaskEntry>& DumpSet::entries() const { return state_->entries; }
+
+namespace {
+
+void read_hyperslab(hid_t dataset, const std::vector<hsize_t>& start, const std::vector<hsize_t>& count, float* out,
+                    const std::string& file, const std::string& object, const DumpSet::State* float16_via = nullptr) {
+  Hdf5Handle file_space(H5Dget_space(dataset));
+  // A memory space of the selection's own shape keeps HDF5 on its fast contiguous-copy path.
+  Hdf5Handle memory_space(H5Screate_simple(static_cast<int>(count.size()), count.data(), nullptr));
+  if (!file_space || !memory_space ||
+      H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr) < 0 ||
+      H5Sget_select_npoints(file_space.get()) != H5Sget_select_npoints(memory_space.get()))
+    throw InputError(fmt::format("{}: {}: cannot select the slab (corrupt file?)", file, object));
+  herr_t status = 0;
+  if (float16_via) {
+    const auto n = static_cast<std::size_t>(H5Sget_select_npoints(memory_space.get()));
+    auto& raw = float16_via->float16_buffer;
+    if (raw.size() < n) raw.resize(n);
+    status = H5Dread(dataset, float16_via->float16_type.get(), memory_space.get(), file_space.get(), H5P_DEFAULT, raw.data());
+    if (status >= 0) {
+      const Eigen::Map<const Eigen::Array<Eigen::half, Eigen::Dynamic, 1>> half(reinterpret_cast<const Eigen::half*>(raw.data()), n);
+      Eigen::Map<Eigen::ArrayXf>(out, n) = half.cast<float>();
+    }
+  } else {
+    status = H5Dread(dataset, H5T_NATIVE_FLOAT, memory_space.get(), file_space.get(), H5P_DEFAULT, out);
+  }
+  if (status < 0) throw InputError(fmt::format("{}: {}: read failed (corrupt or truncated data)", file, object));
+}
+
+void require_finite(const float* values, std::int64_t samples, std::int64_t per_sample, const std::string& file,
+                    const std::string& object, std::int64_t first_sample, int layer, double timestep) {
+  const Eigen::Map<const Eigen::ArrayXf> all(values, samples * per_sample);
+  if (all.allFinite()) return;
+  for (std::int64_t i = 0; i < samples * per_sample; ++i) {
+    if (!std::isfinite(values[i]))
+      throw InputError(fmt::format("{}: {}: non-finite value ({}) at sample {}, layer {}, timestep {}; expected finite "
+                                   "activations",
+                                   file, object, std::isnan(values[i]) ? "NaN" : "Inf", first_sample + i / per_sample,
+                                   layer, timestep));
+  }
+}
+
+}  // namespace
+
+void DumpSet::read_pooled(std::size_t entry_index, Side side, int layer_position, int timestep_position,
+                          float* out) const {
+  const auto& entry = state_->entries.at(entry_index);
+  const auto& file = state_->files[entry.file_index];
+  const auto& open = state_->datasets[entry_index];
+  const std::int64_t n = side == Side::pos ? entry.n_pos : entry.n_neg;
+  const std::string& object = side == Side::pos ? entry.pos.path : entry.neg.path;
+  read_hyperslab(side == Side::pos ? open.pos.get() : open.neg.get(),
+                 {0, static_cast<hsize_t>(layer_position), static_cast<hsize_t>(timestep_position), 0},
+                 {static_cast<hsize_t>(n), 1, 1, static_cast<hsize_t>(entry.dim)}, out, file.path, object,
+                 open.float16 ? state_.get() : nullptr);
+  require_finite(out, n, entry.dim, file.path, object, 0, file.layers.at(layer_position),
+                 file.timesteps.at(timestep_position));
+}
+
+void DumpSet::read_rows(std::size_t entry_index, Side side, std::int64_t first_sample, std::int64_t count,
+                        int layer_position, int timestep_position, float* out) const {
+  const auto& entry = state_->entries.at(entry_index);
+  const auto& file = state_->files[entry.file_index];
+  const auto& open = state_->datasets[entry_index];
+  const std::string object = entry.group_path + "/" + (side == Side::pos ? names::pos_rows : names::neg_rows);
+  if (entry.rows_per_sample == 0) throw InputError(fmt::format("{}: {}: missing dataset (no unpooled rows)", file.path, object));
+  read_hyperslab(side == Side::pos ? open.pos_rows.get() : open.neg_rows.get(),
+                 {static_cast<hsize_t>(first_sample), static_cast<hsize_t>(layer_position),
+                  static_cast<hsize_t>(timestep_position), 0, 0},
+                 {static_cast<hsize_t>(count), 1, 1, static_cast<hsize_t>(entry.rows_per_sample),
+                  static_cast<hsize_t>(entry.dim)},
+                 out, file.path, object, open.float16_rows ? state_.get() : nullptr);
+  require_finite(out, count, entry.rows_per_sample * entry.dim, file.path, object, first_sample,
+                 file.layers.at(layer_position), file.timesteps.at(timestep_position));
+}
+
+std::vector<std::string> DumpSet::scan_values(std::size_t entry_index) const {
+  std::vector<std::string> problems;
+  const auto& entry = state_->entries.at(entry_index);
+  const auto& file = state_->files[entry.file_index];
+  const auto L = static_cast<int>(file.layers.size()), T = static_cast<int>(file.timesteps.size());
+  std::vector<float> buffer(static_cast<std::size_t>(std::max(entry.n_pos, entry.n_neg) *
+                                                     std::max<std::int64_t>(1, entry.rows_per_sample) * entry.dim));
+  auto attempt = [&](auto&& read) {
+    try {
+      read();
+    } catch (const InputError& error) {
+      problems.emplace_back(error.what());
+      return false;
+    }
+    return true;
+  };
+  for (Side side : {Side::pos, Side::neg}) {
+    bool ok = true;
+    for (int l = 0; l < L && ok; ++l)
+      for (int t = 0; t < T && ok; ++t) ok = attempt([&] { read_pooled(entry_index, side, l, t, buffer.data()); });
+    if (entry.rows_per_sample == 0) continue;
+    const std::int64_t n = side == Side::pos ? entry.n_pos : entry.n_neg;
+    ok = true;
+    for (int l = 0; l < L && ok; ++l)
+      for (int t = 0; t < T && ok; ++t)
+        for (std::int64_t s = 0; s < n && ok; ++s)
+          ok = attempt([&] { read_rows(entry_index, side, s, 1, l, t, buffer.data()); });
+  }
+  return problems;
+}
+
+}  // namespace wam::io

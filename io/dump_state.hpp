@@ -1,0 +1,35 @@
+#pragma once
+// Internal to io/: the open handles behind a DumpSet.
+#include <string>
+#include <vector>
+
+#include "io/dump_format.hpp"
+#include "io/dump_reader.hpp"
+#include "io/hdf5_handle.hpp"
+#include "io/hdf5_util.hpp"
+
+namespace wam::io {
+
+struct OpenDatasets {
+  Hdf5Handle pos, neg, pos_rows, neg_rows;
+  bool float16 = false, float16_rows = false;  // read raw and widened by us: HDF5's own float16 conversion runs at ~60 MB/s
+};
+
+struct DumpSet::State {
+  std::vector<FileInfo> files;
+  std::vector<Hdf5Handle> file_handles;
+  std::vector<TaskEntry> entries;
+  std::vector<OpenDatasets> datasets;  // parallel to entries
+  mutable std::vector<std::uint16_t> float16_buffer;
+  Hdf5Handle float16_type = make_float16_type();
+};
+
+// Validates one file's structure, appending its entries (with open dataset handles) to `state`
+// and every problem found to `problems`. Returns false if the file could not be used at all.
+bool load_dump_file(const std::string& path, DumpSet::State& state, std::vector<std::string>& problems);
+
+// Checks that the files agree with each other (no duplicate tasks; same module, layers,
+// timesteps and D within a model).
+void check_files_agree(const DumpSet::State& state, std::vector<std::string>& problems);
+
+}  // namespace wam::io

@@ -1,0 +1,347 @@
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include "io/dump_state.hpp"
+#include "io/hdf5_util.hpp"
+
+namespace wam::io {
+namespace {
+
+std::string shape_text(const std::vector<std::uint64_t>& dims) { return fmt::format("[{}]", fmt::join(dims, ", ")); }
+
+class FileValidator {
+ public:
+  FileValidator(const std::string& path, std::vector<std::string>& problems) : path_(path), problems_(problems) {}
+
+  void problem(const std::string& object, const std::string& what) {
+    problems_.push_back(fmt::format("{}: {}: {}", path_, object, what));
+  }
+
+  // Opens a child that must be a hard link to an object of the given type; no soft or
+  // external link is ever followed.
+  Hdf5Handle open_child(hid_t parent, const std::string& parent_path, const std::string& name, H5O_type_t type,
+                        bool required) {
+    const std::string path = (parent_path == "/" ? "/" : parent_path + "/") + name;
+    if (!link_exists(parent, name)) {
+      if (required) problem(path, type == H5O_TYPE_GROUP ? "missing group" : "missing dataset");
+      return {};
+    }
+    H5L_info_t link{};
+    if (H5Lget_info(parent, name.c_str(), &link, H5P_DEFAULT) < 0) {
+      problem(path, "cannot read the link (corrupt file?)");
+      return {};
+    }
+    if (link.type != H5L_TYPE_HARD) {
+      problem(path, "is a soft or external link; links are not followed, store the object itself");
+      return {};
+    }
+    H5O_info_t info{};
+    if (H5Oget_info_by_name(parent, name.c_str(), &info, H5P_DEFAULT) < 0) {
+      problem(path, "cannot read the object header (corrupt file?)");
+      return {};
+    }
+    if (info.type != type) {
+      problem(path, type == H5O_TYPE_GROUP ? "expected a group, found a dataset or other object"
+                                           : "expected a dataset, found a group or other object");
+      return {};
+    }
+    // No chunk cache: every slab read covers whole chunks, which HDF5 then reads straight into
+    // the caller's buffer instead of through the cache.
+    Hdf5Handle access(H5Pcreate(H5P_DATASET_ACCESS));
+    H5Pset_chunk_cache(access.get(), 0, 0, 1.0);
+    Hdf5Handle handle(type == H5O_TYPE_GROUP ? H5Gopen2(parent, name.c_str(), H5P_DEFAULT)
+                                             : H5Dopen2(parent, name.c_str(), access.get()));
+    if (!handle) problem(path, "cannot be opened (corrupt file?)");
+    return handle;
+  }
+
+  // A float dataset of the given rank whose dims match `expected` where expected is >= 0.
+  std::optional<DatasetLayout> check_float_array(hid_t dataset, const std::string& path,
+                                                 const std::vector<std::int64_t>& expected, const char* shape_name) {
+    auto layout = describe_dataset(dataset, path);
+    if (!layout) {
+      problem(path, "cannot read the dataset's shape or type (corrupt file?)");
+      return std::nullopt;
+    }
+    Hdf5Handle type(H5Dget_type(dataset));
+    bool ok = true;
+    if (!is_float_type(type.get()) || (H5Tget_size(type.get()) != 2 && H5Tget_size(type.get()) != 4 &&
+                                       H5Tget_size(type.get()) != 8)) {
+      problem(path, fmt::format("expected float16, float32 or float64 values, found {}", layout->dtype));
+      ok = false;
+    }
+    if (layout->dims.size() != expected.size()) {
+      problem(path, fmt::format("expected rank {} {}, found rank {} {}", expected.size(), shape_name,
+                                layout->dims.size(), shape_text(layout->dims)));
+      return std::nullopt;
+    }
+    for (std::size_t i = 0; i < expected.size(); ++i) {
+      if (expected[i] >= 0 && layout->dims[i] != static_cast<std::uint64_t>(expected[i])) {
+        std::vector<std::string> want;
+        for (auto e : expected) want.push_back(e >= 0 ? std::to_string(e) : "*");
+        problem(path, fmt::format("expected shape {} = [{}], found {}", shape_name, fmt::join(want, ", "),
+                                  shape_text(layout->dims)));
+        return std::nullopt;
+      }
+    }
+    if (layout->dims.empty() || layout->dims[0] == 0) {
+      problem(path, "has no samples (N = 0); expected at least one");
+      ok = false;
+    }
+    return ok ? layout : std::nullopt;
+  }
+
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+  std::vector<std::string>& problems_;
+};
+
+std::optional<std::vector<std::uint8_t>> read_success(FileValidator& v, hid_t group, const std::string& group_path,
+                                                      const char* name, std::int64_t n) {
+  Hdf5Handle dataset = v.open_child(group, group_path, name, H5O_TYPE_DATASET, false);
+  if (!dataset) return std::nullopt;
+  const std::string path = group_path + "/" + name;
+  auto values = read_integers(dataset.get());
+  if (!values || static_cast<std::int64_t>(values->size()) != n) {
+    v.problem(path, fmt::format("expected {} integer success flags (0 or 1), one per sample", n));
+    return std::nullopt;
+  }
+  std::vector<std::uint8_t> flags;
+  for (auto value : *values) {
+    if (value != 0 && value != 1) {
+      v.problem(path, fmt::format("expected success flags 0 or 1, found {}", value));
+      return std::nullopt;
+    }
+    flags.push_back(static_cast<std::uint8_t>(value));
+  }
+  return flags;
+}
+
+void load_task(FileValidator& v, DumpSet::State& state, const FileInfo& file, hid_t task_group,
+               const std::string& task_path, const std::string& perturbation, const std::string& task) {
+  const auto L = static_cast<std::int64_t>(file.layers.size());
+  const auto T = static_cast<std::int64_t>(file.timesteps.size());
+  TaskEntry entry;
+  entry.model = file.model;
+  entry.perturbation = perturbation;
+  entry.task = task;
+  entry.file_index = state.files.size();
+  entry.group_path = task_path;
+  OpenDatasets open;
+  open.pos = v.open_child(task_group, task_path, names::pos, H5O_TYPE_DATASET, true);
+  open.neg = v.open_child(task_group, task_path, names::neg, H5O_TYPE_DATASET, true);
+  if (!open.pos || !open.neg) return;
+  const std::int64_t D = file.dim;  // 0 until the file's first task fixes it
+  auto pos = v.check_float_array(open.pos.get(), task_path + "/pos", {-1, L, T, D > 0 ? D : -1}, "[N+, L, T, D]");
+  auto neg = v.check_float_array(open.neg.get(), task_path + "/neg", {-1, L, T, D > 0 ? D : -1}, "[N-, L, T, D]");
+  if (!pos || !neg) return;
+  if (pos->dims[3] != neg->dims[3]) {
+    v.problem(task_path + "/neg", fmt::format("D = {} differs from pos's D = {}", neg->dims[3], pos->dims[3]));
+    return;
+  }
+  entry.pos = *pos;
+  entry.neg = *neg;
+  open.float16 = pos->dtype == "float16" && neg->dtype == "float16";
+  entry.n_pos = static_cast<std::int64_t>(pos->dims[0]);
+  entry.n_neg = static_cast<std::int64_t>(neg->dims[0]);
+  entry.dim = static_cast<std::int64_t>(pos->dims[3]);
+
+  if (Hdf5Handle pairs = v.open_child(task_group, task_path, names::pairs, H5O_TYPE_DATASET, false)) {
+    const std::string path = task_path + "/pairs";
+    auto layout = describe_dataset(pairs.get(), path);
+    auto values = read_integers(pairs.get());
+    if (!layout || !values || layout->dims.size() != 2 || layout->dims[1] != 2 || layout->dims[0] == 0) {
+      v.problem(path, fmt::format("expected integer pairs of shape [P, 2] with P >= 1, found {} {}",
+                                  layout ? layout->dtype : "?", layout ? shape_text(layout->dims) : "?"));
+      return;
+    }
+    for (std::size_t i = 0; i < values->size(); i += 2) {
+      const auto p = (*values)[i], n = (*values)[i + 1];
+      if (p < 0 || p >= entry.n_pos || n < 0 || n >= entry.n_neg) {
+        v.problem(path, fmt::format("pair {} = ({}, {}) is out of range: pos index must be < N+ = {}, neg index < N- = {}",
+                                    i / 2, p, n, entry.n_pos, entry.n_neg));
+        return;
+      }
+      entry.pairs.emplace_back(p, n);
+    }
+  }
+
+  const bool has_pos_rows = link_exists(task_group, names::pos_rows);
+  const bool has_neg_rows = link_exists(task_group, names::neg_rows);
+  if (has_pos_rows != has_neg_rows) {
+    v.problem(task_path + (has_pos_rows ? "/neg_rows" : "/pos_rows"),
+              "missing dataset: unpooled rows must be given for both sides or neither");
+    return;
+  }
+  if (has_pos_rows) {
+    open.pos_rows = v.open_child(task_group, task_path, names::pos_rows, H5O_TYPE_DATASET, true);
+    open.neg_rows = v.open_child(task_group, task_path, names::neg_rows, H5O_TYPE_DATASET, true);
+    if (!open.pos_rows || !open.neg_rows) return;
+    auto pos_rows = v.check_float_array(open.pos_rows.get(), task_path + "/pos_rows",
+                                        {entry.n_pos, L, T, -1, entry.dim}, "[N+, L, T, R, D]");
+    if (!pos_rows) return;
+    const auto R = static_cast<std::int64_t>(pos_rows->dims[3]);
+    auto neg_rows = v.check_float_array(open.neg_rows.get(), task_path + "/neg_rows",
+                                        {entry.n_neg, L, T, R, entry.dim}, "[N-, L, T, R, D]");
+    if (!neg_rows) return;
+    if (R == 0) {
+      v.problem(task_path + "/pos_rows", "has R = 0 rows per sample; expected at least one");
+      return;
+    }
+    entry.rows_per_sample = R;
+    open.float16_rows = pos_rows->dtype == "float16" && neg_rows->dtype == "float16";
+  }
+
+  auto pos_success = read_success(v, task_group, task_path, names::pos_success, entry.n_pos);
+  auto neg_success = read_success(v, task_group, task_path, names::neg_success, entry.n_neg);
+  if (pos_success) entry.pos_success = *pos_success;
+  if (neg_success) entry.neg_success = *neg_success;
+
+  state.entries.push_back(std::move(entry));
+  state.datasets.push_back(std::move(open));
+}
+
+bool read_axes(FileValidator& v, hid_t file_id, FileInfo& info) {
+  bool ok = true;
+  if (Hdf5Handle layers = v.open_child(file_id, "/", names::layers, H5O_TYPE_DATASET, true)) {
+    auto values = read_integers(layers.get());
+    std::set<std::int64_t> unique;
+    if (values) unique.insert(values->begin(), values->end());
+    if (!values || values->empty() || unique.size() != values->size() || *unique.begin() < 0) {
+      v.problem("/layers", "expected a non-empty 1-D integer dataset of distinct layer indices >= 0");
+      ok = false;
+    } else {
+      info.layers.assign(values->begin(), values->end());
+    }
+  } else {
+    ok = false;
+  }
+  if (Hdf5Handle timesteps = v.open_child(file_id, "/", names::timesteps, H5O_TYPE_DATASET, true)) {
+    auto values = read_doubles(timesteps.get());
+    std::set<double> unique;
+    bool finite = true;
+    if (values)
+      for (double t : *values) finite = finite && std::isfinite(t), unique.insert(t);
+    if (!values || values->empty() || unique.size() != values->size() || !finite) {
+      v.problem("/timesteps", "expected a non-empty 1-D numeric dataset of distinct, finite timestep values");
+      ok = false;
+    } else {
+      info.timesteps = *values;
+    }
+  } else {
+    ok = false;
+  }
+  return ok;
+}
+
+}  // namespace
+
+bool load_dump_file(const std::string& path, DumpSet::State& state, std::vector<std::string>& problems) {
+  FileValidator v(path, problems);
+  std::error_code error;
+  if (!std::filesystem::exists(path, error)) {
+    problems.push_back(fmt::format("{}: cannot open: no such file", path));
+    return false;
+  }
+  if (std::filesystem::is_directory(path, error)) {
+    problems.push_back(fmt::format("{}: cannot open: is a directory, expected an HDF5 file", path));
+    return false;
+  }
+  if (!std::ifstream(path, std::ios::binary).good()) {
+    problems.push_back(fmt::format("{}: cannot open: permission denied or unreadable", path));
+    return false;
+  }
+  if (H5Fis_hdf5(path.c_str()) <= 0) {
+    problems.push_back(fmt::format("{}: not an HDF5 file (no HDF5 signature found); expected an activation dump", path));
+    return false;
+  }
+  Hdf5Handle fapl(H5Pcreate(H5P_FILE_ACCESS));
+  H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_STRONG);
+  Hdf5Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.get()));
+  if (!file) {
+    problems.push_back(fmt::format("{}: HDF5 cannot open it: the file is truncated or corrupt", path));
+    return false;
+  }
+  FileInfo info;
+  info.path = path;
+  info.size_on_disk = std::filesystem::file_size(path, error);
+  const auto version = read_integer_attribute(file.get(), names::format_version);
+  if (!version)
+    v.problem("/", "missing integer attribute 'format_version' (expected 1); is this an activation dump?");
+  else if (*version != kFormatVersion)
+    v.problem("/", fmt::format("format_version = {} is not supported; expected {}", *version, kFormatVersion));
+  else
+    info.format_version = static_cast<int>(*version);
+  auto model = read_string_attribute(file.get(), names::model);
+  auto module = read_string_attribute(file.get(), names::module);
+  if (!model || model->empty()) v.problem("/", "missing string attribute 'model' (e.g. \"cosmos-policy-2b\")");
+  if (!module || module->empty()) v.problem("/", "missing string attribute 'module' (e.g. \"action\" or \"video\")");
+  if (model) info.model = *model;
+  if (module) info.module = *module;
+  const std::size_t problems_before_axes = problems.size();
+  const bool axes_ok = read_axes(v, file.get(), info);
+  Hdf5Handle perturbations = v.open_child(file.get(), "/", names::perturbations, H5O_TYPE_GROUP, true);
+  if (!axes_ok || !perturbations || problems.size() > problems_before_axes) {
+    state.files.push_back(info);
+    state.file_handles.push_back(std::move(file));
+    return false;
+  }
+  const auto perturbation_names = list_children(perturbations.get());
+  if (perturbation_names.empty()) v.problem("/perturbations", "is empty; expected one group per perturbation");
+  for (const auto& perturbation : perturbation_names) {
+    const std::string perturbation_path = "/perturbations/" + perturbation;
+    Hdf5Handle group = v.open_child(perturbations.get(), "/perturbations", perturbation, H5O_TYPE_GROUP, true);
+    if (!group) continue;
+    const auto task_names = list_children(group.get());
+    if (task_names.empty()) v.problem(perturbation_path, "is empty; expected one group per task");
+    for (const auto& task : task_names) {
+      Hdf5Handle task_group = v.open_child(group.get(), perturbation_path, task, H5O_TYPE_GROUP, true);
+      if (!task_group) continue;
+      load_task(v, state, info, task_group.get(), perturbation_path + "/" + task, perturbation, task);
+      if (info.dim == 0 && !state.entries.empty() && state.entries.back().file_index == state.files.size())
+        info.dim = state.entries.back().dim;
+    }
+  }
+  state.files.push_back(info);
+  state.file_handles.push_back(std::move(file));
+  return true;
+}
+
+void check_files_agree(const DumpSet::State& state, std::vector<std::string>& problems) {
+  std::map<std::tuple<std::string, std::string, std::string>, std::size_t> seen;
+  for (const auto& entry : state.entries) {
+    auto [it, inserted] = seen.emplace(std::make_tuple(entry.model, entry.perturbation, entry.task), entry.file_index);
+    if (!inserted)
+      problems.push_back(fmt::format("{}: {}: model '{}' perturbation '{}' task '{}' is also in {}",
+                                     state.files[entry.file_index].path, entry.group_path, entry.model,
+                                     entry.perturbation, entry.task, state.files[it->second].path));
+  }
+  std::map<std::string, std::size_t> first_of_model;
+  for (std::size_t i = 0; i < state.files.size(); ++i) {
+    const auto& file = state.files[i];
+    auto [it, inserted] = first_of_model.emplace(file.model, i);
+    if (inserted) continue;
+    const auto& first = state.files[it->second];
+    auto mismatch = [&](const char* what, const std::string& mine, const std::string& theirs) {
+      problems.push_back(fmt::format("{}: /: {} {} differs from {} in {} (same model '{}')", file.path, what, mine,
+                                     theirs, first.path, file.model));
+    };
+    if (file.module != first.module) mismatch("module", file.module, first.module);
+    if (file.layers != first.layers)
+      mismatch("layers", fmt::format("[{}]", fmt::join(file.layers, ", ")), fmt::format("[{}]", fmt::join(first.layers, ", ")));
+    if (file.timesteps != first.timesteps)
+      mismatch("timesteps", fmt::format("[{}]", fmt::join(file.timesteps, ", ")),
+               fmt::format("[{}]", fmt::join(first.timesteps, ", ")));
+    if (file.dim != 0 && first.dim != 0 && file.dim != first.dim)
+      mismatch("D", std::to_string(file.dim), std::to_string(first.dim));
+  }
+}
+
+}  // namespace wam::io

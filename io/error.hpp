@@ -1,0 +1,14 @@
+#pragma once
+#include <stdexcept>
+#include <string>
+
+namespace wam {
+
+// A problem with the user's input or environment: the message is one line naming the file,
+// the object and what was expected. The CLI prints it and exits non-zero.
+class InputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+}  // namespace wam

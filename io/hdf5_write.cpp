@@ -1,0 +1,90 @@
+#include "io/hdf5_write.hpp"
+
+#include <fmt/format.h>
+
+#include "io/error.hpp"
+
+namespace wam::io {
+
+void check_hdf5(long long status, const std::string& file, const std::string& object, const char* what) {
+  if (status < 0) throw InputError(fmt::format("{}: {}: {} failed (disk full or unwritable?)", file, object, what));
+}
+
+namespace {
+
+void write_attribute(Hdf5Target target, const std::string& name, hid_t file_type, hid_t memory_type,
+                     const std::vector<hsize_t>& shape, const void* data) {
+  if (H5Aexists(target.location, name.c_str()) > 0) H5Adelete(target.location, name.c_str());
+  Hdf5Handle space(shape.empty() ? H5Screate(H5S_SCALAR) : H5Screate_simple(static_cast<int>(shape.size()), shape.data(), nullptr));
+  Hdf5Handle attribute(H5Acreate2(target.location, name.c_str(), file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT));
+  check_hdf5(attribute.get(), target.file, name, "creating attribute");
+  check_hdf5(H5Awrite(attribute.get(), memory_type, data), target.file, name, "writing attribute");
+}
+
+void write_whole(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape, hid_t file_type,
+                 hid_t memory_type, const void* data) {
+  const std::vector<hsize_t> dims(shape.begin(), shape.end());
+  Hdf5Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr));
+  Hdf5Handle dataset(H5Dcreate2(target.location, name.c_str(), file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT,
+                                H5P_DEFAULT));
+  check_hdf5(dataset.get(), target.file, name, "creating dataset");
+  hsize_t count = 1;
+  for (auto d : dims) count *= d;
+  if (count > 0) check_hdf5(H5Dwrite(dataset.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), target.file, name, "writing dataset");
+}
+
+}  // namespace
+
+void write_string_attribute(Hdf5Target target, const std::string& name, const std::string& value) {
+  Hdf5Handle type(H5Tcopy(H5T_C_S1));
+  H5Tset_size(type.get(), H5T_VARIABLE);
+  H5Tset_cset(type.get(), H5T_CSET_UTF8);
+  const char* data = value.c_str();
+  write_attribute(target, name, type.get(), type.get(), {}, &data);
+}
+
+void write_integer_attribute(Hdf5Target target, const std::string& name, std::int64_t value) {
+  write_attribute(target, name, H5T_STD_I64LE, H5T_NATIVE_INT64, {}, &value);
+}
+
+void write_double_attribute(Hdf5Target target, const std::string& name, double value) {
+  write_attribute(target, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {}, &value);
+}
+
+void write_doubles_attribute(Hdf5Target target, const std::string& name, const std::vector<double>& values,
+                             const std::vector<std::uint64_t>& shape) {
+  write_attribute(target, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, std::vector<hsize_t>(shape.begin(), shape.end()),
+                  values.data());
+}
+
+void write_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
+                   const double* values) {
+  write_whole(target, name, shape, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, values);
+}
+void write_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
+                   const float* values) {
+  write_whole(target, name, shape, H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, values);
+}
+void write_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
+                   const std::int64_t* values) {
+  write_whole(target, name, shape, H5T_STD_I64LE, H5T_NATIVE_INT64, values);
+}
+
+void write_strings_dataset(Hdf5Target target, const std::string& name, const std::vector<std::string>& values) {
+  Hdf5Handle type(H5Tcopy(H5T_C_S1));
+  H5Tset_size(type.get(), H5T_VARIABLE);
+  H5Tset_cset(type.get(), H5T_CSET_UTF8);
+  std::vector<const char*> pointers;
+  for (const auto& value : values) pointers.push_back(value.c_str());
+  write_whole(target, name, {values.size()}, type.get(), type.get(), pointers.data());
+}
+
+Hdf5Handle create_group(Hdf5Target target, const std::string& name) {
+  Hdf5Handle plist(H5Pcreate(H5P_LINK_CREATE));
+  H5Pset_create_intermediate_group(plist.get(), 1);
+  Hdf5Handle group(H5Gcreate2(target.location, name.c_str(), plist.get(), H5P_DEFAULT, H5P_DEFAULT));
+  check_hdf5(group.get(), target.file, name, "creating group");
+  return group;
+}
+
+}  // namespace wam::io
