@@ -49,6 +49,7 @@ struct DumpWriter::State {
       H5Pset_deflate(plist.get(), 4);
     }
     H5Pset_fill_time(plist.get(), H5D_FILL_TIME_NEVER);
+    H5Pset_obj_track_times(plist.get(), 0);  // no timestamps: the same dump gives the same bytes
     const std::string name = object.substr(object.rfind('/') + 1);
     Hdf5Handle dataset(H5Dcreate2(group, name.c_str(), file_type.get(), space.get(), H5P_DEFAULT, plist.get(), H5P_DEFAULT));
     check_hdf5(dataset.get(), path, object, "creating dataset");

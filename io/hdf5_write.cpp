@@ -25,7 +25,9 @@ void write_whole(Hdf5Target target, const std::string& name, const std::vector<s
                  hid_t memory_type, const void* data) {
   const std::vector<hsize_t> dims(shape.begin(), shape.end());
   Hdf5Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr));
-  Hdf5Handle dataset(H5Dcreate2(target.location, name.c_str(), file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT,
+  Hdf5Handle plist(H5Pcreate(H5P_DATASET_CREATE));
+  H5Pset_obj_track_times(plist.get(), 0);  // no timestamps: identical results give identical bytes
+  Hdf5Handle dataset(H5Dcreate2(target.location, name.c_str(), file_type, space.get(), H5P_DEFAULT, plist.get(),
                                 H5P_DEFAULT));
   check_hdf5(dataset.get(), target.file, name, "creating dataset");
   hsize_t count = 1;
@@ -82,7 +84,9 @@ void write_strings_dataset(Hdf5Target target, const std::string& name, const std
 Hdf5Handle create_group(Hdf5Target target, const std::string& name) {
   Hdf5Handle plist(H5Pcreate(H5P_LINK_CREATE));
   H5Pset_create_intermediate_group(plist.get(), 1);
-  Hdf5Handle group(H5Gcreate2(target.location, name.c_str(), plist.get(), H5P_DEFAULT, H5P_DEFAULT));
+  Hdf5Handle group_plist(H5Pcreate(H5P_GROUP_CREATE));
+  H5Pset_obj_track_times(group_plist.get(), 0);
+  Hdf5Handle group(H5Gcreate2(target.location, name.c_str(), plist.get(), group_plist.get(), H5P_DEFAULT));
   check_hdf5(group.get(), target.file, name, "creating group");
   return group;
 }

@@ -4,6 +4,13 @@ include(Catch)
 add_library(wam_catch_main OBJECT catch_main.cpp)
 target_link_libraries(wam_catch_main PUBLIC Catch2::Catch2)
 
+# Fixtures that prepare inputs for the tests (reference data from numpy / scikit-learn, corpora).
+# A script may set WAM_TEST_PROPERTIES_<test_name> to properties for that executable's tests.
+file(GLOB WAM_TEST_FIXTURES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fixtures/*.cmake)
+foreach(script ${WAM_TEST_FIXTURES})
+  include(${script})
+endforeach()
+
 # One executable per component: tests/test_<component>.cpp -> test_<component>.
 file(GLOB WAM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 foreach(source ${WAM_TEST_SOURCES})
@@ -16,10 +23,10 @@ foreach(source ${WAM_TEST_SOURCES})
     WAM_CLI="$<TARGET_FILE:wam-separability>"
     WAM_PYTHON="${WAM_PYTHON}")
   add_dependencies(${name} wam-separability)
-  catch_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
+  catch_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_BINARY_DIR} PROPERTIES ${WAM_TEST_PROPERTIES_${name}})
 endforeach()
 
-# Differential checks against numpy / scikit-learn: tests/reference/*.cmake add their own tests.
+# Scripts that add their own differential tests against numpy / scikit-learn.
 file(GLOB WAM_REFERENCE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/reference/*.cmake)
 foreach(script ${WAM_REFERENCE_TESTS})
   include(${script})

@@ -1,0 +1,123 @@
+"""Writes a corpus of invalid activation dumps, one per failure mode, for tests/test_bad_input.cpp.
+
+usage: make_bad_dumps.py OUT_DIR VALID_DUMP
+Each file is named after the case; the C++ test knows the expected message of each.
+"""
+import os
+import shutil
+import sys
+
+import h5py
+import numpy as np
+
+out, valid = sys.argv[1], sys.argv[2]
+os.makedirs(out, exist_ok=True)
+rng = np.random.default_rng(5)
+L, T, D, N = 3, 2, 16, 6
+
+
+def dump(name, *, version=1, model="m", module="action", tasks=("task_0",), pos_shape=None, neg_shape=None,
+         dtype=np.float32, extra=None, layers=None, timesteps=None, skip=()):
+    path = os.path.join(out, name + ".h5")
+    with h5py.File(path, "w") as f:
+        if "format_version" not in skip:
+            f.attrs["format_version"] = version
+        if "model" not in skip:
+            f.attrs["model"] = model
+        f.attrs["module"] = module
+        if "layers" not in skip:
+            f["layers"] = np.arange(L) if layers is None else layers
+        f["timesteps"] = np.arange(T, dtype=np.float64) if timesteps is None else timesteps
+        if "perturbations" in skip:
+            return path
+        for task in tasks:
+            g = f.create_group(f"perturbations/camera/{task}")
+            for side, shape in (("pos", pos_shape), ("neg", neg_shape)):
+                if side in skip:
+                    continue
+                shape = shape or (N, L, T, D)
+                g.create_dataset(side, data=rng.normal(size=shape).astype(dtype), chunks=None)
+            if extra:
+                extra(g)
+    return path
+
+
+dump("good")
+dump("good_other_task", tasks=("task_1",))
+dump("missing_format_version", skip=("format_version",))
+dump("missing_model", skip=("model",))
+dump("wrong_version", version=7)
+dump("missing_perturbations", skip=("perturbations",))
+dump("missing_layers", skip=("layers",))
+dump("missing_neg", skip=("neg",))
+dump("pos_rank3", pos_shape=(N, L, D))
+dump("neg_wrong_d", neg_shape=(N, L, T, D + 1))
+dump("pos_wrong_layers", pos_shape=(N, L + 1, T, D), neg_shape=(N, L + 1, T, D))
+dump("n_zero", pos_shape=(0, L, T, D))
+dump("integer_values", dtype=np.int32)
+dump("other_d", tasks=("task_1",), pos_shape=(N, L, T, D * 2), neg_shape=(N, L, T, D * 2))
+
+
+def add_pairs(bad):
+    def extra(g):
+        g["pairs"] = np.array([[0, 0], [1, 99 if bad else 1]])
+    return extra
+
+
+dump("pairs_out_of_range", extra=add_pairs(True))
+
+
+def string_pos(g):
+    del g["pos"]
+    g["pos"] = np.array([b"abc"] * N)
+
+
+dump("string_values", extra=string_pos)
+
+
+def poison(value):
+    def extra(g):
+        data = g["neg"][...]
+        data[2, 1, 0, 5] = value
+        g["neg"][...] = data
+    return extra
+
+
+dump("nan_value", extra=poison(np.nan))
+dump("inf_value", extra=poison(np.inf))
+
+
+def misnamed(g):
+    g.move("pos", "positive")
+
+
+dump("misnamed_pos", extra=misnamed)
+
+
+def soft_link(g):
+    g.move("neg", "neg_data")
+    g["neg"] = h5py.SoftLink(g.name + "/neg_data")
+
+
+dump("soft_link", extra=soft_link)
+
+with open(os.path.join(out, "not_hdf5.h5"), "w") as f:
+    f.write("this is a text file, not an activation dump\n")
+
+data = open(valid, "rb").read()
+with open(os.path.join(out, "truncated.h5"), "wb") as f:
+    f.write(data[: len(data) // 2])
+with open(os.path.join(out, "truncated_header.h5"), "wb") as f:
+    f.write(data[:600])
+# Flip bytes inside the first chunk of data: the fletcher32 checksum must catch it.
+flipped = bytearray(data)
+with h5py.File(valid, "r") as f:
+    first = sorted(f["perturbations"].keys())[0]
+    task = sorted(f["perturbations"][first].keys(), key=lambda s: (len(s), s))[0]
+    offset = f[f"perturbations/{first}/{task}/pos"].id.get_chunk_info(0).byte_offset
+for i in range(64):
+    flipped[offset + 100 + i] ^= 0xFF
+with open(os.path.join(out, "byte_flipped.h5"), "wb") as f:
+    f.write(bytes(flipped))
+os.makedirs(os.path.join(out, "a_directory.h5"), exist_ok=True)
+print("wrote", len(os.listdir(out)), "cases to", out)

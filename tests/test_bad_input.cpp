@@ -1,0 +1,116 @@
+// Every kind of bad input ends in a one-line error naming the file, the object and what was
+// expected, exit code 1, and none of the HDF5 library's own error-stack output.
+#include <catch2/catch.hpp>
+
+#include "cli_runner.hpp"
+
+namespace {
+
+const std::string corpus = std::string(WAM_BINARY_DIR) + "/bad_dumps/";
+
+void expect_rejected(const std::string& args, const std::string& object, const std::string& expected) {
+  const CliResult result = run_cli(args);
+  INFO("command: " << args << "\nstderr: " << result.err);
+  CHECK(result.exit_code == 1);
+  CHECK(result.err.find("wam-separability: error: ") == 0);
+  CHECK(result.err.find(object) != std::string::npos);
+  CHECK(result.err.find(expected) != std::string::npos);
+  CHECK(result.err.find("HDF5-DIAG") == std::string::npos);
+  CHECK(result.err.find("#000") == std::string::npos);
+}
+
+void expect_file_rejected(const std::string& name, const std::string& object, const std::string& expected) {
+  const std::string path = corpus + name + ".h5";
+  expect_rejected("inspect " + path, path + ": " + object, expected);
+}
+
+}  // namespace
+
+TEST_CASE("bad input: missing file", "[bad_input]") {
+  expect_rejected("inspect " + corpus + "does_not_exist.h5", "does_not_exist.h5", "cannot open: no such file");
+}
+TEST_CASE("bad input: a directory", "[bad_input]") {
+  expect_rejected("inspect " + corpus + "a_directory.h5", "a_directory.h5", "is a directory");
+}
+TEST_CASE("bad input: not an HDF5 file", "[bad_input]") {
+  expect_rejected("inspect " + corpus + "not_hdf5.h5", "not_hdf5.h5", "not an HDF5 file");
+}
+TEST_CASE("bad input: truncated file", "[bad_input]") {
+  expect_rejected("inspect " + corpus + "truncated.h5", "truncated.h5", "truncated or corrupt");
+}
+TEST_CASE("bad input: truncated inside the header", "[bad_input]") {
+  expect_rejected("inspect " + corpus + "truncated_header.h5", "truncated_header.h5", "truncated or corrupt");
+}
+TEST_CASE("bad input: byte-flipped data caught by the checksum", "[bad_input]") {
+  expect_file_rejected("byte_flipped", "/perturbations/camera/task_0/pos", "read failed");
+}
+TEST_CASE("bad input: missing format_version", "[bad_input]") {
+  expect_file_rejected("missing_format_version", "/", "missing integer attribute 'format_version'");
+}
+TEST_CASE("bad input: unsupported format_version", "[bad_input]") {
+  expect_file_rejected("wrong_version", "/", "format_version = 7 is not supported");
+}
+TEST_CASE("bad input: missing model attribute", "[bad_input]") {
+  expect_file_rejected("missing_model", "/", "missing string attribute 'model'");
+}
+TEST_CASE("bad input: missing perturbations group", "[bad_input]") {
+  expect_file_rejected("missing_perturbations", "/perturbations", "missing group");
+}
+TEST_CASE("bad input: missing layers dataset", "[bad_input]") {
+  expect_file_rejected("missing_layers", "/layers", "missing dataset");
+}
+TEST_CASE("bad input: missing neg dataset", "[bad_input]") {
+  expect_file_rejected("missing_neg", "/perturbations/camera/task_0/neg", "missing dataset");
+}
+TEST_CASE("bad input: misnamed pos dataset", "[bad_input]") {
+  expect_file_rejected("misnamed_pos", "/perturbations/camera/task_0/pos", "missing dataset");
+}
+TEST_CASE("bad input: wrong rank", "[bad_input]") {
+  expect_file_rejected("pos_rank3", "/perturbations/camera/task_0/pos", "expected rank 4 [N+, L, T, D], found rank 3");
+}
+TEST_CASE("bad input: D mismatch between pos and neg", "[bad_input]") {
+  expect_file_rejected("neg_wrong_d", "/perturbations/camera/task_0/neg", "D = 17 differs from pos's D = 16");
+}
+TEST_CASE("bad input: layer axis does not match /layers", "[bad_input]") {
+  expect_file_rejected("pos_wrong_layers", "/perturbations/camera/task_0/pos", "= [*, 3, 2, *], found [6, 4, 2, 16]");
+}
+TEST_CASE("bad input: N = 0", "[bad_input]") {
+  expect_file_rejected("n_zero", "/perturbations/camera/task_0/pos", "no samples (N = 0)");
+}
+TEST_CASE("bad input: NaN value", "[bad_input]") {
+  expect_file_rejected("nan_value", "/perturbations/camera/task_0/neg", "non-finite value (NaN) at sample 2, layer 1, timestep 0");
+}
+TEST_CASE("bad input: Inf value", "[bad_input]") {
+  expect_file_rejected("inf_value", "/perturbations/camera/task_0/neg", "non-finite value (Inf) at sample 2, layer 1");
+}
+TEST_CASE("bad input: pairs out of range", "[bad_input]") {
+  expect_file_rejected("pairs_out_of_range", "/perturbations/camera/task_0/pairs", "pair 1 = (1, 99) is out of range");
+}
+TEST_CASE("bad input: integer activations", "[bad_input]") {
+  expect_file_rejected("integer_values", "/perturbations/camera/task_0/pos", "expected float16, float32 or float64 values, found int32");
+}
+TEST_CASE("bad input: string activations", "[bad_input]") {
+  expect_file_rejected("string_values", "/perturbations/camera/task_0/pos", "found string");
+}
+TEST_CASE("bad input: soft link not followed", "[bad_input]") {
+  expect_file_rejected("soft_link", "/perturbations/camera/task_0/neg", "soft or external link");
+}
+TEST_CASE("bad input: D mismatch between files", "[bad_input]") {
+  expect_rejected("inspect " + corpus + "good.h5 " + corpus + "other_d.h5", "other_d.h5: /: D 32 differs from 16", "good.h5");
+}
+TEST_CASE("bad input: the same task in two files", "[bad_input]") {
+  expect_rejected("inspect " + corpus + "good.h5 " + corpus + "good.h5", "task 'task_0' is also in", "good.h5");
+}
+TEST_CASE("bad input: every problem of a file is reported", "[bad_input]") {
+  const CliResult result = run_cli("inspect " + corpus + "integer_values.h5");
+  CHECK(result.exit_code == 1);
+  CHECK(result.err.find("task_0/pos: expected float16") != std::string::npos);
+  CHECK(result.err.find("task_0/neg: expected float16") != std::string::npos);
+  CHECK(result.err.find("2 problems found") != std::string::npos);
+}
+TEST_CASE("bad input: two valid files of one model open together", "[bad_input]") {
+  const CliResult result = run_cli("inspect " + corpus + "good.h5 " + corpus + "good_other_task.h5");
+  INFO(result.err);
+  CHECK(result.exit_code == 0);
+  CHECK(result.out.find("valid: 2 files, 2 task entries") != std::string::npos);
+}

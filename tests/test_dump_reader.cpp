@@ -1,0 +1,140 @@
+// Round trips through the dump writer and reader: every dtype, compression, rows, pairs, success
+// flags, and a file written by h5py the way FORMAT.md tells researchers to.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "io/dump_reader.hpp"
+#include "io/dump_writer.hpp"
+#include "io/error.hpp"
+
+using namespace wam;
+
+namespace {
+
+std::string temp_path(const std::string& name) {
+  const auto dir = std::filesystem::path(WAM_BINARY_DIR) / "test_dump_reader";
+  std::filesystem::create_directories(dir);
+  return (dir / name).string();
+}
+
+float value_at(int side, int n, int l, int t, int d) { return 0.25f * side + 0.5f * n - 0.125f * l + t + 0.0625f * d; }
+
+std::string write_small_dump(const std::string& name, const io::DumpWriterOptions& options, int rows) {
+  const std::string path = temp_path(name);
+  io::DumpWriter writer(path, "tiny", "action", {3, 7}, {0.5, 1.5, 2.5}, options);
+  writer.add_task("noise", "task_1", 4, 3, 8, rows);
+  for (int side = 0; side < 2; ++side) {
+    const int n = side == 0 ? 4 : 3;
+    for (int l = 0; l < 2; ++l)
+      for (int t = 0; t < 3; ++t) {
+        std::vector<float> slab;
+        for (int s = 0; s < n; ++s)
+          for (int d = 0; d < 8; ++d) slab.push_back(value_at(side, s, l, t, d));
+        writer.write_pooled("noise", "task_1", side == 0 ? io::Side::pos : io::Side::neg, l, t, slab.data());
+        for (int s = 0; s < n && rows > 0; ++s) {
+          std::vector<float> block;
+          for (int r = 0; r < rows; ++r)
+            for (int d = 0; d < 8; ++d) block.push_back(value_at(side, s, l, t, d) + r);
+          writer.write_rows("noise", "task_1", side == 0 ? io::Side::pos : io::Side::neg, s, l, t, block.data());
+        }
+      }
+  }
+  writer.write_pairs("noise", "task_1", {{0, 0}, {3, 2}});
+  writer.write_success("noise", "task_1", io::Side::pos, {1, 1, 0, 1});
+  writer.commit();
+  return path;
+}
+
+}  // namespace
+
+TEST_CASE("dump round trip in float16, float32 and float64, plain and gzip", "[dump_reader]") {
+  for (const std::string dtype : {"float16", "float32", "float64"})
+    for (bool gzip : {false, true}) {
+      INFO(dtype << (gzip ? " gzip" : ""));
+      const auto path = write_small_dump("round_" + dtype + (gzip ? "_gz" : "") + ".h5", {dtype, gzip, true}, 2);
+      const auto dumps = io::DumpSet::open({path});
+      REQUIRE(dumps.entries().size() == 1);
+      const auto& entry = dumps.entries()[0];
+      CHECK(entry.model == "tiny");
+      CHECK(entry.perturbation == "noise");
+      CHECK(entry.task == "task_1");
+      CHECK(entry.n_pos == 4);
+      CHECK(entry.n_neg == 3);
+      CHECK(entry.dim == 8);
+      CHECK(entry.rows_per_sample == 2);
+      CHECK(entry.pos.dtype == dtype);
+      CHECK(entry.pairs == std::vector<std::pair<std::int64_t, std::int64_t>>{{0, 0}, {3, 2}});
+      CHECK(entry.pos_success == std::vector<std::uint8_t>{1, 1, 0, 1});
+      CHECK(dumps.files()[0].layers == std::vector<int>{3, 7});
+      CHECK(dumps.files()[0].timesteps == std::vector<double>{0.5, 1.5, 2.5});
+      std::vector<float> slab(4 * 8), rows(3 * 2 * 8);
+      dumps.read_pooled(0, io::Side::neg, 1, 2, slab.data());
+      for (int s = 0; s < 3; ++s)
+        for (int d = 0; d < 8; ++d) CHECK(slab[s * 8 + d] == value_at(1, s, 1, 2, d));  // exact in binary16
+      dumps.read_rows(0, io::Side::pos, 1, 3, 0, 1, rows.data());
+      for (int s = 0; s < 3; ++s)
+        for (int r = 0; r < 2; ++r)
+          for (int d = 0; d < 8; ++d) CHECK(rows[(s * 2 + r) * 8 + d] == value_at(0, s + 1, 0, 1, d) + r);
+      CHECK(dumps.scan_values(0).empty());
+    }
+}
+
+TEST_CASE("the writer leaves no file behind unless committed", "[dump_reader]") {
+  const std::string path = temp_path("uncommitted.h5");
+  std::filesystem::remove(path);
+  {
+    io::DumpWriter writer(path, "tiny", "action", {0}, {0}, {});
+    writer.add_task("p", "t", 1, 1, 4, 0);
+  }
+  CHECK_FALSE(std::filesystem::exists(path));
+  for (const auto& item : std::filesystem::directory_iterator(std::filesystem::path(path).parent_path()))
+    CHECK(item.path().filename().string().find("uncommitted.h5.tmp") == std::string::npos);
+}
+
+TEST_CASE("a dump written by h5py from FORMAT.md's example reads", "[dump_reader]") {
+  const std::string path = temp_path("from_h5py.h5");
+  const std::string script = temp_path("write_from_h5py.py");
+  {
+    std::ofstream out(script);
+    out << "import h5py, numpy as np, sys\n"
+           "L, T, D = 4, 2, 16\n"
+           "rng = np.random.default_rng(0)\n"
+           "with h5py.File(sys.argv[1], 'w') as f:\n"
+           "    f.attrs['format_version'] = 1\n"
+           "    f.attrs['model'] = 'cosmos-policy-2b'\n"
+           "    f.attrs['module'] = 'action'\n"
+           "    f['layers'] = np.array([0, 9, 18, 27])\n"
+           "    f['timesteps'] = np.arange(T, dtype=np.float64)\n"
+           "    for task in ['task_10', 'task_2']:\n"
+           "        g = f.create_group(f'perturbations/camera/{task}')\n"
+           "        for name in ('pos', 'neg'):\n"
+           "            x = (rng.normal(size=(5, L, T, D)) + (name == 'pos')).astype(np.float16)\n"
+           "            g.create_dataset(name, data=x, chunks=(5, 1, 1, D), compression='gzip', shuffle=True, fletcher32=True)\n"
+           "        g['neg_success'] = np.zeros(5, np.uint8)\n";
+  }
+  REQUIRE(std::system((std::string(WAM_PYTHON) + " " + script + " " + path).c_str()) == 0);
+  const auto dumps = io::DumpSet::open({path});
+  REQUIRE(dumps.entries().size() == 2);
+  CHECK(dumps.entries()[0].task == "task_2");  // natural order
+  CHECK(dumps.entries()[1].task == "task_10");
+  CHECK(dumps.files()[0].layers == std::vector<int>{0, 9, 18, 27});
+  CHECK(dumps.entries()[0].pos.filters == std::vector<std::string>{"shuffle", "gzip", "fletcher32"});
+  CHECK(dumps.entries()[0].neg_success.size() == 5);
+  std::vector<float> slab(5 * 16);
+  dumps.read_pooled(1, io::Side::pos, 3, 1, slab.data());
+  for (float v : slab) CHECK(std::isfinite(v));
+}
+
+TEST_CASE("DumpSet::open throws one line naming the first problem and the count", "[dump_reader]") {
+  try {
+    io::DumpSet::open({temp_path("nope.h5"), temp_path("nope2.h5")});
+    FAIL("expected an InputError");
+  } catch (const InputError& error) {
+    const std::string message = error.what();
+    CHECK(message.find("nope.h5: cannot open: no such file") != std::string::npos);
+    CHECK(message.find("and 1 more problem") != std::string::npos);
+    CHECK(message.find('\n') == std::string::npos);
+  }
+}
