@@ -25,8 +25,8 @@ find_package(Threads REQUIRED)
 set(WAM_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with numpy, h5py, scikit-learn")
 
 add_library(wam_warnings INTERFACE)
-# -Wmaybe-uninitialized: GCC 12 false positives inside Eigen's AVX-512 kernels.
-target_compile_options(wam_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-maybe-uninitialized)
+# -W(maybe-)uninitialized: GCC 12 false positives in its own AVX-512 intrinsics headers, inlined from Eigen.
+target_compile_options(wam_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-maybe-uninitialized -Wno-uninitialized)
 if(WAM_NATIVE)
   target_compile_options(wam_warnings INTERFACE -march=native)
 endif()

@@ -71,7 +71,7 @@ void check_spec(const SyntheticDumpSpec& spec) {
   require(spec.perturbations.size() >= 1, "--perturbations: expected at least one name");
   for (const auto& p : spec.perturbations)
     require(!p.empty() && p.find('/') == std::string::npos, fmt::format("--perturbations: bad name '{}'", p));
-  const int needed = static_cast<int>(spec.groups.size()) + kLatentRank + 2;
+  const int needed = static_cast<int>(spec.groups.size() * spec.perturbations.size()) + kLatentRank + 2;
   require(spec.dim >= needed, fmt::format("--dim: expected at least {} for {} groups", needed, spec.groups.size()));
   require(spec.strength >= 0 && std::isfinite(spec.strength), "--strength: expected a finite value >= 0");
 }
@@ -138,6 +138,9 @@ void write_synthetic_dump(const std::string& path, const SyntheticDumpSpec& spec
     directions[p] = basis.leftCols(G);
     contrast[p] = basis.rightCols(basis.cols() - G);
   }
+  Eigen::MatrixXd all_directions(D, G * P);
+  for (int p = 0; p < P; ++p) all_directions.middleCols(p * G, G) = directions[p];
+  if (G * P > 0) all_directions = Eigen::HouseholderQR<Eigen::MatrixXd>(all_directions).householderQ() * Eigen::MatrixXd::Identity(D, G * P);
   Eigen::VectorXd spectrum(kLatentRank), contrast_scale(contrast[0].cols());
   for (int j = 0; j < kLatentRank; ++j) spectrum[j] = 3.0 / std::sqrt(1.0 + j);
   for (Eigen::Index j = 0; j < contrast_scale.size(); ++j) contrast_scale[j] = 0.6 / std::pow(1.0 + j, 0.7);
@@ -164,7 +167,11 @@ void write_synthetic_dump(const std::string& path, const SyntheticDumpSpec& spec
   Eigen::MatrixXf pos(D, N), neg(D, N), rows_pos(D, std::max(R, 1)), rows_neg(D, std::max(R, 1));
   for (int l = 0; l < L; ++l) {
     NormalSampler layer_rng(NormalSampler::derive(spec.seed, 1000 + l));
-    const Eigen::MatrixXf U = (gaussian(layer_rng, D, kLatentRank) * (1.0 / std::sqrt(double(D))) * spectrum.asDiagonal()).cast<float>();
+    // Natural variation orthogonal to every perturbation direction: how separable a task is
+    // along its direction is then set by the planted spreads alone, at any D.
+    Eigen::MatrixXd variation = gaussian(layer_rng, D, kLatentRank) * (1.0 / std::sqrt(double(D)));
+    variation -= all_directions * (all_directions.transpose() * variation);
+    const Eigen::MatrixXf U = (variation * spectrum.asDiagonal()).cast<float>();
     const double scale = layer_scale(spec, l);
     for (int t = 0; t < T; ++t)
       for (int p = 0; p < P; ++p)

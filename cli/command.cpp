@@ -10,6 +10,12 @@ const std::vector<Command>& commands() {
   static const std::vector<Command> table = {
       {"inspect", "validate dumps and print their structure", run_inspect},
       {"synth", "write a synthetic dump with planted ground truth", run_synth},
+      {"separability", "hinge-loss separability per task x layer x timestep", run_separability},
+      {"basis", "rank-k steering subspace bases (streaming randomized SVD)", run_basis},
+      {"pairwise", "separability of every task pair pooled together", run_pairwise_command},
+      {"groups", "task groups sharing a representation, with a source task each", run_groups},
+      {"predict", "steerability per task group; hinge loss vs steering gain", run_predict},
+      {"analyze", "separability, pairwise, groups and predict in one report folder", run_analyze},
   };
   return table;
 }

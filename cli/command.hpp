@@ -35,5 +35,11 @@ bool parse_options(const std::string& command, const std::string& usage, po::opt
 
 int run_inspect(const std::vector<std::string>& args);
 int run_synth(const std::vector<std::string>& args);
+int run_separability(const std::vector<std::string>& args);
+int run_basis(const std::vector<std::string>& args);
+int run_pairwise_command(const std::vector<std::string>& args);
+int run_groups(const std::vector<std::string>& args);
+int run_predict(const std::vector<std::string>& args);
+int run_analyze(const std::vector<std::string>& args);
 
 }  // namespace wam::cli

@@ -48,6 +48,7 @@ struct TaskEntry {
   DatasetLayout pos, neg;
   std::vector<std::pair<std::int64_t, std::int64_t>> pairs;  // explicit pairs, empty if absent
   std::vector<std::uint8_t> pos_success, neg_success;        // empty if absent
+  std::int64_t truth_group = -2;  // synth dumps: the planted group (-1: none); -2 when not stored
 };
 
 struct FileInfo {

@@ -204,6 +204,7 @@ void load_task(FileValidator& v, DumpSet::State& state, const FileInfo& file, hi
   if (pos_success) entry.pos_success = *pos_success;
   if (neg_success) entry.neg_success = *neg_success;
 
+  if (auto truth = read_integer_attribute(task_group, "truth_group")) entry.truth_group = *truth;
   state.entries.push_back(std::move(entry));
   state.datasets.push_back(std::move(open));
 }

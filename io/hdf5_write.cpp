@@ -27,7 +27,9 @@ void write_whole(Hdf5Target target, const std::string& name, const std::vector<s
   Hdf5Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr));
   Hdf5Handle plist(H5Pcreate(H5P_DATASET_CREATE));
   H5Pset_obj_track_times(plist.get(), 0);  // no timestamps: identical results give identical bytes
-  Hdf5Handle dataset(H5Dcreate2(target.location, name.c_str(), file_type, space.get(), H5P_DEFAULT, plist.get(),
+  Hdf5Handle link_plist(H5Pcreate(H5P_LINK_CREATE));
+  H5Pset_create_intermediate_group(link_plist.get(), 1);  // names may be paths: "camera/hinge"
+  Hdf5Handle dataset(H5Dcreate2(target.location, name.c_str(), file_type, space.get(), link_plist.get(), plist.get(),
                                 H5P_DEFAULT));
   check_hdf5(dataset.get(), target.file, name, "creating dataset");
   hsize_t count = 1;

@@ -8,12 +8,13 @@ large and very small scales; d = 3, N in [2, 300]), solves each with libsvm thro
 sklearn.svm.SVC(kernel='linear'), and writes a plain-text file:
 
     problems K
-    problem NAME N D C PRIMAL DUAL      (once per problem, followed by N lines)
+    problem NAME N D C PRIMAL DUAL OK   (once per problem, followed by N lines)
     x_1 ... x_D y                        (full-precision repr floats)
 
 PRIMAL is the primal objective 0.5 w'w + C sum max(0, 1 - y (w'x + b)) evaluated at
 libsvm's coef_ / intercept_ (an upper bound on the optimum: libsvm may stop slightly
-early); DUAL is the dual objective of libsvm's alphas (a lower bound, by weak duality).
+early); DUAL is the dual objective of libsvm's alphas (a lower bound, by weak duality);
+OK is 0 where libsvm hit its iteration cap.
 """
 import sys
 import warnings
@@ -23,6 +24,9 @@ from sklearn.svm import SVC
 
 C = 10.0
 D = 3
+# libsvm needs ~C * scale^2 iterations on overlapping points at large scales: cap it there
+# (its primal is then a looser upper bound, flagged in the output).
+MAX_ITER = 200_000
 
 
 def gaussian_pair(rng, n_pos, n_neg, separation):
@@ -66,17 +70,22 @@ def make_problem(rng, kind):
 
 
 def solve(X, y):
-    model = SVC(kernel="linear", C=C, tol=1e-12, max_iter=-1, shrinking=False, cache_size=200)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        model.fit(X, y)
+    # The bias is unregularised, so translating the points changes only b: centre them for
+    # libsvm, which caches the kernel in single precision (offsets would swamp it).
+    centre = X.mean(axis=0)
+    model = SVC(kernel="linear", C=C, tol=1e-10, max_iter=MAX_ITER, shrinking=False)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        model.fit(X - centre, y)
+    converged = not any("terminated early" in str(w.message) for w in caught)
     assert list(model.classes_) == [-1.0, 1.0]
-    w, b = model.coef_[0], model.intercept_[0]  # decision_function = X w + b > 0 -> +1
+    w = model.coef_[0]  # decision_function = x w + b > 0 -> +1
+    b = model.intercept_[0] - centre @ w
     primal = 0.5 * w @ w + C * np.maximum(0.0, 1.0 - y * (X @ w + b)).sum()
     alpha = np.abs(model.dual_coef_[0])
     u = model.dual_coef_[0] @ X[model.support_]
     dual = alpha.sum() - 0.5 * u @ u
-    return primal, dual
+    return primal, dual, converged
 
 
 def main():
@@ -101,8 +110,8 @@ def main():
     with open(sys.argv[1], "w") as out:
         out.write(f"problems {len(problems)}\n")
         for name, X, y in problems:
-            primal, dual = solve(X, y)
-            out.write(f"problem {name} {len(y)} {D} {C!r} {primal!r} {dual!r}\n")
+            primal, dual, converged = solve(X, y)
+            out.write(f"problem {name} {len(y)} {D} {C!r} {primal!r} {dual!r} {int(converged)}\n")
             for row, label in zip(X, y):
                 out.write(" ".join(repr(float(v)) for v in row) + f" {float(label)!r}\n")
 

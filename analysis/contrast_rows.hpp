@@ -1,0 +1,85 @@
+#pragma once
+// The contrast rows d = x+ - x- of one or several (task, layer, timestep) slabs of a dump, as a
+// pca::RowBlockSource computed on the fly: pair k = (i, j) of analysis::contrast_pairs gives the R
+// rows pos_rows[i, l, t, tau] - neg_rows[j, l, t, tau], tau = 0..R-1 (or the one row pos[i] - neg[j]
+// where the dump has no unpooled rows). Memory is bounded by the budget, whatever the number of rows:
+// three block buffers (pos, neg, d) of block_rows() x D floats, allocated once; the next block is
+// read on a background thread while the current one is visited. When every row fits in one block,
+// the rows are read once and kept for all later passes.
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "io/dump_reader.hpp"
+#include "pca/row_block_source.hpp"
+
+namespace wam::analysis {
+
+struct ContrastSlab {
+  std::size_t entry = 0;  // index into DumpSet::entries()
+  int layer_position = 0;
+  int timestep_position = 0;
+};
+
+inline constexpr std::uint64_t kDefaultBasisMemory = std::uint64_t(512) << 20;  // 512 MiB
+// Blocks above this many rows gain nothing (the GEMMs run at full speed on far fewer rows) and cost
+// first-touch time (~0.3 GB/s on these machines), so larger budgets are not spent beyond it.
+inline constexpr Eigen::Index kMaxStreamingBlockRows = 4096;
+
+class ContrastRowSource final : public pca::RowBlockSource {
+ public:
+  // Throws InputError if the slabs mix widths D or name nothing. memory_bytes bounds the three block
+  // buffers: block rows = memory_bytes / (3 x 4 x D), at least one sample's rows (R), at most
+  // kMaxStreamingBlockRows unless every row fits in the budget at once.
+  ContrastRowSource(const io::DumpSet& dumps, std::vector<ContrastSlab> slabs, std::uint64_t memory_bytes = kDefaultBasisMemory);
+
+  Eigen::Index rows() const override { return rows_; }
+  Eigen::Index cols() const override { return dim_; }
+  void for_each_block(const BlockVisitor& visit) const override;
+
+  Eigen::Index block_rows() const { return capacity_; }
+  std::size_t block_count() const { return blocks_.size(); }
+  std::uint64_t buffer_bytes() const;  // the block buffers, plus the pooled sets where rows are absent
+  bool any_pooled() const;             // some slab has no unpooled rows: its rows are pooled pos - neg
+  bool any_unpooled() const;
+  int passes() const { return passes_; }  // complete passes made so far
+  // Mean of the rows (the ActAdd vector), accumulated in double during the first complete pass;
+  // makes a pass first if none has been made.
+  const Eigen::VectorXd& mean_row() const;
+  // Called after each block is visited with the number of rows in it (progress reporting).
+  void set_on_block(std::function<void(Eigen::Index)> on_block) { on_block_ = std::move(on_block); }
+
+ private:
+  struct Slab {
+    ContrastSlab where;
+    std::vector<std::pair<std::int64_t, std::int64_t>> pairs;
+    std::int64_t rows_per_pair = 1;  // R, or 1 for pooled
+    bool pooled = false;
+  };
+  struct Segment {
+    std::size_t slab;
+    std::int64_t first_pair, pair_count;
+  };
+  struct Block {
+    std::vector<Segment> segments;
+    Eigen::Index rows = 0;
+  };
+
+  void plan_blocks();
+  void read_block(const Block& block) const;                // into pos_, neg_
+  void read_pooled_slab(std::size_t slab) const;            // into pooled_pos_, pooled_neg_
+  void subtract(const Block& block, bool accumulate) const;  // d_ = pos_ - neg_
+
+  const io::DumpSet& dumps_;
+  std::vector<Slab> slabs_;
+  std::vector<Block> blocks_;
+  Eigen::Index rows_ = 0, dim_ = 0, capacity_ = 0;
+  mutable std::vector<float> pos_, neg_, d_, pooled_pos_, pooled_neg_;
+  mutable std::ptrdiff_t pooled_cached_ = -1;  // slab whose pooled sets are in pooled_pos_/neg_
+  mutable bool d_holds_all_rows_ = false;      // single block already read and subtracted
+  mutable Eigen::VectorXd row_sum_, mean_row_;
+  mutable int passes_ = 0;
+  std::function<void(Eigen::Index)> on_block_;
+};
+
+}  // namespace wam::analysis

@@ -1,0 +1,49 @@
+#pragma once
+// Runs the separability metric for many task sets over every selected (layer, timestep), reading
+// each (layer, timestep) slab of each task once for all the sets that use it, and overlapping the
+// read of the next slab with the computation on the current one.
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "analysis/separability_metric.hpp"
+#include "io/dump_reader.hpp"
+
+namespace wam::analysis {
+
+struct SweepSelection {
+  std::vector<std::string> perturbations;  // empty: all
+  std::vector<std::string> tasks;          // empty: all
+  std::vector<int> layers;                 // real layer indices; empty: all
+  std::vector<double> timesteps;           // timestep values; empty: all
+};
+
+// The tasks of one (model, perturbation) that the selection keeps, in dump order.
+struct TaskGroup {
+  std::string model;
+  std::string perturbation;
+  std::vector<std::size_t> entries;     // indices into DumpSet::entries()
+  std::vector<int> layer_positions;     // selected positions along the model's layer axis
+  std::vector<int> timestep_positions;
+};
+
+// Throws InputError naming the option when a selected name or index does not exist.
+std::vector<TaskGroup> select_task_groups(const io::DumpSet& dumps, const SweepSelection& selection);
+
+// A set of tasks (entry indices) measured together: one task, or a pair pooled together.
+struct TaskSet {
+  std::size_t group = 0;              // index into the groups passed to run_metric_sweep
+  std::vector<std::size_t> entries;
+};
+
+// results[set][layer_position_index * T_selected + timestep_position_index]
+struct SweepResults {
+  std::vector<std::vector<MetricResult>> results;
+};
+
+SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
+                              const std::vector<TaskSet>& sets, const MetricOptions& options, int threads,
+                              const std::function<void(std::int64_t, std::int64_t)>& progress = {});
+
+}  // namespace wam::analysis

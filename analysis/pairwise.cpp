@@ -1,0 +1,76 @@
+#include "analysis/pairwise.hpp"
+
+#include <fmt/format.h>
+#include <limits>
+
+#include "io/error.hpp"
+
+namespace wam::analysis {
+
+PairSummary parse_pair_summary(const std::string& text) {
+  if (text == "best-layer") return PairSummary::best_layer;
+  if (text == "mean") return PairSummary::mean;
+  throw InputError(fmt::format("--summary: '{}' is not a summary; expected best-layer (default) or mean", text));
+}
+
+const char* pair_summary_name(PairSummary summary) { return summary == PairSummary::mean ? "mean" : "best-layer"; }
+
+PairwiseRun run_pairwise(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups, const MetricOptions& options,
+                         int threads, const std::function<void(std::int64_t, std::int64_t)>& progress) {
+  PairwiseRun run;
+  // set_of[g](i, j): index of the set pooling tasks i and j of group g (the singleton when i == j).
+  std::vector<Eigen::MatrixXi> set_of;
+  for (std::size_t g = 0; g < groups.size(); ++g) {
+    const auto K = static_cast<int>(groups[g].entries.size());
+    Eigen::MatrixXi index(K, K);
+    for (int i = 0; i < K; ++i) {
+      index(i, i) = static_cast<int>(run.sets.size());
+      run.sets.push_back({g, {groups[g].entries[i]}});
+    }
+    for (int i = 0; i < K; ++i)
+      for (int j = i + 1; j < K; ++j) {
+        index(i, j) = index(j, i) = static_cast<int>(run.sets.size());
+        run.sets.push_back({g, {groups[g].entries[i], groups[g].entries[j]}});
+      }
+    set_of.push_back(index);
+  }
+  run.results = run_metric_sweep(dumps, groups, run.sets, options, threads, progress);
+
+  for (std::size_t g = 0; g < groups.size(); ++g) {
+    const auto& group = groups[g];
+    const auto& file = dumps.file_of(dumps.entries()[group.entries.front()]);
+    PairwiseMatrix m{group.model, group.perturbation, {}, {}, {}, {}, {}, {}, {}};
+    for (std::size_t e : group.entries) m.tasks.push_back(dumps.entries()[e].task);
+    for (int l : group.layer_positions) m.layers.push_back(file.layers[l]);
+    for (int t : group.timestep_positions) m.timesteps.push_back(file.timesteps[t]);
+    const auto K = static_cast<int>(m.tasks.size());
+    const auto L = m.layers.size(), T = m.timesteps.size();
+    m.hinge.resize(static_cast<std::size_t>(K * K) * L * T);
+    m.best_layer.resize(K, K);
+    m.best_layer_index.resize(K, K);
+    m.mean.resize(K, K);
+    for (int i = 0; i < K; ++i)
+      for (int j = 0; j < K; ++j) {
+        const auto& cells = run.results.results[static_cast<std::size_t>(set_of[g](i, j))];
+        double best = std::numeric_limits<double>::infinity(), total = 0;
+        int best_layer = m.layers.front();
+        for (std::size_t l = 0; l < L; ++l) {
+          double layer_sum = 0;
+          for (std::size_t t = 0; t < T; ++t) {
+            const double h = cells[l * T + t].svm.mean_hinge;
+            m.hinge[((static_cast<std::size_t>(i) * K + j) * L + l) * T + t] = h;
+            layer_sum += h;
+          }
+          total += layer_sum;
+          if (layer_sum / static_cast<double>(T) < best) best = layer_sum / static_cast<double>(T), best_layer = m.layers[l];
+        }
+        m.best_layer(i, j) = best;
+        m.best_layer_index(i, j) = best_layer;
+        m.mean(i, j) = total / static_cast<double>(L * T);
+      }
+    run.matrices.push_back(std::move(m));
+  }
+  return run;
+}
+
+}  // namespace wam::analysis

@@ -1,0 +1,98 @@
+#include "analysis/separability_metric.hpp"
+
+#include <cmath>
+#include <fmt/format.h>
+
+#include "io/error.hpp"
+
+namespace wam::analysis {
+
+PointScaling parse_point_scaling(const std::string& text) {
+  if (text == "rms") return PointScaling::rms;
+  if (text == "none") return PointScaling::none;
+  if (text == "standardize") return PointScaling::standardize;
+  throw InputError(fmt::format("--scale: '{}' is not a scaling; expected rms (default), standardize or none", text));
+}
+
+const char* point_scaling_name(PointScaling scaling) {
+  switch (scaling) {
+    case PointScaling::none: return "none";
+    case PointScaling::rms: return "rms";
+    case PointScaling::standardize: return "standardize";
+  }
+  return "?";
+}
+
+namespace {
+
+using RowMatrixXf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// Centres and scales the points in place; returns the divisor used for `rms` (1 otherwise).
+double scale_points(Eigen::MatrixXd& points, PointScaling scaling) {
+  if (scaling == PointScaling::none || points.rows() == 0) return 1.0;
+  const Eigen::RowVectorXd centroid = points.colwise().mean();
+  points.rowwise() -= centroid;
+  constexpr double tiny = 1e-300;
+  if (scaling == PointScaling::rms) {
+    const double rms = std::sqrt(points.squaredNorm() / static_cast<double>(points.rows()));
+    if (rms > tiny) points /= rms;
+    return rms > tiny ? rms : 1.0;
+  }
+  for (Eigen::Index j = 0; j < points.cols(); ++j) {
+    const double deviation = std::sqrt(points.col(j).squaredNorm() / static_cast<double>(points.rows()));
+    if (deviation > tiny) points.col(j) /= deviation;
+  }
+  return 1.0;
+}
+
+}  // namespace
+
+MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int64_t dim, const MetricOptions& options,
+                                  MetricWorkspace& workspace) {
+  MetricResult result;
+  for (const auto& set : sets) {
+    result.n_pairs += static_cast<std::int64_t>(set.pairs->size());
+    result.n_pos += set.n_pos;
+    result.n_neg += set.n_neg;
+  }
+  const std::int64_t n_points = result.n_pos + result.n_neg;
+  workspace.differences.resize(static_cast<std::size_t>(result.n_pairs * dim));
+  workspace.points.resize(static_cast<std::size_t>(n_points * dim));
+  // Column-major, the layout top_directions takes without a copy.
+  Eigen::Map<Eigen::MatrixXf> differences(workspace.differences.data(), result.n_pairs, dim);
+  Eigen::Map<RowMatrixXd> all_points(workspace.points.data(), n_points, dim);
+
+  std::int64_t pair_row = 0, point_row = 0;
+  result.labels.reserve(static_cast<std::size_t>(n_points));
+  for (const auto& set : sets) {
+    const Eigen::Map<const RowMatrixXf> pos(set.pos, set.n_pos, dim), neg(set.neg, set.n_neg, dim);
+    for (const auto& [p, n] : *set.pairs) differences.row(pair_row++) = pos.row(p) - neg.row(n);
+    all_points.middleRows(point_row, set.n_pos) = pos.cast<double>();
+    point_row += set.n_pos;
+    result.labels.insert(result.labels.end(), static_cast<std::size_t>(set.n_pos), std::int8_t{1});
+  }
+  for (const auto& set : sets) {
+    all_points.middleRows(point_row, set.n_neg) = Eigen::Map<const RowMatrixXf>(set.neg, set.n_neg, dim).cast<double>();
+    point_row += set.n_neg;
+    result.labels.insert(result.labels.end(), static_cast<std::size_t>(set.n_neg), std::int8_t{-1});
+  }
+
+  const pca::Directions directions = pca::top_directions(differences, options.pca);
+  result.explained_variance_ratio = directions.explained_variance_ratio;
+  result.cos_pc1_mean_difference = directions.cos_pc1_mean_difference;
+  result.pca_rank = directions.rank;
+
+  // Coefficient-wise (k dot products per point): no packing of the n x D operand, which costs
+  // more than the product itself for k = 3.
+  Eigen::MatrixXd projected(n_points, directions.V.cols());
+  projected.noalias() = all_points.lazyProduct(directions.V);
+  result.scale = scale_points(projected, options.scaling);
+  Eigen::VectorXd y(n_points);
+  for (std::int64_t i = 0; i < n_points; ++i) y[i] = result.labels[static_cast<std::size_t>(i)];
+  result.svm = svm::train_linear_svm(projected, y, options.svm);
+  result.points = projected.cast<float>();
+  return result;
+}
+
+}  // namespace wam::analysis

@@ -1,0 +1,60 @@
+#pragma once
+// The low-dimensional separability metric of one task set at one (layer, timestep):
+// contrastive directions -> top-k PCA -> projection -> scaled points -> linear SVM -> mean hinge.
+#include <Eigen/Dense>
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "pca/top_directions.hpp"
+#include "svm/linear_svm.hpp"
+
+namespace wam::analysis {
+
+// How the k-D projected points are scaled before the SVM (hinge loss depends on scale).
+enum class PointScaling {
+  none,         // raw projections: the loss then grows with residual-stream norms
+  rms,          // default: centre, divide by the RMS distance to the centroid (rotation invariant)
+  standardize,  // centre, divide each axis by its standard deviation
+};
+PointScaling parse_point_scaling(const std::string& text);  // throws InputError naming --scale
+const char* point_scaling_name(PointScaling scaling);
+
+struct MetricOptions {
+  svm::SvmOptions svm;
+  pca::DirectionsOptions pca;
+  PointScaling scaling = PointScaling::rms;
+};
+
+// One task's slab: n_pos x D and n_neg x D row-major floats and its pairs (pos, neg).
+struct PooledSlab {
+  const float* pos = nullptr;
+  std::int64_t n_pos = 0;
+  const float* neg = nullptr;
+  std::int64_t n_neg = 0;
+  const std::vector<std::pair<std::int64_t, std::int64_t>>* pairs = nullptr;
+};
+
+struct MetricResult {
+  svm::SvmResult svm;                        // w, b, objective, mean hinge, accuracy, convergence
+  Eigen::VectorXd explained_variance_ratio;  // k
+  double cos_pc1_mean_difference = 0.0;
+  double scale = 1.0;                        // the points were divided by this (after centring)
+  int pca_rank = 0;
+  std::int64_t n_pairs = 0, n_pos = 0, n_neg = 0;
+  Eigen::MatrixXf points;                    // (n_pos + n_neg) x k, as given to the SVM
+  std::vector<std::int8_t> labels;           // +1 pos, -1 neg, in the order of `points`
+};
+
+// Reusable buffers, so that repeated calls touch no freshly allocated memory.
+struct MetricWorkspace {
+  std::vector<float> differences;
+  std::vector<double> points;
+};
+
+// Pools every slab of `sets` (one task, or several tasks pooled together).
+MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int64_t dim, const MetricOptions& options,
+                                  MetricWorkspace& workspace);
+
+}  // namespace wam::analysis

@@ -1,0 +1,103 @@
+#include "analysis/steerability.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fmt/format.h>
+#include <numeric>
+
+#include "io/error.hpp"
+
+namespace wam::analysis {
+namespace {
+
+double pearson(const std::vector<double>& x, const std::vector<double>& y) {
+  const double n = static_cast<double>(x.size());
+  const double mx = std::accumulate(x.begin(), x.end(), 0.0) / n, my = std::accumulate(y.begin(), y.end(), 0.0) / n;
+  double sxy = 0, sxx = 0, syy = 0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    sxy += (x[i] - mx) * (y[i] - my);
+    sxx += (x[i] - mx) * (x[i] - mx);
+    syy += (y[i] - my) * (y[i] - my);
+  }
+  return sxy / std::sqrt(sxx * syy);
+}
+
+// Least squares y = a + b x over all points except `skip` (none when skip >= n).
+std::pair<double, double> fit_line(const std::vector<double>& x, const std::vector<double>& y, std::size_t skip) {
+  double n = 0, mx = 0, my = 0;
+  for (std::size_t i = 0; i < x.size(); ++i)
+    if (i != skip) mx += x[i], my += y[i], ++n;
+  mx /= n;
+  my /= n;
+  double sxy = 0, sxx = 0;
+  for (std::size_t i = 0; i < x.size(); ++i)
+    if (i != skip) sxy += (x[i] - mx) * (y[i] - my), sxx += (x[i] - mx) * (x[i] - mx);
+  const double slope = sxx > 0 ? sxy / sxx : 0.0;
+  return {my - slope * mx, slope};
+}
+
+bool has_spread(const std::vector<double>& v) { return std::adjacent_find(v.begin(), v.end(), std::not_equal_to<>()) != v.end(); }
+
+}  // namespace
+
+std::vector<double> average_ranks(const std::vector<double>& values) {
+  std::vector<std::size_t> order(values.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return values[a] < values[b]; });
+  std::vector<double> ranks(values.size());
+  for (std::size_t i = 0; i < order.size();) {
+    std::size_t j = i;
+    while (j + 1 < order.size() && values[order[j + 1]] == values[order[i]]) ++j;
+    const double rank = 0.5 * static_cast<double>(i + j) + 1.0;
+    for (std::size_t k = i; k <= j; ++k) ranks[order[k]] = rank;
+    i = j + 1;
+  }
+  return ranks;
+}
+
+CorrelationReport correlate(const std::vector<double>& hinge, const std::vector<double>& gain) {
+  if (hinge.size() != gain.size() || hinge.size() < 3)
+    throw InputError(fmt::format("--outcomes: {} matched (hinge loss, steering gain) pairs; at least 3 are needed for a "
+                                 "correlation and a leave-one-out error",
+                                 std::min(hinge.size(), gain.size())));
+  if (!has_spread(hinge) || !has_spread(gain))
+    throw InputError("--outcomes: the hinge losses or the steering gains are all equal; a correlation is undefined");
+  CorrelationReport report;
+  report.n = hinge.size();
+  report.pearson_r = pearson(hinge, gain);
+  report.spearman_rho = pearson(average_ranks(hinge), average_ranks(gain));
+  std::tie(report.intercept, report.slope) = fit_line(hinge, gain, hinge.size());
+  double squared = 0, absolute = 0;
+  for (std::size_t i = 0; i < hinge.size(); ++i) {
+    const auto [a, b] = fit_line(hinge, gain, i);
+    const double error = gain[i] - (a + b * hinge[i]);
+    squared += error * error;
+    absolute += std::abs(error);
+  }
+  report.loo_rmse = std::sqrt(squared / static_cast<double>(hinge.size()));
+  report.loo_mean_abs = absolute / static_cast<double>(hinge.size());
+  return report;
+}
+
+std::vector<GroupPrediction> predict_groups(const std::vector<SteeringCase>& cases, double threshold) {
+  std::vector<GroupPrediction> predictions;
+  for (const auto& c : cases) {
+    auto it = std::find_if(predictions.begin(), predictions.end(), [&](const GroupPrediction& p) {
+      return p.model == c.model && p.perturbation == c.perturbation && p.source_task == c.source_task;
+    });
+    if (it == predictions.end()) {
+      predictions.push_back({c.model, c.perturbation, c.source_task, {}, 0, 0, false});
+      it = predictions.end() - 1;
+    }
+    it->targets.push_back(c.target_task);
+    it->mean_hinge += c.hinge_loss;
+    it->max_hinge = std::max(it->max_hinge, c.hinge_loss);
+  }
+  for (auto& p : predictions) {
+    p.mean_hinge /= static_cast<double>(p.targets.size());
+    p.steerable = p.mean_hinge <= threshold;
+  }
+  return predictions;
+}
+
+}  // namespace wam::analysis

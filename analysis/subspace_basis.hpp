@@ -1,0 +1,70 @@
+#pragma once
+// Rank-k steering subspace bases (SPEC "Subspace basis", paper Sec. 4.2, App. E.2-E.4): per
+// (model, perturbation, task or pooled tasks, layer or layer group, timestep), a streaming
+// randomized SVD of the stacked contrast rows d = x+ - x- gives V (D x k), P = V'; with it the
+// singular values, cumulative explained variance sigma_i^2 / ||A||_F^2 (uncentred), e^z = mean of
+// P d = P a, v^z = e^z / |e^z| and the ActAdd vector a = mean of d.
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "analysis/contrast_rows.hpp"
+#include "analysis/metric_sweep.hpp"
+#include "io/result_table.hpp"
+#include "pca/randomized_svd.hpp"
+
+namespace wam::analysis {
+
+struct BasisOptions {
+  pca::RandomizedSvdOptions svd;
+  std::uint64_t memory_bytes = kDefaultBasisMemory;  // bounds the contrast-row block buffers
+};
+
+// One basis to compute: the rows of every (entry, layer position) at one timestep, stacked.
+struct BasisJob {
+  std::string model, perturbation;
+  std::vector<std::size_t> entries;   // one task, or every selected task of the perturbation pooled
+  std::vector<int> layer_positions;   // one layer, or a layer group
+  int timestep_position = 0;
+  std::string task_label;             // "task_3", or "task_0+task_1+..." when pooled
+  std::string layer_label;            // "12", or "0-9" for a group
+  std::vector<int> layers;            // real layer indices
+  double timestep = 0.0;
+  std::vector<ContrastSlab> slabs() const;
+};
+
+// layer_groups: real layer indices per group (empty: one job per selected layer of each group).
+// Throws InputError naming --layer-groups when a layer is not in a model's /layers.
+std::vector<BasisJob> plan_basis_jobs(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
+                                      const std::vector<std::vector<int>>& layer_groups, bool pool_tasks);
+
+struct SubspaceBasis {
+  Eigen::MatrixXd V;                               // D x k, orthonormal
+  Eigen::VectorXd singular_values;                 // k, descending
+  Eigen::VectorXd explained_variance_cumulative;   // k: sum_{j<=i} sigma_j^2 / ||A||_F^2
+  Eigen::VectorXd ez;                              // k: mean over rows of V' d (= V' a)
+  Eigen::VectorXd vz;                              // k: ez / |ez| (zero if |ez| = 0)
+  double ez_norm = 0.0;
+  Eigen::VectorXd actadd;                          // D: mean of the rows d
+  double total_squared_norm = 0.0;                 // ||A||_F^2
+  std::int64_t n_rows = 0;
+  int passes = 0;                                  // passes over the rows made by the SVD
+  std::string row_source;                          // "rows", "pooled" or "rows+pooled"
+  Eigen::Index block_rows = 0;                     // rows per block streamed
+};
+
+// The derived quantities from an SVD of the rows and their mean (pure numerics).
+SubspaceBasis describe_basis(const pca::RandomizedSvdResult& svd, const Eigen::VectorXd& mean_row);
+
+// Streams the job's contrast rows through the randomized SVD. progress(rows visited) per block.
+SubspaceBasis compute_subspace_basis(const io::DumpSet& dumps, const BasisJob& job, const BasisOptions& options,
+                                     const std::function<void(Eigen::Index)>& progress = {});
+
+// The output file (README.md, "basis"): root attributes from metadata, /index with one row per basis,
+// /bases/<i> per basis (datasets V, singular_values, explained_variance_cumulative, ez, vz, ez_norm,
+// actadd, n_rows; attributes naming the job). Atomic; attribute "complete" written last.
+void write_basis_file(const std::string& path, const std::vector<BasisJob>& jobs, const std::vector<SubspaceBasis>& bases,
+                      const io::Metadata& metadata);
+
+}  // namespace wam::analysis

@@ -1,0 +1,163 @@
+#include "analysis/sweep_table.hpp"
+
+#include <fmt/format.h>
+
+#include "analysis/pairing.hpp"
+
+namespace wam::analysis {
+
+std::string task_set_name(const io::DumpSet& dumps, const TaskSet& set) {
+  std::string name;
+  for (std::size_t e : set.entries) name += (name.empty() ? "" : "+") + dumps.entries()[e].task;
+  return name;
+}
+
+io::ResultTable sweep_table(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
+                            const std::vector<TaskSet>& sets, const SweepResults& results) {
+  std::vector<std::string> model, perturbation, task, pairing;
+  std::vector<std::int64_t> layer, n_pos, n_neg, n_pairs, iterations, converged, rank;
+  std::vector<double> timestep, hinge, accuracy, objective, gap, explained, cosine, w, b, scale;
+  for (std::size_t s = 0; s < sets.size(); ++s) {
+    const auto& group = groups[sets[s].group];
+    const auto& file = dumps.file_of(dumps.entries()[group.entries.front()]);
+    std::string rule;
+    for (std::size_t e : sets[s].entries)
+      rule += (rule.empty() ? "" : "+") + std::string(pairing_name(contrast_pairs(dumps.entries()[e]).rule));
+    std::size_t slab = 0;
+    for (int l : group.layer_positions)
+      for (int t : group.timestep_positions) {
+        const MetricResult& r = results.results[s][slab++];
+        model.push_back(group.model);
+        perturbation.push_back(group.perturbation);
+        task.push_back(task_set_name(dumps, sets[s]));
+        layer.push_back(file.layers[l]);
+        timestep.push_back(file.timesteps[t]);
+        n_pos.push_back(r.n_pos);
+        n_neg.push_back(r.n_neg);
+        n_pairs.push_back(r.n_pairs);
+        pairing.push_back(rule);
+        hinge.push_back(r.svm.mean_hinge);
+        accuracy.push_back(r.svm.accuracy);
+        objective.push_back(r.svm.objective);
+        iterations.push_back(r.svm.iterations);
+        converged.push_back(r.svm.converged ? 1 : 0);
+        gap.push_back(r.svm.duality_gap);
+        for (Eigen::Index k = 0; k < r.explained_variance_ratio.size(); ++k) explained.push_back(r.explained_variance_ratio[k]);
+        cosine.push_back(r.cos_pc1_mean_difference);
+        for (Eigen::Index k = 0; k < r.svm.w.size(); ++k) w.push_back(r.svm.w[k]);
+        b.push_back(r.svm.b);
+        scale.push_back(r.scale);
+        rank.push_back(r.pca_rank);
+      }
+  }
+  const std::size_t k = model.empty() ? 1 : explained.size() / model.size();
+  io::ResultTable table;
+  table.add("model", model);
+  table.add("perturbation", perturbation);
+  table.add("task", task);
+  table.add("layer", layer);
+  table.add("timestep", timestep);
+  table.add("n_pos", n_pos);
+  table.add("n_neg", n_neg);
+  table.add("n_pairs", n_pairs);
+  table.add("pairing", pairing);
+  table.add("hinge_loss", hinge);
+  table.add("accuracy", accuracy);
+  table.add("svm_objective", objective);
+  table.add("svm_iterations", iterations);
+  table.add("svm_converged", converged);
+  table.add("svm_duality_gap", gap);
+  table.add("explained_variance_ratio", explained, k);
+  table.add("cos_pc1_mean_difference", cosine);
+  table.add("w", w, k);
+  table.add("b", b);
+  table.add("point_scale", scale);
+  table.add("pca_rank", rank);
+  return table;
+}
+
+std::vector<io::Array> sweep_point_arrays(const SweepResults& results) {
+  std::vector<float> points;
+  std::vector<std::int64_t> labels, offsets{0};
+  std::uint64_t k = 0;
+  for (const auto& set : results.results)
+    for (const auto& r : set) {
+      k = static_cast<std::uint64_t>(r.points.cols());
+      for (Eigen::Index i = 0; i < r.points.rows(); ++i)
+        for (Eigen::Index j = 0; j < r.points.cols(); ++j) points.push_back(r.points(i, j));
+      labels.insert(labels.end(), r.labels.begin(), r.labels.end());
+      offsets.push_back(static_cast<std::int64_t>(labels.size()));
+    }
+  return {{"points", {labels.size(), k}, points},
+          {"labels", {labels.size()}, labels},
+          {"point_offsets", {offsets.size()}, offsets}};
+}
+
+std::vector<SetSummary> summarize_sets(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
+                                       const std::vector<TaskSet>& sets, const SweepResults& results) {
+  std::vector<SetSummary> summaries;
+  for (std::size_t s = 0; s < sets.size(); ++s) {
+    const auto& group = groups[sets[s].group];
+    const auto& file = dumps.file_of(dumps.entries()[group.entries.front()]);
+    const std::size_t T = group.timestep_positions.size();
+    SetSummary summary{group.model, group.perturbation, task_set_name(dumps, sets[s])};
+    std::vector<double> layer_mean;
+    summary.best = 1e300;
+    for (std::size_t li = 0; li < group.layer_positions.size(); ++li) {
+      double sum = 0;
+      for (std::size_t ti = 0; ti < T; ++ti) {
+        const auto& r = results.results[s][li * T + ti];
+        sum += r.svm.mean_hinge;
+        summary.converged += r.svm.converged ? 1 : 0;
+        ++summary.rows;
+        if (r.svm.mean_hinge < summary.best) {
+          summary.best = r.svm.mean_hinge;
+          summary.best_layer = file.layers[group.layer_positions[li]];
+          summary.best_timestep = file.timesteps[group.timestep_positions[ti]];
+        }
+      }
+      layer_mean.push_back(sum / static_cast<double>(T));
+    }
+    const auto best_block = std::min_element(layer_mean.begin(), layer_mean.end()) - layer_mean.begin();
+    summary.first = layer_mean.front();
+    summary.first_layer = file.layers[group.layer_positions.front()];
+    summary.final = layer_mean.back();
+    summary.final_layer = file.layers[group.layer_positions.back()];
+    summary.best_block = layer_mean[best_block];
+    summary.best_block_layer = file.layers[group.layer_positions[best_block]];
+    summaries.push_back(summary);
+  }
+  return summaries;
+}
+
+io::ResultTable summary_table(const std::vector<SetSummary>& summaries) {
+  io::ResultTable table;
+  std::vector<std::string> model, perturbation, task;
+  std::vector<double> first, best_block, final, best, best_timestep;
+  std::vector<std::int64_t> first_layer, best_block_layer, final_layer, best_layer, converged, rows;
+  for (const auto& s : summaries) {
+    model.push_back(s.model), perturbation.push_back(s.perturbation), task.push_back(s.task);
+    first.push_back(s.first), first_layer.push_back(s.first_layer);
+    best_block.push_back(s.best_block), best_block_layer.push_back(s.best_block_layer);
+    final.push_back(s.final), final_layer.push_back(s.final_layer);
+    best.push_back(s.best), best_layer.push_back(s.best_layer), best_timestep.push_back(s.best_timestep);
+    converged.push_back(s.converged), rows.push_back(s.rows);
+  }
+  table.add("model", model);
+  table.add("perturbation", perturbation);
+  table.add("task", task);
+  table.add("first_layer", first_layer);
+  table.add("first_block_hinge", first);
+  table.add("best_block_layer", best_block_layer);
+  table.add("best_block_hinge", best_block);
+  table.add("final_layer", final_layer);
+  table.add("final_block_hinge", final);
+  table.add("best_layer", best_layer);
+  table.add("best_timestep", best_timestep);
+  table.add("best_hinge", best);
+  table.add("converged_rows", converged);
+  table.add("rows", rows);
+  return table;
+}
+
+}  // namespace wam::analysis

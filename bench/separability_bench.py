@@ -1,0 +1,90 @@
+"""Paper-scale separability benchmark: wam-separability against scikit-learn, in one run.
+
+usage: /usr/bin/python3 bench/separability_bench.py [--build build] [--dump PATH] [--pairwise]
+Makes (once) a synth dump of 10 tasks x 28 layers x 5 timesteps x 30 pairs, D = 2048, then times
+  * reading every pooled slab (bench_read: the floor),
+  * `wam-separability separability` (or `pairwise` with --pairwise) on 2 threads,
+  * the same computation in scikit-learn (bench/sklearn_separability.py), run with
+    OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE unset so that numpy uses its best kernels,
+and prints both times, their ratio, the largest |delta hinge| per row, and peak RSS of each.
+"""
+import argparse
+import csv
+import os
+import resource
+import subprocess
+import sys
+import time
+
+here = os.path.dirname(os.path.abspath(__file__))
+parser = argparse.ArgumentParser()
+parser.add_argument("--build", default=os.path.join(here, "..", "build"))
+parser.add_argument("--dump", default="/tmp/wam-bench/paper.h5")
+parser.add_argument("--pairwise", action="store_true")
+parser.add_argument("--threads", type=int, default=2)
+args = parser.parse_args()
+tool = os.path.join(args.build, "cli", "wam-separability")
+command = "pairwise" if args.pairwise else "separability"
+
+
+def run(cmd, env=None):
+    """Runs cmd, returns (seconds, peak RSS in MiB of that child, stdout)."""
+    start = time.perf_counter()
+    child = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
+    _, status, usage = os.wait4(child.pid, 0)
+    seconds = time.perf_counter() - start
+    out, err = child.stdout.read(), child.stderr.read()
+    if os.waitstatus_to_exitcode(status) != 0:
+        sys.exit(f"failed: {' '.join(cmd)}\n{err}")
+    return seconds, usage.ru_maxrss / 1024.0, out
+
+
+if not os.path.exists(args.dump):
+    os.makedirs(os.path.dirname(args.dump), exist_ok=True)
+    print(f"making {args.dump} ...", flush=True)
+    run([tool, "synth", "-o", args.dump, "--tasks", "10", "--layers", "28", "--timesteps", "5", "--pairs", "30", "--dim", "2048"])
+size = os.path.getsize(args.dump) / 1e6
+_, _, read_out = run([os.path.join(args.build, "bench", "bench_read"), args.dump])
+read_seconds = float(read_out.split(" in ")[1].split(" s")[0])
+print(f"dump {args.dump}: {size:.0f} MB; {read_out.strip()}")
+
+out_dir = os.path.dirname(args.dump)
+for center in (False, True):
+    mode = "--center" if center else "default (uncentred)"
+    prefix = os.path.join(out_dir, f"{command}{'_center' if center else ''}")
+    cmd = [tool, command, args.dump, "--threads", str(args.threads), "-o", prefix] + (["--center"] if center else [])
+    ours = min((run(cmd) for _ in range(3)), key=lambda r: r[0])
+    env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")}
+    ref_csv, tight_csv = prefix + "_sklearn.csv", prefix + "_sklearn_tight.csv"
+
+    def reference(out_csv, tol):
+        cmd = ["/usr/bin/python3", os.path.join(here, "sklearn_separability.py"), args.dump, out_csv, "--tol", tol]
+        return run(cmd + (["--center"] if center else []) + (["--pairs-of-tasks"] if args.pairwise else []), env)
+
+    ref_seconds, ref_rss, ref_out = reference(ref_csv, "1e-3")
+    ref_compute = float(ref_out.split("elapsed ")[1].split()[0])
+    kernels = ref_out.split("kernels ")[1].strip()
+    # Accuracy against a tightly converged SVC (libsvm's default tol = 1e-3 stops early).
+    reference(tight_csv, "1e-8")
+
+    def load(path, key_cols):
+        with open(path) as f:
+            rows = [r for r in csv.reader(line for line in f if not line.startswith("#"))]
+        header, body = rows[0], rows[1:]
+        idx = [header.index(c) for c in key_cols]
+        h = header.index("hinge_loss")
+        return {(r[idx[0]], r[idx[1]], int(r[idx[2]]), float(r[idx[3]])): float(r[h]) for r in body}
+
+    keys = ["perturbation", "task", "layer", "timestep"]
+    mine = load(prefix + ".csv", keys)
+    tight = load(tight_csv, keys)
+    loose = load(ref_csv, keys)
+    assert mine.keys() == tight.keys(), "row sets differ"
+    delta = max(abs(mine[k] - tight[k]) for k in mine)
+    delta_loose = max(abs(mine[k] - loose[k]) for k in mine)
+    print(f"\n[{command}, {mode}] {len(mine)} rows")
+    print(f"  wam-separability ({args.threads} threads): {ours[0]:.3f} s wall, peak RSS {ours[1]:.0f} MiB")
+    print(f"  scikit-learn (SVC tol 1e-3, BLAS {kernels}): {ref_compute:.3f} s compute, {ref_seconds:.3f} s wall, peak RSS {ref_rss:.0f} MiB")
+    print(f"  speed-up vs scikit-learn: {ref_compute / ours[0]:.1f}x (wall {ref_seconds / ours[0]:.1f}x)")
+    print(f"  sweep / read-only time: {ours[0] / read_seconds:.2f}x (read {read_seconds:.3f} s)")
+    print(f"  max |delta hinge| vs SVC(tol=1e-8): {delta:.2e}; vs SVC(tol=1e-3): {delta_loose:.2e}")

@@ -1,0 +1,207 @@
+// wam-separability basis FILE... : rank-k steering subspace bases by streaming randomized SVD.
+#include <algorithm>
+#include <cmath>
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <set>
+
+#include "analysis/pairing.hpp"
+#include "analysis/subspace_basis.hpp"
+#include "cli/command.hpp"
+#include "cli/option_lists.hpp"
+#include "cli/progress.hpp"
+#include "cli/text_table.hpp"
+#include "io/dump_reader.hpp"
+
+namespace wam::cli {
+namespace {
+
+constexpr int kLibraryPowerIterations = 3;  // pca/randomized_svd.cpp, kDefaultPowerIterations (recorded in the output)
+
+const char* const kBasisUsage =
+    "FILE... [-k 64] [-o OUT.h5] [options]\n\n"
+    "Per (model, perturbation, task, layer or layer group, timestep): stacks the contrast rows\n"
+    "d = x+ - x- (unpooled rows: row tau of pos sample i minus row tau of neg sample j, for every\n"
+    "pair (i, j); a dump without rows contributes its pooled sets, one row per pair) and computes\n"
+    "V (D x k), singular values, cumulative explained variance sigma_i^2 / ||A||_F^2 (uncentred),\n"
+    "e^z = mean of V'd, v^z = e^z / |e^z| and the ActAdd vector a = mean of d.\n\n"
+    "Memory: --memory bounds the three row-block buffers (pos, neg, d): block rows =\n"
+    "budget / (3 x 4 x D bytes), at least one sample's R rows, at most 4096 rows unless every row\n"
+    "of a basis fits at once (then they are read once and kept for all passes). The randomized SVD\n"
+    "keeps O(D x (k + p)) on top, whatever the number of rows; pooled sets (N x D) are read whole.\n"
+    "Default 512M: with D = 2048 that is 4096-row blocks (96 MiB of buffers) for any number of rows.";
+
+// "512M", "2G", "1.5G", "65536" (bytes); K/M/G/T are powers of 1024; an optional B or iB may follow.
+std::uint64_t parse_memory_size(const std::string& text) {
+  const auto fail = [&] {
+    return UsageError(fmt::format("--memory: '{}' is not a size; expected e.g. 512M, 2G or 65536 (bytes)", text));
+  };
+  std::size_t used = 0;
+  double value = 0;
+  try {
+    value = std::stod(text, &used);
+  } catch (...) {
+    throw fail();
+  }
+  std::string suffix = text.substr(used);
+  for (auto& c : suffix) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  if (suffix.size() > 1 && (suffix.ends_with("IB") || suffix.ends_with("B")))
+    suffix = suffix.substr(0, suffix.size() - (suffix.ends_with("IB") ? 2 : 1));
+  const std::string units = "KMGT";
+  double scale = 1;
+  if (suffix.size() == 1 && units.find(suffix[0]) != std::string::npos) scale = std::pow(1024.0, 1 + units.find(suffix[0]));
+  else if (!suffix.empty() && suffix != "B") throw fail();
+  const double bytes = value * scale;
+  if (!(bytes >= 1) || !std::isfinite(bytes) || bytes > 1e18) throw fail();
+  return static_cast<std::uint64_t>(bytes);
+}
+
+// "0-9,10-19,20-29": groups separated by ',', each an index, a range, or parts joined by '+'.
+std::vector<std::vector<int>> parse_layer_groups(const std::string& text) {
+  std::vector<std::vector<int>> groups;
+  for (const auto& item : parse_name_list(text)) {
+    std::vector<int> group;
+    std::size_t start = 0;
+    for (std::size_t plus; start <= item.size(); start = plus + 1) {
+      plus = std::min(item.find('+', start), item.size());
+      const auto part = parse_index_list(item.substr(start, plus - start), "--layer-groups");
+      if (part.empty()) throw UsageError(fmt::format("--layer-groups: empty group in '{}'", text));
+      group.insert(group.end(), part.begin(), part.end());
+    }
+    if (std::set<int>(group.begin(), group.end()).size() != group.size())
+      throw UsageError(fmt::format("--layer-groups: group '{}' names a layer twice", item));
+    groups.push_back(std::move(group));
+  }
+  if (groups.empty()) throw UsageError("--layer-groups: expected groups like 0-9,10-19,20-29");
+  return groups;
+}
+
+std::string fraction_text(const analysis::SubspaceBasis& basis, Eigen::Index top) {
+  const auto k = basis.explained_variance_cumulative.size();
+  return top <= k ? fmt::format("{:.3f}", basis.explained_variance_cumulative[top - 1]) : "-";
+}
+
+std::string summary_text(const std::vector<analysis::BasisJob>& jobs, const std::vector<analysis::SubspaceBasis>& bases,
+                         bool markdown) {
+  std::set<std::string> models;
+  for (const auto& job : jobs) models.insert(job.model);
+  const bool show_model = models.size() > 1;
+  std::vector<std::string> header = {"perturbation", "task", "layers", "t", "rows", "top 1", "top 3", "top 16", "top 64", "|e^z|"};
+  std::vector<bool> right = {false, false, true, true, true, true, true, true, true, true};
+  if (show_model) header.insert(header.begin(), "model"), right.insert(right.begin(), false);
+  TextTable table(header, right);
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    std::vector<std::string> row = {jobs[i].perturbation, jobs[i].task_label, jobs[i].layer_label,
+                                    io::format_number(jobs[i].timestep), std::to_string(bases[i].n_rows),
+                                    fraction_text(bases[i], 1), fraction_text(bases[i], 3), fraction_text(bases[i], 16),
+                                    fraction_text(bases[i], 64), fmt::format("{:.4g}", bases[i].ez_norm)};
+    if (show_model) row.insert(row.begin(), jobs[i].model);
+    table.add_row(std::move(row));
+  }
+  return table.render(markdown);
+}
+
+std::int64_t job_rows(const io::DumpSet& dumps, const analysis::BasisJob& job) {
+  std::int64_t rows = 0;
+  for (const auto& slab : job.slabs()) {
+    const auto& entry = dumps.entries()[slab.entry];
+    rows += static_cast<std::int64_t>(analysis::contrast_pairs(entry).pairs.size()) * std::max<std::int64_t>(1, entry.rows_per_sample);
+  }
+  return rows;
+}
+
+}  // namespace
+
+int run_basis(const std::vector<std::string>& args) {
+  std::vector<std::string> files;
+  std::string perturbations, tasks, layers, timesteps, layer_groups_text, memory_text = "512M", output;
+  analysis::BasisOptions basis;
+  bool pool_tasks = false, markdown = false;
+  po::options_description options("basis options");
+  options.add_options()("files", po::value(&files)->required(), "dump files (.h5)")(
+      "perturbation", po::value(&perturbations), "perturbations to analyse, comma-separated (default: all)")(
+      "tasks", po::value(&tasks), "tasks to analyse, comma-separated names (default: all)")(
+      "layers", po::value(&layers), "layer indices, e.g. 0-9,27: one basis per layer (default: all stored)")(
+      "timesteps", po::value(&timesteps), "timestep values, comma-separated (default: all stored)")(
+      "layer-groups", po::value(&layer_groups_text),
+      "pool the rows of several layers, real indices, e.g. 0-9,10-19,20-29 (',' between groups, '+' joins parts)")(
+      "pool-tasks", po::bool_switch(&pool_tasks), "one basis per perturbation from all selected tasks' rows")(
+      "k,k", po::value(&basis.svd.k)->default_value(basis.svd.k), "rank k of each basis")(
+      "oversampling", po::value(&basis.svd.oversampling)->default_value(basis.svd.oversampling), "oversampling p")(
+      "power-iterations", po::value(&basis.svd.power_iterations)->default_value(basis.svd.power_iterations),
+      fmt::format("power iterations q, q + 1 passes over the rows (-1: the library default, q = {})", kLibraryPowerIterations).c_str())(
+      "seed", po::value(&basis.svd.seed)->default_value(basis.svd.seed), "random seed of the test matrix")(
+      "threads", po::value(&basis.svd.threads)->default_value(basis.svd.threads), "worker threads (results identical for any value)")(
+      "memory", po::value(&memory_text)->default_value(memory_text), "budget for the row-block buffers, e.g. 512M, 2G (K/M/G = 1024^n bytes)")(
+      "output,o", po::value(&output), "write the bases to OUT.h5")(
+      "markdown", po::bool_switch(&markdown), "print the summary as a Markdown table");
+  po::variables_map values;
+  if (!parse_options("basis", kBasisUsage, options, "files", args, values)) return kExitOk;
+  const auto& svd = basis.svd;
+  if (svd.k < 1 || svd.k > 4096) throw UsageError(fmt::format("-k: expected 1 to 4096, got {}", svd.k));
+  if (svd.oversampling < 0 || svd.oversampling > 4096)
+    throw UsageError(fmt::format("--oversampling: expected 0 to 4096, got {}", svd.oversampling));
+  if (svd.power_iterations < -1 || svd.power_iterations > 100)
+    throw UsageError(fmt::format("--power-iterations: expected 0 to 100 (or -1 for the default), got {}", svd.power_iterations));
+  if (svd.threads < 1 || svd.threads > 256) throw UsageError(fmt::format("--threads: expected 1 to 256, got {}", svd.threads));
+  basis.memory_bytes = parse_memory_size(memory_text);
+  if (!layer_groups_text.empty() && !layers.empty()) throw UsageError("--layer-groups: give either --layers or --layer-groups, not both");
+  const auto layer_groups = layer_groups_text.empty() ? std::vector<std::vector<int>>{} : parse_layer_groups(layer_groups_text);
+  analysis::SweepSelection selection{parse_name_list(perturbations), parse_name_list(tasks),
+                                     parse_index_list(layers, "--layers"), parse_number_list(timesteps, "--timesteps")};
+
+  const auto dumps = io::DumpSet::open(files);
+  for (const auto& file : dumps.files())
+    if (svd.k > file.dim) throw UsageError(fmt::format("-k: {} is more than the width D = {} of {}", svd.k, file.dim, file.path));
+  const auto jobs = analysis::plan_basis_jobs(dumps, analysis::select_task_groups(dumps, selection), layer_groups, pool_tasks);
+
+  // Progress in rows streamed; the passes per basis are known after the first one.
+  std::int64_t total_rows = 0, streamed = 0, passes = 4;
+  for (const auto& job : jobs) total_rows += job_rows(dumps, job);
+  Progress progress("basis");
+  std::vector<analysis::SubspaceBasis> bases;
+  std::int64_t rows_before = 0;
+  for (const auto& job : jobs) {
+    bases.push_back(analysis::compute_subspace_basis(dumps, job, basis, [&](Eigen::Index rows) {
+      streamed += rows;
+      progress.update(std::min(streamed, total_rows * passes - 1), total_rows * passes);
+    }));
+    passes = std::max(1, bases.back().passes);
+    rows_before += bases.back().n_rows;
+    streamed = rows_before * passes;
+  }
+  progress.update(total_rows * passes, total_rows * passes);
+  progress.finish();
+
+  if (!output.empty()) {
+    const io::Metadata metadata = {
+        {"tool", "wam-separability 0.1.0"},
+        {"command", "basis"},
+        {"files", fmt::format("{}", fmt::join(files, ","))},
+        {"perturbation", perturbations.empty() ? "all" : perturbations},
+        {"tasks", tasks.empty() ? "all" : tasks},
+        {"layers", layers.empty() ? "all" : layers},
+        {"timesteps", timesteps.empty() ? "all" : timesteps},
+        {"layer_groups", layer_groups_text.empty() ? "none" : layer_groups_text},
+        {"pool_tasks", pool_tasks ? "true" : "false"},
+        {"k", std::to_string(svd.k)},
+        {"oversampling", std::to_string(svd.oversampling)},
+        {"power_iterations", std::to_string(svd.power_iterations >= 0 ? svd.power_iterations : kLibraryPowerIterations)},
+        {"passes", bases.empty() ? "0" : std::to_string(bases.front().passes)},
+        {"seed", std::to_string(svd.seed)},
+        {"memory", memory_text},
+        {"memory_bytes", std::to_string(basis.memory_bytes)},
+        {"rows", "d = x+ - x-: unpooled row tau of pos sample i minus row tau of neg sample j per pair (i, j); pooled sets where a dump has no rows"},
+        {"pairing", "explicit pairs if present; by index if N+ = N-; else cyclic (k mod N+, k mod N-)"},
+        {"explained_variance", "cumulative sigma_i^2 / ||A||_F^2, uncentred"}};
+    analysis::write_basis_file(output, jobs, bases, metadata);
+  }
+  fmt::print("{}", summary_text(jobs, bases, markdown));
+  fmt::print("\nvariance captured by the top 1 / 3 / 16 / 64 directions: cumulative sigma_i^2 / ||A||_F^2 of the rows d "
+             "(uncentred). k = {}, p = {}, q = {}, {} passes over the rows per basis.\n",
+             svd.k, svd.oversampling, svd.power_iterations >= 0 ? svd.power_iterations : kLibraryPowerIterations,
+             bases.empty() ? 0 : bases.front().passes);
+  return kExitOk;
+}
+
+}  // namespace wam::cli

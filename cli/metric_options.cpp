@@ -1,0 +1,71 @@
+#include "cli/metric_options.hpp"
+
+#include <cmath>
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <thread>
+
+#include "cli/option_lists.hpp"
+#include "io/result_table.hpp"
+
+namespace wam::cli {
+
+void MetricCliOptions::add_to(po::options_description& options) {
+  options.add_options()("files", po::value(&files), "dump files (.h5)")(
+      "perturbation", po::value(&perturbations), "perturbations to analyse, comma-separated (default: all)")(
+      "tasks", po::value(&tasks), "tasks to analyse, comma-separated names (default: all)")(
+      "layers", po::value(&layers), "layer indices, e.g. 0-9,27 (default: all stored)")(
+      "timesteps", po::value(&timesteps), "timestep values, comma-separated (default: all stored)")(
+      "C,C", po::value(&C)->default_value(C), "SVM regularisation constant C")(
+      "center", po::bool_switch(&center), "textbook PCA: subtract the mean contrastive direction first")(
+      "scale", po::value(&scale)->default_value(scale), "scaling of the projected points: rms, standardize or none")(
+      "components", po::value(&components)->default_value(components), "number of principal directions k")(
+      "svm-tolerance", po::value(&svm_tolerance)->default_value(svm_tolerance), "relative duality gap at which the SVM stops")(
+      "seed", po::value(&seed)->default_value(seed), "random seed (recorded; the exact PCA and SVM draw no random numbers)")(
+      "threads", po::value(&threads)->default_value(threads), "worker threads (results identical for any value)");
+}
+
+analysis::SweepSelection MetricCliOptions::selection() const {
+  analysis::SweepSelection selection;
+  selection.perturbations = parse_name_list(perturbations);
+  selection.tasks = parse_name_list(tasks);
+  selection.layers = parse_index_list(layers, "--layers");
+  selection.timesteps = parse_number_list(timesteps, "--timesteps");
+  return selection;
+}
+
+analysis::MetricOptions MetricCliOptions::metric() const {
+  if (files.empty()) throw UsageError("no dump file given; expected one or more .h5 activation dumps");
+  if (!(C > 0) || !std::isfinite(C)) throw UsageError(fmt::format("-C: expected a positive number, got {}", C));
+  if (components < 1 || components > 16) throw UsageError(fmt::format("--components: expected 1 to 16, got {}", components));
+  if (threads < 1 || threads > 256) throw UsageError(fmt::format("--threads: expected 1 to 256, got {}", threads));
+  if (!(svm_tolerance > 0) || svm_tolerance > 0.1)
+    throw UsageError(fmt::format("--svm-tolerance: expected a number in (0, 0.1], got {}", svm_tolerance));
+  analysis::MetricOptions options;
+  options.svm.C = C;
+  options.svm.tolerance = svm_tolerance;
+  options.pca.k = components;
+  options.pca.center = center;
+  options.scaling = analysis::parse_point_scaling(scale);
+  return options;
+}
+
+io::Metadata MetricCliOptions::metadata(const std::string& command) const {
+  return {{"tool", "wam-separability 0.1.0"},
+          {"command", command},
+          {"files", fmt::format("{}", fmt::join(files, ","))},
+          {"perturbation", perturbations.empty() ? "all" : perturbations},
+          {"tasks", tasks.empty() ? "all" : tasks},
+          {"layers", layers.empty() ? "all" : layers},
+          {"timesteps", timesteps.empty() ? "all" : timesteps},
+          {"C", io::format_number(C)},
+          {"center", center ? "true" : "false"},
+          {"scale", scale},
+          {"components", std::to_string(components)},
+          {"svm_method", "accelerated gradient on a smoothed hinge with continuation, certified by the duality gap"},
+          {"svm_tolerance", io::format_number(svm_tolerance)},
+          {"pairing", "explicit pairs if present; by index if N+ = N-; else cyclic (k mod N+, k mod N-)"},
+          {"seed", std::to_string(seed)}};
+}
+
+}  // namespace wam::cli

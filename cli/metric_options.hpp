@@ -1,0 +1,30 @@
+#pragma once
+// The options shared by every command that runs the separability metric.
+#include <string>
+#include <vector>
+
+#include "analysis/metric_sweep.hpp"
+#include "cli/command.hpp"
+#include "io/result_table.hpp"
+
+namespace wam::cli {
+
+struct MetricCliOptions {
+  std::vector<std::string> files;
+  std::string perturbations, tasks, layers, timesteps;
+  double C = 10.0;
+  bool center = false;
+  std::string scale = "rms";
+  int components = 3;
+  std::uint64_t seed = 20260101;
+  int threads = 1;
+  double svm_tolerance = 1e-7;
+
+  void add_to(po::options_description& options);
+  analysis::SweepSelection selection() const;
+  analysis::MetricOptions metric() const;  // validates; throws UsageError naming the option
+  // The options that determine the results (not --threads, which never changes them).
+  io::Metadata metadata(const std::string& command) const;
+};
+
+}  // namespace wam::cli

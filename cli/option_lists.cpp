@@ -1,0 +1,56 @@
+#include "cli/option_lists.hpp"
+
+#include <fmt/format.h>
+#include <sstream>
+
+#include "cli/command.hpp"
+
+namespace wam::cli {
+
+std::vector<std::string> parse_name_list(const std::string& text) {
+  std::vector<std::string> names;
+  std::stringstream stream(text);
+  for (std::string name; std::getline(stream, name, ',');)
+    if (!name.empty()) names.push_back(name);
+  return names;
+}
+
+namespace {
+template <typename T>
+T parse_whole(const std::string& text, const std::string& option) {
+  std::size_t used = 0;
+  T value{};
+  try {
+    if constexpr (std::is_same_v<T, int>) value = std::stoi(text, &used);
+    else value = std::stod(text, &used);
+  } catch (...) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size())
+    throw UsageError(fmt::format("{}: '{}' is not a {}", option, text, std::is_same_v<T, int> ? "whole number" : "number"));
+  return value;
+}
+}  // namespace
+
+std::vector<int> parse_index_list(const std::string& text, const std::string& option) {
+  std::vector<int> values;
+  for (const auto& item : parse_name_list(text)) {
+    const auto dash = item.find('-', 1);
+    if (dash == std::string::npos) {
+      values.push_back(parse_whole<int>(item, option));
+      continue;
+    }
+    const int first = parse_whole<int>(item.substr(0, dash), option), last = parse_whole<int>(item.substr(dash + 1), option);
+    if (last < first) throw UsageError(fmt::format("{}: range '{}' runs backwards", option, item));
+    for (int v = first; v <= last; ++v) values.push_back(v);
+  }
+  return values;
+}
+
+std::vector<double> parse_number_list(const std::string& text, const std::string& option) {
+  std::vector<double> values;
+  for (const auto& item : parse_name_list(text)) values.push_back(parse_whole<double>(item, option));
+  return values;
+}
+
+}  // namespace wam::cli

@@ -1,0 +1,79 @@
+// wam-separability pairwise FILE... : every pair of tasks pooled, per layer and timestep.
+#include <fmt/format.h>
+
+#include "analysis/pairwise.hpp"
+#include "cli/command.hpp"
+#include "cli/metric_options.hpp"
+#include "cli/pairwise_output.hpp"
+#include "cli/progress.hpp"
+#include "cli/report_parts.hpp"
+
+namespace wam::cli {
+
+analysis::PairwiseRun run_pairwise_sweep(const MetricCliOptions& metric, const io::DumpSet& dumps,
+                                         std::vector<analysis::TaskGroup>& groups) {
+  const auto options = metric.metric();
+  groups = analysis::select_task_groups(dumps, metric.selection());
+  Progress progress("pairwise");
+  auto run = analysis::run_pairwise(dumps, groups, options, metric.threads,
+                                    [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });
+  progress.finish();
+  return run;
+}
+
+int run_pairwise_command(const std::vector<std::string>& args) {
+  MetricCliOptions metric;
+  std::string output, summary = "best-layer";
+  bool markdown = false;
+  po::options_description options("pairwise options");
+  metric.add_to(options);
+  options.add_options()("summary", po::value(&summary)->default_value(summary),
+                        "matrix printed: best-layer (min over layers of the mean over timesteps) or mean (over all)")(
+      "output,o", po::value(&output), "write OUT.csv, OUT_best-layer.csv, OUT_mean.csv, OUT_pairs.csv and OUT.h5")(
+      "markdown", po::bool_switch(&markdown), "print Markdown tables");
+  po::variables_map values;
+  if (!parse_options("pairwise", "FILE... [options]", options, "files", args, values)) return kExitOk;
+  const auto which = analysis::parse_pair_summary(summary);
+  metric.metric();
+  const auto dumps = io::DumpSet::open(metric.files);
+  std::vector<analysis::TaskGroup> groups;
+  const auto run = run_pairwise_sweep(metric, dumps, groups);
+  if (!output.empty()) write_pairwise_outputs(output, dumps, groups, run, metric.metadata("pairwise"));
+  for (const auto& m : run.matrices) fmt::print("{}\n", matrix_text(m, which, markdown));
+  return kExitOk;
+}
+
+int run_groups(const std::vector<std::string>& args) {
+  MetricCliOptions metric;
+  std::string output, summary = "best-layer";
+  double threshold = analysis::kDefaultGroupThreshold;
+  bool markdown = false;
+  po::options_description options("groups options");
+  metric.add_to(options);
+  options.add_options()("summary", po::value(&summary)->default_value(summary), "pair summary: best-layer or mean")(
+      "threshold", po::value(&threshold)->default_value(threshold),
+      "largest pooled hinge loss allowed inside a group (see README, 'Task groups')")(
+      "output,o", po::value(&output), "write OUT.csv and OUT.json (the grouping table and the options)")(
+      "markdown", po::bool_switch(&markdown), "print Markdown tables");
+  po::variables_map values;
+  if (!parse_options("groups", "FILE... [options]", options, "files", args, values)) return kExitOk;
+  if (!(threshold >= 0) || threshold > 10) throw UsageError(fmt::format("--threshold: expected a number in [0, 10], got {}", threshold));
+  const auto which = analysis::parse_pair_summary(summary);
+  metric.metric();
+  const auto dumps = io::DumpSet::open(metric.files);
+  std::vector<analysis::TaskGroup> groups;
+  const auto run = run_pairwise_sweep(metric, dumps, groups);
+  const auto groupings = group_all(dumps, groups, run.matrices, which, threshold);
+  if (!output.empty()) {
+    auto metadata = metric.metadata("groups");
+    metadata.emplace_back("threshold", io::format_number(threshold));
+    metadata.emplace_back("summary", summary);
+    const auto table = grouping_table(groupings, which);
+    io::write_csv(output + ".csv", table, metadata);
+    io::write_json(output + ".json", table, metadata);
+  }
+  fmt::print("{}", grouping_text(groupings, which, threshold, markdown));
+  return kExitOk;
+}
+
+}  // namespace wam::cli

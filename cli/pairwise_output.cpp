@@ -1,0 +1,168 @@
+#include "cli/pairwise_output.hpp"
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include "analysis/sweep_table.hpp"
+#include "cli/text_table.hpp"
+
+namespace wam::cli {
+
+std::string matrix_text(const analysis::PairwiseMatrix& m, analysis::PairSummary summary, bool markdown) {
+  std::vector<std::string> header{"task"};
+  header.insert(header.end(), m.tasks.begin(), m.tasks.end());
+  TextTable table(header, std::vector<bool>(header.size(), true));
+  const auto& values = m.summary(summary);
+  for (std::size_t i = 0; i < m.tasks.size(); ++i) {
+    std::vector<std::string> row{m.tasks[i]};
+    for (std::size_t j = 0; j < m.tasks.size(); ++j) row.push_back(fmt::format("{:.3f}", values(i, j)));
+    table.add_row(row);
+  }
+  return fmt::format("{} / {}: pooled hinge loss, {} summary\n{}", m.model, m.perturbation,
+                     analysis::pair_summary_name(summary), table.render(markdown));
+}
+
+namespace {
+
+io::ResultTable matrix_table(const std::vector<analysis::PairwiseMatrix>& matrices, analysis::PairSummary summary) {
+  // Long form of the matrices: one row per (model, perturbation, task), one column per task
+  // position (matrices of different sizes pad nothing: each block lists its own tasks).
+  std::vector<std::string> model, perturbation, task, against;
+  std::vector<double> hinge;
+  for (const auto& m : matrices)
+    for (std::size_t i = 0; i < m.tasks.size(); ++i)
+      for (std::size_t j = 0; j < m.tasks.size(); ++j) {
+        model.push_back(m.model), perturbation.push_back(m.perturbation);
+        task.push_back(m.tasks[i]), against.push_back(m.tasks[j]);
+        hinge.push_back(m.summary(summary)(i, j));
+      }
+  io::ResultTable table;
+  table.add("model", model);
+  table.add("perturbation", perturbation);
+  table.add("task_a", task);
+  table.add("task_b", against);
+  table.add("pooled_hinge_loss", hinge);
+  return table;
+}
+
+}  // namespace
+
+io::ResultTable pair_cases_table(const std::vector<analysis::PairwiseMatrix>& matrices, analysis::PairSummary summary) {
+  std::vector<std::string> model, perturbation, source, target;
+  std::vector<double> hinge;
+  std::vector<std::int64_t> layer;
+  for (const auto& m : matrices)
+    for (std::size_t i = 0; i < m.tasks.size(); ++i)
+      for (std::size_t j = 0; j < m.tasks.size(); ++j) {
+        model.push_back(m.model), perturbation.push_back(m.perturbation);
+        source.push_back(m.tasks[i]), target.push_back(m.tasks[j]);
+        hinge.push_back(m.summary(summary)(i, j));
+        layer.push_back(m.best_layer_index(i, j));
+      }
+  io::ResultTable table;
+  table.add("model", model);
+  table.add("perturbation", perturbation);
+  table.add("source_task", source);
+  table.add("target_task", target);
+  table.add("hinge_loss", hinge);
+  table.add("best_layer", layer);
+  return table;
+}
+
+void write_pairwise_outputs(const std::string& prefix, const io::DumpSet& dumps,
+                            const std::vector<analysis::TaskGroup>& groups, const analysis::PairwiseRun& run,
+                            const io::Metadata& metadata) {
+  const auto rows = analysis::sweep_table(dumps, groups, run.sets, run.results);
+  io::write_csv(prefix + ".csv", rows, metadata);
+  for (auto summary : {analysis::PairSummary::best_layer, analysis::PairSummary::mean})
+    io::write_csv(fmt::format("{}_{}.csv", prefix, analysis::pair_summary_name(summary)), matrix_table(run.matrices, summary), metadata);
+  io::write_csv(prefix + "_pairs.csv", pair_cases_table(run.matrices, analysis::PairSummary::best_layer), metadata);
+  std::vector<io::Array> arrays;
+  for (const auto& m : run.matrices) {
+    const std::string base = "pairwise/" + m.model + "/" + m.perturbation + "/";
+    const auto K = static_cast<std::uint64_t>(m.tasks.size());
+    arrays.push_back({base + "hinge", {K, K, m.layers.size(), m.timesteps.size()}, m.hinge});
+    std::vector<double> best(m.best_layer.data(), m.best_layer.data() + K * K), mean(m.mean.data(), m.mean.data() + K * K);
+    std::vector<std::int64_t> best_index(m.best_layer_index.data(), m.best_layer_index.data() + K * K);
+    arrays.push_back({base + "best_layer_hinge", {K, K}, best});  // symmetric: storage order does not matter
+    arrays.push_back({base + "best_layer_index", {K, K}, best_index});
+    arrays.push_back({base + "mean_hinge", {K, K}, mean});
+    arrays.push_back({base + "layers", {m.layers.size()}, std::vector<std::int64_t>(m.layers.begin(), m.layers.end())});
+    arrays.push_back({base + "timesteps", {m.timesteps.size()}, m.timesteps});
+  }
+  io::write_hdf5(prefix + ".h5", rows, metadata, arrays);
+}
+
+std::vector<Grouping> group_all(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups,
+                                const std::vector<analysis::PairwiseMatrix>& matrices, analysis::PairSummary summary,
+                                double threshold) {
+  std::vector<Grouping> out;
+  for (std::size_t g = 0; g < matrices.size(); ++g) {
+    Grouping grouping{&matrices[g], analysis::group_tasks(matrices[g].summary(summary), threshold)};
+    std::vector<int> planted;
+    bool has_truth = true;
+    for (std::size_t e : groups[g].entries) {
+      const auto truth = dumps.entries()[e].truth_group;
+      has_truth = has_truth && truth >= -1;
+      // Tasks in no planted group are singletons: give each a label of its own.
+      planted.push_back(truth >= 0 ? static_cast<int>(truth) : 1000 + static_cast<int>(planted.size()));
+    }
+    if (has_truth)
+      grouping.planted_ari = analysis::adjusted_rand_index(
+          analysis::group_labels(grouping.groups, static_cast<int>(planted.size())), planted);
+    out.push_back(grouping);
+  }
+  return out;
+}
+
+std::string grouping_text(const std::vector<Grouping>& groupings, analysis::PairSummary summary, double threshold,
+                          bool markdown) {
+  std::string text;
+  for (const auto& g : groupings) {
+    const auto& m = *g.matrix;
+    text += fmt::format("{} / {}: task groups (complete linkage, every pooled hinge loss inside a group <= {}, {} summary)\n",
+                        m.model, m.perturbation, threshold, analysis::pair_summary_name(summary));
+    TextTable table({"source", "targets", "max pooled loss", "source's own loss"}, {false, false, true, true});
+    for (std::size_t k = 0; k < g.groups.groups.size(); ++k) {
+      std::vector<std::string> members;
+      for (int t : g.groups.groups[k]) members.push_back(m.tasks[t]);
+      const int source = g.groups.sources[k];
+      table.add_row({m.tasks[source], fmt::format("{}", fmt::join(members, ", ")), fmt::format("{:.3f}", g.groups.max_within[k]),
+                     fmt::format("{:.3f}", m.summary(summary)(source, source))});
+    }
+    text += table.render(markdown);
+    if (g.planted_ari > -2) text += fmt::format("planted groups in the dump: adjusted Rand index {:.3f}\n", g.planted_ari);
+    text += "\n";
+  }
+  return text;
+}
+
+io::ResultTable grouping_table(const std::vector<Grouping>& groupings, analysis::PairSummary summary) {
+  std::vector<std::string> model, perturbation, source, targets;
+  std::vector<std::int64_t> group_index, size;
+  std::vector<double> max_within, own;
+  for (const auto& g : groupings)
+    for (std::size_t k = 0; k < g.groups.groups.size(); ++k) {
+      std::vector<std::string> members;
+      for (int t : g.groups.groups[k]) members.push_back(g.matrix->tasks[t]);
+      model.push_back(g.matrix->model), perturbation.push_back(g.matrix->perturbation);
+      group_index.push_back(static_cast<std::int64_t>(k));
+      source.push_back(g.matrix->tasks[g.groups.sources[k]]);
+      targets.push_back(fmt::format("{}", fmt::join(members, " ")));
+      size.push_back(static_cast<std::int64_t>(members.size()));
+      max_within.push_back(g.groups.max_within[k]);
+      own.push_back(g.matrix->summary(summary)(g.groups.sources[k], g.groups.sources[k]));
+    }
+  io::ResultTable table;
+  table.add("model", model);
+  table.add("perturbation", perturbation);
+  table.add("group", group_index);
+  table.add("source_task", source);
+  table.add("tasks", targets);
+  table.add("size", size);
+  table.add("max_pooled_hinge_loss", max_within);
+  table.add("source_own_hinge_loss", own);
+  return table;
+}
+
+}  // namespace wam::cli

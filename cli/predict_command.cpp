@@ -1,0 +1,156 @@
+// wam-separability predict : steerability per model x perturbation x task group, and (with
+// --outcomes) the agreement of hinge loss with the measured steering gain (paper Fig. 7).
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <map>
+#include <tuple>
+
+#include "analysis/steerability.hpp"
+#include "cli/command.hpp"
+#include "cli/metric_options.hpp"
+#include "cli/pairwise_output.hpp"
+#include "cli/report_parts.hpp"
+#include "cli/text_table.hpp"
+#include "io/csv_reader.hpp"
+#include "io/error.hpp"
+
+namespace wam::cli {
+
+namespace {
+
+using CaseKey = std::tuple<std::string, std::string, std::string, std::string>;
+
+std::vector<analysis::SteeringCase> read_cases(const std::string& path) {
+  const auto csv = io::CsvTable::read(path);
+  csv.require({"model", "perturbation", "source_task", "target_task", "hinge_loss"}, "--cases");
+  std::vector<analysis::SteeringCase> cases;
+  for (std::size_t r = 0; r < csv.rows(); ++r)
+    cases.push_back({csv.text(r, "model"), csv.text(r, "perturbation"), csv.text(r, "source_task"),
+                     csv.text(r, "target_task"), csv.number(r, "hinge_loss")});
+  return cases;
+}
+
+std::vector<analysis::Outcome> read_outcomes(const std::string& path) {
+  const auto csv = io::CsvTable::read(path);
+  csv.require({"model", "perturbation", "source_task", "target_task", "success_unsteered", "success_steered"}, "--outcomes");
+  std::vector<analysis::Outcome> outcomes;
+  for (std::size_t r = 0; r < csv.rows(); ++r)
+    outcomes.push_back({csv.text(r, "model"), csv.text(r, "perturbation"), csv.text(r, "source_task"),
+                        csv.text(r, "target_task"), csv.number(r, "success_unsteered"), csv.number(r, "success_steered"),
+                        csv.has("n_trials") ? csv.number(r, "n_trials") : 0.0});
+  return outcomes;
+}
+
+}  // namespace
+
+io::ResultTable prediction_table(const std::vector<analysis::GroupPrediction>& predictions) {
+  std::vector<std::string> model, perturbation, source, targets;
+  std::vector<double> mean, max;
+  std::vector<std::int64_t> steerable;
+  for (const auto& p : predictions) {
+    model.push_back(p.model), perturbation.push_back(p.perturbation), source.push_back(p.source_task);
+    targets.push_back(fmt::format("{}", fmt::join(p.targets, " ")));
+    mean.push_back(p.mean_hinge), max.push_back(p.max_hinge), steerable.push_back(p.steerable ? 1 : 0);
+  }
+  io::ResultTable table;
+  table.add("model", model);
+  table.add("perturbation", perturbation);
+  table.add("source_task", source);
+  table.add("targets", targets);
+  table.add("mean_hinge_loss", mean);
+  table.add("max_hinge_loss", max);
+  table.add("predicted_steerable", steerable);
+  return table;
+}
+
+std::string prediction_text(const std::vector<analysis::GroupPrediction>& predictions, double threshold, bool markdown) {
+  TextTable table({"model", "perturbation", "source", "targets", "mean hinge", "max hinge", "predicted"},
+                  {false, false, false, false, true, true, false});
+  for (const auto& p : predictions)
+    table.add_row({p.model, p.perturbation, p.source_task, fmt::format("{}", fmt::join(p.targets, ", ")),
+                   fmt::format("{:.3f}", p.mean_hinge), fmt::format("{:.3f}", p.max_hinge), p.steerable ? "steerable" : "not steerable"});
+  return fmt::format("rule: a group is predicted steerable when the mean pooled hinge loss from its source task to its "
+                     "targets is <= {}\n{}",
+                     threshold, table.render(markdown));
+}
+
+int run_predict(const std::vector<std::string>& args) {
+  MetricCliOptions metric;
+  std::string cases_path, outcomes_path, output;
+  double threshold = analysis::kDefaultSteerableThreshold;
+  bool markdown = false;
+  po::options_description options("predict options");
+  metric.add_to(options);
+  options.add_options()("cases", po::value(&cases_path),
+                        "CSV with model, perturbation, source_task, target_task, hinge_loss (e.g. pairwise's OUT_pairs.csv) "
+                        "instead of dumps")(
+      "outcomes", po::value(&outcomes_path),
+      "CSV with model, perturbation, source_task, target_task, success_unsteered, success_steered[, n_trials]")(
+      "threshold", po::value(&threshold)->default_value(threshold), "largest mean pooled hinge loss predicted steerable")(
+      "output,o", po::value(&output), "write OUT.csv and OUT.json (the predictions and the options)")(
+      "markdown", po::bool_switch(&markdown), "print Markdown tables");
+  po::variables_map values;
+  if (!parse_options("predict", "[FILE...] [--cases CSV] [--outcomes CSV] [options]", options, "files", args, values))
+    return kExitOk;
+  if (!(threshold >= 0)) throw UsageError(fmt::format("--threshold: expected a number >= 0, got {}", threshold));
+
+  std::vector<analysis::SteeringCase> cases, all_pairs;
+  if (!cases_path.empty()) {
+    cases = read_cases(cases_path);
+    all_pairs = cases;
+  } else {
+    metric.metric();
+    const auto dumps = io::DumpSet::open(metric.files);
+    std::vector<analysis::TaskGroup> groups;
+    const auto run = run_pairwise_sweep(metric, dumps, groups);
+    const auto groupings = group_all(dumps, groups, run.matrices, analysis::PairSummary::best_layer, threshold);
+    for (const auto& g : groupings) {
+      const auto& m = *g.matrix;
+      for (std::size_t k = 0; k < g.groups.groups.size(); ++k)
+        for (int target : g.groups.groups[k])
+          cases.push_back({m.model, m.perturbation, m.tasks[g.groups.sources[k]], m.tasks[target], m.best_layer(g.groups.sources[k], target)});
+      for (std::size_t i = 0; i < m.tasks.size(); ++i)
+        for (std::size_t j = 0; j < m.tasks.size(); ++j) all_pairs.push_back({m.model, m.perturbation, m.tasks[i], m.tasks[j], m.best_layer(i, j)});
+    }
+  }
+  const auto predictions = analysis::predict_groups(cases, threshold);
+  if (!output.empty()) {
+    auto metadata = cases_path.empty() ? metric.metadata("predict") : io::Metadata{{"command", "predict"}, {"cases", cases_path}};
+    metadata.emplace_back("threshold", io::format_number(threshold));
+    metadata.emplace_back("rule", "steerable when the mean pooled hinge loss from the source to its targets <= threshold");
+    const auto table = prediction_table(predictions);
+    io::write_csv(output + ".csv", table, metadata);
+    io::write_json(output + ".json", table, metadata);
+  }
+  fmt::print("{}", prediction_text(predictions, threshold, markdown));
+  if (outcomes_path.empty()) return kExitOk;
+
+  std::map<CaseKey, double> hinge_of;
+  for (const auto& c : all_pairs) hinge_of[{c.model, c.perturbation, c.source_task, c.target_task}] = c.hinge_loss;
+  std::map<std::string, std::pair<std::vector<double>, std::vector<double>>> by_model;
+  std::vector<double> hinge, gain;
+  for (const auto& o : read_outcomes(outcomes_path)) {
+    const auto it = hinge_of.find({o.model, o.perturbation, o.source_task, o.target_task});
+    if (it == hinge_of.end())
+      throw InputError(fmt::format("{}: no hinge loss for model '{}', perturbation '{}', {} -> {}", outcomes_path, o.model,
+                                   o.perturbation, o.source_task, o.target_task));
+    hinge.push_back(it->second);
+    gain.push_back(o.success_steered - o.success_unsteered);
+    by_model[o.model].first.push_back(it->second);
+    by_model[o.model].second.push_back(o.success_steered - o.success_unsteered);
+  }
+  TextTable table({"model", "n", "pearson r", "spearman rho", "gain = a + b * hinge", "LOO RMSE"}, {false, true, true, true, false, true});
+  auto add = [&](const std::string& name, const std::vector<double>& h, const std::vector<double>& g) {
+    const auto r = analysis::correlate(h, g);
+    table.add_row({name, std::to_string(r.n), fmt::format("{:.3f}", r.pearson_r), fmt::format("{:.3f}", r.spearman_rho),
+                   fmt::format("{:.4f} + {:.4f} * hinge", r.intercept, r.slope), fmt::format("{:.4f}", r.loo_rmse)});
+  };
+  if (by_model.size() > 1)
+    for (const auto& [model, data] : by_model)
+      if (data.first.size() >= 3) add(model, data.first, data.second);
+  add("all", hinge, gain);
+  fmt::print("\nhinge loss against steering gain (success_steered - success_unsteered):\n{}", table.render(markdown));
+  return kExitOk;
+}
+
+}  // namespace wam::cli

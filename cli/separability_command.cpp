@@ -1,0 +1,65 @@
+// wam-separability separability FILE... : the hinge-loss metric per task x layer x timestep.
+#include <fmt/format.h>
+
+#include "analysis/sweep_table.hpp"
+#include "cli/command.hpp"
+#include "cli/metric_options.hpp"
+#include "cli/progress.hpp"
+#include "cli/report_parts.hpp"
+#include "cli/text_table.hpp"
+#include "io/result_table.hpp"
+
+namespace wam::cli {
+
+std::string hinge_text(double value) { return fmt::format("{:.3f}", value); }
+
+std::string separability_summary_text(const std::vector<analysis::SetSummary>& summaries, bool markdown) {
+  TextTable table({"model", "perturbation", "task", "first block", "best block", "final block", "best (layer, t)", "converged"},
+                  {false, false, false, true, true, true, true, true});
+  for (const auto& s : summaries)
+    table.add_row({s.model, s.perturbation, s.task, fmt::format("{} @ L{}", hinge_text(s.first), s.first_layer),
+                   fmt::format("{} @ L{}", hinge_text(s.best_block), s.best_block_layer),
+                   fmt::format("{} @ L{}", hinge_text(s.final), s.final_layer),
+                   fmt::format("{} @ ({}, {})", hinge_text(s.best), s.best_layer, s.best_timestep),
+                   fmt::format("{}/{}", s.converged, s.rows)});
+  return table.render(markdown);
+}
+
+void write_sweep_outputs(const std::string& prefix, const io::ResultTable& rows, const io::Metadata& metadata,
+                         const std::vector<io::Array>& arrays) {
+  io::write_csv(prefix + ".csv", rows, metadata);
+  io::write_json(prefix + ".json", rows, metadata);
+  io::write_hdf5(prefix + ".h5", rows, metadata, arrays);
+}
+
+int run_separability(const std::vector<std::string>& args) {
+  MetricCliOptions metric;
+  std::string output;
+  bool markdown = false;
+  po::options_description options("separability options");
+  metric.add_to(options);
+  options.add_options()("output,o", po::value(&output), "write OUT.csv, OUT.json and OUT.h5 (every row, and the options)")(
+      "markdown", po::bool_switch(&markdown), "print the summary as a Markdown table");
+  po::variables_map values;
+  if (!parse_options("separability", "FILE... [options]", options, "files", args, values)) return kExitOk;
+  const auto metric_options = metric.metric();
+  const auto dumps = io::DumpSet::open(metric.files);
+  const auto groups = analysis::select_task_groups(dumps, metric.selection());
+  std::vector<analysis::TaskSet> sets;
+  for (std::size_t g = 0; g < groups.size(); ++g)
+    for (std::size_t e : groups[g].entries) sets.push_back({g, {e}});
+  Progress progress("separability");
+  const auto results = analysis::run_metric_sweep(dumps, groups, sets, metric_options, metric.threads,
+                                                  [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });
+  progress.finish();
+  const auto summaries = analysis::summarize_sets(dumps, groups, sets, results);
+  if (!output.empty())
+    write_sweep_outputs(output, analysis::sweep_table(dumps, groups, sets, results), metric.metadata("separability"),
+                        analysis::sweep_point_arrays(results));
+  fmt::print("{}", separability_summary_text(summaries, markdown));
+  fmt::print("\nhinge loss: mean over timesteps per block; 0 = separable, ~1 = not. C = {}, PCA {}, scale {}, k = {}.\n",
+             metric.C, metric.center ? "centred" : "uncentred (mean difference kept)", metric.scale, metric.components);
+  return kExitOk;
+}
+
+}  // namespace wam::cli

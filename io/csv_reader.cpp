@@ -1,0 +1,85 @@
+#include "io/csv_reader.hpp"
+
+#include <cmath>
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <fstream>
+
+#include "io/error.hpp"
+
+namespace wam::io {
+namespace {
+
+std::vector<std::string> split_csv_line(const std::string& line) {
+  std::vector<std::string> cells(1);
+  bool quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted) {
+      if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') cells.back() += '"', ++i;
+      else if (c == '"') quoted = false;
+      else cells.back() += c;
+    } else if (c == '"') {
+      quoted = true;
+    } else if (c == ',') {
+      cells.emplace_back();
+    } else if (c != '\r') {
+      cells.back() += c;
+    }
+  }
+  return cells;
+}
+
+}  // namespace
+
+CsvTable CsvTable::read(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(fmt::format("{}: cannot open: no such file or unreadable", path));
+  CsvTable table;
+  table.path_ = path;
+  std::string line;
+  std::size_t number = 0;
+  bool header = true;
+  while (std::getline(in, line)) {
+    ++number;
+    if (line.empty() || line[0] == '#') continue;
+    auto cells = split_csv_line(line);
+    if (header) {
+      for (std::size_t i = 0; i < cells.size(); ++i) table.index_[cells[i]] = i;
+      header = false;
+      continue;
+    }
+    if (cells.size() != table.index_.size())
+      throw InputError(fmt::format("{}: line {}: {} fields, the header has {}", path, number, cells.size(), table.index_.size()));
+    table.rows_.push_back(std::move(cells));
+    table.line_numbers_.push_back(number);
+  }
+  if (header) throw InputError(fmt::format("{}: empty file; expected a header line", path));
+  return table;
+}
+
+void CsvTable::require(const std::vector<std::string>& columns, const std::string& purpose) const {
+  for (const auto& column : columns)
+    if (!has(column))
+      throw InputError(fmt::format("{}: missing column '{}'; {} needs columns {}", path_, column, purpose, fmt::join(columns, ", ")));
+}
+
+const std::string& CsvTable::text(std::size_t row, const std::string& column) const {
+  return rows_.at(row).at(index_.at(column));
+}
+
+double CsvTable::number(std::size_t row, const std::string& column) const {
+  const std::string& cell = text(row, column);
+  std::size_t used = 0;
+  double value = 0;
+  try {
+    value = std::stod(cell, &used);
+  } catch (...) {
+    used = 0;
+  }
+  if (used == 0 || used != cell.size() || !std::isfinite(value))
+    throw InputError(fmt::format("{}: line {}: column '{}': '{}' is not a finite number", path_, line_numbers_[row], column, cell));
+  return value;
+}
+
+}  // namespace wam::io

@@ -1,0 +1,30 @@
+#pragma once
+// Reads a CSV file with a header line (lines starting with '#' are comments) into columns.
+#include <map>
+#include <string>
+#include <vector>
+
+namespace wam::io {
+
+class CsvTable {
+ public:
+  // Throws InputError "FILE: line N: ..." on unreadable files or ragged rows.
+  static CsvTable read(const std::string& path);
+
+  std::size_t rows() const { return rows_.size(); }
+  bool has(const std::string& column) const { return index_.count(column) > 0; }
+  // Throws InputError naming the file and the missing column (and `purpose`).
+  void require(const std::vector<std::string>& columns, const std::string& purpose) const;
+  const std::string& text(std::size_t row, const std::string& column) const;
+  // Throws InputError naming file, line and column when the cell is not a finite number.
+  double number(std::size_t row, const std::string& column) const;
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+  std::map<std::string, std::size_t> index_;
+  std::vector<std::vector<std::string>> rows_;
+  std::vector<std::size_t> line_numbers_;
+};
+
+}  // namespace wam::io

@@ -1,0 +1,156 @@
+#include "io/result_table.hpp"
+
+#include <cmath>
+#include <fmt/format.h>
+
+#include "io/atomic_output.hpp"
+#include "io/error.hpp"
+#include "io/hdf5_util.hpp"
+#include "io/hdf5_write.hpp"
+#include "io/json_writer.hpp"
+
+namespace wam::io {
+
+void ResultTable::check_rows(std::size_t rows, const std::string& name) {
+  if (!columns_.empty() && rows != rows_)
+    throw std::logic_error(fmt::format("result column '{}' has {} rows, the table {}", name, rows, rows_));
+  rows_ = rows;
+}
+
+void ResultTable::add(const std::string& name, std::vector<std::string> values) {
+  check_rows(values.size(), name);
+  columns_.push_back({name, std::move(values), 1});
+}
+
+void ResultTable::add(const std::string& name, std::vector<std::int64_t> values) {
+  check_rows(values.size(), name);
+  columns_.push_back({name, std::move(values), 1});
+}
+
+void ResultTable::add(const std::string& name, std::vector<double> values, std::size_t width) {
+  check_rows(values.size() / width, name);
+  columns_.push_back({name, std::move(values), width});
+}
+
+std::string format_number(double value) {
+  if (!std::isfinite(value)) throw std::logic_error("a non-finite number reached a result table");
+  return fmt::format("{}", value);
+}
+
+namespace {
+
+std::string csv_field(const std::string& text) {
+  if (text.find_first_of(",\"\n") == std::string::npos) return text;
+  std::string quoted = "\"";
+  for (char c : text) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return quoted + "\"";
+}
+
+std::string cell(const Column& column, std::size_t row, std::size_t k) {
+  return std::visit(
+      [&](const auto& values) -> std::string {
+        using T = typename std::decay_t<decltype(values)>::value_type;
+        if constexpr (std::is_same_v<T, std::string>) return csv_field(values[row]);
+        else if constexpr (std::is_same_v<T, double>) return format_number(values[row * column.width + k]);
+        else return fmt::format("{}", values[row]);
+      },
+      column.values);
+}
+
+}  // namespace
+
+std::string to_csv(const ResultTable& table, const Metadata& metadata) {
+  std::string text;
+  for (const auto& [key, value] : metadata) text += fmt::format("# {} = {}\n", key, value);
+  std::vector<std::string> header;
+  for (const auto& column : table.columns())
+    for (std::size_t k = 0; k < column.width; ++k)
+      header.push_back(column.width == 1 ? column.name : fmt::format("{}_{}", column.name, k));
+  text += fmt::format("{}\n", fmt::join(header, ","));
+  for (std::size_t row = 0; row < table.rows(); ++row) {
+    std::string line;
+    for (const auto& column : table.columns())
+      for (std::size_t k = 0; k < column.width; ++k) line += (line.empty() ? "" : ",") + cell(column, row, k);
+    text += line + "\n";
+  }
+  return text;
+}
+
+std::string to_json(const ResultTable& table, const Metadata& metadata, const std::string& table_name) {
+  JsonWriter json;
+  json.begin_object().key("options").begin_object();
+  for (const auto& [key, value] : metadata) json.field(key, value);
+  json.end_object().key(table_name).begin_array();
+  for (std::size_t row = 0; row < table.rows(); ++row) {
+    json.begin_object();
+    for (const auto& column : table.columns()) {
+      json.key(column.name);
+      std::visit(
+          [&](const auto& values) {
+            using T = typename std::decay_t<decltype(values)>::value_type;
+            if constexpr (std::is_same_v<T, double>) {
+              if (column.width == 1) {
+                json.value(values[row]);
+              } else {
+                json.begin_array();
+                for (std::size_t k = 0; k < column.width; ++k) json.value(values[row * column.width + k]);
+                json.end_array();
+              }
+            } else {
+              json.value(values[row]);
+            }
+          },
+          column.values);
+    }
+    json.end_object();
+  }
+  json.end_array().end_object();
+  return json.str();
+}
+
+void write_csv(const std::string& path, const ResultTable& table, const Metadata& metadata) {
+  write_text_file(path, to_csv(table, metadata));
+}
+
+void write_json(const std::string& path, const ResultTable& table, const Metadata& metadata) {
+  write_text_file(path, to_json(table, metadata));
+}
+
+void write_hdf5(const std::string& path, const ResultTable& table, const Metadata& metadata,
+                const std::vector<Array>& arrays, const std::string& group) {
+  silence_hdf5_errors();
+  AtomicOutput output(path);
+  {
+    Hdf5Handle file(H5Fcreate(output.temporary_path().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT));
+    check_hdf5(file.get(), path, "/", "creating file");
+    const Hdf5Target root{file.get(), path};
+    for (const auto& [key, value] : metadata) write_string_attribute(root, key, value);
+    Hdf5Handle rows = create_group(root, group);
+    const Hdf5Target target{rows.get(), path};
+    for (const auto& column : table.columns()) {
+      std::visit(
+          [&](const auto& values) {
+            using T = typename std::decay_t<decltype(values)>::value_type;
+            if constexpr (std::is_same_v<T, std::string>) {
+              write_strings_dataset(target, column.name, values);
+            } else if constexpr (std::is_same_v<T, double>) {
+              std::vector<std::uint64_t> shape{table.rows()};
+              if (column.width > 1) shape.push_back(column.width);
+              write_dataset(target, column.name, shape, values.data());
+            } else {
+              write_dataset(target, column.name, {table.rows()}, values.data());
+            }
+          },
+          column.values);
+    }
+    for (const auto& array : arrays)
+      std::visit([&](const auto& values) { write_dataset(root, array.name, array.shape, values.data()); }, array.values);
+    // Written last: a reader that finds it knows every other object is complete.
+    write_string_attribute(root, "complete", "yes");
+    check_hdf5(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), path, "/", "flushing");
+    check_hdf5(H5Fclose(file.release()), path, "/", "closing");
+  }
+  output.commit();
+}
+
+}  // namespace wam::io

@@ -1,0 +1,52 @@
+#pragma once
+// A columnar result table with the options that produced it, written as CSV, JSON or HDF5 with
+// the same numbers (doubles in shortest round-trip form). Knows nothing of what the columns mean.
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <variant>
+#include <vector>
+
+namespace wam::io {
+
+struct Column {
+  std::string name;
+  std::variant<std::vector<std::string>, std::vector<std::int64_t>, std::vector<double>> values;
+  std::size_t width = 1;  // > 1: a fixed-length vector per row, stored row-major (CSV: name_0, name_1, ...)
+};
+
+// Extra arrays stored only in HDF5 (e.g. per-row projected points), row-major.
+struct Array {
+  std::string name;
+  std::vector<std::uint64_t> shape;
+  std::variant<std::vector<float>, std::vector<double>, std::vector<std::int64_t>> values;
+};
+
+using Metadata = std::vector<std::pair<std::string, std::string>>;  // option name -> value, in order
+
+class ResultTable {
+ public:
+  void add(const std::string& name, std::vector<std::string> values);
+  void add(const std::string& name, std::vector<std::int64_t> values);
+  void add(const std::string& name, std::vector<double> values, std::size_t width = 1);
+  std::size_t rows() const { return rows_; }
+  const std::vector<Column>& columns() const { return columns_; }
+
+ private:
+  void check_rows(std::size_t rows, const std::string& name);
+  std::vector<Column> columns_;
+  std::size_t rows_ = 0;
+};
+
+std::string format_number(double value);  // shortest round-trip; never "nan" (throws)
+std::string to_csv(const ResultTable& table, const Metadata& metadata);
+std::string to_json(const ResultTable& table, const Metadata& metadata, const std::string& table_name = "rows");
+
+// All writers are atomic: a temporary name in the target folder, renamed into place when complete.
+void write_csv(const std::string& path, const ResultTable& table, const Metadata& metadata);
+void write_json(const std::string& path, const ResultTable& table, const Metadata& metadata);
+// Columns become datasets under /<group>, metadata root attributes, arrays datasets under /.
+void write_hdf5(const std::string& path, const ResultTable& table, const Metadata& metadata,
+                const std::vector<Array>& arrays = {}, const std::string& group = "rows");
+
+}  // namespace wam::io

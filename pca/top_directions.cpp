@@ -1,0 +1,149 @@
+// Exact top-k principal directions of P contrastive directions (P x D, P << D) through the P x P
+// Gram matrix, all accumulation in double:
+//   X = d (centred if asked), G = X X', G = U diag(lambda) U', sigma = sqrt(lambda),
+//   V = X' U / sigma, re-orthonormalised.
+// Products of two floats are exact in double, so G carries only double accumulation error; the
+// Gram route squares the condition number, which in double still resolves sigma_i / sigma_1 down
+// to ~1e-7 (the numerical-rank threshold below), the resolution of float32 input anyway.
+// Centring subtracts the double column mean from each float before any product.
+//
+// Rank deficiency (P < k, identical rows, zero input): columns beyond the numerical rank are a
+// deterministic orthonormal completion (complete_orthonormal_basis: the unit vectors least covered
+// by the earlier columns, orthogonalised) with singular value 0 and explained variance 0.
+// A numerical rank of r means lambda_i > 8 * P * eps * ||X||_F^2 for i < r.
+//
+// Speed: for P <= 64 the float input is read directly by register-tiled kernels (no double copy
+// of d); the top-k eigenpairs come from SymmetricTopEigensolver, not a full eigendecomposition.
+// Larger P converts to double once and uses Eigen's GEMM. Scratch buffers are per thread and
+// reused across calls (first-touching fresh pages is slow on the target machines), so calls from
+// several threads at once are safe.
+#include "pca/top_directions.hpp"
+
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <string>
+#include <stdexcept>
+#include <vector>
+
+#include "pca/orthonormal_basis.hpp"
+#include "pca/small_matrix_kernels.hpp"
+#include "pca/symmetric_top_eigen.hpp"
+
+namespace wam::pca {
+namespace {
+
+struct Workspace {
+  std::vector<float> tail;        // PaddedColumns' copy of the last columns
+  std::vector<double> converted;  // P x D double copy, only above kMaxTiledRows rows
+  Eigen::MatrixXd gram;
+  SymmetricTopEigensolver eigen;
+  std::vector<double> weights;  // padded_rows(P) x 8, row-major
+  std::vector<double> product;  // D x 8, row-major
+};
+
+Workspace& thread_workspace() {
+  thread_local Workspace workspace;
+  return workspace;
+}
+
+template <class T>
+T* grow(std::vector<T>& buffer, std::size_t size) {
+  if (buffer.size() < size) buffer.resize(size);
+  return buffer.data();
+}
+
+// out = X' weights (D x weights.cols()), through the tiled kernel, 8 (or 4) columns at a time.
+void multiply_transposed(Workspace& ws, const kernels::PaddedColumns& columns, const Eigen::MatrixXd& weights,
+                         Eigen::MatrixXd& out) {
+  constexpr Eigen::Index kChunk = 8;
+  const Eigen::Index ld = columns.ld(), dim = columns.cols(), count = weights.cols();
+  out.resize(dim, count);
+  double* w = grow(ws.weights, static_cast<std::size_t>(ld * kChunk));
+  double* product = grow(ws.product, static_cast<std::size_t>(dim * kChunk));
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  for (Eigen::Index first = 0; first < count; first += kChunk) {
+    const Eigen::Index width = std::min(kChunk, count - first), padded = width <= 4 ? 4 : 8;
+    Eigen::Map<RowMajor> w_rows(w, ld, padded);
+    w_rows.setZero();
+    w_rows.topLeftCorner(weights.rows(), width) = weights.middleCols(first, width);
+    kernels::multiply_transposed(columns, w, padded, product);
+    out.middleCols(first, width) = Eigen::Map<const RowMajor>(product, dim, padded).leftCols(width);
+  }
+}
+
+void apply_sign_convention(Directions& result) {
+  const double dot = result.V.col(0).dot(result.mean_difference);
+  if (dot < 0.0) result.V.col(0) = -result.V.col(0);
+  if (dot == 0.0) make_largest_component_positive(result.V.col(0));
+  for (Eigen::Index c = 1; c < result.V.cols(); ++c) make_largest_component_positive(result.V.col(c));
+  const double mean_norm = result.mean_difference.norm();
+  result.cos_pc1_mean_difference = mean_norm > 0.0 ? std::abs(dot) / mean_norm : 0.0;
+}
+
+}  // namespace
+
+Directions top_directions(const Eigen::Ref<const Eigen::MatrixXf>& d, const DirectionsOptions& options) {
+  const Eigen::Index rows = d.rows(), dim = d.cols(), k = options.k;
+  if (k < 1 || k > dim)
+    throw std::invalid_argument("top_directions: need 1 <= k <= number of columns (k = " + std::to_string(k) +
+                                ", columns = " + std::to_string(dim) + ")");
+  Workspace& ws = thread_workspace();
+  const bool tiled = kernels::padded_rows(rows) <= kernels::kMaxTiledRows;
+  Directions result;
+  Eigen::VectorXd& mean = result.mean_difference;
+  mean.setZero(dim);
+
+  // The Gram matrix of the (centred) data, in double.
+  std::optional<kernels::PaddedColumns> columns;
+  std::optional<Eigen::Map<Eigen::MatrixXd>> x;  // the double copy on the large-P path
+  if (tiled) {
+    columns.emplace(d, ws.tail);
+    if (options.center) kernels::column_means(*columns, mean.data());
+    ws.gram.resize(columns->ld(), columns->ld());
+    kernels::gram_lower(*columns, options.center ? mean.data() : nullptr, ws.gram.data());
+  } else {
+    x.emplace(grow(ws.converted, static_cast<std::size_t>(rows * dim)), rows, dim);
+    *x = d.cast<double>();
+    mean = x->colwise().mean().transpose();
+    if (options.center) x->rowwise() -= mean.transpose();
+    ws.gram.noalias() = *x * x->transpose();
+  }
+  const auto gram = ws.gram.topLeftCorner(rows, rows);
+  const double total = gram.diagonal().sum();  // ||X||_F^2
+  if (!std::isfinite(total)) throw std::invalid_argument("top_directions: input is not finite");
+
+  const Eigen::Index pairs = std::min(k, rows);
+  ws.eigen.compute(gram, pairs);
+  const double tolerance = 8.0 * static_cast<double>(rows) * std::numeric_limits<double>::epsilon() * total;
+  Eigen::Index rank = total > 0.0 ? std::min(pairs, ws.eigen.count_greater(tolerance)) : 0;
+  result.singular_values = Eigen::VectorXd::Zero(k);
+  for (Eigen::Index i = 0; i < rank; ++i) result.singular_values(i) = std::sqrt(std::max(ws.eigen.eigenvalues()(i), 0.0));
+
+  // V = X' U / sigma; on the tiled path the uncentred mean rides along as one more column.
+  const bool mean_column = tiled && !options.center && rows > 0;
+  Eigen::MatrixXd weights(rows, rank + (mean_column ? 1 : 0));
+  weights.leftCols(rank) = ws.eigen.eigenvectors().leftCols(rank) * result.singular_values.head(rank).cwiseInverse().asDiagonal();
+  if (mean_column) weights.col(rank).setConstant(1.0 / static_cast<double>(rows));
+  Eigen::MatrixXd product;
+  if (tiled) {
+    if (weights.cols() > 0) multiply_transposed(ws, *columns, weights, product);
+    if (mean_column) mean = product.col(rank);
+    // X_centred' W = X' W - mean (1' W).
+    if (options.center && rank > 0) product.leftCols(rank) -= mean * weights.leftCols(rank).colwise().sum();
+  } else {
+    product.noalias() = x->transpose() * weights;
+  }
+  result.V.resize(dim, k);
+  if (rank > 0) result.V.leftCols(rank) = product.leftCols(rank);
+  rank = orthonormalize_leading_columns(result.V, rank);
+  result.singular_values.tail(k - rank).setZero();
+  complete_orthonormal_basis(result.V, rank);
+  result.rank = static_cast<int>(rank);
+  result.explained_variance_ratio =
+      total > 0.0 ? Eigen::VectorXd(result.singular_values.array().square() / total) : Eigen::VectorXd::Zero(k);
+  apply_sign_convention(result);
+  return result;
+}
+
+}  // namespace wam::pca

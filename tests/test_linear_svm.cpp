@@ -1,0 +1,253 @@
+// Linear soft-margin SVM: degenerate cases with hand-derived optima, a differential test
+// against libsvm (tests/reference/svm_reference.py) and the per-solve time at N = 60, d = 3.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "svm/linear_svm.hpp"
+
+using wam::svm::SvmResult;
+using wam::svm::train_linear_svm;
+
+namespace {
+
+constexpr double kC = 10.0;
+
+Eigen::MatrixXd points(std::initializer_list<std::initializer_list<double>> rows) {
+  Eigen::MatrixXd X(static_cast<Eigen::Index>(rows.size()), 3);
+  int i = 0;
+  for (const auto& row : rows) {
+    int j = 0;
+    for (double v : row) X(i, j++) = v;
+    ++i;
+  }
+  return X;
+}
+
+Eigen::VectorXd labels(std::initializer_list<double> values) {
+  Eigen::VectorXd y(static_cast<Eigen::Index>(values.size()));
+  int i = 0;
+  for (double v : values) y[i++] = v;
+  return y;
+}
+
+bool finite(const SvmResult& r) {
+  return r.w.allFinite() && std::isfinite(r.b) && std::isfinite(r.objective) &&
+         std::isfinite(r.mean_hinge) && std::isfinite(r.accuracy) && std::isfinite(r.duality_gap);
+}
+
+void check_optimum(const SvmResult& r, double objective) {
+  CHECK(finite(r));
+  CHECK(r.converged);
+  CHECK(r.objective == Approx(objective).epsilon(1e-7).margin(1e-300));
+}
+
+}  // namespace
+
+TEST_CASE("svm: no points, one class", "[svm]") {
+  const SvmResult empty = train_linear_svm(Eigen::MatrixXd(0, 3), Eigen::VectorXd(0));
+  CHECK(empty.converged);
+  CHECK(empty.w.size() == 3);
+  CHECK(empty.w.norm() == 0.0);
+  CHECK(empty.objective == 0.0);
+  for (double label : {1.0, -1.0}) {
+    const SvmResult r = train_linear_svm(points({{1, 2, 3}, {-4, 5, 0.5}}), labels({label, label}));
+    check_optimum(r, 0.0);
+    CHECK(r.w.norm() == 0.0);
+    CHECK(r.b == label);
+    CHECK(r.mean_hinge == 0.0);
+    CHECK(r.accuracy == 1.0);
+  }
+}
+
+TEST_CASE("svm: identical points", "[svm]") {
+  // All points at one place: w = 0; sum of hinges n+ (1 - b)+ + n- (1 + b)+ is minimised by
+  // b = +-1 towards the majority (2 C n_minority), by any b in [-1, 1] on a tie (C N).
+  const Eigen::MatrixXd two = points({{0.3, -1, 2}, {0.3, -1, 2}});
+  const SvmResult pair = train_linear_svm(two, labels({1, -1}));
+  check_optimum(pair, 2 * kC);
+  CHECK(pair.w.norm() < 1e-9);
+  CHECK(std::abs(pair.b) <= 1.0 + 1e-9);
+  const Eigen::MatrixXd four = points({{5, 5, 5}, {5, 5, 5}, {5, 5, 5}, {5, 5, 5}});
+  const SvmResult majority = train_linear_svm(four, labels({1, 1, -1, 1}));
+  check_optimum(majority, 2 * kC);
+  CHECK(majority.w.norm() < 1e-9);
+  CHECK(majority.b == Approx(1.0).epsilon(1e-9));
+  check_optimum(train_linear_svm(four, labels({1, -1, -1, 1})), 4 * kC);
+  // Opposite-label twins next to separable points: the twins cost 2C whatever (w, b) as
+  // long as |w'x + b| <= 1 there, which the hard-margin solution of the rest allows.
+  const Eigen::MatrixXd mixed = points({{0, 0, 0}, {0, 0, 0}, {2, 0, 0}, {-2, 0, 0}});
+  const SvmResult m = train_linear_svm(mixed, labels({1, -1, 1, -1}));
+  check_optimum(m, 2 * kC + 0.125);  // w = (1/2, 0, 0): 0.5 |w|^2 = 1/8
+}
+
+TEST_CASE("svm: one sample per class, duplicates, a collapsed class", "[svm]") {
+  // p, q with delta = |p - q|: hard margin w = 2 (p - q) / delta^2 (objective 2 / delta^2)
+  // while the multiplier 2 / delta^2 <= C, else alpha = C: objective 2C - C^2 delta^2 / 2.
+  const Eigen::RowVector3d p(1.0, 0.5, -0.25), q(0.2, 0.1, 0.15);
+  const double delta2 = (p - q).squaredNorm();  // 0.96 > 2 / C
+  Eigen::MatrixXd X(2, 3);
+  X << p, q;
+  const SvmResult far = train_linear_svm(X, labels({1, -1}));
+  check_optimum(far, 2.0 / delta2);
+  CHECK((far.w.transpose() - 2.0 * (p - q) / delta2).norm() < 1e-7);
+  CHECK(far.b == Approx(-far.w.dot((p + q).transpose()) / 2).margin(1e-7));
+  CHECK(far.mean_hinge < 1e-9);
+  CHECK(far.accuracy == 1.0);
+  const Eigen::MatrixXd close = 0.2 * X;  // delta^2 = 0.0384 < 2 / C
+  const SvmResult near = train_linear_svm(close, labels({1, -1}));
+  check_optimum(near, 2 * kC - 0.5 * kC * kC * 0.04 * delta2);
+  CHECK((near.w.transpose() - kC * 0.2 * (p - q)).norm() < 1e-7);
+  // Duplicating points splits their multipliers and leaves the optimum alone.
+  Eigen::MatrixXd dup(5, 3);
+  dup << p, p, p, q, q;
+  check_optimum(train_linear_svm(dup, labels({1, 1, 1, -1, -1})), 2.0 / delta2);
+  // Three positives at one point, negatives on and beyond the margin: w = e1, b = 0.
+  const Eigen::MatrixXd collapsed =
+      points({{1, 0, 0}, {1, 0, 0}, {1, 0, 0}, {-1, 0, 0}, {-2, 0, 0}, {-3, 1, 0}, {-1.5, -2, 1}});
+  const SvmResult c = train_linear_svm(collapsed, labels({1, 1, 1, -1, -1, -1, -1}));
+  check_optimum(c, 0.5);
+  CHECK((c.w - Eigen::Vector3d(1, 0, 0)).norm() < 1e-7);
+  CHECK(std::abs(c.b) < 1e-7);
+}
+
+TEST_CASE("svm: extreme scales keep the exact optimum", "[svm]") {
+  const Eigen::RowVector3d p(1.0, 0.5, -0.25), q(0.2, 0.1, 0.15);
+  Eigen::MatrixXd X(2, 3);
+  X << p, q;
+  for (double scale : {1e-6, 1e-3, 1e3, 1e6}) {
+    const double delta2 = (p - q).squaredNorm() * scale * scale;
+    const double expected = 2.0 / delta2 <= kC ? 2.0 / delta2 : 2 * kC - 0.5 * kC * kC * delta2;
+    const SvmResult r = train_linear_svm(scale * X, labels({1, -1}));
+    INFO("scale " << scale);
+    check_optimum(r, expected);
+  }
+}
+
+TEST_CASE("svm: invalid input is reported, not thrown", "[svm]") {
+  Eigen::MatrixXd X = points({{1, 2, 3}, {0, 1, 0}});
+  X(1, 2) = std::numeric_limits<double>::quiet_NaN();
+  const SvmResult r = train_linear_svm(X, labels({1, -1}));
+  CHECK_FALSE(r.converged);
+  CHECK(finite(r));
+  const SvmResult mismatch = train_linear_svm(points({{1, 2, 3}}), labels({1, -1}));
+  CHECK_FALSE(mismatch.converged);
+  CHECK(finite(mismatch));
+  wam::svm::SvmOptions few;
+  few.max_iterations = 1;
+  const Eigen::MatrixXd Y = points({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 1}, {2, 0, 1}});
+  const SvmResult cut = train_linear_svm(Y, labels({1, -1, 1, -1, 1}), few);
+  CHECK(finite(cut));
+  CHECK(cut.iterations <= 1);
+}
+
+namespace {
+
+struct Problem {
+  std::string name;
+  Eigen::MatrixXd X;
+  Eigen::VectorXd y;
+  double C = 0.0, primal = 0.0, dual = 0.0;
+  bool libsvm_converged = false;
+};
+
+std::vector<Problem> read_problems(const std::string& path) {
+  std::ifstream in(path);
+  std::string word;
+  int count = 0;
+  in >> word >> count;
+  std::vector<Problem> problems;
+  for (int k = 0; k < count && in; ++k) {
+    Problem pb;
+    int N = 0, d = 0, ok = 0;
+    in >> word >> pb.name >> N >> d >> pb.C >> pb.primal >> pb.dual >> ok;
+    pb.libsvm_converged = ok != 0;
+    pb.X.resize(N, d);
+    pb.y.resize(N);
+    for (int i = 0; i < N; ++i) {
+      for (int j = 0; j < d; ++j) in >> pb.X(i, j);
+      in >> pb.y[i];
+    }
+    if (in) problems.push_back(std::move(pb));
+  }
+  return problems;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+
+}  // namespace
+
+TEST_CASE("svm: matches libsvm's optimum on random problems", "[svm][reference]") {
+  const std::string out = std::string(WAM_BINARY_DIR) + "/svm_reference_problems.txt";
+  const std::string command = std::string(WAM_PYTHON) + " " + WAM_SOURCE_DIR +
+                              "/tests/reference/svm_reference.py " + out;
+  REQUIRE(std::system(command.c_str()) == 0);
+  const std::vector<Problem> problems = read_problems(out);
+  REQUIRE(problems.size() >= 150);
+  double worst = -std::numeric_limits<double>::infinity(), worst_gap = 0.0;
+  std::string worst_name;
+  std::vector<double> seconds;
+  int capped = 0;
+  for (const Problem& pb : problems) {
+    wam::svm::SvmOptions options;
+    options.C = pb.C;
+    const auto t0 = std::chrono::steady_clock::now();
+    const SvmResult r = train_linear_svm(pb.X, pb.y, options);
+    seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    const double relative = (r.objective - pb.primal) / std::max(pb.primal, 1e-300);
+    INFO(pb.name << ": ours " << r.objective << " libsvm " << pb.primal << " (dual " << pb.dual
+                 << ") gap " << r.duality_gap << " iterations " << r.iterations);
+    CHECK(finite(r));
+    CHECK(r.converged);
+    CHECK(relative <= 1e-4);
+    CHECK(r.objective >= pb.dual * (1 - 1e-9));  // weak duality against libsvm's alphas
+    if (relative > worst) worst = relative, worst_name = pb.name;
+    worst_gap = std::max(worst_gap, r.duality_gap);
+    capped += !pb.libsvm_converged;
+  }
+  WARN(problems.size() << " problems (" << capped << " where libsvm hit its iteration cap): "
+       << "worst (ours - libsvm) / libsvm = " << worst << " (" << worst_name << "), worst "
+       << "duality gap " << worst_gap << ", median solve " << 1e6 * median(seconds) << " us");
+}
+
+TEST_CASE("svm: time per solve at N = 60, d = 3", "[svm][timing]") {
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> normal;
+  const int N = 60, problems = 2000;
+  std::vector<double> seconds;
+  int unconverged = 0;
+  double worst_gap = 0.0;
+  for (int k = 0; k < problems; ++k) {
+    // Two clouds whose centres are 0 .. 4 standard deviations apart, scaled to unit RMS.
+    const Eigen::Vector3d shift = Eigen::Vector3d::NullaryExpr([&] { return normal(rng); });
+    const double separation = 4.0 * (k % 9) / 8.0;
+    Eigen::MatrixXd X(N, 3);
+    Eigen::VectorXd y(N);
+    for (int i = 0; i < N; ++i) {
+      y[i] = i < N / 2 ? 1.0 : -1.0;
+      for (int j = 0; j < 3; ++j) X(i, j) = normal(rng) * (1.0 + j) / 3.0;
+      X.row(i) += 0.5 * y[i] * separation * shift.normalized().transpose();
+    }
+    X /= std::sqrt(X.squaredNorm() / N);
+    const auto t0 = std::chrono::steady_clock::now();
+    const SvmResult r = train_linear_svm(X, y);
+    seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    unconverged += !r.converged;
+    worst_gap = std::max(worst_gap, r.duality_gap);
+  }
+  CHECK(unconverged == 0);
+  WARN(problems << " solves at N = 60, d = 3: median " << 1e6 * median(seconds) << " us, max "
+       << 1e6 * *std::max_element(seconds.begin(), seconds.end()) << " us, worst duality gap "
+       << worst_gap);
+}

@@ -1,0 +1,167 @@
+// The separability sweep end to end: planted structure is recovered, every row converges,
+// outputs carry the options, and --threads changes no byte.
+#include <catch2/catch.hpp>
+#include <filesystem>
+#include <map>
+
+#include "analysis/metric_sweep.hpp"
+#include "analysis/pairing.hpp"
+#include "analysis/synthetic_dump.hpp"
+#include "analysis/sweep_table.hpp"
+#include "cli_runner.hpp"
+#include "io/dump_reader.hpp"
+
+using namespace wam;
+
+namespace {
+
+std::string work_dir() {
+  const auto dir = std::filesystem::path(WAM_BINARY_DIR) / "test_separability";
+  std::filesystem::create_directories(dir);
+  return dir.string();
+}
+
+// Tasks 0, 1 share a direction, task 2 has its own, task 3 has none.
+const std::string& planted_dump() {
+  static const std::string path = [] {
+    analysis::SyntheticDumpSpec spec;
+    spec.tasks = 4;
+    spec.layers = 8;
+    spec.timesteps = 2;
+    spec.pairs = 20;
+    spec.dim = 64;
+    spec.groups = {{0, 1}, {2}};
+    spec.seed = 11;
+    const std::string file = work_dir() + "/planted.h5";
+    analysis::write_synthetic_dump(file, spec);
+    return file;
+  }();
+  return path;
+}
+
+struct Sweep {
+  io::DumpSet dumps;
+  std::vector<analysis::TaskGroup> groups;
+  std::vector<analysis::TaskSet> sets;
+  analysis::SweepResults results;
+};
+
+Sweep run_singletons(const std::string& path, const analysis::MetricOptions& options, int threads) {
+  Sweep sweep{io::DumpSet::open({path}), {}, {}, {}};
+  sweep.groups = analysis::select_task_groups(sweep.dumps, {});
+  for (std::size_t g = 0; g < sweep.groups.size(); ++g)
+    for (std::size_t e : sweep.groups[g].entries) sweep.sets.push_back({g, {e}});
+  sweep.results = analysis::run_metric_sweep(sweep.dumps, sweep.groups, sweep.sets, options, threads);
+  return sweep;
+}
+
+}  // namespace
+
+TEST_CASE("planted separability is recovered per task, layer and timestep", "[separability]") {
+  const auto sweep = run_singletons(planted_dump(), {}, 2);
+  REQUIRE(sweep.sets.size() == 4);
+  analysis::SyntheticDumpSpec spec;
+  spec.layers = 8;
+  spec.timesteps = 2;
+  for (std::size_t s = 0; s < 4; ++s) {
+    for (int l = 0; l < 8; ++l)
+      for (int t = 0; t < 2; ++t) {
+        const auto& r = sweep.results.results[s][l * 2 + t];
+        INFO("task " << s << " layer " << l << " timestep " << t << " hinge " << r.svm.mean_hinge);
+        CHECK(r.svm.converged);
+        CHECK(std::isfinite(r.svm.mean_hinge));
+        if (s == 3) CHECK(r.svm.mean_hinge > 0.7);                                       // no direction at all
+        else if (analysis::planted_strength(spec, l, t) > 0.8) CHECK(r.svm.mean_hinge < 0.1);  // planted shift
+        else if (analysis::planted_strength(spec, l, t) > 0.6) CHECK(r.svm.mean_hinge < 0.2);
+        if (l == 0) CHECK(r.svm.mean_hinge > 0.5);                                       // ramp starts near 0
+      }
+  }
+}
+
+TEST_CASE("unequal set sizes pair cyclically and drop no sample", "[separability]") {
+  io::TaskEntry entry;
+  entry.n_pos = 5;
+  entry.n_neg = 3;
+  const auto pairing = analysis::contrast_pairs(entry);
+  CHECK(pairing.rule == analysis::PairingRule::cyclic);
+  REQUIRE(pairing.pairs.size() == 5);
+  CHECK(pairing.pairs[3] == std::pair<std::int64_t, std::int64_t>{3, 0});
+  CHECK(pairing.pairs[4] == std::pair<std::int64_t, std::int64_t>{4, 1});
+  entry.pairs = {{1, 2}};
+  CHECK(analysis::contrast_pairs(entry).rule == analysis::PairingRule::explicit_pairs);
+}
+
+TEST_CASE("the loss does not depend on the overall activation scale with the default scaling", "[separability]") {
+  // Same data scaled by 1000: projections scale, the rms-scaled points and so the loss do not.
+  const std::int64_t n = 12, dim = 16;
+  std::vector<float> pos(n * dim), neg(n * dim), pos_big(n * dim), neg_big(n * dim);
+  for (std::int64_t i = 0; i < n * dim; ++i) {
+    pos[i] = static_cast<float>(std::sin(0.37 * i) + (i % dim == 3 ? 0.8 : 0.0));
+    neg[i] = static_cast<float>(std::cos(0.91 * i));
+    pos_big[i] = 1000.f * pos[i];
+    neg_big[i] = 1000.f * neg[i];
+  }
+  std::vector<std::pair<std::int64_t, std::int64_t>> pairs;
+  for (std::int64_t i = 0; i < n; ++i) pairs.emplace_back(i, i);
+  analysis::MetricWorkspace workspace;
+  const auto small = analysis::measure_separability({{pos.data(), n, neg.data(), n, &pairs}}, dim, {}, workspace);
+  const auto big = analysis::measure_separability({{pos_big.data(), n, neg_big.data(), n, &pairs}}, dim, {}, workspace);
+  CHECK(small.svm.mean_hinge == Approx(big.svm.mean_hinge).margin(1e-5));
+  analysis::MetricOptions raw;
+  raw.scaling = analysis::PointScaling::none;
+  const auto raw_big = analysis::measure_separability({{pos_big.data(), n, neg_big.data(), n, &pairs}}, dim, raw, workspace);
+  CHECK(raw_big.scale == 1.0);
+}
+
+TEST_CASE("separability CLI writes CSV, JSON and HDF5 with options, identical for any --threads", "[separability]") {
+  const std::string dir = work_dir();
+  std::map<int, std::map<std::string, std::string>> outputs;
+  for (int threads : {1, 2, 4}) {
+    const std::string prefix = dir + "/threads_" + std::to_string(threads) + "/sep";
+    std::filesystem::create_directories(std::filesystem::path(prefix).parent_path());
+    const CliResult result = run_cli("separability " + planted_dump() + " --threads " + std::to_string(threads) + " -o " + prefix);
+    INFO(result.err);
+    REQUIRE(result.exit_code == 0);
+    CHECK(result.err.empty());
+    outputs[threads]["stdout"] = result.out;
+    for (const std::string ext : {".csv", ".json", ".h5"}) outputs[threads][ext] = read_whole_file(prefix + ext);
+  }
+  for (const std::string key : {"stdout", ".csv", ".json", ".h5"}) {
+    INFO(key);
+    CHECK(!outputs[1][key].empty());
+    CHECK(outputs[1][key] == outputs[2][key]);
+    CHECK(outputs[1][key] == outputs[4][key]);
+  }
+  const auto& csv = outputs[1][".csv"];
+  CHECK(csv.find("# C = 10\n") != std::string::npos);
+  CHECK(csv.find("# scale = rms\n") != std::string::npos);
+  CHECK(csv.find("# center = false\n") != std::string::npos);
+  CHECK(count_lines(csv) == 15 + 1 + 4 * 8 * 2);  // option lines, header, rows
+  CHECK(csv.find("nan") == std::string::npos);
+  CHECK(outputs[1][".json"].find("\"hinge_loss\":") != std::string::npos);
+  CHECK(outputs[1]["stdout"].find("task_3") != std::string::npos);
+  CHECK(outputs[1]["stdout"].find("16/16") != std::string::npos);  // 8 layers x 2 timesteps, all converged
+}
+
+TEST_CASE("separability selection options and their errors", "[separability]") {
+  const CliResult ok = run_cli("separability " + planted_dump() + " --tasks task_1 --layers 5-7 --timesteps 1 --markdown");
+  INFO(ok.err);
+  REQUIRE(ok.exit_code == 0);
+  CHECK(ok.out.find("| task_1 |") != std::string::npos);
+  CHECK(ok.out.find("task_0") == std::string::npos);
+  const CliResult bad_task = run_cli("separability " + planted_dump() + " --tasks task_9");
+  CHECK(bad_task.exit_code == 1);
+  CHECK(bad_task.err.find("--tasks: 'task_9' is not in the dump") != std::string::npos);
+  const CliResult bad_layer = run_cli("separability " + planted_dump() + " --layers 40");
+  CHECK(bad_layer.exit_code == 1);
+  CHECK(bad_layer.err.find("--layers: 40 is not in /layers") != std::string::npos);
+  const CliResult bad_scale = run_cli("separability " + planted_dump() + " --scale huge");
+  CHECK(bad_scale.exit_code == 1);
+  CHECK(bad_scale.err.find("--scale: 'huge'") != std::string::npos);
+  const CliResult bad_c = run_cli("separability " + planted_dump() + " -C -1");
+  CHECK(bad_c.exit_code == 2);
+  CHECK(count_lines(bad_c.err) == 1);
+  const CliResult missing = run_cli("separability " + std::string(WAM_BINARY_DIR) + "/none.h5");
+  CHECK(missing.exit_code == 1);
+  CHECK(count_lines(missing.err) == 1);
+}
