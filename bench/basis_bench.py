@@ -166,7 +166,7 @@ def main():
     rows = [("wam-separability basis", ours_seconds, None, ours_rss, ours)]
     if args.rows_scale == 1 or args.peers:
         truth, _, _ = child("truth")
-        our_q = (passes - 2) if passes >= 2 else 0
+        our_q = passes - 1  # q power iterations = q + 1 applications of A'A, as ours
         for label, mode, n_iter in [(f"sklearn randomized_svd n_iter={our_q}", "sklearn", our_q),
                                     ("sklearn randomized_svd n_iter=auto", "sklearn", -1),
                                     ("exact: float32 Gram + eigh", "exact", -1)]:

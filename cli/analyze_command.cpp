@@ -57,24 +57,10 @@ int run_analyze(const std::vector<std::string>& args) {
 
   const auto summary = analysis::PairSummary::best_layer;
   const auto groupings = group_all(dumps, groups, run.matrices, summary, threshold);
-  auto group_metadata = metric.metadata("groups");
-  group_metadata.emplace_back("threshold", io::format_number(threshold));
-  group_metadata.emplace_back("summary", analysis::pair_summary_name(summary));
-  const auto grouping = grouping_table(groupings, summary);
-  io::write_csv(dir + "groups.csv", grouping, group_metadata);
-  io::write_json(dir + "groups.json", grouping, group_metadata);
-
-  std::vector<analysis::SteeringCase> cases;
-  for (const auto& g : groupings)
-    for (std::size_t k = 0; k < g.groups.groups.size(); ++k)
-      for (int target : g.groups.groups[k])
-        cases.push_back({g.matrix->model, g.matrix->perturbation, g.matrix->tasks[g.groups.sources[k]], g.matrix->tasks[target],
-                         g.matrix->best_layer(g.groups.sources[k], target)});
+  write_grouping_outputs(dir + "groups", groupings, metric.metadata("groups"), threshold, summary);
+  const auto cases = group_cases(groupings, summary);
   const auto predictions = analysis::predict_groups(cases, threshold);
-  auto predict_metadata = metric.metadata("predict");
-  predict_metadata.emplace_back("threshold", io::format_number(threshold));
-  io::write_csv(dir + "predict.csv", prediction_table(predictions), predict_metadata);
-  io::write_json(dir + "predict.json", prediction_table(predictions), predict_metadata);
+  write_prediction_outputs(dir + "predict", predictions, metric.metadata("predict"), threshold);
 
   std::string report = fmt::format("# Separability report\n\nFiles: {}\n\nOptions:\n\n", fmt::join(metric.files, ", "));
   for (const auto& [key, value] : metric.metadata("analyze")) report += fmt::format("- `{}` = {}\n", key, value);

@@ -62,7 +62,7 @@ io::Metadata MetricCliOptions::metadata(const std::string& command) const {
           {"center", center ? "true" : "false"},
           {"scale", scale},
           {"components", std::to_string(components)},
-          {"svm_method", "accelerated gradient on a smoothed hinge with continuation, certified by the duality gap"},
+          {"svm_method", "conjugate-gradient descent on a smoothed hinge with continuation, exact KKT polish, certified by the duality gap"},
           {"svm_tolerance", io::format_number(svm_tolerance)},
           {"pairing", "explicit pairs if present; by index if N+ = N-; else cyclic (k mod N+, k mod N-)"},
           {"seed", std::to_string(seed)}};

@@ -64,14 +64,7 @@ int run_groups(const std::vector<std::string>& args) {
   std::vector<analysis::TaskGroup> groups;
   const auto run = run_pairwise_sweep(metric, dumps, groups);
   const auto groupings = group_all(dumps, groups, run.matrices, which, threshold);
-  if (!output.empty()) {
-    auto metadata = metric.metadata("groups");
-    metadata.emplace_back("threshold", io::format_number(threshold));
-    metadata.emplace_back("summary", summary);
-    const auto table = grouping_table(groupings, which);
-    io::write_csv(output + ".csv", table, metadata);
-    io::write_json(output + ".json", table, metadata);
-  }
+  if (!output.empty()) write_grouping_outputs(output, groupings, metric.metadata("groups"), threshold, which);
   fmt::print("{}", grouping_text(groupings, which, threshold, markdown));
   return kExitOk;
 }

@@ -165,4 +165,25 @@ io::ResultTable grouping_table(const std::vector<Grouping>& groupings, analysis:
   return table;
 }
 
+void write_grouping_outputs(const std::string& prefix, const std::vector<Grouping>& groupings, io::Metadata metadata,
+                            double threshold, analysis::PairSummary summary) {
+  metadata.emplace_back("threshold", io::format_number(threshold));
+  metadata.emplace_back("summary", analysis::pair_summary_name(summary));
+  const auto table = grouping_table(groupings, summary);
+  io::write_csv(prefix + ".csv", table, metadata);
+  io::write_json(prefix + ".json", table, metadata);
+}
+
+std::vector<analysis::SteeringCase> group_cases(const std::vector<Grouping>& groupings, analysis::PairSummary summary) {
+  std::vector<analysis::SteeringCase> cases;
+  for (const auto& g : groupings)
+    for (std::size_t k = 0; k < g.groups.groups.size(); ++k) {
+      const int source = g.groups.sources[k];
+      for (int target : g.groups.groups[k])
+        cases.push_back({g.matrix->model, g.matrix->perturbation, g.matrix->tasks[source], g.matrix->tasks[target],
+                         g.matrix->summary(summary)(source, target)});
+    }
+  return cases;
+}
+
 }  // namespace wam::cli

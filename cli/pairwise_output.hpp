@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "analysis/pairwise.hpp"
+#include "analysis/steerability.hpp"
 #include "analysis/task_grouping.hpp"
 #include "io/result_table.hpp"
 
@@ -31,5 +32,10 @@ std::vector<Grouping> group_all(const io::DumpSet& dumps, const std::vector<anal
 std::string grouping_text(const std::vector<Grouping>& groupings, analysis::PairSummary summary, double threshold,
                           bool markdown);
 io::ResultTable grouping_table(const std::vector<Grouping>& groupings, analysis::PairSummary summary);
+// OUT.csv and OUT.json: the grouping table with the metadata, threshold and summary.
+void write_grouping_outputs(const std::string& prefix, const std::vector<Grouping>& groupings, io::Metadata metadata,
+                            double threshold, analysis::PairSummary summary);
+// Source -> member cases of every group, with the pooled loss of the summary.
+std::vector<analysis::SteeringCase> group_cases(const std::vector<Grouping>& groupings, analysis::PairSummary summary);
 
 }  // namespace wam::cli

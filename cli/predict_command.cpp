@@ -63,6 +63,15 @@ io::ResultTable prediction_table(const std::vector<analysis::GroupPrediction>& p
   return table;
 }
 
+void write_prediction_outputs(const std::string& prefix, const std::vector<analysis::GroupPrediction>& predictions,
+                              io::Metadata metadata, double threshold) {
+  metadata.emplace_back("threshold", io::format_number(threshold));
+  metadata.emplace_back("rule", "steerable when the mean pooled hinge loss from the source to its targets <= threshold");
+  const auto table = prediction_table(predictions);
+  io::write_csv(prefix + ".csv", table, metadata);
+  io::write_json(prefix + ".json", table, metadata);
+}
+
 std::string prediction_text(const std::vector<analysis::GroupPrediction>& predictions, double threshold, bool markdown) {
   TextTable table({"model", "perturbation", "source", "targets", "mean hinge", "max hinge", "predicted"},
                   {false, false, false, false, true, true, false});
@@ -104,11 +113,9 @@ int run_predict(const std::vector<std::string>& args) {
     std::vector<analysis::TaskGroup> groups;
     const auto run = run_pairwise_sweep(metric, dumps, groups);
     const auto groupings = group_all(dumps, groups, run.matrices, analysis::PairSummary::best_layer, threshold);
+    cases = group_cases(groupings, analysis::PairSummary::best_layer);
     for (const auto& g : groupings) {
       const auto& m = *g.matrix;
-      for (std::size_t k = 0; k < g.groups.groups.size(); ++k)
-        for (int target : g.groups.groups[k])
-          cases.push_back({m.model, m.perturbation, m.tasks[g.groups.sources[k]], m.tasks[target], m.best_layer(g.groups.sources[k], target)});
       for (std::size_t i = 0; i < m.tasks.size(); ++i)
         for (std::size_t j = 0; j < m.tasks.size(); ++j) all_pairs.push_back({m.model, m.perturbation, m.tasks[i], m.tasks[j], m.best_layer(i, j)});
     }
@@ -116,11 +123,7 @@ int run_predict(const std::vector<std::string>& args) {
   const auto predictions = analysis::predict_groups(cases, threshold);
   if (!output.empty()) {
     auto metadata = cases_path.empty() ? metric.metadata("predict") : io::Metadata{{"command", "predict"}, {"cases", cases_path}};
-    metadata.emplace_back("threshold", io::format_number(threshold));
-    metadata.emplace_back("rule", "steerable when the mean pooled hinge loss from the source to its targets <= threshold");
-    const auto table = prediction_table(predictions);
-    io::write_csv(output + ".csv", table, metadata);
-    io::write_json(output + ".json", table, metadata);
+    write_prediction_outputs(output, predictions, metadata, threshold);
   }
   fmt::print("{}", prediction_text(predictions, threshold, markdown));
   if (outcomes_path.empty()) return kExitOk;

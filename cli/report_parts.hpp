@@ -18,6 +18,9 @@ void write_sweep_outputs(const std::string& prefix, const io::ResultTable& rows,
 analysis::PairwiseRun run_pairwise_sweep(const MetricCliOptions& metric, const io::DumpSet& dumps,
                                          std::vector<analysis::TaskGroup>& groups);
 io::ResultTable prediction_table(const std::vector<analysis::GroupPrediction>& predictions);
+// OUT.csv and OUT.json with the metadata, the threshold and the rule.
+void write_prediction_outputs(const std::string& prefix, const std::vector<analysis::GroupPrediction>& predictions,
+                              io::Metadata metadata, double threshold);
 std::string prediction_text(const std::vector<analysis::GroupPrediction>& predictions, double threshold, bool markdown);
 
 }  // namespace wam::cli

@@ -91,30 +91,59 @@ Eigen::Index SymmetricTopEigensolver::count_greater(double x) const {
 }
 
 // values_(c) = the c-th largest eigenvalue of T / scale to within kBisectionWidth; inverse iteration
-// then refines it (Rayleigh quotient), so bisection need not run to full precision.
+// then refines it (Rayleigh quotient), so bisection need not run to full precision. Multisection:
+// each round evaluates Sturm counts at 8 points per eigenvalue in one vector, shrinking every
+// interval 9-fold (12 rounds instead of 38 bisections).
 void SymmetricTopEigensolver::bisect_largest_scaled(Eigen::Index count) {
   const Eigen::Index n = static_cast<Eigen::Index>(diag_.size());
   const double margin = 4.0 * static_cast<double>(n) * kEps + 2.0 * pivmin_;  // Gershgorin: inside [-1, 1]
   lower_.assign(count, -1.0 - margin);
   upper_.assign(count, 1.0 + margin);
-  mid_.resize(count);
-  counts_.resize(count);
-  for (int iteration = 0; iteration < 100; ++iteration) {
+  points_.resize(count);
+  point_counts_.resize(count);
+  Vec8d fraction;
+  for (int l = 0; l < 8; ++l) fraction[l] = (l + 1) / 9.0;
+  for (int round = 0; round < 40; ++round) {
     bool converged = true;
     for (Eigen::Index c = 0; c < count; ++c) {
-      mid_[c] = 0.5 * (lower_[c] + upper_[c]);
+      points_[c] = lower_[c] + (upper_[c] - lower_[c]) * fraction;
       converged = converged && upper_[c] - lower_[c] <= kBisectionWidth;
     }
     if (converged) break;
-    count_less_scaled(mid_.data(), count, counts_.data());
+    count_less_multi(count);
     for (Eigen::Index c = 0; c < count; ++c) {
-      if (counts_[c] <= n - 1 - c)  // fewer than n - c eigenvalues below mid: the target is above it
-        lower_[c] = mid_[c];
-      else
-        upper_[c] = mid_[c];
+      // Counts grow with the point; the target (ascending index n-1-c) lies above every point with
+      // at most n-1-c eigenvalues below it.
+      int below = 0;
+      while (below < 8 && point_counts_[c][below] <= n - 1 - c) ++below;
+      const double lower = below > 0 ? points_[c][below - 1] : lower_[c];
+      const double upper = below < 8 ? points_[c][below] : upper_[c];
+      lower_[c] = lower;
+      upper_[c] = upper;
     }
   }
   for (Eigen::Index c = 0; c < count; ++c) values_(c) = 0.5 * (lower_[c] + upper_[c]);
+}
+
+// Sturm counts at the 8 points of every interval, the recurrences of all intervals interleaved.
+void SymmetricTopEigensolver::count_less_multi(Eigen::Index count) {
+  const Eigen::Index n = static_cast<Eigen::Index>(diag_.size());
+  const Vec8d pivmin = Vec8d{} + pivmin_;
+  sturm_multi_.resize(count);
+  for (Eigen::Index c = 0; c < count; ++c) {
+    Vec8d q = diag_[0] - points_[c];
+    q = (q < pivmin && q > -pivmin) ? -pivmin : q;
+    point_counts_[c] = -(q < 0.0);  // a true comparison is -1 in every bit
+    sturm_multi_[c] = q;
+  }
+  for (Eigen::Index i = 1; i < n; ++i) {
+    for (Eigen::Index c = 0; c < count; ++c) {
+      Vec8d q = (diag_[i] - points_[c]) - offdiag_sq_[i - 1] / sturm_multi_[c];
+      q = (q < pivmin && q > -pivmin) ? -pivmin : q;
+      point_counts_[c] -= (q < 0.0);
+      sturm_multi_[c] = q;
+    }
+  }
 }
 
 void SymmetricTopEigensolver::sort_descending() {

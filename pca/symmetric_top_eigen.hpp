@@ -18,9 +18,13 @@ class SymmetricTopEigensolver {
   Eigen::Index count_greater(double x) const;
 
  private:
+  typedef double Vec8d __attribute__((vector_size(64)));  // GCC/Clang vector extensions
+  typedef long long Vec8l __attribute__((vector_size(64)));
+
   Eigen::Index count_less_scaled(double x) const;
   void count_less_scaled(const double* x, Eigen::Index shifts, Eigen::Index* counts) const;
   void bisect_largest_scaled(Eigen::Index count);
+  void count_less_multi(Eigen::Index count);
   void inverse_iteration(double lambda, Eigen::Index column);
   void sort_descending();
 
@@ -34,8 +38,9 @@ class SymmetricTopEigensolver {
   Eigen::MatrixXd vectors_;
   std::vector<double> lu_diag_, lu_super_, lu_super2_, lu_lower_, rhs_;
   std::vector<char> lu_swapped_;
-  std::vector<double> lower_, upper_, mid_;
-  std::vector<Eigen::Index> counts_;
+  std::vector<double> lower_, upper_;
+  std::vector<Vec8d> points_, sturm_multi_;
+  std::vector<Vec8l> point_counts_;
   mutable std::vector<double> sturm_;
 };
 

@@ -1,9 +1,5 @@
 # svm: pure numerics on Eigen types (linear soft-margin SVM by gradient descent).
 file(GLOB WAM_SVM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-if(NOT WAM_SVM_SOURCES)  # while the layer is being written
-  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/empty.cpp "")
-  set(WAM_SVM_SOURCES ${CMAKE_CURRENT_BINARY_DIR}/empty.cpp)
-endif()
 add_library(wam_svm STATIC ${WAM_SVM_SOURCES})
 target_include_directories(wam_svm PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(wam_svm PUBLIC Eigen3::Eigen PRIVATE wam_warnings)

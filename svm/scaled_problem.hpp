@@ -46,7 +46,8 @@ struct ScaledSolution {
   int iterations = 0;
 };
 
-// Smoothed-hinge conjugate-gradient descent with continuation and polishing (smoothed_cg.cpp).
+// From theta = 0: CG descent on the smoothed hinge with continuation, polishing and a duality-gap
+// certificate (solve_scaled.cpp). Stops once (primal - dual) / max(primal, 1e-12) <= tolerance.
 ScaledSolution solve_scaled(const ScaledProblem& pb, double tolerance, int max_iterations);
 
 }  // namespace wam::svm::detail

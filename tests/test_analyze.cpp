@@ -1,0 +1,35 @@
+// analyze writes a report folder whose numbers are exactly those of the separate subcommands.
+#include <catch2/catch.hpp>
+#include <filesystem>
+
+#include "cli_runner.hpp"
+
+TEST_CASE("analyze equals separability, pairwise, groups and predict run separately", "[analyze]") {
+  const std::string dir = std::string(WAM_BINARY_DIR) + "/test_analyze";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir + "/separate");
+  const std::string dump = std::string(WAM_SOURCE_DIR) + "/data/example.h5";
+  const CliResult report = run_cli("analyze " + dump + " -o " + dir + "/report --threads 2");
+  INFO(report.err);
+  REQUIRE(report.exit_code == 0);
+  REQUIRE(run_cli("separability " + dump + " -o " + dir + "/separate/separability").exit_code == 0);
+  REQUIRE(run_cli("pairwise " + dump + " -o " + dir + "/separate/pairwise").exit_code == 0);
+  REQUIRE(run_cli("groups " + dump + " -o " + dir + "/separate/groups").exit_code == 0);
+  REQUIRE(run_cli("predict " + dump + " -o " + dir + "/separate/predict").exit_code == 0);
+  for (const std::string name : {"separability.csv", "separability.json", "separability.h5", "pairwise.csv",
+                                 "pairwise_best-layer.csv", "pairwise_mean.csv", "pairwise_pairs.csv", "pairwise.h5",
+                                 "groups.csv", "groups.json", "predict.csv", "predict.json"}) {
+    INFO(name);
+    const std::string separate = read_whole_file(dir + "/separate/" + name);
+    CHECK(!separate.empty());
+    CHECK(read_whole_file(dir + "/report/" + name) == separate);
+  }
+  const std::string markdown = read_whole_file(dir + "/report/report.md");
+  CHECK(markdown.find("## Task groups") != std::string::npos);
+  CHECK(markdown.find("task_0, task_2, task_4, task_5, task_9") != std::string::npos);
+  CHECK(markdown.find("adjusted Rand index 1.000") != std::string::npos);
+  CHECK(markdown == report.out);
+  // No temporary file is left behind.
+  for (const auto& item : std::filesystem::directory_iterator(dir + "/report"))
+    CHECK(item.path().filename().string().find(".tmp-") == std::string::npos);
+}
