@@ -119,7 +119,8 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
     read_slabs(dumps, needed, slabs[0].first, slabs[0].second, current);
     for (std::size_t slab = 0; slab < slabs.size(); ++slab) {
       std::atomic<std::size_t> next_set{0};
-      auto work = [&](std::size_t worker) {
+      std::vector<std::exception_ptr> worker_errors(static_cast<std::size_t>(threads));
+      auto compute = [&](std::size_t worker) {
         for (std::size_t i = next_set++; i < group_sets.size(); i = next_set++) {
           const std::size_t s = group_sets[i];
           std::vector<PooledSlab> contrast;
@@ -128,6 +129,14 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
             contrast.push_back({current.pos[e].data(), entry.n_pos, current.neg[e].data(), entry.n_neg, &pairings[e].pairs});
           }
           out.results[s][slab] = measure_separability(contrast, dim, options, workspaces[worker]);
+        }
+      };
+      auto work = [&](std::size_t worker) {
+        try {
+          compute(worker);
+        } catch (...) {
+          worker_errors[worker] = std::current_exception();
+          next_set = group_sets.size();  // the others stop at their next set
         }
       };
       std::vector<std::thread> workers;
@@ -139,6 +148,8 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
         read_error = std::current_exception();
       }
       for (auto& worker : workers) worker.join();
+      for (const auto& error : worker_errors)
+        if (error) std::rethrow_exception(error);
       if (read_error) std::rethrow_exception(read_error);
       std::swap(current, next);
       if (progress) progress(++done, total);

@@ -13,7 +13,7 @@
 // A numerical rank of r means lambda_i > 8 * P * eps * ||X||_F^2 for i < r.
 //
 // Speed: for P <= 64 the float input is read directly by register-tiled kernels (no double copy
-// of d); the top-k eigenpairs come from SymmetricTopEigensolver, not a full eigendecomposition.
+// of d); the eigenpairs come from Eigen's SelfAdjointEigenSolver on the P x P Gram matrix.
 // Larger P converts to double once and uses Eigen's GEMM. Scratch buffers are per thread and
 // reused across calls (first-touching fresh pages is slow on the target machines), so calls from
 // several threads at once are safe.
@@ -28,7 +28,6 @@
 
 #include "pca/orthonormal_basis.hpp"
 #include "pca/small_matrix_kernels.hpp"
-#include "pca/symmetric_top_eigen.hpp"
 
 namespace wam::pca {
 namespace {
@@ -37,7 +36,7 @@ struct Workspace {
   std::vector<float> tail;        // PaddedColumns' copy of the last columns
   std::vector<double> converted;  // P x D double copy, only above kMaxTiledRows rows
   Eigen::MatrixXd gram;
-  SymmetricTopEigensolver eigen;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen;
   std::vector<double> weights;  // padded_rows(P) x 8, row-major
   std::vector<double> product;  // D x 8, row-major
 };
@@ -114,16 +113,25 @@ Directions top_directions(const Eigen::Ref<const Eigen::MatrixXf>& d, const Dire
   if (!std::isfinite(total)) throw std::invalid_argument("top_directions: input is not finite");
 
   const Eigen::Index pairs = std::min(k, rows);
-  ws.eigen.compute(gram, pairs);
+  Eigen::MatrixXd top_vectors(rows, pairs);  // eigenvectors of the largest eigenvalues, descending
+  Eigen::VectorXd top_values(pairs);
+  if (rows > 0) {
+    ws.eigen.compute(gram);  // lower triangle; eigenvalues ascending
+    for (Eigen::Index i = 0; i < pairs; ++i) {
+      top_values(i) = ws.eigen.eigenvalues()(rows - 1 - i);
+      top_vectors.col(i) = ws.eigen.eigenvectors().col(rows - 1 - i);
+    }
+  }
   const double tolerance = 8.0 * static_cast<double>(rows) * std::numeric_limits<double>::epsilon() * total;
-  Eigen::Index rank = total > 0.0 ? std::min(pairs, ws.eigen.count_greater(tolerance)) : 0;
+  Eigen::Index rank = 0;
+  while (total > 0.0 && rank < pairs && top_values(rank) > tolerance) ++rank;
   result.singular_values = Eigen::VectorXd::Zero(k);
-  for (Eigen::Index i = 0; i < rank; ++i) result.singular_values(i) = std::sqrt(std::max(ws.eigen.eigenvalues()(i), 0.0));
+  for (Eigen::Index i = 0; i < rank; ++i) result.singular_values(i) = std::sqrt(std::max(top_values(i), 0.0));
 
   // V = X' U / sigma; on the tiled path the uncentred mean rides along as one more column.
   const bool mean_column = tiled && !options.center && rows > 0;
   Eigen::MatrixXd weights(rows, rank + (mean_column ? 1 : 0));
-  weights.leftCols(rank) = ws.eigen.eigenvectors().leftCols(rank) * result.singular_values.head(rank).cwiseInverse().asDiagonal();
+  weights.leftCols(rank) = top_vectors.leftCols(rank) * result.singular_values.head(rank).cwiseInverse().asDiagonal();
   if (mean_column) weights.col(rank).setConstant(1.0 / static_cast<double>(rows));
   Eigen::MatrixXd product;
   if (tiled) {
