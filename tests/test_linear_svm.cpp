@@ -1,5 +1,6 @@
-// Linear soft-margin SVM: degenerate cases with hand-derived optima, a differential test
-// against libsvm (tests/reference/svm_reference.py) and the per-solve time at N = 60, d = 3.
+// Linear soft-margin SVM: degenerate cases with hand-derived optima (also at extreme scales),
+// a differential test against libsvm (tests/reference/svm_reference.py), a perturbation test
+// of optimality and the per-solve time at N = 60, d = 3.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
@@ -11,6 +12,8 @@
 #include <random>
 #include <string>
 #include <vector>
+
+#include <time.h>
 
 #include "svm/linear_svm.hpp"
 
@@ -82,6 +85,8 @@ TEST_CASE("svm: identical points", "[svm]") {
   CHECK(majority.w.norm() < 1e-9);
   CHECK(majority.b == Approx(1.0).epsilon(1e-9));
   check_optimum(train_linear_svm(four, labels({1, -1, -1, 1})), 4 * kC);
+  check_optimum(train_linear_svm(1e6 * four, labels({1, -1, -1, 1})), 4 * kC);
+  check_optimum(train_linear_svm(1e-6 * four, labels({-1, -1, -1, 1})), 2 * kC);
   // Opposite-label twins next to separable points: the twins cost 2C whatever (w, b) as
   // long as |w'x + b| <= 1 there, which the hard-margin solution of the rest allows.
   const Eigen::MatrixXd mixed = points({{0, 0, 0}, {0, 0, 0}, {2, 0, 0}, {-2, 0, 0}});
@@ -106,6 +111,12 @@ TEST_CASE("svm: one sample per class, duplicates, a collapsed class", "[svm]") {
   const SvmResult near = train_linear_svm(close, labels({1, -1}));
   check_optimum(near, 2 * kC - 0.5 * kC * kC * 0.04 * delta2);
   CHECK((near.w.transpose() - kC * 0.2 * (p - q)).norm() < 1e-7);
+  for (double scale : {1e-6, 1e-3, 1e3, 1e6}) {  // the same formulas at extreme scales
+    INFO("scale " << scale);
+    const double e2 = delta2 * scale * scale;
+    check_optimum(train_linear_svm(scale * X, labels({1, -1})),
+                  2.0 / e2 <= kC ? 2.0 / e2 : 2 * kC - 0.5 * kC * kC * e2);
+  }
   // Duplicating points splits their multipliers and leaves the optimum alone.
   Eigen::MatrixXd dup(5, 3);
   dup << p, p, p, q, q;
@@ -117,18 +128,11 @@ TEST_CASE("svm: one sample per class, duplicates, a collapsed class", "[svm]") {
   check_optimum(c, 0.5);
   CHECK((c.w - Eigen::Vector3d(1, 0, 0)).norm() < 1e-7);
   CHECK(std::abs(c.b) < 1e-7);
-}
-
-TEST_CASE("svm: extreme scales keep the exact optimum", "[svm]") {
-  const Eigen::RowVector3d p(1.0, 0.5, -0.25), q(0.2, 0.1, 0.15);
-  Eigen::MatrixXd X(2, 3);
-  X << p, q;
-  for (double scale : {1e-6, 1e-3, 1e3, 1e6}) {
-    const double delta2 = (p - q).squaredNorm() * scale * scale;
-    const double expected = 2.0 / delta2 <= kC ? 2.0 / delta2 : 2 * kC - 0.5 * kC * kC * delta2;
-    const SvmResult r = train_linear_svm(scale * X, labels({1, -1}));
+  for (double scale : {1e3, 1e6}) {  // w = e1 / scale: the multipliers shrink, stay <= C
     INFO("scale " << scale);
-    check_optimum(r, expected);
+    const SvmResult big = train_linear_svm(scale * collapsed, labels({1, 1, 1, -1, -1, -1, -1}));
+    check_optimum(big, 0.5 / (scale * scale));
+    CHECK((scale * big.w - Eigen::Vector3d(1, 0, 0)).norm() < 1e-7);
   }
 }
 
@@ -141,12 +145,14 @@ TEST_CASE("svm: invalid input is reported, not thrown", "[svm]") {
   const SvmResult mismatch = train_linear_svm(points({{1, 2, 3}}), labels({1, -1}));
   CHECK_FALSE(mismatch.converged);
   CHECK(finite(mismatch));
-  wam::svm::SvmOptions few;
-  few.max_iterations = 1;
+  wam::svm::SvmOptions none;
+  none.max_iterations = 0;
   const Eigen::MatrixXd Y = points({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 1, 1}, {2, 0, 1}});
-  const SvmResult cut = train_linear_svm(Y, labels({1, -1, 1, -1, 1}), few);
+  const SvmResult cut = train_linear_svm(Y, labels({1, -1, 1, -1, 1}), none);
+  CHECK_FALSE(cut.converged);  // still at w = 0, b = 0
   CHECK(finite(cut));
-  CHECK(cut.iterations <= 1);
+  CHECK(cut.objective == Approx(5 * kC));
+  CHECK(cut.duality_gap == Approx(1.0));
 }
 
 namespace {
@@ -221,33 +227,68 @@ TEST_CASE("svm: matches libsvm's optimum on random problems", "[svm][reference]"
        << "duality gap " << worst_gap << ", median solve " << 1e6 * median(seconds) << " us");
 }
 
-TEST_CASE("svm: time per solve at N = 60, d = 3", "[svm][timing]") {
-  std::mt19937_64 rng(7);
+namespace {
+
+// Two clouds of N / 2 points, centres `separation` standard deviations apart, unit RMS.
+void two_clouds(std::mt19937_64& rng, int N, double separation, Eigen::MatrixXd& X,
+                Eigen::VectorXd& y) {
   std::normal_distribution<double> normal;
-  const int N = 60, problems = 2000;
-  std::vector<double> seconds;
+  const Eigen::Vector3d shift =
+      Eigen::Vector3d::NullaryExpr([&] { return normal(rng); }).normalized();
+  X.resize(N, 3);
+  y.resize(N);
+  for (int i = 0; i < N; ++i) {
+    y[i] = i < N / 2 ? 1.0 : -1.0;
+    for (int j = 0; j < 3; ++j) X(i, j) = normal(rng) * (1.0 + j) / 3.0;
+    X.row(i) += 0.5 * y[i] * separation * shift.transpose();
+  }
+  X /= std::sqrt(X.squaredNorm() / N);
+}
+
+double objective(const Eigen::MatrixXd& X, const Eigen::VectorXd& y, const Eigen::VectorXd& w,
+                 double b) {
+  const Eigen::ArrayXd margins = y.array() * ((X * w).array() + b);
+  return 0.5 * w.squaredNorm() + kC * (1.0 - margins).max(0.0).sum();
+}
+
+}  // namespace
+
+TEST_CASE("svm: no perturbation of the solution lowers the objective", "[svm]") {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> normal;
+  for (int k = 0; k < 30; ++k) {
+    Eigen::MatrixXd X;
+    Eigen::VectorXd y;
+    two_clouds(rng, 20 + 10 * k, 0.25 * k, X, y);
+    const SvmResult r = train_linear_svm(X, y);
+    REQUIRE(r.converged);
+    CHECK(objective(X, y, r.w, r.b) == Approx(r.objective).epsilon(1e-12));
+    double worst = 0.0;
+    for (int trial = 0; trial < 300; ++trial) {
+      const double size = std::pow(10.0, -1 - trial % 7);
+      const Eigen::Vector3d dw = size * Eigen::Vector3d::NullaryExpr([&] { return normal(rng); });
+      const double db = size * normal(rng);
+      worst = std::max(worst, (r.objective - objective(X, y, r.w + dw, r.b + db)) / r.objective);
+    }
+    INFO("problem " << k << ": objective " << r.objective);
+    CHECK(worst <= 1e-7);
+  }
+}
+
+// Speed is measured by bench/, never by a unit test; this checks convergence on many problems.
+TEST_CASE("svm: converges on 2000 two-cloud problems at N = 60, d = 3", "[svm]") {
+  std::mt19937_64 rng(7);
+  const int problems = 2000;
   int unconverged = 0;
   double worst_gap = 0.0;
+  Eigen::MatrixXd X;
+  Eigen::VectorXd y;
   for (int k = 0; k < problems; ++k) {
-    // Two clouds whose centres are 0 .. 4 standard deviations apart, scaled to unit RMS.
-    const Eigen::Vector3d shift = Eigen::Vector3d::NullaryExpr([&] { return normal(rng); });
-    const double separation = 4.0 * (k % 9) / 8.0;
-    Eigen::MatrixXd X(N, 3);
-    Eigen::VectorXd y(N);
-    for (int i = 0; i < N; ++i) {
-      y[i] = i < N / 2 ? 1.0 : -1.0;
-      for (int j = 0; j < 3; ++j) X(i, j) = normal(rng) * (1.0 + j) / 3.0;
-      X.row(i) += 0.5 * y[i] * separation * shift.normalized().transpose();
-    }
-    X /= std::sqrt(X.squaredNorm() / N);
-    const auto t0 = std::chrono::steady_clock::now();
+    two_clouds(rng, 60, 4.0 * (k % 9) / 8.0, X, y);
     const SvmResult r = train_linear_svm(X, y);
-    seconds.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     unconverged += !r.converged;
     worst_gap = std::max(worst_gap, r.duality_gap);
   }
   CHECK(unconverged == 0);
-  WARN(problems << " solves at N = 60, d = 3: median " << 1e6 * median(seconds) << " us, max "
-       << 1e6 * *std::max_element(seconds.begin(), seconds.end()) << " us, worst duality gap "
-       << worst_gap);
+  CHECK(worst_gap <= 1e-7);
 }

@@ -24,8 +24,9 @@ from sklearn.svm import SVC
 
 C = 10.0
 D = 3
-# libsvm needs ~C * scale^2 iterations on overlapping points at large scales: cap it there
-# (its primal is then a looser upper bound, flagged in the output).
+# libsvm needs ~C * scale^2 iterations on overlapping points at large scales, and cycles on a
+# few degenerate problems (its kernel cache is single precision): cap it (its primal is then
+# a looser upper bound, flagged in the output) to keep the run to seconds.
 MAX_ITER = 200_000
 
 
@@ -101,9 +102,8 @@ def main():
                 if scale_name != "unit" and repeat >= 5:
                     continue
                 X, y = make_problem(rng, kind)
-                X = X[:300] if len(y) > 300 else X
-                y = y[:300]
-                if len(np.unique(y)) < 2:  # the cut removed a class: keep the first point of each
+                X, y = X[:300], y[:300]
+                if len(np.unique(y)) < 2:  # the cut removed a class: use one pair instead
                     X, y = gaussian_pair(rng, 1, 1, separation=1.0)
                 X = X * scale()
                 problems.append((f"{kind}_{scale_name}_{repeat}", X, y))
