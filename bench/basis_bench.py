@@ -134,7 +134,8 @@ def main():
         run([tool, "synth", "-o", dump, "--tasks", "1", "--layers", "1", "--timesteps", "1", "--pairs", str(pairs),
              "--rows", "1000", "--dim", "2048", "--groups", "0", "--no-checksum"])
     m, D = pairs * 1000, 2048
-    print(f"dump {dump}: {os.path.getsize(dump) / 1e9:.2f} GB, {m} x {D} contrast rows")
+    print(f"dump {dump}: {os.path.getsize(dump) / 1e9:.2f} GB, {m} x {D} contrast rows; "
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} (others' work skews every time below)")
     env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")}
 
     def child(mode, n_iter=-1):
@@ -180,7 +181,8 @@ def main():
         rel, cos2 = accuracy(result["s"], result["V"], truth) if truth is not None else (float("nan"), float("nan"))
         c = f"{compute:.3f}" if compute is not None else "-"
         print(f"{label:<40}{seconds:>9.3f}{c:>11}{rss:>14.0f}{rel:>15.2e}{cos2:>11.6f}{seconds / ours_seconds:>8.2f}{seconds / floor:>9.2f}")
-    print(json.dumps({"rows": m, "ours_seconds": ours_seconds, "ours_rss_mib": ours_rss, "floor_seconds": floor}))
+    print(json.dumps({"rows": m, "ours_seconds": ours_seconds, "ours_rss_mib": ours_rss, "floor_seconds": floor,
+                      "load_average_end": os.getloadavg()[0]}))
 
 
 if __name__ == "__main__":

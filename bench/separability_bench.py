@@ -1,7 +1,8 @@
 """Paper-scale separability benchmark: wam-separability against scikit-learn, in one run.
 
 usage: /usr/bin/python3 bench/separability_bench.py [--build build] [--dump PATH] [--pairwise]
-Makes (once) a synth dump of 10 tasks x 28 layers x 5 timesteps x 30 pairs, D = 2048, then times
+Makes (once) a synth dump of 10 tasks x 28 layers x 5 timesteps x 30 pairs, D = 2048, stored
+without checksums (the read floor of SPEC.md is an uncompressed, unfiltered dump), then times
   * reading every pooled slab (bench_read: the floor),
   * `wam-separability separability` (or `pairwise` with --pairwise) on 2 threads,
   * the same computation in scikit-learn (bench/sklearn_separability.py), run with
@@ -19,7 +20,7 @@ import time
 here = os.path.dirname(os.path.abspath(__file__))
 parser = argparse.ArgumentParser()
 parser.add_argument("--build", default=os.path.join(here, "..", "build"))
-parser.add_argument("--dump", default="/tmp/wam-bench/paper.h5")
+parser.add_argument("--dump", default="/tmp/wam-bench/paper_plain.h5")
 parser.add_argument("--pairwise", action="store_true")
 parser.add_argument("--threads", type=int, default=2)
 args = parser.parse_args()
@@ -42,7 +43,7 @@ def run(cmd, env=None):
 if not os.path.exists(args.dump):
     os.makedirs(os.path.dirname(args.dump), exist_ok=True)
     print(f"making {args.dump} ...", flush=True)
-    run([tool, "synth", "-o", args.dump, "--tasks", "10", "--layers", "28", "--timesteps", "5", "--pairs", "30", "--dim", "2048"])
+    run([tool, "synth", "-o", args.dump, "--tasks", "10", "--layers", "28", "--timesteps", "5", "--pairs", "30", "--dim", "2048", "--no-checksum"])
 size = os.path.getsize(args.dump) / 1e6
 _, _, read_out = run([os.path.join(args.build, "bench", "bench_read"), args.dump])
 read_seconds = float(read_out.split(" in ")[1].split(" s")[0])

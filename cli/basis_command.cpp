@@ -8,6 +8,7 @@
 #include "analysis/pairing.hpp"
 #include "analysis/subspace_basis.hpp"
 #include "cli/command.hpp"
+#include "io/atomic_output.hpp"
 #include "cli/option_lists.hpp"
 #include "cli/progress.hpp"
 #include "cli/text_table.hpp"
@@ -150,6 +151,7 @@ int run_basis(const std::vector<std::string>& args) {
   analysis::SweepSelection selection{parse_name_list(perturbations), parse_name_list(tasks),
                                      parse_index_list(layers, "--layers"), parse_number_list(timesteps, "--timesteps")};
 
+  io::refuse_output_over_input("-o", output, {""}, files);
   const auto dumps = io::DumpSet::open(files);
   for (const auto& file : dumps.files())
     if (svd.k > file.dim) throw UsageError(fmt::format("-k: {} is more than the width D = {} of {}", svd.k, file.dim, file.path));

@@ -1,7 +1,11 @@
 // wam-separability inspect FILE... : structure, shapes, storage and every problem found.
 #include <fmt/format.h>
 #include <fmt/ranges.h>
+#include <csignal>
+#include <cstdlib>
 #include <map>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "cli/command.hpp"
 #include "io/dump_reader.hpp"
@@ -98,19 +102,65 @@ std::string to_json(const io::DumpSet& dumps, const std::vector<std::string>& pr
   return json.str();
 }
 
+// Reads an entry's values in a forked child, so that a crash inside the HDF5 library (a damaged
+// file) becomes one problem line instead of killing inspect. Returns false if the child crashed.
+bool scan_in_child(const io::DumpSet& dumps, std::size_t entry, std::vector<std::string>& problems) {
+  int channel[2];
+  if (::pipe(channel) != 0) {
+    auto found = dumps.scan_values(entry);
+    problems.insert(problems.end(), found.begin(), found.end());
+    return true;
+  }
+  std::fflush(nullptr);
+  const pid_t child = ::fork();
+  if (child == 0) {
+    ::close(channel[0]);
+    if (std::getenv("WAM_TEST_CRASH_IN_INSPECT_CHILD")) std::raise(SIGSEGV);  // for the tests only
+    std::string text;
+    for (const auto& problem : dumps.scan_values(entry)) text += problem + "\n";
+    for (std::size_t done = 0; done < text.size();) {
+      const ssize_t n = ::write(channel[1], text.data() + done, text.size() - done);
+      if (n <= 0) break;
+      done += static_cast<std::size_t>(n);
+    }
+    ::_exit(0);
+  }
+  ::close(channel[1]);
+  std::string text;
+  char buffer[4096];
+  for (ssize_t n; child > 0 && (n = ::read(channel[0], buffer, sizeof buffer)) > 0;) text.append(buffer, n);
+  ::close(channel[0]);
+  int status = 0;
+  const auto& e = dumps.entries()[entry];
+  if (child < 0 || ::waitpid(child, &status, 0) != child || !WIFEXITED(status)) {
+    problems.push_back(fmt::format("crashed while reading {}:{} ({})", dumps.file_of(e).path, e.group_path,
+                                   child < 0 ? "cannot fork" : WIFSIGNALED(status) ? fmt::format("signal {}", WTERMSIG(status)) : "no exit status"));
+    return false;
+  }
+  for (std::size_t start = 0, end; (end = text.find('\n', start)) != std::string::npos; start = end + 1)
+    problems.push_back(text.substr(start, end - start));
+  return true;
+}
+
 }  // namespace
 
 int run_inspect(const std::vector<std::string>& args) {
   po::options_description options("inspect options");
   options.add_options()("files", po::value<std::vector<std::string>>()->required(), "dump files (.h5)")(
       "json", po::bool_switch(), "print JSON instead of a table")(
-      "structure-only", po::bool_switch(), "check structure and shapes only, do not read every value");
+      "structure-only", po::bool_switch(), "check structure and shapes only, do not read every value")(
+      "deep", po::bool_switch(), "read every value in a child process per task: a crash becomes one error line (exit 5)");
   po::variables_map values;
   if (!parse_options("inspect", "FILE... [--json] [--structure-only]", options, "files", args, values)) return kExitOk;
   std::vector<std::string> problems;
   const auto dumps = io::DumpSet::open_collecting(values["files"].as<std::vector<std::string>>(), problems);
+  bool crashed = false;
   if (!values["structure-only"].as<bool>())
     for (std::size_t i = 0; i < dumps.entries().size(); ++i) {
+      if (values["deep"].as<bool>()) {
+        crashed = !scan_in_child(dumps, i, problems) || crashed;
+        continue;
+      }
       auto found = dumps.scan_values(i);
       problems.insert(problems.end(), found.begin(), found.end());
     }
@@ -125,7 +175,7 @@ int run_inspect(const std::vector<std::string>& args) {
   for (const auto& problem : problems) fmt::print(stderr, "wam-separability: error: {}\n", problem);
   if (!problems.empty() && !values["json"].as<bool>())
     fmt::print(stderr, "wam-separability: {} problem{} found\n", problems.size(), problems.size() == 1 ? "" : "s");
-  return problems.empty() ? kExitOk : kExitBadInput;
+  return crashed ? kExitCrash : problems.empty() ? kExitOk : kExitBadInput;
 }
 
 }  // namespace wam::cli

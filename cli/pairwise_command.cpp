@@ -3,6 +3,7 @@
 
 #include "analysis/pairwise.hpp"
 #include "cli/command.hpp"
+#include "io/atomic_output.hpp"
 #include "cli/metric_options.hpp"
 #include "cli/pairwise_output.hpp"
 #include "cli/progress.hpp"
@@ -34,6 +35,7 @@ int run_pairwise_command(const std::vector<std::string>& args) {
   po::variables_map values;
   if (!parse_options("pairwise", "FILE... [options]", options, "files", args, values)) return kExitOk;
   const auto which = analysis::parse_pair_summary(summary);
+  io::refuse_output_over_input("-o", output, {".csv", "_best-layer.csv", "_mean.csv", "_pairs.csv", ".h5"}, metric.files);
   metric.metric();
   const auto dumps = io::DumpSet::open(metric.files);
   std::vector<analysis::TaskGroup> groups;
@@ -59,6 +61,7 @@ int run_groups(const std::vector<std::string>& args) {
   if (!parse_options("groups", "FILE... [options]", options, "files", args, values)) return kExitOk;
   if (!(threshold >= 0) || threshold > 10) throw UsageError(fmt::format("--threshold: expected a number in [0, 10], got {}", threshold));
   const auto which = analysis::parse_pair_summary(summary);
+  io::refuse_output_over_input("-o", output, {".csv", ".json"}, metric.files);
   metric.metric();
   const auto dumps = io::DumpSet::open(metric.files);
   std::vector<analysis::TaskGroup> groups;

@@ -7,6 +7,7 @@
 
 #include "analysis/steerability.hpp"
 #include "cli/command.hpp"
+#include "io/atomic_output.hpp"
 #include "cli/metric_options.hpp"
 #include "cli/pairwise_output.hpp"
 #include "cli/report_parts.hpp"
@@ -103,6 +104,7 @@ int run_predict(const std::vector<std::string>& args) {
     return kExitOk;
   if (!(threshold >= 0)) throw UsageError(fmt::format("--threshold: expected a number >= 0, got {}", threshold));
 
+  io::refuse_output_over_input("-o", output, {".csv", ".json"}, [&] { auto in = metric.files; in.push_back(cases_path); in.push_back(outcomes_path); return in; }());
   std::vector<analysis::SteeringCase> cases, all_pairs;
   if (!cases_path.empty()) {
     cases = read_cases(cases_path);

@@ -3,6 +3,7 @@
 
 #include "analysis/sweep_table.hpp"
 #include "cli/command.hpp"
+#include "io/atomic_output.hpp"
 #include "cli/metric_options.hpp"
 #include "cli/progress.hpp"
 #include "cli/report_parts.hpp"
@@ -43,6 +44,7 @@ int run_separability(const std::vector<std::string>& args) {
   po::variables_map values;
   if (!parse_options("separability", "FILE... [options]", options, "files", args, values)) return kExitOk;
   const auto metric_options = metric.metric();
+  io::refuse_output_over_input("-o", output, {".csv", ".json", ".h5"}, metric.files);
   const auto dumps = io::DumpSet::open(metric.files);
   const auto groups = analysis::select_task_groups(dumps, metric.selection());
   std::vector<analysis::TaskSet> sets;

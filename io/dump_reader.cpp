@@ -67,17 +67,39 @@ void read_hyperslab(hid_t dataset, const std::vector<hsize_t>& start, const std:
   if (status < 0) throw InputError(fmt::format("{}: {}: read failed (corrupt or truncated data)", file, object));
 }
 
+std::string non_finite_message(const float* values, std::int64_t samples, std::int64_t per_sample,
+                               const std::string& file, const std::string& object, std::int64_t first_sample, int layer,
+                               double timestep) {
+  for (std::int64_t i = 0; i < samples * per_sample; ++i)
+    if (!std::isfinite(values[i]))
+      return fmt::format("{}: {}: non-finite value ({}) at sample {}, layer {}, timestep {}; expected finite activations",
+                         file, object, std::isnan(values[i]) ? "NaN" : "Inf", first_sample + i / per_sample, layer,
+                         timestep);
+  return {};
+}
+
 void require_finite(const float* values, std::int64_t samples, std::int64_t per_sample, const std::string& file,
                     const std::string& object, std::int64_t first_sample, int layer, double timestep) {
   const Eigen::Map<const Eigen::ArrayXf> all(values, samples * per_sample);
   if (all.allFinite()) return;
-  for (std::int64_t i = 0; i < samples * per_sample; ++i) {
-    if (!std::isfinite(values[i]))
-      throw InputError(fmt::format("{}: {}: non-finite value ({}) at sample {}, layer {}, timestep {}; expected finite "
-                                   "activations",
-                                   file, object, std::isnan(values[i]) ? "NaN" : "Inf", first_sample + i / per_sample,
-                                   layer, timestep));
-  }
+  throw InputError(non_finite_message(values, samples, per_sample, file, object, first_sample, layer, timestep));
+}
+
+// Scanning mode for scan_values: counts non-finite values instead of stopping at the first.
+struct NonFiniteTally {
+  std::int64_t count = 0;
+  std::string first;  // the message naming the first one
+};
+thread_local NonFiniteTally* tally = nullptr;
+
+void check_or_tally(const float* values, std::int64_t samples, std::int64_t per_sample, const std::string& file,
+                    const std::string& object, std::int64_t first_sample, int layer, double timestep) {
+  if (!tally) return require_finite(values, samples, per_sample, file, object, first_sample, layer, timestep);
+  const Eigen::Map<const Eigen::ArrayXf> all(values, samples * per_sample);
+  if (all.allFinite()) return;
+  if (tally->count == 0)
+    tally->first = non_finite_message(values, samples, per_sample, file, object, first_sample, layer, timestep);
+  tally->count += (!all.isFinite()).count();
 }
 
 }  // namespace
@@ -93,7 +115,7 @@ void DumpSet::read_pooled(std::size_t entry_index, Side side, int layer_position
                  {0, static_cast<hsize_t>(layer_position), static_cast<hsize_t>(timestep_position), 0},
                  {static_cast<hsize_t>(n), 1, 1, static_cast<hsize_t>(entry.dim)}, out, file.path, object,
                  open.float16 ? state_.get() : nullptr);
-  require_finite(out, n, entry.dim, file.path, object, 0, file.layers.at(layer_position),
+  check_or_tally(out, n, entry.dim, file.path, object, 0, file.layers.at(layer_position),
                  file.timesteps.at(timestep_position));
 }
 
@@ -110,7 +132,7 @@ void DumpSet::read_rows(std::size_t entry_index, Side side, std::int64_t first_s
                  {static_cast<hsize_t>(count), 1, 1, static_cast<hsize_t>(entry.rows_per_sample),
                   static_cast<hsize_t>(entry.dim)},
                  out, file.path, object, open.float16_rows ? state_.get() : nullptr);
-  require_finite(out, count, entry.rows_per_sample * entry.dim, file.path, object, first_sample,
+  check_or_tally(out, count, entry.rows_per_sample * entry.dim, file.path, object, first_sample,
                  file.layers.at(layer_position), file.timesteps.at(timestep_position));
 }
 
@@ -130,10 +152,22 @@ std::vector<std::string> DumpSet::scan_values(std::size_t entry_index) const {
     }
     return true;
   };
+  // Every dataset is read to the end (or its first read failure); its non-finite values are
+  // reported as one problem: the first one's place and how many there are in the dataset.
+  NonFiniteTally counted;
+  auto report = [&] {
+    if (counted.count > 0)
+      problems.push_back(fmt::format("{} ({} non-finite value{} in this dataset)", counted.first, counted.count,
+                                     counted.count == 1 ? "" : "s"));
+    counted = {};
+  };
+  tally = &counted;
+  struct Reset { ~Reset() { tally = nullptr; } } reset;
   for (Side side : {Side::pos, Side::neg}) {
     bool ok = true;
     for (int l = 0; l < L && ok; ++l)
       for (int t = 0; t < T && ok; ++t) ok = attempt([&] { read_pooled(entry_index, side, l, t, buffer.data()); });
+    report();
     if (entry.rows_per_sample == 0) continue;
     const std::int64_t n = side == Side::pos ? entry.n_pos : entry.n_neg;
     ok = true;
@@ -141,6 +175,7 @@ std::vector<std::string> DumpSet::scan_values(std::size_t entry_index) const {
       for (int t = 0; t < T && ok; ++t)
         for (std::int64_t s = 0; s < n && ok; ++s)
           ok = attempt([&] { read_rows(entry_index, side, s, 1, l, t, buffer.data()); });
+    report();
   }
   return problems;
 }

@@ -17,22 +17,24 @@ std::string shape_text(const std::vector<std::uint64_t>& dims) { return fmt::for
 class FileValidator {
  public:
   FileValidator(const std::string& path, std::vector<std::string>& problems) : path_(path), problems_(problems) {}
+  void set_file_size(std::uint64_t bytes) { file_size_ = bytes; }
 
   void problem(const std::string& object, const std::string& what) {
     problems_.push_back(fmt::format("{}: {}: {}", path_, object, what));
   }
 
   // Opens a child that must be a hard link to an object of the given type; no soft or
-  // external link is ever followed.
+  // external link is ever followed (the link access lists also refuse external traversal).
+  // A dataset's storage is checked (refuse_storage) before anything reads it.
   Hdf5Handle open_child(hid_t parent, const std::string& parent_path, const std::string& name, H5O_type_t type,
                         bool required) {
     const std::string path = (parent_path == "/" ? "/" : parent_path + "/") + name;
-    if (!link_exists(parent, name)) {
+    if (H5Lexists(parent, name.c_str(), link_access_.get()) <= 0) {
       if (required) problem(path, type == H5O_TYPE_GROUP ? "missing group" : "missing dataset");
       return {};
     }
     H5L_info_t link{};
-    if (H5Lget_info(parent, name.c_str(), &link, H5P_DEFAULT) < 0) {
+    if (H5Lget_info(parent, name.c_str(), &link, link_access_.get()) < 0) {
       problem(path, "cannot read the link (corrupt file?)");
       return {};
     }
@@ -41,7 +43,7 @@ class FileValidator {
       return {};
     }
     H5O_info_t info{};
-    if (H5Oget_info_by_name(parent, name.c_str(), &info, H5P_DEFAULT) < 0) {
+    if (H5Oget_info_by_name(parent, name.c_str(), &info, link_access_.get()) < 0) {
       problem(path, "cannot read the object header (corrupt file?)");
       return {};
     }
@@ -50,13 +52,20 @@ class FileValidator {
                                            : "expected a dataset, found a group or other object");
       return {};
     }
-    // No chunk cache: every slab read covers whole chunks, which HDF5 then reads straight into
-    // the caller's buffer instead of through the cache.
-    Hdf5Handle access(H5Pcreate(H5P_DATASET_ACCESS));
-    H5Pset_chunk_cache(access.get(), 0, 0, 1.0);
-    Hdf5Handle handle(type == H5O_TYPE_GROUP ? H5Gopen2(parent, name.c_str(), H5P_DEFAULT)
-                                             : H5Dopen2(parent, name.c_str(), access.get()));
-    if (!handle) problem(path, "cannot be opened (corrupt file?)");
+    // No chunk cache (make_safe_dataset_access): every slab read covers whole chunks, which HDF5
+    // then reads straight into the caller's buffer instead of through the cache.
+    Hdf5Handle handle(type == H5O_TYPE_GROUP ? H5Gopen2(parent, name.c_str(), link_access_.get())
+                                             : H5Dopen2(parent, name.c_str(), dataset_access_.get()));
+    if (!handle) {
+      problem(path, "cannot be opened (corrupt file?)");
+      return {};
+    }
+    if (type == H5O_TYPE_DATASET) {
+      if (auto refusal = refuse_storage(handle.get(), file_size_)) {
+        problem(path, *refusal);
+        return {};
+      }
+    }
     return handle;
   }
 
@@ -70,9 +79,9 @@ class FileValidator {
     }
     Hdf5Handle type(H5Dget_type(dataset));
     bool ok = true;
-    if (!is_float_type(type.get()) || (H5Tget_size(type.get()) != 2 && H5Tget_size(type.get()) != 4 &&
-                                       H5Tget_size(type.get()) != 8)) {
-      problem(path, fmt::format("expected float16, float32 or float64 values, found {}", layout->dtype));
+    if (!is_ieee_float_type(type.get())) {
+      problem(path, fmt::format("expected float16, float32 or float64 values, found {}{}",
+                                is_float_type(type.get()) ? "a non-IEEE " : "", layout->dtype));
       ok = false;
     }
     if (layout->dims.size() != expected.size()) {
@@ -101,6 +110,9 @@ class FileValidator {
  private:
   std::string path_;
   std::vector<std::string>& problems_;
+  std::uint64_t file_size_ = 0;
+  Hdf5Handle link_access_ = make_safe_link_access();
+  Hdf5Handle dataset_access_ = make_safe_dataset_access();
 };
 
 std::optional<std::vector<std::uint8_t>> read_success(FileValidator& v, hid_t group, const std::string& group_path,
@@ -263,6 +275,7 @@ bool load_dump_file(const std::string& path, DumpSet::State& state, std::vector<
     problems.push_back(fmt::format("{}: not an HDF5 file (no HDF5 signature found); expected an activation dump", path));
     return false;
   }
+  v.set_file_size(std::filesystem::file_size(path, error));
   Hdf5Handle fapl(H5Pcreate(H5P_FILE_ACCESS));
   H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_STRONG);
   Hdf5Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.get()));

@@ -2,11 +2,16 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdlib>
 #include <cstring>
+#include <H5PLpublic.h>
 
 namespace wam::io {
 
-void silence_hdf5_errors() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
+void silence_hdf5_errors() {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  H5PLset_loading_state(0);  // never load filter plugins named by a file
+}
 
 bool link_exists(hid_t location, const std::string& name) {
   return H5Lexists(location, name.c_str(), H5P_DEFAULT) > 0;
@@ -180,6 +185,136 @@ Hdf5Handle make_float16_type() {
   H5Tset_size(type.get(), 2);
   H5Tset_ebias(type.get(), 15);
   return type;
+}
+
+}  // namespace wam::io
+
+namespace wam::io {
+namespace {
+
+constexpr const char* kNowhere = "/nonexistent/wam-separability-refuses-external-storage";
+
+herr_t refuse_external_link(const char*, const char*, const char*, const char*, unsigned*, hid_t, void*) {
+  return -1;  // never traverse an external link
+}
+
+bool multiply(std::uint64_t a, std::uint64_t b, std::uint64_t& out) { return !__builtin_mul_overflow(a, b, &out); }
+
+std::string bytes_text(std::uint64_t bytes) { return std::to_string(bytes) + " bytes"; }
+
+}  // namespace
+
+std::uint64_t max_declared_bytes() {
+  if (const char* text = std::getenv("WAM_MAX_DATASET_BYTES")) {
+    char* end = nullptr;
+    const unsigned long long value = std::strtoull(text, &end, 10);
+    if (end != text && *end == '\0' && value > 0) return value;
+  }
+  return std::uint64_t{1} << 40;
+}
+
+Hdf5Handle make_safe_link_access() {
+  Hdf5Handle lapl(H5Pcreate(H5P_LINK_ACCESS));
+  H5Pset_elink_cb(lapl.get(), refuse_external_link, nullptr);
+  return lapl;
+}
+
+Hdf5Handle make_safe_dataset_access() {
+  Hdf5Handle dapl(H5Pcreate(H5P_DATASET_ACCESS));
+  H5Pset_chunk_cache(dapl.get(), 0, 0, 1.0);
+  H5Pset_elink_cb(dapl.get(), refuse_external_link, nullptr);
+  H5Pset_efile_prefix(dapl.get(), kNowhere);
+  H5Pset_virtual_prefix(dapl.get(), kNowhere);
+  return dapl;
+}
+
+bool is_ieee_float_type(hid_t type) {
+  if (H5Tget_class(type) != H5T_FLOAT) return false;
+  const std::size_t size = H5Tget_size(type);
+  std::size_t sign = 0, exponent_position = 0, exponent_size = 0, mantissa_position = 0, mantissa_size = 0;
+  if (H5Tget_fields(type, &sign, &exponent_position, &exponent_size, &mantissa_position, &mantissa_size) < 0)
+    return false;
+  const H5T_order_t order = H5Tget_order(type);
+  if (order != H5T_ORDER_LE && order != H5T_ORDER_BE) return false;
+  if (H5Tget_offset(type) != 0 || H5Tget_precision(type) != 8 * size || H5Tget_norm(type) != H5T_NORM_IMPLIED)
+    return false;
+  struct Ieee { std::size_t size, sign, exponent_position, exponent_size, mantissa_size, bias; };
+  for (const Ieee ieee : {Ieee{2, 15, 10, 5, 10, 15}, Ieee{4, 31, 23, 8, 23, 127}, Ieee{8, 63, 52, 11, 52, 1023}})
+    if (size == ieee.size && sign == ieee.sign && exponent_position == ieee.exponent_position &&
+        exponent_size == ieee.exponent_size && mantissa_position == 0 && mantissa_size == ieee.mantissa_size &&
+        H5Tget_ebias(type) == ieee.bias)
+      return true;
+  return false;
+}
+
+std::optional<std::string> refuse_storage(hid_t dataset, std::uint64_t file_size) {
+  Hdf5Handle plist(H5Dget_create_plist(dataset));
+  Hdf5Handle space(H5Dget_space(dataset));
+  Hdf5Handle type(H5Dget_type(dataset));
+  if (!plist || !space || !type) return "cannot read the dataset's storage description (corrupt file?)";
+  if (H5Pget_external_count(plist.get()) != 0)
+    return "stores its values in external raw-data files; external storage is refused, store the values in the dump";
+  const H5D_layout_t layout = H5Pget_layout(plist.get());
+  if (layout == H5D_VIRTUAL) return "is a virtual dataset (it maps other files); store the values in the dump";
+  if (layout != H5D_CONTIGUOUS && layout != H5D_CHUNKED && layout != H5D_COMPACT)
+    return "has an unknown storage layout (corrupt file?)";
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  if (rank < 0 || rank > 32) return "has an unreadable or unsupported dataspace rank (corrupt file?)";
+  std::vector<hsize_t> dims(rank), max_dims(rank);
+  if (H5Sget_simple_extent_dims(space.get(), dims.data(), max_dims.data()) < 0) return "cannot read the dataspace";
+  const std::size_t element = H5Tget_size(type.get());
+  if (element == 0) return "has an element type of size 0 (corrupt file?)";
+  std::uint64_t declared = element;
+  for (hsize_t d : dims)
+    if (!multiply(declared, d, declared)) declared = UINT64_MAX;
+  if (declared > max_declared_bytes())
+    return "declares " + bytes_text(declared) + " of values, more than the cap of " + bytes_text(max_declared_bytes()) +
+           " (WAM_MAX_DATASET_BYTES)";
+  const int filters = H5Pget_nfilters(plist.get());
+  if (filters < 0 || filters > 32) return "has an unreadable filter pipeline (corrupt file?)";
+  for (int i = 0; i < filters; ++i) {
+    unsigned flags = 0, config = 0;
+    std::size_t n_values = 0;
+    const H5Z_filter_t filter = H5Pget_filter2(plist.get(), i, &flags, &n_values, nullptr, 0, nullptr, &config);
+    if (filter < 0 || H5Zfilter_avail(filter) <= 0)
+      return "uses HDF5 filter " + std::to_string(filter) + ", which is not built in (filter plugins are not loaded)";
+  }
+  const hsize_t stored = H5Dget_storage_size(dataset);
+  if (layout == H5D_CONTIGUOUS) {
+    if (declared > 0 && stored != declared)
+      return "declares " + bytes_text(declared) + " of values but stores " + bytes_text(stored) +
+             " (unwritten, truncated or corrupt dataset)";
+    const haddr_t offset = H5Dget_offset(dataset);
+    if (declared > 0 && (offset == HADDR_UNDEF || offset > file_size || declared > file_size - offset))
+      return "values lie beyond the end of the file (" + bytes_text(file_size) + "); the file is truncated or corrupt";
+  }
+  if (layout != H5D_CHUNKED) return std::nullopt;
+  std::vector<hsize_t> chunk(rank);
+  const int chunk_rank = H5Pget_chunk(plist.get(), rank, chunk.data());
+  if (chunk_rank != rank)
+    return "has chunks of rank " + std::to_string(chunk_rank) + " for a dataspace of rank " + std::to_string(rank) +
+           " (corrupt file?)";
+  std::uint64_t chunk_bytes = element, expected_chunks = 1;
+  for (int i = 0; i < rank; ++i) {
+    const bool extendible = max_dims[i] == H5S_UNLIMITED || max_dims[i] > dims[i];
+    const hsize_t limit = extendible ? (max_dims[i] == H5S_UNLIMITED ? UINT32_MAX : max_dims[i]) : std::max<hsize_t>(dims[i], 1);
+    if (chunk[i] < 1 || chunk[i] > limit)
+      return "has chunk dimension " + std::to_string(i) + " = " + std::to_string(chunk[i]) + ", expected 1 to " +
+             std::to_string(limit) + " (corrupt file?)";
+    if (!multiply(chunk_bytes, chunk[i], chunk_bytes)) chunk_bytes = UINT64_MAX;
+    if (!multiply(expected_chunks, (dims[i] + chunk[i] - 1) / chunk[i], expected_chunks)) expected_chunks = UINT64_MAX;
+  }
+  if (chunk_bytes >= (std::uint64_t{1} << 32)) return "has chunks of " + bytes_text(chunk_bytes) + ", more than HDF5's 4 GiB limit";
+  if (declared == 0) return std::nullopt;
+  hsize_t allocated = 0;
+  if (H5Dget_num_chunks(dataset, space.get(), &allocated) < 0) return "cannot read the chunk index (corrupt file?)";
+  if (allocated != expected_chunks)
+    return "stores " + std::to_string(allocated) + " of its " + std::to_string(expected_chunks) +
+           " chunks (unwritten, truncated or corrupt dataset)";
+  if (filters == 0 && stored < declared)
+    return "declares " + bytes_text(declared) + " of values but stores " + bytes_text(stored) + " (corrupt dataset)";
+  if (stored > file_size) return "stores more bytes than the file holds; the file is truncated or corrupt";
+  return std::nullopt;
 }
 
 }  // namespace wam::io

@@ -30,6 +30,20 @@ std::optional<std::vector<double>> read_doubles(hid_t dataset);
 std::vector<std::string> list_children(hid_t group);
 bool natural_less(const std::string& a, const std::string& b);
 
+// Largest declared dataset size accepted (bytes); WAM_MAX_DATASET_BYTES overrides it. Default 2^40.
+std::uint64_t max_declared_bytes();
+// Storage checks made on every dataset before any of its values is read: no external raw
+// storage, no virtual layout, chunk rank and dims in range, declared size under the cap and
+// (where HDF5 can tell) stored as declared, no filter that is not built in. Returns the reason
+// for refusing it, or nullopt when it is safe to read. `file_size`: bytes of the file on disk.
+std::optional<std::string> refuse_storage(hid_t dataset, std::uint64_t file_size);
+// A plain IEEE binary16/32/64 float of either byte order (HDF5 converts big-endian on read).
+bool is_ieee_float_type(hid_t type);
+// Property lists for opening objects: external links refused by a traversal callback,
+// external / virtual raw-data prefixes pointed nowhere. Both keep the chunk cache off.
+Hdf5Handle make_safe_link_access();
+Hdf5Handle make_safe_dataset_access();
+
 // The float16 file type h5py writes for numpy.float16 (IEEE binary16, little endian).
 Hdf5Handle make_float16_type();
 

@@ -114,3 +114,71 @@ TEST_CASE("bad input: two valid files of one model open together", "[bad_input]"
   CHECK(result.exit_code == 0);
   CHECK(result.out.find("valid: 2 files, 2 task entries") != std::string::npos);
 }
+
+// Structure checked before any value is read (issue #6).
+TEST_CASE("bad input: shape bomb (declared size over the cap)", "[bad_input]") {
+  expect_file_rejected("shape_bomb", "/perturbations/camera/task_0/pos", "more than the cap of 1099511627776 bytes");
+}
+TEST_CASE("bad input: declared but never written values", "[bad_input]") {
+  expect_file_rejected("unwritten_values", "/perturbations/camera/task_0/pos", "declares 2304 bytes of values but stores 0 bytes");
+}
+TEST_CASE("bad input: chunked dataset with missing chunks", "[bad_input]") {
+  expect_file_rejected("sparse_chunks", "/perturbations/camera/task_0/pos", "stores 1 of its 6 chunks");
+}
+TEST_CASE("bad input: chunk larger than the dataset", "[bad_input]") {
+  expect_file_rejected("chunk_too_big", "/perturbations/camera/task_0/pos", "chunk dimension 0 = 200, expected 1 to 6");
+}
+TEST_CASE("bad input: chunk dimension zero", "[bad_input]") {
+  const CliResult result = run_cli("inspect " + corpus + "chunk_zero.h5");
+  INFO(result.err);
+  CHECK(result.exit_code == 1);
+  CHECK(result.err.find(corpus + "chunk_zero.h5: /perturbations/camera/task_0/pos: ") != std::string::npos);
+  CHECK(result.err.find("HDF5-DIAG") == std::string::npos);
+}
+TEST_CASE("bad input: external raw storage refused", "[bad_input]") {
+  expect_file_rejected("external_storage", "/perturbations/camera/task_0/pos", "external raw-data files");
+}
+TEST_CASE("bad input: virtual dataset refused", "[bad_input]") {
+  expect_file_rejected("virtual_dataset", "/perturbations/camera/task_0/pos", "is a virtual dataset");
+}
+TEST_CASE("bad input: external link not followed", "[bad_input]") {
+  expect_file_rejected("external_link", "/perturbations/camera/task_0/neg", "soft or external link");
+}
+TEST_CASE("bad input: filter plugin not loaded", "[bad_input]") {
+  expect_file_rejected("plugin_filter", "/perturbations/camera/task_0/pos", "uses HDF5 filter 32001, which is not built in");
+}
+TEST_CASE("bad input: big-endian float32 is read and converted", "[bad_input]") {
+  const CliResult big = run_cli("inspect " + corpus + "big_endian.h5");
+  INFO(big.err);
+  CHECK(big.exit_code == 0);
+  const std::string out = std::string(WAM_BINARY_DIR) + "/bad_dumps_endian";
+  const CliResult a = run_cli("separability " + corpus + "big_endian.h5 -o " + out + "_big");
+  const CliResult b = run_cli("separability " + corpus + "little_endian_twin.h5 -o " + out + "_little");
+  INFO(a.err << b.err);
+  REQUIRE(a.exit_code == 0);
+  REQUIRE(b.exit_code == 0);
+  auto rows = [](const std::string& csv) { return csv.substr(std::min(csv.size(), csv.find("\nmodel,"))); };  // past the options
+  const std::string big_csv = read_whole_file(out + "_big.csv"), little_csv = read_whole_file(out + "_little.csv");
+  REQUIRE(big_csv.find("\nmodel,") != std::string::npos);
+  CHECK(rows(big_csv) == rows(little_csv));  // the same numbers, bit for bit
+}
+TEST_CASE("bad input: non-finite values are counted per dataset", "[bad_input]") {
+  expect_file_rejected("three_non_finite", "/perturbations/camera/task_0/neg",
+                       "non-finite value (Inf) at sample 4, layer 0, timestep 0; expected finite activations (3 non-finite values in this dataset)");
+}
+TEST_CASE("bad input: inspect --deep reads in a child and reports a crash", "[bad_input]") {
+  const CliResult clean = run_cli("inspect --deep " + corpus + "nan_value.h5");
+  CHECK(clean.exit_code == 1);
+  CHECK(clean.err.find("non-finite value (NaN) at sample 2, layer 1, timestep 0") != std::string::npos);
+  const CliResult good = run_cli("inspect --deep " + corpus + "good.h5");
+  CHECK(good.exit_code == 0);
+  CHECK(good.err.empty());
+  const std::string env = "WAM_TEST_CRASH_IN_INSPECT_CHILD=1 ";
+  const int status = std::system((env + WAM_CLI + " inspect --deep " + corpus + "good.h5 > /dev/null 2> " + corpus +
+                                  "deep_crash.txt").c_str());
+  const std::string err = read_whole_file(corpus + "deep_crash.txt");
+  INFO(err);
+  CHECK(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 5);
+  CHECK(err.find("wam-separability: error: crashed while reading " + corpus + "good.h5:/perturbations/camera/task_0") == 0);
+}

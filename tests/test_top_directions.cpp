@@ -81,12 +81,27 @@ TEST_CASE("top_directions matches an exact SVD on the tiled and the GEMM path", 
     for (const bool center : {false, true}) {
       INFO("P = " << rows << " D = " << cols << " center = " << center);
       const Eigen::MatrixXf d = gaussian(rows, cols, 10 + rows);
-      const auto got = top_directions(d, {.k = 4, .center = center});
+      const int k = rows > 12 ? 12 : 4;  // more than 8 columns exercises the chunked product
+      const auto got = top_directions(d, {.k = k, .center = center});
       const Exact exact = exact_svd(d, center);
-      check_against(got, exact, 4, 1e-9);
+      check_against(got, exact, k, 1e-9);
       CHECK(orthonormality_error(got.V) < 1e-12);
       CHECK(got.mean_difference.isApprox(d.cast<double>().colwise().mean().transpose(), 1e-12));
     }
+  }
+}
+
+TEST_CASE("top_directions reads strided blocks of a larger matrix", "[pca]") {
+  const Eigen::MatrixXf big = gaussian(40, 600, 13);
+  for (const auto& [rows, cols] : {std::pair{30, 600}, {5, 600}, {40, 17}, {1, 9}}) {
+    INFO("P = " << rows << " D = " << cols);
+    const auto block = big.topLeftCorner(rows, cols);  // outer stride 40
+    const Eigen::MatrixXf copy = block;
+    const auto strided = top_directions(block, {.k = 3, .center = true});
+    const auto contiguous = top_directions(copy, {.k = 3, .center = true});
+    CHECK(strided.V == contiguous.V);
+    CHECK(strided.singular_values == contiguous.singular_values);
+    check_against(strided, exact_svd(copy, true), std::min(3, rows - 1), 1e-9);
   }
 }
 

@@ -87,6 +87,17 @@ dump("nan_value", extra=poison(np.nan))
 dump("inf_value", extra=poison(np.inf))
 
 
+def poison_three(g):
+    data = g["neg"][...]
+    data[3, 2, 1, 0] = np.nan
+    data[4, 0, 0, 7] = np.inf
+    data[4, 2, 1, 8] = -np.inf
+    g["neg"][...] = data
+
+
+dump("three_non_finite", extra=poison_three)  # inspect counts them per dataset
+
+
 def misnamed(g):
     g.move("pos", "positive")
 
@@ -120,4 +131,99 @@ for i in range(64):
 with open(os.path.join(out, "byte_flipped.h5"), "wb") as f:
     f.write(bytes(flipped))
 os.makedirs(os.path.join(out, "a_directory.h5"), exist_ok=True)
-print("wrote", len(os.listdir(out)), "cases to", out)
+# --- Structure checked before any read (issue #6, A) ---
+dump("big_endian", dtype=np.dtype(">f4"))  # valid: HDF5 converts on read
+
+
+def same_values_as_big_endian(g):
+    with h5py.File(os.path.join(out, "big_endian.h5"), "r") as big:
+        for side in ("pos", "neg"):
+            del g[side]
+            g.create_dataset(side, data=big["perturbations/camera/task_0/" + side][...].astype("<f4"))
+
+
+dump("little_endian_twin", extra=same_values_as_big_endian)  # the same values, little endian
+
+
+def shape_bomb(g):
+    del g["pos"]
+    g.create_dataset("pos", shape=(10**6, L, T, 10**6), dtype="f4")  # declares ~2.4e13 bytes, stores none
+
+
+dump("shape_bomb", extra=shape_bomb)
+
+
+def unwritten(g):
+    del g["pos"]
+    g.create_dataset("pos", shape=(N, L, T, D), dtype="f4")  # never written: no storage
+
+
+dump("unwritten_values", extra=unwritten)
+
+
+def sparse_chunks(g):
+    del g["pos"]
+    d = g.create_dataset("pos", shape=(N, L, T, D), dtype="f4", chunks=(N, 1, 1, D))
+    d[:, 0, 0, :] = 1.0  # one chunk of L * T written
+
+
+dump("sparse_chunks", extra=sparse_chunks)
+
+
+def external_storage(g):
+    del g["pos"]
+    raw = os.path.join(out, "external_raw.bin")
+    np.zeros((N, L, T, D), np.float32).tofile(raw)
+    g.create_dataset("pos", shape=(N, L, T, D), dtype="f4", external=[(raw, 0, N * L * T * D * 4)])
+
+
+dump("external_storage", extra=external_storage)
+
+
+def virtual(g):
+    layout = h5py.VirtualLayout(shape=(N, L, T, D), dtype="f4")
+    layout[...] = h5py.VirtualSource(os.path.join(out, "good.h5"), "/perturbations/camera/task_0/pos", shape=(N, L, T, D))
+    del g["pos"]
+    g.create_virtual_dataset("pos", layout)
+
+
+dump("virtual_dataset", extra=virtual)
+
+
+def external_link(g):
+    del g["neg"]
+    g["neg"] = h5py.ExternalLink("good.h5", "/perturbations/camera/task_0/neg")
+
+
+dump("external_link", extra=external_link)
+
+
+def plugin_filter(g):
+    del g["pos"]
+    dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
+    dcpl.set_chunk((N, 1, 1, D))
+    dcpl.set_filter(32001, h5py.h5z.FLAG_OPTIONAL, ())  # blosc's id: a plugin, never loaded
+    space = h5py.h5s.create_simple((N, L, T, D))
+    h5py.h5d.create(g.id, b"pos", h5py.h5t.IEEE_F32LE, space, dcpl=dcpl).write(
+        h5py.h5s.ALL, h5py.h5s.ALL, rng.normal(size=(N, L, T, D)).astype(np.float32))
+
+
+dump("plugin_filter", extra=plugin_filter)
+
+
+def chunked(g):
+    del g["pos"]
+    g.create_dataset("pos", data=rng.normal(size=(N, L, T, D)).astype(np.float32), chunks=(N, 1, 1, D))
+
+
+# Chunk dims are stored as little-endian uint32 (N, 1, 1, D, element size) in the layout message;
+# version-1 object headers carry no checksum, so the patched file still opens.
+for name, first in (("chunk_too_big", 200), ("chunk_zero", 0)):
+    path = dump(name, extra=chunked)
+    raw = bytearray(open(path, "rb").read())
+    pattern = np.array([N, 1, 1, D, 4], "<u4").tobytes()
+    at = raw.find(pattern)
+    assert at >= 0 and raw.find(pattern, at + 1) < 0, name
+    raw[at:at + 4] = np.array([first], "<u4").tobytes()
+    open(path, "wb").write(bytes(raw))
+print("wrote", len(os.listdir(out)), "cases to", out, "(with the structure cases)")
