@@ -5,6 +5,7 @@
 #include <fmt/ranges.h>
 
 #include "cli/command.hpp"
+#include "cli/figure_renderer.hpp"
 #include "cli/pairwise_output.hpp"
 #include "cli/report_parts.hpp"
 #include "io/atomic_output.hpp"
@@ -31,10 +32,12 @@ int run_analyze(const std::vector<std::string>& args) {
   MetricCliOptions metric;
   std::string output;
   double threshold = analysis::kDefaultGroupThreshold;
+  bool figures = false;
   po::options_description options("analyze options");
   metric.add_to(options);
   options.add_options()("output,o", po::value(&output)->required(), "report folder (created if missing)")(
-      "threshold", po::value(&threshold)->default_value(threshold), "task-group and steerability threshold on the pooled hinge loss");
+      "threshold", po::value(&threshold)->default_value(threshold), "task-group and steerability threshold on the pooled hinge loss")(
+      "figures", po::bool_switch(&figures), "also render the notebooks' figures into DIR/figures (needs Python)");
   po::variables_map values;
   if (!parse_options("analyze", "FILE... -o DIR [options]", options, "files", args, values)) return kExitOk;
   if (!(threshold >= 0) || threshold > 10) throw UsageError(fmt::format("--threshold: expected a number in [0, 10], got {}", threshold));
@@ -75,6 +78,7 @@ int run_analyze(const std::vector<std::string>& args) {
             "pairwise_mean.csv, pairwise_pairs.csv, groups.{csv,json}, predict.{csv,json}.\n";
   io::write_text_file(dir + "report.md", report);
   fmt::print("{}", report);
+  if (figures) fmt::print(stderr, "{}\n", render_report_figures(dir));
   return kExitOk;
 }
 

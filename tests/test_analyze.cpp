@@ -33,3 +33,21 @@ TEST_CASE("analyze equals separability, pairwise, groups and predict run separat
   for (const auto& item : std::filesystem::directory_iterator(dir + "/report"))
     CHECK(item.path().filename().string().find(".tmp-") == std::string::npos);
 }
+
+TEST_CASE("analyze --figures renders the notebooks' figures, or says why it cannot", "[analyze]") {
+  const std::string dir = std::string(WAM_BINARY_DIR) + "/test_analyze_figures";
+  std::filesystem::remove_all(dir);
+  const std::string dump = std::string(WAM_SOURCE_DIR) + "/data/example.h5";
+  const std::string missing = "WAM_PYTHON=/nonexistent/python3 " + std::string(WAM_CLI) + " analyze " + dump + " -o " + dir +
+                              "/no_python --figures --tasks task_0,task_1 --perturbation camera > /dev/null 2> " + dir + ".err";
+  std::filesystem::create_directories(dir);
+  CHECK(std::system(missing.c_str()) == 0);
+  CHECK(read_whole_file(dir + ".err").find("figures: not rendered: /nonexistent/python3") != std::string::npos);
+  const CliResult with = run_cli("analyze " + dump + " -o " + dir + "/report --figures --tasks task_0,task_1,task_2 --perturbation camera");
+  INFO(with.err);
+  REQUIRE(with.exit_code == 0);
+  CHECK(with.err.find("figures: rendered into") != std::string::npos);
+  for (const std::string figure : {"separability_scatter_synthetic-wam_camera_task_0.png", "pairwise_synthetic-wam_camera.png",
+                                   "separability_heatmap_synthetic-wam_camera.png", "steerability.png"})
+    CHECK(std::filesystem::file_size(dir + "/report/figures/" + figure) > 10000);
+}

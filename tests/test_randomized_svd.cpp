@@ -185,6 +185,36 @@ TEST_CASE("randomized_svd on low rank, narrow and degenerate matrices", "[rsvd]"
   }
 }
 
+namespace {
+
+// A source whose blocks disagree with its declared shape.
+class InconsistentSource final : public wam::pca::RowBlockSource {
+ public:
+  InconsistentSource(Eigen::Index declared_rows, Eigen::Index block_cols) : declared_rows_(declared_rows), block_(4, block_cols) {
+    block_.setOnes();
+  }
+  Eigen::Index rows() const override { return declared_rows_; }
+  Eigen::Index cols() const override { return 6; }
+  void for_each_block(const BlockVisitor& visit) const override {
+    visit(block_);
+    visit(block_);
+  }
+
+ private:
+  Eigen::Index declared_rows_;
+  RowMajorMatrixXf block_;
+};
+
+}  // namespace
+
+TEST_CASE("randomized_svd rejects sources that break their contract", "[rsvd]") {
+  for (const int threads : {1, 2}) {
+    CHECK_THROWS_AS(randomized_svd(InconsistentSource(8, 5), {.k = 2, .threads = threads}), std::invalid_argument);
+    CHECK_THROWS_AS(randomized_svd(InconsistentSource(9, 6), {.k = 2, .threads = threads}), std::runtime_error);
+    CHECK_NOTHROW(randomized_svd(InconsistentSource(8, 6), {.k = 2, .threads = threads}));
+  }
+}
+
 TEST_CASE("randomized_svd rejects bad arguments", "[rsvd]") {
   const RowMajorMatrixXf a = RowMajorMatrixXf::Ones(10, 6);
   const MatrixRowBlockSource source(a);
