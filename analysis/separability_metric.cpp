@@ -58,35 +58,35 @@ MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int6
   }
   const std::int64_t n_points = result.n_pos + result.n_neg;
   workspace.differences.resize(static_cast<std::size_t>(result.n_pairs * dim));
-  workspace.points.resize(static_cast<std::size_t>(n_points * dim));
   // Column-major, the layout top_directions takes without a copy.
   Eigen::Map<Eigen::MatrixXf> differences(workspace.differences.data(), result.n_pairs, dim);
-  Eigen::Map<RowMatrixXd> all_points(workspace.points.data(), n_points, dim);
 
   std::int64_t pair_row = 0, point_row = 0;
   result.labels.reserve(static_cast<std::size_t>(n_points));
   for (const auto& set : sets) {
     const Eigen::Map<const RowMatrixXf> pos(set.pos, set.n_pos, dim), neg(set.neg, set.n_neg, dim);
     for (const auto& [p, n] : *set.pairs) differences.row(pair_row++) = pos.row(p) - neg.row(n);
-    all_points.middleRows(point_row, set.n_pos) = pos.cast<double>();
-    point_row += set.n_pos;
     result.labels.insert(result.labels.end(), static_cast<std::size_t>(set.n_pos), std::int8_t{1});
   }
-  for (const auto& set : sets) {
-    all_points.middleRows(point_row, set.n_neg) = Eigen::Map<const RowMatrixXf>(set.neg, set.n_neg, dim).cast<double>();
-    point_row += set.n_neg;
+  for (const auto& set : sets)
     result.labels.insert(result.labels.end(), static_cast<std::size_t>(set.n_neg), std::int8_t{-1});
-  }
 
   const pca::Directions directions = pca::top_directions(differences, options.pca);
   result.explained_variance_ratio = directions.explained_variance_ratio;
   result.cos_pc1_mean_difference = directions.cos_pc1_mean_difference;
   result.pca_rank = directions.rank;
 
-  // Coefficient-wise (k dot products per point): no packing of the n x D operand, which costs
-  // more than the product itself for k = 3.
+  // Projections in double, coefficient-wise (k dot products per point, the float point widened
+  // on the fly): no double copy of the n x D points and no GEMM packing, which for k = 3 cost
+  // more than the product itself. Order: every set's pos, then every set's neg (the labels').
   Eigen::MatrixXd projected(n_points, directions.V.cols());
-  projected.noalias() = all_points.lazyProduct(directions.V);
+  for (int side = 0; side < 2; ++side)
+    for (const auto& set : sets) {
+      const std::int64_t n = side == 0 ? set.n_pos : set.n_neg;
+      const Eigen::Map<const RowMatrixXf> points(side == 0 ? set.pos : set.neg, n, dim);
+      projected.middleRows(point_row, n).noalias() = points.cast<double>().lazyProduct(directions.V);
+      point_row += n;
+    }
   result.scale = scale_points(projected, options.scaling);
   Eigen::VectorXd y(n_points);
   for (std::int64_t i = 0; i < n_points; ++i) y[i] = result.labels[static_cast<std::size_t>(i)];

@@ -50,7 +50,6 @@ struct MetricResult {
 // Reusable buffers, so that repeated calls touch no freshly allocated memory.
 struct MetricWorkspace {
   std::vector<float> differences;
-  std::vector<double> points;
 };
 
 // Pools every slab of `sets` (one task, or several tasks pooled together).

@@ -11,6 +11,10 @@ the peers are skipped there unless --peers). Then times, each in its own process
   * the exact one-pass route: float32 Gram A'A, then numpy.linalg.eigh, top 64,
 and, for accuracy, a float64 Gram A'A + eigh (untimed truth). Peers run with OPENBLAS_CORETYPE and
 OPENBLAS_L2_SIZE removed from the environment (their best kernels; threadpoolctl says which ran).
+Debian's numpy links whatever libblas.so.3 the system has; where that is the reference BLAS (no
+kernel listed by threadpoolctl, ~2 GFLOP/s), give the peers OpenBLAS without installing it:
+  apt-get download libopenblas0-pthread && dpkg -x libopenblas0-pthread_*.deb /tmp/wam-openblas/root
+  ... --openblas-dir /tmp/wam-openblas/root/usr/lib/x86_64-linux-gnu/openblas-pthread
 Machine floor = max(passes x 2 m D (k + p) flops at the float32 GEMM rate of (4096 x 2048)(2048 x 74)
 measured now with numpy, the read floor).
 """
@@ -91,7 +95,7 @@ def peer(mode, path, out, n_iter):
         result["compute_seconds"] = time.perf_counter() - loaded
     result["seconds"] = time.perf_counter() - start
     blas = [f"{i.get('internal_api')} {i.get('architecture')} x{i.get('num_threads')}" for i in threadpool_info() if i.get("user_api") == "blas"]
-    result["kernels"] = ", ".join(blas)
+    result["kernels"] = ", ".join(blas) or "no BLAS found by threadpoolctl (reference BLAS?)"
     np.savez(out, **result)
 
 
@@ -121,6 +125,7 @@ def main():
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--memory", default="512M")
     parser.add_argument("--peers", action="store_true", help="run the peers at --rows-scale > 1 too")
+    parser.add_argument("--openblas-dir", help="folder with OpenBLAS's libblas.so.3 for the peers' numpy (LD_LIBRARY_PATH)")
     parser.add_argument("--peer", nargs=4, metavar=("MODE", "DUMP", "OUT", "N_ITER"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.peer:
@@ -137,6 +142,8 @@ def main():
     print(f"dump {dump}: {os.path.getsize(dump) / 1e9:.2f} GB, {m} x {D} contrast rows; "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} (others' work skews every time below)")
     env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")}
+    if args.openblas_dir:
+        env["LD_LIBRARY_PATH"] = os.pathsep.join(filter(None, [args.openblas_dir, env.get("LD_LIBRARY_PATH")]))
 
     def child(mode, n_iter=-1):
         out = os.path.join(args.dir, f"peer_{mode}_{n_iter}.npz")

@@ -23,6 +23,7 @@ parser.add_argument("--build", default=os.path.join(here, "..", "build"))
 parser.add_argument("--dump", default="/tmp/wam-bench/paper_plain.h5")
 parser.add_argument("--pairwise", action="store_true")
 parser.add_argument("--threads", type=int, default=2)
+parser.add_argument("--modes", default="default,center", help="PCA modes to compare: default, center or both")
 args = parser.parse_args()
 tool = os.path.join(args.build, "cli", "wam-separability")
 command = "pairwise" if args.pairwise else "separability"
@@ -50,7 +51,7 @@ read_seconds = float(read_out.split(" in ")[1].split(" s")[0])
 print(f"dump {args.dump}: {size:.0f} MB; {read_out.strip()}")
 
 out_dir = os.path.dirname(args.dump)
-for center in (False, True):
+for center in [mode == "center" for mode in args.modes.split(",")]:
     mode = "--center" if center else "default (uncentred)"
     prefix = os.path.join(out_dir, f"{command}{'_center' if center else ''}")
     cmd = [tool, command, args.dump, "--threads", str(args.threads), "-o", prefix] + (["--center"] if center else [])
