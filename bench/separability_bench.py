@@ -81,10 +81,11 @@ for center in [mode == "center" for mode in args.modes.split(",")]:
     mine = load(prefix + ".csv", keys)
     tight = load(tight_csv, keys)
     loose = load(ref_csv, keys)
-    assert mine.keys() == tight.keys(), "row sets differ"
-    delta = max(abs(mine[k] - tight[k]) for k in mine)
-    delta_loose = max(abs(mine[k] - loose[k]) for k in mine)
-    print(f"\n[{command}, {mode}] {len(mine)} rows")
+    # pairwise also reports each task alone (the matrix diagonal); compare the reference's rows.
+    assert set(tight) <= set(mine), "reference rows missing from wam-separability's output"
+    delta = max(abs(mine[k] - tight[k]) for k in tight)
+    delta_loose = max(abs(mine[k] - loose[k]) for k in tight)
+    print(f"\n[{command}, {mode}] {len(mine)} rows ({len(tight)} in the reference)")
     print(f"  wam-separability ({args.threads} threads): {ours[0]:.3f} s wall, peak RSS {ours[1]:.0f} MiB")
     print(f"  scikit-learn (SVC tol 1e-3, BLAS {kernels}): {ref_compute:.3f} s compute, {ref_seconds:.3f} s wall, peak RSS {ref_rss:.0f} MiB")
     print(f"  speed-up vs scikit-learn: {ref_compute / ours[0]:.1f}x (wall {ref_seconds / ours[0]:.1f}x)")

@@ -141,7 +141,7 @@ TEST_CASE("a budget below one sample still takes one sample per block", "[basis]
   CHECK(source.buffer_bytes() == 3 * 16 * 64 * sizeof(float));
 }
 
-TEST_CASE("memory budget and thread count change nothing; a small budget matches the in-memory path", "[basis]") {
+TEST_CASE("memory budget and thread count change nothing, and a small budget matches the in-memory path", "[basis]") {
   const auto dumps = io::DumpSet::open({rows_dump()});
   const std::vector<analysis::ContrastSlab> slabs = {{0, 1, 0}, {0, 2, 0}, {1, 2, 0}};
   const RowMatrix rows = expected_rows(dumps, slabs);
@@ -162,7 +162,7 @@ TEST_CASE("memory budget and thread count change nothing; a small budget matches
     }
 }
 
-TEST_CASE("bases agree with an exact SVD; ActAdd is the mean row and e^z its projection", "[basis]") {
+TEST_CASE("bases agree with an exact SVD, ActAdd is the mean row and e^z its projection", "[basis]") {
   const auto dumps = io::DumpSet::open({rows_dump()});
   const std::vector<analysis::ContrastSlab> slabs = {{0, 1, 1}, {1, 1, 1}};
   const Eigen::MatrixXd rows = expected_rows(dumps, slabs).cast<double>();
