@@ -42,6 +42,11 @@ const std::string& rows_dump() {
   return path;
 }
 
+const std::string& pooled_dump() {
+  static const std::string path = synth_dump(0);
+  return path;
+}
+
 // Explicit, shuffled pairs (runs of consecutive indices and jumps) and N+ != N-.
 const std::string& explicit_pairs_dump() {
   static const std::string path = [] {
@@ -111,7 +116,7 @@ double column_mismatch(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
 
 TEST_CASE("contrast rows are exactly x+ - x- for any block size, with unpooled rows, pooled sets and explicit pairs",
           "[basis]") {
-  for (const std::string& path : {rows_dump(), explicit_pairs_dump(), synth_dump(0)}) {
+  for (const std::string& path : {rows_dump(), explicit_pairs_dump(), pooled_dump()}) {
     const auto dumps = io::DumpSet::open({path});
     const auto& file = dumps.files()[0];
     std::vector<analysis::ContrastSlab> slabs;
@@ -232,9 +237,9 @@ TEST_CASE("basis CLI writes the documented HDF5 file (checked against numpy) and
                             rows_dump() + " " + out + " 6";
   CHECK(std::system(check.c_str()) == 0);
   const std::string pooled_out = work_dir() + "/bases_pooled.h5";
-  const CliResult pooled = run_cli("basis " + synth_dump(0) + " -k 3 --pool-tasks --timesteps 1 -o " + pooled_out);
+  const CliResult pooled = run_cli("basis " + pooled_dump() + " -k 3 --pool-tasks --timesteps 1 -o " + pooled_out);
   REQUIRE(pooled.exit_code == 0);
-  CHECK(std::system((std::string(WAM_PYTHON) + " " + WAM_SOURCE_DIR + "/tests/reference/basis_reference.py " + synth_dump(0) +
+  CHECK(std::system((std::string(WAM_PYTHON) + " " + WAM_SOURCE_DIR + "/tests/reference/basis_reference.py " + pooled_dump() +
                      " " + pooled_out + " 3").c_str()) == 0);
   // --threads changes no byte of the output.
   const std::string out1 = work_dir() + "/bases_t1.h5";
