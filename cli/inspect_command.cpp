@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "analysis/pairing.hpp"
 #include "cli/command.hpp"
 #include "io/dump_reader.hpp"
 #include "io/json_writer.hpp"
@@ -26,10 +27,14 @@ std::string dims_text(const std::vector<std::uint64_t>& dims) {
   return dims.empty() ? "contiguous" : fmt::format("[{}]", fmt::join(dims, ","));
 }
 
+// The rule of analysis::contrast_pairs, in the words of the inspect table.
 std::string pairing_text(const io::TaskEntry& entry) {
-  if (!entry.pairs.empty()) return fmt::format("{} explicit", entry.pairs.size());
-  if (entry.n_pos == entry.n_neg) return "by index";
-  return "cyclic";
+  switch (analysis::contrast_pairs(entry).rule) {
+    case analysis::PairingRule::explicit_pairs: return fmt::format("{} explicit", entry.pairs.size());
+    case analysis::PairingRule::by_index: return "by index";
+    case analysis::PairingRule::cyclic: return "cyclic";
+  }
+  return "?";
 }
 
 std::string list_text(const auto& values, std::size_t limit = 12) {
