@@ -2,13 +2,16 @@
 
 #include <algorithm>
 #include <atomic>
+#include <barrier>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 #include <map>
 #include <set>
+#include <stdexcept>
 #include <thread>
 
 #include "analysis/pairing.hpp"
+#include "analysis/slab_buffer.hpp"
 #include "io/error.hpp"
 
 namespace wam::analysis {
@@ -67,22 +70,83 @@ std::vector<TaskGroup> select_task_groups(const io::DumpSet& dumps, const SweepS
 
 namespace {
 
-struct SlabBuffers {
-  std::map<std::size_t, std::vector<float>> pos, neg;  // by entry index
+// Where each needed entry's pos and neg rows of one (layer, timestep) sit in a slab buffer.
+struct SlabLayout {
+  std::vector<std::size_t> pos_offset, neg_offset;  // by entry index
+  std::size_t floats = 0;
 };
 
-void read_slabs(const io::DumpSet& dumps, const std::vector<std::size_t>& entries, int layer_position,
-                int timestep_position, SlabBuffers& buffers) {
+SlabLayout layout_of(const io::DumpSet& dumps, const std::vector<std::size_t>& entries) {
+  SlabLayout layout;
+  layout.pos_offset.assign(dumps.entries().size(), 0);
+  layout.neg_offset.assign(dumps.entries().size(), 0);
   for (std::size_t e : entries) {
     const auto& entry = dumps.entries()[e];
-    auto& pos = buffers.pos[e];
-    auto& neg = buffers.neg[e];
-    pos.resize(static_cast<std::size_t>(entry.n_pos * entry.dim));
-    neg.resize(static_cast<std::size_t>(entry.n_neg * entry.dim));
-    dumps.read_pooled(e, io::Side::pos, layer_position, timestep_position, pos.data());
-    dumps.read_pooled(e, io::Side::neg, layer_position, timestep_position, neg.data());
+    layout.pos_offset[e] = layout.floats;
+    layout.floats += static_cast<std::size_t>(entry.n_pos * entry.dim);
+    layout.neg_offset[e] = layout.floats;
+    layout.floats += static_cast<std::size_t>(entry.n_neg * entry.dim);
+  }
+  return layout;
+}
+
+// Non-finite values are not scanned for here: measure_separability detects them from the
+// projections, and report_non_finite then names the value as the reader would have.
+void read_slab(const io::DumpSet& dumps, const std::vector<std::size_t>& entries, const SlabLayout& layout,
+               std::pair<int, int> slab, float* base) {
+  for (std::size_t e : entries) {
+    dumps.read_pooled(e, io::Side::pos, slab.first, slab.second, base + layout.pos_offset[e],
+                      io::DumpSet::FiniteCheck::deferred);
+    dumps.read_pooled(e, io::Side::neg, slab.first, slab.second, base + layout.neg_offset[e],
+                      io::DumpSet::FiniteCheck::deferred);
   }
 }
+
+[[noreturn]] void report_non_finite(const io::DumpSet& dumps, const std::vector<std::size_t>& entries,
+                                    const SlabLayout& layout, std::pair<int, int> slab, const float* base,
+                                    const NonFiniteInput& detected) {
+  for (std::size_t e : entries) {
+    dumps.require_finite_pooled(e, io::Side::pos, slab.first, slab.second, base + layout.pos_offset[e]);
+    dumps.require_finite_pooled(e, io::Side::neg, slab.first, slab.second, base + layout.neg_offset[e]);
+  }
+  throw std::logic_error(fmt::format("separability: {} although every input value is finite", detected.what()));
+}
+
+// helpers threads that live for the whole sweep: per-thread scratch (pca's buffers, the metric
+// workspaces) is allocated and first-touched once, not once per slab.
+class PersistentWorkers {
+ public:
+  explicit PersistentWorkers(int helpers) : sync_(helpers + 1) {
+    for (int w = 0; w < helpers; ++w) threads_.emplace_back([this, w] { loop(static_cast<std::size_t>(w)); });
+  }
+  ~PersistentWorkers() {
+    stop_ = true;
+    sync_.arrive_and_wait();
+    for (auto& thread : threads_) thread.join();
+  }
+  // Runs job(w) on every helper w while this thread runs own(); returns when all have finished.
+  // Neither may throw.
+  void run(const std::function<void(std::size_t)>& job, const std::function<void()>& own) {
+    job_ = &job;
+    sync_.arrive_and_wait();
+    own();
+    sync_.arrive_and_wait();
+  }
+
+ private:
+  void loop(std::size_t worker) {
+    for (;;) {
+      sync_.arrive_and_wait();
+      if (stop_) return;
+      (*job_)(worker);
+      sync_.arrive_and_wait();
+    }
+  }
+  std::barrier<> sync_;  // its phases order the plain reads and writes of job_ and stop_
+  std::vector<std::thread> threads_;
+  const std::function<void(std::size_t)>* job_ = nullptr;
+  bool stop_ = false;
+};
 
 }  // namespace
 
@@ -97,6 +161,8 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
   std::int64_t total = 0, done = 0;
   for (const auto& group : groups) total += static_cast<std::int64_t>(group.layer_positions.size() * group.timestep_positions.size());
   std::vector<MetricWorkspace> workspaces(static_cast<std::size_t>(threads));
+  PersistentWorkers helpers(threads - 1);
+  SlabBuffer current, next;
 
   for (std::size_t g = 0; g < groups.size(); ++g) {
     const auto& group = groups[g];
@@ -111,45 +177,54 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
     needed.erase(std::unique(needed.begin(), needed.end()), needed.end());
     if (group_sets.empty()) continue;
     const std::int64_t dim = dumps.entries()[needed.front()].dim;
+    const SlabLayout layout = layout_of(dumps, needed);
 
     std::vector<std::pair<int, int>> slabs;
     for (int l : group.layer_positions)
       for (int t : group.timestep_positions) slabs.emplace_back(l, t);
-    SlabBuffers current, next;
-    read_slabs(dumps, needed, slabs[0].first, slabs[0].second, current);
+    read_slab(dumps, needed, layout, slabs[0], current.reserve(layout.floats));
+    next.reserve(layout.floats);
     for (std::size_t slab = 0; slab < slabs.size(); ++slab) {
+      const float* base = current.data();
       std::atomic<std::size_t> next_set{0};
-      std::vector<std::exception_ptr> worker_errors(static_cast<std::size_t>(threads));
-      auto compute = [&](std::size_t worker) {
-        for (std::size_t i = next_set++; i < group_sets.size(); i = next_set++) {
-          const std::size_t s = group_sets[i];
-          std::vector<PooledSlab> contrast;
-          for (std::size_t e : sets[s].entries) {
-            const auto& entry = dumps.entries()[e];
-            contrast.push_back({current.pos[e].data(), entry.n_pos, current.neg[e].data(), entry.n_neg, &pairings[e].pairs});
-          }
-          out.results[s][slab] = measure_separability(contrast, dim, options, workspaces[worker]);
-        }
-      };
-      auto work = [&](std::size_t worker) {
+      // The first failing set in set order wins, whatever the thread timing: every set before it
+      // was claimed before it and runs to the end.
+      std::vector<std::pair<std::size_t, std::exception_ptr>> errors(static_cast<std::size_t>(threads));
+      const std::function<void(std::size_t)> compute = [&](std::size_t worker) {
+        std::size_t i = 0;
         try {
-          compute(worker);
+          for (i = next_set++; i < group_sets.size(); i = next_set++) {
+            const std::size_t s = group_sets[i];
+            std::vector<PooledSlab> contrast;
+            for (std::size_t e : sets[s].entries) {
+              const auto& entry = dumps.entries()[e];
+              contrast.push_back({base + layout.pos_offset[e], entry.n_pos, base + layout.neg_offset[e], entry.n_neg,
+                                  &pairings[e].pairs});
+            }
+            try {
+              out.results[s][slab] = measure_separability(contrast, dim, options, workspaces[worker]);
+            } catch (const NonFiniteInput& detected) {
+              report_non_finite(dumps, sets[s].entries, layout, slabs[slab], base, detected);
+            }
+          }
         } catch (...) {
-          worker_errors[worker] = std::current_exception();
+          errors[worker] = {i, std::current_exception()};
           next_set = group_sets.size();  // the others stop at their next set
         }
       };
-      std::vector<std::thread> workers;
-      for (int w = 0; w < threads; ++w) workers.emplace_back(work, static_cast<std::size_t>(w));
       std::exception_ptr read_error;
-      try {
-        if (slab + 1 < slabs.size()) read_slabs(dumps, needed, slabs[slab + 1].first, slabs[slab + 1].second, next);
-      } catch (...) {
-        read_error = std::current_exception();
-      }
-      for (auto& worker : workers) worker.join();
-      for (const auto& error : worker_errors)
-        if (error) std::rethrow_exception(error);
+      helpers.run(compute, [&] {
+        try {
+          if (slab + 1 < slabs.size()) read_slab(dumps, needed, layout, slabs[slab + 1], next.data());
+        } catch (...) {
+          read_error = std::current_exception();
+        }
+        compute(static_cast<std::size_t>(threads - 1));
+      });
+      const auto first_error = std::min_element(errors.begin(), errors.end(), [](const auto& a, const auto& b) {
+        return a.second && (!b.second || a.first < b.first);
+      });
+      if (first_error->second) std::rethrow_exception(first_error->second);
       if (read_error) std::rethrow_exception(read_error);
       std::swap(current, next);
       if (progress) progress(++done, total);

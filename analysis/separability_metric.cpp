@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include "io/error.hpp"
+#include "pca/projection.hpp"
 
 namespace wam::analysis {
 
@@ -25,8 +26,7 @@ const char* point_scaling_name(PointScaling scaling) {
 
 namespace {
 
-using RowMatrixXf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using RowMatrixXf = pca::RowMajorMatrixXf;
 
 // Centres and scales the points in place; returns the divisor used for `rms` (1 otherwise).
 double scale_points(Eigen::MatrixXd& points, PointScaling scaling) {
@@ -58,8 +58,7 @@ MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int6
   }
   const std::int64_t n_points = result.n_pos + result.n_neg;
   workspace.differences.resize(static_cast<std::size_t>(result.n_pairs * dim));
-  // Column-major, the layout top_directions takes without a copy.
-  Eigen::Map<Eigen::MatrixXf> differences(workspace.differences.data(), result.n_pairs, dim);
+  Eigen::Map<RowMatrixXf> differences(workspace.differences.data(), result.n_pairs, dim);
 
   std::int64_t pair_row = 0, point_row = 0;
   result.labels.reserve(static_cast<std::size_t>(n_points));
@@ -71,22 +70,27 @@ MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int6
   for (const auto& set : sets)
     result.labels.insert(result.labels.end(), static_cast<std::size_t>(set.n_neg), std::int8_t{-1});
 
-  const pca::Directions directions = pca::top_directions(differences, options.pca);
+  pca::Directions directions;
+  try {
+    directions = pca::top_directions(differences, options.pca);
+  } catch (const std::invalid_argument&) {
+    if (!differences.allFinite()) throw NonFiniteInput("non-finite contrastive direction");
+    throw;
+  }
   result.explained_variance_ratio = directions.explained_variance_ratio;
   result.cos_pc1_mean_difference = directions.cos_pc1_mean_difference;
   result.pca_rank = directions.rank;
 
-  // Projections in double, coefficient-wise (k dot products per point, the float point widened
-  // on the fly): no double copy of the n x D points and no GEMM packing, which for k = 3 cost
-  // more than the product itself. Order: every set's pos, then every set's neg (the labels').
+  // Projections in double. Order: every set's pos, then every set's neg (the labels').
   Eigen::MatrixXd projected(n_points, directions.V.cols());
   for (int side = 0; side < 2; ++side)
     for (const auto& set : sets) {
       const std::int64_t n = side == 0 ? set.n_pos : set.n_neg;
       const Eigen::Map<const RowMatrixXf> points(side == 0 ? set.pos : set.neg, n, dim);
-      projected.middleRows(point_row, n).noalias() = points.cast<double>().lazyProduct(directions.V);
+      pca::project_rows(points, directions.V, projected.middleRows(point_row, n));
       point_row += n;
     }
+  if (!projected.allFinite()) throw NonFiniteInput("non-finite projected point");
   result.scale = scale_points(projected, options.scaling);
   Eigen::VectorXd y(n_points);
   for (std::int64_t i = 0; i < n_points; ++i) y[i] = result.labels[static_cast<std::size_t>(i)];

@@ -3,6 +3,7 @@
 // contrastive directions -> top-k PCA -> projection -> scaled points -> linear SVM -> mean hinge.
 #include <Eigen/Dense>
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -52,7 +53,15 @@ struct MetricWorkspace {
   std::vector<float> differences;
 };
 
-// Pools every slab of `sets` (one task, or several tasks pooled together).
+// Thrown when the input holds a non-finite value. Every input value reaches the projections (a
+// non-finite coordinate makes each of its point's projections NaN or Inf, even on a zero direction),
+// so checking those k numbers per point replaces a scan of all n x D inputs.
+struct NonFiniteInput : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Pools every slab of `sets` (one task, or several tasks pooled together). Throws NonFiniteInput
+// (before the SVM) when a value is not finite.
 MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int64_t dim, const MetricOptions& options,
                                   MetricWorkspace& workspace);
 

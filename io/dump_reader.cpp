@@ -104,8 +104,8 @@ void check_or_tally(const float* values, std::int64_t samples, std::int64_t per_
 
 }  // namespace
 
-void DumpSet::read_pooled(std::size_t entry_index, Side side, int layer_position, int timestep_position,
-                          float* out) const {
+void DumpSet::read_pooled(std::size_t entry_index, Side side, int layer_position, int timestep_position, float* out,
+                          FiniteCheck check) const {
   const auto& entry = state_->entries.at(entry_index);
   const auto& file = state_->files[entry.file_index];
   const auto& open = state_->datasets[entry_index];
@@ -115,7 +115,17 @@ void DumpSet::read_pooled(std::size_t entry_index, Side side, int layer_position
                  {0, static_cast<hsize_t>(layer_position), static_cast<hsize_t>(timestep_position), 0},
                  {static_cast<hsize_t>(n), 1, 1, static_cast<hsize_t>(entry.dim)}, out, file.path, object,
                  open.float16 ? state_.get() : nullptr);
-  check_or_tally(out, n, entry.dim, file.path, object, 0, file.layers.at(layer_position),
+  if (check == FiniteCheck::now)
+    check_or_tally(out, n, entry.dim, file.path, object, 0, file.layers.at(layer_position),
+                   file.timesteps.at(timestep_position));
+}
+
+void DumpSet::require_finite_pooled(std::size_t entry_index, Side side, int layer_position, int timestep_position,
+                                    const float* values) const {
+  const auto& entry = state_->entries.at(entry_index);
+  const auto& file = state_->files[entry.file_index];
+  require_finite(values, side == Side::pos ? entry.n_pos : entry.n_neg, entry.dim, file.path,
+                 side == Side::pos ? entry.pos.path : entry.neg.path, 0, file.layers.at(layer_position),
                  file.timesteps.at(timestep_position));
 }
 

@@ -16,6 +16,10 @@ class DumpSet {
   static DumpSet open(const std::vector<std::string>& paths);
   // Opens what it can and records every problem found in `problems` instead of throwing.
   static DumpSet open_collecting(const std::vector<std::string>& paths, std::vector<std::string>& problems);
+  // The same for one dump held in memory (HDF5's core driver; io/dump_image.cpp): `name` stands
+  // for the file's path in messages. For the fuzzer and for readers that already hold the bytes.
+  static DumpSet open_image(const std::string& name, const void* data, std::size_t size,
+                            std::vector<std::string>& problems);
 
   DumpSet(DumpSet&&) noexcept;
   DumpSet& operator=(DumpSet&&) noexcept;
@@ -26,8 +30,15 @@ class DumpSet {
   const FileInfo& file_of(const TaskEntry& entry) const { return files()[entry.file_index]; }
 
   // Pooled activations of one side at (layer position, timestep position): n x D floats, row-major,
-  // into `out`. Throws InputError on a read failure or a non-finite value.
-  void read_pooled(std::size_t entry, Side side, int layer_position, int timestep_position, float* out) const;
+  // into `out`. Throws InputError on a read failure, or a non-finite value unless the caller defers
+  // that check (a computation that sees every value and detects non-finite input itself, then
+  // calls require_finite_pooled on the values for the precise message).
+  enum class FiniteCheck { now, deferred };
+  void read_pooled(std::size_t entry, Side side, int layer_position, int timestep_position, float* out,
+                   FiniteCheck check = FiniteCheck::now) const;
+  // Throws the InputError that read_pooled would have thrown for these values, if any is non-finite.
+  void require_finite_pooled(std::size_t entry, Side side, int layer_position, int timestep_position,
+                             const float* values) const;
   // Unpooled rows of samples [first, first + count) at one (layer, timestep): count x R x D floats.
   void read_rows(std::size_t entry, Side side, std::int64_t first_sample, std::int64_t count, int layer_position,
                  int timestep_position, float* out) const;

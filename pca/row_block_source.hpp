@@ -4,9 +4,9 @@
 #include <Eigen/Dense>
 #include <functional>
 
-namespace wam::pca {
+#include "pca/matrix_types.hpp"
 
-using RowMajorMatrixXf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+namespace wam::pca {
 
 class RowBlockSource {
  public:

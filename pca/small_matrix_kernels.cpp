@@ -10,8 +10,8 @@ namespace wam::pca::kernels {
 namespace {
 
 typedef double Vec8d __attribute__((vector_size(64)));
-typedef double Vec4d __attribute__((vector_size(32)));
 typedef float Vec8f __attribute__((vector_size(32)));
+constexpr Eigen::Index kLanes = 8;
 
 inline Vec8d load8(const float* p) {
 #if defined(__AVX512F__)
@@ -22,139 +22,168 @@ inline Vec8d load8(const float* p) {
   return __builtin_convertvector(f, Vec8d);
 #endif
 }
+inline Vec8d load8(const double* p) {
+  Vec8d v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
 inline void store(double* p, const Vec8d& v) { std::memcpy(p, &v, sizeof v); }
+// A fixed summation order, so that results do not depend on anything but the input.
+inline double sum_lanes(const Vec8d& v) { return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7])); }
 
-// Accumulates rows [r0, r0 + 8 kRowVectors) x columns [c0, c0 + 8) of the (centred) Gram matrix in
-// registers. kDiagonal: r0 == c0, so the broadcast values are the first row vector.
-template <int kRowVectors, bool kDiagonal, bool kCenter>
-void gram_tile(const PaddedColumns& d, const double* means, Eigen::Index r0, Eigen::Index c0, double* g) {
-  Vec8d acc[8][kRowVectors] = {};
-  for (Eigen::Index j = 0; j < d.cols(); ++j) {
-    const float* column = d.column(j);
-    const double mean = kCenter ? means[j] : 0.0;
-    Vec8d rows[kRowVectors];
-#pragma GCC unroll 8
-    for (int v = 0; v < kRowVectors; ++v) rows[v] = load8(column + r0 + 8 * v) - mean;
-    double broadcast[8];
-    store(broadcast, kDiagonal ? rows[0] : load8(column + c0) - mean);
-#pragma GCC unroll 8
-    for (int c = 0; c < 8; ++c) {
-#pragma GCC unroll 8
-      for (int v = 0; v < kRowVectors; ++v) acc[c][v] += rows[v] * broadcast[c];
+// Up to kTile rows of x, as pointers; missing rows repeat the last one (their results are dropped).
+template <int kTile>
+void tile_rows(const FloatRows& x, Eigen::Index first, const float* (&rows)[kTile]) {
+  for (int i = 0; i < kTile; ++i) rows[i] = x.row(std::min(first + i, x.rows - 1));
+}
+
+// out[a][b] = sum_j (a_j - m_j)(b_j - m_j) for kTile x kTile row pairs, m = 0 unless kCenter.
+template <int kTile, bool kCenter>
+void dot_tile(const float* const (&a)[kTile], const float* const (&b)[kTile], const double* mean, Eigen::Index cols,
+              double (&out)[kTile][kTile]) {
+  Vec8d acc[kTile][kTile] = {};
+  const Eigen::Index full = cols / kLanes * kLanes;
+  for (Eigen::Index j = 0; j < full; j += kLanes) {
+    const Vec8d m = kCenter ? load8(mean + j) : Vec8d{};
+    Vec8d va[kTile], vb[kTile];
+#pragma GCC unroll 4
+    for (int i = 0; i < kTile; ++i) {
+      va[i] = load8(a[i] + j) - m;
+      vb[i] = load8(b[i] + j) - m;
     }
+#pragma GCC unroll 4
+    for (int i = 0; i < kTile; ++i)
+#pragma GCC unroll 4
+      for (int k = 0; k < kTile; ++k) acc[i][k] += va[i] * vb[k];
   }
-  const Eigen::Index ld = d.ld();
-  for (int c = 0; c < 8; ++c)
-    for (int v = 0; v < kRowVectors; ++v) store(g + (c0 + c) * ld + r0 + 8 * v, acc[c][v]);
+  for (int i = 0; i < kTile; ++i)
+    for (int k = 0; k < kTile; ++k) {
+      double sum = sum_lanes(acc[i][k]);
+      for (Eigen::Index j = full; j < cols; ++j) {
+        const double m = kCenter ? mean[j] : 0.0;
+        sum += (static_cast<double>(a[i][j]) - m) * (static_cast<double>(b[k][j]) - m);
+      }
+      out[i][k] = sum;
+    }
 }
 
 template <bool kCenter>
-void gram_lower_impl(const PaddedColumns& d, const double* means, double* g) {
-  // Column blocks of 8; below each diagonal block, row chunks of at most 3 vectors (24 accumulators).
-  const Eigen::Index ld = d.ld();
-  for (Eigen::Index c0 = 0; c0 < ld; c0 += 8) {
-    for (Eigen::Index r0 = c0; r0 < ld; r0 += 24) {
-      const Eigen::Index vectors = std::min<Eigen::Index>(3, (ld - r0) / 8);
-      if (r0 == c0) {
-        if (vectors == 3) gram_tile<3, true, kCenter>(d, means, r0, c0, g);
-        if (vectors == 2) gram_tile<2, true, kCenter>(d, means, r0, c0, g);
-        if (vectors == 1) gram_tile<1, true, kCenter>(d, means, r0, c0, g);
-      } else {
-        if (vectors == 3) gram_tile<3, false, kCenter>(d, means, r0, c0, g);
-        if (vectors == 2) gram_tile<2, false, kCenter>(d, means, r0, c0, g);
-        if (vectors == 1) gram_tile<1, false, kCenter>(d, means, r0, c0, g);
-      }
+void gram_lower_impl(const FloatRows& x, const double* mean, double* g, Eigen::Index ldg) {
+  constexpr int kTile = 4;
+  for (Eigen::Index r0 = 0; r0 < x.rows; r0 += kTile)
+    for (Eigen::Index c0 = 0; c0 <= r0; c0 += kTile) {
+      const float* a[kTile];
+      const float* b[kTile];
+      tile_rows(x, r0, a);
+      tile_rows(x, c0, b);
+      double out[kTile][kTile];
+      dot_tile<kTile, kCenter>(a, b, mean, x.cols, out);
+      for (int i = 0; i < kTile && r0 + i < x.rows; ++i)
+        for (int k = 0; k < kTile && c0 + k <= r0 + i; ++k) g[(c0 + k) * ldg + r0 + i] = out[i][k];
     }
-  }
 }
 
-// Eight columns at a time, converted to double on the stack first, so that every FMA takes its
-// broadcast operand straight from memory; 16 independent chains (8 columns x even/odd rows) keep
-// the FMA units busy instead of waiting on latency.
-template <class Vec, int kWidth>
-void multiply_transposed_impl(const PaddedColumns& d, const double* w, double* out) {
-  constexpr Eigen::Index kColumns = 8;
-  const Eigen::Index ld = d.ld(), cols = d.cols();
-  double converted[kColumns][kMaxTiledRows];
-  for (Eigen::Index j = 0; j < cols; j += kColumns) {
-    const Eigen::Index count = std::min(kColumns, cols - j);
-    for (Eigen::Index c = 0; c < kColumns; ++c) {
-      const float* column = d.column(c < count ? j + c : j);
-      for (Eigen::Index v = 0; v < ld; v += 8) store(&converted[c][v], load8(column + v));
-    }
-    Vec even[kColumns] = {}, odd[kColumns] = {};
-    for (Eigen::Index r = 0; r < ld; r += 2) {  // ld is a multiple of 8
-      Vec row_even, row_odd;
-      std::memcpy(&row_even, w + r * kWidth, sizeof(Vec));
-      std::memcpy(&row_odd, w + (r + 1) * kWidth, sizeof(Vec));
+// out columns [c0, c0 + kWidth) of X' w, eight output rows (columns of X) at a time.
+template <int kWidth>
+void multiply_transposed_panel(const FloatRows& x, const double* w, Eigen::Index c0, double* out) {
+  const Eigen::Index full = x.cols / kLanes * kLanes;
+  for (Eigen::Index j = 0; j < full; j += kLanes) {
+    Vec8d acc[kWidth] = {};
+    for (Eigen::Index r = 0; r < x.rows; ++r) {
+      const Vec8d v = load8(x.row(r) + j);
 #pragma GCC unroll 8
-      for (Eigen::Index c = 0; c < kColumns; ++c) {
-        even[c] += row_even * converted[c][r];
-        odd[c] += row_odd * converted[c][r + 1];
-      }
+      for (int c = 0; c < kWidth; ++c) acc[c] += v * w[(c0 + c) * x.rows + r];
     }
-    for (Eigen::Index c = 0; c < count; ++c) {
-      const Vec sum = even[c] + odd[c];
-      std::memcpy(out + (j + c) * kWidth, &sum, sizeof(Vec));
+    for (int c = 0; c < kWidth; ++c) store(out + (c0 + c) * x.cols + j, acc[c]);
+  }
+  for (Eigen::Index j = full; j < x.cols; ++j)
+    for (int c = 0; c < kWidth; ++c) {
+      double sum = 0.0;
+      for (Eigen::Index r = 0; r < x.rows; ++r) sum += static_cast<double>(x.row(r)[j]) * w[(c0 + c) * x.rows + r];
+      out[(c0 + c) * x.cols + j] = sum;
+    }
+}
+
+// out rows [r0, r0 + 4) x columns [c0, c0 + kWidth) of X v.
+template <int kWidth>
+void multiply_tile(const FloatRows& x, const double* v, Eigen::Index ldv, Eigen::Index r0, Eigen::Index c0,
+                   double* out, Eigen::Index ldo) {
+  constexpr int kTile = 4;
+  const float* a[kTile];
+  tile_rows(x, r0, a);
+  Vec8d acc[kTile][kWidth] = {};
+  const Eigen::Index full = x.cols / kLanes * kLanes;
+  for (Eigen::Index j = 0; j < full; j += kLanes) {
+    Vec8d columns[kWidth];
+#pragma GCC unroll 4
+    for (int c = 0; c < kWidth; ++c) columns[c] = load8(v + (c0 + c) * ldv + j);
+#pragma GCC unroll 4
+    for (int i = 0; i < kTile; ++i) {
+      const Vec8d row = load8(a[i] + j);
+#pragma GCC unroll 4
+      for (int c = 0; c < kWidth; ++c) acc[i][c] += row * columns[c];
     }
   }
+  for (int i = 0; i < kTile && r0 + i < x.rows; ++i)
+    for (int c = 0; c < kWidth; ++c) {
+      double sum = sum_lanes(acc[i][c]);
+      for (Eigen::Index j = full; j < x.cols; ++j) sum += static_cast<double>(a[i][j]) * v[(c0 + c) * ldv + j];
+      out[(c0 + c) * ldo + r0 + i] = sum;
+    }
 }
 
 }  // namespace
 
-PaddedColumns::PaddedColumns(const Eigen::Ref<const Eigen::MatrixXf>& d, std::vector<float>& tail_storage)
-    : data_(d.data()), rows_(d.rows()), cols_(d.cols()), ld_(padded_rows(d.rows())), stride_(d.outerStride()) {
-  // Column j can be read directly up to ld entries while j * stride + ld <= (cols - 1) * stride + rows.
-  tail_first_ = cols_;
-  if (cols_ > 0 && ld_ > rows_) {
-    const Eigen::Index last_end = (cols_ - 1) * stride_ + rows_;
-    tail_first_ = std::clamp<Eigen::Index>(last_end >= ld_ ? (last_end - ld_) / stride_ + 1 : 0, 0, cols_);
-  }
-  tail_storage.assign(static_cast<std::size_t>((cols_ - tail_first_) * ld_), 0.0f);
-  for (Eigen::Index j = tail_first_; j < cols_; ++j)
-    std::memcpy(tail_storage.data() + (j - tail_first_) * ld_, data_ + j * stride_, sizeof(float) * rows_);
-  tail_ = tail_storage.data();
-}
-
 double squared_norm(const float* data, Eigen::Index count) {
   Vec8d even = {}, odd = {};
   Eigen::Index i = 0;
-  for (; i + 16 <= count; i += 16) {
-    const Vec8d a = load8(data + i), b = load8(data + i + 8);
+  for (; i + 2 * kLanes <= count; i += 2 * kLanes) {
+    const Vec8d a = load8(data + i), b = load8(data + i + kLanes);
     even += a * a;
     odd += b * b;
   }
-  const Vec8d sum = even + odd;
-  double total = ((sum[0] + sum[1]) + (sum[2] + sum[3])) + ((sum[4] + sum[5]) + (sum[6] + sum[7]));
+  double total = sum_lanes(even + odd);
   for (; i < count; ++i) total += static_cast<double>(data[i]) * static_cast<double>(data[i]);
   return total;
 }
 
-void column_means(const PaddedColumns& d, double* means) {
-  const Eigen::Index rows = d.rows(), full = rows / 8 * 8;
-  const double inverse_rows = rows > 0 ? 1.0 / static_cast<double>(rows) : 0.0;
-  for (Eigen::Index j = 0; j < d.cols(); ++j) {
-    const float* column = d.column(j);
+void row_mean(const FloatRows& x, double* mean) {
+  const Eigen::Index full = x.cols / kLanes * kLanes;
+  const double inverse_rows = x.rows > 0 ? 1.0 / static_cast<double>(x.rows) : 0.0;
+  for (Eigen::Index j = 0; j < full; j += kLanes) {
     Vec8d sum = {};
-    for (Eigen::Index v = 0; v < full; v += 8) sum += load8(column + v);
-    double total = ((sum[0] + sum[1]) + (sum[2] + sum[3])) + ((sum[4] + sum[5]) + (sum[6] + sum[7]));
-    for (Eigen::Index i = full; i < rows; ++i) total += static_cast<double>(column[i]);
-    means[j] = total * inverse_rows;
+    for (Eigen::Index r = 0; r < x.rows; ++r) sum += load8(x.row(r) + j);
+    store(mean + j, sum * inverse_rows);
+  }
+  for (Eigen::Index j = full; j < x.cols; ++j) {
+    double sum = 0.0;
+    for (Eigen::Index r = 0; r < x.rows; ++r) sum += static_cast<double>(x.row(r)[j]);
+    mean[j] = sum * inverse_rows;
   }
 }
 
-void gram_lower(const PaddedColumns& d, const double* means, double* g) {
-  if (means)
-    gram_lower_impl<true>(d, means, g);
+void gram_lower(const FloatRows& x, const double* mean, double* g, Eigen::Index ldg) {
+  if (x.rows == 0) return;
+  if (mean)
+    gram_lower_impl<true>(x, mean, g, ldg);
   else
-    gram_lower_impl<false>(d, nullptr, g);
+    gram_lower_impl<false>(x, nullptr, g, ldg);
 }
 
-void multiply_transposed(const PaddedColumns& d, const double* w, Eigen::Index width, double* out) {
-  if (width == 4)
-    multiply_transposed_impl<Vec4d, 4>(d, w, out);
-  else
-    multiply_transposed_impl<Vec8d, 8>(d, w, out);
+void multiply_transposed(const FloatRows& x, const double* w, Eigen::Index width, double* out) {
+  Eigen::Index c0 = 0;
+  for (; c0 + 4 <= width; c0 += 4) multiply_transposed_panel<4>(x, w, c0, out);
+  for (; c0 < width; ++c0) multiply_transposed_panel<1>(x, w, c0, out);
+}
+
+void multiply(const FloatRows& x, const double* v, Eigen::Index ldv, Eigen::Index width, double* out,
+              Eigen::Index ldo) {
+  if (x.rows == 0) return;
+  for (Eigen::Index r0 = 0; r0 < x.rows; r0 += 4) {
+    Eigen::Index c0 = 0;
+    for (; c0 + 3 <= width; c0 += 3) multiply_tile<3>(x, v, ldv, r0, c0, out, ldo);
+    for (; c0 < width; ++c0) multiply_tile<1>(x, v, ldv, r0, c0, out, ldo);
+  }
 }
 
 }  // namespace wam::pca::kernels

@@ -12,7 +12,7 @@
 // by the earlier columns, orthogonalised) with singular value 0 and explained variance 0.
 // A numerical rank of r means lambda_i > 8 * P * eps * ||X||_F^2 for i < r.
 //
-// Speed: for P <= 64 the float input is read directly by register-tiled kernels (no double copy
+// Speed: for P <= 64 the float rows are read directly by register-tiled kernels (no double copy
 // of d); the eigenpairs come from Eigen's SelfAdjointEigenSolver on the P x P Gram matrix.
 // Larger P converts to double once and uses Eigen's GEMM. Scratch buffers are per thread and
 // reused across calls (first-touching fresh pages is slow on the target machines), so calls from
@@ -32,13 +32,13 @@
 namespace wam::pca {
 namespace {
 
+constexpr Eigen::Index kMaxTiledRows = 64;
+
 struct Workspace {
-  std::vector<float> tail;        // PaddedColumns' copy of the last columns
   std::vector<double> converted;  // P x D double copy, only above kMaxTiledRows rows
   Eigen::MatrixXd gram;
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen;
-  std::vector<double> weights;  // padded_rows(P) x 8, row-major
-  std::vector<double> product;  // D x 8, row-major
+  Eigen::MatrixXd product;  // D x (k + 1)
 };
 
 Workspace& thread_workspace() {
@@ -52,25 +52,6 @@ T* grow(std::vector<T>& buffer, std::size_t size) {
   return buffer.data();
 }
 
-// out = X' weights (D x weights.cols()), through the tiled kernel, 8 (or 4) columns at a time.
-void multiply_transposed(Workspace& ws, const kernels::PaddedColumns& columns, const Eigen::MatrixXd& weights,
-                         Eigen::MatrixXd& out) {
-  constexpr Eigen::Index kChunk = 8;
-  const Eigen::Index ld = columns.ld(), dim = columns.cols(), count = weights.cols();
-  out.resize(dim, count);
-  double* w = grow(ws.weights, static_cast<std::size_t>(ld * kChunk));
-  double* product = grow(ws.product, static_cast<std::size_t>(dim * kChunk));
-  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  for (Eigen::Index first = 0; first < count; first += kChunk) {
-    const Eigen::Index width = std::min(kChunk, count - first), padded = width <= 4 ? 4 : 8;
-    Eigen::Map<RowMajor> w_rows(w, ld, padded);
-    w_rows.setZero();
-    w_rows.topLeftCorner(weights.rows(), width) = weights.middleCols(first, width);
-    kernels::multiply_transposed(columns, w, padded, product);
-    out.middleCols(first, width) = Eigen::Map<const RowMajor>(product, dim, padded).leftCols(width);
-  }
-}
-
 void apply_sign_convention(Directions& result) {
   const double dot = result.V.col(0).dot(result.mean_difference);
   if (dot < 0.0) result.V.col(0) = -result.V.col(0);
@@ -82,25 +63,24 @@ void apply_sign_convention(Directions& result) {
 
 }  // namespace
 
-Directions top_directions(const Eigen::Ref<const Eigen::MatrixXf>& d, const DirectionsOptions& options) {
+Directions top_directions(const Eigen::Ref<const RowMajorMatrixXf>& d, const DirectionsOptions& options) {
   const Eigen::Index rows = d.rows(), dim = d.cols(), k = options.k;
   if (k < 1 || k > dim)
     throw std::invalid_argument("top_directions: need 1 <= k <= number of columns (k = " + std::to_string(k) +
                                 ", columns = " + std::to_string(dim) + ")");
   Workspace& ws = thread_workspace();
-  const bool tiled = kernels::padded_rows(rows) <= kernels::kMaxTiledRows;
+  const bool tiled = rows <= kMaxTiledRows;
+  const kernels::FloatRows x_rows = kernels::float_rows(d);
   Directions result;
   Eigen::VectorXd& mean = result.mean_difference;
   mean.setZero(dim);
 
   // The Gram matrix of the (centred) data, in double.
-  std::optional<kernels::PaddedColumns> columns;
   std::optional<Eigen::Map<Eigen::MatrixXd>> x;  // the double copy on the large-P path
+  ws.gram.resize(rows, rows);
   if (tiled) {
-    columns.emplace(d, ws.tail);
-    if (options.center) kernels::column_means(*columns, mean.data());
-    ws.gram.resize(columns->ld(), columns->ld());
-    kernels::gram_lower(*columns, options.center ? mean.data() : nullptr, ws.gram.data());
+    if (options.center) kernels::row_mean(x_rows, mean.data());
+    kernels::gram_lower(x_rows, options.center ? mean.data() : nullptr, ws.gram.data(), rows);
   } else {
     x.emplace(grow(ws.converted, static_cast<std::size_t>(rows * dim)), rows, dim);
     *x = d.cast<double>();
@@ -133,9 +113,10 @@ Directions top_directions(const Eigen::Ref<const Eigen::MatrixXf>& d, const Dire
   Eigen::MatrixXd weights(rows, rank + (mean_column ? 1 : 0));
   weights.leftCols(rank) = top_vectors.leftCols(rank) * result.singular_values.head(rank).cwiseInverse().asDiagonal();
   if (mean_column) weights.col(rank).setConstant(1.0 / static_cast<double>(rows));
-  Eigen::MatrixXd product;
+  Eigen::MatrixXd& product = ws.product;
   if (tiled) {
-    if (weights.cols() > 0) multiply_transposed(ws, *columns, weights, product);
+    product.resize(dim, weights.cols());
+    if (weights.cols() > 0) kernels::multiply_transposed(x_rows, weights.data(), weights.cols(), product.data());
     if (mean_column) mean = product.col(rank);
     // X_centred' W = X' W - mean (1' W).
     if (options.center && rank > 0) product.leftCols(rank) -= mean * weights.leftCols(rank).colwise().sum();

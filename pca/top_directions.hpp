@@ -3,6 +3,8 @@
 // Pure numerics on Eigen types; no file or CLI knowledge.
 #include <Eigen/Dense>
 
+#include "pca/matrix_types.hpp"
+
 namespace wam::pca {
 
 struct DirectionsOptions {
@@ -23,6 +25,6 @@ struct Directions {
 
 // Sign convention: PC1 points along the mean difference (positive dot product); every other PC has
 // its largest-magnitude component positive. Deterministic for identical input.
-Directions top_directions(const Eigen::Ref<const Eigen::MatrixXf>& d, const DirectionsOptions& options = {});
+Directions top_directions(const Eigen::Ref<const RowMajorMatrixXf>& d, const DirectionsOptions& options = {});
 
 }  // namespace wam::pca

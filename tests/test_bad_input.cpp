@@ -162,6 +162,19 @@ TEST_CASE("bad input: big-endian float32 is read and converted", "[bad_input]") 
   REQUIRE(big_csv.find("\nmodel,") != std::string::npos);
   CHECK(rows(big_csv) == rows(little_csv));  // the same numbers, bit for bit
 }
+TEST_CASE("bad input: separability, pairwise and basis stop at a non-finite value with the reader's message", "[bad_input]") {
+  // The sweeps detect non-finite input from the projections instead of scanning every value.
+  const std::string out = std::string(WAM_BINARY_DIR) + "/bad_dumps/non_finite_out";
+  for (const std::string command : {"separability", "pairwise", "analyze"}) {
+    for (const auto& [name, expected] : {std::pair<std::string, std::string>{"nan_value", "non-finite value (NaN) at sample 2, layer 1, timestep 0"},
+                                         {"inf_value", "non-finite value (Inf) at sample 2, layer 1"}}) {
+      INFO(command << " " << name);
+      expect_rejected(command + " " + corpus + name + ".h5 -o " + out, corpus + name + ".h5: /perturbations/camera/task_0/neg", expected);
+    }
+  }
+  expect_rejected("basis " + corpus + "nan_value.h5 -k 2 -o " + out + ".h5", "nan_value.h5: /perturbations/camera/task_0/neg",
+                  "non-finite value (NaN) at sample 2, layer 1, timestep 0");
+}
 TEST_CASE("bad input: non-finite values are counted per dataset", "[bad_input]") {
   expect_file_rejected("three_non_finite", "/perturbations/camera/task_0/neg",
                        "non-finite value (Inf) at sample 4, layer 0, timestep 0; expected finite activations (3 non-finite values in this dataset)");
