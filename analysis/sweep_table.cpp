@@ -77,14 +77,22 @@ io::ResultTable sweep_table(const io::DumpSet& dumps, const std::vector<TaskGrou
 }
 
 std::vector<io::Array> sweep_point_arrays(const SweepResults& results) {
-  std::vector<float> points;
-  std::vector<std::int64_t> labels, offsets{0};
+  std::size_t n_points = 0, n_rows = 0;
   std::uint64_t k = 0;
   for (const auto& set : results.results)
     for (const auto& r : set) {
+      n_points += static_cast<std::size_t>(r.points.rows());
       k = static_cast<std::uint64_t>(r.points.cols());
-      for (Eigen::Index i = 0; i < r.points.rows(); ++i)
-        for (Eigen::Index j = 0; j < r.points.cols(); ++j) points.push_back(r.points(i, j));
+      ++n_rows;
+    }
+  std::vector<float> points(n_points * k);
+  std::vector<std::int64_t> labels, offsets{0};
+  labels.reserve(n_points);
+  offsets.reserve(n_rows + 1);
+  for (const auto& set : results.results)
+    for (const auto& r : set) {
+      using RowMajor = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+      Eigen::Map<RowMajor>(points.data() + labels.size() * k, r.points.rows(), r.points.cols()) = r.points;
       labels.insert(labels.end(), r.labels.begin(), r.labels.end());
       offsets.push_back(static_cast<std::int64_t>(labels.size()));
     }

@@ -1,4 +1,5 @@
 // wam-separability: linear separability, task grouping and steering bases for WAM activation dumps.
+#include <malloc.h>
 #include <fmt/format.h>
 #include <iostream>
 #include <string>
@@ -17,6 +18,11 @@ void print_usage() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Keep freed memory in the heap for reuse instead of returning it to the kernel: on the target
+  // machines each fresh page costs ~15 us to touch, and the sweeps and writers allocate and free
+  // buffers of a few MB per phase.
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
   const std::vector<std::string> all(argv + 1, argv + argc);
   if (all.empty() || all[0] == "-h" || all[0] == "--help" || all[0] == "help") {
     print_usage();

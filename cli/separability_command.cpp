@@ -1,5 +1,7 @@
 // wam-separability separability FILE... : the hinge-loss metric per task x layer x timestep.
+#include <exception>
 #include <fmt/format.h>
+#include <thread>
 
 #include "analysis/sweep_table.hpp"
 #include "cli/command.hpp"
@@ -28,9 +30,25 @@ std::string separability_summary_text(const std::vector<analysis::SetSummary>& s
 
 void write_sweep_outputs(const std::string& prefix, const io::ResultTable& rows, const io::Metadata& metadata,
                          const std::vector<io::Array>& arrays) {
-  io::write_csv(prefix + ".csv", rows, metadata);
-  io::write_json(prefix + ".json", rows, metadata);
-  io::write_hdf5(prefix + ".h5", rows, metadata, arrays);
+  // The text files are formatted on a second thread while HDF5 (not thread-safe) writes here.
+  std::exception_ptr text_error;
+  std::thread text([&] {
+    try {
+      io::write_csv(prefix + ".csv", rows, metadata);
+      io::write_json(prefix + ".json", rows, metadata);
+    } catch (...) {
+      text_error = std::current_exception();
+    }
+  });
+  std::exception_ptr hdf5_error;
+  try {
+    io::write_hdf5(prefix + ".h5", rows, metadata, arrays);
+  } catch (...) {
+    hdf5_error = std::current_exception();
+  }
+  text.join();
+  if (text_error) std::rethrow_exception(text_error);
+  if (hdf5_error) std::rethrow_exception(hdf5_error);
 }
 
 int run_separability(const std::vector<std::string>& args) {
