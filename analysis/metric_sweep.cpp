@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <barrier>
+#include <cstring>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 #include <map>
@@ -70,6 +71,49 @@ std::vector<TaskGroup> select_task_groups(const io::DumpSet& dumps, const SweepS
 
 namespace {
 
+// New index of every sample once the dropped ones are removed (-1 for a dropped one).
+std::vector<std::int64_t> renumbering(std::int64_t n, const std::vector<std::int64_t>& dropped) {
+  std::vector<std::int64_t> index(static_cast<std::size_t>(n), 0);
+  for (std::int64_t d : dropped) index[static_cast<std::size_t>(d)] = -1;
+  std::int64_t next = 0;
+  for (auto& i : index) i = i < 0 ? -1 : next++;
+  return index;
+}
+
+// The samples of one entry that the rows use, and the pairs between them in that numbering.
+struct UsedSamples {
+  std::int64_t n_pos = 0, n_neg = 0;
+  const std::vector<std::int64_t>* dropped_pos = nullptr;
+  const std::vector<std::int64_t>* dropped_neg = nullptr;
+  std::vector<std::pair<std::int64_t, std::int64_t>> pairs;
+};
+
+UsedSamples used_samples(const io::TaskEntry& entry, const std::vector<std::int64_t>& dropped_pos,
+                         const std::vector<std::int64_t>& dropped_neg) {
+  UsedSamples used{entry.n_pos - static_cast<std::int64_t>(dropped_pos.size()),
+                   entry.n_neg - static_cast<std::int64_t>(dropped_neg.size()), &dropped_pos, &dropped_neg, {}};
+  const auto pos = renumbering(entry.n_pos, dropped_pos), neg = renumbering(entry.n_neg, dropped_neg);
+  for (const auto& [p, n] : contrast_pairs(entry).pairs)
+    if (pos[static_cast<std::size_t>(p)] >= 0 && neg[static_cast<std::size_t>(n)] >= 0)
+      used.pairs.emplace_back(pos[static_cast<std::size_t>(p)], neg[static_cast<std::size_t>(n)]);
+  return used;
+}
+
+// Moves the kept rows of an n x dim block together, in order.
+void compact_rows(float* rows, std::int64_t n, std::int64_t dim, const std::vector<std::int64_t>& dropped) {
+  if (dropped.empty()) return;
+  std::int64_t kept = 0;
+  std::size_t next_dropped = 0;
+  for (std::int64_t i = 0; i < n; ++i) {
+    if (next_dropped < dropped.size() && dropped[next_dropped] == i) {
+      ++next_dropped;
+      continue;
+    }
+    if (kept != i) std::memmove(rows + kept * dim, rows + i * dim, sizeof(float) * static_cast<std::size_t>(dim));
+    ++kept;
+  }
+}
+
 // Where each needed entry's pos and neg rows of one (layer, timestep) sit in a slab buffer.
 struct SlabLayout {
   std::vector<std::size_t> pos_offset, neg_offset;  // by entry index
@@ -93,18 +137,23 @@ SlabLayout layout_of(const io::DumpSet& dumps, const std::vector<std::size_t>& e
 // Non-finite values are not scanned for here: measure_separability detects them from the
 // projections, and report_non_finite then names the value as the reader would have.
 void read_slab(const io::DumpSet& dumps, const std::vector<std::size_t>& entries, const SlabLayout& layout,
-               std::pair<int, int> slab, float* base) {
+               const std::vector<UsedSamples>& used, std::pair<int, int> slab, float* base) {
   for (std::size_t e : entries) {
+    const auto& entry = dumps.entries()[e];
     dumps.read_pooled(e, io::Side::pos, slab.first, slab.second, base + layout.pos_offset[e],
                       io::DumpSet::FiniteCheck::deferred);
     dumps.read_pooled(e, io::Side::neg, slab.first, slab.second, base + layout.neg_offset[e],
                       io::DumpSet::FiniteCheck::deferred);
+    compact_rows(base + layout.pos_offset[e], entry.n_pos, entry.dim, *used[e].dropped_pos);
+    compact_rows(base + layout.neg_offset[e], entry.n_neg, entry.dim, *used[e].dropped_neg);
   }
 }
 
 [[noreturn]] void report_non_finite(const io::DumpSet& dumps, const std::vector<std::size_t>& entries,
                                     const SlabLayout& layout, std::pair<int, int> slab, const float* base,
                                     const NonFiniteInput& detected) {
+  // Sample numbers in the message are the dump's: rows are only compacted where samples were dropped,
+  // and dropped samples were chosen to leave every remaining value finite.
   for (std::size_t e : entries) {
     dumps.require_finite_pooled(e, io::Side::pos, slab.first, slab.second, base + layout.pos_offset[e]);
     dumps.require_finite_pooled(e, io::Side::neg, slab.first, slab.second, base + layout.neg_offset[e]);
@@ -150,12 +199,41 @@ class PersistentWorkers {
 
 }  // namespace
 
+std::int64_t drop_non_finite_samples(const io::DumpSet& dumps, std::vector<TaskGroup>& groups) {
+  std::int64_t dropped = 0;
+  for (auto& group : groups) {
+    group.dropped_pos.clear();
+    group.dropped_neg.clear();
+    for (std::size_t e : group.entries) {
+      const auto& entry = dumps.entries()[e];
+      group.dropped_pos.push_back(dumps.non_finite_samples(e, io::Side::pos, group.layer_positions, group.timestep_positions));
+      group.dropped_neg.push_back(dumps.non_finite_samples(e, io::Side::neg, group.layer_positions, group.timestep_positions));
+      dropped += static_cast<std::int64_t>(group.dropped_pos.back().size() + group.dropped_neg.back().size());
+      const UsedSamples used = used_samples(entry, group.dropped_pos.back(), group.dropped_neg.back());
+      const auto& file = dumps.file_of(entry).path;
+      if (used.n_pos == 0 || used.n_neg == 0 || used.pairs.empty())
+        throw InputError(fmt::format("--drop-nonfinite: {}: {}: dropping the {} pos and {} neg samples that hold non-finite "
+                                     "values leaves no {}; expected finite samples on both sides",
+                                     file, entry.group_path, group.dropped_pos.back().size(),
+                                     group.dropped_neg.back().size(),
+                                     used.n_pos == 0 ? "pos sample" : used.n_neg == 0 ? "neg sample" : "pair"));
+    }
+  }
+  return dropped;
+}
+
 SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
                               const std::vector<TaskSet>& sets, const MetricOptions& options, int threads,
                               const std::function<void(std::int64_t, std::int64_t)>& progress) {
   threads = std::max(1, threads);
-  std::vector<Pairing> pairings;
-  for (const auto& entry : dumps.entries()) pairings.push_back(contrast_pairs(entry));
+  static const std::vector<std::int64_t> none;
+  std::vector<UsedSamples> used(dumps.entries().size());
+  for (const auto& group : groups)
+    for (std::size_t i = 0; i < group.entries.size(); ++i) {
+      const std::size_t e = group.entries[i];
+      used[e] = used_samples(dumps.entries()[e], i < group.dropped_pos.size() ? group.dropped_pos[i] : none,
+                             i < group.dropped_neg.size() ? group.dropped_neg[i] : none);
+    }
   SweepResults out;
   out.results.resize(sets.size());
   std::int64_t total = 0, done = 0;
@@ -182,7 +260,7 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
     std::vector<std::pair<int, int>> slabs;
     for (int l : group.layer_positions)
       for (int t : group.timestep_positions) slabs.emplace_back(l, t);
-    read_slab(dumps, needed, layout, slabs[0], current.reserve(layout.floats));
+    read_slab(dumps, needed, layout, used, slabs[0], current.reserve(layout.floats));
     next.reserve(layout.floats);
     for (std::size_t slab = 0; slab < slabs.size(); ++slab) {
       const float* base = current.data();
@@ -196,11 +274,9 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
           for (i = next_set++; i < group_sets.size(); i = next_set++) {
             const std::size_t s = group_sets[i];
             std::vector<PooledSlab> contrast;
-            for (std::size_t e : sets[s].entries) {
-              const auto& entry = dumps.entries()[e];
-              contrast.push_back({base + layout.pos_offset[e], entry.n_pos, base + layout.neg_offset[e], entry.n_neg,
-                                  &pairings[e].pairs});
-            }
+            for (std::size_t e : sets[s].entries)
+              contrast.push_back({base + layout.pos_offset[e], used[e].n_pos, base + layout.neg_offset[e], used[e].n_neg,
+                                  &used[e].pairs});
             try {
               out.results[s][slab] = measure_separability(contrast, dim, options, workspaces[worker]);
             } catch (const NonFiniteInput& detected) {
@@ -215,7 +291,7 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
       std::exception_ptr read_error;
       helpers.run(compute, [&] {
         try {
-          if (slab + 1 < slabs.size()) read_slab(dumps, needed, layout, slabs[slab + 1], next.data());
+          if (slab + 1 < slabs.size()) read_slab(dumps, needed, layout, used, slabs[slab + 1], next.data());
         } catch (...) {
           read_error = std::current_exception();
         }

@@ -26,10 +26,18 @@ struct TaskGroup {
   std::vector<std::size_t> entries;     // indices into DumpSet::entries()
   std::vector<int> layer_positions;     // selected positions along the model's layer axis
   std::vector<int> timestep_positions;
+  // Samples left out of every row (drop_non_finite_samples), aligned with `entries`; empty: none.
+  std::vector<std::vector<std::int64_t>> dropped_pos, dropped_neg;
 };
 
 // Throws InputError naming the option when a selected name or index does not exist.
 std::vector<TaskGroup> select_task_groups(const io::DumpSet& dumps, const SweepSelection& selection);
+
+// --drop-nonfinite: finds the samples of every entry that hold a non-finite value in any selected
+// slab and records them in the groups, so that the sweeps leave them (and the pairs that use them)
+// out of every row. Returns how many samples it dropped; throws InputError when a task would be
+// left without a pos sample, a neg sample or a pair.
+std::int64_t drop_non_finite_samples(const io::DumpSet& dumps, std::vector<TaskGroup>& groups);
 
 // A set of tasks (entry indices) measured together: one task, or a pair pooled together.
 struct TaskSet {

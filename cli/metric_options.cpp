@@ -1,5 +1,6 @@
 #include "cli/metric_options.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -22,7 +23,9 @@ void MetricCliOptions::add_to(po::options_description& options) {
       "components", po::value(&components)->default_value(components), "number of principal directions k")(
       "svm-tolerance", po::value(&svm_tolerance)->default_value(svm_tolerance), "relative duality gap at which the SVM stops")(
       "seed", po::value(&seed)->default_value(seed), "random seed (recorded; the exact PCA and SVM draw no random numbers)")(
-      "threads", po::value(&threads)->default_value(threads), "worker threads (results identical for any value)");
+      "drop-nonfinite", po::bool_switch(&drop_non_finite),
+      "leave out every sample holding a NaN or Inf (and its pairs) instead of stopping; the count is printed and recorded")(
+      "threads", po::value(&threads)->default_value(threads), "worker threads, default all cores (results identical for any value)");
 }
 
 analysis::SweepSelection MetricCliOptions::selection() const {
@@ -32,6 +35,18 @@ analysis::SweepSelection MetricCliOptions::selection() const {
   selection.layers = parse_index_list(layers, "--layers");
   selection.timesteps = parse_number_list(timesteps, "--timesteps");
   return selection;
+}
+
+int MetricCliOptions::default_threads() { return static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 256u)); }
+
+std::vector<analysis::TaskGroup> MetricCliOptions::task_groups(const io::DumpSet& dumps) {
+  auto groups = analysis::select_task_groups(dumps, selection());
+  if (drop_non_finite) {
+    dropped_samples = analysis::drop_non_finite_samples(dumps, groups);
+    fmt::print(stderr, "wam-separability: --drop-nonfinite: dropped {} sample{} holding non-finite values\n", dropped_samples,
+               dropped_samples == 1 ? "" : "s");
+  }
+  return groups;
 }
 
 analysis::MetricOptions MetricCliOptions::metric() const {
@@ -65,7 +80,9 @@ io::Metadata MetricCliOptions::metadata(const std::string& command) const {
           {"svm_method", "conjugate-gradient descent on a smoothed hinge with continuation, exact KKT polish, certified by the duality gap"},
           {"svm_tolerance", io::format_number(svm_tolerance)},
           {"pairing", "explicit pairs if present; by index if N+ = N-; else cyclic (k mod N+, k mod N-)"},
-          {"seed", std::to_string(seed)}};
+          {"seed", std::to_string(seed)},
+          {"drop_nonfinite", drop_non_finite ? fmt::format("true ({} sample{} dropped)", dropped_samples, dropped_samples == 1 ? "" : "s")
+                                             : "false"}};
 }
 
 }  // namespace wam::cli

@@ -17,11 +17,17 @@ struct MetricCliOptions {
   std::string scale = "rms";
   int components = 3;
   std::uint64_t seed = 20260101;
-  int threads = 1;
+  int threads = default_threads();
   double svm_tolerance = 1e-7;
+  bool drop_non_finite = false;
+  std::int64_t dropped_samples = 0;  // set by task_groups with --drop-nonfinite
 
   void add_to(po::options_description& options);
   analysis::SweepSelection selection() const;
+  // The selected task groups; with --drop-nonfinite, also finds the samples to drop (a pass over
+  // the selected slabs) and says on stderr how many it dropped.
+  std::vector<analysis::TaskGroup> task_groups(const io::DumpSet& dumps);
+  static int default_threads();  // the machine's hardware threads
   analysis::MetricOptions metric() const;  // validates; throws UsageError naming the option
   // The options that determine the results (not --threads, which never changes them).
   io::Metadata metadata(const std::string& command) const;

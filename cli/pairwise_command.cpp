@@ -11,10 +11,10 @@
 
 namespace wam::cli {
 
-analysis::PairwiseRun run_pairwise_sweep(const MetricCliOptions& metric, const io::DumpSet& dumps,
+analysis::PairwiseRun run_pairwise_sweep(MetricCliOptions& metric, const io::DumpSet& dumps,
                                          std::vector<analysis::TaskGroup>& groups) {
   const auto options = metric.metric();
-  groups = analysis::select_task_groups(dumps, metric.selection());
+  groups = metric.task_groups(dumps);
   Progress progress("pairwise");
   auto run = analysis::run_pairwise(dumps, groups, options, metric.threads,
                                     [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });

@@ -15,7 +15,7 @@ namespace wam::cli {
 std::string separability_summary_text(const std::vector<analysis::SetSummary>& summaries, bool markdown);
 void write_sweep_outputs(const std::string& prefix, const io::ResultTable& rows, const io::Metadata& metadata,
                          const std::vector<io::Array>& arrays);
-analysis::PairwiseRun run_pairwise_sweep(const MetricCliOptions& metric, const io::DumpSet& dumps,
+analysis::PairwiseRun run_pairwise_sweep(MetricCliOptions& metric, const io::DumpSet& dumps,
                                          std::vector<analysis::TaskGroup>& groups);
 io::ResultTable prediction_table(const std::vector<analysis::GroupPrediction>& predictions);
 // OUT.csv and OUT.json with the metadata, the threshold and the rule.

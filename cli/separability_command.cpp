@@ -64,7 +64,7 @@ int run_separability(const std::vector<std::string>& args) {
   const auto metric_options = metric.metric();
   io::refuse_output_over_input("-o", output, {".csv", ".json", ".h5"}, metric.files);
   const auto dumps = io::DumpSet::open(metric.files);
-  const auto groups = analysis::select_task_groups(dumps, metric.selection());
+  const auto groups = metric.task_groups(dumps);
   std::vector<analysis::TaskSet> sets;
   for (std::size_t g = 0; g < groups.size(); ++g)
     for (std::size_t e : groups[g].entries) sets.push_back({g, {e}});

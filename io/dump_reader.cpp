@@ -129,6 +129,26 @@ void DumpSet::require_finite_pooled(std::size_t entry_index, Side side, int laye
                  file.timesteps.at(timestep_position));
 }
 
+std::vector<std::int64_t> DumpSet::non_finite_samples(std::size_t entry_index, Side side,
+                                                      const std::vector<int>& layer_positions,
+                                                      const std::vector<int>& timestep_positions) const {
+  const auto& entry = state_->entries.at(entry_index);
+  const std::int64_t n = side == Side::pos ? entry.n_pos : entry.n_neg;
+  std::vector<float> slab(static_cast<std::size_t>(n * entry.dim));
+  std::vector<bool> bad(static_cast<std::size_t>(n), false);
+  for (int l : layer_positions)
+    for (int t : timestep_positions) {
+      read_pooled(entry_index, side, l, t, slab.data(), FiniteCheck::deferred);
+      const Eigen::Map<const Eigen::ArrayXXf> samples(slab.data(), entry.dim, n);  // one column per sample
+      for (std::int64_t i = 0; i < n; ++i)
+        if (!bad[static_cast<std::size_t>(i)] && !samples.col(i).allFinite()) bad[static_cast<std::size_t>(i)] = true;
+    }
+  std::vector<std::int64_t> samples;
+  for (std::int64_t i = 0; i < n; ++i)
+    if (bad[static_cast<std::size_t>(i)]) samples.push_back(i);
+  return samples;
+}
+
 void DumpSet::read_rows(std::size_t entry_index, Side side, std::int64_t first_sample, std::int64_t count,
                         int layer_position, int timestep_position, float* out) const {
   const auto& entry = state_->entries.at(entry_index);

@@ -39,6 +39,9 @@ class DumpSet {
   // Throws the InputError that read_pooled would have thrown for these values, if any is non-finite.
   void require_finite_pooled(std::size_t entry, Side side, int layer_position, int timestep_position,
                              const float* values) const;
+  // The samples (ascending) of one side that hold a non-finite value in any of the given slabs.
+  std::vector<std::int64_t> non_finite_samples(std::size_t entry, Side side, const std::vector<int>& layer_positions,
+                                               const std::vector<int>& timestep_positions) const;
   // Unpooled rows of samples [first, first + count) at one (layer, timestep): count x R x D floats.
   void read_rows(std::size_t entry, Side side, std::int64_t first_sample, std::int64_t count, int layer_position,
                  int timestep_position, float* out) const;

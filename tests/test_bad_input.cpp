@@ -175,6 +175,25 @@ TEST_CASE("bad input: separability, pairwise and basis stop at a non-finite valu
   expect_rejected("basis " + corpus + "nan_value.h5 -k 2 -o " + out + ".h5", "nan_value.h5: /perturbations/camera/task_0/neg",
                   "non-finite value (NaN) at sample 2, layer 1, timestep 0");
 }
+TEST_CASE("bad input: with --drop-nonfinite, the samples holding NaN or Inf are left out, counted and recorded", "[bad_input]") {
+  const std::string out = std::string(WAM_BINARY_DIR) + "/bad_dumps/dropped";
+  const CliResult result = run_cli("separability " + corpus + "nan_value.h5 --drop-nonfinite -o " + out);
+  INFO(result.err);
+  REQUIRE(result.exit_code == 0);
+  CHECK(result.err.find("--drop-nonfinite: dropped 1 sample holding non-finite values") != std::string::npos);
+  const std::string csv = read_whole_file(out + ".csv");
+  CHECK(csv.find("# drop_nonfinite = true (1 sample dropped)") != std::string::npos);
+  CHECK(csv.find(",nan") == std::string::npos);
+  // neg sample 2 is gone from every row, and so is the one pair that used it; pos 2 stays a point.
+  CHECK(count_lines(csv) > 3);
+  CHECK(csv.find(",6,5,5,by-index,") != std::string::npos);
+  CHECK(csv.find(",6,6,6,") == std::string::npos);
+  const CliResult pairwise = run_cli("pairwise " + corpus + "nan_value.h5 --drop-nonfinite -o " + out + "_pairwise");
+  CHECK(pairwise.exit_code == 0);
+  const CliResult clean = run_cli("separability " + corpus + "good.h5 --drop-nonfinite -o " + out + "_clean");
+  CHECK(clean.exit_code == 0);
+  CHECK(clean.err.find("dropped 0 samples") != std::string::npos);
+}
 TEST_CASE("bad input: non-finite values are counted per dataset", "[bad_input]") {
   expect_file_rejected("three_non_finite", "/perturbations/camera/task_0/neg",
                        "non-finite value (Inf) at sample 4, layer 0, timestep 0; expected finite activations (3 non-finite values in this dataset)");
