@@ -13,7 +13,8 @@
 // A numerical rank of r means lambda_i > 8 * P * eps * ||X||_F^2 for i < r.
 //
 // Speed: for P <= 64 the float rows are read directly by register-tiled kernels (no double copy
-// of d); the eigenpairs come from Eigen's SelfAdjointEigenSolver on the P x P Gram matrix.
+// of d); the eigenpairs of the P x P Gram matrix come from pca/top_eigenpairs (Eigen's dense
+// solver, or Spectra's Lanczos above 40 rows).
 // Larger P converts to double once and uses Eigen's GEMM. Scratch buffers are per thread and
 // reused across calls (first-touching fresh pages is slow on the target machines), so calls from
 // several threads at once are safe.
@@ -28,6 +29,7 @@
 
 #include "pca/orthonormal_basis.hpp"
 #include "pca/small_matrix_kernels.hpp"
+#include "pca/top_eigenpairs.hpp"
 
 namespace wam::pca {
 namespace {
@@ -37,7 +39,6 @@ constexpr Eigen::Index kMaxTiledRows = 64;
 struct Workspace {
   std::vector<double> converted;  // P x D double copy, only above kMaxTiledRows rows
   Eigen::MatrixXd gram;
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen;
   Eigen::MatrixXd product;  // D x (k + 1)
 };
 
@@ -93,16 +94,10 @@ Directions top_directions(const Eigen::Ref<const RowMajorMatrixXf>& d, const Dir
   if (!std::isfinite(total)) throw std::invalid_argument("top_directions: input is not finite");
 
   const Eigen::Index pairs = std::min(k, rows);
-  Eigen::MatrixXd top_vectors(rows, pairs);  // eigenvectors of the largest eigenvalues, descending
-  Eigen::VectorXd top_values(pairs);
-  if (rows > 0) {
-    ws.eigen.compute(gram);  // lower triangle; eigenvalues ascending
-    for (Eigen::Index i = 0; i < pairs; ++i) {
-      top_values(i) = ws.eigen.eigenvalues()(rows - 1 - i);
-      top_vectors.col(i) = ws.eigen.eigenvectors().col(rows - 1 - i);
-    }
-  }
   const double tolerance = 8.0 * static_cast<double>(rows) * std::numeric_limits<double>::epsilon() * total;
+  const TopEigenpairs top = top_eigenpairs(ws.gram.topLeftCorner(rows, rows), k, tolerance);
+  const Eigen::VectorXd& top_values = top.values;    // descending
+  const Eigen::MatrixXd& top_vectors = top.vectors;
   Eigen::Index rank = 0;
   while (total > 0.0 && rank < pairs && top_values(rank) > tolerance) ++rank;
   result.singular_values = Eigen::VectorXd::Zero(k);

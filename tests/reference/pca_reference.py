@@ -32,6 +32,11 @@ def cases(rng):
     decaying = rng.standard_normal((100, 300)) * (1.0 / (1.0 + np.arange(300)))
     yield "many_rows", decaying, 5, 0
     yield "more_rows_than_columns", rng.standard_normal((50, 16)), 4, 1
+    # Two tasks pooled (pairwise): 60 contrastive directions, two offsets; above 40 rows the top
+    # eigenpairs come from Spectra's Lanczos.
+    pooled = np.concatenate([offset, 8.0 * rng.standard_normal(2048) + rng.standard_normal((30, 2048))])
+    yield "two_tasks_pooled", pooled, 3, 0
+    yield "two_tasks_pooled_centred", pooled, 3, 1
 
 
 def main():
