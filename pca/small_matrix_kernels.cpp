@@ -171,18 +171,27 @@ void gram_lower(const FloatRows& x, const double* mean, double* g, Eigen::Index 
 }
 
 void multiply_transposed(const FloatRows& x, const double* w, Eigen::Index width, double* out) {
-  Eigen::Index c0 = 0;
-  for (; c0 + 4 <= width; c0 += 4) multiply_transposed_panel<4>(x, w, c0, out);
-  for (; c0 < width; ++c0) multiply_transposed_panel<1>(x, w, c0, out);
+  for (Eigen::Index c0 = 0; c0 < width; c0 += 4) {
+    switch (std::min<Eigen::Index>(4, width - c0)) {
+      case 4: multiply_transposed_panel<4>(x, w, c0, out); break;
+      case 3: multiply_transposed_panel<3>(x, w, c0, out); break;
+      case 2: multiply_transposed_panel<2>(x, w, c0, out); break;
+      default: multiply_transposed_panel<1>(x, w, c0, out);
+    }
+  }
 }
 
 void multiply(const FloatRows& x, const double* v, Eigen::Index ldv, Eigen::Index width, double* out,
               Eigen::Index ldo) {
   if (x.rows == 0) return;
   for (Eigen::Index r0 = 0; r0 < x.rows; r0 += 4) {
-    Eigen::Index c0 = 0;
-    for (; c0 + 3 <= width; c0 += 3) multiply_tile<3>(x, v, ldv, r0, c0, out, ldo);
-    for (; c0 < width; ++c0) multiply_tile<1>(x, v, ldv, r0, c0, out, ldo);
+    for (Eigen::Index c0 = 0; c0 < width; c0 += 3) {
+      switch (std::min<Eigen::Index>(3, width - c0)) {
+        case 3: multiply_tile<3>(x, v, ldv, r0, c0, out, ldo); break;
+        case 2: multiply_tile<2>(x, v, ldv, r0, c0, out, ldo); break;
+        default: multiply_tile<1>(x, v, ldv, r0, c0, out, ldo);
+      }
+    }
   }
 }
 
