@@ -50,12 +50,60 @@ _, _, read_out = run([os.path.join(args.build, "bench", "bench_read"), args.dump
 read_seconds = float(read_out.split(" in ")[1].split(" s")[0])
 print(f"dump {args.dump}: {size:.0f} MB; {read_out.strip()}")
 
+def task_groups(rows, threshold=0.25):
+    """wam-separability's rule (analysis/task_grouping.cpp), per perturbation: the best-layer summary
+    (min over layers of the mean over timesteps), complete linkage among tasks whose own loss is at
+    most the threshold, merging the closest pair of clusters while its linkage is <= threshold."""
+    cells = {}
+    for (perturbation, task_set, layer, timestep), hinge in rows.items():
+        cells.setdefault((perturbation, task_set), {}).setdefault(layer, []).append(hinge)
+    summary = {key: min(sum(v) / len(v) for v in by_layer.values()) for key, by_layer in cells.items()}
+    result = {}
+    for perturbation in sorted({p for p, _ in summary}):
+        tasks = sorted({t for p, t in summary if p == perturbation and "+" not in t}, key=lambda t: (len(t), t))
+
+        def pooled(a, b):
+            return summary[(perturbation, a)] if a == b else summary.get((perturbation, f"{a}+{b}"),
+                                                                         summary.get((perturbation, f"{b}+{a}")))
+        clusters = [[t] for t in tasks]
+        while True:
+            best = None
+            for i in range(len(clusters)):
+                for j in range(i + 1, len(clusters)):
+                    if any(pooled(t, t) > threshold for t in clusters[i] + clusters[j]):
+                        continue
+                    d = max(pooled(a, b) for a in clusters[i] for b in clusters[j])
+                    if best is None or d < best[0]:
+                        best = (d, i, j)
+            if best is None or not best[0] <= threshold:
+                break
+            _, i, j = best
+            clusters[i] += clusters.pop(j)
+        result[perturbation] = {frozenset(c) for c in clusters}
+    return result
+
+
+def read_bytes_of(cmd):
+    """Bytes the command read through read(2)/pread(2) (rchar of /proc/PID/io, sampled until it exits)."""
+    child = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rchar = 0
+    while child.poll() is None:
+        try:
+            with open(f"/proc/{child.pid}/io") as f:
+                rchar = max(rchar, int(next(line for line in f if line.startswith("rchar")).split()[1]))
+        except (OSError, StopIteration, ValueError):
+            pass
+        time.sleep(0.002)
+    return rchar
+
+
 out_dir = os.path.dirname(args.dump)
 for center in [mode == "center" for mode in args.modes.split(",")]:
     mode = "--center" if center else "default (uncentred)"
     prefix = os.path.join(out_dir, f"{command}{'_center' if center else ''}")
     cmd = [tool, command, args.dump, "--threads", str(args.threads), "-o", prefix] + (["--center"] if center else [])
     ours = min((run(cmd) for _ in range(3)), key=lambda r: r[0])
+    ours_read_bytes = read_bytes_of(cmd) if args.pairwise else 0
     env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")}
     ref_csv, tight_csv = prefix + "_sklearn.csv", prefix + "_sklearn_tight.csv"
 
@@ -91,3 +139,13 @@ for center in [mode == "center" for mode in args.modes.split(",")]:
     print(f"  speed-up vs scikit-learn: {ref_compute / ours[0]:.1f}x (wall {ref_seconds / ours[0]:.1f}x)")
     print(f"  sweep / read-only time: {ours[0] / read_seconds:.2f}x (read {read_seconds:.3f} s)")
     print(f"  max |delta hinge| vs SVC(tol=1e-8): {delta:.2e}; vs SVC(tol=1e-3): {delta_loose:.2e}")
+    if args.pairwise:
+        for name, rows in (("scikit-learn (tol 1e-8)", tight), ("scikit-learn (tol 1e-3)", loose)):
+            same = task_groups(mine) == task_groups(rows)
+            print(f"  task groups (complete linkage <= 0.25, best-layer summary) from {name}: "
+                  f"{'identical to ours' if same else 'DIFFERENT'}")
+        for perturbation, groups in sorted(task_groups(mine).items()):
+            print(f"    {perturbation}: " + "; ".join("{" + ", ".join(sorted(g, key=lambda t: (len(t), t))) + "}"
+                                                   for g in sorted(groups, key=lambda g: sorted(g))))
+        print(f"  dump read once: {ours_read_bytes / 1e6:.1f} MB read by the sweep (rchar) for a "
+              f"{size:.1f} MB dump")

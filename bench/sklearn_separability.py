@@ -1,7 +1,7 @@
 """The separability sweep of wam-separability, done the scikit-learn way, as a reference.
 
 usage: sklearn_separability.py DUMP OUT.csv [--center] [--tol TOL] [--pairs-of-tasks]
-Per (perturbation, task or task pair, layer, timestep): d = pos - neg (by index),
+Per (perturbation, task, and with --pairs-of-tasks also every task pair pooled, layer, timestep): d = pos - neg (by index),
 PCA(3) of d (sklearn PCA(svd_solver="full") with --center, else numpy SVD of the uncentred d),
 projection of every pos / neg point, centring and division by the RMS distance to the centroid
 (wam-separability's default --scale rms), SVC(kernel="linear", C=10), mean hinge loss.
@@ -58,7 +58,7 @@ with h5py.File(args.dump, "r") as f:
         shape = group[tasks[0]]["pos"].shape
         buffers = {task: (np.empty((shape[0], 1, 1, shape[3]), np.float32), np.empty((shape[0], 1, 1, shape[3]), np.float32))
                    for task in tasks}
-        sets = list(itertools.combinations(tasks, 2)) if args.pairs_of_tasks else [(t,) for t in tasks]
+        sets = [(t,) for t in tasks] + (list(itertools.combinations(tasks, 2)) if args.pairs_of_tasks else [])
         for l in range(len(layers)):
             for t in range(len(timesteps)):
                 for task in tasks:

@@ -9,6 +9,7 @@
 #include "analysis/subspace_basis.hpp"
 #include "cli/command.hpp"
 #include "io/atomic_output.hpp"
+#include "cli/metric_options.hpp"
 #include "cli/option_lists.hpp"
 #include "cli/progress.hpp"
 #include "cli/text_table.hpp"
@@ -118,6 +119,7 @@ int run_basis(const std::vector<std::string>& args) {
   std::string perturbations, tasks, layers, timesteps, layer_groups_text, memory_text = "512M", output;
   analysis::BasisOptions basis;
   bool pool_tasks = false, markdown = false;
+  basis.svd.threads = MetricCliOptions::default_threads();
   po::options_description options("basis options");
   options.add_options()("files", po::value(&files)->required(), "dump files (.h5)")(
       "perturbation", po::value(&perturbations), "perturbations to analyse, comma-separated (default: all)")(
@@ -132,7 +134,7 @@ int run_basis(const std::vector<std::string>& args) {
       "power-iterations", po::value(&basis.svd.power_iterations)->default_value(basis.svd.power_iterations),
       fmt::format("power iterations q, q + 1 passes over the rows (-1: the library default, q = {})", kLibraryPowerIterations).c_str())(
       "seed", po::value(&basis.svd.seed)->default_value(basis.svd.seed), "random seed of the test matrix")(
-      "threads", po::value(&basis.svd.threads)->default_value(basis.svd.threads), "worker threads (results identical for any value)")(
+      "threads", po::value(&basis.svd.threads)->default_value(basis.svd.threads), "worker threads, default all cores (results identical for any value)")(
       "memory", po::value(&memory_text)->default_value(memory_text), "budget for the row-block buffers, e.g. 512M, 2G (K/M/G = 1024^n bytes)")(
       "output,o", po::value(&output), "write the bases to OUT.h5")(
       "markdown", po::bool_switch(&markdown), "print the summary as a Markdown table");
