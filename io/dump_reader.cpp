@@ -6,6 +6,7 @@
 
 #include "io/dump_state.hpp"
 #include "io/error.hpp"
+#include "io/read_trace.hpp"
 
 namespace wam::io {
 
@@ -194,9 +195,13 @@ std::vector<std::string> DumpSet::scan_values(std::size_t entry_index) const {
   tally = &counted;
   struct Reset { ~Reset() { tally = nullptr; } } reset;
   for (Side side : {Side::pos, Side::neg}) {
+    // Each read is traced (io/read_trace.hpp): inspect --deep names the object and sees progress.
+    const std::string& pooled_object = side == Side::pos ? entry.pos.path : entry.neg.path;
+    const std::string rows_object = entry.group_path + "/" + (side == Side::pos ? names::pos_rows : names::neg_rows);
     bool ok = true;
     for (int l = 0; l < L && ok; ++l)
-      for (int t = 0; t < T && ok; ++t) ok = attempt([&] { read_pooled(entry_index, side, l, t, buffer.data()); });
+      for (int t = 0; t < T && ok; ++t)
+        ok = attempt([&] { trace_read(file.path, pooled_object), read_pooled(entry_index, side, l, t, buffer.data()); });
     report();
     if (entry.rows_per_sample == 0) continue;
     const std::int64_t n = side == Side::pos ? entry.n_pos : entry.n_neg;
@@ -204,7 +209,7 @@ std::vector<std::string> DumpSet::scan_values(std::size_t entry_index) const {
     for (int l = 0; l < L && ok; ++l)
       for (int t = 0; t < T && ok; ++t)
         for (std::int64_t s = 0; s < n && ok; ++s)
-          ok = attempt([&] { read_rows(entry_index, side, s, 1, l, t, buffer.data()); });
+          ok = attempt([&] { trace_read(file.path, rows_object), read_rows(entry_index, side, s, 1, l, t, buffer.data()); });
     report();
   }
   return problems;

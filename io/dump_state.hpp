@@ -27,6 +27,12 @@ struct DumpSet::State {
 // Validates one file's structure, appending its entries (with open dataset handles) to `state`
 // and every problem found to `problems`. Returns false if the file could not be used at all.
 bool load_dump_file(const std::string& path, DumpSet::State& state, std::vector<std::string>& problems);
+// The same for a file held in memory (HDF5's core driver); `name` stands for the path in messages.
+bool load_dump_image(const std::string& name, const void* data, std::size_t size, DumpSet::State& state,
+                     std::vector<std::string>& problems);
+// The part both share: opens the file through `fapl` and validates it. `file_size`: its bytes.
+bool load_opened_file(const std::string& path, std::uint64_t file_size, hid_t fapl, DumpSet::State& state,
+                      std::vector<std::string>& problems);
 
 // Checks that the files agree with each other (no duplicate tasks; same module, layers,
 // timesteps and D within a model).

@@ -8,6 +8,7 @@
 
 #include "io/dump_state.hpp"
 #include "io/hdf5_util.hpp"
+#include "io/read_trace.hpp"
 
 namespace wam::io {
 namespace {
@@ -29,6 +30,7 @@ class FileValidator {
   Hdf5Handle open_child(hid_t parent, const std::string& parent_path, const std::string& name, H5O_type_t type,
                         bool required) {
     const std::string path = (parent_path == "/" ? "/" : parent_path + "/") + name;
+    trace_read(path_, path);
     if (H5Lexists(parent, name.c_str(), link_access_.get()) <= 0) {
       if (required) problem(path, type == H5O_TYPE_GROUP ? "missing group" : "missing dataset");
       return {};
@@ -257,7 +259,6 @@ bool read_axes(FileValidator& v, hid_t file_id, FileInfo& info) {
 }  // namespace
 
 bool load_dump_file(const std::string& path, DumpSet::State& state, std::vector<std::string>& problems) {
-  FileValidator v(path, problems);
   std::error_code error;
   if (!std::filesystem::exists(path, error)) {
     problems.push_back(fmt::format("{}: cannot open: no such file", path));
@@ -275,17 +276,37 @@ bool load_dump_file(const std::string& path, DumpSet::State& state, std::vector<
     problems.push_back(fmt::format("{}: not an HDF5 file (no HDF5 signature found); expected an activation dump", path));
     return false;
   }
-  v.set_file_size(std::filesystem::file_size(path, error));
   Hdf5Handle fapl(H5Pcreate(H5P_FILE_ACCESS));
   H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_STRONG);
-  Hdf5Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl.get()));
+  return load_opened_file(path, std::filesystem::file_size(path, error), fapl.get(), state, problems);
+}
+
+bool load_dump_image(const std::string& name, const void* data, std::size_t size, DumpSet::State& state,
+                     std::vector<std::string>& problems) {
+  Hdf5Handle fapl(H5Pcreate(H5P_FILE_ACCESS));
+  H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_STRONG);
+  // The core driver reads the image from memory (copied by HDF5); no backing file is touched.
+  if (H5Pset_fapl_core(fapl.get(), 1 << 16, 0) < 0 ||
+      (size > 0 && H5Pset_file_image(fapl.get(), const_cast<void*>(data), size) < 0)) {
+    problems.push_back(fmt::format("{}: cannot set up HDF5's in-memory driver for the image", name));
+    return false;
+  }
+  return load_opened_file(name, size, fapl.get(), state, problems);
+}
+
+bool load_opened_file(const std::string& path, std::uint64_t file_size, hid_t fapl, DumpSet::State& state,
+                      std::vector<std::string>& problems) {
+  FileValidator v(path, problems);
+  v.set_file_size(file_size);
+  trace_read(path, "/");
+  Hdf5Handle file(H5Fopen(path.c_str(), H5F_ACC_RDONLY, fapl));
   if (!file) {
     problems.push_back(fmt::format("{}: HDF5 cannot open it: the file is truncated or corrupt", path));
     return false;
   }
   FileInfo info;
   info.path = path;
-  info.size_on_disk = std::filesystem::file_size(path, error);
+  info.size_on_disk = file_size;
   const auto version = read_integer_attribute(file.get(), names::format_version);
   if (!version)
     v.problem("/", "missing integer attribute 'format_version' (expected 1); is this an activation dump?");

@@ -1,0 +1,15 @@
+// DumpSet::open_image: a dump from a memory image, validated like a file on disk.
+#include "io/dump_reader.hpp"
+#include "io/dump_state.hpp"
+
+namespace wam::io {
+
+DumpSet DumpSet::open_image(const std::string& name, const void* data, std::size_t size,
+                            std::vector<std::string>& problems) {
+  silence_hdf5_errors();
+  auto state = std::make_unique<State>();
+  load_dump_image(name, data, size, *state, problems);
+  return DumpSet(std::move(state));
+}
+
+}  // namespace wam::io
