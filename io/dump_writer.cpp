@@ -79,15 +79,23 @@ DumpWriter::DumpWriter(const std::string& path, const std::string& model, const 
   else if (options.dtype == "float32") state_->file_type = Hdf5Handle(H5Tcopy(H5T_IEEE_F32LE));
   else if (options.dtype == "float64") state_->file_type = Hdf5Handle(H5Tcopy(H5T_IEEE_F64LE));
   else throw InputError(fmt::format("--dtype: '{}' is not supported; expected float16, float32 or float64", options.dtype));
-  state_->file = Hdf5Handle(H5Fcreate(state_->output.temporary_path().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT));
+  // HDF5 1.10's file format: superblock, object headers and chunk indexes carry checksums, so
+  // damaged metadata is an error instead of changed names or numbers (data/FORMAT.md). With
+  // fixed-length strings and compact small datasets, nothing lives outside a checksummed header
+  // but the fletcher32-checked chunks.
+  Hdf5Handle fapl(H5Pcreate(H5P_FILE_ACCESS));
+  H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V110, H5F_LIBVER_V110);
+  Hdf5Handle fcpl(H5Pcreate(H5P_FILE_CREATE));
+  H5Pset_obj_track_times(fcpl.get(), 0);  // the root group's header would otherwise hold timestamps
+  state_->file = Hdf5Handle(H5Fcreate(state_->output.temporary_path().c_str(), H5F_ACC_TRUNC, fcpl.get(), fapl.get()));
   check_hdf5(state_->file.get(), path, "/", "creating file");
   const Hdf5Target root{state_->file.get(), path};
   write_integer_attribute(root, names::format_version, kFormatVersion);
-  write_string_attribute(root, names::model, model);
-  write_string_attribute(root, names::module, module);
+  write_fixed_string_attribute(root, names::model, model);
+  write_fixed_string_attribute(root, names::module, module);
   std::vector<std::int64_t> layer_values(layers.begin(), layers.end());
-  write_dataset(root, names::layers, {layers.size()}, layer_values.data());
-  write_dataset(root, names::timesteps, {timesteps.size()}, timesteps.data());
+  write_dataset(root, names::layers, {layers.size()}, layer_values.data(), true);
+  write_dataset(root, names::timesteps, {timesteps.size()}, timesteps.data(), true);
   state_->layers = static_cast<std::int64_t>(layers.size());
   state_->timesteps = static_cast<std::int64_t>(timesteps.size());
 }
@@ -138,18 +146,19 @@ void DumpWriter::write_pairs(const std::string& perturbation, const std::string&
                              const std::vector<std::pair<std::int64_t, std::int64_t>>& pairs) {
   std::vector<std::int64_t> flat;
   for (auto [p, n] : pairs) flat.push_back(p), flat.push_back(n);
-  write_dataset({state_->task(perturbation, task).group.get(), state_->path}, names::pairs, {pairs.size(), 2}, flat.data());
+  write_dataset({state_->task(perturbation, task).group.get(), state_->path}, names::pairs, {pairs.size(), 2}, flat.data(),
+                true);
 }
 
 void DumpWriter::write_success(const std::string& perturbation, const std::string& task, Side side,
                                const std::vector<std::uint8_t>& flags) {
   std::vector<std::int64_t> values(flags.begin(), flags.end());
   write_dataset({state_->task(perturbation, task).group.get(), state_->path},
-                side == Side::pos ? names::pos_success : names::neg_success, {flags.size()}, values.data());
+                side == Side::pos ? names::pos_success : names::neg_success, {flags.size()}, values.data(), true);
 }
 
 void DumpWriter::set_attribute(const std::string& object, const std::string& name, const std::string& value) {
-  write_string_attribute({state_->object(object), state_->path}, name, value);
+  write_fixed_string_attribute({state_->object(object), state_->path}, name, value);
 }
 void DumpWriter::set_attribute(const std::string& object, const std::string& name, std::int64_t value) {
   write_integer_attribute({state_->object(object), state_->path}, name, value);

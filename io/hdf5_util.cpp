@@ -40,6 +40,8 @@ std::optional<std::string> read_string_attribute(hid_t object, const char* name)
   std::string buffer(size, '\0');
   Hdf5Handle memory_type(H5Tcopy(H5T_C_S1));
   H5Tset_size(memory_type.get(), size);
+  H5Tset_cset(memory_type.get(), H5Tget_cset(type.get()));  // HDF5 converts between equal character sets only
+  H5Tset_strpad(memory_type.get(), H5T_STR_NULLPAD);          // NULLTERM would give the last byte to a terminator
   if (H5Aread(attribute.get(), memory_type.get(), buffer.data()) < 0) return std::nullopt;
   buffer.resize(std::strlen(buffer.c_str()));
   return buffer;

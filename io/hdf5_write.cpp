@@ -1,5 +1,6 @@
 #include "io/hdf5_write.hpp"
 
+#include <algorithm>
 #include <fmt/format.h>
 
 #include "io/error.hpp"
@@ -12,6 +13,8 @@ void check_hdf5(long long status, const std::string& file, const std::string& ob
 
 namespace {
 
+constexpr hsize_t kMaxCompactBytes = 32 * 1024;  // HDF5's limit is 64 KiB per header message
+
 void write_attribute(Hdf5Target target, const std::string& name, hid_t file_type, hid_t memory_type,
                      const std::vector<hsize_t>& shape, const void* data) {
   if (H5Aexists(target.location, name.c_str()) > 0) H5Adelete(target.location, name.c_str());
@@ -22,18 +25,19 @@ void write_attribute(Hdf5Target target, const std::string& name, hid_t file_type
 }
 
 void write_whole(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape, hid_t file_type,
-                 hid_t memory_type, const void* data) {
+                 hid_t memory_type, const void* data, bool compact = false) {
   const std::vector<hsize_t> dims(shape.begin(), shape.end());
   Hdf5Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr));
   Hdf5Handle plist(H5Pcreate(H5P_DATASET_CREATE));
   H5Pset_obj_track_times(plist.get(), 0);  // no timestamps: identical results give identical bytes
+  hsize_t count = 1;
+  for (auto d : dims) count *= d;
+  if (compact && count * H5Tget_size(file_type) <= kMaxCompactBytes) H5Pset_layout(plist.get(), H5D_COMPACT);
   Hdf5Handle link_plist(H5Pcreate(H5P_LINK_CREATE));
   H5Pset_create_intermediate_group(link_plist.get(), 1);  // names may be paths: "camera/hinge"
   Hdf5Handle dataset(H5Dcreate2(target.location, name.c_str(), file_type, space.get(), link_plist.get(), plist.get(),
                                 H5P_DEFAULT));
   check_hdf5(dataset.get(), target.file, name, "creating dataset");
-  hsize_t count = 1;
-  for (auto d : dims) count *= d;
   if (count > 0) check_hdf5(H5Dwrite(dataset.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), target.file, name, "writing dataset");
 }
 
@@ -45,6 +49,14 @@ void write_string_attribute(Hdf5Target target, const std::string& name, const st
   H5Tset_cset(type.get(), H5T_CSET_UTF8);
   const char* data = value.c_str();
   write_attribute(target, name, type.get(), type.get(), {}, &data);
+}
+
+void write_fixed_string_attribute(Hdf5Target target, const std::string& name, const std::string& value) {
+  Hdf5Handle type(H5Tcopy(H5T_C_S1));
+  H5Tset_size(type.get(), std::max<std::size_t>(1, value.size()));
+  H5Tset_strpad(type.get(), H5T_STR_NULLPAD);
+  H5Tset_cset(type.get(), H5T_CSET_UTF8);
+  write_attribute(target, name, type.get(), type.get(), {}, value.empty() ? "" : value.data());
 }
 
 void write_integer_attribute(Hdf5Target target, const std::string& name, std::int64_t value) {
@@ -62,16 +74,16 @@ void write_doubles_attribute(Hdf5Target target, const std::string& name, const s
 }
 
 void write_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
-                   const double* values) {
-  write_whole(target, name, shape, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, values);
+                   const double* values, bool compact) {
+  write_whole(target, name, shape, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, values, compact);
 }
 void write_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
-                   const float* values) {
-  write_whole(target, name, shape, H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, values);
+                   const float* values, bool compact) {
+  write_whole(target, name, shape, H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, values, compact);
 }
 void write_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
-                   const std::int64_t* values) {
-  write_whole(target, name, shape, H5T_STD_I64LE, H5T_NATIVE_INT64, values);
+                   const std::int64_t* values, bool compact) {
+  write_whole(target, name, shape, H5T_STD_I64LE, H5T_NATIVE_INT64, values, compact);
 }
 
 void write_strings_dataset(Hdf5Target target, const std::string& name, const std::vector<std::string>& values) {
@@ -84,11 +96,17 @@ void write_strings_dataset(Hdf5Target target, const std::string& name, const std
 }
 
 Hdf5Handle create_group(Hdf5Target target, const std::string& name) {
-  Hdf5Handle plist(H5Pcreate(H5P_LINK_CREATE));
-  H5Pset_create_intermediate_group(plist.get(), 1);
   Hdf5Handle group_plist(H5Pcreate(H5P_GROUP_CREATE));
   H5Pset_obj_track_times(group_plist.get(), 0);
-  Hdf5Handle group(H5Gcreate2(target.location, name.c_str(), plist.get(), group_plist.get(), H5P_DEFAULT));
+  // Missing parents are made here with the same list: HDF5's intermediate groups would carry
+  // timestamps in the object headers of 1.10-format files (DumpWriter), changing every run's bytes.
+  for (std::size_t slash = name.find('/', 1); slash != std::string::npos; slash = name.find('/', slash + 1)) {
+    const std::string parent = name.substr(0, slash);
+    if (H5Lexists(target.location, parent.c_str(), H5P_DEFAULT) > 0) continue;
+    Hdf5Handle made(H5Gcreate2(target.location, parent.c_str(), H5P_DEFAULT, group_plist.get(), H5P_DEFAULT));
+    check_hdf5(made.get(), target.file, parent, "creating group");
+  }
+  Hdf5Handle group(H5Gcreate2(target.location, name.c_str(), H5P_DEFAULT, group_plist.get(), H5P_DEFAULT));
   check_hdf5(group.get(), target.file, name, "creating group");
   return group;
 }

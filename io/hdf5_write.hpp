@@ -14,18 +14,22 @@ struct Hdf5Target {
 };
 
 void write_string_attribute(Hdf5Target target, const std::string& name, const std::string& value);
+// A fixed-length UTF-8 string: stored in the object header itself, not in the global heap (which
+// has no checksum), so files with checksummed metadata (DumpWriter) protect it too.
+void write_fixed_string_attribute(Hdf5Target target, const std::string& name, const std::string& value);
 void write_integer_attribute(Hdf5Target target, const std::string& name, std::int64_t value);
 void write_double_attribute(Hdf5Target target, const std::string& name, double value);
 void write_doubles_attribute(Hdf5Target target, const std::string& name, const std::vector<double>& values,
                              const std::vector<std::uint64_t>& shape);
 
-// Whole datasets from contiguous row-major buffers.
+// Whole datasets from contiguous row-major buffers. `compact`: values of up to 32 KiB are stored
+// in the object header, where checksummed metadata (DumpWriter) protects them; larger ones are not.
 void write_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
-                   const double* values);
+                   const double* values, bool compact = false);
 void write_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
-                   const float* values);
+                   const float* values, bool compact = false);
 void write_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
-                   const std::int64_t* values);
+                   const std::int64_t* values, bool compact = false);
 void write_strings_dataset(Hdf5Target target, const std::string& name, const std::vector<std::string>& values);
 
 Hdf5Handle create_group(Hdf5Target target, const std::string& name);

@@ -127,6 +127,61 @@ TEST_CASE("a dump written by h5py from FORMAT.md's example reads", "[dump_reader
   for (float v : slab) CHECK(std::isfinite(v));
 }
 
+TEST_CASE("a dump written the recommended way (1.10 format, fixed-length strings) reads", "[dump_reader]") {
+  const std::string path = temp_path("from_h5py_v110.h5");
+  const std::string script = temp_path("write_from_h5py_v110.py");
+  {
+    std::ofstream out(script);
+    out << "import h5py, numpy as np, sys\n"
+           "rng = np.random.default_rng(0)\n"
+           "with h5py.File(sys.argv[1], 'w', libver=('v110', 'v110')) as f:\n"
+           "    f.attrs['format_version'] = 1\n"
+           "    f.attrs['model'] = np.bytes_('cosmos-policy-2b')\n"
+           "    f.attrs['module'] = np.bytes_('action')\n"
+           "    f.create_dataset('layers', data=np.array([0, 9]), fletcher32=True)\n"
+           "    f.create_dataset('timesteps', data=np.arange(2, dtype=np.float64), fletcher32=True)\n"
+           "    g = f.create_group('perturbations/camera/task_0')\n"
+           "    for name in ('pos', 'neg'):\n"
+           "        g.create_dataset(name, data=rng.normal(size=(3, 2, 2, 8)).astype(np.float32), chunks=(3, 1, 1, 8), fletcher32=True)\n"
+           "    g.create_dataset('pairs', data=np.array([[0, 1], [2, 2]]), fletcher32=True)\n";
+  }
+  REQUIRE(std::system((std::string(WAM_PYTHON) + " " + script + " " + path).c_str()) == 0);
+  const auto dumps = io::DumpSet::open({path});
+  CHECK(dumps.files()[0].model == "cosmos-policy-2b");  // every byte of a fixed-length string
+  CHECK(dumps.files()[0].module == "action");
+  CHECK(dumps.files()[0].layers == std::vector<int>{0, 9});
+  REQUIRE(dumps.entries().size() == 1);
+  CHECK(dumps.entries()[0].pairs.size() == 2);
+  CHECK(dumps.entries()[0].pos.filters == std::vector<std::string>{"fletcher32"});
+}
+
+TEST_CASE("a dump opened from a memory image reads like the file", "[dump_reader]") {
+  io::DumpWriterOptions options;
+  options.dtype = "float16";
+  const std::string path = write_small_dump("image.h5", options, 2);
+  std::ifstream in(path, std::ios::binary);
+  const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto from_file = io::DumpSet::open({path});
+  std::vector<std::string> problems;
+  const auto from_memory = io::DumpSet::open_image("image in memory", bytes.data(), bytes.size(), problems);
+  INFO(problems.size());
+  CHECK(problems.empty());
+  REQUIRE(from_memory.entries().size() == 1);
+  CHECK(from_memory.files()[0].path == "image in memory");
+  CHECK(from_memory.files()[0].model == "tiny");
+  CHECK(from_memory.entries()[0].rows_per_sample == 2);
+  CHECK(from_memory.scan_values(0).empty());
+  std::vector<float> a(4 * 8), b(4 * 8);
+  from_file.read_pooled(0, io::Side::pos, 1, 2, a.data());
+  from_memory.read_pooled(0, io::Side::pos, 1, 2, b.data());
+  CHECK(a == b);
+  // A damaged image is one clean problem, not a crash.
+  std::vector<char> damaged(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(bytes.size() / 2));
+  problems.clear();
+  io::DumpSet::open_image("half an image", damaged.data(), damaged.size(), problems);
+  CHECK(!problems.empty());
+}
+
 TEST_CASE("DumpSet::open throws one line naming the first problem and the count", "[dump_reader]") {
   try {
     io::DumpSet::open({temp_path("nope.h5"), temp_path("nope2.h5")});
