@@ -4,13 +4,16 @@
 #include <csignal>
 #include <cstdlib>
 #include <map>
-#include <sys/wait.h>
+#include <optional>
 #include <unistd.h>
 
 #include "analysis/pairing.hpp"
+#include "cli/child_process.hpp"
 #include "cli/command.hpp"
 #include "io/dump_reader.hpp"
 #include "io/json_writer.hpp"
+#include "io/read_trace.hpp"
+#include "io/value_digest.hpp"
 
 namespace wam::cli {
 namespace {
@@ -43,7 +46,14 @@ std::string list_text(const auto& values, std::size_t limit = 12) {
                      fmt::join(values.end() - limit / 2, values.end(), " "));
 }
 
-void print_text(const io::DumpSet& dumps) {
+using Digests = std::vector<std::optional<std::uint64_t>>;  // per entry; empty without --digest
+
+std::string digest_cell(const Digests& digests, std::size_t entry) {
+  if (digests.empty()) return "";
+  return digests[entry] ? io::digest_text(*digests[entry]) : "unreadable";
+}
+
+void print_text(const io::DumpSet& dumps, const Digests& digests) {
   for (std::size_t f = 0; f < dumps.files().size(); ++f) {
     const auto& file = dumps.files()[f];
     std::map<std::string, int> tasks_per_perturbation;
@@ -57,19 +67,25 @@ void print_text(const io::DumpSet& dumps) {
     std::vector<std::string> perturbations;
     for (const auto& [name, count] : tasks_per_perturbation) perturbations.push_back(fmt::format("{} ({} tasks)", name, count));
     fmt::print("  perturbations  {}\n\n", fmt::join(perturbations, ", "));
+    // The last column is filters, or filters and the digest with --digest (no trailing blanks).
+    auto last = [&](const std::string& filters, const std::string& digest) {
+      return digests.empty() ? filters : fmt::format("{:<18} {}", filters, digest);
+    };
     fmt::print("  {:<14} {:<12} {:>5} {:>5} {:>11} {:>5}  {:<8} {:<18} {}\n", "perturbation", "task", "N+", "N-", "pairs",
-               "R", "dtype", "chunk", "filters");
-    for (const auto& entry : dumps.entries()) {
+               "R", "dtype", "chunk", last("filters", "digest"));
+    for (std::size_t i = 0; i < dumps.entries().size(); ++i) {
+      const auto& entry = dumps.entries()[i];
       if (entry.file_index != f) continue;
+      const std::string filters = entry.pos.filters.empty() ? "none" : fmt::format("{}", fmt::join(entry.pos.filters, "+"));
       fmt::print("  {:<14} {:<12} {:>5} {:>5} {:>11} {:>5}  {:<8} {:<18} {}\n", entry.perturbation, entry.task,
                  entry.n_pos, entry.n_neg, pairing_text(entry), entry.rows_per_sample, entry.pos.dtype,
-                 dims_text(entry.pos.chunk), entry.pos.filters.empty() ? "none" : fmt::format("{}", fmt::join(entry.pos.filters, "+")));
+                 dims_text(entry.pos.chunk), last(filters, digest_cell(digests, i)));
     }
     fmt::print("\n");
   }
 }
 
-std::string to_json(const io::DumpSet& dumps, const std::vector<std::string>& problems) {
+std::string to_json(const io::DumpSet& dumps, const Digests& digests, const std::vector<std::string>& problems) {
   io::JsonWriter json;
   json.begin_object().key("files").begin_array();
   for (std::size_t f = 0; f < dumps.files().size(); ++f) {
@@ -84,7 +100,8 @@ std::string to_json(const io::DumpSet& dumps, const std::vector<std::string>& pr
         .field("dim", file.dim)
         .field("size_on_disk", file.size_on_disk);
     json.key("tasks").begin_array();
-    for (const auto& entry : dumps.entries()) {
+    for (std::size_t i = 0; i < dumps.entries().size(); ++i) {
+      const auto& entry = dumps.entries()[i];
       if (entry.file_index != f) continue;
       json.begin_object()
           .field("perturbation", entry.perturbation)
@@ -98,8 +115,13 @@ std::string to_json(const io::DumpSet& dumps, const std::vector<std::string>& pr
           .field("chunk", entry.pos.chunk)
           .field("filters", entry.pos.filters)
           .field("storage_bytes", entry.pos.storage_bytes + entry.neg.storage_bytes)
-          .field("has_success", !entry.pos_success.empty() || !entry.neg_success.empty())
-          .end_object();
+          .field("has_success", !entry.pos_success.empty() || !entry.neg_success.empty());
+      if (!digests.empty()) {
+        json.key("values_digest");
+        if (digests[i]) json.value(io::digest_text(*digests[i]));
+        else json.null_value();
+      }
+      json.end_object();
     }
     json.end_array().end_object();
   }
@@ -107,44 +129,77 @@ std::string to_json(const io::DumpSet& dumps, const std::vector<std::string>& pr
   return json.str();
 }
 
-// Reads an entry's values in a forked child, so that a crash inside the HDF5 library (a damaged
-// file) becomes one problem line instead of killing inspect. Returns false if the child crashed.
-bool scan_in_child(const io::DumpSet& dumps, std::size_t entry, std::vector<std::string>& problems) {
-  int channel[2];
-  if (::pipe(channel) != 0) {
-    auto found = dumps.scan_values(entry);
-    problems.insert(problems.end(), found.begin(), found.end());
-    return true;
+void send_trace(const std::string&, const std::string& object, void* send) {
+  (*static_cast<const std::function<void(const std::string&)>*>(send))("@" + object);
+}
+
+// The one line for a child that did not finish: "crashed while reading FILE:/object (signal 11)",
+// "hung while reading FILE:/object (no progress for 60 s; stopped)", or why it could not run.
+std::string child_problem(const ChildOutcome& outcome, const std::string& file, const std::string& object) {
+  if (outcome.crashed) return fmt::format("crashed while reading {}:{} ({})", file, object, outcome.failure);
+  if (outcome.hung) return fmt::format("hung while reading {}:{} ({})", file, object, outcome.failure);
+  return fmt::format("{}: {}: cannot be read in a child process ({})", file, object, outcome.failure);
+}
+
+// inspect --deep, first step: opens and validates each file in a child process, so that a crash
+// or an endless loop inside HDF5 on damaged metadata becomes one problem line naming the object
+// it was reading (the child traces each object). Returns the files whose child exited normally;
+// only those are opened here.
+std::vector<std::string> validate_in_children(const std::vector<std::string>& paths, double silence_limit_s,
+                                              std::vector<std::string>& problems, bool& crashed) {
+  std::vector<std::string> safe;
+  for (const auto& path : paths) {
+    const ChildOutcome outcome = run_in_child(
+        [&](const auto& send) {
+          io::set_read_tracer(send_trace, const_cast<void*>(static_cast<const void*>(&send)));
+          std::vector<std::string> ignored;  // the parent collects them when it opens the file itself
+          io::DumpSet::open_collecting({path}, ignored);
+        },
+        silence_limit_s);
+    std::string object = "/";
+    for (const auto& line : outcome.lines)
+      if (line.starts_with('@')) object = line.substr(1);
+    if (outcome.failure.empty()) safe.push_back(path);
+    else problems.push_back(child_problem(outcome, path, object));
+    crashed = crashed || outcome.crashed || outcome.hung;
   }
-  std::fflush(nullptr);
-  const pid_t child = ::fork();
-  if (child == 0) {
-    ::close(channel[0]);
-    if (std::getenv("WAM_TEST_CRASH_IN_INSPECT_CHILD")) std::raise(SIGSEGV);  // for the tests only
-    std::string text;
-    for (const auto& problem : dumps.scan_values(entry)) text += problem + "\n";
-    for (std::size_t done = 0; done < text.size();) {
-      const ssize_t n = ::write(channel[1], text.data() + done, text.size() - done);
-      if (n <= 0) break;
-      done += static_cast<std::size_t>(n);
+  return safe;
+}
+
+// inspect --deep, second step: reads every entry's values in a child process, which traces the
+// entry and dataset it is on; when HDF5 crashes or hangs on a damaged file, the entry gets one
+// problem line and a new child goes on with the next entry. Returns false if a child crashed or hung.
+bool scan_in_children(const io::DumpSet& dumps, double silence_limit_s, std::vector<std::string>& problems,
+                      Digests& digests) {
+  bool crashed = false;
+  for (std::size_t next = 0; next < dumps.entries().size();) {
+    const ChildOutcome outcome = run_in_child(
+        [&](const auto& send) {
+          if (std::getenv("WAM_TEST_CRASH_IN_INSPECT_CHILD")) std::raise(SIGSEGV);  // for the tests only
+          io::set_read_tracer(send_trace, const_cast<void*>(static_cast<const void*>(&send)));
+          for (std::size_t i = next; i < dumps.entries().size(); ++i) {
+            send("#" + std::to_string(i));
+            if (i == 0 && std::getenv("WAM_TEST_HANG_IN_INSPECT_CHILD")) ::pause();  // for the tests only
+            for (const auto& problem : dumps.scan_values(i)) send("P" + problem);
+            if (!digests.empty())
+              if (auto digest = io::value_digest(dumps, i)) send("D" + io::digest_text(*digest));
+          }
+        },
+        silence_limit_s);
+    std::size_t current = next;
+    std::string object = dumps.entries()[current].group_path;
+    for (const auto& line : outcome.lines) {
+      if (line.starts_with('#')) current = std::stoull(line.substr(1)), object = dumps.entries()[current].group_path;
+      if (line.starts_with('@')) object = line.substr(1);
+      if (line.starts_with('P')) problems.push_back(line.substr(1));
+      if (line.starts_with('D')) digests[current] = std::stoull(line.substr(1), nullptr, 16);
     }
-    ::_exit(0);
+    if (outcome.failure.empty()) break;
+    problems.push_back(child_problem(outcome, dumps.file_of(dumps.entries()[current]).path, object));
+    crashed = crashed || outcome.crashed || outcome.hung;
+    next = current + 1;
   }
-  ::close(channel[1]);
-  std::string text;
-  char buffer[4096];
-  for (ssize_t n; child > 0 && (n = ::read(channel[0], buffer, sizeof buffer)) > 0;) text.append(buffer, n);
-  ::close(channel[0]);
-  int status = 0;
-  const auto& e = dumps.entries()[entry];
-  if (child < 0 || ::waitpid(child, &status, 0) != child || !WIFEXITED(status)) {
-    problems.push_back(fmt::format("crashed while reading {}:{} ({})", dumps.file_of(e).path, e.group_path,
-                                   child < 0 ? "cannot fork" : WIFSIGNALED(status) ? fmt::format("signal {}", WTERMSIG(status)) : "no exit status"));
-    return false;
-  }
-  for (std::size_t start = 0, end; (end = text.find('\n', start)) != std::string::npos; start = end + 1)
-    problems.push_back(text.substr(start, end - start));
-  return true;
+  return !crashed;
 }
 
 }  // namespace
@@ -154,25 +209,34 @@ int run_inspect(const std::vector<std::string>& args) {
   options.add_options()("files", po::value<std::vector<std::string>>()->required(), "dump files (.h5)")(
       "json", po::bool_switch(), "print JSON instead of a table")(
       "structure-only", po::bool_switch(), "check structure and shapes only, do not read every value")(
-      "deep", po::bool_switch(), "read every value in a child process per task: a crash becomes one error line (exit 5)");
+      "deep", po::bool_switch(),
+      "validate each file and read every value in child processes: a crash becomes one error line (exit 5)")(
+      "timeout", po::value<double>()->default_value(60),
+      "with --deep: stop a child that makes no progress for this many seconds (a hang; exit 5)")(
+      "digest", po::bool_switch(), "print a digest of each task's values as read (equal digests: the same numbers)");
   po::variables_map values;
-  if (!parse_options("inspect", "FILE... [--json] [--structure-only]", options, "files", args, values)) return kExitOk;
+  if (!parse_options("inspect", "FILE... [--json] [--structure-only] [--deep [--timeout S]] [--digest]", options, "files", args, values))
+    return kExitOk;
+  const bool deep = values["deep"].as<bool>(), read_values = !values["structure-only"].as<bool>();
   std::vector<std::string> problems;
-  const auto dumps = io::DumpSet::open_collecting(values["files"].as<std::vector<std::string>>(), problems);
   bool crashed = false;
-  if (!values["structure-only"].as<bool>())
+  std::vector<std::string> paths = values["files"].as<std::vector<std::string>>();
+  const double silence_limit_s = values["timeout"].as<double>();
+  if (!(silence_limit_s > 0)) throw UsageError("inspect: --timeout must be a positive number of seconds");
+  if (deep) paths = validate_in_children(paths, silence_limit_s, problems, crashed);
+  const auto dumps = io::DumpSet::open_collecting(paths, problems);
+  Digests digests(read_values && values["digest"].as<bool>() ? dumps.entries().size() : 0);
+  if (read_values && deep) crashed = !scan_in_children(dumps, silence_limit_s, problems, digests) || crashed;
+  if (read_values && !deep)
     for (std::size_t i = 0; i < dumps.entries().size(); ++i) {
-      if (values["deep"].as<bool>()) {
-        crashed = !scan_in_child(dumps, i, problems) || crashed;
-        continue;
-      }
       auto found = dumps.scan_values(i);
       problems.insert(problems.end(), found.begin(), found.end());
+      if (!digests.empty()) digests[i] = io::value_digest(dumps, i);
     }
   if (values["json"].as<bool>()) {
-    fmt::print("{}", to_json(dumps, problems));
+    fmt::print("{}", to_json(dumps, digests, problems));
   } else {
-    print_text(dumps);
+    print_text(dumps, digests);
     if (problems.empty())
       fmt::print("valid: {} file{}, {} task entries, no problems found\n", dumps.files().size(),
                  dumps.files().size() == 1 ? "" : "s", dumps.entries().size());

@@ -25,6 +25,7 @@ class JsonWriter {
   JsonWriter& value(const std::string& v) { return raw(quote(v)); }
   JsonWriter& value(const char* v) { return raw(quote(v)); }
   JsonWriter& value(bool v) { return raw(v ? "true" : "false"); }
+  JsonWriter& null_value() { return raw("null"); }
   JsonWriter& value(double v) { return raw(std::isfinite(v) ? fmt::format("{}", v) : "null"); }
   JsonWriter& value(std::int64_t v) { return raw(fmt::format("{}", v)); }
   JsonWriter& value(int v) { return value(static_cast<std::int64_t>(v)); }

@@ -214,3 +214,25 @@ TEST_CASE("bad input: inspect --deep reads in a child and reports a crash", "[ba
   CHECK(WEXITSTATUS(status) == 5);
   CHECK(err.find("wam-separability: error: crashed while reading " + corpus + "good.h5:/perturbations/camera/task_0") == 0);
 }
+TEST_CASE("bad input: inspect --deep contains a crash and a hang of HDF5 on a damaged global heap", "[bad_input]") {
+  // Validation runs in a child too: HDF5 crashes (heap_crash) or loops (heap_hang) while reading the
+  // root's 'model' attribute, before any check of ours can see the damaged bytes.
+  const CliResult crash = run_cli("inspect --deep --json " + corpus + "heap_crash.h5");
+  CHECK(crash.exit_code == 5);
+  CHECK(crash.err == "wam-separability: error: crashed while reading " + corpus + "heap_crash.h5:/ (signal 11)\n");
+  CHECK(crash.out.find("crashed while reading") != std::string::npos);  // in the JSON's problems too
+  const CliResult hang = run_cli("inspect --deep --timeout 1 " + corpus + "heap_hang.h5");
+  CHECK(hang.exit_code == 5);
+  CHECK(hang.err.find("wam-separability: error: hung while reading " + corpus +
+                      "heap_hang.h5:/ (no progress for 1 s; stopped)\n") == 0);
+  // A child that stops making progress while reading values: that task only; the next goes on.
+  const int status = std::system(("WAM_TEST_HANG_IN_INSPECT_CHILD=1 " + std::string(WAM_CLI) + " inspect --deep --timeout 1 " +
+                                  corpus + "good_other_task.h5 " + corpus + "good.h5 > /dev/null 2> " + corpus + "deep_hang.txt").c_str());
+  const std::string err = read_whole_file(corpus + "deep_hang.txt");
+  INFO(err);
+  CHECK(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 5);
+  CHECK(err.find("hung while reading " + corpus + "good_other_task.h5:/perturbations/camera/task_1") != std::string::npos);
+  CHECK(count_lines(err) == 2);  // that line and the count: good.h5's task was read
+  CHECK(run_cli("inspect --deep --timeout 0 " + corpus + "good.h5").exit_code == 2);
+}

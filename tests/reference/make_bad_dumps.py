@@ -226,4 +226,16 @@ for name, first in (("chunk_too_big", 200), ("chunk_zero", 0)):
     assert at >= 0 and raw.find(pattern, at + 1) < 0, name
     raw[at:at + 4] = np.array([first], "<u4").tobytes()
     open(path, "wb").write(bytes(raw))
+
+# The global heap holds h5py's variable-length strings and has no checksum: HDF5 1.10.8 trusts the
+# object sizes in it while reading 'model', before anything of ours sees the bytes. Grown by 64 KiB,
+# the first object's size makes it read past the heap collection (SIGSEGV in H5HG_read); grown by
+# 256, it loops forever. `inspect --deep` validates in a child process and contains both.
+for name, byte in (("heap_crash", 26), ("heap_hang", 25)):
+    path = dump(name, model="hooked-wam")
+    raw = bytearray(open(path, "rb").read())
+    at = raw.find(b"GCOL")
+    assert at >= 0 and raw.find(b"hooked-wam", at) == at + 32, "global heap layout"
+    raw[at + byte] += 1  # object 1's size: 8 bytes, little endian, from at + 24
+    open(path, "wb").write(bytes(raw))
 print("wrote", len(os.listdir(out)), "cases to", out, "(with the structure cases)")

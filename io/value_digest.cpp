@@ -1,0 +1,60 @@
+#include "io/value_digest.hpp"
+
+#include <algorithm>
+#include <cstring>
+#include <fmt/format.h>
+#include <vector>
+
+#include "io/error.hpp"
+
+namespace wam::io {
+namespace {
+
+constexpr std::uint64_t kFnvOffset = 0xcbf29ce484222325ull, kFnvPrime = 0x100000001b3ull;
+
+// Byte by byte (the standard FNV-1a), least significant byte of each float32 first.
+void mix(std::uint64_t& digest, const float* values, std::size_t count) {
+  for (std::size_t i = 0; i < count; ++i) {
+    std::uint32_t bits;
+    std::memcpy(&bits, values + i, sizeof bits);
+    for (int byte = 0; byte < 4; ++byte) digest = (digest ^ ((bits >> (8 * byte)) & 0xffu)) * kFnvPrime;
+  }
+}
+
+}  // namespace
+
+std::optional<std::uint64_t> value_digest(const DumpSet& dumps, std::size_t entry_index) {
+  const auto& entry = dumps.entries().at(entry_index);
+  const auto& file = dumps.file_of(entry);
+  const auto L = static_cast<int>(file.layers.size()), T = static_cast<int>(file.timesteps.size());
+  const std::int64_t rows = std::max<std::int64_t>(1, entry.rows_per_sample);
+  std::vector<float> buffer(static_cast<std::size_t>(std::max(entry.n_pos, entry.n_neg) * rows * entry.dim));
+  std::uint64_t digest = kFnvOffset;
+  try {
+    for (Side side : {Side::pos, Side::neg}) {
+      const std::int64_t n = side == Side::pos ? entry.n_pos : entry.n_neg;
+      for (int l = 0; l < L; ++l)
+        for (int t = 0; t < T; ++t) {
+          dumps.read_pooled(entry_index, side, l, t, buffer.data());
+          mix(digest, buffer.data(), static_cast<std::size_t>(n * entry.dim));
+        }
+    }
+    if (entry.rows_per_sample > 0)
+      for (Side side : {Side::pos, Side::neg}) {
+        const std::int64_t n = side == Side::pos ? entry.n_pos : entry.n_neg;
+        for (int l = 0; l < L; ++l)
+          for (int t = 0; t < T; ++t)
+            for (std::int64_t s = 0; s < n; ++s) {
+              dumps.read_rows(entry_index, side, s, 1, l, t, buffer.data());
+              mix(digest, buffer.data(), static_cast<std::size_t>(entry.rows_per_sample * entry.dim));
+            }
+      }
+  } catch (const InputError&) {
+    return std::nullopt;
+  }
+  return digest;
+}
+
+std::string digest_text(std::uint64_t digest) { return fmt::format("{:016x}", digest); }
+
+}  // namespace wam::io
