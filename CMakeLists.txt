@@ -13,6 +13,16 @@ option(WAM_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
 option(WAM_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(WAM_BUILD_BENCH "Build the benchmarks in bench/" ON)
 
+option(WAM_STATIC_DEPS "Link HDF5 and Boost.Program_options statically" ON)
+if(WAM_STATIC_DEPS)
+  # Debian's shared libhdf5 links libcurl (its S3 driver), which loads ~30 more libraries at every
+  # start (~18 ms, a tenth of a paper-scale sweep); the static archive pulls in only what we call,
+  # and --as-needed then drops the unused shared dependencies it lists.
+  set(HDF5_USE_STATIC_LIBRARIES ON)
+  set(Boost_USE_STATIC_LIBS ON)
+  add_link_options(-Wl,--as-needed)
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(Spectra REQUIRED PATHS /usr/share/spectra/cmake)
@@ -24,9 +34,19 @@ find_package(Threads REQUIRED)
 # numpy / h5py / scikit-learn from apt (a pyenv shim on PATH may not).
 set(WAM_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with numpy, h5py, scikit-learn")
 
+# libFuzzer target tests/fuzz (README.md, "Fuzzing"): every library is built with coverage
+# instrumentation, AddressSanitizer and UndefinedBehaviorSanitizer. Needs clang.
+option(WAM_FUZZ "Build the libFuzzer target tests/fuzz with ASan + UBSan (clang)" OFF)
+if(WAM_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 add_library(wam_warnings INTERFACE)
 # -W(maybe-)uninitialized: GCC 12 false positives in its own AVX-512 intrinsics headers, inlined from Eigen.
-target_compile_options(wam_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-maybe-uninitialized -Wno-uninitialized)
+target_compile_options(wam_warnings INTERFACE -Wall -Wextra -Wpedantic $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>
+                       -Wno-uninitialized)
 if(WAM_NATIVE)
   target_compile_options(wam_warnings INTERFACE -march=native)
 endif()
@@ -43,4 +63,7 @@ if(WAM_BUILD_TESTS)
 endif()
 if(WAM_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(WAM_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
