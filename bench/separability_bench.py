@@ -24,6 +24,8 @@ parser.add_argument("--dump", default="/tmp/wam-bench/paper_plain.h5")
 parser.add_argument("--pairwise", action="store_true")
 parser.add_argument("--threads", type=int, default=2)
 parser.add_argument("--modes", default="default,center", help="PCA modes to compare: default, center or both")
+parser.add_argument("--openblas-dir", help="folder with OpenBLAS's libblas.so.3 / liblapack.so.3 for the reference's numpy "
+                    "(LD_LIBRARY_PATH), where the system has only the reference BLAS (see bench/basis_bench.py)")
 args = parser.parse_args()
 tool = os.path.join(args.build, "cli", "wam-separability")
 command = "pairwise" if args.pairwise else "separability"
@@ -105,6 +107,8 @@ for center in [mode == "center" for mode in args.modes.split(",")]:
     ours = min((run(cmd) for _ in range(3)), key=lambda r: r[0])
     ours_read_bytes = read_bytes_of(cmd) if args.pairwise else 0
     env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")}
+    if args.openblas_dir:
+        env["LD_LIBRARY_PATH"] = os.pathsep.join(filter(None, [args.openblas_dir, env.get("LD_LIBRARY_PATH")]))
     ref_csv, tight_csv = prefix + "_sklearn.csv", prefix + "_sklearn_tight.csv"
 
     def reference(out_csv, tol):

@@ -30,25 +30,22 @@ std::string separability_summary_text(const std::vector<analysis::SetSummary>& s
 
 void write_sweep_outputs(const std::string& prefix, const io::ResultTable& rows, const io::Metadata& metadata,
                          const std::vector<io::Array>& arrays) {
-  // The text files are formatted on a second thread while HDF5 (not thread-safe) writes here.
-  std::exception_ptr text_error;
-  std::thread text([&] {
+  // The text files are formatted on their own threads while HDF5 (not thread-safe) writes here.
+  std::exception_ptr csv_error, json_error, hdf5_error;
+  auto capture = [](std::exception_ptr& error, auto&& write) {
     try {
-      io::write_csv(prefix + ".csv", rows, metadata);
-      io::write_json(prefix + ".json", rows, metadata);
+      write();
     } catch (...) {
-      text_error = std::current_exception();
+      error = std::current_exception();
     }
-  });
-  std::exception_ptr hdf5_error;
-  try {
-    io::write_hdf5(prefix + ".h5", rows, metadata, arrays);
-  } catch (...) {
-    hdf5_error = std::current_exception();
-  }
-  text.join();
-  if (text_error) std::rethrow_exception(text_error);
-  if (hdf5_error) std::rethrow_exception(hdf5_error);
+  };
+  std::thread csv([&] { capture(csv_error, [&] { io::write_csv(prefix + ".csv", rows, metadata); }); });
+  std::thread json([&] { capture(json_error, [&] { io::write_json(prefix + ".json", rows, metadata); }); });
+  capture(hdf5_error, [&] { io::write_hdf5(prefix + ".h5", rows, metadata, arrays); });
+  csv.join();
+  json.join();
+  for (const auto& error : {csv_error, json_error, hdf5_error})
+    if (error) std::rethrow_exception(error);
 }
 
 int run_separability(const std::vector<std::string>& args) {

@@ -3,7 +3,9 @@
 // round-trip form (so equal doubles always give identical text), non-finite numbers as null.
 #include <cmath>
 #include <cstdint>
+#include <iterator>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <fmt/format.h>
@@ -18,18 +20,37 @@ class JsonWriter {
   JsonWriter& end_array() { close(']'); return *this; }
   JsonWriter& key(const std::string& name) {
     separate();
-    text_ += quote(name) + ": ";
+    append_quoted(name);
+    text_ += ": ";
     after_key_ = true;
     return *this;
   }
-  JsonWriter& value(const std::string& v) { return raw(quote(v)); }
-  JsonWriter& value(const char* v) { return raw(quote(v)); }
+  JsonWriter& value(const std::string& v) { return value(std::string_view(v)); }
+  JsonWriter& value(const char* v) { return value(std::string_view(v)); }
+  JsonWriter& value(std::string_view v) {
+    start_value();
+    append_quoted(v);
+    return *this;
+  }
   JsonWriter& value(bool v) { return raw(v ? "true" : "false"); }
   JsonWriter& null_value() { return raw("null"); }
-  JsonWriter& value(double v) { return raw(std::isfinite(v) ? fmt::format("{}", v) : "null"); }
-  JsonWriter& value(std::int64_t v) { return raw(fmt::format("{}", v)); }
+  JsonWriter& value(double v) {
+    if (!std::isfinite(v)) return raw("null");
+    start_value();
+    fmt::format_to(std::back_inserter(text_), "{}", v);
+    return *this;
+  }
+  JsonWriter& value(std::int64_t v) {
+    start_value();
+    fmt::format_to(std::back_inserter(text_), "{}", v);
+    return *this;
+  }
   JsonWriter& value(int v) { return value(static_cast<std::int64_t>(v)); }
-  JsonWriter& value(std::uint64_t v) { return raw(fmt::format("{}", v)); }
+  JsonWriter& value(std::uint64_t v) {
+    start_value();
+    fmt::format_to(std::back_inserter(text_), "{}", v);
+    return *this;
+  }
   template <typename T>
   JsonWriter& values(const std::vector<T>& list) {
     begin_array();
@@ -44,50 +65,61 @@ class JsonWriter {
   }
   const std::string& str() const { return text_; }
 
-  static std::string quote(const std::string& s) {
-    std::string out = "\"";
-    for (unsigned char c : s) {
-      switch (c) {
-        case '"': out += "\\\""; break;
-        case '\\': out += "\\\\"; break;
-        case '\n': out += "\\n"; break;
-        case '\t': out += "\\t"; break;
-        case '\r': out += "\\r"; break;
-        default:
-          if (c < 0x20) out += fmt::format("\\u{:04x}", c);
-          else out += static_cast<char>(c);
-      }
-    }
-    return out + "\"";
+  static std::string quote(std::string_view s) {
+    JsonWriter writer;
+    writer.append_quoted(s);
+    return writer.text_;
   }
 
  private:
+  void append_quoted(std::string_view s) {
+    text_ += '"';
+    for (unsigned char c : s) {
+      switch (c) {
+        case '"': text_ += "\\\""; break;
+        case '\\': text_ += "\\\\"; break;
+        case '\n': text_ += "\\n"; break;
+        case '\t': text_ += "\\t"; break;
+        case '\r': text_ += "\\r"; break;
+        default:
+          if (c < 0x20) fmt::format_to(std::back_inserter(text_), "\\u{:04x}", c);
+          else text_ += static_cast<char>(c);
+      }
+    }
+    text_ += '"';
+  }
+  void newline_and_indent() {
+    text_ += '\n';
+    text_.append(2 * first_.size(), ' ');
+  }
   void separate() {
     if (after_key_) return;
-    if (!first_.empty() && !first_.back()) text_ += ",";
+    if (!first_.empty() && !first_.back()) text_ += ',';
     if (!first_.empty()) {
-      text_ += "\n" + std::string(2 * first_.size(), ' ');
+      newline_and_indent();
       first_.back() = false;
     }
   }
-  JsonWriter& raw(const std::string& v) {
+  void start_value() {
     separate();
     after_key_ = false;
+  }
+  JsonWriter& raw(std::string_view v) {
+    start_value();
     text_ += v;
     return *this;
   }
   void open(char c) {
-    separate();
-    after_key_ = false;
+    start_value();
     text_ += c;
     first_.push_back(true);
   }
   void close(char c) {
     const bool empty = first_.back();
     first_.pop_back();
-    if (!empty) text_ += "\n" + std::string(2 * first_.size(), ' ');
+    if (!empty) newline_and_indent();
     text_ += c;
-    if (first_.empty()) text_ += "\n";
+    if (first_.empty()) text_ += '\n';
   }
 
   std::string text_;
