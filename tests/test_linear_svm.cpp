@@ -9,12 +9,12 @@
 #include <cstdlib>
 #include <fstream>
 #include <limits>
-#include <random>
 #include <string>
 #include <vector>
 
 #include <time.h>
 
+#include "pca/normal_sampler.hpp"
 #include "svm/linear_svm.hpp"
 
 using wam::svm::SvmResult;
@@ -230,16 +230,16 @@ TEST_CASE("svm: matches libsvm's optimum on random problems", "[svm][reference]"
 namespace {
 
 // Two clouds of N / 2 points, centres `separation` standard deviations apart, unit RMS.
-void two_clouds(std::mt19937_64& rng, int N, double separation, Eigen::MatrixXd& X,
+// Draws come from the project's own sampler: std::normal_distribution differs between standard libraries.
+void two_clouds(wam::NormalSampler& rng, int N, double separation, Eigen::MatrixXd& X,
                 Eigen::VectorXd& y) {
-  std::normal_distribution<double> normal;
   const Eigen::Vector3d shift =
-      Eigen::Vector3d::NullaryExpr([&] { return normal(rng); }).normalized();
+      Eigen::Vector3d::NullaryExpr([&] { return rng.normal(); }).normalized();
   X.resize(N, 3);
   y.resize(N);
   for (int i = 0; i < N; ++i) {
     y[i] = i < N / 2 ? 1.0 : -1.0;
-    for (int j = 0; j < 3; ++j) X(i, j) = normal(rng) * (1.0 + j) / 3.0;
+    for (int j = 0; j < 3; ++j) X(i, j) = rng.normal() * (1.0 + j) / 3.0;
     X.row(i) += 0.5 * y[i] * separation * shift.transpose();
   }
   X /= std::sqrt(X.squaredNorm() / N);
@@ -254,8 +254,7 @@ double objective(const Eigen::MatrixXd& X, const Eigen::VectorXd& y, const Eigen
 }  // namespace
 
 TEST_CASE("svm: no perturbation of the solution lowers the objective", "[svm]") {
-  std::mt19937_64 rng(11);
-  std::normal_distribution<double> normal;
+  wam::NormalSampler rng(11);
   for (int k = 0; k < 30; ++k) {
     Eigen::MatrixXd X;
     Eigen::VectorXd y;
@@ -266,8 +265,8 @@ TEST_CASE("svm: no perturbation of the solution lowers the objective", "[svm]") 
     double worst = 0.0;
     for (int trial = 0; trial < 300; ++trial) {
       const double size = std::pow(10.0, -1 - trial % 7);
-      const Eigen::Vector3d dw = size * Eigen::Vector3d::NullaryExpr([&] { return normal(rng); });
-      const double db = size * normal(rng);
+      const Eigen::Vector3d dw = size * Eigen::Vector3d::NullaryExpr([&] { return rng.normal(); });
+      const double db = size * rng.normal();
       worst = std::max(worst, (r.objective - objective(X, y, r.w + dw, r.b + db)) / r.objective);
     }
     INFO("problem " << k << ": objective " << r.objective);
@@ -277,7 +276,7 @@ TEST_CASE("svm: no perturbation of the solution lowers the objective", "[svm]") 
 
 // Speed is measured by bench/, never by a unit test; this checks convergence on many problems.
 TEST_CASE("svm: converges on 2000 two-cloud problems at N = 60, d = 3", "[svm]") {
-  std::mt19937_64 rng(7);
+  wam::NormalSampler rng(7);
   const int problems = 2000;
   int unconverged = 0;
   double worst_gap = 0.0;
