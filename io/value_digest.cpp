@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "io/error.hpp"
+#include "io/read_trace.hpp"
 
 namespace wam::io {
 namespace {
@@ -35,6 +36,7 @@ std::optional<std::uint64_t> value_digest(const DumpSet& dumps, std::size_t entr
       const std::int64_t n = side == Side::pos ? entry.n_pos : entry.n_neg;
       for (int l = 0; l < L; ++l)
         for (int t = 0; t < T; ++t) {
+          trace_read(file.path, side == Side::pos ? entry.pos.path : entry.neg.path);  // progress, for inspect --deep
           dumps.read_pooled(entry_index, side, l, t, buffer.data());
           mix(digest, buffer.data(), static_cast<std::size_t>(n * entry.dim));
         }
@@ -42,9 +44,11 @@ std::optional<std::uint64_t> value_digest(const DumpSet& dumps, std::size_t entr
     if (entry.rows_per_sample > 0)
       for (Side side : {Side::pos, Side::neg}) {
         const std::int64_t n = side == Side::pos ? entry.n_pos : entry.n_neg;
+        const std::string object = entry.group_path + "/" + (side == Side::pos ? names::pos_rows : names::neg_rows);
         for (int l = 0; l < L; ++l)
           for (int t = 0; t < T; ++t)
             for (std::int64_t s = 0; s < n; ++s) {
+              trace_read(file.path, object);
               dumps.read_rows(entry_index, side, s, 1, l, t, buffer.data());
               mix(digest, buffer.data(), static_cast<std::size_t>(entry.rows_per_sample * entry.dim));
             }
