@@ -1,18 +1,16 @@
 #include "analysis/metric_sweep.hpp"
 
 #include <algorithm>
-#include <atomic>
-#include <barrier>
 #include <cstring>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 #include <map>
 #include <set>
 #include <stdexcept>
-#include <thread>
 
 #include "analysis/pairing.hpp"
 #include "analysis/slab_buffer.hpp"
+#include "analysis/slab_pipeline.hpp"
 #include "io/error.hpp"
 
 namespace wam::analysis {
@@ -161,42 +159,6 @@ void read_slab(const io::DumpSet& dumps, const std::vector<std::size_t>& entries
   throw std::logic_error(fmt::format("separability: {} although every input value is finite", detected.what()));
 }
 
-// helpers threads that live for the whole sweep: per-thread scratch (pca's buffers, the metric
-// workspaces) is allocated and first-touched once, not once per slab.
-class PersistentWorkers {
- public:
-  explicit PersistentWorkers(int helpers) : sync_(helpers + 1) {
-    for (int w = 0; w < helpers; ++w) threads_.emplace_back([this, w] { loop(static_cast<std::size_t>(w)); });
-  }
-  ~PersistentWorkers() {
-    stop_ = true;
-    sync_.arrive_and_wait();
-    for (auto& thread : threads_) thread.join();
-  }
-  // Runs job(w) on every helper w while this thread runs own(); returns when all have finished.
-  // Neither may throw.
-  void run(const std::function<void(std::size_t)>& job, const std::function<void()>& own) {
-    job_ = &job;
-    sync_.arrive_and_wait();
-    own();
-    sync_.arrive_and_wait();
-  }
-
- private:
-  void loop(std::size_t worker) {
-    for (;;) {
-      sync_.arrive_and_wait();
-      if (stop_) return;
-      (*job_)(worker);
-      sync_.arrive_and_wait();
-    }
-  }
-  std::barrier<> sync_;  // its phases order the plain reads and writes of job_ and stop_
-  std::vector<std::thread> threads_;
-  const std::function<void(std::size_t)>* job_ = nullptr;
-  bool stop_ = false;
-};
-
 }  // namespace
 
 std::int64_t drop_non_finite_samples(const io::DumpSet& dumps, std::vector<TaskGroup>& groups) {
@@ -234,78 +196,71 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
       used[e] = used_samples(dumps.entries()[e], i < group.dropped_pos.size() ? group.dropped_pos[i] : none,
                              i < group.dropped_neg.size() ? group.dropped_neg[i] : none);
     }
+
+  // Per group: the sets it measures, the entries they read and where those sit in a slab buffer.
+  struct GroupPlan {
+    std::vector<std::size_t> sets, needed;
+    SlabLayout layout;
+    std::int64_t dim = 0;
+  };
   SweepResults out;
   out.results.resize(sets.size());
-  std::int64_t total = 0, done = 0;
-  for (const auto& group : groups) total += static_cast<std::int64_t>(group.layer_positions.size() * group.timestep_positions.size());
-  std::vector<MetricWorkspace> workspaces(static_cast<std::size_t>(threads));
-  PersistentWorkers helpers(threads - 1);
-  SlabBuffer current, next;
-
+  std::vector<GroupPlan> plans(groups.size());
+  struct Slab {
+    std::size_t group, index;  // index: position in the group's (layer, timestep) grid
+    std::pair<int, int> where;
+  };
+  std::vector<Slab> slabs;
+  std::vector<std::size_t> items_per_slab;
+  std::size_t buffer_floats = 0;
   for (std::size_t g = 0; g < groups.size(); ++g) {
     const auto& group = groups[g];
-    std::vector<std::size_t> group_sets, needed;
+    auto& plan = plans[g];
     for (std::size_t s = 0; s < sets.size(); ++s)
       if (sets[s].group == g) {
-        group_sets.push_back(s);
-        needed.insert(needed.end(), sets[s].entries.begin(), sets[s].entries.end());
+        plan.sets.push_back(s);
+        plan.needed.insert(plan.needed.end(), sets[s].entries.begin(), sets[s].entries.end());
         out.results[s].resize(group.layer_positions.size() * group.timestep_positions.size());
       }
-    std::sort(needed.begin(), needed.end());
-    needed.erase(std::unique(needed.begin(), needed.end()), needed.end());
-    if (group_sets.empty()) continue;
-    const std::int64_t dim = dumps.entries()[needed.front()].dim;
-    const SlabLayout layout = layout_of(dumps, needed);
-
-    std::vector<std::pair<int, int>> slabs;
+    if (plan.sets.empty()) continue;
+    std::sort(plan.needed.begin(), plan.needed.end());
+    plan.needed.erase(std::unique(plan.needed.begin(), plan.needed.end()), plan.needed.end());
+    plan.dim = dumps.entries()[plan.needed.front()].dim;
+    plan.layout = layout_of(dumps, plan.needed);
+    buffer_floats = std::max(buffer_floats, plan.layout.floats);
+    std::size_t index = 0;
     for (int l : group.layer_positions)
-      for (int t : group.timestep_positions) slabs.emplace_back(l, t);
-    read_slab(dumps, needed, layout, used, slabs[0], current.reserve(layout.floats));
-    next.reserve(layout.floats);
-    for (std::size_t slab = 0; slab < slabs.size(); ++slab) {
-      const float* base = current.data();
-      std::atomic<std::size_t> next_set{0};
-      // The first failing set in set order wins, whatever the thread timing: every set before it
-      // was claimed before it and runs to the end.
-      std::vector<std::pair<std::size_t, std::exception_ptr>> errors(static_cast<std::size_t>(threads));
-      const std::function<void(std::size_t)> compute = [&](std::size_t worker) {
-        std::size_t i = 0;
-        try {
-          for (i = next_set++; i < group_sets.size(); i = next_set++) {
-            const std::size_t s = group_sets[i];
-            std::vector<PooledSlab> contrast;
-            for (std::size_t e : sets[s].entries)
-              contrast.push_back({base + layout.pos_offset[e], used[e].n_pos, base + layout.neg_offset[e], used[e].n_neg,
-                                  &used[e].pairs});
-            try {
-              out.results[s][slab] = measure_separability(contrast, dim, options, workspaces[worker]);
-            } catch (const NonFiniteInput& detected) {
-              report_non_finite(dumps, sets[s].entries, layout, slabs[slab], base, detected);
-            }
-          }
-        } catch (...) {
-          errors[worker] = {i, std::current_exception()};
-          next_set = group_sets.size();  // the others stop at their next set
-        }
-      };
-      std::exception_ptr read_error;
-      helpers.run(compute, [&] {
-        try {
-          if (slab + 1 < slabs.size()) read_slab(dumps, needed, layout, used, slabs[slab + 1], next.data());
-        } catch (...) {
-          read_error = std::current_exception();
-        }
-        compute(static_cast<std::size_t>(threads - 1));
-      });
-      const auto first_error = std::min_element(errors.begin(), errors.end(), [](const auto& a, const auto& b) {
-        return a.second && (!b.second || a.first < b.first);
-      });
-      if (first_error->second) std::rethrow_exception(first_error->second);
-      if (read_error) std::rethrow_exception(read_error);
-      std::swap(current, next);
-      if (progress) progress(++done, total);
-    }
+      for (int t : group.timestep_positions) {
+        slabs.push_back({g, index++, {l, t}});
+        items_per_slab.push_back(plan.sets.size());
+      }
   }
+
+  std::vector<SlabBuffer> buffers(kSlabPipelineBuffers);
+  for (std::size_t b = 0; b < buffers.size() && b < slabs.size(); ++b) buffers[b].reserve(buffer_floats);
+  std::vector<MetricWorkspace> workspaces(static_cast<std::size_t>(threads));
+  SlabPipelineSteps steps;
+  steps.read = [&](std::size_t s, int buffer) {
+    const auto& plan = plans[slabs[s].group];
+    read_slab(dumps, plan.needed, plan.layout, used, slabs[s].where, buffers[static_cast<std::size_t>(buffer)].data());
+  };
+  steps.compute = [&](std::size_t s, std::size_t item, int buffer, std::size_t worker) {
+    const auto& plan = plans[slabs[s].group];
+    const float* base = buffers[static_cast<std::size_t>(buffer)].data();
+    const std::size_t set = plan.sets[item];
+    std::vector<PooledSlab> contrast;
+    for (std::size_t e : sets[set].entries)
+      contrast.push_back({base + plan.layout.pos_offset[e], used[e].n_pos, base + plan.layout.neg_offset[e],
+                          used[e].n_neg, &used[e].pairs});
+    try {
+      out.results[set][slabs[s].index] = measure_separability(contrast, plan.dim, options, workspaces[worker]);
+    } catch (const NonFiniteInput& detected) {
+      report_non_finite(dumps, sets[set].entries, plan.layout, slabs[s].where, base, detected);
+    }
+  };
+  const auto total = static_cast<std::int64_t>(slabs.size());
+  if (progress) steps.slab_done = [&](std::size_t done) { progress(static_cast<std::int64_t>(done), total); };
+  run_slab_pipeline(items_per_slab, threads, steps);
   return out;
 }
 
