@@ -114,22 +114,31 @@ void compact_rows(float* rows, std::int64_t n, std::int64_t dim, const std::vect
 
 // Where each needed entry's pos and neg rows of one (layer, timestep) sit in a slab buffer.
 struct SlabLayout {
-  std::vector<std::size_t> pos_offset, neg_offset;  // by entry index
+  std::vector<std::size_t> pos_offset, neg_offset, differences_offset;  // by entry index
   std::size_t floats = 0;
 };
 
-SlabLayout layout_of(const io::DumpSet& dumps, const std::vector<std::size_t>& entries) {
+SlabLayout layout_of(const io::DumpSet& dumps, const std::vector<std::size_t>& entries,
+                     const std::vector<UsedSamples>& used) {
   SlabLayout layout;
   layout.pos_offset.assign(dumps.entries().size(), 0);
   layout.neg_offset.assign(dumps.entries().size(), 0);
+  layout.differences_offset.assign(dumps.entries().size(), 0);
   for (std::size_t e : entries) {
     const auto& entry = dumps.entries()[e];
     layout.pos_offset[e] = layout.floats;
     layout.floats += static_cast<std::size_t>(entry.n_pos * entry.dim);
     layout.neg_offset[e] = layout.floats;
     layout.floats += static_cast<std::size_t>(entry.n_neg * entry.dim);
+    layout.differences_offset[e] = layout.floats;
+    layout.floats += used[e].pairs.size() * static_cast<std::size_t>(entry.dim);
   }
   return layout;
+}
+
+PooledSlab pooled_slab(const SlabLayout& layout, const UsedSamples& used, std::size_t entry, const float* base) {
+  return {base + layout.pos_offset[entry], used.n_pos,         base + layout.neg_offset[entry], used.n_neg,
+          &used.pairs,                     base + layout.differences_offset[entry]};
 }
 
 // Non-finite values are not scanned for here: measure_separability detects them from the
@@ -144,6 +153,8 @@ void read_slab(const io::DumpSet& dumps, const std::vector<std::size_t>& entries
                       io::DumpSet::FiniteCheck::deferred);
     compact_rows(base + layout.pos_offset[e], entry.n_pos, entry.dim, *used[e].dropped_pos);
     compact_rows(base + layout.neg_offset[e], entry.n_neg, entry.dim, *used[e].dropped_neg);
+    // Once per slab for every set that uses the task, while the rows are still in cache.
+    contrastive_rows(pooled_slab(layout, used[e], e, base), entry.dim, base + layout.differences_offset[e]);
   }
 }
 
@@ -226,7 +237,7 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
     std::sort(plan.needed.begin(), plan.needed.end());
     plan.needed.erase(std::unique(plan.needed.begin(), plan.needed.end()), plan.needed.end());
     plan.dim = dumps.entries()[plan.needed.front()].dim;
-    plan.layout = layout_of(dumps, plan.needed);
+    plan.layout = layout_of(dumps, plan.needed, used);
     buffer_floats = std::max(buffer_floats, plan.layout.floats);
     std::size_t index = 0;
     for (int l : group.layer_positions)
@@ -249,9 +260,7 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
     const float* base = buffers[static_cast<std::size_t>(buffer)].data();
     const std::size_t set = plan.sets[item];
     std::vector<PooledSlab> contrast;
-    for (std::size_t e : sets[set].entries)
-      contrast.push_back({base + plan.layout.pos_offset[e], used[e].n_pos, base + plan.layout.neg_offset[e],
-                          used[e].n_neg, &used[e].pairs});
+    for (std::size_t e : sets[set].entries) contrast.push_back(pooled_slab(plan.layout, used[e], e, base));
     try {
       out.results[set][slabs[s].index] = measure_separability(contrast, plan.dim, options, workspaces[worker]);
     } catch (const NonFiniteInput& detected) {

@@ -48,6 +48,13 @@ double scale_points(Eigen::MatrixXd& points, PointScaling scaling) {
 
 }  // namespace
 
+void contrastive_rows(const PooledSlab& set, std::int64_t dim, float* differences) {
+  const Eigen::Map<const RowMatrixXf> pos(set.pos, set.n_pos, dim), neg(set.neg, set.n_neg, dim);
+  Eigen::Map<RowMatrixXf> rows(differences, static_cast<Eigen::Index>(set.pairs->size()), dim);
+  Eigen::Index row = 0;
+  for (const auto& [p, n] : *set.pairs) rows.row(row++) = pos.row(p) - neg.row(n);
+}
+
 MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int64_t dim, const MetricOptions& options,
                                   MetricWorkspace& workspace) {
   MetricResult result;
@@ -57,16 +64,28 @@ MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int6
     result.n_neg += set.n_neg;
   }
   const std::int64_t n_points = result.n_pos + result.n_neg;
-  workspace.differences.resize(static_cast<std::size_t>(result.n_pairs * dim));
-  Eigen::Map<RowMatrixXf> differences(workspace.differences.data(), result.n_pairs, dim);
-
-  std::int64_t pair_row = 0, point_row = 0;
-  result.labels.reserve(static_cast<std::size_t>(n_points));
+  pca::FloatRowTable differences{{}, static_cast<Eigen::Index>(dim)};
+  differences.rows.reserve(static_cast<std::size_t>(result.n_pairs));
+  std::int64_t missing = 0;  // rows to compute here: the sets that bring none
+  for (const auto& set : sets)
+    if (!set.differences) missing += static_cast<std::int64_t>(set.pairs->size());
+  workspace.differences.resize(static_cast<std::size_t>(missing * dim));
+  float* computed = workspace.differences.data();
   for (const auto& set : sets) {
-    const Eigen::Map<const RowMatrixXf> pos(set.pos, set.n_pos, dim), neg(set.neg, set.n_neg, dim);
-    for (const auto& [p, n] : *set.pairs) differences.row(pair_row++) = pos.row(p) - neg.row(n);
-    result.labels.insert(result.labels.end(), static_cast<std::size_t>(set.n_pos), std::int8_t{1});
+    const auto count = static_cast<Eigen::Index>(set.pairs->size());
+    if (set.differences) {
+      differences.append(set.differences, count);
+    } else {
+      contrastive_rows(set, dim, computed);
+      differences.append(computed, count);
+      computed += count * dim;
+    }
   }
+
+  std::int64_t point_row = 0;
+  result.labels.reserve(static_cast<std::size_t>(n_points));
+  for (const auto& set : sets)
+    result.labels.insert(result.labels.end(), static_cast<std::size_t>(set.n_pos), std::int8_t{1});
   for (const auto& set : sets)
     result.labels.insert(result.labels.end(), static_cast<std::size_t>(set.n_neg), std::int8_t{-1});
 
@@ -74,7 +93,8 @@ MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int6
   try {
     directions = pca::top_directions(differences, options.pca);
   } catch (const std::invalid_argument&) {
-    if (!differences.allFinite()) throw NonFiniteInput("non-finite contrastive direction");
+    for (const float* row : differences.rows)
+      if (!Eigen::Map<const Eigen::ArrayXf>(row, dim).allFinite()) throw NonFiniteInput("non-finite contrastive direction");
     throw;
   }
   result.explained_variance_ratio = directions.explained_variance_ratio;

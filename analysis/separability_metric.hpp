@@ -28,14 +28,20 @@ struct MetricOptions {
   PointScaling scaling = PointScaling::rms;
 };
 
-// One task's slab: n_pos x D and n_neg x D row-major floats and its pairs (pos, neg).
+// One task's slab: n_pos x D and n_neg x D row-major floats and its pairs (pos, neg); optionally
+// its contrastive rows pos[p] - neg[n], one per pair, already computed (pairs.size() x D), which
+// the sweeps do once per slab for all the sets that share the task.
 struct PooledSlab {
   const float* pos = nullptr;
   std::int64_t n_pos = 0;
   const float* neg = nullptr;
   std::int64_t n_neg = 0;
   const std::vector<std::pair<std::int64_t, std::int64_t>>* pairs = nullptr;
+  const float* differences = nullptr;
 };
+
+// differences (pairs.size() x dim, row-major) = pos[p] - neg[n] for each pair (p, n).
+void contrastive_rows(const PooledSlab& set, std::int64_t dim, float* differences);
 
 struct MetricResult {
   svm::SvmResult svm;                        // w, b, objective, mean hinge, accuracy, convergence

@@ -13,7 +13,8 @@ void project_rows(const Eigen::Ref<const RowMajorMatrixXf>& x, const Eigen::Ref<
     throw std::invalid_argument("project_rows: shapes do not match (" + std::to_string(x.rows()) + " x " +
                                 std::to_string(x.cols()) + " rows, " + std::to_string(V.rows()) + " x " +
                                 std::to_string(V.cols()) + " directions)");
-  kernels::multiply(kernels::float_rows(x), V.data(), V.outerStride(), V.cols(), out.data(), out.outerStride());
+  const FloatRowTable rows = FloatRowTable::of(x);
+  kernels::multiply(kernels::float_rows(rows), V.data(), V.outerStride(), V.cols(), out.data(), out.outerStride());
 }
 
 }  // namespace wam::pca

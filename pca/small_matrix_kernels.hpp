@@ -5,19 +5,19 @@
 // columns at a time, written with GCC/Clang vector extensions so that -O2 vectorises them.
 #include <Eigen/Dense>
 
+#include "pca/matrix_types.hpp"
+
 namespace wam::pca::kernels {
 
-// A row-major float matrix as the kernels read it: row i starts at data + i * stride.
+// Float rows as the kernels read them: row i starts at table[i].
 struct FloatRows {
-  const float* data;
-  Eigen::Index rows, cols, stride;
-  const float* row(Eigen::Index i) const { return data + i * stride; }
+  const float* const* table;
+  Eigen::Index rows, cols;
+  const float* row(Eigen::Index i) const { return table[i]; }
 };
 
-template <class Derived>
-FloatRows float_rows(const Eigen::DenseBase<Derived>& m) {
-  static_assert(Derived::IsRowMajor, "float_rows: needs a row-major float matrix");
-  return {m.derived().data(), m.rows(), m.cols(), m.derived().outerStride()};
+inline FloatRows float_rows(const FloatRowTable& t) {
+  return {t.rows.data(), static_cast<Eigen::Index>(t.rows.size()), t.cols};
 }
 
 // sum of data[i]^2 accumulated in double (products of floats are exact in double).

@@ -64,8 +64,8 @@ void apply_sign_convention(Directions& result) {
 
 }  // namespace
 
-Directions top_directions(const Eigen::Ref<const RowMajorMatrixXf>& d, const DirectionsOptions& options) {
-  const Eigen::Index rows = d.rows(), dim = d.cols(), k = options.k;
+Directions top_directions(const FloatRowTable& d, const DirectionsOptions& options) {
+  const Eigen::Index rows = static_cast<Eigen::Index>(d.rows.size()), dim = d.cols, k = options.k;
   if (k < 1 || k > dim)
     throw std::invalid_argument("top_directions: need 1 <= k <= number of columns (k = " + std::to_string(k) +
                                 ", columns = " + std::to_string(dim) + ")");
@@ -84,7 +84,7 @@ Directions top_directions(const Eigen::Ref<const RowMajorMatrixXf>& d, const Dir
     kernels::gram_lower(x_rows, options.center ? mean.data() : nullptr, ws.gram.data(), rows);
   } else {
     x.emplace(grow(ws.converted, static_cast<std::size_t>(rows * dim)), rows, dim);
-    *x = d.cast<double>();
+    for (Eigen::Index i = 0; i < rows; ++i) x->row(i) = Eigen::Map<const Eigen::RowVectorXf>(d.rows[i], dim).cast<double>();
     mean = x->colwise().mean().transpose();
     if (options.center) x->rowwise() -= mean.transpose();
     ws.gram.noalias() = *x * x->transpose();

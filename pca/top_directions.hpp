@@ -25,6 +25,9 @@ struct Directions {
 
 // Sign convention: PC1 points along the mean difference (positive dot product); every other PC has
 // its largest-magnitude component positive. Deterministic for identical input.
-Directions top_directions(const Eigen::Ref<const RowMajorMatrixXf>& d, const DirectionsOptions& options = {});
+Directions top_directions(const FloatRowTable& d, const DirectionsOptions& options = {});
+inline Directions top_directions(const Eigen::Ref<const RowMajorMatrixXf>& d, const DirectionsOptions& options = {}) {
+  return top_directions(FloatRowTable::of(d), options);
+}
 
 }  // namespace wam::pca
