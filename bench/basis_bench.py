@@ -170,14 +170,16 @@ def main():
     print(f"read floor {float(read['seconds']):.3f} s ({2 * m * D * 4 / float(read['seconds']) / 1e9:.1f} GB/s, peak RSS {read_rss:.0f} MiB); "
           f"float32 GEMM {float(gemm['gflops']):.0f} GFLOP/s ({gemm['kernels']}) -> {passes} passes x 2mD(k+p) = {gemm_seconds:.3f} s; "
           f"machine floor {floor:.3f} s")
+    print(f"  (each of our passes applies A'A, two products with A of 2mD(k+p) flops each: "
+          f"{2 * passes} products = {2 * gemm_seconds:.3f} s at that rate)")
     print(f"ours: {passes} passes, block rows {block_rows}, power iterations {q}, --memory {args.memory}, --threads {args.threads}")
     rows = [("wam-separability basis", ours_seconds, None, ours_rss, ours)]
     if args.rows_scale == 1 or args.peers:
         truth, _, _ = child("truth")
         our_q = passes - 1  # q power iterations = q + 1 applications of A'A, as ours
-        for label, mode, n_iter in [(f"sklearn randomized_svd n_iter={our_q}", "sklearn", our_q),
-                                    ("sklearn randomized_svd n_iter=auto", "sklearn", -1),
-                                    ("exact: float32 Gram + eigh", "exact", -1)]:
+        peers = [(f"sklearn randomized_svd n_iter={n}", "sklearn", n) for n in range(our_q, 7)]
+        peers += [("sklearn randomized_svd n_iter=auto", "sklearn", -1), ("exact: float32 Gram + eigh", "exact", -1)]
+        for label, mode, n_iter in peers:
             result, seconds, rss = child(mode, n_iter)
             rows.append((label, seconds, float(result["compute_seconds"]), rss, result))
         print(f"peers' BLAS: {result['kernels']}; accuracy vs float64 Gram + eigh (top {K})")
@@ -188,6 +190,16 @@ def main():
         rel, cos2 = accuracy(result["s"], result["V"], truth) if truth is not None else (float("nan"), float("nan"))
         c = f"{compute:.3f}" if compute is not None else "-"
         print(f"{label:<40}{seconds:>9.3f}{c:>11}{rss:>14.0f}{rel:>15.2e}{cos2:>11.6f}{seconds / ours_seconds:>8.2f}{seconds / floor:>9.2f}")
+    if truth is not None:
+        ours_rel, _ = accuracy(ours["s"], ours["V"], truth)
+        matching = [(compute, label) for label, seconds, compute, rss, result in rows[1:]
+                    if label.startswith("sklearn") and accuracy(result["s"], result["V"], truth)[0] <= ours_rel]
+        if matching:
+            compute, label = min(matching)
+            print(f"speed-up at equal or better accuracy (max rel err <= ours, {ours_rel:.2e}): {label}: "
+                  f"{compute / ours_seconds:.2f}x its compute time")
+        else:
+            print(f"no scikit-learn run reached our accuracy ({ours_rel:.2e})")
     print(json.dumps({"rows": m, "ours_seconds": ours_seconds, "ours_rss_mib": ours_rss, "floor_seconds": floor,
                       "load_average_end": os.getloadavg()[0]}))
 
