@@ -112,33 +112,39 @@ void compact_rows(float* rows, std::int64_t n, std::int64_t dim, const std::vect
   }
 }
 
-// Where each needed entry's pos and neg rows of one (layer, timestep) sit in a slab buffer.
+// Where each needed entry's pos and neg rows of one (layer, timestep) sit in a slab buffer, and,
+// for an entry that several sets pool (pairwise), its contrastive rows, computed once per slab
+// right after the read. An entry used by one set only (separability) gets none: its set computes
+// them itself, in parallel with the others, instead of lengthening the one-at-a-time read.
 struct SlabLayout {
   std::vector<std::size_t> pos_offset, neg_offset, differences_offset;  // by entry index
+  std::vector<char> shared;                                              // by entry index
   std::size_t floats = 0;
 };
 
 SlabLayout layout_of(const io::DumpSet& dumps, const std::vector<std::size_t>& entries,
-                     const std::vector<UsedSamples>& used) {
+                     const std::vector<UsedSamples>& used, const std::vector<int>& uses) {
   SlabLayout layout;
   layout.pos_offset.assign(dumps.entries().size(), 0);
   layout.neg_offset.assign(dumps.entries().size(), 0);
   layout.differences_offset.assign(dumps.entries().size(), 0);
+  layout.shared.assign(dumps.entries().size(), 0);
   for (std::size_t e : entries) {
     const auto& entry = dumps.entries()[e];
     layout.pos_offset[e] = layout.floats;
     layout.floats += static_cast<std::size_t>(entry.n_pos * entry.dim);
     layout.neg_offset[e] = layout.floats;
     layout.floats += static_cast<std::size_t>(entry.n_neg * entry.dim);
+    layout.shared[e] = uses[e] > 1;
     layout.differences_offset[e] = layout.floats;
-    layout.floats += used[e].pairs.size() * static_cast<std::size_t>(entry.dim);
+    if (layout.shared[e]) layout.floats += used[e].pairs.size() * static_cast<std::size_t>(entry.dim);
   }
   return layout;
 }
 
 PooledSlab pooled_slab(const SlabLayout& layout, const UsedSamples& used, std::size_t entry, const float* base) {
-  return {base + layout.pos_offset[entry], used.n_pos,         base + layout.neg_offset[entry], used.n_neg,
-          &used.pairs,                     base + layout.differences_offset[entry]};
+  return {base + layout.pos_offset[entry], used.n_pos, base + layout.neg_offset[entry], used.n_neg, &used.pairs,
+          layout.shared[entry] ? base + layout.differences_offset[entry] : nullptr};
 }
 
 // Non-finite values are not scanned for here: measure_separability detects them from the
@@ -153,8 +159,8 @@ void read_slab(const io::DumpSet& dumps, const std::vector<std::size_t>& entries
                       io::DumpSet::FiniteCheck::deferred);
     compact_rows(base + layout.pos_offset[e], entry.n_pos, entry.dim, *used[e].dropped_pos);
     compact_rows(base + layout.neg_offset[e], entry.n_neg, entry.dim, *used[e].dropped_neg);
-    // Once per slab for every set that uses the task, while the rows are still in cache.
-    contrastive_rows(pooled_slab(layout, used[e], e, base), entry.dim, base + layout.differences_offset[e]);
+    if (layout.shared[e])  // once per slab for every set that pools the task, while the rows are in cache
+      contrastive_rows(pooled_slab(layout, used[e], e, base), entry.dim, base + layout.differences_offset[e]);
   }
 }
 
@@ -237,7 +243,10 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
     std::sort(plan.needed.begin(), plan.needed.end());
     plan.needed.erase(std::unique(plan.needed.begin(), plan.needed.end()), plan.needed.end());
     plan.dim = dumps.entries()[plan.needed.front()].dim;
-    plan.layout = layout_of(dumps, plan.needed, used);
+    std::vector<int> uses(dumps.entries().size(), 0);
+    for (std::size_t set : plan.sets)
+      for (std::size_t e : sets[set].entries) ++uses[e];
+    plan.layout = layout_of(dumps, plan.needed, used, uses);
     buffer_floats = std::max(buffer_floats, plan.layout.floats);
     std::size_t index = 0;
     for (int l : group.layer_positions)
