@@ -31,14 +31,17 @@ ContrastRowSource::ContrastRowSource(const io::DumpSet& dumps, std::vector<Contr
   if (rows_ == 0) throw InputError(fmt::format("{}: no contrast pairs in the selected slabs", dumps.file_of(dumps.entries()[slabs.front().entry]).path));
   std::int64_t max_rows_per_pair = 1;
   for (const auto& slab : slabs_) max_rows_per_pair = std::max(max_rows_per_pair, slab.rows_per_pair);
-  const auto budget_rows = static_cast<Eigen::Index>(memory_bytes / (3 * sizeof(float) * static_cast<std::uint64_t>(dim_)));
-  capacity_ = rows_ <= budget_rows ? rows_
-                                   : std::max<Eigen::Index>(max_rows_per_pair, std::min(budget_rows, kMaxStreamingBlockRows));
+  const std::uint64_t row_bytes = sizeof(float) * static_cast<std::uint64_t>(dim_);
+  const auto whole_rows = static_cast<Eigen::Index>(memory_bytes / (3 * row_bytes));   // pos, neg, d: every row
+  const auto stream_rows = static_cast<Eigen::Index>(memory_bytes / (4 * row_bytes));  // and the next block's d
+  capacity_ = rows_ <= whole_rows ? rows_
+                                  : std::max<Eigen::Index>(max_rows_per_pair, std::min(stream_rows, kMaxStreamingBlockRows));
   plan_blocks();
   const auto block_floats = static_cast<std::size_t>(capacity_ * dim_);
   pos_.resize(block_floats);
   neg_.resize(block_floats);
   d_.resize(block_floats);
+  if (blocks_.size() > 1) next_d_.resize(block_floats);
   pooled_pos_.resize(pooled_pos);
   pooled_neg_.resize(pooled_neg);
 }
@@ -64,7 +67,8 @@ void ContrastRowSource::plan_blocks() {
 }
 
 std::uint64_t ContrastRowSource::buffer_bytes() const {
-  return sizeof(float) * (3 * static_cast<std::uint64_t>(capacity_ * dim_) + pooled_pos_.size() + pooled_neg_.size());
+  return sizeof(float) * ((blocks_.size() > 1 ? 4 : 3) * static_cast<std::uint64_t>(capacity_ * dim_) +
+                           pooled_pos_.size() + pooled_neg_.size());
 }
 
 bool ContrastRowSource::any_pooled() const {
@@ -82,7 +86,7 @@ void ContrastRowSource::read_pooled_slab(std::size_t s) const {
   pooled_cached_ = static_cast<std::ptrdiff_t>(s);
 }
 
-void ContrastRowSource::read_block(const Block& block) const {
+void ContrastRowSource::read_block(const Block& block, io::DumpSet::FiniteCheck check) const {
   const auto D = static_cast<std::size_t>(dim_);
   std::size_t row = 0;
   for (const auto& segment : block.segments) {
@@ -103,7 +107,8 @@ void ContrastRowSource::read_block(const Block& block) const {
         std::int64_t last = k;
         while (last + 1 < end && index_of(slab.pairs[last + 1]) == index_of(slab.pairs[last]) + 1) ++last;
         dumps_.read_rows(where.entry, side, index_of(slab.pairs[k]), last - k + 1, where.layer_position,
-                         where.timestep_position, out + (row + (k - segment.first_pair) * slab.rows_per_pair) * D);
+                         where.timestep_position, out + (row + (k - segment.first_pair) * slab.rows_per_pair) * D,
+                         check);
         k = last + 1;
       }
     };
@@ -113,11 +118,11 @@ void ContrastRowSource::read_block(const Block& block) const {
   }
 }
 
-void ContrastRowSource::subtract(const Block& block, bool accumulate) const {
+void ContrastRowSource::subtract(const Block& block, bool accumulate, std::vector<float>& out) const {
   using Rows = Eigen::Map<pca::RowMajorMatrixXf>;
   using ConstRows = Eigen::Map<const pca::RowMajorMatrixXf>;
   const ConstRows pos(pos_.data(), block.rows, dim_), neg(neg_.data(), block.rows, dim_);
-  Rows d(d_.data(), block.rows, dim_);
+  Rows d(out.data(), block.rows, dim_);
   for (Eigen::Index r = 0; r < block.rows; ++r) {
     d.row(r) = pos.row(r) - neg.row(r);
     if (accumulate) row_sum_ += d.row(r).transpose().cast<double>();
@@ -134,13 +139,16 @@ void ContrastRowSource::for_each_block(const BlockVisitor& visit) const {
   }
   const bool first_pass = passes_ == 0;
   if (first_pass) row_sum_ = Eigen::VectorXd::Zero(dim_);
-  read_block(blocks_.front());
+  // Unpooled rows are read without the reader's scan for non-finite values: the first pass sums
+  // every row d in double, and a non-finite value anywhere makes that sum non-finite.
+  read_block(blocks_.front(), io::DumpSet::FiniteCheck::deferred);
+  subtract(blocks_.front(), first_pass, d_);
   for (std::size_t b = 0; b < blocks_.size(); ++b) {
-    subtract(blocks_[b], first_pass);
-    std::future<void> next;  // the next block is read while this one is visited
-    if (b + 1 < blocks_.size()) next = std::async(std::launch::async, [this, b] {
+    std::future<void> next;  // the next block is read and subtracted while this one is visited
+    if (b + 1 < blocks_.size()) next = std::async(std::launch::async, [this, b, first_pass] {
         io::silence_hdf5_errors();  // HDF5 is built thread-safe here: its error printing is per thread
-        read_block(blocks_[b + 1]);
+        read_block(blocks_[b + 1], io::DumpSet::FiniteCheck::deferred);
+        subtract(blocks_[b + 1], first_pass, next_d_);  // after block b's: the row sum keeps its order
       });
     try {
       visit(ConstRows(d_.data(), blocks_[b].rows, dim_));
@@ -150,7 +158,9 @@ void ContrastRowSource::for_each_block(const BlockVisitor& visit) const {
     }
     if (next.valid()) next.get();
     if (on_block_) on_block_(blocks_[b].rows);
+    if (b + 1 < blocks_.size()) d_.swap(next_d_);
   }
+  if (first_pass && !row_sum_.allFinite()) report_non_finite();
   if (first_pass) mean_row_ = row_sum_ / static_cast<double>(rows_);
   if (blocks_.size() == 1) {  // every row is in d_: later passes need no reads, and pos_/neg_ no memory
     d_holds_all_rows_ = true;
@@ -158,6 +168,14 @@ void ContrastRowSource::for_each_block(const BlockVisitor& visit) const {
     std::vector<float>().swap(neg_);
   }
   ++passes_;
+}
+
+void ContrastRowSource::report_non_finite() const {
+  for (const auto& block : blocks_) read_block(block, io::DumpSet::FiniteCheck::now);  // throws the reader's message
+  const auto& entry = dumps_.entries()[slabs_.front().where.entry];
+  throw InputError(fmt::format("{}: {}: a contrast row d = pos - neg overflows float32; expected activations well "
+                               "below 1e38 in magnitude",
+                               dumps_.file_of(entry).path, entry.group_path));
 }
 
 const Eigen::VectorXd& ContrastRowSource::mean_row() const {

@@ -151,7 +151,7 @@ std::vector<std::int64_t> DumpSet::non_finite_samples(std::size_t entry_index, S
 }
 
 void DumpSet::read_rows(std::size_t entry_index, Side side, std::int64_t first_sample, std::int64_t count,
-                        int layer_position, int timestep_position, float* out) const {
+                        int layer_position, int timestep_position, float* out, FiniteCheck check) const {
   const auto& entry = state_->entries.at(entry_index);
   const auto& file = state_->files[entry.file_index];
   const auto& open = state_->datasets[entry_index];
@@ -163,8 +163,9 @@ void DumpSet::read_rows(std::size_t entry_index, Side side, std::int64_t first_s
                  {static_cast<hsize_t>(count), 1, 1, static_cast<hsize_t>(entry.rows_per_sample),
                   static_cast<hsize_t>(entry.dim)},
                  out, file.path, object, open.float16_rows ? state_.get() : nullptr);
-  check_or_tally(out, count, entry.rows_per_sample * entry.dim, file.path, object, first_sample,
-                 file.layers.at(layer_position), file.timesteps.at(timestep_position));
+  if (check == FiniteCheck::now)
+    check_or_tally(out, count, entry.rows_per_sample * entry.dim, file.path, object, first_sample,
+                   file.layers.at(layer_position), file.timesteps.at(timestep_position));
 }
 
 std::vector<std::string> DumpSet::scan_values(std::size_t entry_index) const {

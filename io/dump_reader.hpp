@@ -44,7 +44,7 @@ class DumpSet {
                                                const std::vector<int>& timestep_positions) const;
   // Unpooled rows of samples [first, first + count) at one (layer, timestep): count x R x D floats.
   void read_rows(std::size_t entry, Side side, std::int64_t first_sample, std::int64_t count, int layer_position,
-                 int timestep_position, float* out) const;
+                 int timestep_position, float* out, FiniteCheck check = FiniteCheck::now) const;
   // Reads every value of an entry's datasets and reports non-finite values and read failures.
   std::vector<std::string> scan_values(std::size_t entry) const;
 

@@ -174,6 +174,10 @@ TEST_CASE("bad input: separability, pairwise and basis stop at a non-finite valu
   }
   expect_rejected("basis " + corpus + "nan_value.h5 -k 2 -o " + out + ".h5", "nan_value.h5: /perturbations/camera/task_0/neg",
                   "non-finite value (NaN) at sample 2, layer 1, timestep 0");
+  // Unpooled rows are read without a scan; the first pass's sum of the rows finds the NaN.
+  for (const std::string memory : {"", " --memory 1K"})
+    expect_rejected("basis " + corpus + "nan_in_rows.h5 -k 2 --layers 1 --timesteps 1" + memory + " -o " + out + ".h5",
+                    "nan_in_rows.h5: /perturbations/camera/task_0/neg_rows", "non-finite value (NaN) at sample 4, layer 1, timestep 1");
 }
 TEST_CASE("bad input: with --drop-nonfinite, the samples holding NaN or Inf are left out, counted and recorded", "[bad_input]") {
   const std::string out = std::string(WAM_BINARY_DIR) + "/bad_dumps/dropped";

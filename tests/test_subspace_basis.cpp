@@ -143,7 +143,7 @@ TEST_CASE("a budget below one sample still takes one sample per block", "[basis]
   const analysis::ContrastRowSource source(dumps, {{0, 1, 0}}, 1);
   CHECK(source.block_rows() == 16);
   CHECK(source.block_count() == 8);
-  CHECK(source.buffer_bytes() == 3 * 16 * 64 * sizeof(float));
+  CHECK(source.buffer_bytes() == 4 * 16 * 64 * sizeof(float));  // pos, neg, d and the next block's d
 }
 
 TEST_CASE("memory budget and thread count change nothing, and a small budget matches the in-memory path", "[basis]") {

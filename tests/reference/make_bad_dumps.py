@@ -98,6 +98,17 @@ def poison_three(g):
 dump("three_non_finite", extra=poison_three)  # inspect counts them per dataset
 
 
+def rows_with_nan(g):
+    for side in ("pos_rows", "neg_rows"):
+        g.create_dataset(side, data=rng.normal(size=(N, L, T, 3, D)).astype(np.float32))
+    data = g["neg_rows"][...]
+    data[4, 1, 1, 2, 3] = np.nan
+    g["neg_rows"][...] = data
+
+
+dump("nan_in_rows", extra=rows_with_nan)  # basis reads rows without a scan and must still say where
+
+
 def misnamed(g):
     g.move("pos", "positive")
 
