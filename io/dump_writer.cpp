@@ -48,7 +48,10 @@ struct DumpWriter::State {
       H5Pset_shuffle(plist.get());
       H5Pset_deflate(plist.get(), 4);
     }
-    H5Pset_fill_time(plist.get(), H5D_FILL_TIME_NEVER);
+    // No H5Pset_fill_time(H5D_FILL_TIME_NEVER): with HDF5 1.10's single-chunk index (a dataset that
+    // is one chunk, e.g. a pooled set with one layer and one timestep), libhdf5 1.10.8 then drops a
+    // chunk larger than its chunk cache (1 MiB) without an error. The default never writes fill
+    // values either, as no fill value is set.
     H5Pset_obj_track_times(plist.get(), 0);  // no timestamps: the same dump gives the same bytes
     const std::string name = object.substr(object.rfind('/') + 1);
     Hdf5Handle dataset(H5Dcreate2(group, name.c_str(), file_type.get(), space.get(), H5P_DEFAULT, plist.get(), H5P_DEFAULT));

@@ -81,6 +81,22 @@ TEST_CASE("dump round trip in float16, float32 and float64, plain and gzip", "[d
     }
 }
 
+TEST_CASE("a dataset that is one chunk larger than HDF5's chunk cache is stored", "[dump_reader]") {
+  // One layer, one timestep: the pooled sets are single chunks of 600 x 512 floats (1.2 MB).
+  const std::string path = temp_path("single_big_chunk.h5");
+  io::DumpWriter writer(path, "tiny", "action", {0}, {0.0}, {"float32", false, false});
+  writer.add_task("camera", "task_0", 600, 600, 512, 0);
+  std::vector<float> slab(600 * 512);
+  for (std::size_t i = 0; i < slab.size(); ++i) slab[i] = 1.0f + static_cast<float>(i % 97);
+  writer.write_pooled("camera", "task_0", io::Side::pos, 0, 0, slab.data());
+  writer.write_pooled("camera", "task_0", io::Side::neg, 0, 0, slab.data());
+  writer.commit();
+  const auto dumps = io::DumpSet::open({path});
+  std::vector<float> back(slab.size());
+  dumps.read_pooled(0, io::Side::pos, 0, 0, back.data());
+  CHECK(back == slab);
+}
+
 TEST_CASE("the writer leaves no file behind unless committed", "[dump_reader]") {
   const std::string path = temp_path("uncommitted.h5");
   std::filesystem::remove(path);
