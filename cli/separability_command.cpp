@@ -30,7 +30,9 @@ std::string separability_summary_text(const std::vector<analysis::SetSummary>& s
 
 void write_sweep_outputs(const std::string& prefix, const io::ResultTable& rows, const io::Metadata& metadata,
                          const std::vector<io::Array>& arrays) {
-  // The text files are formatted on their own threads while HDF5 (not thread-safe) writes here.
+  // The text files are formatted on their own threads while HDF5 (not thread-safe) writes here;
+  // a non-finite number stops all three before any is written.
+  io::require_finite(rows);
   std::exception_ptr csv_error, json_error, hdf5_error;
   auto capture = [](std::exception_ptr& error, auto&& write) {
     try {

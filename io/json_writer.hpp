@@ -64,6 +64,7 @@ class JsonWriter {
     else return value(v);
   }
   const std::string& str() const { return text_; }
+  void reserve(std::size_t bytes) { text_.reserve(bytes); }
 
   static std::string quote(std::string_view s) {
     JsonWriter writer;

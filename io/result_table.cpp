@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <fmt/format.h>
+#include <iterator>
+#include <string_view>
 
 #include "io/atomic_output.hpp"
 #include "io/error.hpp"
@@ -32,6 +34,14 @@ void ResultTable::add(const std::string& name, std::vector<double> values, std::
   columns_.push_back({name, std::move(values), width});
 }
 
+void require_finite(const ResultTable& table) {
+  for (const auto& column : table.columns())
+    if (const auto* values = std::get_if<std::vector<double>>(&column.values))
+      for (double value : *values)
+        if (!std::isfinite(value))
+          throw std::logic_error(fmt::format("a non-finite number reached column '{}' of a result table", column.name));
+}
+
 std::string format_number(double value) {
   if (!std::isfinite(value)) throw std::logic_error("a non-finite number reached a result table");
   return fmt::format("{}", value);
@@ -39,22 +49,38 @@ std::string format_number(double value) {
 
 namespace {
 
-std::string csv_field(const std::string& text) {
-  if (text.find_first_of(",\"\n") == std::string::npos) return text;
-  std::string quoted = "\"";
-  for (char c : text) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return quoted + "\"";
+void append_csv_field(std::string& out, const std::string& text) {
+  if (text.find_first_of(",\"\n") == std::string::npos) {
+    out += text;
+    return;
+  }
+  out += '"';
+  for (char c : text) out += c == '"' ? std::string_view("\"\"") : std::string_view(&c, 1);
+  out += '"';
 }
 
-std::string cell(const Column& column, std::size_t row, std::size_t k) {
-  return std::visit(
-      [&](const auto& values) -> std::string {
+void append_cell(std::string& out, const Column& column, std::size_t row, std::size_t k) {
+  std::visit(
+      [&](const auto& values) {
         using T = typename std::decay_t<decltype(values)>::value_type;
-        if constexpr (std::is_same_v<T, std::string>) return csv_field(values[row]);
-        else if constexpr (std::is_same_v<T, double>) return format_number(values[row * column.width + k]);
-        else return fmt::format("{}", values[row]);
+        if constexpr (std::is_same_v<T, std::string>) {
+          append_csv_field(out, values[row]);
+        } else if constexpr (std::is_same_v<T, double>) {
+          const double value = values[row * column.width + k];
+          if (!std::isfinite(value)) throw std::logic_error("a non-finite number reached a result table");
+          fmt::format_to(std::back_inserter(out), "{}", value);
+        } else {
+          fmt::format_to(std::back_inserter(out), "{}", values[row]);
+        }
       },
       column.values);
+}
+
+// A generous guess at a table's text size, so that the output string grows without copies.
+std::size_t text_size_guess(const ResultTable& table) {
+  std::size_t cells = 0;
+  for (const auto& column : table.columns()) cells += column.width;
+  return 4096 + table.rows() * cells * 28;
 }
 
 }  // namespace
@@ -67,17 +93,23 @@ std::string to_csv(const ResultTable& table, const Metadata& metadata) {
     for (std::size_t k = 0; k < column.width; ++k)
       header.push_back(column.width == 1 ? column.name : fmt::format("{}_{}", column.name, k));
   text += fmt::format("{}\n", fmt::join(header, ","));
+  text.reserve(text.size() + text_size_guess(table));
   for (std::size_t row = 0; row < table.rows(); ++row) {
-    std::string line;
+    bool first = true;
     for (const auto& column : table.columns())
-      for (std::size_t k = 0; k < column.width; ++k) line += (line.empty() ? "" : ",") + cell(column, row, k);
-    text += line + "\n";
+      for (std::size_t k = 0; k < column.width; ++k) {
+        if (!first) text += ',';
+        first = false;
+        append_cell(text, column, row, k);
+      }
+    text += '\n';
   }
   return text;
 }
 
 std::string to_json(const ResultTable& table, const Metadata& metadata, const std::string& table_name) {
   JsonWriter json;
+  json.reserve(2 * text_size_guess(table));  // names and indentation on every field
   json.begin_object().key("options").begin_object();
   for (const auto& [key, value] : metadata) json.field(key, value);
   json.end_object().key(table_name).begin_array();

@@ -39,6 +39,9 @@ class ResultTable {
 };
 
 std::string format_number(double value);  // shortest round-trip; never "nan" (throws)
+// Throws std::logic_error naming the column if a number is not finite: a check to make before
+// writing a table's files at once, so that none of them is written.
+void require_finite(const ResultTable& table);
 std::string to_csv(const ResultTable& table, const Metadata& metadata);
 std::string to_json(const ResultTable& table, const Metadata& metadata, const std::string& table_name = "rows");
 
