@@ -21,11 +21,12 @@ measured now with numpy, the read floor).
 import argparse
 import json
 import os
-import subprocess
 import sys
 import time
 
 import numpy as np
+
+from bench_util import peer_env, run
 
 here = os.path.dirname(os.path.abspath(__file__))
 K, P = 64, 10
@@ -99,18 +100,6 @@ def peer(mode, path, out, n_iter):
     np.savez(out, **result)
 
 
-def run(cmd, env=None):
-    """Runs cmd, returns (seconds, peak RSS in MiB of that child, stdout)."""
-    start = time.perf_counter()
-    child = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
-    _, status, usage = os.wait4(child.pid, 0)
-    seconds = time.perf_counter() - start
-    out, err = child.stdout.read(), child.stderr.read()
-    if os.waitstatus_to_exitcode(status) != 0:
-        sys.exit(f"failed: {' '.join(cmd)}\n{err}")
-    return seconds, usage.ru_maxrss / 1024.0, out
-
-
 def accuracy(s, V, truth):
     rel = float(np.max(np.abs(s[:K] - truth["s"]) / truth["s"]))
     cos2 = float(np.mean(np.linalg.svd(V[:, :K].T @ truth["V"], compute_uv=False) ** 2))
@@ -141,9 +130,7 @@ def main():
     m, D = pairs * 1000, 2048
     print(f"dump {dump}: {os.path.getsize(dump) / 1e9:.2f} GB, {m} x {D} contrast rows; "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} (others' work skews every time below)")
-    env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")}
-    if args.openblas_dir:
-        env["LD_LIBRARY_PATH"] = os.pathsep.join(filter(None, [args.openblas_dir, env.get("LD_LIBRARY_PATH")]))
+    env = peer_env(args.openblas_dir)
 
     def child(mode, n_iter=-1):
         out = os.path.join(args.dir, f"peer_{mode}_{n_iter}.npz")

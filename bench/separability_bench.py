@@ -12,10 +12,10 @@ and prints both times, their ratio, the largest |delta hinge| per row, and peak 
 import argparse
 import csv
 import os
-import resource
 import subprocess
-import sys
 import time
+
+from bench_util import peer_env, run
 
 here = os.path.dirname(os.path.abspath(__file__))
 parser = argparse.ArgumentParser()
@@ -29,18 +29,6 @@ parser.add_argument("--openblas-dir", help="folder with OpenBLAS's libblas.so.3 
 args = parser.parse_args()
 tool = os.path.join(args.build, "cli", "wam-separability")
 command = "pairwise" if args.pairwise else "separability"
-
-
-def run(cmd, env=None):
-    """Runs cmd, returns (seconds, peak RSS in MiB of that child, stdout)."""
-    start = time.perf_counter()
-    child = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
-    _, status, usage = os.wait4(child.pid, 0)
-    seconds = time.perf_counter() - start
-    out, err = child.stdout.read(), child.stderr.read()
-    if os.waitstatus_to_exitcode(status) != 0:
-        sys.exit(f"failed: {' '.join(cmd)}\n{err}")
-    return seconds, usage.ru_maxrss / 1024.0, out
 
 
 if not os.path.exists(args.dump):
@@ -106,9 +94,7 @@ for center in [mode == "center" for mode in args.modes.split(",")]:
     cmd = [tool, command, args.dump, "--threads", str(args.threads), "-o", prefix] + (["--center"] if center else [])
     ours = min((run(cmd) for _ in range(3)), key=lambda r: r[0])
     ours_read_bytes = read_bytes_of(cmd) if args.pairwise else 0
-    env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")}
-    if args.openblas_dir:
-        env["LD_LIBRARY_PATH"] = os.pathsep.join(filter(None, [args.openblas_dir, env.get("LD_LIBRARY_PATH")]))
+    env = peer_env(args.openblas_dir)
     ref_csv, tight_csv = prefix + "_sklearn.csv", prefix + "_sklearn_tight.csv"
 
     def reference(out_csv, tol):

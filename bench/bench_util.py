@@ -1,0 +1,32 @@
+"""What the bench scripts share: timing a child process with its peak RSS, and the peers' environment."""
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+
+def run(cmd, env=None):
+    """Runs cmd, returns (seconds, peak RSS in MiB of that child, stdout); exits on failure.
+    The output goes to temporary files, not pipes, so that a chatty child cannot fill a pipe and
+    block while this waits for its rusage."""
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        start = time.perf_counter()
+        child = subprocess.Popen(cmd, stdout=out, stderr=err, env=env, text=True)
+        _, status, usage = os.wait4(child.pid, 0)
+        seconds = time.perf_counter() - start
+        out.seek(0)
+        err.seek(0)
+        if os.waitstatus_to_exitcode(status) != 0:
+            sys.exit(f"failed: {' '.join(cmd)}\n{err.read()}")
+        return seconds, usage.ru_maxrss / 1024.0, out.read()
+
+
+def peer_env(openblas_dir=None):
+    """The environment for numpy / scikit-learn peers: without the machine's OPENBLAS_CORETYPE /
+    OPENBLAS_L2_SIZE presets (their best kernels), and with OpenBLAS from openblas_dir first on
+    the library path where the system has only the reference BLAS."""
+    env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")}
+    if openblas_dir:
+        env["LD_LIBRARY_PATH"] = os.pathsep.join(filter(None, [openblas_dir, env.get("LD_LIBRARY_PATH")]))
+    return env
