@@ -24,49 +24,41 @@ std::string matrix_text(const analysis::PairwiseMatrix& m, analysis::PairSummary
 
 namespace {
 
-io::ResultTable matrix_table(const std::vector<analysis::PairwiseMatrix>& matrices, analysis::PairSummary summary) {
-  // Long form of the matrices: one row per (model, perturbation, task), one column per task
-  // position (matrices of different sizes pad nothing: each block lists its own tasks).
-  std::vector<std::string> model, perturbation, task, against;
-  std::vector<double> hinge;
-  for (const auto& m : matrices)
-    for (std::size_t i = 0; i < m.tasks.size(); ++i)
-      for (std::size_t j = 0; j < m.tasks.size(); ++j) {
-        model.push_back(m.model), perturbation.push_back(m.perturbation);
-        task.push_back(m.tasks[i]), against.push_back(m.tasks[j]);
-        hinge.push_back(m.summary(summary)(i, j));
-      }
-  io::ResultTable table;
-  table.add("model", model);
-  table.add("perturbation", perturbation);
-  table.add("task_a", task);
-  table.add("task_b", against);
-  table.add("pooled_hinge_loss", hinge);
-  return table;
-}
+struct PairColumnNames {
+  const char* first;
+  const char* second;
+  const char* hinge;
+};
 
-}  // namespace
-
-io::ResultTable pair_cases_table(const std::vector<analysis::PairwiseMatrix>& matrices, analysis::PairSummary summary) {
-  std::vector<std::string> model, perturbation, source, target;
+// One row per (model, perturbation, task, task) of every matrix, in matrix order; with
+// best_layer, also the layer where the best-layer summary is reached.
+io::ResultTable pair_rows(const std::vector<analysis::PairwiseMatrix>& matrices, analysis::PairSummary summary,
+                          const PairColumnNames& names, bool best_layer) {
+  std::vector<std::string> model, perturbation, first, second;
   std::vector<double> hinge;
   std::vector<std::int64_t> layer;
   for (const auto& m : matrices)
     for (std::size_t i = 0; i < m.tasks.size(); ++i)
       for (std::size_t j = 0; j < m.tasks.size(); ++j) {
         model.push_back(m.model), perturbation.push_back(m.perturbation);
-        source.push_back(m.tasks[i]), target.push_back(m.tasks[j]);
+        first.push_back(m.tasks[i]), second.push_back(m.tasks[j]);
         hinge.push_back(m.summary(summary)(i, j));
         layer.push_back(m.best_layer_index(i, j));
       }
   io::ResultTable table;
   table.add("model", model);
   table.add("perturbation", perturbation);
-  table.add("source_task", source);
-  table.add("target_task", target);
-  table.add("hinge_loss", hinge);
-  table.add("best_layer", layer);
+  table.add(names.first, first);
+  table.add(names.second, second);
+  table.add(names.hinge, hinge);
+  if (best_layer) table.add("best_layer", layer);
   return table;
+}
+
+}  // namespace
+
+io::ResultTable pair_cases_table(const std::vector<analysis::PairwiseMatrix>& matrices, analysis::PairSummary summary) {
+  return pair_rows(matrices, summary, {"source_task", "target_task", "hinge_loss"}, true);
 }
 
 void write_pairwise_outputs(const std::string& prefix, const io::DumpSet& dumps,
@@ -75,7 +67,8 @@ void write_pairwise_outputs(const std::string& prefix, const io::DumpSet& dumps,
   const auto rows = analysis::sweep_table(dumps, groups, run.sets, run.results);
   io::write_csv(prefix + ".csv", rows, metadata);
   for (auto summary : {analysis::PairSummary::best_layer, analysis::PairSummary::mean})
-    io::write_csv(fmt::format("{}_{}.csv", prefix, analysis::pair_summary_name(summary)), matrix_table(run.matrices, summary), metadata);
+    io::write_csv(fmt::format("{}_{}.csv", prefix, analysis::pair_summary_name(summary)),
+                  pair_rows(run.matrices, summary, {"task_a", "task_b", "pooled_hinge_loss"}, false), metadata);
   io::write_csv(prefix + "_pairs.csv", pair_cases_table(run.matrices, analysis::PairSummary::best_layer), metadata);
   std::vector<io::Array> arrays;
   for (const auto& m : run.matrices) {
