@@ -89,13 +89,12 @@ Directions top_directions(const FloatRowTable& d, const DirectionsOptions& optio
     if (options.center) x->rowwise() -= mean.transpose();
     ws.gram.noalias() = *x * x->transpose();
   }
-  const auto gram = ws.gram.topLeftCorner(rows, rows);
-  const double total = gram.diagonal().sum();  // ||X||_F^2
+  const double total = ws.gram.trace();  // ||X||_F^2
   if (!std::isfinite(total)) throw std::invalid_argument("top_directions: input is not finite");
 
   const Eigen::Index pairs = std::min(k, rows);
   const double tolerance = 8.0 * static_cast<double>(rows) * std::numeric_limits<double>::epsilon() * total;
-  const TopEigenpairs top = top_eigenpairs(ws.gram.topLeftCorner(rows, rows), k, tolerance);
+  const TopEigenpairs top = top_eigenpairs(ws.gram, k, tolerance);
   const Eigen::VectorXd& top_values = top.values;    // descending
   const Eigen::MatrixXd& top_vectors = top.vectors;
   Eigen::Index rank = 0;
