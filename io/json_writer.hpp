@@ -66,12 +66,6 @@ class JsonWriter {
   const std::string& str() const { return text_; }
   void reserve(std::size_t bytes) { text_.reserve(bytes); }
 
-  static std::string quote(std::string_view s) {
-    JsonWriter writer;
-    writer.append_quoted(s);
-    return writer.text_;
-  }
-
  private:
   void append_quoted(std::string_view s) {
     text_ += '"';
