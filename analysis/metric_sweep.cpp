@@ -214,45 +214,66 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
                              i < group.dropped_neg.size() ? group.dropped_neg[i] : none);
     }
 
-  // Per group: the sets it measures, the entries they read and where those sit in a slab buffer.
-  struct GroupPlan {
+  // What one pipeline slab holds: some of a group's sets, the entries they read at one (layer,
+  // timestep) and where those sit in a slab buffer. Where every entry serves one set only
+  // (separability) each set is a slab of its own: buffers of one task instead of all tasks keep
+  // the sweep's fresh memory small (first-touching a page costs ~11 us on the target machines).
+  struct UnitPlan {
     std::vector<std::size_t> sets, needed;
     SlabLayout layout;
+  };
+  struct GroupPlan {
+    std::vector<UnitPlan> units;
     std::int64_t dim = 0;
   };
   SweepResults out;
   out.results.resize(sets.size());
   std::vector<GroupPlan> plans(groups.size());
   struct Slab {
-    std::size_t group, index;  // index: position in the group's (layer, timestep) grid
+    std::size_t group, unit, index;  // index: position in the group's (layer, timestep) grid
     std::pair<int, int> where;
   };
   std::vector<Slab> slabs;
   std::vector<std::size_t> items_per_slab;
   std::size_t buffer_floats = 0;
+  const auto entries_of = [&](const std::vector<std::size_t>& unit_sets) {
+    std::vector<std::size_t> needed;
+    for (std::size_t set : unit_sets) needed.insert(needed.end(), sets[set].entries.begin(), sets[set].entries.end());
+    std::sort(needed.begin(), needed.end());
+    needed.erase(std::unique(needed.begin(), needed.end()), needed.end());
+    return needed;
+  };
   for (std::size_t g = 0; g < groups.size(); ++g) {
     const auto& group = groups[g];
     auto& plan = plans[g];
+    std::vector<std::size_t> group_sets;
     for (std::size_t s = 0; s < sets.size(); ++s)
       if (sets[s].group == g) {
-        plan.sets.push_back(s);
-        plan.needed.insert(plan.needed.end(), sets[s].entries.begin(), sets[s].entries.end());
+        group_sets.push_back(s);
         out.results[s].resize(group.layer_positions.size() * group.timestep_positions.size());
       }
-    if (plan.sets.empty()) continue;
-    std::sort(plan.needed.begin(), plan.needed.end());
-    plan.needed.erase(std::unique(plan.needed.begin(), plan.needed.end()), plan.needed.end());
-    plan.dim = dumps.entries()[plan.needed.front()].dim;
+    if (group_sets.empty()) continue;
     std::vector<int> uses(dumps.entries().size(), 0);
-    for (std::size_t set : plan.sets)
+    for (std::size_t set : group_sets)
       for (std::size_t e : sets[set].entries) ++uses[e];
-    plan.layout = layout_of(dumps, plan.needed, used, uses);
-    buffer_floats = std::max(buffer_floats, plan.layout.floats);
+    const bool disjoint = std::all_of(uses.begin(), uses.end(), [](int n) { return n <= 1; });
+    if (disjoint)
+      for (std::size_t set : group_sets) plan.units.push_back({{set}, entries_of({set}), {}});
+    else
+      plan.units.push_back({group_sets, entries_of(group_sets), {}});
+    for (auto& unit : plan.units) {
+      unit.layout = layout_of(dumps, unit.needed, used, uses);
+      buffer_floats = std::max(buffer_floats, unit.layout.floats);
+    }
+    plan.dim = dumps.entries()[plan.units.front().needed.front()].dim;
     std::size_t index = 0;
     for (int l : group.layer_positions)
       for (int t : group.timestep_positions) {
-        slabs.push_back({g, index++, {l, t}});
-        items_per_slab.push_back(plan.sets.size());
+        for (std::size_t u = 0; u < plan.units.size(); ++u) {
+          slabs.push_back({g, u, index, {l, t}});
+          items_per_slab.push_back(plan.units[u].sets.size());
+        }
+        ++index;
       }
   }
 
@@ -260,20 +281,22 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
   for (std::size_t b = 0; b < buffers.size() && b < slabs.size(); ++b) buffers[b].reserve(buffer_floats);
   std::vector<MetricWorkspace> workspaces(static_cast<std::size_t>(threads));
   SlabPipelineSteps steps;
+  const auto unit_of = [&](std::size_t s) -> const UnitPlan& { return plans[slabs[s].group].units[slabs[s].unit]; };
   steps.read = [&](std::size_t s, int buffer) {
-    const auto& plan = plans[slabs[s].group];
-    read_slab(dumps, plan.needed, plan.layout, used, slabs[s].where, buffers[static_cast<std::size_t>(buffer)].data());
+    const auto& unit = unit_of(s);
+    read_slab(dumps, unit.needed, unit.layout, used, slabs[s].where, buffers[static_cast<std::size_t>(buffer)].data());
   };
   steps.compute = [&](std::size_t s, std::size_t item, int buffer, std::size_t worker) {
-    const auto& plan = plans[slabs[s].group];
+    const auto& unit = unit_of(s);
     const float* base = buffers[static_cast<std::size_t>(buffer)].data();
-    const std::size_t set = plan.sets[item];
+    const std::size_t set = unit.sets[item];
     std::vector<PooledSlab> contrast;
-    for (std::size_t e : sets[set].entries) contrast.push_back(pooled_slab(plan.layout, used[e], e, base));
+    for (std::size_t e : sets[set].entries) contrast.push_back(pooled_slab(unit.layout, used[e], e, base));
     try {
-      out.results[set][slabs[s].index] = measure_separability(contrast, plan.dim, options, workspaces[worker]);
+      out.results[set][slabs[s].index] =
+          measure_separability(contrast, plans[slabs[s].group].dim, options, workspaces[worker]);
     } catch (const NonFiniteInput& detected) {
-      report_non_finite(dumps, sets[set].entries, plan.layout, slabs[s].where, base, detected);
+      report_non_finite(dumps, sets[set].entries, unit.layout, slabs[s].where, base, detected);
     }
   };
   const auto total = static_cast<std::int64_t>(slabs.size());

@@ -96,9 +96,11 @@ std::vector<io::Array> sweep_point_arrays(const SweepResults& results) {
       labels.insert(labels.end(), r.labels.begin(), r.labels.end());
       offsets.push_back(static_cast<std::int64_t>(labels.size()));
     }
-  return {{"points", {labels.size(), k}, points},
-          {"labels", {labels.size()}, labels},
-          {"point_offsets", {offsets.size()}, offsets}};
+  std::vector<io::Array> arrays;  // moved in: an initializer list would copy the megabytes of points
+  arrays.push_back({"points", {labels.size(), k}, std::move(points)});
+  arrays.push_back({"labels", {labels.size()}, std::move(labels)});
+  arrays.push_back({"point_offsets", {offsets.size()}, std::move(offsets)});
+  return arrays;
 }
 
 std::vector<SetSummary> summarize_sets(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,

@@ -126,7 +126,7 @@ std::string to_json(const io::DumpSet& dumps, const Digests& digests, const std:
     json.end_array().end_object();
   }
   json.end_array().field("problems", problems).field("valid", problems.empty()).end_object();
-  return json.str();
+  return std::move(json).str();
 }
 
 void send_trace(const std::string&, const std::string& object, void* send) {

@@ -17,18 +17,17 @@ namespace wam::io {
 namespace {
 
 // The registry of live temporaries, read by the signal handler: fixed storage, atomic flags.
+// Flags and paths are apart and constant-initialised, so the 1 MiB of paths stays untouched
+// (no page faults at start-up) until a slot is used.
 constexpr int kSlots = 256;
 constexpr std::size_t kPathBytes = 4096;
-struct Slot {
-  std::atomic<bool> live{false};
-  char path[kPathBytes];
-};
-std::array<Slot, kSlots> registry;
+constinit std::array<std::atomic<bool>, kSlots> live_slots{};
+constinit char slot_paths[kSlots][kPathBytes]{};
 std::mutex registry_mutex;  // writers only; the handler reads lock-free
 
 void unlink_live_temporaries(int signal_number) {
-  for (auto& slot : registry)
-    if (slot.live.load()) ::unlink(slot.path);
+  for (int i = 0; i < kSlots; ++i)
+    if (live_slots[i].load()) ::unlink(slot_paths[i]);
   std::signal(signal_number, SIG_DFL);  // then die of the same signal (exit status shows it)
   std::raise(signal_number);
 }
@@ -53,9 +52,9 @@ int register_temporary(const std::string& path) {
   if (path.size() >= kPathBytes) return -1;
   std::lock_guard lock(registry_mutex);
   for (int i = 0; i < kSlots; ++i) {
-    if (registry[i].live.load()) continue;
-    std::memcpy(registry[i].path, path.c_str(), path.size() + 1);
-    registry[i].live.store(true);
+    if (live_slots[i].load()) continue;
+    std::memcpy(slot_paths[i], path.c_str(), path.size() + 1);
+    live_slots[i].store(true);
     return i;
   }
   return -1;
@@ -64,7 +63,7 @@ int register_temporary(const std::string& path) {
 void unregister_temporary(int slot) {
   if (slot < 0) return;
   std::lock_guard lock(registry_mutex);
-  registry[slot].live.store(false);
+  live_slots[slot].store(false);
 }
 
 std::atomic<unsigned> sequence{0};

@@ -44,8 +44,8 @@ class FileValidator {
       problem(path, "is a soft or external link; links are not followed, store the object itself");
       return {};
     }
-    H5O_info_t info{};
-    if (H5Oget_info_by_name(parent, name.c_str(), &info, link_access_.get()) < 0) {
+    H5O_info_t info{};  // the basic fields only: the others would walk a dataset's whole chunk index
+    if (H5Oget_info_by_name2(parent, name.c_str(), &info, H5O_INFO_BASIC, link_access_.get()) < 0) {
       problem(path, "cannot read the object header (corrupt file?)");
       return {};
     }

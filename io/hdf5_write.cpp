@@ -38,7 +38,13 @@ void write_whole(Hdf5Target target, const std::string& name, const std::vector<s
   Hdf5Handle dataset(H5Dcreate2(target.location, name.c_str(), file_type, space.get(), link_plist.get(), plist.get(),
                                 H5P_DEFAULT));
   check_hdf5(dataset.get(), target.file, name, "creating dataset");
-  if (count > 0) check_hdf5(H5Dwrite(dataset.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), target.file, name, "writing dataset");
+  // A small conversion buffer: strings are converted on the way (variable length), and HDF5's
+  // default 1 MiB buffer per write is fresh memory, costly to touch, for a few kilobytes of text.
+  Hdf5Handle transfer(H5Pcreate(H5P_DATASET_XFER));
+  H5Pset_buffer(transfer.get(), 64 * 1024, nullptr, nullptr);
+  if (count > 0)
+    check_hdf5(H5Dwrite(dataset.get(), memory_type, H5S_ALL, H5S_ALL, transfer.get(), data), target.file, name,
+               "writing dataset");
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <iterator>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
@@ -63,7 +64,8 @@ class JsonWriter {
     if constexpr (requires { v.begin(); } && !std::is_convertible_v<T, std::string>) return values(v);
     else return value(v);
   }
-  const std::string& str() const { return text_; }
+  const std::string& str() const& { return text_; }
+  std::string str() && { return std::move(text_); }  // a finished document leaves without a copy
   void reserve(std::size_t bytes) { text_.reserve(bytes); }
 
  private:

@@ -137,7 +137,7 @@ std::string to_json(const ResultTable& table, const Metadata& metadata, const st
     json.end_object();
   }
   json.end_array().end_object();
-  return json.str();
+  return std::move(json).str();
 }
 
 void write_csv(const std::string& path, const ResultTable& table, const Metadata& metadata) {
