@@ -32,13 +32,12 @@ ContrastRowSource::ContrastRowSource(const io::DumpSet& dumps, std::vector<Contr
   std::int64_t max_rows_per_pair = 1;
   for (const auto& slab : slabs_) max_rows_per_pair = std::max(max_rows_per_pair, slab.rows_per_pair);
   const std::uint64_t row_bytes = sizeof(float) * static_cast<std::uint64_t>(dim_);
-  const auto whole_rows = static_cast<Eigen::Index>(memory_bytes / (3 * row_bytes));   // pos, neg, d: every row
-  const auto stream_rows = static_cast<Eigen::Index>(memory_bytes / (4 * row_bytes));  // and the next block's d
+  const auto whole_rows = static_cast<Eigen::Index>(memory_bytes / (2 * row_bytes));   // d (pos first), neg: every row
+  const auto stream_rows = static_cast<Eigen::Index>(memory_bytes / (3 * row_bytes));  // and the next block's d
   capacity_ = rows_ <= whole_rows ? rows_
                                   : std::max<Eigen::Index>(max_rows_per_pair, std::min(stream_rows, kMaxStreamingBlockRows));
   plan_blocks();
   const auto block_floats = static_cast<std::size_t>(capacity_ * dim_);
-  pos_.resize(block_floats);
   neg_.resize(block_floats);
   d_.resize(block_floats);
   if (blocks_.size() > 1) next_d_.resize(block_floats);
@@ -67,7 +66,7 @@ void ContrastRowSource::plan_blocks() {
 }
 
 std::uint64_t ContrastRowSource::buffer_bytes() const {
-  return sizeof(float) * ((blocks_.size() > 1 ? 4 : 3) * static_cast<std::uint64_t>(capacity_ * dim_) +
+  return sizeof(float) * ((blocks_.size() > 1 ? 3 : 2) * static_cast<std::uint64_t>(capacity_ * dim_) +
                            pooled_pos_.size() + pooled_neg_.size());
 }
 
@@ -86,7 +85,7 @@ void ContrastRowSource::read_pooled_slab(std::size_t s) const {
   pooled_cached_ = static_cast<std::ptrdiff_t>(s);
 }
 
-void ContrastRowSource::read_block(const Block& block, io::DumpSet::FiniteCheck check) const {
+void ContrastRowSource::read_block(const Block& block, io::DumpSet::FiniteCheck check, float* pos) const {
   const auto D = static_cast<std::size_t>(dim_);
   std::size_t row = 0;
   for (const auto& segment : block.segments) {
@@ -96,7 +95,7 @@ void ContrastRowSource::read_block(const Block& block, io::DumpSet::FiniteCheck 
     if (slab.pooled) {
       if (pooled_cached_ != static_cast<std::ptrdiff_t>(segment.slab)) read_pooled_slab(segment.slab);
       for (std::int64_t k = segment.first_pair; k < end; ++k, ++row) {
-        std::copy_n(pooled_pos_.data() + slab.pairs[k].first * D, D, pos_.data() + row * D);
+        std::copy_n(pooled_pos_.data() + slab.pairs[k].first * D, D, pos + row * D);
         std::copy_n(pooled_neg_.data() + slab.pairs[k].second * D, D, neg_.data() + row * D);
       }
       continue;
@@ -112,27 +111,42 @@ void ContrastRowSource::read_block(const Block& block, io::DumpSet::FiniteCheck 
         k = last + 1;
       }
     };
-    read_runs(io::Side::pos, [](const auto& pair) { return pair.first; }, pos_.data());
+    read_runs(io::Side::pos, [](const auto& pair) { return pair.first; }, pos);
     read_runs(io::Side::neg, [](const auto& pair) { return pair.second; }, neg_.data());
     row += static_cast<std::size_t>(segment.pair_count * slab.rows_per_pair);
   }
 }
 
-void ContrastRowSource::subtract(const Block& block, bool accumulate, std::vector<float>& out) const {
+void ContrastRowSource::subtract(const Block& block, bool accumulate, std::vector<float>& d_rows) const {
   using Rows = Eigen::Map<pca::RowMajorMatrixXf>;
   using ConstRows = Eigen::Map<const pca::RowMajorMatrixXf>;
-  const ConstRows pos(pos_.data(), block.rows, dim_), neg(neg_.data(), block.rows, dim_);
-  Rows d(out.data(), block.rows, dim_);
+  const ConstRows neg(neg_.data(), block.rows, dim_);
+  Rows d(d_rows.data(), block.rows, dim_);
   for (Eigen::Index r = 0; r < block.rows; ++r) {
-    d.row(r) = pos.row(r) - neg.row(r);
+    d.row(r) -= neg.row(r);
     if (accumulate) row_sum_ += d.row(r).transpose().cast<double>();
   }
 }
 
 void ContrastRowSource::for_each_block(const BlockVisitor& visit) const {
+  for_each_block_with_prefetch([&](const Eigen::Ref<const pca::RowMajorMatrixXf>& block,
+                                   const std::function<void()>& prepare_next) {
+    std::future<void> next;  // the next block is read and subtracted while this one is visited
+    if (prepare_next) next = std::async(std::launch::async, prepare_next);
+    try {
+      visit(block);
+    } catch (...) {
+      if (next.valid()) next.wait();
+      throw;
+    }
+    if (next.valid()) next.get();
+  });
+}
+
+void ContrastRowSource::for_each_block_with_prefetch(const PrefetchVisitor& visit) const {
   using ConstRows = Eigen::Map<const pca::RowMajorMatrixXf>;
   if (d_holds_all_rows_) {
-    visit(ConstRows(d_.data(), rows_, dim_));
+    visit(ConstRows(d_.data(), rows_, dim_), {});
     if (on_block_) on_block_(rows_);
     ++passes_;
     return;
@@ -141,37 +155,33 @@ void ContrastRowSource::for_each_block(const BlockVisitor& visit) const {
   if (first_pass) row_sum_ = Eigen::VectorXd::Zero(dim_);
   // Unpooled rows are read without the reader's scan for non-finite values: the first pass sums
   // every row d in double, and a non-finite value anywhere makes that sum non-finite.
-  read_block(blocks_.front(), io::DumpSet::FiniteCheck::deferred);
+  read_block(blocks_.front(), io::DumpSet::FiniteCheck::deferred, d_.data());
   subtract(blocks_.front(), first_pass, d_);
   for (std::size_t b = 0; b < blocks_.size(); ++b) {
-    std::future<void> next;  // the next block is read and subtracted while this one is visited
-    if (b + 1 < blocks_.size()) next = std::async(std::launch::async, [this, b, first_pass] {
+    bool prepared = false;
+    std::function<void()> prepare_next;
+    if (b + 1 < blocks_.size()) prepare_next = [this, b, first_pass, &prepared] {
+        prepared = true;
         io::silence_hdf5_errors();  // HDF5 is built thread-safe here: its error printing is per thread
-        read_block(blocks_[b + 1], io::DumpSet::FiniteCheck::deferred);
+        read_block(blocks_[b + 1], io::DumpSet::FiniteCheck::deferred, next_d_.data());
         subtract(blocks_[b + 1], first_pass, next_d_);  // after block b's: the row sum keeps its order
-      });
-    try {
-      visit(ConstRows(d_.data(), blocks_[b].rows, dim_));
-    } catch (...) {
-      if (next.valid()) next.wait();
-      throw;
-    }
-    if (next.valid()) next.get();
+      };
+    visit(ConstRows(d_.data(), blocks_[b].rows, dim_), prepare_next);
+    if (prepare_next && !prepared) prepare_next();
     if (on_block_) on_block_(blocks_[b].rows);
     if (b + 1 < blocks_.size()) d_.swap(next_d_);
   }
   if (first_pass && !row_sum_.allFinite()) report_non_finite();
   if (first_pass) mean_row_ = row_sum_ / static_cast<double>(rows_);
-  if (blocks_.size() == 1) {  // every row is in d_: later passes need no reads, and pos_/neg_ no memory
+  if (blocks_.size() == 1) {  // every row is in d_: later passes need no reads, and neg_ no memory
     d_holds_all_rows_ = true;
-    std::vector<float>().swap(pos_);
     std::vector<float>().swap(neg_);
   }
   ++passes_;
 }
 
 void ContrastRowSource::report_non_finite() const {
-  for (const auto& block : blocks_) read_block(block, io::DumpSet::FiniteCheck::now);  // throws the reader's message
+  for (const auto& block : blocks_) read_block(block, io::DumpSet::FiniteCheck::now, d_.data());  // throws the reader's message
   const auto& entry = dumps_.entries()[slabs_.front().where.entry];
   throw InputError(fmt::format("{}: {}: a contrast row d = pos - neg overflows float32; expected activations well "
                                "below 1e38 in magnitude",

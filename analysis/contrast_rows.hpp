@@ -3,10 +3,11 @@
 // pca::RowBlockSource computed on the fly: pair k = (i, j) of analysis::contrast_pairs gives the R
 // rows pos_rows[i, l, t, tau] - neg_rows[j, l, t, tau], tau = 0..R-1 (or the one row pos[i] - neg[j]
 // where the dump has no unpooled rows). Memory is bounded by the budget, whatever the number of rows:
-// four block buffers (pos, neg, d and the next block's d) of block_rows() x D floats, allocated
-// once; the next block is read and subtracted on a background thread while the current one is
-// visited. When every row fits in one block (three buffers), the rows are read once and kept for
-// all later passes.
+// three block buffers (d, the next block's d, and neg; pos is read into d and neg subtracted in
+// place) of block_rows() x D floats, allocated once. The next block is read and subtracted while
+// the current one is visited, on a background thread (for_each_block) or on one of the consumer's
+// threads (for_each_block_with_prefetch). When every row fits in one block (two buffers), the rows
+// are read once and kept for all later passes.
 #include <cstdint>
 #include <functional>
 #include <vector>
@@ -24,19 +25,21 @@ struct ContrastSlab {
 
 inline constexpr std::uint64_t kDefaultBasisMemory = std::uint64_t(512) << 20;  // 512 MiB
 // Blocks above this many rows gain nothing (the GEMMs run at full speed on far fewer rows) and cost
-// first-touch time (~0.3 GB/s on these machines), so larger budgets are not spent beyond it.
-inline constexpr Eigen::Index kMaxStreamingBlockRows = 4096;
+// first-touch time (~11 us per fresh 4 KiB page on these machines), so larger budgets are not
+// spent beyond it.
+inline constexpr Eigen::Index kMaxStreamingBlockRows = 1024;
 
 class ContrastRowSource final : public pca::RowBlockSource {
  public:
   // Throws InputError if the slabs mix widths D or name nothing. memory_bytes bounds the block
-  // buffers: every row in one block if memory_bytes >= 3 x 4 x D x rows, else block rows =
-  // memory_bytes / (4 x 4 x D), at least one sample's rows (R), at most kMaxStreamingBlockRows.
+  // buffers: every row in one block if memory_bytes >= 2 x 4 x D x rows, else block rows =
+  // memory_bytes / (3 x 4 x D), at least one sample's rows (R), at most kMaxStreamingBlockRows.
   ContrastRowSource(const io::DumpSet& dumps, std::vector<ContrastSlab> slabs, std::uint64_t memory_bytes = kDefaultBasisMemory);
 
   Eigen::Index rows() const override { return rows_; }
   Eigen::Index cols() const override { return dim_; }
   void for_each_block(const BlockVisitor& visit) const override;
+  void for_each_block_with_prefetch(const PrefetchVisitor& visit) const override;
 
   Eigen::Index block_rows() const { return capacity_; }
   std::size_t block_count() const { return blocks_.size(); }
@@ -67,16 +70,16 @@ class ContrastRowSource final : public pca::RowBlockSource {
   };
 
   void plan_blocks();
-  void read_block(const Block& block, io::DumpSet::FiniteCheck check) const;  // into pos_, neg_
+  void read_block(const Block& block, io::DumpSet::FiniteCheck check, float* pos) const;  // pos rows, and neg_
   [[noreturn]] void report_non_finite() const;  // a first pass summed a non-finite row: say where
   void read_pooled_slab(std::size_t slab) const;            // into pooled_pos_, pooled_neg_
-  void subtract(const Block& block, bool accumulate, std::vector<float>& out) const;  // out = pos_ - neg_
+  void subtract(const Block& block, bool accumulate, std::vector<float>& d_rows) const;  // d_rows (pos) -= neg_
 
   const io::DumpSet& dumps_;
   std::vector<Slab> slabs_;
   std::vector<Block> blocks_;
   Eigen::Index rows_ = 0, dim_ = 0, capacity_ = 0;
-  mutable std::vector<float> pos_, neg_, d_, next_d_, pooled_pos_, pooled_neg_;
+  mutable std::vector<float> neg_, d_, next_d_, pooled_pos_, pooled_neg_;
   mutable std::ptrdiff_t pooled_cached_ = -1;  // slab whose pooled sets are in pooled_pos_/neg_
   mutable bool d_holds_all_rows_ = false;      // single block already read and subtracted
   mutable Eigen::VectorXd row_sum_, mean_row_;

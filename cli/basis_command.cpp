@@ -27,12 +27,12 @@ const char* const kBasisUsage =
     "pair (i, j); a dump without rows contributes its pooled sets, one row per pair) and computes\n"
     "V (D x k), singular values, cumulative explained variance sigma_i^2 / ||A||_F^2 (uncentred),\n"
     "e^z = mean of V'd, v^z = e^z / |e^z| and the ActAdd vector a = mean of d.\n\n"
-    "Memory: --memory bounds the row-block buffers. If every row of a basis fits in three buffers\n"
-    "(pos, neg, d: 3 x 4 x D bytes a row) they are read once and kept for all passes; otherwise\n"
-    "four buffers (pos, neg, d and the next block's d) stream blocks of budget / (4 x 4 x D bytes)\n"
-    "rows, at least one sample's R rows, at most 4096. The randomized SVD keeps O(D x (k + p)) on\n"
+    "Memory: --memory bounds the row-block buffers. If every row of a basis fits in two buffers\n"
+    "(d and neg: 2 x 4 x D bytes a row) they are read once and kept for all passes; otherwise\n"
+    "three buffers (d, neg and the next block's d) stream blocks of budget / (3 x 4 x D bytes)\n"
+    "rows, at least one sample's R rows, at most 1024. The randomized SVD keeps O(D x (k + p)) on\n"
     "top, whatever the number of rows; pooled sets (N x D) are read whole.\n"
-    "Default 512M: with D = 2048 that is 4096-row blocks (128 MiB of buffers) for any number of rows.";
+    "Default 512M: with D = 2048 that is 1024-row blocks (24 MiB of buffers) for any number of rows.";
 
 // "512M", "2G", "1.5G", "65536" (bytes); K/M/G/T are powers of 1024; an optional B or iB may follow.
 std::uint64_t parse_memory_size(const std::string& text) {

@@ -8,7 +8,7 @@
 namespace wam::pca {
 namespace {
 // Panel shapes: large enough for GEMM efficiency, small enough to balance a few threads.
-constexpr Eigen::Index kRowPanel = 512;  // rows of a block per task computing Y = B Q
+constexpr Eigen::Index kRowPanel = 256;  // rows of a block per task computing Y = B Q
 constexpr Eigen::Index kColPanel = 256;  // columns of A per task computing B' Y
 
 Eigen::Index panels(Eigen::Index size, Eigen::Index panel) { return (size + panel - 1) / panel; }
@@ -51,24 +51,32 @@ Eigen::Index GramOperatorPass::apply(const RowBlockSource& source, const Eigen::
   with_norm_ = squared_norm != nullptr;
   squared_norm_ = 0.0;
   Eigen::Index rows = 0;
-  source.for_each_block([&](const Eigen::Ref<const RowMajorMatrixXf>& block) {
-    process_block(block);
+  source.for_each_block_with_prefetch([&](const Eigen::Ref<const RowMajorMatrixXf>& block,
+                                          const std::function<void()>& prepare_next) {
+    process_block(block, prepare_next);
     rows += block.rows();
   });
   if (squared_norm) *squared_norm = squared_norm_;
   return rows;
 }
 
-void GramOperatorPass::process_block(const Eigen::Ref<const RowMajorMatrixXf>& block) {
+void GramOperatorPass::process_block(const Eigen::Ref<const RowMajorMatrixXf>& block,
+                                     const std::function<void()>& prepare_next) {
   if (block.cols() != cols_)
     throw std::invalid_argument("randomized_svd: a block has " + std::to_string(block.cols()) + " columns, expected " +
                                 std::to_string(cols_));
-  if (block.rows() == 0) return;
+  if (block.rows() == 0) {
+    if (prepare_next) prepare_next();
+    return;
+  }
   const std::size_t y_size = static_cast<std::size_t>(block.rows() * width_);
   if (y_.size() < y_size) y_.resize(y_size);  // only for the first (or a larger) block
   const Eigen::Index row_panels = panels(block.rows(), kRowPanel);
   if (panel_norms_.size() < static_cast<std::size_t>(row_panels)) panel_norms_.resize(row_panels);
   block_ = &block;
+  prepare_next_ = prepare_next ? &prepare_next : nullptr;
+  prepare_claimed_ = false;
+  prepare_error_ = nullptr;
   next_row_panel_ = 0;
   next_col_panel_ = 0;
   if (threads_ > 1) {
@@ -78,6 +86,8 @@ void GramOperatorPass::process_block(const Eigen::Ref<const RowMajorMatrixXf>& b
   } else {
     run_phases(0);
   }
+  prepare_next_ = nullptr;
+  if (prepare_error_) std::rethrow_exception(prepare_error_);
   if (with_norm_)  // in panel order: the same sum for any thread count
     for (Eigen::Index p = 0; p < row_panels; ++p) squared_norm_ += panel_norms_[p];
 }
@@ -87,6 +97,15 @@ void GramOperatorPass::run_phases(int thread) {
   const Eigen::Index rows = block.rows();
   Eigen::Map<RowMajorMatrixXf> y(y_.data(), rows, width_);
   const auto q = q_.leftCols(width_);
+
+  // The next block's preparation, by the first thread here; the others start on the panels.
+  if (prepare_next_ && !prepare_claimed_.exchange(true)) {
+    try {
+      (*prepare_next_)();
+    } catch (...) {
+      prepare_error_ = std::current_exception();
+    }
+  }
 
   // Phase 1: Y = B Q, by row panels.
   const Eigen::Index row_panels = panels(rows, kRowPanel);

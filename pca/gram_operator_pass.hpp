@@ -6,8 +6,13 @@
 // threads > 1 split each block into fixed panels (rows for Y = B Q, columns of A for B'Y), whose
 // shapes depend only on the block, never on the thread count, and each entry of W is updated by
 // one panel per block in block order: the result is bitwise identical for any thread count.
+// The source's preparation of the next block (RowBlockSource::for_each_block_with_prefetch) is one
+// more task of each block, taken by the first thread to start it, so that reading and computing
+// share the threads instead of a reader thread competing with them for the cores.
 #include <atomic>
 #include <barrier>
+#include <exception>
+#include <functional>
 #include <thread>
 #include <vector>
 
@@ -28,7 +33,7 @@ class GramOperatorPass {
                      Eigen::Ref<Eigen::MatrixXd> W, double* squared_norm);
 
  private:
-  void process_block(const Eigen::Ref<const RowMajorMatrixXf>& block);
+  void process_block(const Eigen::Ref<const RowMajorMatrixXf>& block, const std::function<void()>& prepare_next);
   void run_phases(int thread);  // the block's panel tasks, shared by all threads
   void worker_loop(int thread);
 
@@ -42,6 +47,9 @@ class GramOperatorPass {
   std::vector<double> panel_norms_;
   Eigen::Ref<Eigen::MatrixXd>* w_ = nullptr;
   const Eigen::Ref<const RowMajorMatrixXf>* block_ = nullptr;
+  const std::function<void()>* prepare_next_ = nullptr;  // empty or null: nothing to prepare
+  std::atomic<bool> prepare_claimed_{false};
+  std::exception_ptr prepare_error_;
   bool with_norm_ = false;
   double squared_norm_ = 0.0;
   std::atomic<Eigen::Index> next_row_panel_{0}, next_col_panel_{0};

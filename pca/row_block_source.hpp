@@ -17,6 +17,17 @@ class RowBlockSource {
   // Calls visit once per block, in row order, covering every row exactly once. A pass may be
   // repeated any number of times and must yield the same rows each time.
   virtual void for_each_block(const BlockVisitor& visit) const = 0;
+
+  // The same pass for a consumer that computes on several threads and can give one of them the
+  // source's own work of preparing the next block (reading it, say) instead of the source doing it
+  // on a thread of its own beside the consumer's: visit gets prepare_next, which it calls once, on
+  // any one thread, before it returns (the source calls it afterwards if visit did not). It is
+  // empty where there is nothing to prepare. By default the pass is for_each_block's.
+  using PrefetchVisitor = std::function<void(const Eigen::Ref<const RowMajorMatrixXf>& block,
+                                             const std::function<void()>& prepare_next)>;
+  virtual void for_each_block_with_prefetch(const PrefetchVisitor& visit) const {
+    for_each_block([&](const Eigen::Ref<const RowMajorMatrixXf>& block) { visit(block, {}); });
+  }
 };
 
 // Wraps an in-memory matrix, yielding blocks of at most block_rows rows.

@@ -215,6 +215,66 @@ TEST_CASE("randomized_svd rejects sources that break their contract", "[rsvd]") 
   }
 }
 
+namespace {
+
+// Blocks of an in-memory matrix whose next block is "prepared" (copied into a second buffer) by
+// whoever the consumer lets run prepare_next; optionally the preparation of one block fails.
+class PrefetchingSource final : public wam::pca::RowBlockSource {
+ public:
+  PrefetchingSource(const RowMajorMatrixXf& a, Eigen::Index block_rows, Eigen::Index failing_block = -1)
+      : a_(a), block_rows_(block_rows), failing_block_(failing_block) {}
+  Eigen::Index rows() const override { return a_.rows(); }
+  Eigen::Index cols() const override { return a_.cols(); }
+  void for_each_block(const BlockVisitor& visit) const override {
+    for_each_block_with_prefetch([&](const auto& block, const auto& prepare_next) {
+      visit(block);
+      if (prepare_next) prepare_next();
+    });
+  }
+  void for_each_block_with_prefetch(const PrefetchVisitor& visit) const override {
+    const Eigen::Index blocks = (a_.rows() + block_rows_ - 1) / block_rows_;
+    RowMajorMatrixXf current = block(0), next;
+    for (Eigen::Index b = 0; b < blocks; ++b) {
+      bool prepared = false;
+      std::function<void()> prepare_next;
+      if (b + 1 < blocks) prepare_next = [&, b] {
+          if (prepared) throw std::logic_error("prepare_next called twice");
+          prepared = true;
+          if (b + 1 == failing_block_) throw std::runtime_error("block unreadable");
+          next = block(b + 1);
+        };
+      visit(current, prepare_next);
+      if (prepare_next && !prepared) prepare_next();
+      ++visited_blocks;
+      current.swap(next);
+    }
+  }
+  mutable int visited_blocks = 0;
+
+ private:
+  RowMajorMatrixXf block(Eigen::Index b) const {
+    return a_.middleRows(b * block_rows_, std::min(block_rows_, a_.rows() - b * block_rows_));
+  }
+  const RowMajorMatrixXf& a_;
+  Eigen::Index block_rows_, failing_block_;
+};
+
+}  // namespace
+
+TEST_CASE("randomized_svd lets its threads prepare the next block: same result and its errors passed on",
+          "[rsvd]") {
+  const RowMajorMatrixXf a = planted(300, Eigen::VectorXd::LinSpaced(40, 40.0, 1.0), 7);
+  const auto reference = randomized_svd(MatrixRowBlockSource(a, 64), {.k = 5, .threads = 1});
+  for (const int threads : {1, 2, 3}) {
+    const PrefetchingSource source(a, 64);
+    const auto got = randomized_svd(source, {.k = 5, .threads = threads});
+    CHECK(source.visited_blocks == 5 * got.passes);
+    CHECK(got.singular_values == reference.singular_values);  // bitwise: the same blocks in the same order
+    CHECK(got.V == reference.V);
+    CHECK_THROWS_WITH(randomized_svd(PrefetchingSource(a, 64, 3), {.k = 5, .threads = threads}), "block unreadable");
+  }
+}
+
 TEST_CASE("randomized_svd rejects bad arguments", "[rsvd]") {
   const RowMajorMatrixXf a = RowMajorMatrixXf::Ones(10, 6);
   const MatrixRowBlockSource source(a);

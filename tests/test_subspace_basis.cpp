@@ -105,6 +105,7 @@ RowMatrix collect(const pca::RowBlockSource& source, std::vector<Eigen::Index>* 
   return rows;
 }
 
+// A budget that streams blocks of `rows` rows: three buffers (d, neg, the next block's d).
 std::uint64_t budget_for_rows(Eigen::Index rows, Eigen::Index dim) { return 3 * sizeof(float) * rows * dim; }
 
 // |V1' V2| is the identity up to rounding when the two span the same space, column by column.
@@ -143,7 +144,7 @@ TEST_CASE("a budget below one sample still takes one sample per block", "[basis]
   const analysis::ContrastRowSource source(dumps, {{0, 1, 0}}, 1);
   CHECK(source.block_rows() == 16);
   CHECK(source.block_count() == 8);
-  CHECK(source.buffer_bytes() == 4 * 16 * 64 * sizeof(float));  // pos, neg, d and the next block's d
+  CHECK(source.buffer_bytes() == 3 * 16 * 64 * sizeof(float));  // d, neg and the next block's d
 }
 
 TEST_CASE("memory budget and thread count change nothing, and a small budget matches the in-memory path", "[basis]") {
