@@ -3,7 +3,8 @@
 usage: /usr/bin/python3 bench/basis_bench.py [--build build] [--dir /tmp/wam-bench] [--rows-scale 1] [--threads 2]
 Makes (once) a synth dump of 1 task x 1 layer x 1 timestep x 100 pairs x 1000 rows, D = 2048 (float32,
 no checksum): 100 000 contrast rows (--rows-scale 10: 1 000 000 rows, 16 GB, for the flat-RSS check;
-the peers are skipped there unless --peers). Then times, each in its own process (time, peak RSS):
+the peers are skipped there unless --peers), dropped from the page cache and read back sequentially
+so that every run finds it cached alike. Then times, each in its own process (time, peak RSS):
   * reading every row of the file (h5py read_direct into one reused buffer): the read floor,
   * `wam-separability basis` (k = 64, p = 10, the library's default power iterations),
   * sklearn.utils.extmath.randomized_svd (k = 64, n_oversamples = 10, n_iter = our q, and its
@@ -26,7 +27,7 @@ import time
 
 import numpy as np
 
-from bench_util import peer_env, run
+from bench_util import peer_env, run, settle_page_cache
 
 here = os.path.dirname(os.path.abspath(__file__))
 K, P = 64, 10
@@ -128,6 +129,7 @@ def main():
         run([tool, "synth", "-o", dump, "--tasks", "1", "--layers", "1", "--timesteps", "1", "--pairs", str(pairs),
              "--rows", "1000", "--dim", "2048", "--groups", "0", "--no-checksum"])
     m, D = pairs * 1000, 2048
+    settle_page_cache(dump)
     print(f"dump {dump}: {os.path.getsize(dump) / 1e9:.2f} GB, {m} x {D} contrast rows; "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} (others' work skews every time below)")
     env = peer_env(args.openblas_dir)

@@ -22,6 +22,23 @@ def run(cmd, env=None):
         return seconds, usage.ru_maxrss / 1024.0, out.read()
 
 
+def settle_page_cache(path):
+    """Drops the file from the page cache and reads it back sequentially, so that every run finds
+    it cached the same way. How the cache holds a file changes the time to read it a lot: on the
+    development machine a dump just written by `synth` read at 6 GB/s and the same dump after a
+    sequential re-read (larger page-cache folios) at 15 GB/s. Returns the seconds of that read."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)  # dirty pages are not dropped
+        os.posix_fadvise(fd, 0, 0, os.POSIX_FADV_DONTNEED)
+        start = time.perf_counter()
+        while os.read(fd, 16 << 20):
+            pass
+        return time.perf_counter() - start
+    finally:
+        os.close(fd)
+
+
 def peer_env(openblas_dir=None):
     """The environment for numpy / scikit-learn peers: without the machine's OPENBLAS_CORETYPE /
     OPENBLAS_L2_SIZE presets (their best kernels), and with OpenBLAS from openblas_dir first on

@@ -2,7 +2,8 @@
 
 usage: /usr/bin/python3 bench/separability_bench.py [--build build] [--dump PATH] [--pairwise]
 Makes (once) a synth dump of 10 tasks x 28 layers x 5 timesteps x 30 pairs, D = 2048, stored
-without checksums (the read floor of SPEC.md is an uncompressed, unfiltered dump), then times
+without checksums (the read floor of SPEC.md is an uncompressed, unfiltered dump), drops it from
+the page cache and reads it back sequentially (every run then finds it cached alike), then times
   * reading every pooled slab (bench_read: the floor),
   * `wam-separability separability` (or `pairwise` with --pairwise) on 2 threads,
   * the same computation in scikit-learn (bench/sklearn_separability.py), run with
@@ -15,7 +16,7 @@ import os
 import subprocess
 import time
 
-from bench_util import peer_env, run
+from bench_util import peer_env, run, settle_page_cache
 
 here = os.path.dirname(os.path.abspath(__file__))
 parser = argparse.ArgumentParser()
@@ -36,6 +37,7 @@ if not os.path.exists(args.dump):
     print(f"making {args.dump} ...", flush=True)
     run([tool, "synth", "-o", args.dump, "--tasks", "10", "--layers", "28", "--timesteps", "5", "--pairs", "30", "--dim", "2048", "--no-checksum"])
 size = os.path.getsize(args.dump) / 1e6
+settle_page_cache(args.dump)
 _, _, read_out = run([os.path.join(args.build, "bench", "bench_read"), args.dump])
 read_seconds = float(read_out.split(" in ")[1].split(" s")[0])
 print(f"dump {args.dump}: {size:.0f} MB; {read_out.strip()}")

@@ -83,11 +83,29 @@ void gram_lower_impl(const FloatRows& x, const double* mean, double* g, Eigen::I
     }
 }
 
-// out columns [c0, c0 + kWidth) of X' w, eight output rows (columns of X) at a time.
+// out columns [c0, c0 + kWidth) of X' w, sixteen output rows (columns of X) at a time: two
+// independent accumulators per column keep both FMA pipes busy through the sum over X's rows
+// (the order of that sum, and so every result, is the same as one chunk at a time).
 template <int kWidth>
 void multiply_transposed_panel(const FloatRows& x, const double* w, Eigen::Index c0, double* out) {
-  const Eigen::Index full = x.cols / kLanes * kLanes;
-  for (Eigen::Index j = 0; j < full; j += kLanes) {
+  const Eigen::Index full = x.cols / kLanes * kLanes, pairs = x.cols / (2 * kLanes) * (2 * kLanes);
+  for (Eigen::Index j = 0; j < pairs; j += 2 * kLanes) {
+    Vec8d low[kWidth] = {}, high[kWidth] = {};
+    for (Eigen::Index r = 0; r < x.rows; ++r) {
+      const Vec8d v0 = load8(x.row(r) + j), v1 = load8(x.row(r) + j + kLanes);
+#pragma GCC unroll 8
+      for (int c = 0; c < kWidth; ++c) {
+        const double weight = w[(c0 + c) * x.rows + r];
+        low[c] += v0 * weight;
+        high[c] += v1 * weight;
+      }
+    }
+    for (int c = 0; c < kWidth; ++c) {
+      store(out + (c0 + c) * x.cols + j, low[c]);
+      store(out + (c0 + c) * x.cols + j + kLanes, high[c]);
+    }
+  }
+  for (Eigen::Index j = pairs; j < full; j += kLanes) {
     Vec8d acc[kWidth] = {};
     for (Eigen::Index r = 0; r < x.rows; ++r) {
       const Vec8d v = load8(x.row(r) + j);
