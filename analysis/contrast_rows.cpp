@@ -128,6 +128,11 @@ void ContrastRowSource::subtract(const Block& block, bool accumulate, std::vecto
   }
 }
 
+void ContrastRowSource::load_block(const Block& block, bool accumulate, std::vector<float>& d_rows) const {
+  read_block(block, io::DumpSet::FiniteCheck::deferred, d_rows.data());
+  subtract(block, accumulate, d_rows);
+}
+
 void ContrastRowSource::for_each_block(const BlockVisitor& visit) const {
   for_each_block_with_prefetch([&](const Eigen::Ref<const pca::RowMajorMatrixXf>& block,
                                    const std::function<void()>& prepare_next) {
@@ -155,16 +160,14 @@ void ContrastRowSource::for_each_block_with_prefetch(const PrefetchVisitor& visi
   if (first_pass) row_sum_ = Eigen::VectorXd::Zero(dim_);
   // Unpooled rows are read without the reader's scan for non-finite values: the first pass sums
   // every row d in double, and a non-finite value anywhere makes that sum non-finite.
-  read_block(blocks_.front(), io::DumpSet::FiniteCheck::deferred, d_.data());
-  subtract(blocks_.front(), first_pass, d_);
+  load_block(blocks_.front(), first_pass, d_);
   for (std::size_t b = 0; b < blocks_.size(); ++b) {
     bool prepared = false;
     std::function<void()> prepare_next;
     if (b + 1 < blocks_.size()) prepare_next = [this, b, first_pass, &prepared] {
         prepared = true;
         io::silence_hdf5_errors();  // HDF5 is built thread-safe here: its error printing is per thread
-        read_block(blocks_[b + 1], io::DumpSet::FiniteCheck::deferred, next_d_.data());
-        subtract(blocks_[b + 1], first_pass, next_d_);  // after block b's: the row sum keeps its order
+        load_block(blocks_[b + 1], first_pass, next_d_);  // after block b's: the row sum keeps its order
       };
     visit(ConstRows(d_.data(), blocks_[b].rows, dim_), prepare_next);
     if (prepare_next && !prepared) prepare_next();

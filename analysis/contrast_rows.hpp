@@ -74,6 +74,8 @@ class ContrastRowSource final : public pca::RowBlockSource {
   [[noreturn]] void report_non_finite() const;  // a first pass summed a non-finite row: say where
   void read_pooled_slab(std::size_t slab) const;            // into pooled_pos_, pooled_neg_
   void subtract(const Block& block, bool accumulate, std::vector<float>& d_rows) const;  // d_rows (pos) -= neg_
+  // d_rows = the block's rows d: pos read into it without the reader's non-finite scan, neg subtracted.
+  void load_block(const Block& block, bool accumulate, std::vector<float>& d_rows) const;
 
   const io::DumpSet& dumps_;
   std::vector<Slab> slabs_;
