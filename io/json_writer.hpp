@@ -35,23 +35,10 @@ class JsonWriter {
   }
   JsonWriter& value(bool v) { return raw(v ? "true" : "false"); }
   JsonWriter& null_value() { return raw("null"); }
-  JsonWriter& value(double v) {
-    if (!std::isfinite(v)) return raw("null");
-    start_value();
-    fmt::format_to(std::back_inserter(text_), "{}", v);
-    return *this;
-  }
-  JsonWriter& value(std::int64_t v) {
-    start_value();
-    fmt::format_to(std::back_inserter(text_), "{}", v);
-    return *this;
-  }
-  JsonWriter& value(int v) { return value(static_cast<std::int64_t>(v)); }
-  JsonWriter& value(std::uint64_t v) {
-    start_value();
-    fmt::format_to(std::back_inserter(text_), "{}", v);
-    return *this;
-  }
+  JsonWriter& value(double v) { return std::isfinite(v) ? number(v) : raw("null"); }
+  JsonWriter& value(std::int64_t v) { return number(v); }
+  JsonWriter& value(int v) { return number(static_cast<std::int64_t>(v)); }
+  JsonWriter& value(std::uint64_t v) { return number(v); }
   template <typename T>
   JsonWriter& values(const std::vector<T>& list) {
     begin_array();
@@ -100,6 +87,12 @@ class JsonWriter {
   void start_value() {
     separate();
     after_key_ = false;
+  }
+  template <typename T>
+  JsonWriter& number(T v) {  // formatted in place, without a temporary string
+    start_value();
+    fmt::format_to(std::back_inserter(text_), "{}", v);
+    return *this;
   }
   JsonWriter& raw(std::string_view v) {
     start_value();

@@ -42,9 +42,20 @@ void require_finite(const ResultTable& table) {
           throw std::logic_error(fmt::format("a non-finite number reached column '{}' of a result table", column.name));
 }
 
-std::string format_number(double value) {
+namespace {
+
+// Shortest round-trip text of a finite value, appended to out; a non-finite one is a bug upstream.
+void append_number(std::string& out, double value) {
   if (!std::isfinite(value)) throw std::logic_error("a non-finite number reached a result table");
-  return fmt::format("{}", value);
+  fmt::format_to(std::back_inserter(out), "{}", value);
+}
+
+}  // namespace
+
+std::string format_number(double value) {
+  std::string text;
+  append_number(text, value);
+  return text;
 }
 
 namespace {
@@ -66,9 +77,7 @@ void append_cell(std::string& out, const Column& column, std::size_t row, std::s
         if constexpr (std::is_same_v<T, std::string>) {
           append_csv_field(out, values[row]);
         } else if constexpr (std::is_same_v<T, double>) {
-          const double value = values[row * column.width + k];
-          if (!std::isfinite(value)) throw std::logic_error("a non-finite number reached a result table");
-          fmt::format_to(std::back_inserter(out), "{}", value);
+          append_number(out, values[row * column.width + k]);
         } else {
           fmt::format_to(std::back_inserter(out), "{}", values[row]);
         }
