@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include "analysis/pairing.hpp"
+#include "pca/matrix_types.hpp"
 
 namespace wam::analysis {
 
@@ -91,8 +92,7 @@ std::vector<io::Array> sweep_point_arrays(const SweepResults& results) {
   offsets.reserve(n_rows + 1);
   for (const auto& set : results.results)
     for (const auto& r : set) {
-      using RowMajor = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-      Eigen::Map<RowMajor>(points.data() + labels.size() * k, r.points.rows(), r.points.cols()) = r.points;
+      Eigen::Map<pca::RowMajorMatrixXf>(points.data() + labels.size() * k, r.points.rows(), r.points.cols()) = r.points;
       labels.insert(labels.end(), r.labels.begin(), r.labels.end());
       offsets.push_back(static_cast<std::int64_t>(labels.size()));
     }
