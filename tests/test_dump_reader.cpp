@@ -19,6 +19,14 @@ std::string temp_path(const std::string& name) {
   return (dir / name).string();
 }
 
+// Writes `name` with h5py: the script body gets the output path as sys.argv[1]. Returns the path.
+std::string write_with_h5py(const std::string& name, const std::string& script_body) {
+  const std::string path = temp_path(name), script = temp_path(name + ".py");
+  std::ofstream(script) << "import h5py, numpy as np, sys\n" << script_body;
+  REQUIRE(std::system((std::string(WAM_PYTHON) + " " + script + " " + path).c_str()) == 0);
+  return path;
+}
+
 float value_at(int side, int n, int l, int t, int d) { return 0.25f * side + 0.5f * n - 0.125f * l + t + 0.0625f * d; }
 
 std::string write_small_dump(const std::string& name, const io::DumpWriterOptions& options, int rows) {
@@ -110,27 +118,22 @@ TEST_CASE("the writer leaves no file behind unless committed", "[dump_reader]") 
 }
 
 TEST_CASE("a dump written by h5py from FORMAT.md's example reads", "[dump_reader]") {
-  const std::string path = temp_path("from_h5py.h5");
-  const std::string script = temp_path("write_from_h5py.py");
-  {
-    std::ofstream out(script);
-    out << "import h5py, numpy as np, sys\n"
-           "L, T, D = 4, 2, 16\n"
-           "rng = np.random.default_rng(0)\n"
-           "with h5py.File(sys.argv[1], 'w') as f:\n"
-           "    f.attrs['format_version'] = 1\n"
-           "    f.attrs['model'] = 'cosmos-policy-2b'\n"
-           "    f.attrs['module'] = 'action'\n"
-           "    f['layers'] = np.array([0, 9, 18, 27])\n"
-           "    f['timesteps'] = np.arange(T, dtype=np.float64)\n"
-           "    for task in ['task_10', 'task_2']:\n"
-           "        g = f.create_group(f'perturbations/camera/{task}')\n"
-           "        for name in ('pos', 'neg'):\n"
-           "            x = (rng.normal(size=(5, L, T, D)) + (name == 'pos')).astype(np.float16)\n"
-           "            g.create_dataset(name, data=x, chunks=(5, 1, 1, D), compression='gzip', shuffle=True, fletcher32=True)\n"
-           "        g['neg_success'] = np.zeros(5, np.uint8)\n";
-  }
-  REQUIRE(std::system((std::string(WAM_PYTHON) + " " + script + " " + path).c_str()) == 0);
+  const std::string path = write_with_h5py(
+      "from_h5py.h5",
+      "L, T, D = 4, 2, 16\n"
+      "rng = np.random.default_rng(0)\n"
+      "with h5py.File(sys.argv[1], 'w') as f:\n"
+      "    f.attrs['format_version'] = 1\n"
+      "    f.attrs['model'] = 'cosmos-policy-2b'\n"
+      "    f.attrs['module'] = 'action'\n"
+      "    f['layers'] = np.array([0, 9, 18, 27])\n"
+      "    f['timesteps'] = np.arange(T, dtype=np.float64)\n"
+      "    for task in ['task_10', 'task_2']:\n"
+      "        g = f.create_group(f'perturbations/camera/{task}')\n"
+      "        for name in ('pos', 'neg'):\n"
+      "            x = (rng.normal(size=(5, L, T, D)) + (name == 'pos')).astype(np.float16)\n"
+      "            g.create_dataset(name, data=x, chunks=(5, 1, 1, D), compression='gzip', shuffle=True, fletcher32=True)\n"
+      "        g['neg_success'] = np.zeros(5, np.uint8)\n");
   const auto dumps = io::DumpSet::open({path});
   REQUIRE(dumps.entries().size() == 2);
   CHECK(dumps.entries()[0].task == "task_2");  // natural order
@@ -144,24 +147,19 @@ TEST_CASE("a dump written by h5py from FORMAT.md's example reads", "[dump_reader
 }
 
 TEST_CASE("a dump written the recommended way (1.10 format, fixed-length strings) reads", "[dump_reader]") {
-  const std::string path = temp_path("from_h5py_v110.h5");
-  const std::string script = temp_path("write_from_h5py_v110.py");
-  {
-    std::ofstream out(script);
-    out << "import h5py, numpy as np, sys\n"
-           "rng = np.random.default_rng(0)\n"
-           "with h5py.File(sys.argv[1], 'w', libver=('v110', 'v110')) as f:\n"
-           "    f.attrs['format_version'] = 1\n"
-           "    f.attrs['model'] = np.bytes_('cosmos-policy-2b')\n"
-           "    f.attrs['module'] = np.bytes_('action')\n"
-           "    f.create_dataset('layers', data=np.array([0, 9]), fletcher32=True)\n"
-           "    f.create_dataset('timesteps', data=np.arange(2, dtype=np.float64), fletcher32=True)\n"
-           "    g = f.create_group('perturbations/camera/task_0')\n"
-           "    for name in ('pos', 'neg'):\n"
-           "        g.create_dataset(name, data=rng.normal(size=(3, 2, 2, 8)).astype(np.float32), chunks=(3, 1, 1, 8), fletcher32=True)\n"
-           "    g.create_dataset('pairs', data=np.array([[0, 1], [2, 2]]), fletcher32=True)\n";
-  }
-  REQUIRE(std::system((std::string(WAM_PYTHON) + " " + script + " " + path).c_str()) == 0);
+  const std::string path = write_with_h5py(
+      "from_h5py_v110.h5",
+      "rng = np.random.default_rng(0)\n"
+      "with h5py.File(sys.argv[1], 'w', libver=('v110', 'v110')) as f:\n"
+      "    f.attrs['format_version'] = 1\n"
+      "    f.attrs['model'] = np.bytes_('cosmos-policy-2b')\n"
+      "    f.attrs['module'] = np.bytes_('action')\n"
+      "    f.create_dataset('layers', data=np.array([0, 9]), fletcher32=True)\n"
+      "    f.create_dataset('timesteps', data=np.arange(2, dtype=np.float64), fletcher32=True)\n"
+      "    g = f.create_group('perturbations/camera/task_0')\n"
+      "    for name in ('pos', 'neg'):\n"
+      "        g.create_dataset(name, data=rng.normal(size=(3, 2, 2, 8)).astype(np.float32), chunks=(3, 1, 1, 8), fletcher32=True)\n"
+      "    g.create_dataset('pairs', data=np.array([[0, 1], [2, 2]]), fletcher32=True)\n");
   const auto dumps = io::DumpSet::open({path});
   CHECK(dumps.files()[0].model == "cosmos-policy-2b");  // every byte of a fixed-length string
   CHECK(dumps.files()[0].module == "action");
