@@ -12,6 +12,7 @@
 #include "cli/command.hpp"
 #include "io/dump_reader.hpp"
 #include "io/json_writer.hpp"
+#include "io/printable_text.hpp"
 #include "io/read_trace.hpp"
 #include "io/value_digest.hpp"
 
@@ -53,19 +54,21 @@ std::string digest_cell(const Digests& digests, std::size_t entry) {
   return digests[entry] ? io::digest_text(*digests[entry]) : "unreadable";
 }
 
+// Names come from the files: each is shown through io::printable, so a row stays one line.
 void print_text(const io::DumpSet& dumps, const Digests& digests) {
+  using io::printable;
   for (std::size_t f = 0; f < dumps.files().size(); ++f) {
     const auto& file = dumps.files()[f];
     std::map<std::string, int> tasks_per_perturbation;
     for (const auto& entry : dumps.entries())
       if (entry.file_index == f) ++tasks_per_perturbation[entry.perturbation];
-    fmt::print("{}  (format {}, {} on disk)\n", file.path, file.format_version, human_bytes(file.size_on_disk));
-    fmt::print("  model          {}\n  module         {}\n", file.model, file.module);
+    fmt::print("{}  (format {}, {} on disk)\n", printable(file.path), file.format_version, human_bytes(file.size_on_disk));
+    fmt::print("  model          {}\n  module         {}\n", printable(file.model), printable(file.module));
     fmt::print("  layers         {}: {}\n", file.layers.size(), list_text(file.layers));
     fmt::print("  timesteps      {}: {}\n", file.timesteps.size(), list_text(file.timesteps));
     fmt::print("  D              {}\n", file.dim);
     std::vector<std::string> perturbations;
-    for (const auto& [name, count] : tasks_per_perturbation) perturbations.push_back(fmt::format("{} ({} tasks)", name, count));
+    for (const auto& [name, count] : tasks_per_perturbation) perturbations.push_back(fmt::format("{} ({} tasks)", printable(name), count));
     fmt::print("  perturbations  {}\n\n", fmt::join(perturbations, ", "));
     // The last column is filters, or filters and the digest with --digest (no trailing blanks).
     auto last = [&](const std::string& filters, const std::string& digest) {
@@ -77,7 +80,7 @@ void print_text(const io::DumpSet& dumps, const Digests& digests) {
       const auto& entry = dumps.entries()[i];
       if (entry.file_index != f) continue;
       const std::string filters = entry.pos.filters.empty() ? "none" : fmt::format("{}", fmt::join(entry.pos.filters, "+"));
-      fmt::print("  {:<14} {:<12} {:>5} {:>5} {:>11} {:>5}  {:<8} {:<18} {}\n", entry.perturbation, entry.task,
+      fmt::print("  {:<14} {:<12} {:>5} {:>5} {:>11} {:>5}  {:<8} {:<18} {}\n", printable(entry.perturbation), printable(entry.task),
                  entry.n_pos, entry.n_neg, pairing_text(entry), entry.rows_per_sample, entry.pos.dtype,
                  dims_text(entry.pos.chunk), last(filters, digest_cell(digests, i)));
     }

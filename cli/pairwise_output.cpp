@@ -5,6 +5,7 @@
 
 #include "analysis/sweep_table.hpp"
 #include "cli/text_table.hpp"
+#include "io/printable_text.hpp"
 
 namespace wam::cli {
 
@@ -18,7 +19,7 @@ std::string matrix_text(const analysis::PairwiseMatrix& m, analysis::PairSummary
     for (std::size_t j = 0; j < m.tasks.size(); ++j) row.push_back(fmt::format("{:.3f}", values(i, j)));
     table.add_row(row);
   }
-  return fmt::format("{} / {}: pooled hinge loss, {} summary\n{}", m.model, m.perturbation,
+  return fmt::format("{} / {}: pooled hinge loss, {} summary\n{}", io::printable(m.model), io::printable(m.perturbation),
                      analysis::pair_summary_name(summary), table.render(markdown));
 }
 
@@ -114,7 +115,8 @@ std::string grouping_text(const std::vector<Grouping>& groupings, analysis::Pair
   for (const auto& g : groupings) {
     const auto& m = *g.matrix;
     text += fmt::format("{} / {}: task groups (complete linkage, every pooled hinge loss inside a group <= {}, {} summary)\n",
-                        m.model, m.perturbation, threshold, analysis::pair_summary_name(summary));
+                        io::printable(m.model), io::printable(m.perturbation), threshold,
+                        analysis::pair_summary_name(summary));
     TextTable table({"source", "targets", "max pooled loss", "source's own loss"}, {false, false, true, true});
     for (std::size_t k = 0; k < g.groups.groups.size(); ++k) {
       std::vector<std::string> members;

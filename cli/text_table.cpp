@@ -3,16 +3,31 @@
 #include <algorithm>
 #include <fmt/format.h>
 
+#include "io/printable_text.hpp"
+
 namespace wam::cli {
 
+namespace {
+// Cells hold names from the dumps: one line each, whatever bytes the names hold.
+std::vector<std::string> printable_cells(std::vector<std::string> cells) {
+  for (auto& cell : cells) cell = io::printable(cell);
+  return cells;
+}
+std::string markdown_cell(const std::string& cell) {
+  std::string text;
+  for (char c : cell) text += c == '|' ? std::string("\\|") : std::string(1, c);
+  return text;
+}
+}  // namespace
+
 TextTable::TextTable(std::vector<std::string> header, std::vector<bool> right_aligned)
-    : header_(std::move(header)), right_(std::move(right_aligned)) {
+    : header_(printable_cells(std::move(header))), right_(std::move(right_aligned)) {
   right_.resize(header_.size(), false);
 }
 
 void TextTable::add_row(std::vector<std::string> cells) {
   cells.resize(header_.size());
-  rows_.push_back(std::move(cells));
+  rows_.push_back(printable_cells(std::move(cells)));
 }
 
 std::vector<std::size_t> TextTable::widths() const {
@@ -45,7 +60,7 @@ std::string TextTable::plain() const {
 std::string TextTable::markdown() const {
   auto line = [](const std::vector<std::string>& cells) {
     std::string text = "|";
-    for (const auto& cell : cells) text += " " + cell + " |";
+    for (const auto& cell : cells) text += " " + markdown_cell(cell) + " |";
     return text + "\n";
   };
   std::string text = line(header_);

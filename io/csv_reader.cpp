@@ -10,10 +10,20 @@
 namespace wam::io {
 namespace {
 
-std::vector<std::string> split_csv_line(const std::string& line) {
+// Splits one record that starts with `line`. A quoted field may hold line breaks (RFC 4180):
+// then the record goes on over the next lines of `in`, counted in `line_number`.
+std::vector<std::string> split_csv_record(std::string line, std::istream& in, std::size_t& line_number) {
   std::vector<std::string> cells(1);
   bool quoted = false;
-  for (std::size_t i = 0; i < line.size(); ++i) {
+  for (std::size_t i = 0;; ++i) {
+    if (i == line.size()) {
+      if (!quoted || !std::getline(in, line)) break;
+      ++line_number;
+      if (!cells.back().empty() && cells.back().back() == '\r') cells.back().pop_back();  // CRLF: one line break
+      cells.back() += '\n';
+      i = static_cast<std::size_t>(-1);
+      continue;
+    }
     const char c = line[i];
     if (quoted) {
       if (c == '"' && i + 1 < line.size() && line[i + 1] == '"') cells.back() += '"', ++i;
@@ -43,16 +53,17 @@ CsvTable CsvTable::read(const std::string& path) {
   while (std::getline(in, line)) {
     ++number;
     if (line.empty() || line[0] == '#') continue;
-    auto cells = split_csv_line(line);
+    const std::size_t first_line = number;
+    auto cells = split_csv_record(std::move(line), in, number);
     if (header) {
       for (std::size_t i = 0; i < cells.size(); ++i) table.index_[cells[i]] = i;
       header = false;
       continue;
     }
     if (cells.size() != table.index_.size())
-      throw InputError(fmt::format("{}: line {}: {} fields, the header has {}", path, number, cells.size(), table.index_.size()));
+      throw InputError(fmt::format("{}: line {}: {} fields, the header has {}", path, first_line, cells.size(), table.index_.size()));
     table.rows_.push_back(std::move(cells));
-    table.line_numbers_.push_back(number);
+    table.line_numbers_.push_back(first_line);
   }
   if (header) throw InputError(fmt::format("{}: empty file; expected a header line", path));
   return table;

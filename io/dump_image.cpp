@@ -8,7 +8,9 @@ DumpSet DumpSet::open_image(const std::string& name, const void* data, std::size
                             std::vector<std::string>& problems) {
   silence_hdf5_errors();
   auto state = std::make_unique<State>();
+  const std::size_t first = problems.size();
   load_dump_image(name, data, size, *state, problems);
+  make_printable(problems, first);
   return DumpSet(std::move(state));
 }
 

@@ -18,9 +18,15 @@ DumpSet::~DumpSet() = default;
 DumpSet DumpSet::open_collecting(const std::vector<std::string>& paths, std::vector<std::string>& problems) {
   silence_hdf5_errors();
   auto state = std::make_unique<State>();
+  const std::size_t first = problems.size();
   for (const auto& path : paths) load_dump_file(path, *state, problems);
   check_files_agree(*state, problems);
+  make_printable(problems, first);
   return DumpSet(std::move(state));
+}
+
+void make_printable(std::vector<std::string>& problems, std::size_t first) {
+  for (std::size_t i = first; i < problems.size(); ++i) problems[i] = printable(problems[i]);
 }
 
 DumpSet DumpSet::open(const std::vector<std::string>& paths) {
@@ -213,6 +219,7 @@ std::vector<std::string> DumpSet::scan_values(std::size_t entry_index) const {
           ok = attempt([&] { trace_read(file.path, rows_object), read_rows(entry_index, side, s, 1, l, t, buffer.data()); });
     report();
   }
+  make_printable(problems, 0);
   return problems;
 }
 

@@ -38,4 +38,8 @@ bool load_opened_file(const std::string& path, std::uint64_t file_size, hid_t fa
 // timesteps and D within a model).
 void check_files_agree(const DumpSet::State& state, std::vector<std::string>& problems);
 
+// Problems name objects of the file, whose names may hold control bytes: every problem leaves
+// io through this (problems[first..] made one printable line each, io/printable_text.hpp).
+void make_printable(std::vector<std::string>& problems, std::size_t first);
+
 }  // namespace wam::io

@@ -11,6 +11,8 @@
 
 #include <fmt/format.h>
 
+#include "io/printable_text.hpp"
+
 namespace wam::io {
 
 class JsonWriter {
@@ -56,9 +58,17 @@ class JsonWriter {
   void reserve(std::size_t bytes) { text_.reserve(bytes); }
 
  private:
+  // JSON text is UTF-8 (RFC 8259): a byte that is not part of a valid sequence becomes U+FFFD.
   void append_quoted(std::string_view s) {
     text_ += '"';
-    for (unsigned char c : s) {
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      const auto c = static_cast<unsigned char>(s[i]);
+      if (c >= 0x80) {
+        const std::size_t length = utf8_sequence_length(s, i);
+        if (length == 0) text_ += "\\ufffd";
+        else text_.append(s.substr(i, length)), i += length - 1;
+        continue;
+      }
       switch (c) {
         case '"': text_ += "\\\""; break;
         case '\\': text_ += "\\\\"; break;

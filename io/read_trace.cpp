@@ -1,5 +1,7 @@
 #include "io/read_trace.hpp"
 
+#include "io/printable_text.hpp"
+
 namespace wam::io {
 namespace {
 ReadTracer current_tracer = nullptr;
@@ -12,7 +14,7 @@ void set_read_tracer(ReadTracer tracer, void* context) {
 }
 
 void trace_read(const std::string& file, const std::string& object) {
-  if (current_tracer) current_tracer(file, object, current_context);
+  if (current_tracer) current_tracer(printable(file), printable(object), current_context);  // one line each
 }
 
 }  // namespace wam::io

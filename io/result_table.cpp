@@ -10,6 +10,7 @@
 #include "io/hdf5_util.hpp"
 #include "io/hdf5_write.hpp"
 #include "io/json_writer.hpp"
+#include "io/printable_text.hpp"
 
 namespace wam::io {
 
@@ -60,8 +61,9 @@ std::string format_number(double value) {
 
 namespace {
 
+// RFC 4180: a field holding a comma, a quote or a line break is quoted, its quotes doubled.
 void append_csv_field(std::string& out, const std::string& text) {
-  if (text.find_first_of(",\"\n") == std::string::npos) {
+  if (text.find_first_of(",\"\r\n") == std::string::npos) {
     out += text;
     return;
   }
@@ -96,7 +98,8 @@ std::size_t text_size_guess(const ResultTable& table) {
 
 std::string to_csv(const ResultTable& table, const Metadata& metadata) {
   std::string text;
-  for (const auto& [key, value] : metadata) text += fmt::format("# {} = {}\n", key, value);
+  // A comment line each: an option's value (a path, a task name) is shown through printable.
+  for (const auto& [key, value] : metadata) text += fmt::format("# {} = {}\n", key, printable(value));
   std::vector<std::string> header;
   for (const auto& column : table.columns())
     for (std::size_t k = 0; k < column.width; ++k)

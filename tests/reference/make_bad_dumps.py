@@ -238,6 +238,12 @@ for name, first in (("chunk_too_big", 200), ("chunk_zero", 0)):
     raw[at:at + 4] = np.array([first], "<u4").tobytes()
     open(path, "wb").write(bytes(raw))
 
+# Valid, with names holding control bytes, a Markdown pipe and bytes that are not UTF-8: every
+# message stays one line and every table one line per row.
+control_path = dump("control_char_names", model="m\x1b[31m", tasks=("tab\there", "new\nline", "pipe|bar"))
+with h5py.File(control_path, "a") as f:
+    f["perturbations/camera"].copy("pipe|bar", b"bad\xffutf8")
+
 # The global heap holds h5py's variable-length strings and has no checksum: HDF5 1.10.8 trusts the
 # object sizes in it while reading 'model', before anything of ours sees the bytes. Grown by 64 KiB,
 # the first object's size makes it read past the heap collection (SIGSEGV in H5HG_read); grown by
