@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "io/error.hpp"
+#include "io/input_file.hpp"
 
 namespace wam::io {
 namespace {
@@ -43,6 +44,7 @@ std::vector<std::string> split_csv_record(std::string line, std::istream& in, st
 }  // namespace
 
 CsvTable CsvTable::read(const std::string& path) {
+  if (auto refusal = refuse_input_file(path, "a CSV file")) throw InputError(*refusal);  // before opening: a FIFO's blocks
   std::ifstream in(path);
   if (!in) throw InputError(fmt::format("{}: cannot open: no such file or unreadable", path));
   CsvTable table;

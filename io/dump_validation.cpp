@@ -1,5 +1,4 @@
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <set>
 
@@ -8,6 +7,7 @@
 
 #include "io/dump_state.hpp"
 #include "io/hdf5_util.hpp"
+#include "io/input_file.hpp"
 #include "io/read_trace.hpp"
 
 namespace wam::io {
@@ -259,17 +259,8 @@ bool read_axes(FileValidator& v, hid_t file_id, FileInfo& info) {
 }  // namespace
 
 bool load_dump_file(const std::string& path, DumpSet::State& state, std::vector<std::string>& problems) {
-  std::error_code error;
-  if (!std::filesystem::exists(path, error)) {
-    problems.push_back(fmt::format("{}: cannot open: no such file", path));
-    return false;
-  }
-  if (std::filesystem::is_directory(path, error)) {
-    problems.push_back(fmt::format("{}: cannot open: is a directory, expected an HDF5 file", path));
-    return false;
-  }
-  if (!std::ifstream(path, std::ios::binary).good()) {
-    problems.push_back(fmt::format("{}: cannot open: permission denied or unreadable", path));
+  if (auto refusal = refuse_input_file(path, "an HDF5 activation dump")) {  // before any open: a FIFO's blocks
+    problems.push_back(*refusal);
     return false;
   }
   if (H5Fis_hdf5(path.c_str()) <= 0) {
@@ -278,6 +269,7 @@ bool load_dump_file(const std::string& path, DumpSet::State& state, std::vector<
   }
   Hdf5Handle fapl(H5Pcreate(H5P_FILE_ACCESS));
   H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_STRONG);
+  std::error_code error;
   return load_opened_file(path, std::filesystem::file_size(path, error), fapl.get(), state, problems);
 }
 

@@ -1,6 +1,7 @@
 // Every kind of bad input ends in a one-line error naming the file, the object and what was
 // expected, exit code 1, and none of the HDF5 library's own error-stack output.
 #include <catch2/catch.hpp>
+#include <sys/stat.h>
 #include <vector>
 
 #include "cli_runner.hpp"
@@ -246,6 +247,21 @@ namespace {
 
 const std::string faults = std::string(WAM_SOURCE_DIR) + "/tests/faults/";
 
+// run_cli under a time limit: a command that blocks (on a FIFO) fails the test instead of hanging it.
+CliResult run_cli_limited(const std::string& args, int seconds = 30) {
+  const std::string stem = std::string(WAM_BINARY_DIR) + "/cli_limited_" + std::to_string(::getpid());
+  const std::string command = "timeout -s KILL " + std::to_string(seconds) + " " + WAM_CLI + " " + args + " > " + stem +
+                              ".out 2> " + stem + ".err < /dev/null";
+  const int status = std::system(command.c_str());
+  CliResult result;
+  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  result.out = read_whole_file(stem + ".out");
+  result.err = read_whole_file(stem + ".err");
+  std::remove((stem + ".out").c_str());
+  std::remove((stem + ".err").c_str());
+  return result;
+}
+
 // Every line of `text` printable: no control byte but the line ends, no byte that is not UTF-8.
 bool printable_lines(const std::string& text) {
   for (std::size_t i = 0; i < text.size(); ++i) {
@@ -263,6 +279,38 @@ int lines_containing(const std::string& text, const std::string& part) {
 }
 
 }  // namespace
+
+// Issue 12 item 5: opening a FIFO blocks until a writer comes; a non-regular file is refused
+// before anything opens it, by every command that reads a dump or a CSV.
+TEST_CASE("bad input: a FIFO, a device or a directory is refused before it is opened", "[bad_input]") {
+  const std::string fifo = corpus + "a_fifo.h5", good = corpus + "good.h5", out = corpus + "fifo_out";
+  std::remove(fifo.c_str());
+  REQUIRE(::mkfifo(fifo.c_str(), 0600) == 0);
+  const std::string refusal = fifo + ": cannot open: is a FIFO (named pipe), not a regular file; expected ";
+  for (const std::string& args : std::vector<std::string>{"inspect F", "inspect --deep F", "inspect --structure-only F", "separability F",
+                                 "pairwise F", "groups F", "predict F", "basis F -k 2 -o " + out + ".h5",
+                                 "analyze F -o " + out + "_dir", "separability " + good + " F"}) {
+    std::string command = args;
+    command.replace(command.find(" F") + 1, 1, fifo);
+    INFO(command);
+    const CliResult result = run_cli_limited(command);
+    INFO(result.err);
+    CHECK(result.exit_code == 1);
+    CHECK(result.err.find("wam-separability: error: " + refusal + "an HDF5 activation dump\n") == 0);
+    CHECK(count_lines(result.err) == (args.starts_with("inspect") ? 2 : 1));  // inspect adds the count
+  }
+  for (const std::string option : {"--cases", "--outcomes"}) {
+    const std::string command = "predict " + (option == "--outcomes" ? good + " " : std::string()) + option + " " + fifo;
+    INFO(command);
+    const CliResult result = run_cli_limited(command);
+    CHECK(result.exit_code == 1);
+    CHECK(result.err == "wam-separability: error: " + refusal + "a CSV file\n");
+  }
+  const CliResult device = run_cli_limited("inspect /dev/null");
+  CHECK(device.exit_code == 1);
+  CHECK(device.err.find("/dev/null: cannot open: is a character device, not a regular file") != std::string::npos);
+  std::remove(fifo.c_str());
+}
 
 // Issue 12 item 7: names come from the file and may hold any byte; messages stay one line.
 TEST_CASE("bad input: a newline in a task name is escaped: the error is one line", "[bad_input]") {
