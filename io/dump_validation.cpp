@@ -67,6 +67,10 @@ class FileValidator {
         problem(path, *refusal);
         return {};
       }
+      if (auto missing = find_unindexed_chunk(handle.get())) {
+        problem(path, unindexed_chunk_text(handle.get(), *missing));
+        return {};
+      }
     }
     return handle;
   }
@@ -108,11 +112,25 @@ class FileValidator {
   }
 
   const std::string& path() const { return path_; }
+  // The file's layers and timesteps, once read: messages then name a slab by them.
+  void set_axes(const FileInfo* axes) { axes_ = axes; }
+
+  std::string unindexed_chunk_text(hid_t dataset, const std::vector<hsize_t>& offset) const {
+    std::string slab;  // [N, L, T, ...] datasets: name the (layer, timestep) slab the chunk holds
+    const auto layout = describe_dataset(dataset, "");
+    if (axes_ && layout && offset.size() >= 4 && layout->chunk.size() == offset.size() && offset[1] < axes_->layers.size() &&
+        offset[2] < axes_->timesteps.size())
+      slab = fmt::format(" (the slab{} of layer {}, timestep {})", layout->chunk[1] == 1 && layout->chunk[2] == 1 ? "" : "s from",
+                         axes_->layers[offset[1]], axes_->timesteps[offset[2]]);
+    return fmt::format("the chunk at [{}]{} is missing from the chunk index (damaged chunk B-tree?); its values would "
+                       "read as zeros", fmt::join(offset, ", "), slab);
+  }
 
  private:
   std::string path_;
   std::vector<std::string>& problems_;
   std::uint64_t file_size_ = 0;
+  const FileInfo* axes_ = nullptr;
   Hdf5Handle link_access_ = make_safe_link_access();
   Hdf5Handle dataset_access_ = make_safe_dataset_access();
 };
@@ -314,6 +332,7 @@ bool load_opened_file(const std::string& path, std::uint64_t file_size, hid_t fa
   if (module) info.module = *module;
   const std::size_t problems_before_axes = problems.size();
   const bool axes_ok = read_axes(v, file.get(), info);
+  v.set_axes(&info);
   Hdf5Handle perturbations = v.open_child(file.get(), "/", names::perturbations, H5O_TYPE_GROUP, true);
   if (!axes_ok || !perturbations || problems.size() > problems_before_axes) {
     state.files.push_back(info);

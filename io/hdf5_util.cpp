@@ -319,4 +319,29 @@ std::optional<std::string> refuse_storage(hid_t dataset, std::uint64_t file_size
   return std::nullopt;
 }
 
+std::optional<std::vector<hsize_t>> find_unindexed_chunk(hid_t dataset) {
+  Hdf5Handle plist(H5Dget_create_plist(dataset));
+  Hdf5Handle space(H5Dget_space(dataset));
+  if (!plist || !space || H5Pget_layout(plist.get()) != H5D_CHUNKED) return std::nullopt;
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  if (rank <= 0 || rank > 32) return std::nullopt;
+  std::vector<hsize_t> dims(rank), chunk(rank), offset(rank, 0);
+  if (H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr) < 0 || H5Pget_chunk(plist.get(), rank, chunk.data()) != rank)
+    return std::vector<hsize_t>(rank, 0);
+  for (int i = 0; i < rank; ++i)
+    if (dims[i] == 0) return std::nullopt;  // no values, no chunks
+    else if (chunk[i] == 0) return std::vector<hsize_t>(rank, 0);
+  while (true) {  // every cell of the grid, last dimension fastest
+    hsize_t bytes = 0;
+    if (H5Dget_chunk_storage_size(dataset, offset.data(), &bytes) < 0 || bytes == 0) return offset;
+    int i = rank - 1;
+    for (; i >= 0; --i) {
+      offset[i] += chunk[i];
+      if (offset[i] < dims[i]) break;
+      offset[i] = 0;
+    }
+    if (i < 0) return std::nullopt;
+  }
+}
+
 }  // namespace wam::io

@@ -37,6 +37,12 @@ std::uint64_t max_declared_bytes();
 // (where HDF5 can tell) stored as declared, no filter that is not built in. Returns the reason
 // for refusing it, or nullopt when it is safe to read. `file_size`: bytes of the file on disk.
 std::optional<std::string> refuse_storage(hid_t dataset, std::uint64_t file_size);
+// The first cell of a chunked dataset's chunk grid (its element offset) that the chunk index does
+// not resolve to a stored chunk, or nullopt when every cell does. The lookup is the one a read
+// makes (H5Dget_chunk_storage_size): a cell it misses reads as the fill value, without an error.
+// With refuse_storage's count (stored chunks == grid cells) every cell is stored exactly once:
+// a damaged B-tree key that moves a chunk off the grid or hides it is found before any read.
+std::optional<std::vector<hsize_t>> find_unindexed_chunk(hid_t dataset);
 // A plain IEEE binary16/32/64 float of either byte order (HDF5 converts big-endian on read).
 bool is_ieee_float_type(hid_t type);
 // Property lists for opening objects: external links refused by a traversal callback,

@@ -369,3 +369,32 @@ TEST_CASE("bad input: names with control bytes, pipes and bytes that are not UTF
   CHECK(printable_lines(cases.out));
   CHECK(cases.out.find("new\\nline") != std::string::npos);
 }
+
+// Issue 12 item 8: in an old-format dump (v1 B-tree chunk index) a damaged key can hide a chunk
+// from the lookup a read makes, while the chunk count still matches: the slab would read as zeros.
+TEST_CASE("bad input: a chunk the chunk index does not resolve is refused, naming the slab", "[bad_input]") {
+  struct Damaged { const char* file; const char* dataset; const char* chunk; const char* slab; };
+  for (const Damaged& d : {Damaged{"lf028", "task_2/pos", "[0, 0, 0, 0]", "layer 0, timestep 0"},
+                           Damaged{"legacy_flip_meta_032", "task_2/pos", "[0, 0, 1, 0]", "layer 0, timestep 1"},
+                           Damaged{"legacy_flip_meta_051", "task_0/neg", "[0, 1, 1, 0]", "layer 1, timestep 1"},
+                           Damaged{"legacy_flip_uniform_012", "task_0/neg", "[0, 2, 1, 0]", "layer 2, timestep 1"},
+                           Damaged{"legacy_run_meta_104", "task_1/neg", "[0, 0, 1, 0]", "layer 0, timestep 1"}}) {
+    const std::string path = faults + d.file + ".h5";
+    const std::string line = "wam-separability: error: " + path + ": /perturbations/camera/" + d.dataset +
+                             ": the chunk at " + d.chunk + " (the slab of " + d.slab +
+                             ") is missing from the chunk index (damaged chunk B-tree?); its values would read as zeros";
+    for (const std::string command : {"inspect", "separability"}) {
+      const CliResult result = run_cli(command + " " + path);
+      INFO(command << " " << d.file << "\n" << result.err);
+      CHECK(result.exit_code == 1);
+      CHECK(result.err.find(line + "\n") == 0);
+      CHECK(count_lines(result.err) == (command == "inspect" ? 2 : 1));
+    }
+  }
+  // The undamaged original reads as before the check: the same values digest per task.
+  const CliResult legacy = run_cli("inspect --digest " + faults + "legacy.h5");
+  INFO(legacy.err);
+  CHECK(legacy.exit_code == 0);
+  for (const std::string digest : {"b3f3969c396af43a", "25da95ff62db7bd3", "3902d354a3acd30c"})
+    CHECK(legacy.out.find(digest) != std::string::npos);
+}

@@ -207,3 +207,27 @@ TEST_CASE("DumpSet::open throws one line naming the first problem and the count"
     CHECK(message.find('\n') == std::string::npos);
   }
 }
+
+namespace {
+
+// The one-line message DumpSet::open throws for `path`, or "" when it opens.
+std::string open_error(const std::string& path) {
+  try {
+    io::DumpSet::open({path});
+  } catch (const InputError& error) {
+    return error.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+// Issue 12 item 8: every cell of the chunk grid resolves to a stored chunk, in any file format.
+TEST_CASE("dumps of the writer and of h5py pass the chunk index check; a hidden chunk does not", "[dump_reader]") {
+  CHECK(open_error(write_small_dump("chunk_check.h5", {"float32", true, true}, 2)).empty());
+  const std::string faults = std::string(WAM_SOURCE_DIR) + "/tests/faults/";
+  CHECK(open_error(faults + "legacy.h5").empty());
+  const std::string damaged = open_error(faults + "lf028.h5");
+  CHECK(damaged.find("/perturbations/camera/task_2/pos: the chunk at [0, 0, 0, 0] (the slab of layer 0, timestep 0) is "
+                     "missing from the chunk index") != std::string::npos);
+}
