@@ -111,6 +111,15 @@ class FileValidator {
     return ok ? layout : std::nullopt;
   }
 
+  // A metadata dataset read whole into a list must be 1-D: [3, 1] is not a list of 3.
+  bool require_one_dimensional(hid_t dataset, const std::string& path, const char* what) {
+    const auto layout = describe_dataset(dataset, path);
+    if (layout && layout->dims.size() == 1) return true;
+    problem(path, fmt::format("expected a 1-D dataset of {}, found {}", what,
+                              layout ? fmt::format("rank {} {}", layout->dims.size(), shape_text(layout->dims)) : "an unreadable shape"));
+    return false;
+  }
+
   const std::string& path() const { return path_; }
   // The file's layers and timesteps, once read: messages then name a slab by them.
   void set_axes(const FileInfo* axes) { axes_ = axes; }
@@ -140,6 +149,7 @@ std::optional<std::vector<std::uint8_t>> read_success(FileValidator& v, hid_t gr
   Hdf5Handle dataset = v.open_child(group, group_path, name, H5O_TYPE_DATASET, false);
   if (!dataset) return std::nullopt;
   const std::string path = group_path + "/" + name;
+  if (!v.require_one_dimensional(dataset.get(), path, "integer success flags (0 or 1), one per sample")) return std::nullopt;
   auto values = read_integers(dataset.get());
   if (!values || static_cast<std::int64_t>(values->size()) != n) {
     v.problem(path, fmt::format("expected {} integer success flags (0 or 1), one per sample", n));
@@ -241,14 +251,31 @@ void load_task(FileValidator& v, DumpSet::State& state, const FileInfo& file, hi
   state.datasets.push_back(std::move(open));
 }
 
+// A root string attribute that must be present, non-empty and free of NUL bytes (a fixed-length
+// string "ab\0cd" would otherwise read as "ab" to C readers and as "ab\0cd" to others).
+std::string read_text_attribute(FileValidator& v, hid_t file_id, const char* name, const char* example) {
+  const auto value = read_string_attribute(file_id, name);
+  if (!value || value->empty()) {
+    v.problem("/", fmt::format("missing string attribute '{}' (e.g. {})", name, example));
+    return {};
+  }
+  if (const auto nul = value->find('\0'); nul != std::string::npos) {
+    v.problem("/", fmt::format("string attribute '{}' holds a NUL byte (byte {} of {}); expected text without NUL bytes",
+                               name, nul, value->size()));
+    return {};
+  }
+  return *value;
+}
+
 bool read_axes(FileValidator& v, hid_t file_id, FileInfo& info) {
   bool ok = true;
   if (Hdf5Handle layers = v.open_child(file_id, "/", names::layers, H5O_TYPE_DATASET, true)) {
-    auto values = read_integers(layers.get());
+    const bool list = v.require_one_dimensional(layers.get(), "/layers", "distinct layer indices >= 0");
+    auto values = list ? read_integers(layers.get()) : std::nullopt;
     std::set<std::int64_t> unique;
     if (values) unique.insert(values->begin(), values->end());
     if (!values || values->empty() || unique.size() != values->size() || *unique.begin() < 0) {
-      v.problem("/layers", "expected a non-empty 1-D integer dataset of distinct layer indices >= 0");
+      if (list) v.problem("/layers", "expected a non-empty 1-D integer dataset of distinct layer indices >= 0");
       ok = false;
     } else {
       info.layers.assign(values->begin(), values->end());
@@ -257,13 +284,14 @@ bool read_axes(FileValidator& v, hid_t file_id, FileInfo& info) {
     ok = false;
   }
   if (Hdf5Handle timesteps = v.open_child(file_id, "/", names::timesteps, H5O_TYPE_DATASET, true)) {
-    auto values = read_doubles(timesteps.get());
+    const bool list = v.require_one_dimensional(timesteps.get(), "/timesteps", "distinct, finite timestep values");
+    auto values = list ? read_doubles(timesteps.get()) : std::nullopt;
     std::set<double> unique;
     bool finite = true;
     if (values)
       for (double t : *values) finite = finite && std::isfinite(t), unique.insert(t);
     if (!values || values->empty() || unique.size() != values->size() || !finite) {
-      v.problem("/timesteps", "expected a non-empty 1-D numeric dataset of distinct, finite timestep values");
+      if (list) v.problem("/timesteps", "expected a non-empty 1-D numeric dataset of distinct, finite timestep values");
       ok = false;
     } else {
       info.timesteps = *values;
@@ -324,12 +352,8 @@ bool load_opened_file(const std::string& path, std::uint64_t file_size, hid_t fa
     v.problem("/", fmt::format("format_version = {} is not supported; expected {}", *version, kFormatVersion));
   else
     info.format_version = static_cast<int>(*version);
-  auto model = read_string_attribute(file.get(), names::model);
-  auto module = read_string_attribute(file.get(), names::module);
-  if (!model || model->empty()) v.problem("/", "missing string attribute 'model' (e.g. \"cosmos-policy-2b\")");
-  if (!module || module->empty()) v.problem("/", "missing string attribute 'module' (e.g. \"action\" or \"video\")");
-  if (model) info.model = *model;
-  if (module) info.module = *module;
+  info.model = read_text_attribute(v, file.get(), names::model, "\"cosmos-policy-2b\"");
+  info.module = read_text_attribute(v, file.get(), names::module, "\"action\" or \"video\"");
   const std::size_t problems_before_axes = problems.size();
   const bool axes_ok = read_axes(v, file.get(), info);
   v.set_axes(&info);

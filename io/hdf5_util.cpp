@@ -43,7 +43,7 @@ std::optional<std::string> read_string_attribute(hid_t object, const char* name)
   H5Tset_cset(memory_type.get(), H5Tget_cset(type.get()));  // HDF5 converts between equal character sets only
   H5Tset_strpad(memory_type.get(), H5T_STR_NULLPAD);          // NULLTERM would give the last byte to a terminator
   if (H5Aread(attribute.get(), memory_type.get(), buffer.data()) < 0) return std::nullopt;
-  buffer.resize(std::strlen(buffer.c_str()));
+  while (!buffer.empty() && buffer.back() == '\0') buffer.pop_back();  // the padding; a NUL inside is kept
   return buffer;
 }
 

@@ -12,6 +12,8 @@
 namespace wam::io {
 
 bool link_exists(hid_t location, const std::string& name);
+// A fixed-length string is read whole, less its trailing padding: a NUL byte inside it is kept
+// (for the caller to refuse) rather than ending the string there.
 std::optional<std::string> read_string_attribute(hid_t object, const char* name);
 std::optional<std::int64_t> read_integer_attribute(hid_t object, const char* name);
 

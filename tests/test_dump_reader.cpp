@@ -220,7 +220,54 @@ std::string open_error(const std::string& path) {
   return "";
 }
 
+// An h5py dump of one task whose root and task group are finished by `extra` (a Python snippet
+// with `f` the file and `g` the task group).
+std::string write_h5py_dump(const std::string& name, const std::string& layers, const std::string& extra) {
+  return write_with_h5py(name,
+                         "with h5py.File(sys.argv[1], 'w') as f:\n"
+                         "    f.attrs['format_version'] = 1\n"
+                         "    f.attrs['module'] = 'action'\n"
+                         "    f['layers'] = " + layers + "\n"
+                         "    f['timesteps'] = np.arange(2, dtype=np.float64)\n"
+                         "    g = f.create_group('perturbations/camera/task_0')\n"
+                         "    for side in ('pos', 'neg'):\n"
+                         "        g[side] = np.random.default_rng(1).normal(size=(4, 3, 2, 8)).astype(np.float32)\n" +
+                             extra);
+}
+
 }  // namespace
+
+// Issue 12 item 13: a metadata dataset read whole as a list must be 1-D.
+TEST_CASE("a 2-D /layers, /timesteps or success flag dataset is refused, not flattened", "[dump_reader]") {
+  const std::string model = "    f.attrs['model'] = 'm'\n";
+  const std::string layers = write_h5py_dump("layers_2d.h5", "np.arange(3).reshape(3, 1)", model);
+  CHECK(open_error(layers) ==
+        layers + ": /layers: expected a 1-D dataset of distinct layer indices >= 0, found rank 2 [3, 1]");
+  const std::string scalar = write_h5py_dump("layers_scalar.h5", "np.int64(0)", model);
+  CHECK(open_error(scalar).find(scalar + ": /layers: expected a 1-D dataset of distinct layer indices >= 0, found rank 0 []") == 0);
+  const std::string timesteps = write_h5py_dump("timesteps_2d.h5", "np.arange(3)",
+                                                model + "    del f['timesteps']\n    f['timesteps'] = np.arange(2.0).reshape(1, 2)\n");
+  CHECK(open_error(timesteps).find(timesteps + ": /timesteps: expected a 1-D dataset of distinct, finite timestep values, "
+                                   "found rank 2 [1, 2]") == 0);
+  const std::string success = write_h5py_dump("success_2d.h5", "np.arange(3)", model + "    g['pos_success'] = np.ones((4, 1), np.uint8)\n");
+  CHECK(open_error(success) == success + ": /perturbations/camera/task_0/pos_success: expected a 1-D dataset of integer "
+                                         "success flags (0 or 1), one per sample, found rank 2 [4, 1]");
+  const std::string good = write_h5py_dump("layers_1d.h5", "np.arange(3)", model);
+  CHECK(open_error(good).empty());
+}
+
+// Issue 12 item 13: a fixed-length string "ab\0cd" is not silently read as "ab".
+TEST_CASE("a string attribute holding a NUL byte is refused; NUL padding is not", "[dump_reader]") {
+  const std::string nul = write_h5py_dump("model_with_nul.h5", "np.arange(3)", "    f.attrs['model'] = np.bytes_(b'ab\\x00cd')\n");
+  CHECK(open_error(nul) ==
+        nul + ": /: string attribute 'model' holds a NUL byte (byte 2 of 5); expected text without NUL bytes");
+  const std::string padded = write_h5py_dump("model_nul_padded.h5", "np.arange(3)",
+                                             "    f.attrs['model'] = np.array(b'tiny', dtype='S12')\n"
+                                             "    f.attrs['module'] = np.array(b'action', dtype='S12')\n");
+  CHECK(open_error(padded).empty());
+  CHECK(io::DumpSet::open({padded}).files()[0].model == "tiny");
+  CHECK(io::DumpSet::open({padded}).files()[0].module == "action");
+}
 
 // Issue 12 item 8: every cell of the chunk grid resolves to a stored chunk, in any file format.
 TEST_CASE("dumps of the writer and of h5py pass the chunk index check; a hidden chunk does not", "[dump_reader]") {
