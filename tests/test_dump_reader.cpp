@@ -257,7 +257,7 @@ TEST_CASE("a 2-D /layers, /timesteps or success flag dataset is refused, not fla
 }
 
 // Issue 12 item 13: a fixed-length string "ab\0cd" is not silently read as "ab".
-TEST_CASE("a string attribute holding a NUL byte is refused; NUL padding is not", "[dump_reader]") {
+TEST_CASE("a string attribute holding a NUL byte is refused, NUL padding is not", "[dump_reader]") {
   const std::string nul = write_h5py_dump("model_with_nul.h5", "np.arange(3)", "    f.attrs['model'] = np.bytes_(b'ab\\x00cd')\n");
   CHECK(open_error(nul) ==
         nul + ": /: string attribute 'model' holds a NUL byte (byte 2 of 5); expected text without NUL bytes");
@@ -270,7 +270,7 @@ TEST_CASE("a string attribute holding a NUL byte is refused; NUL padding is not"
 }
 
 // Issue 12 item 8: every cell of the chunk grid resolves to a stored chunk, in any file format.
-TEST_CASE("dumps of the writer and of h5py pass the chunk index check; a hidden chunk does not", "[dump_reader]") {
+TEST_CASE("dumps of the writer and of h5py pass the chunk index check, a hidden chunk does not", "[dump_reader]") {
   CHECK(open_error(write_small_dump("chunk_check.h5", {"float32", true, true}, 2)).empty());
   const std::string faults = std::string(WAM_SOURCE_DIR) + "/tests/faults/";
   CHECK(open_error(faults + "legacy.h5").empty());

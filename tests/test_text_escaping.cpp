@@ -35,7 +35,7 @@ TEST_CASE("an InputError is one line whatever its message holds", "[text_escapin
   CHECK(std::string(error.what()) == "f.h5: /perturbations/camera/bad\\ntask/neg: missing dataset");
 }
 
-TEST_CASE("CSV quotes fields with line breaks and reads them back; comments stay one line", "[text_escaping]") {
+TEST_CASE("CSV quotes fields with line breaks and reads them back, comments stay one line", "[text_escaping]") {
   io::ResultTable table;
   table.add("task", std::vector<std::string>{"plain", "new\nline", "cr\rhere", "com,ma", "quo\"te", "tab\there"});
   table.add("value", std::vector<double>{1, 2, 3, 4, 5, 6});
