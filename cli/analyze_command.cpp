@@ -11,6 +11,7 @@
 #include "io/atomic_output.hpp"
 #include "io/dump_reader.hpp"
 #include "io/error.hpp"
+#include "io/printable_text.hpp"
 
 namespace wam::cli {
 namespace {
@@ -66,8 +67,10 @@ int run_analyze(const std::vector<std::string>& args) {
   const auto predictions = analysis::predict_groups(cases, threshold);
   write_prediction_outputs(dir + "predict", predictions, metric.metadata("predict"), threshold);
 
-  std::string report = fmt::format("# Separability report\n\nFiles: {}\n\nOptions:\n\n", fmt::join(metric.files, ", "));
-  for (const auto& [key, value] : metric.metadata("analyze")) report += fmt::format("- `{}` = {}\n", key, value);
+  // Paths and option values as given: shown through io::printable, one line each.
+  std::string report = fmt::format("# Separability report\n\nFiles: {}\n\nOptions:\n\n",
+                                   io::printable(fmt::format("{}", fmt::join(metric.files, ", "))));
+  for (const auto& [key, value] : metric.metadata("analyze")) report += fmt::format("- `{}` = {}\n", key, io::printable(value));
   report += "\n## Separability per task (paper Fig. 2)\n\nMean hinge loss over timesteps per block; 0 = separable, ~1 = not.\n\n";
   report += separability_summary_text(summaries, true);
   report += "\n## Pairwise pooled hinge loss (paper Fig. 3)\n\n";

@@ -348,6 +348,12 @@ TEST_CASE("bad input: names with control bytes, pipes and bytes that are not UTF
     }
   const CliResult separability = run_cli("separability " + path);
   CHECK(lines_containing(separability.out, "m\\x1b[31m  camera") == 4);  // a row per task, each one line
+  const CliResult analyze = run_cli("analyze " + path + " -o " + out + "_report");
+  INFO(analyze.err);
+  REQUIRE(analyze.exit_code == 0);
+  CHECK(printable_lines(analyze.out));
+  CHECK(printable_lines(read_whole_file(out + "_report/report.md")));
+  CHECK(analyze.out.find("| pipe\\|bar |") != std::string::npos);
   // The outputs keep the exact names: CSV quoted by RFC 4180, JSON escaped by its rules (and
   // UTF-8: a byte that is not becomes U+FFFD there).
   REQUIRE(run_cli("pairwise " + path + " -o " + out).exit_code == 0);
