@@ -42,7 +42,7 @@ int run_analyze(const std::vector<std::string>& args) {
   if (!parse_options("analyze", "FILE... -o DIR [options]", options, "files", args, values)) return kExitOk;
   if (!(threshold >= 0) || threshold > 10) throw UsageError(fmt::format("--threshold: expected a number in [0, 10], got {}", threshold));
   metric.metric();
-  const auto dumps = io::DumpSet::open(metric.files);
+  const auto dumps = metric.open_dumps();
   io::refuse_output_over_input("-o", (std::filesystem::path(output) / "").string(), {"report.md", "separability.csv", "separability.json", "separability.h5", "pairwise.csv", "pairwise_best-layer.csv", "pairwise_mean.csv", "pairwise_pairs.csv", "pairwise.h5", "groups.csv", "groups.json", "predict.csv", "predict.json"}, metric.files);
   std::error_code error;
   std::filesystem::create_directories(output, error);

@@ -8,6 +8,7 @@
 #include "analysis/pairing.hpp"
 #include "analysis/subspace_basis.hpp"
 #include "cli/command.hpp"
+#include "cli/contained_open.hpp"
 #include "io/atomic_output.hpp"
 #include "cli/metric_options.hpp"
 #include "cli/option_lists.hpp"
@@ -120,6 +121,7 @@ int run_basis(const std::vector<std::string>& args) {
   std::string perturbations, tasks, layers, timesteps, layer_groups_text, memory_text = "512M", output;
   analysis::BasisOptions basis;
   bool pool_tasks = false, markdown = false;
+  ContainmentOptions containment;
   basis.svd.threads = MetricCliOptions::default_threads();
   po::options_description options("basis options");
   options.add_options()("files", po::value(&files)->required(), "dump files (.h5)")(
@@ -139,6 +141,7 @@ int run_basis(const std::vector<std::string>& args) {
       "memory", po::value(&memory_text)->default_value(memory_text), "budget for the row-block buffers, e.g. 512M, 2G (K/M/G = 1024^n bytes)")(
       "output,o", po::value(&output), "write the bases to OUT.h5")(
       "markdown", po::bool_switch(&markdown), "print the summary as a Markdown table");
+  containment.add_to(options);
   po::variables_map values;
   if (!parse_options("basis", kBasisUsage, options, "files", args, values)) return kExitOk;
   const auto& svd = basis.svd;
@@ -148,6 +151,7 @@ int run_basis(const std::vector<std::string>& args) {
   if (svd.power_iterations < -1 || svd.power_iterations > 100)
     throw UsageError(fmt::format("--power-iterations: expected 0 to 100 (or -1 for the default), got {}", svd.power_iterations));
   if (svd.threads < 1 || svd.threads > 256) throw UsageError(fmt::format("--threads: expected 1 to 256, got {}", svd.threads));
+  containment.check();
   basis.memory_bytes = parse_memory_size(memory_text);
   if (!layer_groups_text.empty() && !layers.empty()) throw UsageError("--layer-groups: give either --layers or --layer-groups, not both");
   const auto layer_groups = layer_groups_text.empty() ? std::vector<std::vector<int>>{} : parse_layer_groups(layer_groups_text);
@@ -155,7 +159,7 @@ int run_basis(const std::vector<std::string>& args) {
                                      parse_index_list(layers, "--layers"), parse_number_list(timesteps, "--timesteps")};
 
   io::refuse_output_over_input("-o", output, {""}, files);
-  const auto dumps = io::DumpSet::open(files);
+  const auto dumps = open_dumps(files, containment);
   for (const auto& file : dumps.files())
     if (svd.k > file.dim) throw UsageError(fmt::format("-k: {} is more than the width D = {} of {}", svd.k, file.dim, file.path));
   const auto jobs = analysis::plan_basis_jobs(dumps, analysis::select_task_groups(dumps, selection), layer_groups, pool_tasks);

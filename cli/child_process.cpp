@@ -31,12 +31,14 @@ ChildOutcome run_in_child(const std::function<void(const std::function<void(cons
   int channel[2];
   if (::pipe(channel) != 0) {
     outcome.failure = fmt::format("cannot create a pipe: {}", std::strerror(errno));
+    outcome.started = false;
     return outcome;
   }
   std::fflush(nullptr);
   const pid_t child = ::fork();
   if (child < 0) {
     outcome.failure = fmt::format("cannot fork: {}", std::strerror(errno));
+    outcome.started = false;
     ::close(channel[0]);
     ::close(channel[1]);
     return outcome;

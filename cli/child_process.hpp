@@ -12,6 +12,7 @@ struct ChildOutcome {
   std::string failure;             // empty when the child exited with 0; else "signal 11", "exit status 3", "cannot fork: ..."
   bool crashed = false;            // the child was killed by a signal
   bool hung = false;               // the child sent nothing for `silence_limit_s` and was killed
+  bool started = true;             // false: no child ran (the pipe or the fork failed)
 };
 
 // `work` runs in the child with a function that sends one line (no newline in it) to the parent.

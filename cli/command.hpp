@@ -14,7 +14,7 @@ inline constexpr int kExitOk = 0;
 inline constexpr int kExitBadInput = 1;   // a file or its contents is unusable
 inline constexpr int kExitUsage = 2;      // unknown option, bad option value
 inline constexpr int kExitInternal = 3;   // a bug: please report
-inline constexpr int kExitCrash = 5;      // inspect --deep: reading a file crashed the reader process
+inline constexpr int kExitCrash = 5;      // reading a file crashed or hung the child process that read it
 
 class UsageError : public std::runtime_error {
  public:

@@ -10,9 +10,9 @@
 #include "analysis/pairing.hpp"
 #include "cli/child_process.hpp"
 #include "cli/command.hpp"
+#include "cli/contained_open.hpp"
 #include "io/dump_reader.hpp"
 #include "io/json_writer.hpp"
-#include "io/read_trace.hpp"
 #include "io/value_digest.hpp"
 
 namespace wam::cli {
@@ -129,39 +129,18 @@ std::string to_json(const io::DumpSet& dumps, const Digests& digests, const std:
   return std::move(json).str();
 }
 
-void send_trace(const std::string&, const std::string& object, void* send) {
-  (*static_cast<const std::function<void(const std::string&)>*>(send))("@" + object);
-}
-
-// The one line for a child that did not finish: "crashed while reading FILE:/object (signal 11)",
-// "hung while reading FILE:/object (no progress for 60 s; stopped)", or why it could not run.
-std::string child_problem(const ChildOutcome& outcome, const std::string& file, const std::string& object) {
-  if (outcome.crashed) return fmt::format("crashed while reading {}:{} ({})", file, object, outcome.failure);
-  if (outcome.hung) return fmt::format("hung while reading {}:{} ({})", file, object, outcome.failure);
-  return fmt::format("{}: {}: cannot be read in a child process ({})", file, object, outcome.failure);
-}
-
-// inspect --deep, first step: opens and validates each file in a child process, so that a crash
-// or an endless loop inside HDF5 on damaged metadata becomes one problem line naming the object
-// it was reading (the child traces each object). Returns the files whose child exited normally;
-// only those are opened here.
+// First step (unless --trusted): opens and validates each file in a child process
+// (cli/contained_open.hpp), so that a crash or an endless loop inside HDF5 on damaged metadata
+// becomes one problem line naming the object it was reading. Returns the files whose child
+// exited normally; only those are opened here.
 std::vector<std::string> validate_in_children(const std::vector<std::string>& paths, double silence_limit_s,
                                               std::vector<std::string>& problems, bool& crashed) {
   std::vector<std::string> safe;
   for (const auto& path : paths) {
-    const ChildOutcome outcome = run_in_child(
-        [&](const auto& send) {
-          io::set_read_tracer(send_trace, const_cast<void*>(static_cast<const void*>(&send)));
-          std::vector<std::string> ignored;  // the parent collects them when it opens the file itself
-          io::DumpSet::open_collecting({path}, ignored);
-        },
-        silence_limit_s);
-    std::string object = "/";
-    for (const auto& line : outcome.lines)
-      if (line.starts_with('@')) object = line.substr(1);
-    if (outcome.failure.empty()) safe.push_back(path);
-    else problems.push_back(child_problem(outcome, path, object));
-    crashed = crashed || outcome.crashed || outcome.hung;
+    const auto validation = validate_in_child(path, silence_limit_s);
+    if (validation.problem.empty()) safe.push_back(path);
+    else problems.push_back(validation.problem);
+    crashed = crashed || validation.crashed;
   }
   return safe;
 }
@@ -176,7 +155,7 @@ bool scan_in_children(const io::DumpSet& dumps, double silence_limit_s, std::vec
     const ChildOutcome outcome = run_in_child(
         [&](const auto& send) {
           if (std::getenv("WAM_TEST_CRASH_IN_INSPECT_CHILD")) std::raise(SIGSEGV);  // for the tests only
-          io::set_read_tracer(send_trace, const_cast<void*>(static_cast<const void*>(&send)));
+          trace_reads_to_parent(send);
           for (std::size_t i = next; i < dumps.entries().size(); ++i) {
             send("#" + std::to_string(i));
             if (i == 0 && std::getenv("WAM_TEST_HANG_IN_INSPECT_CHILD")) ::pause();  // for the tests only
@@ -209,21 +188,22 @@ int run_inspect(const std::vector<std::string>& args) {
   options.add_options()("files", po::value<std::vector<std::string>>()->required(), "dump files (.h5)")(
       "json", po::bool_switch(), "print JSON instead of a table")(
       "structure-only", po::bool_switch(), "check structure and shapes only, do not read every value")(
-      "deep", po::bool_switch(),
-      "validate each file and read every value in child processes: a crash becomes one error line (exit 5)")(
-      "timeout", po::value<double>()->default_value(60),
-      "with --deep: stop a child that makes no progress for this many seconds (a hang; exit 5)")(
+      "deep", po::bool_switch(), "also read every value in child processes: a crash becomes one error line (exit 5)")(
       "digest", po::bool_switch(), "print a digest of each task's values as read (equal digests: the same numbers)");
+  ContainmentOptions containment;
+  containment.add_to(options);
   po::variables_map values;
-  if (!parse_options("inspect", "FILE... [--json] [--structure-only] [--deep [--timeout S]] [--digest]", options, "files", args, values))
+  if (!parse_options("inspect", "FILE... [--json] [--structure-only] [--deep] [--trusted] [--timeout S] [--digest]", options,
+                     "files", args, values))
     return kExitOk;
   const bool deep = values["deep"].as<bool>(), read_values = !values["structure-only"].as<bool>();
   std::vector<std::string> problems;
   bool crashed = false;
   std::vector<std::string> paths = values["files"].as<std::vector<std::string>>();
-  const double silence_limit_s = values["timeout"].as<double>();
-  if (!(silence_limit_s > 0)) throw UsageError("inspect: --timeout must be a positive number of seconds");
-  if (deep) paths = validate_in_children(paths, silence_limit_s, problems, crashed);
+  containment.check();
+  if (deep && containment.trusted) throw UsageError("--trusted: --deep reads in child processes; give one or the other");
+  const double silence_limit_s = containment.timeout_s;
+  if (!containment.trusted) paths = validate_in_children(paths, silence_limit_s, problems, crashed);
   const auto dumps = io::DumpSet::open_collecting(paths, problems);
   Digests digests(read_values && values["digest"].as<bool>() ? dumps.entries().size() : 0);
   if (read_values && deep) crashed = !scan_in_children(dumps, silence_limit_s, problems, digests) || crashed;
@@ -242,7 +222,7 @@ int run_inspect(const std::vector<std::string>& args) {
                  dumps.files().size() == 1 ? "" : "s", dumps.entries().size());
   }
   for (const auto& problem : problems) fmt::print(stderr, "wam-separability: error: {}\n", problem);
-  if (!problems.empty() && !values["json"].as<bool>())
+  if (problems.size() > 1 && !values["json"].as<bool>())
     fmt::print(stderr, "wam-separability: {} problem{} found\n", problems.size(), problems.size() == 1 ? "" : "s");
   return crashed ? kExitCrash : problems.empty() ? kExitOk : kExitBadInput;
 }

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "cli/command.hpp"
+#include "cli/contained_open.hpp"
 #include "io/error.hpp"
 
 namespace {
@@ -39,6 +40,9 @@ int main(int argc, char** argv) {
     } catch (const wam::cli::UsageError& error) {
       fmt::print(stderr, "wam-separability: error: {}\n", error.what());
       return wam::cli::kExitUsage;
+    } catch (const wam::cli::ContainedCrash& error) {
+      fmt::print(stderr, "wam-separability: error: {}\n", error.what());
+      return wam::cli::kExitCrash;
     } catch (const wam::InputError& error) {
       fmt::print(stderr, "wam-separability: error: {}\n", error.what());
       return wam::cli::kExitBadInput;

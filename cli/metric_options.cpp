@@ -26,6 +26,7 @@ void MetricCliOptions::add_to(po::options_description& options) {
       "drop-nonfinite", po::bool_switch(&drop_non_finite),
       "leave out every sample holding a NaN or Inf (and its pairs) instead of stopping; the count is printed and recorded")(
       "threads", po::value(&threads)->default_value(threads), "worker threads, default all cores (results identical for any value)");
+  containment.add_to(options);
 }
 
 analysis::SweepSelection MetricCliOptions::selection() const {
@@ -56,6 +57,7 @@ analysis::MetricOptions MetricCliOptions::metric() const {
   if (threads < 1 || threads > 256) throw UsageError(fmt::format("--threads: expected 1 to 256, got {}", threads));
   if (!(svm_tolerance > 0) || svm_tolerance > 0.1)
     throw UsageError(fmt::format("--svm-tolerance: expected a number in (0, 0.1], got {}", svm_tolerance));
+  containment.check();
   analysis::MetricOptions options;
   options.svm.C = C;
   options.svm.tolerance = svm_tolerance;
@@ -64,6 +66,8 @@ analysis::MetricOptions MetricCliOptions::metric() const {
   options.scaling = analysis::parse_point_scaling(scale);
   return options;
 }
+
+io::DumpSet MetricCliOptions::open_dumps() const { return cli::open_dumps(files, containment); }
 
 io::Metadata MetricCliOptions::metadata(const std::string& command) const {
   return {{"tool", "wam-separability 0.1.0"},

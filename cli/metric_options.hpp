@@ -5,6 +5,7 @@
 
 #include "analysis/metric_sweep.hpp"
 #include "cli/command.hpp"
+#include "cli/contained_open.hpp"
 #include "io/result_table.hpp"
 
 namespace wam::cli {
@@ -21,6 +22,7 @@ struct MetricCliOptions {
   double svm_tolerance = 1e-7;
   bool drop_non_finite = false;
   std::int64_t dropped_samples = 0;  // set by task_groups with --drop-nonfinite
+  ContainmentOptions containment;
 
   void add_to(po::options_description& options);
   analysis::SweepSelection selection() const;
@@ -29,6 +31,7 @@ struct MetricCliOptions {
   std::vector<analysis::TaskGroup> task_groups(const io::DumpSet& dumps);
   static int default_threads();  // the machine's hardware threads
   analysis::MetricOptions metric() const;  // validates; throws UsageError naming the option
+  io::DumpSet open_dumps() const;           // the files, validated in child processes unless --trusted
   // The options that determine the results (not --threads, which never changes them).
   io::Metadata metadata(const std::string& command) const;
 };

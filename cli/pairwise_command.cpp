@@ -37,7 +37,7 @@ int run_pairwise_command(const std::vector<std::string>& args) {
   const auto which = analysis::parse_pair_summary(summary);
   io::refuse_output_over_input("-o", output, {".csv", "_best-layer.csv", "_mean.csv", "_pairs.csv", ".h5"}, metric.files);
   metric.metric();
-  const auto dumps = io::DumpSet::open(metric.files);
+  const auto dumps = metric.open_dumps();
   std::vector<analysis::TaskGroup> groups;
   const auto run = run_pairwise_sweep(metric, dumps, groups);
   if (!output.empty()) write_pairwise_outputs(output, dumps, groups, run, metric.metadata("pairwise"));
@@ -63,7 +63,7 @@ int run_groups(const std::vector<std::string>& args) {
   const auto which = analysis::parse_pair_summary(summary);
   io::refuse_output_over_input("-o", output, {".csv", ".json"}, metric.files);
   metric.metric();
-  const auto dumps = io::DumpSet::open(metric.files);
+  const auto dumps = metric.open_dumps();
   std::vector<analysis::TaskGroup> groups;
   const auto run = run_pairwise_sweep(metric, dumps, groups);
   const auto groupings = group_all(dumps, groups, run.matrices, which, threshold);

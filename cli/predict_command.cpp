@@ -111,7 +111,7 @@ int run_predict(const std::vector<std::string>& args) {
     all_pairs = cases;
   } else {
     metric.metric();
-    const auto dumps = io::DumpSet::open(metric.files);
+    const auto dumps = metric.open_dumps();
     std::vector<analysis::TaskGroup> groups;
     const auto run = run_pairwise_sweep(metric, dumps, groups);
     const auto groupings = group_all(dumps, groups, run.matrices, analysis::PairSummary::best_layer, threshold);

@@ -62,7 +62,7 @@ int run_separability(const std::vector<std::string>& args) {
   if (!parse_options("separability", "FILE... [options]", options, "files", args, values)) return kExitOk;
   const auto metric_options = metric.metric();
   io::refuse_output_over_input("-o", output, {".csv", ".json", ".h5"}, metric.files);
-  const auto dumps = io::DumpSet::open(metric.files);
+  const auto dumps = metric.open_dumps();
   const auto groups = metric.task_groups(dumps);
   std::vector<analysis::TaskSet> sets;
   for (std::size_t g = 0; g < groups.size(); ++g)

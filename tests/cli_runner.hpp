@@ -19,10 +19,11 @@ inline std::string read_whole_file(const std::string& path) {
   return text.str();
 }
 
-// `args` is appended to the executable's path as shell words (quote them yourself).
-inline CliResult run_cli(const std::string& args) {
+// `args` is appended to the executable's path as shell words (quote them yourself); `prefix` goes
+// before the path (environment assignments, a wrapper such as `timeout 30`).
+inline CliResult run_cli(const std::string& args, const std::string& prefix = "") {
   const std::string stem = std::string(WAM_BINARY_DIR) + "/cli_run_" + std::to_string(::getpid());
-  const std::string command = std::string(WAM_CLI) + " " + args + " > " + stem + ".out 2> " + stem + ".err";
+  const std::string command = prefix + std::string(WAM_CLI) + " " + args + " > " + stem + ".out 2> " + stem + ".err";
   const int status = std::system(command.c_str());
   CliResult result;
   result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);

@@ -237,6 +237,6 @@ TEST_CASE("bad input: inspect --deep contains a crash and a hang of HDF5 on a da
   CHECK(WIFEXITED(status));
   CHECK(WEXITSTATUS(status) == 5);
   CHECK(err.find("hung while reading " + corpus + "good_other_task.h5:/perturbations/camera/task_1") != std::string::npos);
-  CHECK(count_lines(err) == 2);  // that line and the count: good.h5's task was read
+  CHECK(count_lines(err) == 1);  // that line only: good.h5's task was read
   CHECK(run_cli("inspect --deep --timeout 0 " + corpus + "good.h5").exit_code == 2);
 }

@@ -1,0 +1,69 @@
+#include "cli/contained_open.hpp"
+
+#include <csignal>
+#include <cstdlib>
+#include <fmt/format.h>
+
+#include "cli/child_process.hpp"
+#include "io/error.hpp"
+#include "io/read_trace.hpp"
+
+namespace wam::cli {
+namespace {
+
+void send_trace(const std::string&, const std::string& object, void* send) {
+  (*static_cast<const std::function<void(const std::string&)>*>(send))("@" + object);
+}
+
+}  // namespace
+
+void trace_reads_to_parent(const std::function<void(const std::string&)>& send) {
+  io::set_read_tracer(send_trace, const_cast<void*>(static_cast<const void*>(&send)));
+}
+
+void ContainmentOptions::add_to(po::options_description& options) {
+  options.add_options()("trusted", po::bool_switch(&trusted),
+                        "skip the validation of each dump in a child process (for files you made: saves a fork and an "
+                        "open per file; a crafted file can then crash or hang this process)")(
+      "timeout", po::value(&timeout_s)->default_value(timeout_s),
+      "stop a child process reading a dump that makes no progress for this many seconds (a hang; exit 5)");
+}
+
+void ContainmentOptions::check() const {
+  if (!(timeout_s > 0) || timeout_s > 1e6)
+    throw UsageError(fmt::format("--timeout: expected a positive number of seconds (at most 1e6), got {}", timeout_s));
+}
+
+std::string child_problem(const ChildOutcome& outcome, const std::string& file, const std::string& object) {
+  if (outcome.crashed) return fmt::format("crashed while reading {}:{} ({})", file, object, outcome.failure);
+  if (outcome.hung) return fmt::format("hung while reading {}:{} ({})", file, object, outcome.failure);
+  return fmt::format("{}: {}: cannot be read in a child process ({})", file, object, outcome.failure);
+}
+
+ChildValidation validate_in_child(const std::string& path, double silence_limit_s) {
+  const ChildOutcome outcome = run_in_child(
+      [&](const auto& send) {
+        if (std::getenv("WAM_TEST_CRASH_IN_VALIDATION_CHILD")) std::raise(SIGSEGV);  // for the tests only
+        trace_reads_to_parent(send);
+        std::vector<std::string> ignored;
+        io::DumpSet::open_collecting({path}, ignored);
+      },
+      silence_limit_s);
+  std::string object = "/";
+  for (const auto& line : outcome.lines)
+    if (line.starts_with('@')) object = line.substr(1);
+  if (outcome.failure.empty()) return {};
+  return {child_problem(outcome, path, object), outcome.crashed || outcome.hung, outcome.started};
+}
+
+io::DumpSet open_dumps(const std::vector<std::string>& paths, const ContainmentOptions& containment) {
+  if (!containment.trusted)
+    for (const auto& path : paths) {
+      const auto validation = validate_in_child(path, containment.timeout_s);
+      if (validation.crashed) throw ContainedCrash(validation.problem);
+      if (!validation.ran) throw InputError(validation.problem + "; --trusted opens it without a child");
+    }
+  return io::DumpSet::open(paths);
+}
+
+}  // namespace wam::cli
