@@ -27,7 +27,7 @@ std::vector<int> positions_of(const std::vector<T>& axis, const std::vector<T>& 
   for (const T& value : wanted) {
     const auto it = std::find(axis.begin(), axis.end(), value);
     if (it == axis.end())
-      throw InputError(fmt::format("{}: {} is not in {} of {} (it holds {})", option, value,
+      throw UsageError(fmt::format("{}: {} is not in {} of {} (it holds {})", option, value,
                                    option[2] == 'l' ? "/layers" : "/timesteps", path, fmt::join(axis, ", ")));
     positions.push_back(static_cast<int>(it - axis.begin()));
   }
@@ -60,10 +60,10 @@ std::vector<TaskGroup> select_task_groups(const io::DumpSet& dumps, const SweepS
   }
   for (const auto& name : selection.perturbations)
     if (!perturbations_seen.count(name))
-      throw InputError(fmt::format("--perturbation: '{}' is not in the dump (it holds {})", name, fmt::join(perturbations_seen, ", ")));
+      throw UsageError(fmt::format("--perturbation: '{}' is not in the dump (it holds {})", name, fmt::join(perturbations_seen, ", ")));
   for (const auto& name : selection.tasks)
     if (!tasks_seen.count(name))
-      throw InputError(fmt::format("--tasks: '{}' is not in the dump (it holds {})", name, fmt::join(tasks_seen, ", ")));
+      throw UsageError(fmt::format("--tasks: '{}' is not in the dump (it holds {})", name, fmt::join(tasks_seen, ", ")));
   return groups;
 }
 

@@ -30,7 +30,7 @@ struct TaskGroup {
   std::vector<std::vector<std::int64_t>> dropped_pos, dropped_neg;
 };
 
-// Throws InputError naming the option when a selected name or index does not exist.
+// Throws UsageError naming the option when a selected name or index does not exist.
 std::vector<TaskGroup> select_task_groups(const io::DumpSet& dumps, const SweepSelection& selection);
 
 // --drop-nonfinite: finds the samples of every entry that hold a non-finite value in any selected

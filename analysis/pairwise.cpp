@@ -10,7 +10,7 @@ namespace wam::analysis {
 PairSummary parse_pair_summary(const std::string& text) {
   if (text == "best-layer") return PairSummary::best_layer;
   if (text == "mean") return PairSummary::mean;
-  throw InputError(fmt::format("--summary: '{}' is not a summary; expected best-layer (default) or mean", text));
+  throw UsageError(fmt::format("--summary: '{}' is not a summary; expected best-layer (default) or mean", text));
 }
 
 const char* pair_summary_name(PairSummary summary) { return summary == PairSummary::mean ? "mean" : "best-layer"; }

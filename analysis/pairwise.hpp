@@ -15,7 +15,7 @@ enum class PairSummary {
   best_layer,  // default: the minimum over layers of the mean over timesteps
   mean,        // the mean over all layers and timesteps
 };
-PairSummary parse_pair_summary(const std::string& text);  // throws InputError naming --summary
+PairSummary parse_pair_summary(const std::string& text);  // throws UsageError naming --summary
 const char* pair_summary_name(PairSummary summary);
 
 struct PairwiseMatrix {

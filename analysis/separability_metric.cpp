@@ -12,7 +12,7 @@ PointScaling parse_point_scaling(const std::string& text) {
   if (text == "rms") return PointScaling::rms;
   if (text == "none") return PointScaling::none;
   if (text == "standardize") return PointScaling::standardize;
-  throw InputError(fmt::format("--scale: '{}' is not a scaling; expected rms (default), standardize or none", text));
+  throw UsageError(fmt::format("--scale: '{}' is not a scaling; expected rms (default), standardize or none", text));
 }
 
 const char* point_scaling_name(PointScaling scaling) {

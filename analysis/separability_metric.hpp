@@ -19,7 +19,7 @@ enum class PointScaling {
   rms,          // default: centre, divide by the RMS distance to the centroid (rotation invariant)
   standardize,  // centre, divide each axis by its standard deviation
 };
-PointScaling parse_point_scaling(const std::string& text);  // throws InputError naming --scale
+PointScaling parse_point_scaling(const std::string& text);  // throws UsageError naming --scale
 const char* point_scaling_name(PointScaling scaling);
 
 struct MetricOptions {

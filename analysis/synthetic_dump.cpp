@@ -16,6 +16,7 @@
 
 #include "io/dump_writer.hpp"
 #include "io/error.hpp"
+#include "io/hdf5_util.hpp"
 #include "pca/normal_sampler.hpp"
 
 namespace wam::analysis {
@@ -59,9 +60,11 @@ int group_of(const SyntheticDumpSpec& spec, int task) {
   return -1;
 }
 
-void check_spec(const SyntheticDumpSpec& spec) {
+}  // namespace
+
+void check_synthetic_spec(const SyntheticDumpSpec& spec) {
   auto require = [](bool ok, const std::string& message) {
-    if (!ok) throw InputError(message);
+    if (!ok) throw UsageError(message);
   };
   require(spec.tasks >= 1 && spec.tasks <= 10000, "--tasks: expected 1 to 10000");
   require(spec.layers >= 1 && spec.layers <= 4096, "--layers: expected 1 to 4096");
@@ -74,9 +77,21 @@ void check_spec(const SyntheticDumpSpec& spec) {
   const int needed = static_cast<int>(spec.groups.size() * spec.perturbations.size()) + kLatentRank + 2;
   require(spec.dim >= needed, fmt::format("--dim: expected at least {} for {} groups", needed, spec.groups.size()));
   require(spec.strength >= 0 && std::isfinite(spec.strength), "--strength: expected a finite value >= 0");
+  require(!spec.model.empty(), "--model: expected a non-empty name");
+  require(!spec.module.empty(), "--module: expected a non-empty name (action, video, ...)");
+  const double value_bytes = spec.dtype == "float16" ? 2 : spec.dtype == "float32" ? 4 : spec.dtype == "float64" ? 8 : 0;
+  require(value_bytes > 0, fmt::format("--dtype: '{}' is not supported; expected float16, float32 or float64", spec.dtype));
+  // Every dataset within the readers' shape-bomb cap, so that synth never writes a dump they refuse.
+  const double pooled = double(spec.pairs) * spec.layers * spec.timesteps * spec.dim * value_bytes;
+  const double limit = static_cast<double>(io::max_declared_bytes());
+  require(pooled <= limit, fmt::format("--pairs: pos would be {} x {} x {} x {} values ({:.3g} bytes), over the readers' limit "
+                                       "of {:.3g} bytes (WAM_MAX_DATASET_BYTES)", spec.pairs, spec.layers, spec.timesteps,
+                                       spec.dim, pooled, limit));
+  require(pooled * std::max(spec.rows, 1) <= limit,
+          fmt::format("--rows: pos_rows would be {} x {} x {} x {} x {} values ({:.3g} bytes), over the readers' limit of "
+                      "{:.3g} bytes (WAM_MAX_DATASET_BYTES)", spec.pairs, spec.layers, spec.timesteps, spec.rows, spec.dim,
+                      pooled * spec.rows, limit));
 }
-
-}  // namespace
 
 double planted_strength(const SyntheticDumpSpec& spec, int layer_position, int timestep_position) {
   const double x = spec.layers > 1 ? double(layer_position) / (spec.layers - 1) : 1.0;
@@ -103,8 +118,8 @@ std::vector<std::vector<int>> parse_groups(const std::string& text, int tasks, c
       } catch (...) {
         used = 0;
       }
-      if (used == 0 || task < 0 || task >= tasks || !seen.insert(task).second)
-        throw InputError(fmt::format("{}: '{}' is not a new task index in 0..{} (groups look like \"0,2,4;1,3\")",
+      if (used == 0 || used != member.size() || task < 0 || task >= tasks || !seen.insert(task).second)
+        throw UsageError(fmt::format("{}: '{}' is not a new task index in 0..{} (groups look like \"0,2,4;1,3\")",
                                      option, member, tasks - 1));
       group.push_back(task);
     }
@@ -115,7 +130,7 @@ std::vector<std::vector<int>> parse_groups(const std::string& text, int tasks, c
 
 void write_synthetic_dump(const std::string& path, const SyntheticDumpSpec& spec,
                           const std::function<void(std::int64_t, std::int64_t)>& progress) {
-  check_spec(spec);
+  check_synthetic_spec(spec);
   const int L = spec.layers, T = spec.timesteps, N = spec.pairs, D = spec.dim, R = spec.rows, K = spec.tasks;
   const int G = static_cast<int>(spec.groups.size());
   const int P = static_cast<int>(spec.perturbations.size());

@@ -136,7 +136,7 @@ int run_basis(const std::vector<std::string>& args) {
       "oversampling", po::value(&basis.svd.oversampling)->default_value(basis.svd.oversampling), "oversampling p")(
       "power-iterations", po::value(&basis.svd.power_iterations)->default_value(basis.svd.power_iterations),
       fmt::format("power iterations q, q + 1 passes over the rows (-1: the library default, q = {})", kLibraryPowerIterations).c_str())(
-      "seed", po::value(&basis.svd.seed)->default_value(basis.svd.seed), "random seed of the test matrix")(
+      "seed", seed_value(basis.svd.seed, "--seed"), "random seed of the test matrix")(
       "threads", po::value(&basis.svd.threads)->default_value(basis.svd.threads), "worker threads, default all cores (results identical for any value)")(
       "memory", po::value(&memory_text)->default_value(memory_text), "budget for the row-block buffers, e.g. 512M, 2G (K/M/G = 1024^n bytes)")(
       "output,o", po::value(&output), "write the bases to OUT.h5")(

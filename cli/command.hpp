@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "io/error.hpp"
+
 namespace wam::cli {
 
 namespace po = boost::program_options;
@@ -16,10 +18,7 @@ inline constexpr int kExitUsage = 2;      // unknown option, bad option value
 inline constexpr int kExitInternal = 3;   // a bug: please report
 inline constexpr int kExitCrash = 5;      // reading a file crashed or hung the child process that read it
 
-class UsageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+using wam::UsageError;  // io/error.hpp: a bad option value, exit 2
 
 struct Command {
   const char* name;

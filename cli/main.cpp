@@ -11,9 +11,9 @@
 
 namespace {
 
-void print_usage() {
-  fmt::print("usage: wam-separability <command> [options]   ('<command> --help' for its options)\n\ncommands:\n");
-  for (const auto& command : wam::cli::commands()) fmt::print("  {:<14}{}\n", command.name, command.summary);
+void print_usage(std::FILE* stream) {
+  fmt::print(stream, "usage: wam-separability <command> [options]   ('<command> --help' for its options)\n\ncommands:\n");
+  for (const auto& command : wam::cli::commands()) fmt::print(stream, "  {:<14}{}\n", command.name, command.summary);
 }
 
 }  // namespace
@@ -26,7 +26,8 @@ int main(int argc, char** argv) {
   mallopt(M_TRIM_THRESHOLD, 512 << 20);
   const std::vector<std::string> all(argv + 1, argv + argc);
   if (all.empty() || all[0] == "-h" || all[0] == "--help" || all[0] == "help") {
-    print_usage();
+    // No command is a usage error: the usage goes to stderr, as every usage error's message does.
+    print_usage(all.empty() ? stderr : stdout);
     return all.empty() ? wam::cli::kExitUsage : wam::cli::kExitOk;
   }
   if (all[0] == "--version") {

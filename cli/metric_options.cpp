@@ -22,7 +22,7 @@ void MetricCliOptions::add_to(po::options_description& options) {
       "scale", po::value(&scale)->default_value(scale), "scaling of the projected points: rms, standardize or none")(
       "components", po::value(&components)->default_value(components), "number of principal directions k")(
       "svm-tolerance", po::value(&svm_tolerance)->default_value(svm_tolerance), "relative duality gap at which the SVM stops")(
-      "seed", po::value(&seed)->default_value(seed), "random seed (recorded; the exact PCA and SVM draw no random numbers)")(
+      "seed", seed_value(seed, "--seed"), "random seed (recorded; the exact PCA and SVM draw no random numbers)")(
       "drop-nonfinite", po::bool_switch(&drop_non_finite),
       "leave out every sample holding a NaN or Inf (and its pairs) instead of stopping; the count is printed and recorded")(
       "threads", po::value(&threads)->default_value(threads), "worker threads, default all cores (results identical for any value)");

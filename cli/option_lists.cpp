@@ -47,6 +47,19 @@ std::vector<int> parse_index_list(const std::string& text, const std::string& op
   return values;
 }
 
+boost::program_options::typed_value<std::string>* seed_value(std::uint64_t& seed, const std::string& option) {
+  return boost::program_options::value<std::string>()->default_value(std::to_string(seed))->notifier([&seed, option](const std::string& text) {
+    std::size_t used = 0;
+    try {
+      if (!text.empty() && text.find_first_not_of("0123456789") == std::string::npos) seed = std::stoull(text, &used);
+    } catch (...) {
+      used = 0;
+    }
+    if (used == 0 || used != text.size())
+      throw UsageError(fmt::format("{}: '{}' is not a seed; expected a whole number from 0 to 2^64 - 1", option, text));
+  });
+}
+
 std::vector<double> parse_number_list(const std::string& text, const std::string& option) {
   std::vector<double> values;
   for (const auto& item : parse_name_list(text)) values.push_back(parse_whole<double>(item, option));

@@ -102,7 +102,7 @@ int run_predict(const std::vector<std::string>& args) {
   po::variables_map values;
   if (!parse_options("predict", "[FILE...] [--cases CSV] [--outcomes CSV] [options]", options, "files", args, values))
     return kExitOk;
-  if (!(threshold >= 0)) throw UsageError(fmt::format("--threshold: expected a number >= 0, got {}", threshold));
+  if (!(threshold >= 0) || threshold > 10) throw UsageError(fmt::format("--threshold: expected a number in [0, 10], got {}", threshold));
 
   io::refuse_output_over_input("-o", output, {".csv", ".json"}, [&] { auto in = metric.files; in.push_back(cases_path); in.push_back(outcomes_path); return in; }());
   std::vector<analysis::SteeringCase> cases, all_pairs;

@@ -5,6 +5,7 @@
 
 #include "analysis/synthetic_dump.hpp"
 #include "cli/command.hpp"
+#include "cli/option_lists.hpp"
 #include "cli/progress.hpp"
 
 namespace wam::cli {
@@ -29,13 +30,14 @@ int run_synth(const std::vector<std::string>& args) {
       "dtype", po::value(&spec.dtype)->default_value(spec.dtype), "float16, float32 or float64")(
       "gzip", po::bool_switch(&spec.gzip), "compress with shuffle + gzip (slow to read; see FORMAT.md)")(
       "no-checksum", po::bool_switch(), "omit the fletcher32 chunk checksums (faster reads, no damage detection)")(
-      "seed", po::value(&spec.seed)->default_value(spec.seed), "random seed");
+      "seed", seed_value(spec.seed, "--seed"), "random seed");
   po::variables_map values;
   if (!parse_options("synth", "-o FILE [options]", options, "", args, values)) return kExitOk;
   spec.checksum = !values["no-checksum"].as<bool>();
   spec.perturbations.clear();
   std::stringstream names(perturbations);
   for (std::string name; std::getline(names, name, ',');) spec.perturbations.push_back(name);
+  analysis::check_synthetic_spec(spec);  // --tasks before --groups is parsed against it
   spec.groups = groups == "none" ? std::vector<std::vector<int>>{} : analysis::parse_groups(groups, spec.tasks, "--groups");
   spec.command = fmt::format("wam-separability synth {}", fmt::join(args, " "));
   Progress progress("synth");

@@ -11,4 +11,11 @@ class InputError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// A bad option value: unusable on its own (--scale foo, --tasks 0) or for the dumps given
+// (--tasks nosuch, -k above D). The message is one line naming the option; the CLI exits 2.
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 }  // namespace wam

@@ -150,13 +150,13 @@ TEST_CASE("separability selection options and their errors", "[separability]") {
   CHECK(ok.out.find("| task_1 |") != std::string::npos);
   CHECK(ok.out.find("task_0") == std::string::npos);
   const CliResult bad_task = run_cli("separability " + planted_dump() + " --tasks task_9");
-  CHECK(bad_task.exit_code == 1);
+  CHECK(bad_task.exit_code == 2);  // a bad option value, also when it is the dump that lacks it
   CHECK(bad_task.err.find("--tasks: 'task_9' is not in the dump") != std::string::npos);
   const CliResult bad_layer = run_cli("separability " + planted_dump() + " --layers 40");
-  CHECK(bad_layer.exit_code == 1);
+  CHECK(bad_layer.exit_code == 2);
   CHECK(bad_layer.err.find("--layers: 40 is not in /layers") != std::string::npos);
   const CliResult bad_scale = run_cli("separability " + planted_dump() + " --scale huge");
-  CHECK(bad_scale.exit_code == 1);
+  CHECK(bad_scale.exit_code == 2);
   CHECK(bad_scale.err.find("--scale: 'huge'") != std::string::npos);
   const CliResult bad_c = run_cli("separability " + planted_dump() + " -C -1");
   CHECK(bad_c.exit_code == 2);
