@@ -30,7 +30,7 @@ TaskGroupSet group_tasks(const Eigen::MatrixXd& pooled, double threshold) {
         const double d = linkage(clusters[a], clusters[b]);
         if (d < best) best = d, best_a = a, best_b = b;
       }
-    if (!(best <= threshold)) break;
+    if (best_b == 0 || !(best <= threshold)) break;  // no pair left (best_b > best_a once one is found), or none close enough
     clusters[best_a].insert(clusters[best_a].end(), clusters[best_b].begin(), clusters[best_b].end());
     std::sort(clusters[best_a].begin(), clusters[best_a].end());
     clusters.erase(clusters.begin() + static_cast<std::ptrdiff_t>(best_b));

@@ -2,6 +2,7 @@
 // synth dumps of several shapes (adjusted Rand index 1), singletons where nothing is shared.
 #include <catch2/catch.hpp>
 #include <filesystem>
+#include <limits>
 
 #include "analysis/metric_sweep.hpp"
 #include "analysis/pairwise.hpp"
@@ -24,6 +25,18 @@ TEST_CASE("complete linkage keeps every pair of a group below the threshold", "[
   CHECK(set.groups[1] == std::vector<int>{2});
   CHECK(set.groups[2] == std::vector<int>{3});
   CHECK(set.max_within[0] == 0.1);
+}
+
+TEST_CASE("an infinite threshold puts every task in one group", "[groups]") {
+  // Once one cluster is left there is no pair to merge: it must stop there (it once merged the
+  // last cluster with itself, an erase past the end).
+  Eigen::MatrixXd m(3, 3);
+  m << 0.0, 0.9, 0.8,
+       0.9, 0.0, 0.7,
+       0.8, 0.7, 0.0;
+  const auto set = analysis::group_tasks(m, std::numeric_limits<double>::infinity());
+  REQUIRE(set.groups.size() == 1);
+  CHECK(set.groups[0] == std::vector<int>{0, 1, 2});
 }
 
 TEST_CASE("the source task has the lowest mean pooled loss to the other members", "[groups]") {
