@@ -2,6 +2,7 @@
 
 #include <Spectra/SymEigsSolver.h>
 #include <algorithm>
+#include <exception>
 
 namespace wam::pca {
 namespace {
@@ -29,6 +30,19 @@ TopEigenpairs dense(const Eigen::Ref<Eigen::MatrixXd>& gram, Eigen::Index k) {
   return top;
 }
 
+// Lanczos on (numerically) rank-deficient input can break down and still report success with
+// Ritz pairs that are no eigenpairs at all (eigenvalues 1e24 times the trace were seen): accept
+// its pairs only if they are orthonormal eigenpairs, within a bound far above the residuals of
+// converged pairs (~1e-12 |lambda|) and far below any breakdown's.
+bool are_eigenpairs(const Eigen::Ref<Eigen::MatrixXd>& gram, const Eigen::VectorXd& values, const Eigen::MatrixXd& vectors) {
+  const double scale = gram.trace();  // >= the largest eigenvalue of a PSD matrix
+  if (!values.allFinite() || !vectors.allFinite() || !(scale > 0.0) || !(values(0) <= scale * (1.0 + 1e-9))) return false;
+  const Eigen::Index k = vectors.cols();
+  if ((vectors.transpose() * vectors - Eigen::MatrixXd::Identity(k, k)).cwiseAbs().maxCoeff() > 1e-9) return false;
+  const Eigen::MatrixXd residual = gram * vectors - vectors * values.asDiagonal();
+  return residual.colwise().norm().maxCoeff() <= 1e-9 * scale;
+}
+
 }  // namespace
 
 TopEigenpairs top_eigenpairs(Eigen::Ref<Eigen::MatrixXd> gram, Eigen::Index k, double floor) {
@@ -38,10 +52,16 @@ TopEigenpairs top_eigenpairs(Eigen::Ref<Eigen::MatrixXd> gram, Eigen::Index k, d
   gram.triangularView<Eigen::StrictlyUpper>() = gram.transpose();
   DenseProduct product{gram};
   Spectra::SymEigsSolver<DenseProduct> lanczos(product, k, std::min<Eigen::Index>(n, 2 * k + 6));
-  lanczos.init();  // Spectra's fixed-seed start vector: deterministic
-  lanczos.compute(Spectra::SortRule::LargestAlge, 1000, 1e-12);
+  // On (numerically) rank-deficient input Spectra can also throw, e.g. "TridiagEigen: eigen
+  // decomposition failed" when a restart's tridiagonal matrix degenerates: fall back as on a bad status.
+  try {
+    lanczos.init();  // Spectra's fixed-seed start vector: deterministic
+    lanczos.compute(Spectra::SortRule::LargestAlge, 1000, 1e-12);
+  } catch (const std::exception&) {
+    return dense(gram, k);
+  }
   if (lanczos.info() != Spectra::CompInfo::Successful || lanczos.eigenvalues().size() != k ||
-      !(lanczos.eigenvalues()(k - 1) > floor))
+      !(lanczos.eigenvalues()(k - 1) > floor) || !are_eigenpairs(gram, lanczos.eigenvalues(), lanczos.eigenvectors()))
     return dense(gram, k);
   return {lanczos.eigenvalues(), lanczos.eigenvectors()};
 }

@@ -3,8 +3,9 @@
 // few dozen rows). Up to kDenseEigenRows rows Eigen's SelfAdjointEigenSolver (all pairs) is the
 // fastest; above, Spectra's implicitly restarted Lanczos (SymEigsSolver) finds the top k about three
 // times faster at 60 rows (~100 us against ~300 us), and the dense solver remains the fallback when
-// Lanczos does not converge or the top k are not all clearly non-zero (rank-deficient input), so
-// that degenerate cases always take the one well-tested path.
+// Lanczos does not converge, throws, returns pairs that are not orthonormal eigenpairs (it can break
+// down on rank-deficient input and still report success) or the top k are not all clearly non-zero,
+// so that degenerate cases always take the one well-tested path.
 #include <Eigen/Dense>
 
 namespace wam::pca {

@@ -4,11 +4,13 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <string>
 #include <thread>
 
 #include "pca/normal_sampler.hpp"
 #include "pca/top_directions.hpp"
+#include "pca/top_eigenpairs.hpp"
 
 using wam::pca::DirectionsOptions;
 using wam::pca::top_directions;
@@ -148,6 +150,55 @@ TEST_CASE("top_directions pads a rank-deficient basis deterministically", "[pca]
     const auto a = top_directions(d, {.k = 5});
     const auto b = top_directions(d, {.k = 5});
     CHECK(a.V == b.V);
+  }
+}
+
+namespace {
+
+// Contrast rows d = pos - neg of a pooled set whose perturbation is an exact shift along one
+// direction (zero on four massive nuisance axes of ~300): rank 1 up to the float rounding of the
+// subtraction, like tests/faults/rank1_pooled_slab.h5. 48 rows: above kDenseEigenRows (Lanczos).
+Eigen::MatrixXf rank_one_contrasts(std::uint64_t seed) {
+  const Eigen::Index rows = 48, cols = 512;
+  wam::NormalSampler sampler(seed);
+  Eigen::VectorXf shift = gaussian(cols, 1, seed + 1).col(0);
+  shift.head(4).setZero();
+  shift *= 0.2f / shift.norm() * std::sqrt(static_cast<float>(cols));
+  Eigen::MatrixXf d(rows, cols);
+  for (Eigen::Index i = 0; i < rows; ++i) {
+    const float amount = static_cast<float>(1.0 + 0.1 * sampler.normal());
+    for (Eigen::Index j = 0; j < cols; ++j) {
+      const float neg = static_cast<float>(sampler.normal() * (j < 4 ? 300.0 : 1.0));
+      const float pos = neg + amount * shift(j);
+      d(i, j) = pos - neg;
+    }
+  }
+  return d;
+}
+
+}  // namespace
+
+TEST_CASE("top_eigenpairs falls back to the dense solver on rank-1 input above the Lanczos size", "[pca]") {
+  for (std::uint64_t seed : {21, 22, 23, 24}) {
+    INFO("seed " << seed);
+    const Eigen::MatrixXd d = rank_one_contrasts(seed).cast<double>();
+    REQUIRE(d.rows() > wam::pca::kDenseEigenRows);
+    const Eigen::MatrixXd gram = d * d.transpose();
+    const double floor = 8.0 * static_cast<double>(d.rows()) * std::numeric_limits<double>::epsilon() * gram.trace();
+    Eigen::MatrixXd work = gram;
+    wam::pca::TopEigenpairs top;
+    REQUIRE_NOTHROW(top = wam::pca::top_eigenpairs(work, 3, floor));
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> dense(gram);
+    const Eigen::Index n = gram.rows();
+    REQUIRE(top.values.size() == 3);
+    CHECK(top.values(0) == Approx(dense.eigenvalues()(n - 1)).epsilon(1e-12));
+    CHECK(std::abs(top.vectors.col(0).dot(dense.eigenvectors().col(n - 1))) == Approx(1.0).epsilon(1e-10));
+    CHECK(top.values(1) <= floor);  // the rest is rounding
+
+    const auto got = top_directions(rank_one_contrasts(seed), {.k = 3});
+    CHECK(got.rank == 1);
+    check_against(got, exact_svd(rank_one_contrasts(seed), false), 1, 1e-9);
+    CHECK(orthonormality_error(got.V) < 1e-12);
   }
 }
 
