@@ -8,6 +8,7 @@
 
 #include "cli/option_lists.hpp"
 #include "io/result_table.hpp"
+#include "svm/linear_svm.hpp"
 
 namespace wam::cli {
 
@@ -41,6 +42,10 @@ int MetricCliOptions::default_threads() { return static_cast<int>(std::clamp(std
 
 std::vector<analysis::TaskGroup> MetricCliOptions::task_groups(const io::DumpSet& dumps) {
   auto groups = analysis::select_task_groups(dumps, selection());
+  for (const auto& file : dumps.files())
+    if (file.dim < components)
+      fmt::print(stderr, "wam-separability: warning: {}: D = {} is less than --components {}; its rows use {} principal direction{} (column 'components')\n",
+                 file.path, file.dim, components, file.dim, file.dim == 1 ? "" : "s");
   if (drop_non_finite) {
     dropped_samples = analysis::drop_non_finite_samples(dumps, groups);
     fmt::print(stderr, "wam-separability: --drop-nonfinite: dropped {} sample{} holding non-finite values\n", dropped_samples,
@@ -51,7 +56,8 @@ std::vector<analysis::TaskGroup> MetricCliOptions::task_groups(const io::DumpSet
 
 analysis::MetricOptions MetricCliOptions::metric() const {
   if (files.empty()) throw UsageError("no dump file given; expected one or more .h5 activation dumps");
-  if (!(C > 0) || !std::isfinite(C)) throw UsageError(fmt::format("-C: expected a positive number, got {}", C));
+  if (!(C > 0) || !(C <= svm::kMaxExactC))  // also refuses NaN and inf
+    throw UsageError(fmt::format("-C: expected a number in (0, {:g}] (where the SVM solver is exact), got {:g}", svm::kMaxExactC, C));
   if (components < 1 || components > 16) throw UsageError(fmt::format("--components: expected 1 to 16, got {}", components));
   if (threads < 1 || threads > 256) throw UsageError(fmt::format("--threads: expected 1 to 256, got {}", threads));
   if (!(svm_tolerance > 0) || svm_tolerance > 0.1)

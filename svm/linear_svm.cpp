@@ -25,6 +25,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "svm/scaled_problem.hpp"
 
@@ -56,7 +57,7 @@ SvmResult fill(SvmResult r, const Evaluation& e, int N) {
 SvmResult unsolved(int N, int d, double C) {
   SvmResult r;
   r.w = Eigen::VectorXd::Zero(d);
-  r.objective = std::isfinite(C) ? C * N : 0.0;
+  r.objective = std::isfinite(C) ? std::min(C * N, std::numeric_limits<double>::max()) : 0.0;
   r.mean_hinge = 1.0;
   r.duality_gap = 1.0;
   return r;
@@ -119,7 +120,9 @@ SvmResult train_linear_svm(const Eigen::Ref<const Eigen::MatrixXd>& X,
   result.w = w;
   result.b = b;
   const double primal = best.objective * s * s;
-  result.duality_gap = std::max(0.0, (primal - sol.dual) / std::max(primal, 1e-12));
+  const double gap = (primal - sol.dual) / std::max(primal, 1e-12);
+  if (!std::isfinite(gap)) return unsolved(N, d, C);  // P or D beyond double range: no certificate
+  result.duality_gap = std::max(0.0, gap);
   result.iterations = sol.iterations;
   result.converged = result.duality_gap <= options.tolerance;
   return fill(result, best, N);

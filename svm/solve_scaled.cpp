@@ -20,12 +20,15 @@ struct Best {
   Eigen::VectorXd theta, alpha;
   double primal = std::numeric_limits<double>::infinity();
   double dual = -std::numeric_limits<double>::infinity();
-  double gap() const { return (primal - dual) / std::max(primal, 1e-12); }
+  double gap() const {
+    return std::isfinite(primal) ? (primal - dual) / std::max(primal, 1e-12) : std::numeric_limits<double>::infinity();
+  }
+  // Only finite values: an overflowed dual (+inf) would certify anything.
   void offer_primal(const Eigen::VectorXd& t, double p) {
-    if (p < primal) theta = t, primal = p;
+    if (std::isfinite(p) && p < primal) theta = t, primal = p;
   }
   void offer_dual(const Eigen::VectorXd& a, double dv) {
-    if (dv > dual) alpha = a, dual = dv;
+    if (std::isfinite(dv) && dv > dual) alpha = a, dual = dv;
   }
 };
 
@@ -97,9 +100,11 @@ int solve_level(const ScaledProblem& pb, double tolerance, int max_iterations, B
 void restart(const ScaledProblem& pb, const Eigen::VectorXd& theta, Eigen::VectorXd alpha,
              Best& best) {
   best = Best{};
+  best.theta = theta;  // kept even if P(theta) overflows: the next level starts from it
   const Eigen::VectorXd margins = pb.Z * theta;
   best.offer_primal(theta, primal_objective(pb, theta, margins));
   best.offer_dual(alpha, project_and_dual(pb, alpha));
+  if (!std::isfinite(best.dual)) best.alpha = Eigen::VectorXd::Zero(pb.N()), best.dual = 0.0;  // D(0) = 0
 }
 
 }  // namespace

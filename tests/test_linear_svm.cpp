@@ -291,3 +291,36 @@ TEST_CASE("svm: converges on 2000 two-cloud problems at N = 60, d = 3", "[svm]")
   CHECK(unconverged == 0);
   CHECK(worst_gap <= 1e-7);
 }
+
+// The CLI accepts C up to kMaxExactC: there the solver still certifies its optimum, which on
+// separable points is the hard margin's (C no longer matters) and elsewhere as good as at 1e12.
+// Beyond it (1e307 and up crashed in the C continuation) the result is finite, and converged only
+// with a finite certificate.
+TEST_CASE("svm: exact at the largest accepted C, finite and honest beyond", "[svm]") {
+  wam::NormalSampler rng(13);
+  Eigen::MatrixXd X;
+  Eigen::VectorXd y;
+  for (int k = 0; k < 40; ++k) {
+    two_clouds(rng, 60, 4.0 * (k % 9) / 8.0 + (k % 2 == 0 ? 6.0 : 0.0), X, y);
+    INFO("problem " << k);
+    wam::svm::SvmOptions at_bound, below;
+    at_bound.C = wam::svm::kMaxExactC;
+    below.C = 1e12;
+    const SvmResult r = train_linear_svm(X, y, at_bound), s = train_linear_svm(X, y, below);
+    REQUIRE(finite(r));
+    CHECK(r.converged);
+    CHECK(r.duality_gap <= 1e-7);
+    CHECK(s.converged);
+    CHECK(r.mean_hinge == Approx(s.mean_hinge).margin(1e-9));
+    if (s.mean_hinge == 0.0) CHECK(r.objective == Approx(s.objective).epsilon(1e-7));  // hard margin
+    if (k >= 2) continue;  // the continuation path up to 1e308 costs about a second a problem
+    for (double huge : {1e307, std::numeric_limits<double>::max()}) {
+      wam::svm::SvmOptions options;
+      options.C = huge;
+      const SvmResult h = train_linear_svm(X, y, options);
+      INFO("C = " << huge << ": objective " << h.objective << " gap " << h.duality_gap);
+      CHECK(finite(h));
+      if (h.converged) CHECK(h.duality_gap <= options.tolerance);
+    }
+  }
+}
