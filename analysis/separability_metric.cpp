@@ -1,5 +1,6 @@
 #include "analysis/separability_metric.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
 
@@ -89,9 +90,11 @@ MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int6
   for (const auto& set : sets)
     result.labels.insert(result.labels.end(), static_cast<std::size_t>(set.n_neg), std::int8_t{-1});
 
+  pca::DirectionsOptions pca_options = options.pca;
+  pca_options.k = static_cast<int>(std::min<std::int64_t>(pca_options.k, dim));
   pca::Directions directions;
   try {
-    directions = pca::top_directions(differences, options.pca);
+    directions = pca::top_directions(differences, pca_options);
   } catch (const std::invalid_argument&) {
     for (const float* row : differences.rows)
       if (!Eigen::Map<const Eigen::ArrayXf>(row, dim).allFinite()) throw NonFiniteInput("non-finite contrastive direction");
@@ -100,6 +103,7 @@ MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int6
   result.explained_variance_ratio = directions.explained_variance_ratio;
   result.cos_pc1_mean_difference = directions.cos_pc1_mean_difference;
   result.pca_rank = directions.rank;
+  result.components = static_cast<int>(directions.V.cols());
 
   // Projections in double. Order: every set's pos, then every set's neg (the labels').
   Eigen::MatrixXd projected(n_points, directions.V.cols());

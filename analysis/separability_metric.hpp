@@ -49,6 +49,7 @@ struct MetricResult {
   double cos_pc1_mean_difference = 0.0;
   double scale = 1.0;                        // the points were divided by this (after centring)
   int pca_rank = 0;
+  int components = 0;                        // principal directions used: min(k, D)
   std::int64_t n_pairs = 0, n_pos = 0, n_neg = 0;
   Eigen::MatrixXf points;                    // (n_pos + n_neg) x k, as given to the SVM
   std::vector<std::int8_t> labels;           // +1 pos, -1 neg, in the order of `points`
@@ -67,7 +68,8 @@ struct NonFiniteInput : std::runtime_error {
 };
 
 // Pools every slab of `sets` (one task, or several tasks pooled together). Throws NonFiniteInput
-// (before the SVM) when a value is not finite.
+// (before the SVM) when a value is not finite. A dump narrower than k (D < k) is measured on all
+// D of its directions: `components` says how many.
 MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int64_t dim, const MetricOptions& options,
                                   MetricWorkspace& workspace);
 

@@ -1,11 +1,29 @@
 #include "analysis/sweep_table.hpp"
 
+#include <algorithm>
 #include <fmt/format.h>
 
 #include "analysis/pairing.hpp"
 #include "pca/matrix_types.hpp"
 
 namespace wam::analysis {
+namespace {
+
+// The widest row's number of principal directions: rows of dumps narrower than k (D < k) have
+// fewer, and their per-direction cells are padded with 0 (no variance, no weight) up to it.
+std::size_t table_components(const SweepResults& results) {
+  std::size_t k = 0;
+  for (const auto& set : results.results)
+    for (const auto& r : set) k = std::max(k, static_cast<std::size_t>(r.components));
+  return k;
+}
+
+void append_padded(std::vector<double>& cells, const Eigen::VectorXd& values, std::size_t width) {
+  for (Eigen::Index i = 0; i < values.size(); ++i) cells.push_back(values[i]);
+  cells.insert(cells.end(), width - static_cast<std::size_t>(values.size()), 0.0);
+}
+
+}  // namespace
 
 std::string task_set_name(const io::DumpSet& dumps, const TaskSet& set) {
   std::string name;
@@ -16,7 +34,8 @@ std::string task_set_name(const io::DumpSet& dumps, const TaskSet& set) {
 io::ResultTable sweep_table(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
                             const std::vector<TaskSet>& sets, const SweepResults& results) {
   std::vector<std::string> model, perturbation, task, pairing;
-  std::vector<std::int64_t> layer, n_pos, n_neg, n_pairs, iterations, converged, rank;
+  std::vector<std::int64_t> layer, n_pos, n_neg, n_pairs, iterations, converged, rank, components;
+  const std::size_t k = std::max<std::size_t>(table_components(results), 1);
   std::vector<double> timestep, hinge, accuracy, objective, gap, explained, cosine, w, b, scale;
   for (std::size_t s = 0; s < sets.size(); ++s) {
     const auto& group = groups[sets[s].group];
@@ -43,15 +62,15 @@ io::ResultTable sweep_table(const io::DumpSet& dumps, const std::vector<TaskGrou
         iterations.push_back(r.svm.iterations);
         converged.push_back(r.svm.converged ? 1 : 0);
         gap.push_back(r.svm.duality_gap);
-        for (Eigen::Index k = 0; k < r.explained_variance_ratio.size(); ++k) explained.push_back(r.explained_variance_ratio[k]);
+        append_padded(explained, r.explained_variance_ratio, k);
         cosine.push_back(r.cos_pc1_mean_difference);
-        for (Eigen::Index k = 0; k < r.svm.w.size(); ++k) w.push_back(r.svm.w[k]);
+        append_padded(w, r.svm.w, k);
         b.push_back(r.svm.b);
         scale.push_back(r.scale);
         rank.push_back(r.pca_rank);
+        components.push_back(r.components);
       }
   }
-  const std::size_t k = model.empty() ? 1 : explained.size() / model.size();
   io::ResultTable table;
   table.add("model", model);
   table.add("perturbation", perturbation);
@@ -74,16 +93,16 @@ io::ResultTable sweep_table(const io::DumpSet& dumps, const std::vector<TaskGrou
   table.add("b", b);
   table.add("point_scale", scale);
   table.add("pca_rank", rank);
+  table.add("components", components);
   return table;
 }
 
 std::vector<io::Array> sweep_point_arrays(const SweepResults& results) {
   std::size_t n_points = 0, n_rows = 0;
-  std::uint64_t k = 0;
+  const std::size_t k = table_components(results);
   for (const auto& set : results.results)
     for (const auto& r : set) {
       n_points += static_cast<std::size_t>(r.points.rows());
-      k = static_cast<std::uint64_t>(r.points.cols());
       ++n_rows;
     }
   std::vector<float> points(n_points * k);
@@ -92,7 +111,10 @@ std::vector<io::Array> sweep_point_arrays(const SweepResults& results) {
   offsets.reserve(n_rows + 1);
   for (const auto& set : results.results)
     for (const auto& r : set) {
-      Eigen::Map<pca::RowMajorMatrixXf>(points.data() + labels.size() * k, r.points.rows(), r.points.cols()) = r.points;
+      // Rows narrower than k keep zero coordinates beyond their own (the vector starts zeroed).
+      Eigen::Map<pca::RowMajorMatrixXf, 0, Eigen::OuterStride<>> block(points.data() + labels.size() * k, r.points.rows(),
+                                                                       r.points.cols(), Eigen::OuterStride<>(k));
+      block = r.points;
       labels.insert(labels.end(), r.labels.begin(), r.labels.end());
       offsets.push_back(static_cast<std::int64_t>(labels.size()));
     }

@@ -25,7 +25,8 @@ struct MetricCliOptions {
   void add_to(po::options_description& options);
   analysis::SweepSelection selection() const;
   // The selected task groups; with --drop-nonfinite, also finds the samples to drop (a pass over
-  // the selected slabs) and says on stderr how many it dropped.
+  // the selected slabs) and says on stderr how many it dropped. Warns on stderr about each dump
+  // narrower than --components (D < k: its rows use D directions).
   std::vector<analysis::TaskGroup> task_groups(const io::DumpSet& dumps);
   static int default_threads();  // the machine's hardware threads
   analysis::MetricOptions metric() const;  // validates; throws UsageError naming the option

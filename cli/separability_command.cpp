@@ -1,4 +1,5 @@
 // wam-separability separability FILE... : the hinge-loss metric per task x layer x timestep.
+#include <algorithm>
 #include <exception>
 #include <fmt/format.h>
 #include <thread>
@@ -76,8 +77,12 @@ int run_separability(const std::vector<std::string>& args) {
     write_sweep_outputs(output, analysis::sweep_table(dumps, groups, sets, results), metric.metadata("separability"),
                         analysis::sweep_point_arrays(results));
   fmt::print("{}", separability_summary_text(summaries, markdown));
-  fmt::print("\nhinge loss: mean over timesteps per block; 0 = separable, ~1 = not. C = {}, PCA {}, scale {}, k = {}.\n",
-             metric.C, metric.center ? "centred" : "uncentred (mean difference kept)", metric.scale, metric.components);
+  std::int64_t narrowest = metric.components;
+  for (const auto& file : dumps.files()) narrowest = std::min(narrowest, file.dim);
+  const std::string fewer =
+      narrowest < metric.components ? fmt::format(" ({} where D = {} < k; column 'components')", narrowest, narrowest) : "";
+  fmt::print("\nhinge loss: mean over timesteps per block; 0 = separable, ~1 = not. C = {}, PCA {}, scale {}, k = {}{}.\n",
+             metric.C, metric.center ? "centred" : "uncentred (mean difference kept)", metric.scale, metric.components, fewer);
   return kExitOk;
 }
 

@@ -160,6 +160,10 @@ void load_task(FileValidator& v, DumpSet::State& state, const FileInfo& file, hi
     v.problem(task_path + "/neg", fmt::format("D = {} differs from pos's D = {}", neg->dims[3], pos->dims[3]));
     return;
   }
+  if (pos->dims[3] == 0) {
+    v.problem(task_path + "/pos", fmt::format("has D = 0 features, shape {}; expected D >= 1", shape_text(pos->dims)));
+    return;
+  }
   entry.pos = *pos;
   entry.neg = *neg;
   open.float16 = pos->dtype == "float16" && neg->dtype == "float16";

@@ -240,3 +240,11 @@ TEST_CASE("bad input: inspect --deep contains a crash and a hang of HDF5 on a da
   CHECK(count_lines(err) == 2);  // that line and the count: good.h5's task was read
   CHECK(run_cli("inspect --deep --timeout 0 " + corpus + "good.h5").exit_code == 2);
 }
+TEST_CASE("bad input: D = 0 is an invalid dump in every command, and inspect says so", "[bad_input]") {
+  const std::string dump = std::string(WAM_SOURCE_DIR) + "/tests/faults/d0.h5";  // was exit 3, inspect: valid
+  const std::string object = dump + ": /perturbations/camera/task_0/pos";
+  for (const std::string command : {"inspect", "inspect --json", "separability", "pairwise", "groups", "basis"})
+    expect_rejected(command + " " + dump, object, "has D = 0 features, shape [6, 3, 2, 0]; expected D >= 1");
+  const CliResult json = run_cli("inspect --json " + dump);
+  CHECK(json.out.find("\"valid\": false") != std::string::npos);
+}

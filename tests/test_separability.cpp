@@ -2,7 +2,11 @@
 // outputs carry the options, and --threads changes no byte.
 #include <catch2/catch.hpp>
 #include <filesystem>
+#include <fstream>
 #include <map>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "analysis/metric_sweep.hpp"
 #include "analysis/pairing.hpp"
@@ -164,4 +168,99 @@ TEST_CASE("separability selection options and their errors", "[separability]") {
   const CliResult missing = run_cli("separability " + std::string(WAM_BINARY_DIR) + "/none.h5");
   CHECK(missing.exit_code == 1);
   CHECK(count_lines(missing.err) == 1);
+}
+
+namespace {
+
+const std::string faults = std::string(WAM_SOURCE_DIR) + "/tests/faults/";
+const std::string example = std::string(WAM_SOURCE_DIR) + "/data/example.h5";
+
+// The value of a column in every data row of a CSV written by the tool (comment lines skipped).
+std::vector<std::string> csv_column(const std::string& path, const std::string& name) {
+  std::ifstream in(path);
+  std::string line;
+  std::vector<std::string> header, values;
+  auto split = [](const std::string& text) {
+    std::vector<std::string> cells;
+    std::stringstream stream(text);
+    for (std::string cell; std::getline(stream, cell, ',');) cells.push_back(cell);
+    return cells;
+  };
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (header.empty()) {
+      header = split(line);
+      continue;
+    }
+    const auto cells = split(line);
+    for (std::size_t i = 0; i < header.size() && i < cells.size(); ++i)
+      if (header[i] == name) values.push_back(cells[i]);
+  }
+  return values;
+}
+
+}  // namespace
+
+TEST_CASE("every SVM command refuses a C outside (0, 1e15] with exit 2 and one line naming -C", "[separability]") {
+  const std::string out = std::string(WAM_BINARY_DIR) + "/huge_c";
+  // 1e307 and up crashed the solver (SIGSEGV); the refusal comes before any dump is read.
+  for (const std::string c : {"1e308", "1e307", "5e307", "1.7976931348623157e308", "1e16", "0", "-1", "nan", "inf", "-inf"})
+    for (const std::string command : {"separability", "pairwise", "groups", "predict", "analyze"}) {
+      const CliResult r = run_cli(command + " " + example + " -C " + c + " -o " + out);
+      INFO(command << " -C " << c << ": " << r.err);
+      CHECK(r.exit_code == 2);
+      CHECK(count_lines(r.err) == 1);
+      CHECK(r.err.find("-C: expected a number in (0, 1e+15]") != std::string::npos);
+    }
+  const CliResult edge = run_cli("separability " + example + " -C 1e15 --tasks task_0 --layers 0 -o " + out);
+  INFO(edge.err);
+  REQUIRE(edge.exit_code == 0);
+  for (const auto& converged : csv_column(out + ".csv", "svm_converged")) CHECK(converged == "1");
+}
+
+TEST_CASE("dumps narrower than k (D = 1, 2) use D principal directions and say so", "[separability]") {
+  const std::string out = std::string(WAM_BINARY_DIR) + "/narrow";
+  for (const int D : {1, 2}) {
+    const std::string dump = faults + "narrow_d" + std::to_string(D) + ".h5";
+    INFO("D = " << D);
+    const CliResult inspect = run_cli("inspect " + dump);
+    CHECK(inspect.exit_code == 0);
+    for (const std::string command : {"separability", "pairwise"}) {
+      const CliResult r = run_cli(command + " " + dump + " -o " + out);
+      INFO(command << ": " << r.err);
+      REQUIRE(r.exit_code == 0);
+      CHECK(r.err.find("warning: " + dump + ": D = " + std::to_string(D) + " is less than --components 3") != std::string::npos);
+      const auto components = csv_column(out + ".csv", "components");
+      REQUIRE(components.size() == (command == std::string("pairwise") ? 12u : 8u));  // (2 or 3 sets) x 2 x 2
+      for (const auto& c : components) CHECK(c == std::to_string(D));
+      CHECK(read_whole_file(out + ".json").find("\"components\": " + std::to_string(D)) != std::string::npos);
+      if (command == std::string("separability"))
+        CHECK(r.out.find("k = 3 (" + std::to_string(D) + " where D = " + std::to_string(D) + " < k") != std::string::npos);
+    }
+    // -k above D is refused (exit 2, naming -k and D); -k = D works.
+    const CliResult too_wide = run_cli("basis " + dump + " -k 3 -o " + out + ".h5");
+    CHECK(too_wide.exit_code == 2);
+    CHECK(too_wide.err.find("-k: 3 is more than the width D = " + std::to_string(D)) != std::string::npos);
+    CHECK(run_cli("basis " + dump + " -k " + std::to_string(D) + " -o " + out + ".h5").exit_code == 0);
+  }
+  // The campaign's D = 2 file (one task) as well.
+  const CliResult d2 = run_cli("separability " + faults + "d2.h5 -o " + out);
+  CHECK(d2.exit_code == 0);
+  for (const auto& c : csv_column(out + ".csv", "components")) CHECK(c == "2");
+}
+
+TEST_CASE("pooled rank-1 contrast rows (Lanczos size) run in every pairwise command", "[separability]") {
+  const std::string dump = faults + "rank1_pooled_slab.h5";
+  const std::string out = std::string(WAM_BINARY_DIR) + "/rank1_pooled";
+  for (const std::string command : {"pairwise", "groups", "predict", "analyze"}) {
+    const CliResult r = run_cli(command + " " + dump + " -o " + out);
+    INFO(command << ": " << r.err);
+    CHECK(r.exit_code == 0);  // was exit 3, "TridiagEigen: eigen decomposition failed"
+  }
+  REQUIRE(run_cli("pairwise " + dump + " -o " + out).exit_code == 0);
+  const auto rank = csv_column(out + ".csv", "pca_rank");
+  const auto n_pairs = csv_column(out + ".csv", "n_pairs");
+  REQUIRE(rank.size() == 3u);  // task_4, task_5 and the pooled pair
+  CHECK(n_pairs.back() == "48");
+  CHECK(rank.back() == "1");
 }
