@@ -201,7 +201,7 @@ std::vector<std::string> csv_column(const std::string& path, const std::string& 
 
 }  // namespace
 
-TEST_CASE("every SVM command refuses a C outside (0, 1e15] with exit 2 and one line naming -C", "[separability]") {
+TEST_CASE("every SVM command refuses a C outside 0 < C <= 1e15 with exit 2 and one line naming -C", "[separability]") {
   const std::string out = std::string(WAM_BINARY_DIR) + "/huge_c";
   // 1e307 and up crashed the solver (SIGSEGV); the refusal comes before any dump is read.
   for (const std::string c : {"1e308", "1e307", "5e307", "1.7976931348623157e308", "1e16", "0", "-1", "nan", "inf", "-inf"})
@@ -218,7 +218,7 @@ TEST_CASE("every SVM command refuses a C outside (0, 1e15] with exit 2 and one l
   for (const auto& converged : csv_column(out + ".csv", "svm_converged")) CHECK(converged == "1");
 }
 
-TEST_CASE("dumps narrower than k (D = 1, 2) use D principal directions and say so", "[separability]") {
+TEST_CASE("dumps narrower than k (D = 1 and 2) use D principal directions and say so", "[separability]") {
   const std::string out = std::string(WAM_BINARY_DIR) + "/narrow";
   for (const int D : {1, 2}) {
     const std::string dump = faults + "narrow_d" + std::to_string(D) + ".h5";
