@@ -404,3 +404,12 @@ TEST_CASE("bad input: a chunk the chunk index does not resolve is refused, namin
   for (const std::string digest : {"b3f3969c396af43a", "25da95ff62db7bd3", "3902d354a3acd30c"})
     CHECK(legacy.out.find(digest) != std::string::npos);
 }
+
+TEST_CASE("bad input: D = 0 is an invalid dump in every command, and inspect says so", "[bad_input]") {
+  const std::string dump = std::string(WAM_SOURCE_DIR) + "/tests/faults/d0.h5";  // was exit 3, inspect: valid
+  const std::string object = dump + ": /perturbations/camera/task_0/pos";
+  for (const std::string command : {"inspect", "inspect --json", "separability", "pairwise", "groups", "basis"})
+    expect_rejected(command + " " + dump, object, "has D = 0 features, shape [6, 3, 2, 0]; expected D >= 1");
+  const CliResult json = run_cli("inspect --json " + dump);
+  CHECK(json.out.find("\"valid\": false") != std::string::npos);
+}
