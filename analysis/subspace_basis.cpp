@@ -179,26 +179,24 @@ void write_index(io::Hdf5Target root, const std::vector<BasisJob>& jobs, const s
 void write_basis_file(const std::string& path, const std::vector<BasisJob>& jobs, const std::vector<SubspaceBasis>& bases,
                       const io::Metadata& metadata) {
   if (jobs.size() != bases.size()) throw std::logic_error("write_basis_file: one basis per job expected");
-  io::silence_hdf5_errors();
   io::AtomicOutput output(path);
-  {
-    io::Hdf5Handle file(H5Fcreate(output.temporary_path().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT));
-    io::check_hdf5(file.get(), path, "/", "creating file");
-    const io::Hdf5Target root{file.get(), path};
-    for (const auto& [key, value] : metadata) write_string_attribute(root, key, value);
-    const int width = std::max<int>(4, static_cast<int>(std::to_string(jobs.size()).size()));
-    std::vector<std::string> paths;
-    for (std::size_t i = 0; i < jobs.size(); ++i) {
-      paths.push_back(fmt::format("/bases/{:0{}}", i, width));
-      io::Hdf5Handle group = io::create_group(root, paths.back());
-      write_one_basis({group.get(), path}, jobs[i], bases[i]);
-    }
-    write_index(root, jobs, bases, paths);
-    // Written last: a reader that finds it knows every other object is complete.
-    write_string_attribute(root, "complete", "yes");
-    io::check_hdf5(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), path, "/", "flushing");
-    io::check_hdf5(H5Fclose(file.release()), path, "/", "closing");
+  std::size_t data_bytes = 0;
+  for (const auto& basis : bases) data_bytes += 4 * basis.V.size() + 8 * (2 * basis.V.cols() + basis.actadd.size()) + 4096;
+  io::MemoryHdf5File file(output.temporary_path(), data_bytes);
+  const io::Hdf5Target root{file.get(), path};
+  for (const auto& [key, value] : metadata) write_string_attribute(root, key, value);
+  const int width = std::max<int>(4, static_cast<int>(std::to_string(jobs.size()).size()));
+  std::vector<std::string> paths;
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    paths.push_back(fmt::format("/bases/{:0{}}", i, width));
+    io::Hdf5Handle group = io::create_group(root, paths.back());
+    write_one_basis({group.get(), path}, jobs[i], bases[i]);
   }
+  write_index(root, jobs, bases, paths);
+  // Written last: a reader that finds it knows every other object is complete.
+  write_string_attribute(root, "complete", "yes");
+  const auto image = file.image();
+  io::write_temporary(output, std::string_view(image.data(), image.size()));
   output.commit();
 }
 

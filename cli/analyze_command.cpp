@@ -5,12 +5,14 @@
 #include <fmt/ranges.h>
 
 #include "cli/command.hpp"
+#include "cli/output_option.hpp"
 #include "cli/figure_renderer.hpp"
 #include "cli/pairwise_output.hpp"
 #include "cli/report_parts.hpp"
 #include "io/atomic_output.hpp"
 #include "io/dump_reader.hpp"
 #include "io/error.hpp"
+#include "io/output_set.hpp"
 
 namespace wam::cli {
 namespace {
@@ -41,6 +43,7 @@ int run_analyze(const std::vector<std::string>& args) {
   po::variables_map values;
   if (!parse_options("analyze", "FILE... -o DIR [options]", options, "files", args, values)) return kExitOk;
   if (!(threshold >= 0) || threshold > 10) throw UsageError(fmt::format("--threshold: expected a number in [0, 10], got {}", threshold));
+  check_output_option(output, OutputKind::folder);
   metric.metric();
   const auto dumps = io::DumpSet::open(metric.files);
   io::refuse_output_over_input("-o", (std::filesystem::path(output) / "").string(), {"report.md", "separability.csv", "separability.json", "separability.h5", "pairwise.csv", "pairwise_best-layer.csv", "pairwise_mean.csv", "pairwise_pairs.csv", "pairwise.h5", "groups.csv", "groups.json", "predict.csv", "predict.json"}, metric.files);
@@ -55,19 +58,26 @@ int run_analyze(const std::vector<std::string>& args) {
   std::vector<analysis::TaskSet> singles;
   const auto separability = singleton_results(run, singles);
   const auto summaries = analysis::summarize_sets(dumps, groups, singles, separability);
-  write_sweep_outputs(dir + "separability", analysis::sweep_table(dumps, groups, singles, separability),
-                      metric.metadata("separability"), analysis::sweep_point_arrays(separability));
-  write_pairwise_outputs(dir + "pairwise", dumps, groups, run, metric.metadata("pairwise"));
+  // The folder's files are one set: all new, or all as before (README, "Outputs").
+  io::OutputSet set;
+  const auto separability_rows = analysis::sweep_table(dumps, groups, singles, separability);
+  const auto separability_arrays = analysis::sweep_point_arrays(separability);
+  add_sweep_outputs(set, dir + "separability", separability_rows, metric.metadata("separability"), separability_arrays);
+  const auto pairwise = pairwise_tables(dumps, groups, run);
+  add_pairwise_outputs(set, dir + "pairwise", pairwise, metric.metadata("pairwise"));
 
   const auto summary = analysis::PairSummary::best_layer;
   const auto groupings = group_all(dumps, groups, run.matrices, summary, threshold);
-  write_grouping_outputs(dir + "groups", groupings, metric.metadata("groups"), threshold, summary);
+  const auto grouping_rows = grouping_table(groupings, summary);
+  add_grouping_outputs(set, dir + "groups", grouping_rows, grouping_metadata(metric.metadata("groups"), threshold, summary));
   const auto cases = group_cases(groupings, summary);
   const auto predictions = analysis::predict_groups(cases, threshold);
-  write_prediction_outputs(dir + "predict", predictions, metric.metadata("predict"), threshold);
+  const auto prediction_rows = prediction_table(predictions);
+  add_prediction_outputs(set, dir + "predict", prediction_rows, prediction_metadata(metric.metadata("predict"), threshold));
 
   std::string report = fmt::format("# Separability report\n\nFiles: {}\n\nOptions:\n\n", fmt::join(metric.files, ", "));
   for (const auto& [key, value] : metric.metadata("analyze")) report += fmt::format("- `{}` = {}\n", key, value);
+  report += fmt::format("- `run_id` = {} (shared by every file of this folder)\n", set.run_id());
   report += "\n## Separability per task (paper Fig. 2)\n\nMean hinge loss over timesteps per block; 0 = separable, ~1 = not.\n\n";
   report += separability_summary_text(summaries, true);
   report += "\n## Pairwise pooled hinge loss (paper Fig. 3)\n\n";
@@ -76,7 +86,8 @@ int run_analyze(const std::vector<std::string>& args) {
   report += "## Steerability prediction\n\n" + prediction_text(predictions, threshold, true);
   report += "\nFiles in this folder: separability.{csv,json,h5}, pairwise.{csv,h5}, pairwise_best-layer.csv, "
             "pairwise_mean.csv, pairwise_pairs.csv, groups.{csv,json}, predict.{csv,json}.\n";
-  io::write_text_file(dir + "report.md", report);
+  set.text(dir + "report.md", report);
+  set.write();
   fmt::print("{}", report);
   if (figures) fmt::print(stderr, "{}\n", render_report_figures(dir));
   return kExitOk;

@@ -8,6 +8,7 @@
 #include "analysis/pairing.hpp"
 #include "analysis/subspace_basis.hpp"
 #include "cli/command.hpp"
+#include "cli/output_option.hpp"
 #include "io/atomic_output.hpp"
 #include "cli/metric_options.hpp"
 #include "cli/option_lists.hpp"
@@ -154,6 +155,7 @@ int run_basis(const std::vector<std::string>& args) {
   analysis::SweepSelection selection{parse_name_list(perturbations), parse_name_list(tasks),
                                      parse_index_list(layers, "--layers"), parse_number_list(timesteps, "--timesteps")};
 
+  if (values.count("output")) check_output_option(output, OutputKind::file);
   io::refuse_output_over_input("-o", output, {""}, files);
   const auto dumps = io::DumpSet::open(files);
   for (const auto& file : dumps.files())

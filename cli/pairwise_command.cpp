@@ -3,6 +3,7 @@
 
 #include "analysis/pairwise.hpp"
 #include "cli/command.hpp"
+#include "cli/output_option.hpp"
 #include "io/atomic_output.hpp"
 #include "cli/metric_options.hpp"
 #include "cli/pairwise_output.hpp"
@@ -35,12 +36,18 @@ int run_pairwise_command(const std::vector<std::string>& args) {
   po::variables_map values;
   if (!parse_options("pairwise", "FILE... [options]", options, "files", args, values)) return kExitOk;
   const auto which = analysis::parse_pair_summary(summary);
+  if (values.count("output")) check_output_option(output, OutputKind::prefix, {".csv", "_best-layer.csv", "_mean.csv", "_pairs.csv", ".h5"});
   io::refuse_output_over_input("-o", output, {".csv", "_best-layer.csv", "_mean.csv", "_pairs.csv", ".h5"}, metric.files);
   metric.metric();
   const auto dumps = io::DumpSet::open(metric.files);
   std::vector<analysis::TaskGroup> groups;
   const auto run = run_pairwise_sweep(metric, dumps, groups);
-  if (!output.empty()) write_pairwise_outputs(output, dumps, groups, run, metric.metadata("pairwise"));
+  if (!output.empty()) {
+    const auto tables = pairwise_tables(dumps, groups, run);
+    io::OutputSet set;
+    add_pairwise_outputs(set, output, tables, metric.metadata("pairwise"));
+    set.write();
+  }
   for (const auto& m : run.matrices) fmt::print("{}\n", matrix_text(m, which, markdown));
   return kExitOk;
 }
@@ -61,13 +68,19 @@ int run_groups(const std::vector<std::string>& args) {
   if (!parse_options("groups", "FILE... [options]", options, "files", args, values)) return kExitOk;
   if (!(threshold >= 0) || threshold > 10) throw UsageError(fmt::format("--threshold: expected a number in [0, 10], got {}", threshold));
   const auto which = analysis::parse_pair_summary(summary);
+  if (values.count("output")) check_output_option(output, OutputKind::prefix, {".csv", ".json"});
   io::refuse_output_over_input("-o", output, {".csv", ".json"}, metric.files);
   metric.metric();
   const auto dumps = io::DumpSet::open(metric.files);
   std::vector<analysis::TaskGroup> groups;
   const auto run = run_pairwise_sweep(metric, dumps, groups);
   const auto groupings = group_all(dumps, groups, run.matrices, which, threshold);
-  if (!output.empty()) write_grouping_outputs(output, groupings, metric.metadata("groups"), threshold, which);
+  if (!output.empty()) {
+    const auto table = grouping_table(groupings, which);
+    io::OutputSet set;
+    add_grouping_outputs(set, output, table, grouping_metadata(metric.metadata("groups"), threshold, which));
+    set.write();
+  }
   fmt::print("{}", grouping_text(groupings, which, threshold, markdown));
   return kExitOk;
 }

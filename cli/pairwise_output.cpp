@@ -61,16 +61,15 @@ io::ResultTable pair_cases_table(const std::vector<analysis::PairwiseMatrix>& ma
   return pair_rows(matrices, summary, {"source_task", "target_task", "hinge_loss"}, true);
 }
 
-void write_pairwise_outputs(const std::string& prefix, const io::DumpSet& dumps,
-                            const std::vector<analysis::TaskGroup>& groups, const analysis::PairwiseRun& run,
-                            const io::Metadata& metadata) {
-  const auto rows = analysis::sweep_table(dumps, groups, run.sets, run.results);
-  io::write_csv(prefix + ".csv", rows, metadata);
-  for (auto summary : {analysis::PairSummary::best_layer, analysis::PairSummary::mean})
-    io::write_csv(fmt::format("{}_{}.csv", prefix, analysis::pair_summary_name(summary)),
-                  pair_rows(run.matrices, summary, {"task_a", "task_b", "pooled_hinge_loss"}, false), metadata);
-  io::write_csv(prefix + "_pairs.csv", pair_cases_table(run.matrices, analysis::PairSummary::best_layer), metadata);
-  std::vector<io::Array> arrays;
+PairwiseTables pairwise_tables(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups,
+                               const analysis::PairwiseRun& run) {
+  PairwiseTables tables;
+  tables.rows = analysis::sweep_table(dumps, groups, run.sets, run.results);
+  const PairColumnNames names{"task_a", "task_b", "pooled_hinge_loss"};
+  tables.best_layer = pair_rows(run.matrices, analysis::PairSummary::best_layer, names, false);
+  tables.mean = pair_rows(run.matrices, analysis::PairSummary::mean, names, false);
+  tables.pairs = pair_cases_table(run.matrices, analysis::PairSummary::best_layer);
+  auto& arrays = tables.arrays;
   for (const auto& m : run.matrices) {
     const std::string base = "pairwise/" + m.model + "/" + m.perturbation + "/";
     const auto K = static_cast<std::uint64_t>(m.tasks.size());
@@ -83,7 +82,16 @@ void write_pairwise_outputs(const std::string& prefix, const io::DumpSet& dumps,
     arrays.push_back({base + "layers", {m.layers.size()}, std::vector<std::int64_t>(m.layers.begin(), m.layers.end())});
     arrays.push_back({base + "timesteps", {m.timesteps.size()}, m.timesteps});
   }
-  io::write_hdf5(prefix + ".h5", rows, metadata, arrays);
+  return tables;
+}
+
+void add_pairwise_outputs(io::OutputSet& set, const std::string& prefix, const PairwiseTables& tables,
+                          const io::Metadata& metadata) {
+  set.csv(prefix + ".csv", tables.rows, metadata);
+  set.csv(fmt::format("{}_{}.csv", prefix, analysis::pair_summary_name(analysis::PairSummary::best_layer)), tables.best_layer, metadata);
+  set.csv(fmt::format("{}_{}.csv", prefix, analysis::pair_summary_name(analysis::PairSummary::mean)), tables.mean, metadata);
+  set.csv(prefix + "_pairs.csv", tables.pairs, metadata);
+  set.hdf5(prefix + ".h5", tables.rows, metadata, tables.arrays);
 }
 
 std::vector<Grouping> group_all(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups,
@@ -158,13 +166,16 @@ io::ResultTable grouping_table(const std::vector<Grouping>& groupings, analysis:
   return table;
 }
 
-void write_grouping_outputs(const std::string& prefix, const std::vector<Grouping>& groupings, io::Metadata metadata,
-                            double threshold, analysis::PairSummary summary) {
+io::Metadata grouping_metadata(io::Metadata metadata, double threshold, analysis::PairSummary summary) {
   metadata.emplace_back("threshold", io::format_number(threshold));
   metadata.emplace_back("summary", analysis::pair_summary_name(summary));
-  const auto table = grouping_table(groupings, summary);
-  io::write_csv(prefix + ".csv", table, metadata);
-  io::write_json(prefix + ".json", table, metadata);
+  return metadata;
+}
+
+void add_grouping_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& table,
+                          const io::Metadata& metadata) {
+  set.csv(prefix + ".csv", table, metadata);
+  set.json(prefix + ".json", table, metadata);
 }
 
 std::vector<analysis::SteeringCase> group_cases(const std::vector<Grouping>& groupings, analysis::PairSummary summary) {

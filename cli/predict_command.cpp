@@ -7,6 +7,7 @@
 
 #include "analysis/steerability.hpp"
 #include "cli/command.hpp"
+#include "cli/output_option.hpp"
 #include "io/atomic_output.hpp"
 #include "cli/metric_options.hpp"
 #include "cli/pairwise_output.hpp"
@@ -64,13 +65,16 @@ io::ResultTable prediction_table(const std::vector<analysis::GroupPrediction>& p
   return table;
 }
 
-void write_prediction_outputs(const std::string& prefix, const std::vector<analysis::GroupPrediction>& predictions,
-                              io::Metadata metadata, double threshold) {
+io::Metadata prediction_metadata(io::Metadata metadata, double threshold) {
   metadata.emplace_back("threshold", io::format_number(threshold));
   metadata.emplace_back("rule", "steerable when the mean pooled hinge loss from the source to its targets <= threshold");
-  const auto table = prediction_table(predictions);
-  io::write_csv(prefix + ".csv", table, metadata);
-  io::write_json(prefix + ".json", table, metadata);
+  return metadata;
+}
+
+void add_prediction_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& table,
+                            const io::Metadata& metadata) {
+  set.csv(prefix + ".csv", table, metadata);
+  set.json(prefix + ".json", table, metadata);
 }
 
 std::string prediction_text(const std::vector<analysis::GroupPrediction>& predictions, double threshold, bool markdown) {
@@ -104,6 +108,7 @@ int run_predict(const std::vector<std::string>& args) {
     return kExitOk;
   if (!(threshold >= 0)) throw UsageError(fmt::format("--threshold: expected a number >= 0, got {}", threshold));
 
+  if (values.count("output")) check_output_option(output, OutputKind::prefix, {".csv", ".json"});
   io::refuse_output_over_input("-o", output, {".csv", ".json"}, [&] { auto in = metric.files; in.push_back(cases_path); in.push_back(outcomes_path); return in; }());
   std::vector<analysis::SteeringCase> cases, all_pairs;
   if (!cases_path.empty()) {
@@ -125,7 +130,10 @@ int run_predict(const std::vector<std::string>& args) {
   const auto predictions = analysis::predict_groups(cases, threshold);
   if (!output.empty()) {
     auto metadata = cases_path.empty() ? metric.metadata("predict") : io::Metadata{{"command", "predict"}, {"cases", cases_path}};
-    write_prediction_outputs(output, predictions, metadata, threshold);
+    const auto table = prediction_table(predictions);
+    io::OutputSet set;
+    add_prediction_outputs(set, output, table, prediction_metadata(metadata, threshold));
+    set.write();
   }
   fmt::print("{}", prediction_text(predictions, threshold, markdown));
   if (outcomes_path.empty()) return kExitOk;

@@ -8,19 +8,23 @@
 #include "analysis/steerability.hpp"
 #include "analysis/sweep_table.hpp"
 #include "cli/metric_options.hpp"
+#include "io/output_set.hpp"
 #include "io/result_table.hpp"
 
 namespace wam::cli {
 
 std::string separability_summary_text(const std::vector<analysis::SetSummary>& summaries, bool markdown);
-void write_sweep_outputs(const std::string& prefix, const io::ResultTable& rows, const io::Metadata& metadata,
-                         const std::vector<io::Array>& arrays);
+// OUT.csv, OUT.json and OUT.h5 as members of the set (the tables must outlive its write()).
+void add_sweep_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& rows,
+                       const io::Metadata& metadata, const std::vector<io::Array>& arrays);
 analysis::PairwiseRun run_pairwise_sweep(MetricCliOptions& metric, const io::DumpSet& dumps,
                                          std::vector<analysis::TaskGroup>& groups);
 io::ResultTable prediction_table(const std::vector<analysis::GroupPrediction>& predictions);
-// OUT.csv and OUT.json with the metadata, the threshold and the rule.
-void write_prediction_outputs(const std::string& prefix, const std::vector<analysis::GroupPrediction>& predictions,
-                              io::Metadata metadata, double threshold);
+// The options with the threshold and the rule.
+io::Metadata prediction_metadata(io::Metadata metadata, double threshold);
+// OUT.csv and OUT.json of the prediction table as members of the set.
+void add_prediction_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& table,
+                            const io::Metadata& metadata);
 std::string prediction_text(const std::vector<analysis::GroupPrediction>& predictions, double threshold, bool markdown);
 
 }  // namespace wam::cli

@@ -1,15 +1,15 @@
 // wam-separability separability FILE... : the hinge-loss metric per task x layer x timestep.
-#include <exception>
 #include <fmt/format.h>
-#include <thread>
 
 #include "analysis/sweep_table.hpp"
 #include "cli/command.hpp"
+#include "cli/output_option.hpp"
 #include "io/atomic_output.hpp"
 #include "cli/metric_options.hpp"
 #include "cli/progress.hpp"
 #include "cli/report_parts.hpp"
 #include "cli/text_table.hpp"
+#include "io/output_set.hpp"
 #include "io/result_table.hpp"
 
 namespace wam::cli {
@@ -28,26 +28,12 @@ std::string separability_summary_text(const std::vector<analysis::SetSummary>& s
   return table.render(markdown);
 }
 
-void write_sweep_outputs(const std::string& prefix, const io::ResultTable& rows, const io::Metadata& metadata,
-                         const std::vector<io::Array>& arrays) {
-  // The text files are formatted on their own threads while HDF5 (not thread-safe) writes here;
-  // a non-finite number stops all three before any is written.
-  io::require_finite(rows);
-  std::exception_ptr csv_error, json_error, hdf5_error;
-  auto capture = [](std::exception_ptr& error, auto&& write) {
-    try {
-      write();
-    } catch (...) {
-      error = std::current_exception();
-    }
-  };
-  std::thread csv([&] { capture(csv_error, [&] { io::write_csv(prefix + ".csv", rows, metadata); }); });
-  std::thread json([&] { capture(json_error, [&] { io::write_json(prefix + ".json", rows, metadata); }); });
-  capture(hdf5_error, [&] { io::write_hdf5(prefix + ".h5", rows, metadata, arrays); });
-  csv.join();
-  json.join();
-  for (const auto& error : {csv_error, json_error, hdf5_error})
-    if (error) std::rethrow_exception(error);
+void add_sweep_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& rows,
+                       const io::Metadata& metadata, const std::vector<io::Array>& arrays) {
+  io::require_finite(rows);  // a non-finite number stops the set before any file is written
+  set.csv(prefix + ".csv", rows, metadata);
+  set.json(prefix + ".json", rows, metadata);
+  set.hdf5(prefix + ".h5", rows, metadata, arrays);
 }
 
 int run_separability(const std::vector<std::string>& args) {
@@ -61,6 +47,7 @@ int run_separability(const std::vector<std::string>& args) {
   po::variables_map values;
   if (!parse_options("separability", "FILE... [options]", options, "files", args, values)) return kExitOk;
   const auto metric_options = metric.metric();
+  if (values.count("output")) check_output_option(output, OutputKind::prefix, {".csv", ".json", ".h5"});
   io::refuse_output_over_input("-o", output, {".csv", ".json", ".h5"}, metric.files);
   const auto dumps = io::DumpSet::open(metric.files);
   const auto groups = metric.task_groups(dumps);
@@ -72,9 +59,13 @@ int run_separability(const std::vector<std::string>& args) {
                                                   [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });
   progress.finish();
   const auto summaries = analysis::summarize_sets(dumps, groups, sets, results);
-  if (!output.empty())
-    write_sweep_outputs(output, analysis::sweep_table(dumps, groups, sets, results), metric.metadata("separability"),
-                        analysis::sweep_point_arrays(results));
+  if (!output.empty()) {
+    const auto rows = analysis::sweep_table(dumps, groups, sets, results);
+    const auto arrays = analysis::sweep_point_arrays(results);
+    io::OutputSet set;
+    add_sweep_outputs(set, output, rows, metric.metadata("separability"), arrays);
+    set.write();
+  }
   fmt::print("{}", separability_summary_text(summaries, markdown));
   fmt::print("\nhinge loss: mean over timesteps per block; 0 = separable, ~1 = not. C = {}, PCA {}, scale {}, k = {}.\n",
              metric.C, metric.center ? "centred" : "uncentred (mean difference kept)", metric.scale, metric.components);

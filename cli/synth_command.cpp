@@ -5,6 +5,7 @@
 
 #include "analysis/synthetic_dump.hpp"
 #include "cli/command.hpp"
+#include "cli/output_option.hpp"
 #include "cli/progress.hpp"
 
 namespace wam::cli {
@@ -32,6 +33,7 @@ int run_synth(const std::vector<std::string>& args) {
       "seed", po::value(&spec.seed)->default_value(spec.seed), "random seed");
   po::variables_map values;
   if (!parse_options("synth", "-o FILE [options]", options, "", args, values)) return kExitOk;
+  check_output_option(output, OutputKind::file);
   spec.checksum = !values["no-checksum"].as<bool>();
   spec.perturbations.clear();
   std::stringstream names(perturbations);

@@ -8,7 +8,9 @@
 #include <cstring>
 #include <filesystem>
 #include <fmt/format.h>
+#include <fcntl.h>
 #include <mutex>
+#include <pthread.h>
 #include <unistd.h>
 
 #include "io/error.hpp"
@@ -25,12 +27,55 @@ constinit std::array<std::atomic<bool>, kSlots> live_slots{};
 constinit char slot_paths[kSlots][kPathBytes]{};
 std::mutex registry_mutex;  // writers only; the handler reads lock-free
 
+// The handler and the sections that create or rename temporaries exclude each other: `state` is
+// the number of such sections running (>= 0), or kDying once a handler has begun to unlink the
+// temporaries. A handler that finds a section running leaves the signal in `deferred_signal` for
+// the last section to raise on leaving; a section that finds kDying waits for the process to end.
+// So no temporary is created after the handler's unlinking, and no set is left half renamed.
+constexpr int kDying = -1;
+constinit std::atomic<int> state{0};
+constinit std::atomic<int> deferred_signal{0};
+
 void unlink_live_temporaries(int signal_number) {
+  deferred_signal.store(signal_number);  // before looking at state: a section leaving after this sees it
+  for (int s = state.load();;) {
+    if (s != 0) return;  // > 0: the last section raises it; kDying: another thread is ending the process
+    if (state.compare_exchange_weak(s, kDying)) break;
+  }
+  deferred_signal.store(0);
   for (int i = 0; i < kSlots; ++i)
     if (live_slots[i].load()) ::unlink(slot_paths[i]);
   std::signal(signal_number, SIG_DFL);  // then die of the same signal (exit status shows it)
   std::raise(signal_number);
 }
+
+// A section during which a catchable signal waits (see state). Blocking the signals in this
+// thread too means the one thread that would otherwise run the handler here gets it afterwards.
+class HeldSignals {
+ public:
+  HeldSignals() {
+    sigset_t held;
+    sigemptyset(&held);
+    for (int s : {SIGINT, SIGTERM, SIGHUP}) sigaddset(&held, s);
+    pthread_sigmask(SIG_BLOCK, &held, &previous_);
+    for (int s = state.load();;) {
+      if (s == kDying) {
+        for (;;) ::pause();  // the handler on another thread is ending the process
+      }
+      if (state.compare_exchange_weak(s, s + 1)) break;
+    }
+  }
+  ~HeldSignals() {
+    if (state.fetch_sub(1) == 1)
+      if (const int signal_number = deferred_signal.exchange(0)) std::raise(signal_number);
+    pthread_sigmask(SIG_SETMASK, &previous_, nullptr);  // a signal blocked meanwhile is delivered here
+  }
+  HeldSignals(const HeldSignals&) = delete;
+  HeldSignals& operator=(const HeldSignals&) = delete;
+
+ private:
+  sigset_t previous_;
+};
 
 void install_handlers_once() {
   static std::once_flag once;
@@ -68,6 +113,10 @@ void unregister_temporary(int slot) {
 
 std::atomic<unsigned> sequence{0};
 
+[[noreturn]] void throw_write_error(const std::string& path, int error) {
+  throw InputError(fmt::format("{}: cannot write output: {}", path, std::strerror(error ? error : EIO)));
+}
+
 }  // namespace
 
 AtomicOutput::AtomicOutput(std::string final_path) : final_path_(std::move(final_path)) {
@@ -75,33 +124,69 @@ AtomicOutput::AtomicOutput(std::string final_path) : final_path_(std::move(final
   temporary_path_ = (target.parent_path() / ("." + target.filename().string() +
                                              fmt::format(".tmp-{}-{}", ::getpid(), sequence.fetch_add(1))))
                         .string();
+  install_handlers_once();
+  // Registered and created in one section: a signal handler never misses a temporary made
+  // while it unlinks (the writer threads write through the descriptor, never by name).
+  HeldSignals held;
   slot_ = register_temporary(temporary_path_);
+  descriptor_ = ::open(temporary_path_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+  if (descriptor_ < 0) {
+    const int error = errno;
+    unregister_temporary(slot_);
+    slot_ = -1;
+    throw_write_error(final_path_, error);
+  }
 }
 
 AtomicOutput::~AtomicOutput() {
-  if (!committed_) std::remove(temporary_path_.c_str());
+  if (descriptor_ >= 0) ::close(descriptor_);
+  if (!committed_) ::unlink(temporary_path_.c_str());
   unregister_temporary(slot_);
 }
 
-void AtomicOutput::commit() {
-  if (std::rename(temporary_path_.c_str(), final_path_.c_str()) != 0)
-    throw InputError(fmt::format("{}: cannot write output: {}", final_path_, std::strerror(errno)));
-  committed_ = true;
-  unregister_temporary(slot_);
-  slot_ = -1;
+void AtomicOutput::close_descriptor() {
+  if (descriptor_ < 0) return;
+  const int result = ::close(descriptor_);
+  descriptor_ = -1;
+  if (result != 0) throw_write_error(final_path_, errno);
+}
+
+void AtomicOutput::commit() { commit_all({this}); }
+
+void commit_all(const std::vector<AtomicOutput*>& outputs) {
+  for (AtomicOutput* output : outputs) output->close_descriptor();
+  std::string failure;
+  {
+    HeldSignals held;
+    for (AtomicOutput* output : outputs) {
+      if (std::rename(output->temporary_path_.c_str(), output->final_path_.c_str()) != 0) {
+        failure = fmt::format("{}: cannot write output: {}", output->final_path_, std::strerror(errno));
+        break;
+      }
+      output->committed_ = true;
+      unregister_temporary(output->slot_);
+      output->slot_ = -1;
+    }
+  }  // a signal held back is delivered here, the set whole
+  if (!failure.empty()) throw InputError(failure);
+}
+
+void write_temporary(AtomicOutput& output, std::string_view bytes) {
+  const int fd = output.descriptor();
+  if (fd < 0) throw std::logic_error(fmt::format("{}: temporary written twice", output.final_path()));
+  for (std::size_t done = 0; done < bytes.size();) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) throw_write_error(output.final_path(), n < 0 ? errno : ENOSPC);
+    done += static_cast<std::size_t>(n);
+  }
+  if (::fsync(fd) != 0) throw_write_error(output.final_path(), errno);
+  output.close_descriptor();
 }
 
 void write_text_file(const std::string& path, const std::string& text) {
   AtomicOutput output(path);
-  std::FILE* file = std::fopen(output.temporary_path().c_str(), "wb");
-  if (!file) throw InputError(fmt::format("{}: cannot write output: {}", path, std::strerror(errno)));
-  errno = 0;
-  const bool written = std::fwrite(text.data(), 1, text.size(), file) == text.size();
-  const bool flushed = std::fflush(file) == 0 && ::fsync(::fileno(file)) == 0;
-  const int saved = errno;
-  const bool closed = std::fclose(file) == 0;
-  if (!written || !flushed || !closed)
-    throw InputError(fmt::format("{}: cannot write output: {}", path, std::strerror(saved ? saved : errno ? errno : EIO)));
+  write_temporary(output, text);
   output.commit();
 }
 

@@ -25,6 +25,23 @@ struct DumpWriter::State {
   std::int64_t layers = 0, timesteps = 0;
 
   explicit State(const std::string& final_path) : path(final_path), output(final_path) {}
+  ~State() {
+    if (file) abandon();  // not committed: a write failed (or the writer was dropped) with the file open
+  }
+  State(const State&) = delete;
+  State& operator=(const State&) = delete;
+
+  // After a failed write the file is given up without closing its objects: closing a dataset
+  // whose cached chunks cannot be written fails, and HDF5 1.10.8 then frees the dataset but keeps
+  // its ID, which H5_term_library closes again at exit (SIGSEGV in H5D_close). Left open, they
+  // are closed once at exit, where the failing flush is only an error; the temporary is unlinked.
+  void abandon() {
+    for (auto& [name, datasets] : tasks)
+      for (Hdf5Handle* handle : {&datasets.pos_rows, &datasets.neg_rows, &datasets.pos, &datasets.neg, &datasets.group})
+        handle->release();
+    tasks.clear();
+    file.release();
+  }
 
   TaskDatasets& task(const std::string& perturbation, const std::string& task_name) {
     auto it = tasks.find(perturbation + "/" + task_name);
@@ -173,8 +190,9 @@ void DumpWriter::set_attribute(const std::string& object, const std::string& nam
 
 void DumpWriter::commit() {
   auto& s = *state_;
-  s.tasks.clear();
+  // Flushed first, so that closing the datasets (which writes their cached chunks) has nothing to write.
   check_hdf5(H5Fflush(s.file.get(), H5F_SCOPE_GLOBAL), s.path, "/", "flushing");
+  s.tasks.clear();
   check_hdf5(H5Fclose(s.file.release()), s.path, "/", "closing");
   s.output.commit();
 }

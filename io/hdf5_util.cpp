@@ -7,6 +7,20 @@
 #include <H5PLpublic.h>
 
 namespace wam::io {
+namespace {
+
+// HDF5's exit handler (H5_term_library, registered when the library starts) is turned off before
+// it starts. It closes every identifier still open, and in HDF5 1.10.8 a file or dataset whose
+// close failed (its writes failed: a full disk, a file-size limit) has been freed with its
+// identifier kept, so that exit-time close read freed memory: SIGSEGV in H5D_close or
+// H5F__close_cb after the error line. Our writers close what they complete and give up a failed
+// file without closing it (DumpWriter); the OS reclaims the rest at exit.
+[[maybe_unused]] const bool hdf5_exit_handler_off = [] {
+  H5dont_atexit();
+  return true;
+}();
+
+}  // namespace
 
 void silence_hdf5_errors() {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);

@@ -4,11 +4,32 @@
 #include <fmt/format.h>
 
 #include "io/error.hpp"
+#include "io/hdf5_util.hpp"
 
 namespace wam::io {
 
 void check_hdf5(long long status, const std::string& file, const std::string& object, const char* what) {
   if (status < 0) throw InputError(fmt::format("{}: {}: {} failed (disk full or unwritable?)", file, object, what));
+}
+
+MemoryHdf5File::MemoryHdf5File(const std::string& name, std::size_t size_hint) : name_(name) {
+  silence_hdf5_errors();
+  Hdf5Handle fapl(H5Pcreate(H5P_FILE_ACCESS));
+  // One growth step for the whole file where the hint is right: no copies of a large image.
+  check_hdf5(H5Pset_fapl_core(fapl.get(), std::max<std::size_t>(1 << 20, size_hint + size_hint / 8), 0), name_, "/", "setting up the in-memory file");
+  file_ = Hdf5Handle(H5Fcreate(name_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()));
+  check_hdf5(file_.get(), name_, "/", "creating file");
+}
+
+std::vector<char> MemoryHdf5File::image() {
+  // H5Fget_file_image copies the driver's bytes: the metadata cache must be written to them first.
+  check_hdf5(H5Fflush(file_.get(), H5F_SCOPE_GLOBAL), name_, "/", "flushing");
+  const ssize_t size = H5Fget_file_image(file_.get(), nullptr, 0);
+  check_hdf5(size, name_, "/", "flushing");
+  std::vector<char> bytes(static_cast<std::size_t>(size));
+  check_hdf5(H5Fget_file_image(file_.get(), bytes.data(), bytes.size()), name_, "/", "flushing");
+  check_hdf5(H5Fclose(file_.release()), name_, "/", "closing");
+  return bytes;
 }
 
 namespace {

@@ -8,6 +8,24 @@
 
 namespace wam::io {
 
+// An HDF5 file built in memory (the core driver without a backing store), for outputs written whole:
+// HDF5 itself does no file I/O, so none of its closes can fail on a full disk or a file-size
+// limit. (HDF5 1.10.8 frees a dataset whose close failed but keeps its ID; H5_term_library then
+// closes it again at exit: SIGSEGV in H5D_close.) image() gives the bytes for a checked write.
+class MemoryHdf5File {
+ public:
+  // `name` is only for messages and HDF5's table of open files; nothing is created under it.
+  // The image grows by max(1 MiB, size_hint) bytes at a time: give about the data's size.
+  explicit MemoryHdf5File(const std::string& name, std::size_t size_hint = 0);
+  hid_t get() const { return file_.get(); }
+  // Flushes and returns the file's bytes, then closes it. Throws InputError on failure.
+  std::vector<char> image();
+
+ private:
+  std::string name_;
+  Hdf5Handle file_;
+};
+
 struct Hdf5Target {
   hid_t location;          // file or group
   const std::string& file; // for messages

@@ -5,7 +5,6 @@
 #include <iterator>
 #include <string_view>
 
-#include "io/atomic_output.hpp"
 #include "io/error.hpp"
 #include "io/hdf5_util.hpp"
 #include "io/hdf5_write.hpp"
@@ -149,23 +148,17 @@ std::string to_json(const ResultTable& table, const Metadata& metadata, const st
   return std::move(json).str();
 }
 
-void write_csv(const std::string& path, const ResultTable& table, const Metadata& metadata) {
-  write_text_file(path, to_csv(table, metadata));
-}
-
-void write_json(const std::string& path, const ResultTable& table, const Metadata& metadata) {
-  write_text_file(path, to_json(table, metadata));
-}
-
-void write_hdf5(const std::string& path, const ResultTable& table, const Metadata& metadata,
-                const std::vector<Array>& arrays, const std::string& group) {
-  silence_hdf5_errors();
-  AtomicOutput output(path);
+std::vector<char> to_hdf5_image(const std::string& path, const ResultTable& table, const Metadata& metadata,
+                                const std::vector<Array>& arrays, const std::string& group) {
+  std::size_t data_bytes = 0;
+  for (const auto& column : table.columns())
+    std::visit([&](const auto& values) { data_bytes += values.size() * 16; }, column.values);  // strings: a heap entry each
+  for (const auto& array : arrays)
+    std::visit([&](const auto& values) { data_bytes += values.size() * sizeof(values[0]); }, array.values);
+  MemoryHdf5File file(path, data_bytes);
+  const Hdf5Target root{file.get(), path};
+  for (const auto& [key, value] : metadata) write_string_attribute(root, key, value);
   {
-    Hdf5Handle file(H5Fcreate(output.temporary_path().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT));
-    check_hdf5(file.get(), path, "/", "creating file");
-    const Hdf5Target root{file.get(), path};
-    for (const auto& [key, value] : metadata) write_string_attribute(root, key, value);
     Hdf5Handle rows = create_group(root, group);
     const Hdf5Target target{rows.get(), path};
     for (const auto& column : table.columns()) {
@@ -184,14 +177,12 @@ void write_hdf5(const std::string& path, const ResultTable& table, const Metadat
           },
           column.values);
     }
-    for (const auto& array : arrays)
-      std::visit([&](const auto& values) { write_dataset(root, array.name, array.shape, values.data()); }, array.values);
-    // Written last: a reader that finds it knows every other object is complete.
-    write_string_attribute(root, "complete", "yes");
-    check_hdf5(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), path, "/", "flushing");
-    check_hdf5(H5Fclose(file.release()), path, "/", "closing");
   }
-  output.commit();
+  for (const auto& array : arrays)
+    std::visit([&](const auto& values) { write_dataset(root, array.name, array.shape, values.data()); }, array.values);
+  // Written last: a reader that finds it knows every other object is complete.
+  write_string_attribute(root, "complete", "yes");
+  return file.image();
 }
 
 }  // namespace wam::io

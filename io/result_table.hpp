@@ -45,11 +45,10 @@ void require_finite(const ResultTable& table);
 std::string to_csv(const ResultTable& table, const Metadata& metadata);
 std::string to_json(const ResultTable& table, const Metadata& metadata, const std::string& table_name = "rows");
 
-// All writers are atomic: a temporary name in the target folder, renamed into place when complete.
-void write_csv(const std::string& path, const ResultTable& table, const Metadata& metadata);
-void write_json(const std::string& path, const ResultTable& table, const Metadata& metadata);
-// Columns become datasets under /<group>, metadata root attributes, arrays datasets under /.
-void write_hdf5(const std::string& path, const ResultTable& table, const Metadata& metadata,
-                const std::vector<Array>& arrays = {}, const std::string& group = "rows");
+// The HDF5 file's bytes, built in memory (MemoryHdf5File): columns become datasets under
+// /<group>, metadata root attributes, arrays datasets under /. `name` is for messages.
+// Files are written as members of an OutputSet (io/output_set.hpp).
+std::vector<char> to_hdf5_image(const std::string& name, const ResultTable& table, const Metadata& metadata,
+                                const std::vector<Array>& arrays = {}, const std::string& group = "rows");
 
 }  // namespace wam::io

@@ -1,0 +1,150 @@
+#include "io/output_set.hpp"
+
+#include <chrono>
+#include <cstdlib>
+#include <deque>
+#include <exception>
+#include <fmt/format.h>
+#include <thread>
+#include <type_traits>
+#include <variant>
+
+#include "io/atomic_output.hpp"
+
+namespace wam::io {
+
+RunId& RunId::add(std::string_view bytes) {
+  for (unsigned char c : bytes) {
+    state_ ^= c;
+    state_ *= 1099511628211ull;
+  }
+  return *this;
+}
+
+namespace {
+
+void add_size(RunId& id, std::uint64_t size) { id.add(std::string_view(reinterpret_cast<const char*>(&size), sizeof size)); }
+
+template <typename T>
+void add_values(RunId& id, const std::vector<T>& values) {
+  add_size(id, values.size());
+  if constexpr (std::is_same_v<T, std::string>) {
+    for (const auto& value : values) add_size(id, value.size()), id.add(value);
+  } else {
+    id.add(std::string_view(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(T)));
+  }
+}
+
+}  // namespace
+
+RunId& RunId::add(const Metadata& metadata) {
+  for (const auto& [key, value] : metadata) add_size(*this, key.size()), add(key), add_size(*this, value.size()), add(value);
+  return *this;
+}
+
+RunId& RunId::add(const ResultTable& table) {
+  add_size(*this, table.rows());
+  for (const auto& column : table.columns()) {
+    add_size(*this, column.name.size()), add(column.name), add_size(*this, column.width);
+    std::visit([&](const auto& values) { add_values(*this, values); }, column.values);
+  }
+  return *this;
+}
+
+RunId& RunId::add(const std::vector<Array>& arrays) {
+  for (const auto& array : arrays) {
+    add_size(*this, array.name.size()), add(array.name);
+    for (auto extent : array.shape) add_size(*this, extent);
+    std::visit([&](const auto& values) { add_values(*this, values); }, array.values);
+  }
+  return *this;
+}
+
+std::string RunId::text() const { return fmt::format("{:016x}", state_); }
+
+void OutputSet::csv(std::string path, const ResultTable& table, Metadata metadata) {
+  members_.push_back({Format::csv, std::move(path), &table, std::move(metadata), nullptr, {}});
+}
+void OutputSet::json(std::string path, const ResultTable& table, Metadata metadata) {
+  members_.push_back({Format::json, std::move(path), &table, std::move(metadata), nullptr, {}});
+}
+void OutputSet::hdf5(std::string path, const ResultTable& table, Metadata metadata) {
+  members_.push_back({Format::hdf5, std::move(path), &table, std::move(metadata), nullptr, {}});
+}
+void OutputSet::hdf5(std::string path, const ResultTable& table, Metadata metadata, const std::vector<Array>& arrays) {
+  members_.push_back({Format::hdf5, std::move(path), &table, std::move(metadata), &arrays, {}});
+}
+void OutputSet::text(std::string path, std::string text) {
+  members_.push_back({Format::text, std::move(path), nullptr, {}, nullptr, std::move(text)});
+}
+
+std::string OutputSet::run_id() const {
+  RunId id;
+  for (const auto& member : members_) {
+    if (member.format == Format::text) continue;
+    id.add(std::string_view(member.format == Format::csv ? "csv" : member.format == Format::json ? "json" : "hdf5"));
+    id.add(member.metadata).add(*member.table);
+    if (member.arrays) id.add(*member.arrays);
+  }
+  return id.text();
+}
+
+namespace {
+
+void test_write_delay() {
+  static const long delay_ms = [] {
+    const char* text = std::getenv("WAM_TEST_WRITE_DELAY_MS");
+    return text ? std::strtol(text, nullptr, 10) : 0L;
+  }();
+  if (delay_ms > 0) std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
+}
+
+}  // namespace
+
+void OutputSet::write() {
+  const std::string id = run_id();
+  std::deque<AtomicOutput> outputs;  // in member order
+  for (auto& member : members_) {
+    outputs.emplace_back(member.path);
+    if (member.format != Format::text) member.metadata.emplace_back("run_id", id);
+  }
+  // The text formats are formatted and written on their own thread while HDF5 (not thread-safe)
+  // writes here; the first error stops the set before anything is renamed.
+  std::exception_ptr text_error, hdf5_error;
+  auto capture = [](std::exception_ptr& error, auto&& write) {
+    try {
+      write();
+    } catch (...) {
+      error = std::current_exception();
+    }
+  };
+  std::thread texts([&] {
+    capture(text_error, [&] {
+      for (std::size_t i = 0; i < members_.size(); ++i) {
+        const Member& m = members_[i];
+        if (m.format == Format::hdf5) continue;
+        test_write_delay();
+        if (m.format == Format::csv) write_temporary(outputs[i], to_csv(*m.table, m.metadata));
+        else if (m.format == Format::json) write_temporary(outputs[i], to_json(*m.table, m.metadata));
+        else write_temporary(outputs[i], m.text);
+      }
+    });
+  });
+  capture(hdf5_error, [&] {
+    for (std::size_t i = 0; i < members_.size(); ++i) {
+      const Member& m = members_[i];
+      if (m.format != Format::hdf5) continue;
+      test_write_delay();
+      const auto image = to_hdf5_image(outputs[i].temporary_path(), *m.table, m.metadata, m.arrays ? *m.arrays : std::vector<Array>{});
+      write_temporary(outputs[i], std::string_view(image.data(), image.size()));
+    }
+  });
+  texts.join();
+  for (const auto& error : {text_error, hdf5_error})
+    if (error) std::rethrow_exception(error);
+  std::vector<AtomicOutput*> all;
+  for (auto& output : outputs) all.push_back(&output);
+  commit_all(all);
+}
+
+}  // namespace wam::io
