@@ -190,9 +190,11 @@ void DumpWriter::set_attribute(const std::string& object, const std::string& nam
 
 void DumpWriter::commit() {
   auto& s = *state_;
-  // Flushed first, so that closing the datasets (which writes their cached chunks) has nothing to write.
-  check_hdf5(H5Fflush(s.file.get(), H5F_SCOPE_GLOBAL), s.path, "/", "flushing");
+  // The datasets are closed first (writing their cached chunks), as always: flushing first would
+  // change the order of allocation, and so the bytes of every dump. A close that fails leaves a
+  // freed dataset behind its ID; nothing touches it again (HDF5's exit handler is off).
   s.tasks.clear();
+  check_hdf5(H5Fflush(s.file.get(), H5F_SCOPE_GLOBAL), s.path, "/", "flushing");
   check_hdf5(H5Fclose(s.file.release()), s.path, "/", "closing");
   s.output.commit();
 }

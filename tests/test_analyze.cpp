@@ -4,6 +4,25 @@
 
 #include "cli_runner.hpp"
 
+namespace {
+
+// The bytes with every occurrence of the run id written in them (CSV comment, JSON option,
+// HDF5 attribute) replaced: analyze's folder is one set, so its id differs from the separate runs'.
+std::string without_run_id(std::string bytes, const std::string& id) {
+  REQUIRE(id.size() == 16);
+  for (auto at = bytes.find(id); at != std::string::npos; at = bytes.find(id, at)) bytes.replace(at, id.size(), "RUN_ID__________");
+  return bytes;
+}
+
+// The id in a CSV's "# run_id = ID" or report.md's "- `run_id` = ID".
+std::string run_id_in(const std::string& text) {
+  for (const std::string key : {"# run_id = ", "`run_id` = "})
+    if (const auto at = text.find(key); at != std::string::npos) return text.substr(at + key.size(), 16);
+  return "";
+}
+
+}  // namespace
+
 TEST_CASE("analyze equals separability, pairwise, groups and predict run separately", "[analyze]") {
   const std::string dir = std::string(WAM_BINARY_DIR) + "/test_analyze";
   std::filesystem::remove_all(dir);
@@ -22,7 +41,10 @@ TEST_CASE("analyze equals separability, pairwise, groups and predict run separat
     INFO(name);
     const std::string separate = read_whole_file(dir + "/separate/" + name);
     CHECK(!separate.empty());
-    CHECK(read_whole_file(dir + "/report/" + name) == separate);
+    const std::string stem = name.substr(0, name.find_first_of("_."));  // the separate run's set
+    const std::string separate_id = run_id_in(read_whole_file(dir + "/separate/" + stem + ".csv"));
+    const std::string report_id = run_id_in(read_whole_file(dir + "/report/report.md"));
+    CHECK(without_run_id(read_whole_file(dir + "/report/" + name), report_id) == without_run_id(separate, separate_id));
   }
   const std::string markdown = read_whole_file(dir + "/report/report.md");
   CHECK(markdown.find("## Task groups") != std::string::npos);

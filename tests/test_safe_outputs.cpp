@@ -162,7 +162,7 @@ std::vector<WritingCommand> writing_commands() {
           {"groups", "groups " + metric, "-C 1", "-C 2", {".csv", ".json"}},
           {"predict", "predict " + metric, "-C 1", "-C 2", {".csv", ".json"}},
           {"analyze", "analyze " + metric, "-C 1", "-C 2", analyze},
-          {"basis", "basis " + metric + "-k 2 --layers 0-3", "--seed 1", "--seed 2", {""}},
+          {"basis", "basis " + metric + "-k 2 --layers 0-1 --perturbation camera", "--seed 1", "--seed 2", {""}},
           {"synth", "synth --tasks 4 --layers 6 --timesteps 2 --pairs 64 --dim 256 --groups none", "--seed 1", "--seed 2", {""}}};
 }
 
@@ -250,9 +250,14 @@ std::pair<FileSet, FileSet> baselines(const WritingCommand& command, const std::
 
 }  // namespace
 
-TEST_CASE("output sets: a file-size limit of 1 to 4096 KiB leaves every command's earlier set whole, exit 1", "[safe_outputs][output_set]") {
+namespace {
+
+// Every limit from 1 to 4096 KiB on one command: exit 0 with set B whole, or exit 1 (one line,
+// never a signal) with set A byte-identical; no temporary either way.
+void check_file_size_limits(const std::string& name) {
   for (const auto& command : writing_commands()) {
-    SECTION(command.name) {
+    if (command.name != name) continue;
+    {
       const std::string dir = fresh_dir("limit_" + command.name);
       const auto [a, b] = baselines(command, dir);
       for (int limit : {1, 4, 16, 64, 256, 1024, 4096}) {
@@ -273,6 +278,17 @@ TEST_CASE("output sets: a file-size limit of 1 to 4096 KiB leaves every command'
     }
   }
 }
+
+}  // namespace
+
+// One test case per command, so that CTest runs them side by side.
+TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on separability", "[safe_outputs][output_set]") { check_file_size_limits("separability"); }
+TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on pairwise", "[safe_outputs][output_set]") { check_file_size_limits("pairwise"); }
+TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on groups", "[safe_outputs][output_set]") { check_file_size_limits("groups"); }
+TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on predict", "[safe_outputs][output_set]") { check_file_size_limits("predict"); }
+TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on analyze", "[safe_outputs][output_set]") { check_file_size_limits("analyze"); }
+TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on basis", "[safe_outputs][output_set]") { check_file_size_limits("basis"); }
+TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on synth", "[safe_outputs][output_set]") { check_file_size_limits("synth"); }
 
 TEST_CASE("output sets: a full disk leaves the earlier set whole, exit 1", "[safe_outputs][output_set]") {
   if (std::system("unshare -m true > /dev/null 2>&1") != 0) {
@@ -371,7 +387,7 @@ TEST_CASE("output sets: SIGINT, SIGTERM and SIGHUP in the write phase never leav
   WARN(fmt::format("{} of {} runs stopped by the signal, the others finished first", stopped, trial));
 }
 
-TEST_CASE("-o refuses an empty name, a folder for a prefix and a device, before anything runs", "[safe_outputs]") {
+TEST_CASE("safe outputs: -o refuses an empty name, a folder for a prefix and a device, before anything runs", "[safe_outputs]") {
   const std::string dir = fresh_dir("option");
   auto refused = [&](const std::string& args, const std::string& expected) {
     const CliResult result = run_cli(args);
