@@ -19,24 +19,27 @@ GramOperatorPass::GramOperatorPass(Eigen::Index cols, Eigen::Index max_width, in
       max_width_(max_width),
       threads_(std::max(1, threads)),
       q_(cols, max_width),
-      z_(static_cast<std::size_t>(std::max(1, threads) * kColPanel * max_width)),
-      sync_(std::max(1, threads)) {
+      z_(static_cast<std::size_t>(std::max(1, threads) * kColPanel * max_width)) {
   for (int t = 1; t < threads_; ++t) workers_.emplace_back([this, t] { worker_loop(t); });
 }
 
 GramOperatorPass::~GramOperatorPass() {
-  if (workers_.empty()) return;
-  stop_ = true;
-  sync_.arrive_and_wait();
+  {
+    std::lock_guard lock(mutex_);
+    stop_ = true;
+  }
+  workers_wake_.notify_all();
   for (auto& worker : workers_) worker.join();
 }
 
 void GramOperatorPass::worker_loop(int thread) {
+  std::unique_lock lock(mutex_);
   for (;;) {
-    sync_.arrive_and_wait();  // a block is published (or stop_)
+    ++idle_workers_;
+    workers_wake_.wait(lock, [&] { return stop_ || can_claim(); });
+    --idle_workers_;
     if (stop_) return;
-    run_phases(thread);
-    sync_.arrive_and_wait();  // the block is done
+    run(claim(), thread, lock);
   }
 }
 
@@ -73,63 +76,103 @@ void GramOperatorPass::process_block(const Eigen::Ref<const RowMajorMatrixXf>& b
   if (y_.size() < y_size) y_.resize(y_size);  // only for the first (or a larger) block
   const Eigen::Index row_panels = panels(block.rows(), kRowPanel);
   if (panel_norms_.size() < static_cast<std::size_t>(row_panels)) panel_norms_.resize(row_panels);
+
+  std::unique_lock lock(mutex_);
   block_ = &block;
-  prepare_next_ = prepare_next ? &prepare_next : nullptr;
-  prepare_claimed_ = false;
-  prepare_error_ = nullptr;
-  next_row_panel_ = 0;
-  next_col_panel_ = 0;
-  if (threads_ > 1) {
-    sync_.arrive_and_wait();
-    run_phases(0);
-    sync_.arrive_and_wait();
-  } else {
-    run_phases(0);
+  row_panels_ = row_panels;
+  col_panels_ = panels(cols_, kColPanel);
+  next_row_panel_ = next_col_panel_ = rows_done_ = cols_done_ = 0;
+  error_ = nullptr;
+  if (idle_workers_ > 0) workers_wake_.notify_all();
+  // The next block's preparation is the caller's: it is the one thread sure to be running now,
+  // and the workers start on the panels meanwhile.
+  if (prepare_next) {
+    lock.unlock();
+    std::exception_ptr error;
+    try {
+      prepare_next();
+    } catch (...) {
+      error = std::current_exception();
+    }
+    lock.lock();
+    if (error) record_error(error);
   }
-  prepare_next_ = nullptr;
-  if (prepare_error_) std::rethrow_exception(prepare_error_);
+  for (;;) {
+    if (can_claim()) {
+      run(claim(), 0, lock);
+      continue;
+    }
+    if (block_finished()) break;
+    caller_waiting_ = true;
+    caller_wake_.wait(lock);
+    caller_waiting_ = false;
+  }
+  block_ = nullptr;
+  const std::exception_ptr error = error_;
+  lock.unlock();
+  if (error) std::rethrow_exception(error);
   if (with_norm_)  // in panel order: the same sum for any thread count
     for (Eigen::Index p = 0; p < row_panels; ++p) squared_norm_ += panel_norms_[p];
 }
 
-void GramOperatorPass::run_phases(int thread) {
+bool GramOperatorPass::can_claim() const {
+  if (!block_ || error_) return false;
+  return next_row_panel_ < row_panels_ || (rows_done_ == row_panels_ && next_col_panel_ < col_panels_);
+}
+
+GramOperatorPass::Panel GramOperatorPass::claim() {
+  ++running_;
+  if (next_row_panel_ < row_panels_) return {true, next_row_panel_++};
+  return {false, next_col_panel_++};
+}
+
+bool GramOperatorPass::block_finished() const {
+  return running_ == 0 && (error_ || cols_done_ == col_panels_);
+}
+
+void GramOperatorPass::record_error(std::exception_ptr error) {
+  if (!error_) error_ = std::move(error);
+}
+
+void GramOperatorPass::run(Panel panel, int thread, std::unique_lock<std::mutex>& lock) {
+  lock.unlock();
+  std::exception_ptr error;
+  try {
+    compute(panel, thread);
+  } catch (...) {
+    error = std::current_exception();
+  }
+  lock.lock();
+  --running_;
+  if (error) record_error(error);
+  (panel.of_rows ? rows_done_ : cols_done_) += 1;
+  // Y complete: every column panel may start now.
+  if (panel.of_rows && rows_done_ == row_panels_ && idle_workers_ > 0) workers_wake_.notify_all();
+  if (caller_waiting_ && (can_claim() || block_finished())) caller_wake_.notify_one();
+}
+
+void GramOperatorPass::compute(Panel panel, int thread) {
   const auto& block = *block_;
   const Eigen::Index rows = block.rows();
   Eigen::Map<RowMajorMatrixXf> y(y_.data(), rows, width_);
   const auto q = q_.leftCols(width_);
-
-  // The next block's preparation, by the first thread here; the others start on the panels.
-  if (prepare_next_ && !prepare_claimed_.exchange(true)) {
-    try {
-      (*prepare_next_)();
-    } catch (...) {
-      prepare_error_ = std::current_exception();
-    }
-  }
-
-  // Phase 1: Y = B Q, by row panels.
-  const Eigen::Index row_panels = panels(rows, kRowPanel);
-  for (Eigen::Index p; (p = next_row_panel_.fetch_add(1)) < row_panels;) {
-    const Eigen::Index first = p * kRowPanel, count = std::min(kRowPanel, rows - first);
+  if (panel.of_rows) {  // Y = B Q for this panel's rows
+    const Eigen::Index first = panel.index * kRowPanel, count = std::min(kRowPanel, rows - first);
     y.middleRows(first, count).noalias() = block.middleRows(first, count) * q;
     if (with_norm_) {
       double sum = 0.0;
       for (Eigen::Index i = first; i < first + count; ++i) sum += kernels::squared_norm(block.row(i).data(), cols_);
-      panel_norms_[p] = sum;
+      panel_norms_[panel.index] = sum;
     }
+    return;
   }
-  if (threads_ > 1) sync_.arrive_and_wait();  // Y is complete
-
-  // Phase 2: W += B' Y, by panels of A's columns, each W row panel touched by one task.
+  // W += B' Y for this panel of A's columns: each row panel of W is touched by one task per block.
   Eigen::Map<Eigen::MatrixXf> z_all(z_.data() + static_cast<std::ptrdiff_t>(thread) * kColPanel * max_width_,
                                     kColPanel, width_);
-  const Eigen::Index col_panels = panels(cols_, kColPanel);
-  for (Eigen::Index p; (p = next_col_panel_.fetch_add(1)) < col_panels;) {
-    const Eigen::Index first = p * kColPanel, count = std::min(kColPanel, cols_ - first);
-    auto z = z_all.topRows(count);
-    z.noalias() = block.middleCols(first, count).transpose() * y;
-    w_->middleRows(first, count) += z.cast<double>();
-  }
+  const Eigen::Index first = panel.index * kColPanel, count = std::min(kColPanel, cols_ - first);
+  auto z = z_all.topRows(count);
+  z.noalias() = block.middleCols(first, count).transpose() * y;
+  w_->middleRows(first, count) += z.cast<double>();
 }
 
 }  // namespace wam::pca
