@@ -36,7 +36,7 @@ void GramOperatorPass::worker_loop(int thread) {
   std::unique_lock lock(mutex_);
   for (;;) {
     ++idle_workers_;
-    workers_wake_.wait(lock, [&] { return stop_ || can_claim(); });
+    workers_wake_.wait(lock, [&] { return stop_ || can_claim(true); });
     --idle_workers_;
     if (stop_) return;
     run(claim(), thread, lock);
@@ -83,7 +83,7 @@ void GramOperatorPass::process_block(const Eigen::Ref<const RowMajorMatrixXf>& b
   col_panels_ = panels(cols_, kColPanel);
   next_row_panel_ = next_col_panel_ = rows_done_ = cols_done_ = 0;
   error_ = nullptr;
-  if (idle_workers_ > 0) workers_wake_.notify_all();
+  if (idle_workers_ > 0 && can_claim(true)) workers_wake_.notify_all();
   // The next block's preparation is the caller's: it is the one thread sure to be running now,
   // and the workers start on the panels meanwhile.
   if (prepare_next) {
@@ -98,7 +98,7 @@ void GramOperatorPass::process_block(const Eigen::Ref<const RowMajorMatrixXf>& b
     if (error) record_error(error);
   }
   for (;;) {
-    if (can_claim()) {
+    if (can_claim(false)) {
       run(claim(), 0, lock);
       continue;
     }
@@ -115,9 +115,14 @@ void GramOperatorPass::process_block(const Eigen::Ref<const RowMajorMatrixXf>& b
     for (Eigen::Index p = 0; p < row_panels; ++p) squared_norm_ += panel_norms_[p];
 }
 
-bool GramOperatorPass::can_claim() const {
+bool GramOperatorPass::can_claim(bool by_worker) const {
   if (!block_ || error_) return false;
-  return next_row_panel_ < row_panels_ || (rows_done_ == row_panels_ && next_col_panel_ < col_panels_);
+  // A worker leaves the last panel of a phase to the caller, who has to be running to finish the
+  // block anyway: so the caller never waits at a phase's end for a worker that took its last panel
+  // and was then descheduled, and blocks of one panel per phase wake no worker at all.
+  const Eigen::Index keep = by_worker ? 1 : 0;
+  if (next_row_panel_ < row_panels_) return row_panels_ - next_row_panel_ > keep;
+  return rows_done_ == row_panels_ && col_panels_ - next_col_panel_ > keep;
 }
 
 GramOperatorPass::Panel GramOperatorPass::claim() {
@@ -147,8 +152,8 @@ void GramOperatorPass::run(Panel panel, int thread, std::unique_lock<std::mutex>
   if (error) record_error(error);
   (panel.of_rows ? rows_done_ : cols_done_) += 1;
   // Y complete: every column panel may start now.
-  if (panel.of_rows && rows_done_ == row_panels_ && idle_workers_ > 0) workers_wake_.notify_all();
-  if (caller_waiting_ && (can_claim() || block_finished())) caller_wake_.notify_one();
+  if (panel.of_rows && rows_done_ == row_panels_ && idle_workers_ > 0 && can_claim(true)) workers_wake_.notify_all();
+  if (caller_waiting_ && (can_claim(false) || block_finished())) caller_wake_.notify_one();
 }
 
 void GramOperatorPass::compute(Panel panel, int thread) {

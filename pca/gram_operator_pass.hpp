@@ -11,8 +11,8 @@
 // next block (RowBlockSource::for_each_block_with_prefetch) and then takes whatever panels are
 // left; workers take panels while they happen to run. A worker that is descheduled (other
 // processes on the cores) delays a block only by the one panel it holds, never by having to
-// arrive anywhere: the caller alone can finish every block. Every wait blocks on a condition
-// variable; nothing spins.
+// arrive anywhere: the caller alone can finish every block, and a worker leaves the last panel
+// of each phase to it. Every wait blocks on a condition variable; nothing spins.
 #include <condition_variable>
 #include <exception>
 #include <functional>
@@ -45,7 +45,7 @@ class GramOperatorPass {
   void process_block(const Eigen::Ref<const RowMajorMatrixXf>& block, const std::function<void()>& prepare_next);
   void worker_loop(int thread);
   // Under the lock: whether a panel of the current block may start now, and claiming it.
-  bool can_claim() const;
+  bool can_claim(bool by_worker) const;
   Panel claim();
   bool block_finished() const;
   // Runs a claimed panel without the lock (the lock is held on entry and on return).
