@@ -62,7 +62,7 @@ void check_two_threads_not_slower(const std::string& command, int repeats) {
 
 }  // namespace
 
-TEST_CASE("--threads 2 is not slower than --threads 1 with two busy loops on the cores", "[threads][contention]") {
+TEST_CASE("Two threads are not slower than one with two busy loops on the cores", "[threads][contention]") {
   const fs::path dir = fs::path(WAM_BINARY_DIR) / ("thread_contention_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const std::string example = std::string(WAM_SOURCE_DIR) + "/data/example.h5";
