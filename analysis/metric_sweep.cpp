@@ -51,7 +51,7 @@ std::vector<TaskGroup> select_task_groups(const io::DumpSet& dumps, const SweepS
     auto [it, inserted] = index.emplace(std::make_pair(entry.model, entry.perturbation), groups.size());
     if (inserted) {
       const auto& file = dumps.file_of(entry);
-      TaskGroup group{entry.model, entry.perturbation, {}, {}, {}};
+      TaskGroup group{entry.model, entry.perturbation, {}, {}, {}, {}, {}};
       group.layer_positions = positions_of(file.layers, selection.layers, "--layers", file.path);
       group.timestep_positions = positions_of(file.timesteps, selection.timesteps, "--timesteps", file.path);
       groups.push_back(group);

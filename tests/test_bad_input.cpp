@@ -297,7 +297,7 @@ TEST_CASE("bad input: a FIFO, a device or a directory is refused before it is op
     INFO(result.err);
     CHECK(result.exit_code == 1);
     CHECK(result.err.find("wam-separability: error: " + refusal + "an HDF5 activation dump\n") == 0);
-    CHECK(count_lines(result.err) == (args.starts_with("inspect") ? 2 : 1));  // inspect adds the count
+    CHECK(count_lines(result.err) == 1);  // one problem: no count line
   }
   for (const std::string option : {"--cases", "--outcomes"}) {
     const std::string command = "predict " + (option == "--outcomes" ? good + " " : std::string()) + option + " " + fifo;
@@ -321,10 +321,10 @@ TEST_CASE("bad input: a newline in a task name is escaped: the error is one line
   CHECK(separability.err == line);
   const CliResult inspect = run_cli("inspect " + path);
   CHECK(inspect.exit_code == 1);
-  CHECK(inspect.err == line + "wam-separability: 1 problem found\n");
+  CHECK(inspect.err == line);
   const CliResult deep = run_cli("inspect --deep " + path);
   CHECK(deep.exit_code == 1);
-  CHECK(deep.err == line + "wam-separability: 1 problem found\n");
+  CHECK(deep.err == line);
 }
 
 TEST_CASE("bad input: names with control bytes, pipes and bytes that are not UTF-8 give one line per table row", "[bad_input]") {
@@ -394,7 +394,7 @@ TEST_CASE("bad input: a chunk the chunk index does not resolve is refused, namin
       INFO(command << " " << d.file << "\n" << result.err);
       CHECK(result.exit_code == 1);
       CHECK(result.err.find(line + "\n") == 0);
-      CHECK(count_lines(result.err) == (command == "inspect" ? 2 : 1));
+      CHECK(count_lines(result.err) == 1);
     }
   }
   // The undamaged original reads as before the check: the same values digest per task.
