@@ -80,7 +80,7 @@ ChildOutcome run_in_child(const std::function<void(const std::function<void(cons
   while ((waited = ::waitpid(child, &status, 0)) < 0 && errno == EINTR) {
   }
   if (outcome.hung) {
-    outcome.failure = fmt::format("no progress for {} s; stopped", silence_limit_s);
+    outcome.failure = fmt::format("no progress for {} s; stopped; --timeout S waits longer", silence_limit_s);
   } else if (waited != child) {
     outcome.failure = "no exit status";
   } else if (WIFSIGNALED(status)) {

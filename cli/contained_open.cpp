@@ -25,8 +25,12 @@ void ContainmentOptions::add_to(po::options_description& options) {
   options.add_options()("trusted", po::bool_switch(&trusted),
                         "skip the validation of each dump in a child process (for files you made: saves a fork and an "
                         "open per file; a crafted file can then crash or hang this process)")(
-      "timeout", po::value(&timeout_s)->default_value(timeout_s),
-      "stop a child process reading a dump that makes no progress for this many seconds (a hang; exit 5)");
+      "timeout", po::value<double>()->value_name("S")->notifier([this](double seconds) {
+        timeout_s = seconds;
+        timeout_given = true;
+      }),
+      "stop a child process reading a dump that makes no progress for this many seconds (a hang; exit 5); "
+      "default 5 for the validation, 60 for inspect --deep's value reads");
 }
 
 void ContainmentOptions::check() const {

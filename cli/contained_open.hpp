@@ -21,7 +21,16 @@ class ContainedCrash : public std::runtime_error {
 
 struct ContainmentOptions {
   bool trusted = false;
-  double timeout_s = 60;  // a validating child silent this long is stopped: a hang
+  // A validating child silent this long is stopped: a hang. Validation reads metadata only, each
+  // object in milliseconds, so a few seconds without progress is HDF5 looping on crafted input.
+  static constexpr double kDefaultTimeoutS = 5;
+  // inspect --deep's children read every value of a task, seconds per object on a cold disk.
+  static constexpr double kDefaultValuesTimeoutS = 60;
+  double timeout_s = kDefaultTimeoutS;
+  bool timeout_given = false;  // --timeout on the command line
+
+  // The silence limit of the children that read values (inspect --deep).
+  double values_timeout_s() const { return timeout_given ? timeout_s : kDefaultValuesTimeoutS; }
 
   void add_to(po::options_description& options);
   void check() const;  // throws UsageError naming --timeout

@@ -206,11 +206,10 @@ int run_inspect(const std::vector<std::string>& args) {
   std::vector<std::string> paths = values["files"].as<std::vector<std::string>>();
   containment.check();
   if (deep && containment.trusted) throw UsageError("--trusted: --deep reads in child processes; give one or the other");
-  const double silence_limit_s = containment.timeout_s;
-  if (!containment.trusted) paths = validate_in_children(paths, silence_limit_s, problems, crashed);
+  if (!containment.trusted) paths = validate_in_children(paths, containment.timeout_s, problems, crashed);
   const auto dumps = io::DumpSet::open_collecting(paths, problems);
   Digests digests(read_values && values["digest"].as<bool>() ? dumps.entries().size() : 0);
-  if (read_values && deep) crashed = !scan_in_children(dumps, silence_limit_s, problems, digests) || crashed;
+  if (read_values && deep) crashed = !scan_in_children(dumps, containment.values_timeout_s(), problems, digests) || crashed;
   if (read_values && !deep)
     for (std::size_t i = 0; i < dumps.entries().size(); ++i) {
       auto found = dumps.scan_values(i);

@@ -230,7 +230,7 @@ TEST_CASE("bad input: inspect --deep contains a crash and a hang of HDF5 on a da
   const CliResult hang = run_cli("inspect --deep --timeout 1 " + corpus + "heap_hang.h5");
   CHECK(hang.exit_code == 5);
   CHECK(hang.err.find("wam-separability: error: hung while reading " + corpus +
-                      "heap_hang.h5:/ (no progress for 1 s; stopped)\n") == 0);
+                      "heap_hang.h5:/ (no progress for 1 s; stopped; --timeout S waits longer)\n") == 0);
   // A child that stops making progress while reading values: that task only; the next goes on.
   const int status = std::system(("WAM_TEST_HANG_IN_INSPECT_CHILD=1 " + std::string(WAM_CLI) + " inspect --deep --timeout 1 " +
                                   corpus + "good_other_task.h5 " + corpus + "good.h5 > /dev/null 2> " + corpus + "deep_hang.txt").c_str());
@@ -249,17 +249,7 @@ const std::string faults = std::string(WAM_SOURCE_DIR) + "/tests/faults/";
 
 // run_cli under a time limit: a command that blocks (on a FIFO) fails the test instead of hanging it.
 CliResult run_cli_limited(const std::string& args, int seconds = 30) {
-  const std::string stem = std::string(WAM_BINARY_DIR) + "/cli_limited_" + std::to_string(::getpid());
-  const std::string command = "timeout -s KILL " + std::to_string(seconds) + " " + WAM_CLI + " " + args + " > " + stem +
-                              ".out 2> " + stem + ".err < /dev/null";
-  const int status = std::system(command.c_str());
-  CliResult result;
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  result.out = read_whole_file(stem + ".out");
-  result.err = read_whole_file(stem + ".err");
-  std::remove((stem + ".out").c_str());
-  std::remove((stem + ".err").c_str());
-  return result;
+  return run_cli(args + " < /dev/null", "timeout -s KILL " + std::to_string(seconds) + " ");
 }
 
 // Every line of `text` printable: no control byte but the line ends, no byte that is not UTF-8.

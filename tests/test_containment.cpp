@@ -65,7 +65,7 @@ TEST_CASE("containment: every command that opens a dump contains HDF5's crash", 
 TEST_CASE("containment: a hang in the validating child is stopped after --timeout", "[containment]") {
   const CliResult hang = run_bounded("basis --timeout 1 " + corpus + "heap_hang.h5");
   CHECK(hang.exit_code == 5);
-  CHECK(hang.err == "wam-separability: error: hung while reading " + corpus + "heap_hang.h5:/ (no progress for 1 s; stopped)\n");
+  CHECK(hang.err == "wam-separability: error: hung while reading " + corpus + "heap_hang.h5:/ (no progress for 1 s; stopped; --timeout S waits longer)\n");
 }
 
 TEST_CASE("containment: --trusted opens in-process, without the child", "[containment]") {
