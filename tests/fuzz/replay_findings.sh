@@ -2,8 +2,8 @@
 # Replays fuzzer findings (HDF5 file images) against the release binary, as a user would run it:
 # `inspect` and `separability` on each file, default options. Prints one line per run and a
 # count per outcome; an in-process crash is a death by signal (exit >= 128) or a hang (no exit
-# within the timeout). Exit status 1 if any run crashed, hung, failed internally (exit 3) or
-# printed more than one line on stderr.
+# within the timeout). Exit status 1 if any run crashed, hung, failed internally (exit 3), or
+# printed more than one line on stderr (inspect: a line per problem, each "wam-separability: ...").
 # usage: tests/fuzz/replay_findings.sh CLI FILE_OR_DIR... [--timeout S]
 set -u
 cli=$1
@@ -32,7 +32,10 @@ for file in "${files[@]}"; do
       137) outcome="hang (killed after ${timeout_s} s)"; bad=1 ;;
       *) if ((rc > 128)); then outcome="crash (signal $((rc - 128)))"; else outcome="exit $rc"; fi; bad=1 ;;
     esac
-    ((rc == 0 || rc == 1 || rc == 5)) && ((lines > 1)) && { outcome="$outcome, $lines stderr lines"; bad=1; }
+    if ((rc == 0 || rc == 1 || rc == 5)) && ((lines > 1)); then
+      outcome="$outcome, $lines stderr lines"
+      [[ $command == inspect ]] && ! grep -qv '^wam-separability: ' "$err" || bad=1
+    fi
     outcomes["$command: $outcome"]=$((${outcomes["$command: $outcome"]:-0} + 1))
     printf '%-13s %-32s %s | %s\n' "$command" "$(basename "$file")" "$outcome" "$(head -c 200 "$err" | head -n 1)"
   done
