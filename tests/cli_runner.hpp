@@ -1,6 +1,7 @@
 #pragma once
 // Runs the wam-separability executable and captures its exit code, stdout and stderr.
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -38,4 +39,12 @@ inline int count_lines(const std::string& text) {
   int lines = 0;
   for (char c : text) lines += c == '\n';
   return lines;
+}
+
+// An empty folder WAM_BINARY_DIR/name for a test's files (removed first if it exists).
+inline std::string fresh_test_dir(const std::string& name) {
+  const std::string dir = std::string(WAM_BINARY_DIR) + "/" + name;
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
 }

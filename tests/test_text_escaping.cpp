@@ -9,6 +9,7 @@
 #include "io/json_writer.hpp"
 #include "io/printable_text.hpp"
 #include "io/result_table.hpp"
+#include "cli_runner.hpp"
 
 using namespace wam;
 
@@ -69,4 +70,91 @@ TEST_CASE("JSON escapes control bytes and keeps the text UTF-8", "[text_escaping
   io::JsonWriter json;
   json.begin_array().value(std::string("new\nline\x01 tab\t q\" \xc3\xa9 bad\xff")).end_array();
   CHECK(json.str() == "[\n  \"new\\nline\\u0001 tab\\t q\\\" \xc3\xa9 bad\\ufffd\"\n]\n");
+}
+
+namespace {
+
+const std::string faults = std::string(WAM_SOURCE_DIR) + "/tests/faults/";
+const std::string corpus = std::string(WAM_BINARY_DIR) + "/bad_dumps/";
+
+// Every line of `text` printable: no control byte but the line ends, no byte that is not UTF-8.
+bool printable_lines(const std::string& text) {
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if ((c < 0x20 && c != '\n') || c == 0x7F || c == 0xFF) return false;
+  }
+  return true;
+}
+
+int lines_containing(const std::string& text, const std::string& part) {
+  int count = 0;
+  for (std::size_t start = 0, end; (end = text.find('\n', start)) != std::string::npos; start = end + 1)
+    count += text.substr(start, end - start).find(part) != std::string::npos;
+  return count;
+}
+
+}  // namespace
+
+// Issue 12 item 7: names come from the file and may hold any byte; messages stay one line.
+TEST_CASE("text escaping: a newline in a task name is escaped: the error is one line", "[text_escaping]") {
+  const std::string path = faults + "bad_task_with_newline_name.h5";
+  const std::string line = "wam-separability: error: " + path + ": /perturbations/camera/bad\\ntask/neg: missing dataset\n";
+  const CliResult separability = run_cli("separability " + path);
+  CHECK(separability.exit_code == 1);
+  CHECK(separability.err == line);
+  const CliResult inspect = run_cli("inspect " + path);
+  CHECK(inspect.exit_code == 1);
+  CHECK(inspect.err == line);
+  const CliResult deep = run_cli("inspect --deep " + path);
+  CHECK(deep.exit_code == 1);
+  CHECK(deep.err == line);
+}
+
+TEST_CASE("text escaping: names with control bytes, pipes and bytes that are not UTF-8 give one line per table row", "[text_escaping]") {
+  const std::string path = corpus + "control_char_names.h5", out = corpus + "control_out";
+  const std::vector<std::string> shown = {"bad\\xffutf8", "new\\nline", "pipe|bar", "tab\\there"};
+  const CliResult inspect = run_cli("inspect " + path);
+  INFO(inspect.out << inspect.err);
+  REQUIRE(inspect.exit_code == 0);
+  CHECK(printable_lines(inspect.out));
+  CHECK(inspect.out.find("model          m\\x1b[31m\n") != std::string::npos);
+  for (const auto& name : shown) CHECK(lines_containing(inspect.out, "camera         " + name) == 1);
+  for (const std::string command : {"separability", "pairwise", "groups", "predict"})
+    for (const std::string markdown : {"", " --markdown"}) {
+      const CliResult result = run_cli(command + " " + path + markdown);
+      INFO(command << markdown << "\n" << result.out << result.err);
+      REQUIRE(result.exit_code == 0);
+      CHECK(printable_lines(result.out));
+      CHECK(result.out.find("new\\nline") != std::string::npos);
+      if (markdown.empty()) CHECK(result.out.find("pipe|bar") != std::string::npos);
+      else CHECK(result.out.find("pipe\\|bar") != std::string::npos);
+    }
+  const CliResult separability = run_cli("separability " + path);
+  CHECK(lines_containing(separability.out, "m\\x1b[31m  camera") == 4);  // a row per task, each one line
+  const CliResult analyze = run_cli("analyze " + path + " -o " + out + "_report");
+  INFO(analyze.err);
+  REQUIRE(analyze.exit_code == 0);
+  CHECK(printable_lines(analyze.out));
+  CHECK(printable_lines(read_whole_file(out + "_report/report.md")));
+  CHECK(analyze.out.find("| pipe\\|bar |") != std::string::npos);
+  // The outputs keep the exact names: CSV quoted by RFC 4180, JSON escaped by its rules (and
+  // UTF-8: a byte that is not becomes U+FFFD there).
+  REQUIRE(run_cli("pairwise " + path + " -o " + out).exit_code == 0);
+  REQUIRE(run_cli("separability " + path + " -o " + out + "_sep").exit_code == 0);
+  const std::string script = corpus + "control_names_check.py";
+  std::ofstream(script) << "import csv, json, sys\n"
+                           "lines = open(sys.argv[1], newline='', encoding='utf-8', errors='surrogateescape').read()\n"
+                           "rows = list(csv.DictReader(lines[lines.index('\\nmodel,') + 1:].splitlines(keepends=True)))\n"
+                           "names = {'new\\nline', 'pipe|bar', 'tab\\there'}\n"
+                           "assert {r['source_task'] for r in rows} == names | {'bad\\udcffutf8'}, rows\n"
+                           "assert {r['model'] for r in rows} == {'m\\x1b[31m'}\n"
+                           "tasks = {r['task'] for r in json.load(open(sys.argv[2], encoding='utf-8'))['rows']}\n"
+                           "assert tasks == names | {'bad\\ufffdutf8'}, tasks\n";
+  CHECK(std::system((std::string(WAM_PYTHON) + " " + script + " " + out + "_pairs.csv " + out + "_sep.json").c_str()) == 0);
+  // predict reads those names back from the CSV (a quoted field spans lines).
+  const CliResult cases = run_cli("predict --cases " + out + "_pairs.csv");
+  INFO(cases.err);
+  CHECK(cases.exit_code == 0);
+  CHECK(printable_lines(cases.out));
+  CHECK(cases.out.find("new\\nline") != std::string::npos);
 }
