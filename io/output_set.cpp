@@ -4,7 +4,6 @@
 #include <cstdlib>
 #include <deque>
 #include <exception>
-#include <fmt/format.h>
 #include <thread>
 #include <type_traits>
 #include <variant>
@@ -14,10 +13,7 @@
 namespace wam::io {
 
 RunId& RunId::add(std::string_view bytes) {
-  for (unsigned char c : bytes) {
-    state_ ^= c;
-    state_ *= 1099511628211ull;
-  }
+  for (unsigned char c : bytes) fnv1a_mix(state_, c);
   return *this;
 }
 
@@ -60,7 +56,7 @@ RunId& RunId::add(const std::vector<Array>& arrays) {
   return *this;
 }
 
-std::string RunId::text() const { return fmt::format("{:016x}", state_); }
+std::string RunId::text() const { return digest_text(state_); }
 
 void OutputSet::csv(std::string path, const ResultTable& table, Metadata metadata) {
   members_.push_back({Format::csv, std::move(path), &table, std::move(metadata), nullptr, {}});

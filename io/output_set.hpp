@@ -10,6 +10,7 @@
 #include <string_view>
 #include <vector>
 
+#include "io/fnv1a.hpp"
 #include "io/result_table.hpp"
 
 namespace wam::io {
@@ -26,7 +27,7 @@ class RunId {
   std::string text() const;
 
  private:
-  std::uint64_t state_ = 14695981039346656037ull;
+  std::uint64_t state_ = kFnv1aOffset;
 };
 
 class OutputSet {

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cstring>
-#include <fmt/format.h>
 #include <vector>
 
 #include "io/error.hpp"
@@ -11,14 +10,12 @@
 namespace wam::io {
 namespace {
 
-constexpr std::uint64_t kFnvOffset = 0xcbf29ce484222325ull, kFnvPrime = 0x100000001b3ull;
-
 // Byte by byte (the standard FNV-1a), least significant byte of each float32 first.
 void mix(std::uint64_t& digest, const float* values, std::size_t count) {
   for (std::size_t i = 0; i < count; ++i) {
     std::uint32_t bits;
     std::memcpy(&bits, values + i, sizeof bits);
-    for (int byte = 0; byte < 4; ++byte) digest = (digest ^ ((bits >> (8 * byte)) & 0xffu)) * kFnvPrime;
+    for (int byte = 0; byte < 4; ++byte) fnv1a_mix(digest, static_cast<unsigned char>(bits >> (8 * byte)));
   }
 }
 
@@ -30,7 +27,7 @@ std::optional<std::uint64_t> value_digest(const DumpSet& dumps, std::size_t entr
   const auto L = static_cast<int>(file.layers.size()), T = static_cast<int>(file.timesteps.size());
   const std::int64_t rows = std::max<std::int64_t>(1, entry.rows_per_sample);
   std::vector<float> buffer(static_cast<std::size_t>(std::max(entry.n_pos, entry.n_neg) * rows * entry.dim));
-  std::uint64_t digest = kFnvOffset;
+  std::uint64_t digest = kFnv1aOffset;
   try {
     for (Side side : {Side::pos, Side::neg}) {
       const std::int64_t n = side == Side::pos ? entry.n_pos : entry.n_neg;
@@ -58,7 +55,5 @@ std::optional<std::uint64_t> value_digest(const DumpSet& dumps, std::size_t entr
   }
   return digest;
 }
-
-std::string digest_text(std::uint64_t digest) { return fmt::format("{:016x}", digest); }
 
 }  // namespace wam::io

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "io/dump_reader.hpp"
+#include "io/fnv1a.hpp"  // digest_text
 
 namespace wam::io {
 
@@ -13,7 +14,5 @@ namespace wam::io {
 // then pos_rows and neg_rows when present. nullopt when a value cannot be read or is not finite
 // (DumpSet::scan_values says why).
 std::optional<std::uint64_t> value_digest(const DumpSet& dumps, std::size_t entry);
-// The digest as 16 lowercase hex digits.
-std::string digest_text(std::uint64_t digest);
 
 }  // namespace wam::io
