@@ -155,12 +155,14 @@ void AtomicOutput::commit() { commit_all({this}); }
 
 void commit_all(const std::vector<AtomicOutput*>& outputs) {
   for (AtomicOutput* output : outputs) output->close_descriptor();
-  std::string failure;
+  const AtomicOutput* failed = nullptr;
+  int error = 0;
   {
     HeldSignals held;
     for (AtomicOutput* output : outputs) {
       if (std::rename(output->temporary_path_.c_str(), output->final_path_.c_str()) != 0) {
-        failure = fmt::format("{}: cannot write output: {}", output->final_path_, std::strerror(errno));
+        failed = output;
+        error = errno;
         break;
       }
       output->committed_ = true;
@@ -168,7 +170,7 @@ void commit_all(const std::vector<AtomicOutput*>& outputs) {
       output->slot_ = -1;
     }
   }  // a signal held back is delivered here, the set whole
-  if (!failure.empty()) throw InputError(failure);
+  if (failed) throw_write_error(failed->final_path_, error);
 }
 
 void write_temporary(AtomicOutput& output, std::string_view bytes) {
