@@ -70,11 +70,11 @@ int run_analyze(const std::vector<std::string>& args) {
   const auto summary = analysis::PairSummary::best_layer;
   const auto groupings = group_all(dumps, groups, run.matrices, summary, threshold);
   const auto grouping_rows = grouping_table(groupings, summary);
-  add_grouping_outputs(set, dir + "groups", grouping_rows, grouping_metadata(metric.metadata("groups"), threshold, summary));
+  set.csv_and_json(dir + "groups", grouping_rows, grouping_metadata(metric.metadata("groups"), threshold, summary));
   const auto cases = group_cases(groupings, summary);
   const auto predictions = analysis::predict_groups(cases, threshold);
   const auto prediction_rows = prediction_table(predictions);
-  add_prediction_outputs(set, dir + "predict", prediction_rows, prediction_metadata(metric.metadata("predict"), threshold));
+  set.csv_and_json(dir + "predict", prediction_rows, prediction_metadata(metric.metadata("predict"), threshold));
 
   // Paths and option values as given: shown through io::printable, one line each.
   std::string report = fmt::format("# Separability report\n\nFiles: {}\n\nOptions:\n\n",

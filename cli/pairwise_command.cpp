@@ -78,7 +78,7 @@ int run_groups(const std::vector<std::string>& args) {
   if (!output.empty()) {
     const auto table = grouping_table(groupings, which);
     io::OutputSet set;
-    add_grouping_outputs(set, output, table, grouping_metadata(metric.metadata("groups"), threshold, which));
+    set.csv_and_json(output, table, grouping_metadata(metric.metadata("groups"), threshold, which));
     set.write();
   }
   fmt::print("{}", grouping_text(groupings, which, threshold, markdown));

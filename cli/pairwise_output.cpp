@@ -174,12 +174,6 @@ io::Metadata grouping_metadata(io::Metadata metadata, double threshold, analysis
   return metadata;
 }
 
-void add_grouping_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& table,
-                          const io::Metadata& metadata) {
-  set.csv(prefix + ".csv", table, metadata);
-  set.json(prefix + ".json", table, metadata);
-}
-
 std::vector<analysis::SteeringCase> group_cases(const std::vector<Grouping>& groupings, analysis::PairSummary summary) {
   std::vector<analysis::SteeringCase> cases;
   for (const auto& g : groupings)

@@ -41,9 +41,6 @@ std::string grouping_text(const std::vector<Grouping>& groupings, analysis::Pair
 io::ResultTable grouping_table(const std::vector<Grouping>& groupings, analysis::PairSummary summary);
 // The options with the threshold and the summary.
 io::Metadata grouping_metadata(io::Metadata metadata, double threshold, analysis::PairSummary summary);
-// OUT.csv and OUT.json of the grouping table as members of the set.
-void add_grouping_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& table,
-                          const io::Metadata& metadata);
 // Source -> member cases of every group, with the pooled loss of the summary.
 std::vector<analysis::SteeringCase> group_cases(const std::vector<Grouping>& groupings, analysis::PairSummary summary);
 

@@ -71,12 +71,6 @@ io::Metadata prediction_metadata(io::Metadata metadata, double threshold) {
   return metadata;
 }
 
-void add_prediction_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& table,
-                            const io::Metadata& metadata) {
-  set.csv(prefix + ".csv", table, metadata);
-  set.json(prefix + ".json", table, metadata);
-}
-
 std::string prediction_text(const std::vector<analysis::GroupPrediction>& predictions, double threshold, bool markdown) {
   TextTable table({"model", "perturbation", "source", "targets", "mean hinge", "max hinge", "predicted"},
                   {false, false, false, false, true, true, false});
@@ -132,7 +126,7 @@ int run_predict(const std::vector<std::string>& args) {
     auto metadata = cases_path.empty() ? metric.metadata("predict") : io::Metadata{{"command", "predict"}, {"cases", cases_path}};
     const auto table = prediction_table(predictions);
     io::OutputSet set;
-    add_prediction_outputs(set, output, table, prediction_metadata(metadata, threshold));
+    set.csv_and_json(output, table, prediction_metadata(metadata, threshold));
     set.write();
   }
   fmt::print("{}", prediction_text(predictions, threshold, markdown));

@@ -22,9 +22,6 @@ analysis::PairwiseRun run_pairwise_sweep(MetricCliOptions& metric, const io::Dum
 io::ResultTable prediction_table(const std::vector<analysis::GroupPrediction>& predictions);
 // The options with the threshold and the rule.
 io::Metadata prediction_metadata(io::Metadata metadata, double threshold);
-// OUT.csv and OUT.json of the prediction table as members of the set.
-void add_prediction_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& table,
-                            const io::Metadata& metadata);
 std::string prediction_text(const std::vector<analysis::GroupPrediction>& predictions, double threshold, bool markdown);
 
 }  // namespace wam::cli

@@ -64,6 +64,10 @@ void OutputSet::csv(std::string path, const ResultTable& table, Metadata metadat
 void OutputSet::json(std::string path, const ResultTable& table, Metadata metadata) {
   members_.push_back({Format::json, std::move(path), &table, std::move(metadata), nullptr, {}});
 }
+void OutputSet::csv_and_json(const std::string& prefix, const ResultTable& table, const Metadata& metadata) {
+  csv(prefix + ".csv", table, metadata);
+  json(prefix + ".json", table, metadata);
+}
 void OutputSet::hdf5(std::string path, const ResultTable& table, Metadata metadata) {
   members_.push_back({Format::hdf5, std::move(path), &table, std::move(metadata), nullptr, {}});
 }

@@ -34,6 +34,8 @@ class OutputSet {
  public:
   void csv(std::string path, const ResultTable& table, Metadata metadata);
   void json(std::string path, const ResultTable& table, Metadata metadata);
+  // PREFIX.csv and PREFIX.json of one table.
+  void csv_and_json(const std::string& prefix, const ResultTable& table, const Metadata& metadata);
   // Arrays: extra datasets under / (the table's columns go under /rows).
   void hdf5(std::string path, const ResultTable& table, Metadata metadata);
   void hdf5(std::string path, const ResultTable& table, Metadata metadata, const std::vector<Array>& arrays);
