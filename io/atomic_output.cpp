@@ -186,12 +186,6 @@ void write_temporary(AtomicOutput& output, std::string_view bytes) {
   output.close_descriptor();
 }
 
-void write_text_file(const std::string& path, const std::string& text) {
-  AtomicOutput output(path);
-  write_temporary(output, text);
-  output.commit();
-}
-
 void refuse_output_over_input(const std::string& option, const std::string& prefix,
                               const std::vector<std::string>& suffixes, const std::vector<std::string>& inputs) {
   namespace fs = std::filesystem;

@@ -49,8 +49,6 @@ void commit_all(const std::vector<AtomicOutput*>& outputs);
 // InputError naming the final path.
 void write_temporary(AtomicOutput& output, std::string_view bytes);
 
-// Writes text to path atomically (temporary + rename). Throws InputError on any failure.
-void write_text_file(const std::string& path, const std::string& text);
 
 // Throws InputError "OPTION PATH: is the input INPUT; ..." when prefix + any suffix names the
 // same file as an input (compared through symlinks: weakly_canonical, then equivalent).
