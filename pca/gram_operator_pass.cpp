@@ -19,9 +19,7 @@ GramOperatorPass::GramOperatorPass(Eigen::Index cols, Eigen::Index max_width, in
       max_width_(max_width),
       threads_(std::max(1, threads)),
       q_(cols, max_width),
-      z_(static_cast<std::size_t>(std::max(1, threads) * kColPanel * max_width)) {
-  for (int t = 1; t < threads_; ++t) workers_.emplace_back([this, t] { worker_loop(t); });
-}
+      z_(static_cast<std::size_t>(std::max(1, threads) * kColPanel * max_width)) {}
 
 GramOperatorPass::~GramOperatorPass() {
   {
@@ -83,6 +81,11 @@ void GramOperatorPass::process_block(const Eigen::Ref<const RowMajorMatrixXf>& b
   col_panels_ = panels(cols_, kColPanel);
   next_row_panel_ = next_col_panel_ = rows_done_ = cols_done_ = 0;
   error_ = nullptr;
+  // Workers start with the first block that has a panel for them: a pass whose blocks the caller
+  // finishes alone (one panel per phase) starts none, so it never waits, at the end, to join a
+  // thread that other processes keep off the cores (one such join per basis cost a time slice).
+  if (workers_.empty() && threads_ > 1 && can_claim(true))
+    for (int t = 1; t < threads_; ++t) workers_.emplace_back([this, t] { worker_loop(t); });
   if (idle_workers_ > 0 && can_claim(true)) workers_wake_.notify_all();
   // The next block's preparation is the caller's: it is the one thread sure to be running now,
   // and the workers start on the panels meanwhile.

@@ -12,7 +12,8 @@
 // left; workers take panels while they happen to run. A worker that is descheduled (other
 // processes on the cores) delays a block only by the one panel it holds, never by having to
 // arrive anywhere: the caller alone can finish every block, and a worker leaves the last panel
-// of each phase to it. Every wait blocks on a condition variable; nothing spins.
+// of each phase to it. Every wait blocks on a condition variable; nothing spins. Workers start with
+// the first block that has a panel for them.
 #include <condition_variable>
 #include <exception>
 #include <functional>
