@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "analysis/pairing.hpp"
+#include "analysis/random_stream.hpp"
 #include "analysis/slab_buffer.hpp"
 #include "analysis/slab_pipeline.hpp"
 #include "io/error.hpp"
@@ -280,6 +281,13 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
   std::vector<SlabBuffer> buffers(kSlabPipelineBuffers);
   for (std::size_t b = 0; b < buffers.size() && b < slabs.size(); ++b) buffers[b].reserve(buffer_floats);
   std::vector<MetricWorkspace> workspaces(static_cast<std::size_t>(threads));
+  // The random streams of a set's null and folds are named by the set, not by its position.
+  std::vector<std::uint64_t> keys;
+  for (const auto& set : sets) {
+    std::string name = groups[set.group].model + '\n' + groups[set.group].perturbation;
+    for (std::size_t e : set.entries) name += '\n' + dumps.entries()[e].task;
+    keys.push_back(stream_key(name));
+  }
   SlabPipelineSteps steps;
   const auto unit_of = [&](std::size_t s) -> const UnitPlan& { return plans[slabs[s].group].units[slabs[s].unit]; };
   steps.read = [&](std::size_t s, int buffer) {
@@ -294,7 +302,7 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
     for (std::size_t e : sets[set].entries) contrast.push_back(pooled_slab(unit.layout, used[e], e, base));
     try {
       out.results[set][slabs[s].index] =
-          measure_separability(contrast, plans[slabs[s].group].dim, options, workspaces[worker]);
+          measure_separability(contrast, plans[slabs[s].group].dim, options, workspaces[worker], keys[set]);
     } catch (const NonFiniteInput& detected) {
       report_non_finite(dumps, sets[set].entries, unit.layout, slabs[s].where, base, detected);
     }

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <limits>
 
+#include "analysis/sweep_table.hpp"
 #include "io/error.hpp"
 
 namespace wam::analysis {
@@ -10,10 +11,18 @@ namespace wam::analysis {
 PairSummary parse_pair_summary(const std::string& text) {
   if (text == "best-layer") return PairSummary::best_layer;
   if (text == "mean") return PairSummary::mean;
-  throw UsageError(fmt::format("--summary: '{}' is not a summary; expected best-layer (default) or mean", text));
+  if (text == "best-cell") return PairSummary::best_cell;
+  throw UsageError(fmt::format("--summary: '{}' is not a summary; expected best-cell, best-layer or mean", text));
 }
 
-const char* pair_summary_name(PairSummary summary) { return summary == PairSummary::mean ? "mean" : "best-layer"; }
+const char* pair_summary_name(PairSummary summary) {
+  switch (summary) {
+    case PairSummary::best_layer: return "best-layer";
+    case PairSummary::mean: return "mean";
+    case PairSummary::best_cell: return "best-cell";
+  }
+  return "?";
+}
 
 PairwiseRun run_pairwise(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups, const MetricOptions& options,
                          int threads, const std::function<void(std::int64_t, std::int64_t)>& progress) {
@@ -35,11 +44,14 @@ PairwiseRun run_pairwise(const io::DumpSet& dumps, const std::vector<TaskGroup>&
     set_of.push_back(index);
   }
   run.results = run_metric_sweep(dumps, groups, run.sets, options, threads, progress);
+  const std::vector<SetSummary> summaries = summarize_sets(dumps, groups, run.sets, run.results);
 
   for (std::size_t g = 0; g < groups.size(); ++g) {
     const auto& group = groups[g];
     const auto& file = dumps.file_of(dumps.entries()[group.entries.front()]);
-    PairwiseMatrix m{group.model, group.perturbation, {}, {}, {}, {}, {}, {}, {}};
+    PairwiseMatrix m;
+    m.model = group.model;
+    m.perturbation = group.perturbation;
     for (std::size_t e : group.entries) m.tasks.push_back(dumps.entries()[e].task);
     for (int l : group.layer_positions) m.layers.push_back(file.layers[l]);
     for (int t : group.timestep_positions) m.timesteps.push_back(file.timesteps[t]);
@@ -49,6 +61,13 @@ PairwiseRun run_pairwise(const io::DumpSet& dumps, const std::vector<TaskGroup>&
     m.best_layer.resize(K, K);
     m.best_layer_index.resize(K, K);
     m.mean.resize(K, K);
+    m.best_cell.resize(K, K);
+    m.best_cell_layer.resize(K, K);
+    m.best_cell_timestep.resize(K, K);
+    m.n_pairs.resize(K, K);
+    m.best_layer_p.setOnes(K, K);
+    m.mean_p.setOnes(K, K);
+    m.best_cell_p.setOnes(K, K);
     for (int i = 0; i < K; ++i)
       for (int j = 0; j < K; ++j) {
         const auto& cells = run.results.results[static_cast<std::size_t>(set_of[g](i, j))];
@@ -67,6 +86,17 @@ PairwiseRun run_pairwise(const io::DumpSet& dumps, const std::vector<TaskGroup>&
         m.best_layer(i, j) = best;
         m.best_layer_index(i, j) = best_layer;
         m.mean(i, j) = total / static_cast<double>(L * T);
+        const SetSummary& summary = summaries[static_cast<std::size_t>(set_of[g](i, j))];
+        m.best_cell(i, j) = summary.best;
+        m.best_cell_layer(i, j) = summary.best_layer;
+        m.best_cell_timestep(i, j) = summary.best_timestep;
+        m.n_pairs(i, j) = static_cast<int>(cells.front().n_pairs);
+        m.has_null = summary.has_null;
+        if (summary.has_null) {
+          m.best_layer_p(i, j) = summary.best_block_p_fwe;
+          m.mean_p(i, j) = summary.mean_p;
+          m.best_cell_p(i, j) = summary.best_p_fwe;
+        }
       }
     run.matrices.push_back(std::move(m));
   }

@@ -12,8 +12,9 @@ namespace wam::analysis {
 
 // How a [layer, timestep] grid of pooled losses becomes one number per task pair.
 enum class PairSummary {
-  best_layer,  // default: the minimum over layers of the mean over timesteps
+  best_layer,  // the minimum over layers of the mean over timesteps
   mean,        // the mean over all layers and timesteps
+  best_cell,   // the minimum over (layer, timestep) cells: the default of groups and predict
 };
 PairSummary parse_pair_summary(const std::string& text);  // throws UsageError naming --summary
 const char* pair_summary_name(PairSummary summary);
@@ -27,7 +28,20 @@ struct PairwiseMatrix {
   Eigen::MatrixXd best_layer;           // K x K summary
   Eigen::MatrixXi best_layer_index;     // K x K: the layer index where best_layer is reached
   Eigen::MatrixXd mean;                 // K x K summary
-  const Eigen::MatrixXd& summary(PairSummary which) const { return which == PairSummary::mean ? mean : best_layer; }
+  Eigen::MatrixXd best_cell;            // K x K summary
+  Eigen::MatrixXi best_cell_layer;      // K x K: where best_cell is reached
+  Eigen::MatrixXd best_cell_timestep;
+  Eigen::MatrixXi n_pairs;              // K x K: pairs in the pooled set
+  // With a null (has_null): each summary's p-value against the same summary of the K relabelled
+  // copies (family-wise over the cells or layers for the best-of summaries); 1 otherwise.
+  bool has_null = false;
+  Eigen::MatrixXd best_layer_p, mean_p, best_cell_p;
+  const Eigen::MatrixXd& summary(PairSummary which) const {
+    return which == PairSummary::mean ? mean : which == PairSummary::best_cell ? best_cell : best_layer;
+  }
+  const Eigen::MatrixXd& summary_p(PairSummary which) const {
+    return which == PairSummary::mean ? mean_p : which == PairSummary::best_cell ? best_cell_p : best_layer_p;
+  }
 };
 
 struct PairwiseRun {

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <fmt/format.h>
 
+#include "analysis/chance_level.hpp"
+#include "analysis/point_scaling.hpp"
 #include "io/error.hpp"
 #include "pca/projection.hpp"
 
@@ -25,29 +27,7 @@ const char* point_scaling_name(PointScaling scaling) {
   return "?";
 }
 
-namespace {
-
 using RowMatrixXf = pca::RowMajorMatrixXf;
-
-// Centres and scales the points in place; returns the divisor used for `rms` (1 otherwise).
-double scale_points(Eigen::MatrixXd& points, PointScaling scaling) {
-  if (scaling == PointScaling::none || points.rows() == 0) return 1.0;
-  const Eigen::RowVectorXd centroid = points.colwise().mean();
-  points.rowwise() -= centroid;
-  constexpr double tiny = 1e-300;
-  if (scaling == PointScaling::rms) {
-    const double rms = std::sqrt(points.squaredNorm() / static_cast<double>(points.rows()));
-    if (rms > tiny) points /= rms;
-    return rms > tiny ? rms : 1.0;
-  }
-  for (Eigen::Index j = 0; j < points.cols(); ++j) {
-    const double deviation = std::sqrt(points.col(j).squaredNorm() / static_cast<double>(points.rows()));
-    if (deviation > tiny) points.col(j) /= deviation;
-  }
-  return 1.0;
-}
-
-}  // namespace
 
 void contrastive_rows(const PooledSlab& set, std::int64_t dim, float* differences) {
   const Eigen::Map<const RowMatrixXf> pos(set.pos, set.n_pos, dim), neg(set.neg, set.n_neg, dim);
@@ -56,8 +36,35 @@ void contrastive_rows(const PooledSlab& set, std::int64_t dim, float* difference
   for (const auto& [p, n] : *set.pairs) rows.row(row++) = pos.row(p) - neg.row(n);
 }
 
+namespace {
+
+// Every point of the pooled row, each set's pos then each set's neg (the labels' order).
+RowPoints row_points(const std::vector<PooledSlab>& sets, std::int64_t dim) {
+  RowPoints row;
+  row.dim = dim;
+  row.sets.resize(sets.size());
+  for (int side = 0; side < 2; ++side)
+    for (std::size_t s = 0; s < sets.size(); ++s) {
+      const std::int64_t count = side == 0 ? sets[s].n_pos : sets[s].n_neg;
+      const float* first = side == 0 ? sets[s].pos : sets[s].neg;
+      auto& indices = side == 0 ? row.sets[s].pos : row.sets[s].neg;
+      for (std::int64_t i = 0; i < count; ++i) {
+        indices.push_back(static_cast<int>(row.rows.size()));
+        row.rows.push_back(first + i * dim);
+        row.labels.push_back(side == 0 ? 1 : -1);
+      }
+    }
+  for (std::size_t s = 0; s < sets.size(); ++s)
+    for (const auto& [p, n] : *sets[s].pairs) row.sets[s].pairs.emplace_back(static_cast<int>(p), static_cast<int>(n));
+  row.squared_norms.reserve(row.rows.size());
+  for (const float* x : row.rows) row.squared_norms.push_back(Eigen::Map<const Eigen::VectorXf>(x, dim).cast<double>().squaredNorm());
+  return row;
+}
+
+}  // namespace
+
 MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int64_t dim, const MetricOptions& options,
-                                  MetricWorkspace& workspace) {
+                                  MetricWorkspace& workspace, std::uint64_t set_key) {
   MetricResult result;
   for (const auto& set : sets) {
     result.n_pairs += static_cast<std::int64_t>(set.pairs->size());
@@ -82,43 +89,48 @@ MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int6
       computed += count * dim;
     }
   }
-
-  std::int64_t point_row = 0;
-  result.labels.reserve(static_cast<std::size_t>(n_points));
-  for (const auto& set : sets)
-    result.labels.insert(result.labels.end(), static_cast<std::size_t>(set.n_pos), std::int8_t{1});
-  for (const auto& set : sets)
-    result.labels.insert(result.labels.end(), static_cast<std::size_t>(set.n_neg), std::int8_t{-1});
+  const RowPoints row = row_points(sets, dim);
+  result.labels = row.labels;
 
   pca::DirectionsOptions pca_options = options.pca;
   pca_options.k = static_cast<int>(std::min<std::int64_t>(pca_options.k, dim));
+  pca_options.noise_floor = row.noise_floor(row.pairs());
   pca::Directions directions;
   try {
     directions = pca::top_directions(differences, pca_options);
   } catch (const std::invalid_argument&) {
-    for (const float* row : differences.rows)
-      if (!Eigen::Map<const Eigen::ArrayXf>(row, dim).allFinite()) throw NonFiniteInput("non-finite contrastive direction");
+    for (const float* d : differences.rows)
+      if (!Eigen::Map<const Eigen::ArrayXf>(d, dim).allFinite()) throw NonFiniteInput("non-finite contrastive direction");
     throw;
   }
   result.explained_variance_ratio = directions.explained_variance_ratio;
   result.cos_pc1_mean_difference = directions.cos_pc1_mean_difference;
   result.pca_rank = directions.rank;
-  result.components = static_cast<int>(directions.V.cols());
+  // Only the numerically real directions: a completion of a rank-deficient set is arbitrary.
+  result.components = directions.rank;
+  const Eigen::MatrixXd V = directions.V.leftCols(directions.rank);
 
   // Projections in double. Order: every set's pos, then every set's neg (the labels').
-  Eigen::MatrixXd projected(n_points, directions.V.cols());
+  Eigen::MatrixXd projected(n_points, V.cols());
+  std::int64_t point_row = 0;
   for (int side = 0; side < 2; ++side)
     for (const auto& set : sets) {
       const std::int64_t n = side == 0 ? set.n_pos : set.n_neg;
       const Eigen::Map<const RowMatrixXf> points(side == 0 ? set.pos : set.neg, n, dim);
-      pca::project_rows(points, directions.V, projected.middleRows(point_row, n));
+      if (V.cols() > 0) pca::project_rows(points, V, projected.middleRows(point_row, n));
       point_row += n;
     }
-  if (!projected.allFinite()) throw NonFiniteInput("non-finite projected point");
-  result.scale = scale_points(projected, options.scaling);
+  // The squared norms also catch a non-finite value that no real direction sees (rank 0).
+  const bool finite = std::all_of(row.squared_norms.begin(), row.squared_norms.end(), [](double v) { return std::isfinite(v); });
+  if (!projected.allFinite() || !finite) throw NonFiniteInput("non-finite projected point");
+  const PointTransform transform = fit_point_transform(projected, options.scaling);
+  apply_point_transform(transform, projected);
+  result.scale = transform.scale;
   Eigen::VectorXd y(n_points);
   for (std::int64_t i = 0; i < n_points; ++i) y[i] = result.labels[static_cast<std::size_t>(i)];
   result.svm = svm::train_linear_svm(projected, y, options.svm);
+  fill_chance_level(row, projected, options, set_key, result);
+  fill_held_out_loss(row, differences, options, set_key, result);
   result.points = projected.cast<float>();
   return result;
 }

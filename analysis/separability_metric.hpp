@@ -3,6 +3,7 @@
 // contrastive directions -> top-k PCA -> projection -> scaled points -> linear SVM -> mean hinge.
 #include <Eigen/Dense>
 #include <cstdint>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -22,10 +23,29 @@ enum class PointScaling {
 PointScaling parse_point_scaling(const std::string& text);  // throws UsageError naming --scale
 const char* point_scaling_name(PointScaling scaling);
 
+// The chance level of a row (README.md, "Chance level"): the whole metric re-run on K relabelled
+// copies of the row. Paired sets (every sample in at most one pair) swap pos and neg inside a random
+// subset of pairs (a sign flip of d_k); other sets permute the labels within each task.
+enum class NullKind { sign_flip, label_permutation };
+const char* null_kind_name(NullKind kind);
+
+// 100 permutations cost about 4x the plain sweep (bench/permutation_bench.py) and resolve p-values
+// down to 1/101, enough for a Benjamini-Hochberg cut at 0.05 over a run's groups.
+inline constexpr int kDefaultPermutations = 100;
+inline constexpr std::uint64_t kDefaultSeed = 20260101;
+
+struct ChanceOptions {
+  int permutations = kDefaultPermutations;  // K; 0: no null
+  int cv_folds = 0;                         // F-fold held-out loss over pairs; 0: none
+  std::uint64_t seed = kDefaultSeed;
+  bool keep_null_labels = false;            // keep every permutation's labels (MetricResult::null_labels)
+};
+
 struct MetricOptions {
   svm::SvmOptions svm;
   pca::DirectionsOptions pca;
   PointScaling scaling = PointScaling::rms;
+  ChanceOptions chance;
 };
 
 // One task's slab: n_pos x D and n_neg x D row-major floats and its pairs (pos, neg); optionally
@@ -51,8 +71,20 @@ struct MetricResult {
   int pca_rank = 0;
   int components = 0;                        // principal directions used: min(k, D)
   std::int64_t n_pairs = 0, n_pos = 0, n_neg = 0;
-  Eigen::MatrixXf points;                    // (n_pos + n_neg) x k, as given to the SVM
+  Eigen::MatrixXf points;                    // (n_pos + n_neg) x components, as given to the SVM
   std::vector<std::int8_t> labels;           // +1 pos, -1 neg, in the order of `points`
+
+  // The chance level (options.chance.permutations > 0; NaN otherwise).
+  NullKind null_kind = NullKind::sign_flip;
+  std::vector<double> null_hinge;            // K: the metric on each relabelled copy, in permutation order
+  double null_median = std::numeric_limits<double>::quiet_NaN();
+  double null_q05 = std::numeric_limits<double>::quiet_NaN();
+  double p_value = std::numeric_limits<double>::quiet_NaN();  // (1 + #{null <= observed}) / (K + 1)
+  std::vector<std::int8_t> null_labels;      // K x (n_pos + n_neg) when kept
+  // The held-out loss (options.chance.cv_folds > 0; NaN otherwise or with fewer than 2 pairs).
+  double cv_hinge = std::numeric_limits<double>::quiet_NaN();
+  double cv_accuracy = std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::int8_t> cv_fold;          // per point, in the order of `points`
 };
 
 // Reusable buffers, so that repeated calls touch no freshly allocated memory.
@@ -68,9 +100,13 @@ struct NonFiniteInput : std::runtime_error {
 };
 
 // Pools every slab of `sets` (one task, or several tasks pooled together). Throws NonFiniteInput
-// (before the SVM) when a value is not finite. A dump narrower than k (D < k) is measured on all
-// D of its directions: `components` says how many.
+// (before the SVM) when a value is not finite. The points are projected on the numerically real
+// principal directions only (`components` = `pca_rank` <= k): a direction counts when its singular
+// value exceeds both the double-precision threshold of pca::top_directions and 2^-23 times the
+// norm of the paired samples (what float32 rounding of the inputs can produce). `set_key` names
+// the task set in the random streams of the null and the folds (stream_key of its names), so
+// that every (layer, timestep) of a set sees the same flips and folds.
 MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int64_t dim, const MetricOptions& options,
-                                  MetricWorkspace& workspace);
+                                  MetricWorkspace& workspace, std::uint64_t set_key = 0);
 
 }  // namespace wam::analysis

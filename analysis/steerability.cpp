@@ -5,6 +5,8 @@
 #include <fmt/format.h>
 #include <numeric>
 
+#include "analysis/significance.hpp"
+#include "analysis/sweep_warnings.hpp"
 #include "io/error.hpp"
 
 namespace wam::analysis {
@@ -79,23 +81,53 @@ CorrelationReport correlate(const std::vector<double>& hinge, const std::vector<
   return report;
 }
 
-std::vector<GroupPrediction> predict_groups(const std::vector<SteeringCase>& cases, double threshold) {
+std::vector<GroupPrediction> predict_groups(const std::vector<SteeringCase>& cases, double threshold, double alpha) {
   std::vector<GroupPrediction> predictions;
   for (const auto& c : cases) {
     auto it = std::find_if(predictions.begin(), predictions.end(), [&](const GroupPrediction& p) {
       return p.model == c.model && p.perturbation == c.perturbation && p.source_task == c.source_task;
     });
     if (it == predictions.end()) {
-      predictions.push_back({c.model, c.perturbation, c.source_task, {}, 0, 0, false});
+      predictions.push_back({c.model, c.perturbation, c.source_task, {}, 0, 0});
       it = predictions.end() - 1;
+      it->p_value = 0;
+      it->min_pairs = c.n_pairs;
     }
     it->targets.push_back(c.target_task);
     it->mean_hinge += c.hinge_loss;
     it->max_hinge = std::max(it->max_hinge, c.hinge_loss);
+    it->p_value = std::isnan(c.p_value) || std::isnan(it->p_value) ? std::numeric_limits<double>::quiet_NaN()
+                                                                    : std::max(it->p_value, c.p_value);
+    it->min_pairs = c.n_pairs < 0 || it->min_pairs < 0 ? -1 : std::min(it->min_pairs, c.n_pairs);
   }
-  for (auto& p : predictions) {
-    p.mean_hinge /= static_cast<double>(p.targets.size());
-    p.steerable = p.mean_hinge <= threshold;
+  std::vector<double> p;
+  for (auto& g : predictions) {
+    g.mean_hinge /= static_cast<double>(g.targets.size());
+    p.push_back(g.p_value);
+  }
+  const std::vector<double> q = benjamini_hochberg(p);
+  for (std::size_t i = 0; i < predictions.size(); ++i) {
+    auto& g = predictions[i];
+    g.q_value = q[i];
+    const bool low = g.mean_hinge <= threshold;
+    if (g.min_pairs >= 0 && g.min_pairs < kFewPairs) {
+      g.verdict = "undetermined (too few pairs)";
+      g.reason = fmt::format("{} pairs < {}: the loss of so few points is optimistic and its null too coarse", g.min_pairs, kFewPairs);
+    } else if (std::isnan(g.q_value)) {
+      g.verdict = low ? "undetermined" : "not steerable";
+      g.reason = low ? "no p-value (run with --permutations > 0, or give p_value in --cases)"
+                     : fmt::format("mean pooled loss {:.3f} > threshold {}", g.mean_hinge, threshold);
+    } else if (!low) {
+      g.verdict = "not steerable";
+      g.reason = fmt::format("mean pooled loss {:.3f} > threshold {}", g.mean_hinge, threshold);
+    } else if (g.q_value > alpha) {
+      g.verdict = "not steerable";
+      g.reason = fmt::format("not distinguishable from chance (q = {:.3g} > alpha {})", g.q_value, alpha);
+    } else {
+      g.verdict = "steerable";
+      g.steerable = true;
+      g.reason = fmt::format("mean pooled loss {:.3f} <= {}, q = {:.3g} <= {}", g.mean_hinge, threshold, g.q_value, alpha);
+    }
   }
   return predictions;
 }

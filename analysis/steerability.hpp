@@ -1,6 +1,8 @@
 #pragma once
 // Steerability from separability: the prediction rule, and the agreement of hinge loss with the
 // measured steering gain (the paper's Fig. 7: a negative correlation).
+#include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -14,6 +16,9 @@ inline constexpr double kDefaultSteerableThreshold = 0.25;
 struct SteeringCase {
   std::string model, perturbation, source_task, target_task;
   double hinge_loss = 0;
+  // The loss's p-value against its own chance level (NaN: unknown) and the pairs behind it (-1: unknown).
+  double p_value = std::numeric_limits<double>::quiet_NaN();
+  std::int64_t n_pairs = -1;
 };
 
 struct Outcome {
@@ -35,15 +40,22 @@ CorrelationReport correlate(const std::vector<double>& hinge, const std::vector<
 
 std::vector<double> average_ranks(const std::vector<double>& values);
 
-// One model x perturbation x source task with its targets: predicted steerable when the mean
-// pooled hinge loss from the source to its targets is at or below the threshold.
+// One model x perturbation x source task with its targets. Predicted steerable only when
+//  - every set behind it has at least kFewPairs pairs (else "undetermined (too few pairs)"),
+//  - the mean pooled hinge loss from the source to its targets is at or below the threshold, and
+//  - it beats chance: its p-value, the largest of its cases' (each loss must beat its own null),
+//    has a Benjamini-Hochberg q-value over the groups of the run at or below alpha.
+// Otherwise "not steerable" (or "undetermined" without p-values); `reason` says which test failed.
 struct GroupPrediction {
   std::string model, perturbation, source_task;
   std::vector<std::string> targets;
   double mean_hinge = 0, max_hinge = 0;
+  double p_value = std::numeric_limits<double>::quiet_NaN(), q_value = std::numeric_limits<double>::quiet_NaN();
+  std::int64_t min_pairs = -1;
   bool steerable = false;
+  std::string verdict, reason;
 };
 // Groups the cases by (model, perturbation, source_task), keeping first-seen order.
-std::vector<GroupPrediction> predict_groups(const std::vector<SteeringCase>& cases, double threshold);
+std::vector<GroupPrediction> predict_groups(const std::vector<SteeringCase>& cases, double threshold, double alpha);
 
 }  // namespace wam::analysis

@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include "analysis/pairing.hpp"
+#include "analysis/significance.hpp"
 #include "pca/matrix_types.hpp"
 
 namespace wam::analysis {
@@ -31,12 +32,26 @@ std::string task_set_name(const io::DumpSet& dumps, const TaskSet& set) {
   return name;
 }
 
+bool has_null(const SweepResults& results) {
+  for (const auto& set : results.results)
+    for (const auto& r : set) return !r.null_hinge.empty();
+  return false;
+}
+
+bool has_held_out_loss(const SweepResults& results) {
+  for (const auto& set : results.results)
+    for (const auto& r : set) return !r.cv_fold.empty();
+  return false;
+}
+
 io::ResultTable sweep_table(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
-                            const std::vector<TaskSet>& sets, const SweepResults& results) {
+                            const std::vector<TaskSet>& sets, const SweepResults& results, double alpha) {
   std::vector<std::string> model, perturbation, task, pairing;
   std::vector<std::int64_t> layer, n_pos, n_neg, n_pairs, iterations, converged, rank, components;
   const std::size_t k = std::max<std::size_t>(table_components(results), 1);
   std::vector<double> timestep, hinge, accuracy, objective, gap, explained, cosine, w, b, scale;
+  std::vector<std::string> null_kind;
+  std::vector<double> null_median, null_q05, p_value, cv_hinge, cv_accuracy;
   for (std::size_t s = 0; s < sets.size(); ++s) {
     const auto& group = groups[sets[s].group];
     const auto& file = dumps.file_of(dumps.entries()[group.entries.front()]);
@@ -69,6 +84,12 @@ io::ResultTable sweep_table(const io::DumpSet& dumps, const std::vector<TaskGrou
         scale.push_back(r.scale);
         rank.push_back(r.pca_rank);
         components.push_back(r.components);
+        null_kind.push_back(null_kind_name(r.null_kind));
+        null_median.push_back(r.null_median);
+        null_q05.push_back(r.null_q05);
+        p_value.push_back(r.p_value);
+        cv_hinge.push_back(r.cv_hinge);
+        cv_accuracy.push_back(r.cv_accuracy);
       }
   }
   io::ResultTable table;
@@ -94,10 +115,25 @@ io::ResultTable sweep_table(const io::DumpSet& dumps, const std::vector<TaskGrou
   table.add("point_scale", scale);
   table.add("pca_rank", rank);
   table.add("components", components);
+  if (has_null(results)) {
+    const std::vector<double> q_value = benjamini_hochberg(p_value);
+    std::vector<std::int64_t> beats_chance;
+    for (double q : q_value) beats_chance.push_back(q <= alpha ? 1 : 0);
+    table.add("null", null_kind);
+    table.add("null_hinge_median", null_median);
+    table.add("null_hinge_q05", null_q05);
+    table.add("p_value", p_value);
+    table.add("q_value", q_value);
+    table.add("beats_chance", beats_chance);
+  }
+  if (has_held_out_loss(results)) {
+    table.add("cv_hinge_loss", cv_hinge);
+    table.add("cv_accuracy", cv_accuracy);
+  }
   return table;
 }
 
-std::vector<io::Array> sweep_point_arrays(const SweepResults& results) {
+std::vector<io::Array> sweep_point_arrays(const SweepResults& results, bool keep_folds) {
   std::size_t n_points = 0, n_rows = 0;
   const std::size_t k = table_components(results);
   for (const auto& set : results.results)
@@ -122,8 +158,61 @@ std::vector<io::Array> sweep_point_arrays(const SweepResults& results) {
   arrays.push_back({"points", {labels.size(), k}, std::move(points)});
   arrays.push_back({"labels", {labels.size()}, std::move(labels)});
   arrays.push_back({"point_offsets", {offsets.size()}, std::move(offsets)});
+  if (has_null(results)) {
+    const std::size_t K = results.results.front().front().null_hinge.size();
+    std::vector<double> null;
+    std::vector<std::int64_t> null_labels;
+    null.reserve(n_rows * K);
+    for (const auto& set : results.results)
+      for (const auto& r : set) {
+        null.insert(null.end(), r.null_hinge.begin(), r.null_hinge.end());
+        null_labels.insert(null_labels.end(), r.null_labels.begin(), r.null_labels.end());
+      }
+    arrays.push_back({"null_hinge", {n_rows, K}, std::move(null)});
+    // Row r's permutation j: null_labels[K * point_offsets[r] + j * n_r : ... + n_r], n_r its points.
+    if (!null_labels.empty()) arrays.push_back({"null_labels", {null_labels.size()}, std::move(null_labels)});
+  }
+  std::vector<std::int64_t> folds;
+  for (const auto& set : results.results)
+    for (const auto& r : set) folds.insert(folds.end(), r.cv_fold.begin(), r.cv_fold.end());
+  if (keep_folds && !folds.empty()) arrays.push_back({"cv_fold", {folds.size()}, std::move(folds)});
   return arrays;
 }
+
+namespace {
+
+// The chance level of a set's summary: the best-of-cells and best-of-blocks nulls, the same
+// relabelling j in every (layer, timestep).
+void summarize_chance(const std::vector<MetricResult>& cells, std::size_t L, std::size_t T, double best_block,
+                      SetSummary& summary) {
+  if (cells.empty() || cells.front().null_hinge.empty()) return;
+  summary.has_null = true;
+  std::vector<const std::vector<double>*> nulls;
+  std::vector<double> medians;
+  for (const auto& r : cells) nulls.push_back(&r.null_hinge), medians.push_back(r.null_median);
+  const std::vector<double> best_cell_null = best_of_cells_null(nulls);
+  summary.chance_cell = quantile(medians, 0.5);
+  summary.chance_best = quantile(best_cell_null, 0.5);
+  summary.best_p_fwe = permutation_p_value(best_cell_null, summary.best);
+  const std::size_t K = best_cell_null.size();
+  std::vector<std::vector<double>> blocks(L, std::vector<double>(K, 0.0));
+  std::vector<const std::vector<double>*> block_nulls;
+  for (std::size_t l = 0; l < L; ++l) {
+    for (std::size_t t = 0; t < T; ++t)
+      for (std::size_t j = 0; j < K; ++j) blocks[l][j] += cells[l * T + t].null_hinge[j] / static_cast<double>(T);
+    block_nulls.push_back(&blocks[l]);
+  }
+  summary.best_block_p_fwe = permutation_p_value(best_of_cells_null(block_nulls), best_block);
+  std::vector<double> mean_null(K, 0.0);
+  double observed_mean = 0;
+  for (const auto& r : cells) {
+    observed_mean += r.svm.mean_hinge / static_cast<double>(cells.size());
+    for (std::size_t j = 0; j < K; ++j) mean_null[j] += r.null_hinge[j] / static_cast<double>(cells.size());
+  }
+  summary.mean_p = permutation_p_value(mean_null, observed_mean);
+}
+
+}  // namespace
 
 std::vector<SetSummary> summarize_sets(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
                                        const std::vector<TaskSet>& sets, const SweepResults& results) {
@@ -151,6 +240,7 @@ std::vector<SetSummary> summarize_sets(const io::DumpSet& dumps, const std::vect
       layer_mean.push_back(sum / static_cast<double>(T));
     }
     const auto best_block = std::min_element(layer_mean.begin(), layer_mean.end()) - layer_mean.begin();
+    summarize_chance(results.results[s], group.layer_positions.size(), T, layer_mean[best_block], summary);
     summary.first = layer_mean.front();
     summary.first_layer = file.layers[group.layer_positions.front()];
     summary.final = layer_mean.back();
@@ -167,7 +257,10 @@ io::ResultTable summary_table(const std::vector<SetSummary>& summaries) {
   std::vector<std::string> model, perturbation, task;
   std::vector<double> first, best_block, final, best, best_timestep;
   std::vector<std::int64_t> first_layer, best_block_layer, final_layer, best_layer, converged, rows;
+  std::vector<double> chance_cell, chance_best, best_p, best_block_p;
   for (const auto& s : summaries) {
+    chance_cell.push_back(s.chance_cell), chance_best.push_back(s.chance_best);
+    best_p.push_back(s.best_p_fwe), best_block_p.push_back(s.best_block_p_fwe);
     model.push_back(s.model), perturbation.push_back(s.perturbation), task.push_back(s.task);
     first.push_back(s.first), first_layer.push_back(s.first_layer);
     best_block.push_back(s.best_block), best_block_layer.push_back(s.best_block_layer);
@@ -189,6 +282,12 @@ io::ResultTable summary_table(const std::vector<SetSummary>& summaries) {
   table.add("best_hinge", best);
   table.add("converged_rows", converged);
   table.add("rows", rows);
+  if (!summaries.empty() && summaries.front().has_null) {
+    table.add("chance_hinge", chance_cell);
+    table.add("chance_best_hinge", chance_best);
+    table.add("best_p_fwe", best_p);
+    table.add("best_block_p_fwe", best_block_p);
+  }
   return table;
 }
 

@@ -2,23 +2,41 @@
 
 #include <algorithm>
 #include <limits>
+#include <fmt/format.h>
 #include <map>
+
+#include "io/error.hpp"
 
 namespace wam::analysis {
 
-TaskGroupSet group_tasks(const Eigen::MatrixXd& pooled, double threshold) {
+LinkRule parse_link_rule(const std::string& text) {
+  if (text == "significant") return LinkRule::significant;
+  if (text == "threshold") return LinkRule::threshold;
+  throw UsageError(fmt::format("--rule: '{}' is not a grouping rule; expected significant (default) or threshold", text));
+}
+
+const char* link_rule_name(LinkRule rule) { return rule == LinkRule::significant ? "significant" : "threshold"; }
+
+TaskGroupSet group_tasks(const Eigen::MatrixXd& pooled, double threshold, const Eigen::MatrixXd* q, double alpha) {
   const int K = static_cast<int>(pooled.rows());
   std::vector<std::vector<int>> clusters;
   for (int i = 0; i < K; ++i) clusters.push_back({i});
+  const auto significant = [&](int i, int j) { return q == nullptr || std::max((*q)(i, j), (*q)(j, i)) <= alpha; };
   auto linkage = [&](const std::vector<int>& a, const std::vector<int>& b) {
     double worst = 0;
     for (int i : a)
       for (int j : b) worst = std::max(worst, std::max(pooled(i, j), pooled(j, i)));
     return worst;
   };
+  auto linked = [&](const std::vector<int>& a, const std::vector<int>& b) {
+    for (int i : a)
+      for (int j : b)
+        if (!significant(i, j)) return false;
+    return true;
+  };
   auto separable = [&](const std::vector<int>& cluster) {
     for (int i : cluster)
-      if (pooled(i, i) > threshold) return false;
+      if (pooled(i, i) > threshold || !significant(i, i)) return false;
     return true;
   };
   while (true) {
@@ -26,7 +44,7 @@ TaskGroupSet group_tasks(const Eigen::MatrixXd& pooled, double threshold) {
     std::size_t best_a = 0, best_b = 0;
     for (std::size_t a = 0; a < clusters.size(); ++a)
       for (std::size_t b = a + 1; b < clusters.size(); ++b) {
-        if (!separable(clusters[a]) || !separable(clusters[b])) continue;
+        if (!separable(clusters[a]) || !separable(clusters[b]) || !linked(clusters[a], clusters[b])) continue;
         const double d = linkage(clusters[a], clusters[b]);
         if (d < best) best = d, best_a = a, best_b = b;
       }

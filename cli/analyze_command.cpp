@@ -33,21 +33,21 @@ analysis::SweepResults singleton_results(const analysis::PairwiseRun& run, std::
 
 int run_analyze(const std::vector<std::string>& args) {
   MetricCliOptions metric;
-  std::string output;
+  std::string output, summary_name = "best-cell", link = "significant";
   double threshold = analysis::kDefaultGroupThreshold;
   bool figures = false;
   po::options_description options("analyze options");
   metric.add_to(options);
+  add_grouping_options(options, summary_name, threshold, link);
   options.add_options()("output,o", po::value(&output)->required(), "report folder (created if missing)")(
-      "threshold", po::value(&threshold)->default_value(threshold), "task-group and steerability threshold on the pooled hinge loss")(
       "figures", po::bool_switch(&figures), "also render the notebooks' figures into DIR/figures (needs Python)");
   po::variables_map values;
   if (!parse_options("analyze", "FILE... -o DIR [options]", options, "files", args, values)) return kExitOk;
-  if (!(threshold >= 0) || threshold > 10) throw UsageError(fmt::format("--threshold: expected a number in [0, 10], got {}", threshold));
+  const auto rule = grouping_rule(summary_name, threshold, link, metric.alpha);
   check_output_option(output, OutputKind::folder);
   metric.metric();
   const auto dumps = metric.open_dumps();
-  io::refuse_output_over_input("-o", (std::filesystem::path(output) / "").string(), {"report.md", "separability.csv", "separability.json", "separability.h5", "pairwise.csv", "pairwise_best-layer.csv", "pairwise_mean.csv", "pairwise_pairs.csv", "pairwise.h5", "groups.csv", "groups.json", "predict.csv", "predict.json"}, metric.files);
+  io::refuse_output_over_input("-o", (std::filesystem::path(output) / "").string(), {"report.md", "separability.csv", "separability.json", "separability.h5", "pairwise.csv", "pairwise_best-layer.csv", "pairwise_mean.csv", "pairwise_best-cell.csv", "pairwise_pairs.csv", "pairwise.h5", "groups.csv", "groups.json", "predict.csv", "predict.json"}, metric.files);
   std::error_code error;
   std::filesystem::create_directories(output, error);
   if (error || !std::filesystem::is_directory(output))
@@ -61,20 +61,20 @@ int run_analyze(const std::vector<std::string>& args) {
   const auto summaries = analysis::summarize_sets(dumps, groups, singles, separability);
   // The folder's files are one set: all new, or all as before (README, "Outputs").
   io::OutputSet set;
-  const auto separability_rows = analysis::sweep_table(dumps, groups, singles, separability);
-  const auto separability_arrays = analysis::sweep_point_arrays(separability);
+  const auto separability_rows = analysis::sweep_table(dumps, groups, singles, separability, metric.alpha);
+  const auto separability_arrays = analysis::sweep_point_arrays(separability, metric.save_null);
   add_sweep_outputs(set, dir + "separability", separability_rows, metric.metadata("separability"), separability_arrays);
-  const auto pairwise = pairwise_tables(dumps, groups, run);
+  const auto pairwise = pairwise_tables(dumps, groups, metric.alpha, run);
   add_pairwise_outputs(set, dir + "pairwise", pairwise, metric.metadata("pairwise"));
 
-  const auto summary = analysis::PairSummary::best_layer;
-  const auto groupings = group_all(dumps, groups, run.matrices, summary, threshold);
-  const auto grouping_rows = grouping_table(groupings, summary);
-  set.csv_and_json(dir + "groups", grouping_rows, grouping_metadata(metric.metadata("groups"), threshold, summary));
+  const auto summary = rule.summary;
+  const auto groupings = group_all(dumps, groups, run.matrices, rule);
+  const auto grouping_rows = grouping_table(groupings, rule);
+  set.csv_and_json(dir + "groups", grouping_rows, grouping_metadata(metric.metadata("groups"), rule));
   const auto cases = group_cases(groupings, summary);
-  const auto predictions = analysis::predict_groups(cases, threshold);
+  const auto predictions = analysis::predict_groups(cases, threshold, metric.alpha);
   const auto prediction_rows = prediction_table(predictions);
-  set.csv_and_json(dir + "predict", prediction_rows, prediction_metadata(metric.metadata("predict"), threshold));
+  set.csv_and_json(dir + "predict", prediction_rows, prediction_metadata(metric.metadata("predict"), threshold, metric.alpha));
 
   // Paths and option values as given: shown through io::printable, one line each.
   std::string report = fmt::format("# Separability report\n\nFiles: {}\n\nOptions:\n\n",
@@ -82,13 +82,14 @@ int run_analyze(const std::vector<std::string>& args) {
   for (const auto& [key, value] : metric.metadata("analyze")) report += fmt::format("- `{}` = {}\n", key, io::printable(value));
   report += fmt::format("- `run_id` = {} (shared by every file of this folder)\n", set.run_id());
   report += "\n## Separability per task (paper Fig. 2)\n\nMean hinge loss over timesteps per block; 0 = separable, ~1 = not.\n\n";
-  report += separability_summary_text(summaries, true);
+  report += separability_summary_text(summaries, metric.alpha, true);
+  report += "\n" + chance_explanation(metric.permutations, metric.alpha);
   report += "\n## Pairwise pooled hinge loss (paper Fig. 3)\n\n";
   for (const auto& m : run.matrices) report += matrix_text(m, summary, true) + "\n";
-  report += "## Task groups\n\n" + grouping_text(groupings, summary, threshold, true);
-  report += "## Steerability prediction\n\n" + prediction_text(predictions, threshold, true);
+  report += "## Task groups\n\n" + grouping_text(groupings, rule, true);
+  report += "## Steerability prediction\n\n" + prediction_text(predictions, threshold, metric.alpha, true);
   report += "\nFiles in this folder: separability.{csv,json,h5}, pairwise.{csv,h5}, pairwise_best-layer.csv, "
-            "pairwise_mean.csv, pairwise_pairs.csv, groups.{csv,json}, predict.{csv,json}.\n";
+            "pairwise_mean.csv, pairwise_best-cell.csv, pairwise_pairs.csv, groups.{csv,json}, predict.{csv,json}.\n";
   set.text(dir + "report.md", report);
   set.write();
   fmt::print("{}", report);

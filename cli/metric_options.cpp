@@ -23,7 +23,12 @@ void MetricCliOptions::add_to(po::options_description& options) {
       "scale", po::value(&scale)->default_value(scale), "scaling of the projected points: rms, standardize or none")(
       "components", po::value(&components)->default_value(components), "number of principal directions k")(
       "svm-tolerance", po::value(&svm_tolerance)->default_value(svm_tolerance), "relative duality gap at which the SVM stops")(
-      "seed", seed_value(seed, "--seed"), "random seed (recorded; the exact PCA and SVM draw no random numbers)")(
+      "seed", seed_value(seed, "--seed"), "random seed of the permutations and the CV folds (the PCA and SVM are exact)")(
+      "permutations", po::value(&permutations)->default_value(permutations),
+      "relabelled copies per row for the chance level and p-values (0: none; README.md, \"Chance level\")")(
+      "cv", po::value(&cv_folds)->default_value(cv_folds), "F-fold held-out loss over pairs (0: none; 5 is a good choice)")(
+      "alpha", po::value(&alpha)->default_value(alpha), "significance level of beats_chance and of the steerable / group decisions")(
+      "save-null", po::bool_switch(&save_null), "also write every permutation's labels and the CV folds into OUT.h5")(
       "drop-nonfinite", po::bool_switch(&drop_non_finite),
       "leave out every sample holding a NaN or Inf (and its pairs) instead of stopping; the count is printed and recorded")(
       "threads", po::value(&threads)->default_value(threads), "worker threads, default all cores (results identical for any value)");
@@ -63,8 +68,17 @@ analysis::MetricOptions MetricCliOptions::metric() const {
   if (threads < 1 || threads > 256) throw UsageError(fmt::format("--threads: expected 1 to 256, got {}", threads));
   if (!(svm_tolerance > 0) || svm_tolerance > 0.1)
     throw UsageError(fmt::format("--svm-tolerance: expected a number in (0, 0.1], got {}", svm_tolerance));
+  if (permutations < 0 || permutations > 100000)
+    throw UsageError(fmt::format("--permutations: expected 0 to 100000, got {}", permutations));
+  if (cv_folds < 0 || cv_folds == 1 || cv_folds > 100)
+    throw UsageError(fmt::format("--cv: expected 0 (off) or 2 to 100 folds, got {}", cv_folds));
+  if (!(alpha > 0) || !(alpha < 1)) throw UsageError(fmt::format("--alpha: expected a number in (0, 1), got {}", alpha));
   containment.check();
   analysis::MetricOptions options;
+  options.chance.permutations = permutations;
+  options.chance.cv_folds = cv_folds;
+  options.chance.seed = seed;
+  options.chance.keep_null_labels = save_null;
   options.svm.C = C;
   options.svm.tolerance = svm_tolerance;
   options.pca.k = components;
@@ -91,6 +105,12 @@ io::Metadata MetricCliOptions::metadata(const std::string& command) const {
           {"svm_tolerance", io::format_number(svm_tolerance)},
           {"pairing", "explicit pairs if present; by index if N+ = N-; else cyclic (k mod N+, k mod N-)"},
           {"seed", std::to_string(seed)},
+          {"permutations", std::to_string(permutations)},
+          {"null", permutations > 0 ? "sign-flip of d_k within pairs where every sample is in at most one pair, else label "
+                                      "permutation within each task (column 'null'); p = (1 + #{null <= observed}) / (K + 1)"
+                                    : "none"},
+          {"cv_folds", std::to_string(cv_folds)},
+          {"alpha", io::format_number(alpha)},
           {"drop_nonfinite", drop_non_finite ? fmt::format("true ({} sample{} dropped)", dropped_samples, dropped_samples == 1 ? "" : "s")
                                              : "false"}};
 }

@@ -17,7 +17,11 @@ struct MetricCliOptions {
   bool center = false;
   std::string scale = "rms";
   int components = 3;
-  std::uint64_t seed = 20260101;
+  std::uint64_t seed = analysis::kDefaultSeed;
+  int permutations = analysis::kDefaultPermutations;
+  int cv_folds = 0;
+  double alpha = 0.05;
+  bool save_null = false;
   int threads = default_threads();
   double svm_tolerance = 1e-7;
   bool drop_non_finite = false;

@@ -25,25 +25,26 @@ analysis::PairwiseRun run_pairwise_sweep(MetricCliOptions& metric, const io::Dum
 
 int run_pairwise_command(const std::vector<std::string>& args) {
   MetricCliOptions metric;
-  std::string output, summary = "best-layer";
+  std::string output, summary = "best-cell";
   bool markdown = false;
   po::options_description options("pairwise options");
   metric.add_to(options);
   options.add_options()("summary", po::value(&summary)->default_value(summary),
-                        "matrix printed: best-layer (min over layers of the mean over timesteps) or mean (over all)")(
-      "output,o", po::value(&output), "write OUT.csv, OUT_best-layer.csv, OUT_mean.csv, OUT_pairs.csv and OUT.h5")(
+                        "matrix printed: best-cell (min over layer x timestep), best-layer (min over layers of the mean "
+                        "over timesteps) or mean (over all)")(
+      "output,o", po::value(&output), "write OUT.csv, OUT_best-layer.csv, OUT_mean.csv, OUT_best-cell.csv, OUT_pairs.csv and OUT.h5")(
       "markdown", po::bool_switch(&markdown), "print Markdown tables");
   po::variables_map values;
   if (!parse_options("pairwise", "FILE... [options]", options, "files", args, values)) return kExitOk;
   const auto which = analysis::parse_pair_summary(summary);
-  if (values.count("output")) check_output_option(output, OutputKind::prefix, {".csv", "_best-layer.csv", "_mean.csv", "_pairs.csv", ".h5"});
-  io::refuse_output_over_input("-o", output, {".csv", "_best-layer.csv", "_mean.csv", "_pairs.csv", ".h5"}, metric.files);
+  if (values.count("output")) check_output_option(output, OutputKind::prefix, {".csv", "_best-layer.csv", "_mean.csv", "_best-cell.csv", "_pairs.csv", ".h5"});
+  io::refuse_output_over_input("-o", output, {".csv", "_best-layer.csv", "_mean.csv", "_best-cell.csv", "_pairs.csv", ".h5"}, metric.files);
   metric.metric();
   const auto dumps = metric.open_dumps();
   std::vector<analysis::TaskGroup> groups;
   const auto run = run_pairwise_sweep(metric, dumps, groups);
   if (!output.empty()) {
-    const auto tables = pairwise_tables(dumps, groups, run);
+    const auto tables = pairwise_tables(dumps, groups, metric.alpha, run);
     io::OutputSet set;
     add_pairwise_outputs(set, output, tables, metric.metadata("pairwise"));
     set.write();
@@ -54,34 +55,31 @@ int run_pairwise_command(const std::vector<std::string>& args) {
 
 int run_groups(const std::vector<std::string>& args) {
   MetricCliOptions metric;
-  std::string output, summary = "best-layer";
+  std::string output, summary = "best-cell", link = "significant";
   double threshold = analysis::kDefaultGroupThreshold;
   bool markdown = false;
   po::options_description options("groups options");
   metric.add_to(options);
-  options.add_options()("summary", po::value(&summary)->default_value(summary), "pair summary: best-layer or mean")(
-      "threshold", po::value(&threshold)->default_value(threshold),
-      "largest pooled hinge loss allowed inside a group (see README, 'Task groups')")(
-      "output,o", po::value(&output), "write OUT.csv and OUT.json (the grouping table and the options)")(
+  add_grouping_options(options, summary, threshold, link);
+  options.add_options()("output,o", po::value(&output), "write OUT.csv and OUT.json (the grouping table and the options)")(
       "markdown", po::bool_switch(&markdown), "print Markdown tables");
   po::variables_map values;
   if (!parse_options("groups", "FILE... [options]", options, "files", args, values)) return kExitOk;
-  if (!(threshold >= 0) || threshold > 10) throw UsageError(fmt::format("--threshold: expected a number in [0, 10], got {}", threshold));
-  const auto which = analysis::parse_pair_summary(summary);
+  const auto rule = grouping_rule(summary, threshold, link, metric.alpha);
   if (values.count("output")) check_output_option(output, OutputKind::prefix, {".csv", ".json"});
   io::refuse_output_over_input("-o", output, {".csv", ".json"}, metric.files);
   metric.metric();
   const auto dumps = metric.open_dumps();
   std::vector<analysis::TaskGroup> groups;
   const auto run = run_pairwise_sweep(metric, dumps, groups);
-  const auto groupings = group_all(dumps, groups, run.matrices, which, threshold);
+  const auto groupings = group_all(dumps, groups, run.matrices, rule);
   if (!output.empty()) {
-    const auto table = grouping_table(groupings, which);
+    const auto table = grouping_table(groupings, rule);
     io::OutputSet set;
-    set.csv_and_json(output, table, grouping_metadata(metric.metadata("groups"), threshold, which));
+    set.csv_and_json(output, table, grouping_metadata(metric.metadata("groups"), rule));
     set.write();
   }
-  fmt::print("{}", grouping_text(groupings, which, threshold, markdown));
+  fmt::print("{}", grouping_text(groupings, rule, markdown));
   return kExitOk;
 }
 

@@ -9,38 +9,52 @@
 #include "analysis/task_grouping.hpp"
 #include "io/output_set.hpp"
 #include "io/result_table.hpp"
+#include "cli/command.hpp"
 
 namespace wam::cli {
 
 std::string matrix_text(const analysis::PairwiseMatrix& matrix, analysis::PairSummary summary, bool markdown);
 
-// OUT.csv (every set x layer x timestep), OUT_best-layer.csv and OUT_mean.csv (the matrices),
-// OUT_pairs.csv (model, perturbation, source_task, target_task, hinge_loss, best_layer: the
-// input format of `predict`), OUT.h5 (the full [task, task, layer, timestep] arrays).
+// OUT.csv (every set x layer x timestep), OUT_best-layer.csv, OUT_mean.csv and OUT_best-cell.csv
+// (the matrices, with p-values), OUT_pairs.csv (model, perturbation, source_task, target_task,
+// hinge_loss (best cell), p_value, n_pairs, best_layer, best_timestep: the input format of
+// `predict`), OUT.h5 (the full [task, task, layer, timestep] arrays and the summaries).
 struct PairwiseTables {
-  io::ResultTable rows, best_layer, mean, pairs;
+  io::ResultTable rows, best_layer, mean, best_cell, pairs;
   std::vector<io::Array> arrays;
 };
-PairwiseTables pairwise_tables(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups,
+PairwiseTables pairwise_tables(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups, double alpha,
                                const analysis::PairwiseRun& run);
 // The five files as members of the set (the tables must outlive its write()).
 void add_pairwise_outputs(io::OutputSet& set, const std::string& prefix, const PairwiseTables& tables,
                           const io::Metadata& metadata);
 io::ResultTable pair_cases_table(const std::vector<analysis::PairwiseMatrix>& matrices, analysis::PairSummary summary);
 
+// How the groups are formed: the summary of each pair's [layer, timestep] grid, the largest loss
+// inside a group, the link rule and its significance level.
+struct GroupingRule {
+  analysis::PairSummary summary = analysis::PairSummary::best_cell;
+  double threshold = analysis::kDefaultGroupThreshold;
+  analysis::LinkRule link = analysis::LinkRule::significant;
+  double alpha = 0.05;
+};
+
 struct Grouping {
   const analysis::PairwiseMatrix* matrix;
   analysis::TaskGroupSet groups;
+  Eigen::MatrixXd q;        // K x K Benjamini-Hochberg q-values of the summary's p-values (NaN: no null)
   double planted_ari = -2;  // adjusted Rand index against the planted groups, when the dump has them
 };
+// Throws UsageError when the rule is `significant` but the run has no null (--permutations 0).
 std::vector<Grouping> group_all(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups,
-                                const std::vector<analysis::PairwiseMatrix>& matrices, analysis::PairSummary summary,
-                                double threshold);
-std::string grouping_text(const std::vector<Grouping>& groupings, analysis::PairSummary summary, double threshold,
-                          bool markdown);
-io::ResultTable grouping_table(const std::vector<Grouping>& groupings, analysis::PairSummary summary);
-// The options with the threshold and the summary.
-io::Metadata grouping_metadata(io::Metadata metadata, double threshold, analysis::PairSummary summary);
+                                const std::vector<analysis::PairwiseMatrix>& matrices, const GroupingRule& rule);
+std::string grouping_text(const std::vector<Grouping>& groupings, const GroupingRule& rule, bool markdown);
+io::ResultTable grouping_table(const std::vector<Grouping>& groupings, const GroupingRule& rule);
+// The options with the rule.
+io::Metadata grouping_metadata(io::Metadata metadata, const GroupingRule& rule);
+// --summary, --threshold, --rule of groups and analyze.
+void add_grouping_options(po::options_description& options, std::string& summary, double& threshold, std::string& link);
+GroupingRule grouping_rule(const std::string& summary, double threshold, const std::string& link, double alpha);
 // Source -> member cases of every group, with the pooled loss of the summary.
 std::vector<analysis::SteeringCase> group_cases(const std::vector<Grouping>& groupings, analysis::PairSummary summary);
 

@@ -2,10 +2,13 @@
 // --outcomes) the agreement of hinge loss with the measured steering gain (paper Fig. 7).
 #include <fmt/format.h>
 #include <fmt/ranges.h>
+#include <cmath>
+#include <limits>
 #include <map>
 #include <tuple>
 
 #include "analysis/steerability.hpp"
+#include "analysis/sweep_warnings.hpp"
 #include "cli/command.hpp"
 #include "cli/output_option.hpp"
 #include "io/atomic_output.hpp"
@@ -26,9 +29,13 @@ std::vector<analysis::SteeringCase> read_cases(const std::string& path) {
   const auto csv = io::CsvTable::read(path);
   csv.require({"model", "perturbation", "source_task", "target_task", "hinge_loss"}, "--cases");
   std::vector<analysis::SteeringCase> cases;
+  // p_value and n_pairs are optional (pairwise's OUT_pairs.csv has them): without them nothing
+  // can be called steerable.
   for (std::size_t r = 0; r < csv.rows(); ++r)
     cases.push_back({csv.text(r, "model"), csv.text(r, "perturbation"), csv.text(r, "source_task"),
-                     csv.text(r, "target_task"), csv.number(r, "hinge_loss")});
+                     csv.text(r, "target_task"), csv.number(r, "hinge_loss"),
+                     csv.has("p_value") ? csv.number(r, "p_value") : std::numeric_limits<double>::quiet_NaN(),
+                     csv.has("n_pairs") ? static_cast<std::int64_t>(csv.number(r, "n_pairs")) : -1});
   return cases;
 }
 
@@ -47,12 +54,18 @@ std::vector<analysis::Outcome> read_outcomes(const std::string& path) {
 
 io::ResultTable prediction_table(const std::vector<analysis::GroupPrediction>& predictions) {
   std::vector<std::string> model, perturbation, source, targets;
-  std::vector<double> mean, max;
-  std::vector<std::int64_t> steerable;
+  std::vector<std::string> verdict, reason;
+  std::vector<double> mean, max, p_value, q_value;
+  std::vector<std::int64_t> steerable, pairs;
+  bool has_p = false;
   for (const auto& p : predictions) {
     model.push_back(p.model), perturbation.push_back(p.perturbation), source.push_back(p.source_task);
     targets.push_back(fmt::format("{}", fmt::join(p.targets, " ")));
     mean.push_back(p.mean_hinge), max.push_back(p.max_hinge), steerable.push_back(p.steerable ? 1 : 0);
+    // Without a p-value the columns hold 1 (no evidence against chance); `verdict` says why.
+    has_p = has_p || !std::isnan(p.p_value);
+    p_value.push_back(std::isnan(p.p_value) ? 1.0 : p.p_value), q_value.push_back(std::isnan(p.q_value) ? 1.0 : p.q_value);
+    pairs.push_back(p.min_pairs), verdict.push_back(p.verdict), reason.push_back(p.reason);
   }
   io::ResultTable table;
   table.add("model", model);
@@ -62,45 +75,68 @@ io::ResultTable prediction_table(const std::vector<analysis::GroupPrediction>& p
   table.add("mean_hinge_loss", mean);
   table.add("max_hinge_loss", max);
   table.add("predicted_steerable", steerable);
+  if (has_p) {
+    table.add("p_value", p_value);
+    table.add("q_value", q_value);
+  }
+  table.add("min_pairs", pairs);
+  table.add("verdict", verdict);
+  table.add("reason", reason);
   return table;
 }
 
-io::Metadata prediction_metadata(io::Metadata metadata, double threshold) {
+namespace {
+
+std::string prediction_rule(double threshold, double alpha) {
+  return fmt::format("steerable when every set behind the group has >= {} pairs, the mean pooled hinge loss from the source "
+                     "to its targets is <= {}, and the group beats chance: its p-value (the largest of its pooled losses' "
+                     "p-values) has a Benjamini-Hochberg q-value over the groups of the run <= {}",
+                     analysis::kFewPairs, threshold, alpha);
+}
+
+}  // namespace
+
+io::Metadata prediction_metadata(io::Metadata metadata, double threshold, double alpha) {
   metadata.emplace_back("threshold", io::format_number(threshold));
-  metadata.emplace_back("rule", "steerable when the mean pooled hinge loss from the source to its targets <= threshold");
+  metadata.emplace_back("alpha", io::format_number(alpha));
+  metadata.emplace_back("rule", prediction_rule(threshold, alpha));
   return metadata;
 }
 
-std::string prediction_text(const std::vector<analysis::GroupPrediction>& predictions, double threshold, bool markdown) {
-  TextTable table({"model", "perturbation", "source", "targets", "mean hinge", "max hinge", "predicted"},
-                  {false, false, false, false, true, true, false});
+std::string prediction_text(const std::vector<analysis::GroupPrediction>& predictions, double threshold, double alpha,
+                            bool markdown) {
+  TextTable table({"model", "perturbation", "source", "targets", "mean hinge", "max hinge", "q", "predicted", "why"},
+                  {false, false, false, false, true, true, true, false, false});
   for (const auto& p : predictions)
     table.add_row({p.model, p.perturbation, p.source_task, fmt::format("{}", fmt::join(p.targets, ", ")),
-                   fmt::format("{:.3f}", p.mean_hinge), fmt::format("{:.3f}", p.max_hinge), p.steerable ? "steerable" : "not steerable"});
-  return fmt::format("rule: a group is predicted steerable when the mean pooled hinge loss from its source task to its "
-                     "targets is <= {}\n{}",
-                     threshold, table.render(markdown));
+                   fmt::format("{:.3f}", p.mean_hinge), fmt::format("{:.3f}", p.max_hinge),
+                   std::isnan(p.q_value) ? "-" : fmt::format("{:.3g}", p.q_value), p.verdict, p.reason});
+  return fmt::format("rule: {}\n{}", prediction_rule(threshold, alpha), table.render(markdown));
 }
 
 int run_predict(const std::vector<std::string>& args) {
   MetricCliOptions metric;
   std::string cases_path, outcomes_path, output;
   double threshold = analysis::kDefaultSteerableThreshold;
+  std::string summary_name = "best-cell", link = "significant";
   bool markdown = false;
   po::options_description options("predict options");
   metric.add_to(options);
+  options.add_options()("summary", po::value(&summary_name)->default_value(summary_name),
+                        "pair summary of the groups: best-cell, best-layer or mean")(
+      "rule", po::value(&link)->default_value(link), "grouping rule: significant or threshold (see groups --help)");
   options.add_options()("cases", po::value(&cases_path),
                         "CSV with model, perturbation, source_task, target_task, hinge_loss (e.g. pairwise's OUT_pairs.csv) "
                         "instead of dumps")(
       "outcomes", po::value(&outcomes_path),
       "CSV with model, perturbation, source_task, target_task, success_unsteered, success_steered[, n_trials]")(
-      "threshold", po::value(&threshold)->default_value(threshold), "largest mean pooled hinge loss predicted steerable")(
+      "threshold", po::value(&threshold)->default_value(threshold), "largest mean pooled hinge loss predicted steerable (and inside a group)")(
       "output,o", po::value(&output), "write OUT.csv and OUT.json (the predictions and the options)")(
       "markdown", po::bool_switch(&markdown), "print Markdown tables");
   po::variables_map values;
   if (!parse_options("predict", "[FILE...] [--cases CSV] [--outcomes CSV] [options]", options, "files", args, values))
     return kExitOk;
-  if (!(threshold >= 0) || threshold > 10) throw UsageError(fmt::format("--threshold: expected a number in [0, 10], got {}", threshold));
+  const auto rule = grouping_rule(summary_name, threshold, link, metric.alpha);
 
   if (values.count("output")) check_output_option(output, OutputKind::prefix, {".csv", ".json"});
   io::refuse_output_over_input("-o", output, {".csv", ".json"}, [&] { auto in = metric.files; in.push_back(cases_path); in.push_back(outcomes_path); return in; }());
@@ -113,23 +149,24 @@ int run_predict(const std::vector<std::string>& args) {
     const auto dumps = metric.open_dumps();
     std::vector<analysis::TaskGroup> groups;
     const auto run = run_pairwise_sweep(metric, dumps, groups);
-    const auto groupings = group_all(dumps, groups, run.matrices, analysis::PairSummary::best_layer, threshold);
-    cases = group_cases(groupings, analysis::PairSummary::best_layer);
+    const auto groupings = group_all(dumps, groups, run.matrices, rule);
+    cases = group_cases(groupings, rule.summary);
     for (const auto& g : groupings) {
       const auto& m = *g.matrix;
       for (std::size_t i = 0; i < m.tasks.size(); ++i)
-        for (std::size_t j = 0; j < m.tasks.size(); ++j) all_pairs.push_back({m.model, m.perturbation, m.tasks[i], m.tasks[j], m.best_layer(i, j)});
+        for (std::size_t j = 0; j < m.tasks.size(); ++j)
+          all_pairs.push_back({m.model, m.perturbation, m.tasks[i], m.tasks[j], m.summary(rule.summary)(i, j)});
     }
   }
-  const auto predictions = analysis::predict_groups(cases, threshold);
+  const auto predictions = analysis::predict_groups(cases, threshold, metric.alpha);
   if (!output.empty()) {
     auto metadata = cases_path.empty() ? metric.metadata("predict") : io::Metadata{{"command", "predict"}, {"cases", cases_path}};
     const auto table = prediction_table(predictions);
     io::OutputSet set;
-    set.csv_and_json(output, table, prediction_metadata(metadata, threshold));
+    set.csv_and_json(output, table, prediction_metadata(metadata, threshold, metric.alpha));
     set.write();
   }
-  fmt::print("{}", prediction_text(predictions, threshold, markdown));
+  fmt::print("{}", prediction_text(predictions, threshold, metric.alpha, markdown));
   if (outcomes_path.empty()) return kExitOk;
 
   std::map<CaseKey, double> hinge_of;

@@ -13,15 +13,21 @@
 
 namespace wam::cli {
 
-std::string separability_summary_text(const std::vector<analysis::SetSummary>& summaries, bool markdown);
+std::string separability_summary_text(const std::vector<analysis::SetSummary>& summaries, double alpha, bool markdown);
+// What the chance columns mean, in a few sentences under the tables.
+std::string chance_explanation(int permutations, double alpha);
+// One "wam-separability: warning: ..." line on stderr per warning; the same lines in the metadata.
+void print_warnings(const std::vector<std::string>& warnings);
+io::Metadata with_warnings(io::Metadata metadata, const std::vector<std::string>& warnings);
 // OUT.csv, OUT.json and OUT.h5 as members of the set (the tables must outlive its write()).
 void add_sweep_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& rows,
                        const io::Metadata& metadata, const std::vector<io::Array>& arrays);
 analysis::PairwiseRun run_pairwise_sweep(MetricCliOptions& metric, const io::DumpSet& dumps,
                                          std::vector<analysis::TaskGroup>& groups);
 io::ResultTable prediction_table(const std::vector<analysis::GroupPrediction>& predictions);
-// The options with the threshold and the rule.
-io::Metadata prediction_metadata(io::Metadata metadata, double threshold);
-std::string prediction_text(const std::vector<analysis::GroupPrediction>& predictions, double threshold, bool markdown);
+// The options with the threshold, alpha and the rule.
+io::Metadata prediction_metadata(io::Metadata metadata, double threshold, double alpha);
+std::string prediction_text(const std::vector<analysis::GroupPrediction>& predictions, double threshold, double alpha,
+                            bool markdown);
 
 }  // namespace wam::cli

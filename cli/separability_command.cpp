@@ -2,8 +2,10 @@
 #include <algorithm>
 #include <exception>
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "analysis/sweep_table.hpp"
+#include "analysis/sweep_warnings.hpp"
 #include "cli/command.hpp"
 #include "cli/output_option.hpp"
 #include "io/atomic_output.hpp"
@@ -18,16 +20,51 @@ namespace wam::cli {
 
 std::string hinge_text(double value) { return fmt::format("{:.3f}", value); }
 
-std::string separability_summary_text(const std::vector<analysis::SetSummary>& summaries, bool markdown) {
-  TextTable table({"model", "perturbation", "task", "first block", "best block", "final block", "best (layer, t)", "converged"},
-                  {false, false, false, true, true, true, true, true});
-  for (const auto& s : summaries)
-    table.add_row({s.model, s.perturbation, s.task, fmt::format("{} @ L{}", hinge_text(s.first), s.first_layer),
-                   fmt::format("{} @ L{}", hinge_text(s.best_block), s.best_block_layer),
-                   fmt::format("{} @ L{}", hinge_text(s.final), s.final_layer),
-                   fmt::format("{} @ ({}, {})", hinge_text(s.best), s.best_layer, s.best_timestep),
-                   fmt::format("{}/{}", s.converged, s.rows)});
+std::string separability_summary_text(const std::vector<analysis::SetSummary>& summaries, double alpha, bool markdown) {
+  const bool chance = !summaries.empty() && summaries.front().has_null;
+  std::vector<std::string> header{"model", "perturbation", "task", "first block", "best block", "final block", "best (layer, t)"};
+  std::vector<bool> right{false, false, false, true, true, true, true};
+  if (chance) {
+    header.insert(header.end(), {"chance", "chance (best of cells)", "p best (FWE)", "verdict"});
+    right.insert(right.end(), {true, true, true, false});
+  }
+  header.push_back("converged");
+  right.push_back(true);
+  TextTable table(header, right);
+  for (const auto& s : summaries) {
+    std::vector<std::string> row{s.model, s.perturbation, s.task, fmt::format("{} @ L{}", hinge_text(s.first), s.first_layer),
+                                 fmt::format("{} @ L{}", hinge_text(s.best_block), s.best_block_layer),
+                                 fmt::format("{} @ L{}", hinge_text(s.final), s.final_layer),
+                                 fmt::format("{} @ ({}, {})", hinge_text(s.best), s.best_layer, s.best_timestep)};
+    if (chance)
+      row.insert(row.end(), {hinge_text(s.chance_cell), hinge_text(s.chance_best), fmt::format("{:.3g}", s.best_p_fwe),
+                             s.best_p_fwe <= alpha ? "beats chance" : "chance level"});
+    row.push_back(fmt::format("{}/{}", s.converged, s.rows));
+    table.add_row(row);
+  }
   return table.render(markdown);
+}
+
+std::string chance_explanation(int permutations, double alpha) {
+  if (permutations == 0)
+    return "no chance level (--permutations 0): a low loss at small N may be noise; see README.md, \"Chance level\".\n";
+  return fmt::format(
+      "chance: median loss of the same metric (PCA, projection, scaling, SVM) on {} relabelled copies of each row "
+      "(pos and neg swapped inside random pairs), i.e. what a perturbation-free dump reaches here; chance (best of "
+      "cells): the same for the best of all (layer, t) cells, the pick the best column makes. p best (FWE): the best "
+      "cell's family-wise p-value, (1 + #{{relabellings whose best cell is as low}}) / ({} + 1); 'chance level' where it "
+      "exceeds {}. A loss of 0.000 at N = 5 pairs means nothing by itself: 10 points in the 3-D space fitted to them "
+      "are separable by chance; only the p-value says whether it beats that.\n",
+      permutations, permutations, alpha);
+}
+
+void print_warnings(const std::vector<std::string>& warnings) {
+  for (const auto& w : warnings) fmt::print(stderr, "wam-separability: warning: {}\n", w);
+}
+
+io::Metadata with_warnings(io::Metadata metadata, const std::vector<std::string>& warnings) {
+  metadata.emplace_back("warnings", warnings.empty() ? "none" : fmt::format("{}", fmt::join(warnings, " | ")));
+  return metadata;
 }
 
 void add_sweep_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& rows,
@@ -61,20 +98,23 @@ int run_separability(const std::vector<std::string>& args) {
                                                   [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });
   progress.finish();
   const auto summaries = analysis::summarize_sets(dumps, groups, sets, results);
+  const auto warnings = analysis::sweep_warnings(dumps, groups, sets, results, metric.components);
+  print_warnings(warnings);
   if (!output.empty()) {
-    const auto rows = analysis::sweep_table(dumps, groups, sets, results);
-    const auto arrays = analysis::sweep_point_arrays(results);
+    const auto rows = analysis::sweep_table(dumps, groups, sets, results, metric.alpha);
+    const auto arrays = analysis::sweep_point_arrays(results, metric.save_null);
     io::OutputSet set;
-    add_sweep_outputs(set, output, rows, metric.metadata("separability"), arrays);
+    add_sweep_outputs(set, output, rows, with_warnings(metric.metadata("separability"), warnings), arrays);
     set.write();
   }
-  fmt::print("{}", separability_summary_text(summaries, markdown));
+  fmt::print("{}", separability_summary_text(summaries, metric.alpha, markdown));
   std::int64_t narrowest = metric.components;
   for (const auto& file : dumps.files()) narrowest = std::min(narrowest, file.dim);
   const std::string fewer =
       narrowest < metric.components ? fmt::format(" ({} where D = {} < k; column 'components')", narrowest, narrowest) : "";
   fmt::print("\nhinge loss: mean over timesteps per block; 0 = separable, ~1 = not. C = {}, PCA {}, scale {}, k = {}{}.\n",
              metric.C, metric.center ? "centred" : "uncentred (mean difference kept)", metric.scale, metric.components, fewer);
+  fmt::print("{}", chance_explanation(metric.permutations, metric.alpha));
   return kExitOk;
 }
 

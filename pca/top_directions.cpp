@@ -10,7 +10,7 @@
 // Rank deficiency (P < k, identical rows, zero input): columns beyond the numerical rank are a
 // deterministic orthonormal completion (complete_orthonormal_basis: the unit vectors least covered
 // by the earlier columns, orthogonalised) with singular value 0 and explained variance 0.
-// A numerical rank of r means lambda_i > 8 * P * eps * ||X||_F^2 for i < r.
+// A numerical rank of r means lambda_i > max(8 * P * eps * ||X||_F^2, noise_floor^2) for i < r.
 //
 // Speed: for P <= 64 the float rows are read directly by register-tiled kernels (no double copy
 // of d); the eigenpairs of the P x P Gram matrix come from pca/top_eigenpairs (Eigen's dense
@@ -20,6 +20,7 @@
 // several threads at once are safe.
 #include "pca/top_directions.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <optional>
@@ -93,7 +94,8 @@ Directions top_directions(const FloatRowTable& d, const DirectionsOptions& optio
   if (!std::isfinite(total)) throw std::invalid_argument("top_directions: input is not finite");
 
   const Eigen::Index pairs = std::min(k, rows);
-  const double tolerance = 8.0 * static_cast<double>(rows) * std::numeric_limits<double>::epsilon() * total;
+  const double tolerance = std::max(8.0 * static_cast<double>(rows) * std::numeric_limits<double>::epsilon() * total,
+                                    options.noise_floor * options.noise_floor);
   const TopEigenpairs top = top_eigenpairs(ws.gram, k, tolerance);
   const Eigen::VectorXd& top_values = top.values;    // descending
   const Eigen::MatrixXd& top_vectors = top.vectors;

@@ -12,6 +12,9 @@ struct DirectionsOptions {
   // false (default): keep the mean difference in the data, i.e. top right singular vectors of the
   // stacked d_k ("pairwise" PCA). true: textbook PCA, subtract the mean of the d_k first.
   bool center = false;
+  // Singular values at or below this count as zero in the rank (e.g. what float32 rounding of the
+  // inputs can produce); the double-precision threshold below applies in any case.
+  double noise_floor = 0.0;
 };
 
 struct Directions {

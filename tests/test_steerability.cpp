@@ -34,16 +34,34 @@ TEST_CASE("too few or constant outcomes are a clear error", "[steerability]") {
   CHECK_THROWS_AS(analysis::correlate({0.1, 0.1, 0.1}, {0.3, 0.1, 0.2}), InputError);
 }
 
-TEST_CASE("groups are predicted steerable by their mean pooled loss", "[steerability]") {
-  const auto predictions = analysis::predict_groups(
-      {{"m", "camera", "task_0", "task_0", 0.0}, {"m", "camera", "task_0", "task_2", 0.3}, {"m", "camera", "task_6", "task_6", 0.9}},
-      0.25);
+TEST_CASE("groups are predicted steerable by their mean pooled loss and its significance", "[steerability]") {
+  const auto predictions = analysis::predict_groups({{"m", "camera", "task_0", "task_0", 0.0, 0.01, 30},
+                                                     {"m", "camera", "task_0", "task_2", 0.3, 0.02, 60},
+                                                     {"m", "camera", "task_6", "task_6", 0.9, 0.5, 30}},
+                                                    0.25, 0.05);
   REQUIRE(predictions.size() == 2);
   CHECK(predictions[0].targets == std::vector<std::string>{"task_0", "task_2"});
   CHECK(predictions[0].mean_hinge == Approx(0.15));
   CHECK(predictions[0].max_hinge == 0.3);
+  CHECK(predictions[0].p_value == 0.02);       // the largest of its cases'
+  CHECK(predictions[0].q_value == Approx(0.04));  // Benjamini-Hochberg over the two groups: 2 * 0.02 / 1
+  CHECK(predictions[0].min_pairs == 30);
   CHECK(predictions[0].steerable);
+  CHECK(predictions[0].verdict == "steerable");
   CHECK_FALSE(predictions[1].steerable);
+  CHECK(predictions[1].verdict == "not steerable");
+}
+
+TEST_CASE("a low loss that does not beat chance, too few pairs or no p-value is never steerable", "[steerability]") {
+  const auto not_significant = analysis::predict_groups({{"m", "camera", "a", "a", 0.0, 0.2, 30}}, 0.25, 0.05);
+  CHECK_FALSE(not_significant[0].steerable);
+  CHECK(not_significant[0].reason.find("chance") != std::string::npos);
+  const auto few = analysis::predict_groups({{"m", "camera", "a", "a", 0.0, 0.001, 5}}, 0.25, 0.05);
+  CHECK_FALSE(few[0].steerable);
+  CHECK(few[0].verdict == "undetermined (too few pairs)");
+  const auto unknown = analysis::predict_groups({{"m", "camera", "a", "a", 0.0}}, 0.25, 0.05);
+  CHECK_FALSE(unknown[0].steerable);
+  CHECK(unknown[0].verdict == "undetermined");
 }
 
 TEST_CASE("predict reads hinge losses from a CSV and outcomes for several models", "[steerability]") {
