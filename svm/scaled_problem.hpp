@@ -48,6 +48,15 @@ struct ScaledSolution {
 
 // From theta = 0: CG descent on the smoothed hinge with continuation, polishing and a duality-gap
 // certificate (solve_scaled.cpp). Stops once (primal - dual) / max(primal, 1e-12) <= tolerance.
-ScaledSolution solve_scaled(const ScaledProblem& pb, double tolerance, int max_iterations);
+// With allow_fast (the default) problems with n <= 4 and c <= 1e3 first try solve_small.
+ScaledSolution solve_scaled(const ScaledProblem& pb, double tolerance, int max_iterations,
+                            bool allow_fast = true);
+
+// The fast path of solve_scaled for n <= 4 (small_solver.cpp): the same method in fixed-size
+// algebra without allocations per iteration. Writes its best primal and dual points to
+// out (a valid, possibly loose, certificate) and returns whether their gap is within tolerance;
+// false, with out untouched, for n > 4.
+bool solve_small(const ScaledProblem& pb, double tolerance, int max_iterations,
+                 ScaledSolution& out);
 
 }  // namespace wam::svm::detail

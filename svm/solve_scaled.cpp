@@ -109,14 +109,21 @@ void restart(const ScaledProblem& pb, const Eigen::VectorXd& theta, Eigen::Vecto
 
 }  // namespace
 
-ScaledSolution solve_scaled(const ScaledProblem& pb, double tolerance, int max_iterations) {
+ScaledSolution solve_scaled(const ScaledProblem& pb, double tolerance, int max_iterations,
+                            bool allow_fast) {
+  int fast_iterations = 0;
+  if (allow_fast && pb.c <= kDirectC && pb.n() <= 4) {
+    ScaledSolution fast;
+    if (solve_small(pb, tolerance, max_iterations, fast)) return fast;
+    fast_iterations = fast.iterations;  // not certified: the general path, from the start
+  }
   Eigen::VectorXd theta = Eigen::VectorXd::Zero(pb.n());
   Best best;
   restart(pb, theta, Eigen::VectorXd::Zero(pb.N()), best);
   int iterations = 0;
   if (pb.c <= kDirectC) {
     iterations = solve_level(pb, tolerance, max_iterations, best, theta);
-    return {best.theta, best.alpha, best.primal, best.dual, iterations};
+    return {best.theta, best.alpha, best.primal, best.dual, fast_iterations + iterations};
   }
   // Large c (points far from unit RMS: c = C s^2) turns the smoothed problem into a stiff
   // penalty problem. Follow the regularisation path instead: c = 1e3, 1e5, ... up to c,
