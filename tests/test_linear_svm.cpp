@@ -16,6 +16,7 @@
 
 #include "pca/normal_sampler.hpp"
 #include "svm/linear_svm.hpp"
+#include "svm/scaled_problem.hpp"
 
 using wam::svm::SvmResult;
 using wam::svm::train_linear_svm;
@@ -322,5 +323,45 @@ TEST_CASE("svm: exact at the largest accepted C, finite and honest beyond", "[sv
       CHECK(finite(h));
       if (h.converged) CHECK(h.duality_gap <= options.tolerance);
     }
+  }
+}
+
+// solve_scaled's fast path for n <= 4 (svm/small_solver.cpp) against its general path, on the
+// problems the permutation null solves most: random labels (many points inside the margin), and
+// two-cloud problems. Both must certify; their objectives agree within the certificate's
+// tolerance, and the fast path's certificate checks out independently (alpha in the box,
+// y' alpha = 0, P(theta) - D(alpha) within tolerance by kkt_polish.cpp's P and D).
+TEST_CASE("svm: the small-problem fast path agrees with the general path", "[svm]") {
+  using namespace wam::svm::detail;
+  wam::NormalSampler rng(17);
+  const double tolerance = 1e-7;
+  for (int k = 0; k < 400; ++k) {
+    const int N = 10 + (k * 37) % 191, d = 1 + k % 3;
+    ScaledProblem pb;
+    pb.c = k % 5 == 0 ? 1e3 : kC;
+    pb.positives = N / 2 + k % 3;
+    pb.Z.resize(N, d + 1);
+    const double separation = k % 4 == 0 ? 0.5 * (k % 9) : 0.0;
+    for (int i = 0; i < N; ++i) {
+      const double y = i < pb.positives ? 1.0 : -1.0;
+      for (int j = 0; j < d; ++j) pb.Z(i, j) = y * rng.normal() + (j == 0 ? 0.5 * separation : 0.0);
+      pb.Z(i, d) = y;
+    }
+    pb.Z.leftCols(d) /= std::sqrt(pb.Z.leftCols(d).squaredNorm() / N);
+    INFO("problem " << k << ": N " << N << " d " << d << " c " << pb.c);
+    ScaledSolution fast;
+    REQUIRE(solve_small(pb, tolerance, 200000, fast));
+    const ScaledSolution general = solve_scaled(pb, tolerance, 200000, false);
+    REQUIRE(general.primal - general.dual <= tolerance * general.primal);
+    CHECK(std::abs(fast.primal - general.primal) <= tolerance * general.primal);
+    const Eigen::VectorXd margins = pb.Z * fast.theta;
+    CHECK(primal_objective(pb, fast.theta, margins) == Approx(fast.primal).epsilon(1e-12));
+    Eigen::VectorXd alpha = fast.alpha;
+    CHECK(alpha.minCoeff() >= 0.0);
+    CHECK(alpha.maxCoeff() <= pb.c);
+    CHECK(std::abs(pb.Z.col(d).dot(alpha)) <= 1e-9 * std::max(1.0, alpha.sum()));
+    const double dual = project_and_dual(pb, alpha);
+    CHECK(dual == Approx(fast.dual).epsilon(1e-9));
+    CHECK(fast.primal - dual <= tolerance * fast.primal);
   }
 }
