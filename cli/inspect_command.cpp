@@ -89,7 +89,8 @@ void print_text(const io::DumpSet& dumps, const Digests& digests) {
   }
 }
 
-std::string to_json(const io::DumpSet& dumps, const Digests& digests, const std::vector<std::string>& problems) {
+std::string to_json(const io::DumpSet& dumps, const Digests& digests, const std::vector<std::string>& problems,
+                    const std::vector<std::string>& warnings) {
   io::JsonWriter json;
   json.begin_object().key("files").begin_array();
   for (std::size_t f = 0; f < dumps.files().size(); ++f) {
@@ -129,7 +130,7 @@ std::string to_json(const io::DumpSet& dumps, const Digests& digests, const std:
     }
     json.end_array().end_object();
   }
-  json.end_array().field("problems", problems).field("valid", problems.empty()).end_object();
+  json.end_array().field("problems", problems).field("warnings", warnings).field("valid", problems.empty()).end_object();
   return std::move(json).str();
 }
 
@@ -216,14 +217,20 @@ int run_inspect(const std::vector<std::string>& args) {
       problems.insert(problems.end(), found.begin(), found.end());
       if (!digests.empty()) digests[i] = io::value_digest(dumps, i);
     }
+  // Layout advice is for dumps that are valid: a refused one is fixed first.
+  const auto warnings = problems.empty() ? dumps.layout_warnings() : std::vector<std::string>{};
   if (values["json"].as<bool>()) {
-    fmt::print("{}", to_json(dumps, digests, problems));
+    fmt::print("{}", to_json(dumps, digests, problems, warnings));
   } else {
     print_text(dumps, digests);
     if (problems.empty())
-      fmt::print("valid: {} file{}, {} task entries, no problems found\n", dumps.files().size(),
-                 dumps.files().size() == 1 ? "" : "s", dumps.entries().size());
+      fmt::print("valid: {} file{}, {} task entries, {}\n", dumps.files().size(), dumps.files().size() == 1 ? "" : "s",
+                 dumps.entries().size(),
+                 warnings.empty() ? "no problems found"
+                                  : fmt::format("{} warning{} on stderr (a layout data/FORMAT.md advises against)",
+                                                warnings.size(), warnings.size() == 1 ? "" : "s"));
   }
+  for (const auto& warning : warnings) fmt::print(stderr, "wam-separability: warning: {}\n", warning);
   for (const auto& problem : problems) fmt::print(stderr, "wam-separability: error: {}\n", problem);
   if (problems.size() > 1 && !values["json"].as<bool>())
     fmt::print(stderr, "wam-separability: {} problem{} found\n", problems.size(), problems.size() == 1 ? "" : "s");

@@ -47,6 +47,10 @@ class DumpSet {
                  int timestep_position, float* out, FiniteCheck check = FiniteCheck::now) const;
   // Reads every value of an entry's datasets and reports non-finite values and read failures.
   std::vector<std::string> scan_values(std::size_t entry) const;
+  // Layouts data/FORMAT.md advises against (chunks that split a slab read, gzip on a large dump,
+  // variable-length string attributes): one printable line each, naming the file and the object.
+  // Metadata only (io/layout_advice.cpp).
+  std::vector<std::string> layout_warnings() const;
 
   struct State;  // defined in io/dump_state.hpp, internal to io/
 
