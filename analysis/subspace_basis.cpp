@@ -76,6 +76,14 @@ std::vector<BasisJob> plan_basis_jobs(const io::DumpSet& dumps, const std::vecto
   return jobs;
 }
 
+Eigen::Index numerical_rank(const Eigen::VectorXd& singular_values, std::int64_t n_rows) {
+  if (singular_values.size() == 0 || !(singular_values[0] > 0)) return 0;
+  const double threshold = kRankTolerance * singular_values[0];
+  Eigen::Index rank = 0;
+  while (rank < singular_values.size() && singular_values[rank] > threshold) ++rank;
+  return std::min<Eigen::Index>(rank, n_rows);
+}
+
 SubspaceBasis describe_basis(const pca::RandomizedSvdResult& svd, const Eigen::VectorXd& mean_row) {
   SubspaceBasis basis;
   basis.V = svd.V;
@@ -83,6 +91,7 @@ SubspaceBasis describe_basis(const pca::RandomizedSvdResult& svd, const Eigen::V
   basis.total_squared_norm = svd.total_squared_norm;
   basis.n_rows = svd.rows;
   basis.passes = svd.passes;
+  basis.rank = numerical_rank(svd.singular_values, svd.rows);
   const Eigen::Index k = svd.singular_values.size();
   basis.explained_variance_cumulative.resize(k);
   double captured = 0.0;
@@ -135,6 +144,8 @@ void write_one_basis(io::Hdf5Target group, const BasisJob& job, const SubspaceBa
   write_scalar(group, "ez_norm", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &basis.ez_norm);
   write_vector(group, "actadd", basis.actadd);
   write_scalar(group, "n_rows", H5T_STD_I64LE, H5T_NATIVE_INT64, &basis.n_rows);
+  const std::int64_t rank = basis.rank;
+  write_scalar(group, "rank", H5T_STD_I64LE, H5T_NATIVE_INT64, &rank);
   const std::vector<std::int64_t> layers(job.layers.begin(), job.layers.end());
   write_dataset(group, "layers", {layers.size()}, layers.data());
   write_string_attribute(group, "model", job.model);
@@ -154,7 +165,7 @@ void write_index(io::Hdf5Target root, const std::vector<BasisJob>& jobs, const s
   const io::Hdf5Target target{index.get(), root.file};
   std::vector<std::string> model, perturbation, task, layers;
   std::vector<double> timestep, ez_norm;
-  std::vector<std::int64_t> n_rows;
+  std::vector<std::int64_t> n_rows, rank;
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     model.push_back(jobs[i].model);
     perturbation.push_back(jobs[i].perturbation);
@@ -163,6 +174,7 @@ void write_index(io::Hdf5Target root, const std::vector<BasisJob>& jobs, const s
     timestep.push_back(jobs[i].timestep);
     ez_norm.push_back(bases[i].ez_norm);
     n_rows.push_back(bases[i].n_rows);
+    rank.push_back(bases[i].rank);
   }
   write_strings_dataset(target, "model", model);
   write_strings_dataset(target, "perturbation", perturbation);
@@ -170,6 +182,7 @@ void write_index(io::Hdf5Target root, const std::vector<BasisJob>& jobs, const s
   write_strings_dataset(target, "layer_group", layers);
   write_dataset(target, "timestep", {timestep.size()}, timestep.data());
   write_dataset(target, "n_rows", {n_rows.size()}, n_rows.data());
+  write_dataset(target, "rank", {rank.size()}, rank.data());
   write_dataset(target, "ez_norm", {ez_norm.size()}, ez_norm.data());
   write_strings_dataset(target, "path", paths);
 }

@@ -39,6 +39,14 @@ struct BasisJob {
 std::vector<BasisJob> plan_basis_jobs(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
                                       const std::vector<std::vector<int>>& layer_groups, bool pool_tasks);
 
+// The numerical rank of a basis' rows: the number of singular values above kRankTolerance x sigma_1
+// (and at most the number of rows). The randomized SVD forms A'A from float32 rows, which leaves the
+// singular values of A's null directions at about 1.2e-4 sigma_1 (measured with D = 64 to 2048;
+// sqrt(eps_float32) = 3.5e-4): 1e-3 is about 3 sqrt(eps_float32), ~8x above them and far below
+// the data's own directions. V's columns past the rank span no direction of the rows: arbitrary.
+inline constexpr double kRankTolerance = 1e-3;
+Eigen::Index numerical_rank(const Eigen::VectorXd& singular_values, std::int64_t n_rows);
+
 struct SubspaceBasis {
   Eigen::MatrixXd V;                               // D x k, orthonormal
   Eigen::VectorXd singular_values;                 // k, descending
@@ -46,6 +54,7 @@ struct SubspaceBasis {
   Eigen::VectorXd ez;                              // k: mean over rows of V' d (= V' a)
   Eigen::VectorXd vz;                              // k: ez / |ez| (zero if |ez| = 0)
   double ez_norm = 0.0;
+  Eigen::Index rank = 0;                           // numerical_rank: at most k; columns of V past it are arbitrary
   Eigen::VectorXd actadd;                          // D: mean of the rows d
   double total_squared_norm = 0.0;                 // ||A||_F^2
   std::int64_t n_rows = 0;
@@ -63,7 +72,7 @@ SubspaceBasis compute_subspace_basis(const io::DumpSet& dumps, const BasisJob& j
 
 // The output file (README.md, "basis"): root attributes from metadata, /index with one row per basis,
 // /bases/<i> per basis (datasets V, singular_values, explained_variance_cumulative, ez, vz, ez_norm,
-// actadd, n_rows; attributes naming the job). Atomic; attribute "complete" written last.
+// actadd, n_rows, rank; attributes naming the job). Atomic; attribute "complete" written last.
 void write_basis_file(const std::string& path, const std::vector<BasisJob>& jobs, const std::vector<SubspaceBasis>& bases,
                       const io::Metadata& metadata);
 

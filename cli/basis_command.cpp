@@ -16,6 +16,7 @@
 #include "cli/progress.hpp"
 #include "cli/text_table.hpp"
 #include "io/dump_reader.hpp"
+#include "io/printable_text.hpp"
 
 namespace wam::cli {
 namespace {
@@ -91,19 +92,38 @@ std::string summary_text(const std::vector<analysis::BasisJob>& jobs, const std:
   std::set<std::string> models;
   for (const auto& job : jobs) models.insert(job.model);
   const bool show_model = models.size() > 1;
-  std::vector<std::string> header = {"perturbation", "task", "layers", "t", "rows", "top 1", "top 3", "top 16", "top 64", "|e^z|"};
-  std::vector<bool> right = {false, false, true, true, true, true, true, true, true, true};
+  std::vector<std::string> header = {"perturbation", "task", "layers", "t", "rows", "rank", "top 1", "top 3", "top 16", "top 64", "|e^z|"};
+  std::vector<bool> right = {false, false, true, true, true, true, true, true, true, true, true};
   if (show_model) header.insert(header.begin(), "model"), right.insert(right.begin(), false);
   TextTable table(header, right);
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     std::vector<std::string> row = {jobs[i].perturbation, jobs[i].task_label, jobs[i].layer_label,
-                                    io::format_number(jobs[i].timestep), std::to_string(bases[i].n_rows),
+                                    io::format_number(jobs[i].timestep), std::to_string(bases[i].n_rows), std::to_string(bases[i].rank),
                                     fraction_text(bases[i], 1), fraction_text(bases[i], 3), fraction_text(bases[i], 16),
                                     fraction_text(bases[i], 64), fmt::format("{:.4g}", bases[i].ez_norm)};
     if (show_model) row.insert(row.begin(), jobs[i].model);
     table.add_row(std::move(row));
   }
   return table.render(markdown);
+}
+
+// One line for the run when the rows of any basis have a numerical rank below k, or "" if none do.
+std::string rank_warning(const std::vector<analysis::BasisJob>& jobs, const std::vector<analysis::SubspaceBasis>& bases, int k) {
+  std::size_t count = 0, first = 0;
+  Eigen::Index lowest = k;
+  for (std::size_t i = 0; i < bases.size(); ++i) {
+    if (bases[i].rank >= k) continue;
+    if (count++ == 0) first = i;
+    lowest = std::min(lowest, bases[i].rank);
+  }
+  if (count == 0) return "";
+  const auto& job = jobs[first];
+  return io::printable(fmt::format(
+      "basis: {} of {} bases have rows of numerical rank < k = {} (sigma_i > {:g} sigma_1; lowest {}; first: {}, {}, layers {}, "
+      "t {}, rank {} from {} rows): V's columns past a basis' rank are arbitrary directions, not the data's (column 'rank', "
+      "dataset 'rank' in OUT.h5)",
+      count, bases.size(), k, analysis::kRankTolerance, lowest, job.perturbation, job.task_label, job.layer_label,
+      io::format_number(job.timestep), bases[first].rank, bases[first].n_rows));
 }
 
 std::int64_t job_rows(const io::DumpSet& dumps, const analysis::BasisJob& job) {
@@ -183,6 +203,8 @@ int run_basis(const std::vector<std::string>& args) {
   }
   progress.update(total_rows * passes, total_rows * passes);
   progress.finish();
+  const std::string warning = rank_warning(jobs, bases, svd.k);
+  if (!warning.empty()) fmt::print(stderr, "wam-separability: warning: {}\n", warning);
 
   if (!output.empty()) {
     const io::Metadata metadata = {
@@ -204,7 +226,10 @@ int run_basis(const std::vector<std::string>& args) {
         {"memory_bytes", std::to_string(basis.memory_bytes)},
         {"rows", "d = x+ - x-: unpooled row tau of pos sample i minus row tau of neg sample j per pair (i, j); pooled sets where a dump has no rows"},
         {"pairing", "explicit pairs if present; by index if N+ = N-; else cyclic (k mod N+, k mod N-)"},
-        {"explained_variance", "cumulative sigma_i^2 / ||A||_F^2, uncentred"}};
+        {"explained_variance", "cumulative sigma_i^2 / ||A||_F^2, uncentred"},
+        {"rank_tolerance", fmt::format("{:g}", analysis::kRankTolerance)},
+        {"rank", "numerical rank of each basis' rows, at most k: singular values above rank_tolerance x sigma_1; V's columns past it are arbitrary"},
+        {"warnings", warning.empty() ? "none" : warning}};
     analysis::write_basis_file(output, jobs, bases, metadata);
   }
   fmt::print("{}", summary_text(jobs, bases, markdown));

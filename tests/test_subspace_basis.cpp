@@ -248,6 +248,44 @@ TEST_CASE("basis CLI writes the documented HDF5 file (checked against numpy) and
   CHECK(read_whole_file(out1) == read_whole_file(out));
 }
 
+TEST_CASE("numerical rank: singular values above 1e-3 sigma_1, at most the number of rows", "[basis]") {
+  const Eigen::VectorXd values = (Eigen::VectorXd(5) << 4.0, 1.0, 4.1e-3, 3.9e-3, 1e-4).finished();
+  CHECK(analysis::numerical_rank(values, 100) == 3);  // the threshold is 1e-3 x sigma_1 = 4e-3
+  CHECK(analysis::numerical_rank(values, 2) == 2);
+  CHECK(analysis::numerical_rank(Eigen::VectorXd::Zero(4), 10) == 0);
+  CHECK(analysis::numerical_rank(Eigen::VectorXd(), 10) == 0);
+}
+
+TEST_CASE("basis CLI: -k above the rank of the rows: a rank per basis, one warning line, recorded in OUT.h5", "[basis]") {
+  // The pooled dump has 8 pairs and no unpooled rows: 8 rows of rank 8 per basis, 12 bases.
+  const std::string out = work_dir() + "/bases_rank.h5";
+  const CliResult result = run_cli("basis " + pooled_dump() + " -k 12 -o " + out);
+  INFO(result.err);
+  REQUIRE(result.exit_code == 0);
+  const std::string line = "basis: 12 of 12 bases have rows of numerical rank < k = 12 (sigma_i > 0.001 sigma_1; lowest 8; "
+                           "first: camera, task_0, layers 0, t 0, rank 8 from 8 rows): V's columns past a basis' rank are "
+                           "arbitrary directions, not the data's (column 'rank', dataset 'rank' in OUT.h5)";
+  CHECK(result.err == "wam-separability: warning: " + line + "\n");
+  CHECK(result.out.find("rows  rank") != std::string::npos);
+  CHECK(result.out.find("     8     8  ") != std::string::npos);
+  // rank (dataset and /index column) against numpy's, the subspace checked on the first rank columns.
+  CHECK(std::system((std::string(WAM_PYTHON) + " " + WAM_SOURCE_DIR + "/tests/reference/basis_reference.py " + pooled_dump() +
+                     " " + out + " 12").c_str()) == 0);
+  const std::string attributes = work_dir() + "/bases_rank_attributes.txt";
+  REQUIRE(std::system((std::string(WAM_PYTHON) + " -c \"import h5py, sys; f = h5py.File(sys.argv[1], 'r'); "
+                       "print(*(f.attrs[n].decode() if isinstance(f.attrs[n], bytes) else f.attrs[n] for n in "
+                       "('rank_tolerance', 'warnings')), sep='\\n')\" " + out + " > " + attributes).c_str()) == 0);
+  CHECK(read_whole_file(attributes) == "0.001\n" + line + "\n");
+  // At the rank: no warning, and the output says so.
+  const CliResult at_rank = run_cli("basis " + pooled_dump() + " -k 8 -o " + out);
+  CHECK(at_rank.exit_code == 0);
+  CHECK(at_rank.err.empty());
+  REQUIRE(std::system((std::string(WAM_PYTHON) + " -c \"import h5py, sys; f = h5py.File(sys.argv[1], 'r'); "
+                       "v = f.attrs['warnings']; print(v.decode() if isinstance(v, bytes) else v)\" " + out + " > " + attributes)
+                          .c_str()) == 0);
+  CHECK(read_whole_file(attributes) == "none\n");
+}
+
 TEST_CASE("basis CLI: one-line errors naming the option or file", "[basis]") {
   const auto fails = [](const std::string& args, int code, const std::string& text) {
     const CliResult r = run_cli("basis " + args);

@@ -6,7 +6,7 @@ Usage: basis_reference.py DUMP.h5 BASES.h5 K
 
 For every basis listed in /index: the rows d = x+ - x- of its (task(s), layer(s), timestep) are
 rebuilt (pairing: explicit /pairs, else by index when N+ = N-, else cyclic), and V, singular values,
-cumulative explained variance, e^z, v^z, |e^z|, ActAdd vector and n_rows are compared. Prints one
+cumulative explained variance, e^z, v^z, |e^z|, ActAdd vector, n_rows and rank are compared. Prints one
 line per problem and exits 1 if there is any; prints "ok N" and exits 0 otherwise.
 """
 import sys
@@ -14,8 +14,8 @@ import sys
 import h5py
 import numpy as np
 
-DATASETS = ["V", "singular_values", "explained_variance_cumulative", "ez", "vz", "ez_norm", "actadd", "n_rows", "layers"]
-ROOT_ATTRS = ["k", "oversampling", "power_iterations", "seed", "memory", "memory_bytes", "layer_groups", "complete"]
+DATASETS = ["V", "singular_values", "explained_variance_cumulative", "ez", "vz", "ez_norm", "actadd", "n_rows", "rank", "layers"]
+ROOT_ATTRS = ["k", "oversampling", "power_iterations", "seed", "memory", "memory_bytes", "layer_groups", "rank_tolerance", "warnings", "complete"]
 
 
 def pairs_of(group):
@@ -43,6 +43,7 @@ def main():
     dump_path, bases_path, k = sys.argv[1], sys.argv[2], int(sys.argv[3])
     problems = []
     with h5py.File(dump_path, "r") as dump, h5py.File(bases_path, "r") as out:
+        tolerance = float(out.attrs.get("rank_tolerance", b"0"))
         layers = list(dump["layers"][()])
         timesteps = list(dump["timesteps"][()])
         for name in ROOT_ATTRS:
@@ -63,16 +64,21 @@ def main():
             d = np.concatenate([contrast_rows(dump, perturbation, task, layers.index(layer), t)
                                 for task in tasks for layer in basis["layers"][()]]).astype(np.float64)
             _, s, vt = np.linalg.svd(d, full_matrices=False)
+            s = np.pad(s, (0, max(0, k - len(s))))  # fewer rows than k: the rest are zero
             V = basis["V"][()].astype(np.float64)
             sv = basis["singular_values"][()]
             a = d.mean(axis=0)
             ez = V.T @ a
+            # The numerical rank (at most k); V's columns past it are arbitrary, so only the first
+            # `rank` span the data's subspace.
+            rank = min(k, int(np.sum(s > tolerance * s[0])))
             checks = {
                 "V shape": V.shape == (d.shape[1], k),
                 "V orthonormal": np.abs(V.T @ V - np.eye(k)).max() < 1e-5,
                 "n_rows": int(basis["n_rows"][()]) == d.shape[0] == int(index["n_rows"][row]),
                 "singular values": np.abs(sv - s[:k]).max() <= 1e-3 * s[:k].max(),
-                "subspace": np.mean(np.linalg.svd(V.T @ vt[:k].T, compute_uv=False) ** 2) > 1 - 1e-3,
+                "rank": int(basis["rank"][()]) == rank == int(index["rank"][row]),
+                "subspace": np.mean(np.linalg.svd(V[:, :rank].T @ vt[:rank].T, compute_uv=False) ** 2) > 1 - 1e-3,
                 "explained variance": np.allclose(basis["explained_variance_cumulative"][()],
                                                   np.cumsum(sv ** 2) / (d ** 2).sum(), rtol=1e-6, atol=1e-9),
                 "actadd": np.abs(basis["actadd"][()] - a).max() <= 1e-5 * max(1.0, np.abs(a).max()),
