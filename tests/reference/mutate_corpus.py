@@ -121,7 +121,8 @@ def run(path, reference):
     ours = bool(lines) and all(l.startswith("wam-separability: ") for l in lines) and "HDF5-DIAG" not in result.stderr
     if result.returncode < 0 or result.returncode >= 128:
         return "signal", result.stderr[-300:]
-    if result.returncode == 0 and not lines:
+    # A valid read may warn about its layout (h5py's variable-length strings), one line each.
+    if result.returncode == 0 and all(l.startswith("wam-separability: warning: ") for l in lines):
         try:
             diff = differences(normalized(result.stdout), reference)
         except (ValueError, KeyError) as error:
