@@ -9,6 +9,7 @@
 #include "cli/figure_renderer.hpp"
 #include "cli/pairwise_output.hpp"
 #include "cli/report_parts.hpp"
+#include "analysis/sweep_warnings.hpp"
 #include "io/atomic_output.hpp"
 #include "io/dump_reader.hpp"
 #include "io/error.hpp"
@@ -47,7 +48,7 @@ int run_analyze(const std::vector<std::string>& args) {
   check_output_option(output, OutputKind::folder);
   metric.metric();
   const auto dumps = metric.open_dumps();
-  io::refuse_output_over_input("-o", (std::filesystem::path(output) / "").string(), {"report.md", "separability.csv", "separability.json", "separability.h5", "pairwise.csv", "pairwise_best-layer.csv", "pairwise_mean.csv", "pairwise_best-cell.csv", "pairwise_pairs.csv", "pairwise.h5", "groups.csv", "groups.json", "predict.csv", "predict.json"}, metric.files);
+  io::refuse_output_over_input("-o", (std::filesystem::path(output) / "").string(), {"report.md", "separability.csv", "separability.json", "separability.h5", "separability_summary.csv", "pairwise.csv", "pairwise_best-layer.csv", "pairwise_mean.csv", "pairwise_best-cell.csv", "pairwise_pairs.csv", "pairwise.h5", "groups.csv", "groups.json", "predict.csv", "predict.json"}, metric.files);
   std::error_code error;
   std::filesystem::create_directories(output, error);
   if (error || !std::filesystem::is_directory(output))
@@ -63,7 +64,11 @@ int run_analyze(const std::vector<std::string>& args) {
   io::OutputSet set;
   const auto separability_rows = analysis::sweep_table(dumps, groups, singles, separability, metric.alpha);
   const auto separability_arrays = analysis::sweep_point_arrays(separability, metric.save_null);
-  add_sweep_outputs(set, dir + "separability", separability_rows, metric.metadata("separability"), separability_arrays);
+  const auto separability_summary = analysis::summary_table(summaries);
+  const auto warnings = analysis::sweep_warnings(dumps, groups, singles, separability, metric.components);
+  print_warnings(warnings);
+  add_sweep_outputs(set, dir + "separability", separability_rows, separability_summary,
+                    with_warnings(metric.metadata("separability"), warnings), separability_arrays);
   const auto pairwise = pairwise_tables(dumps, groups, metric.alpha, run);
   add_pairwise_outputs(set, dir + "pairwise", pairwise, metric.metadata("pairwise"));
 
@@ -88,7 +93,7 @@ int run_analyze(const std::vector<std::string>& args) {
   for (const auto& m : run.matrices) report += matrix_text(m, summary, true) + "\n";
   report += "## Task groups\n\n" + grouping_text(groupings, rule, true);
   report += "## Steerability prediction\n\n" + prediction_text(predictions, threshold, metric.alpha, true);
-  report += "\nFiles in this folder: separability.{csv,json,h5}, pairwise.{csv,h5}, pairwise_best-layer.csv, "
+  report += "\nFiles in this folder: separability.{csv,json,h5}, separability_summary.csv, pairwise.{csv,h5}, pairwise_best-layer.csv, "
             "pairwise_mean.csv, pairwise_best-cell.csv, pairwise_pairs.csv, groups.{csv,json}, predict.{csv,json}.\n";
   set.text(dir + "report.md", report);
   set.write();

@@ -19,9 +19,10 @@ std::string chance_explanation(int permutations, double alpha);
 // One "wam-separability: warning: ..." line on stderr per warning; the same lines in the metadata.
 void print_warnings(const std::vector<std::string>& warnings);
 io::Metadata with_warnings(io::Metadata metadata, const std::vector<std::string>& warnings);
-// OUT.csv, OUT.json and OUT.h5 as members of the set (the tables must outlive its write()).
+// OUT.csv, OUT.json, OUT.h5 and OUT_summary.csv (one row per task) as members of the set (the
+// tables must outlive its write()).
 void add_sweep_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& rows,
-                       const io::Metadata& metadata, const std::vector<io::Array>& arrays);
+                       const io::ResultTable& summary, const io::Metadata& metadata, const std::vector<io::Array>& arrays);
 analysis::PairwiseRun run_pairwise_sweep(MetricCliOptions& metric, const io::DumpSet& dumps,
                                          std::vector<analysis::TaskGroup>& groups);
 io::ResultTable prediction_table(const std::vector<analysis::GroupPrediction>& predictions);

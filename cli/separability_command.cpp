@@ -50,7 +50,8 @@ std::string chance_explanation(int permutations, double alpha) {
     return "no chance level (--permutations 0): a low loss at small N may be noise; see README.md, \"Chance level\".\n";
   return fmt::format(
       "chance: median loss of the same metric (PCA, projection, scaling, SVM) on {} relabelled copies of each row "
-      "(pos and neg swapped inside random pairs), i.e. what a perturbation-free dump reaches here; chance (best of "
+      "(pos and neg swapped inside random pairs; labels permuted where samples are unpaired: column 'null'), i.e. what a "
+      "perturbation-free dump reaches here; chance (best of "
       "cells): the same for the best of all (layer, t) cells, the pick the best column makes. p best (FWE): the best "
       "cell's family-wise p-value, (1 + #{{relabellings whose best cell is as low}}) / ({} + 1); 'chance level' where it "
       "exceeds {}. A loss of 0.000 at N = 5 pairs means nothing by itself: 10 points in the 3-D space fitted to them "
@@ -68,11 +69,13 @@ io::Metadata with_warnings(io::Metadata metadata, const std::vector<std::string>
 }
 
 void add_sweep_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& rows,
-                       const io::Metadata& metadata, const std::vector<io::Array>& arrays) {
+                       const io::ResultTable& summary, const io::Metadata& metadata, const std::vector<io::Array>& arrays) {
   io::require_finite(rows);  // a non-finite number stops the set before any file is written
+  io::require_finite(summary);
   set.csv(prefix + ".csv", rows, metadata);
   set.json(prefix + ".json", rows, metadata);
   set.hdf5(prefix + ".h5", rows, metadata, arrays);
+  set.csv(prefix + "_summary.csv", summary, metadata);
 }
 
 int run_separability(const std::vector<std::string>& args) {
@@ -81,13 +84,13 @@ int run_separability(const std::vector<std::string>& args) {
   bool markdown = false;
   po::options_description options("separability options");
   metric.add_to(options);
-  options.add_options()("output,o", po::value(&output), "write OUT.csv, OUT.json and OUT.h5 (every row, and the options)")(
+  options.add_options()("output,o", po::value(&output), "write OUT.csv, OUT.json and OUT.h5 (every row, and the options) and OUT_summary.csv (per task)")(
       "markdown", po::bool_switch(&markdown), "print the summary as a Markdown table");
   po::variables_map values;
   if (!parse_options("separability", "FILE... [options]", options, "files", args, values)) return kExitOk;
   const auto metric_options = metric.metric();
-  if (values.count("output")) check_output_option(output, OutputKind::prefix, {".csv", ".json", ".h5"});
-  io::refuse_output_over_input("-o", output, {".csv", ".json", ".h5"}, metric.files);
+  if (values.count("output")) check_output_option(output, OutputKind::prefix, {".csv", ".json", ".h5", "_summary.csv"});
+  io::refuse_output_over_input("-o", output, {".csv", ".json", ".h5", "_summary.csv"}, metric.files);
   const auto dumps = metric.open_dumps();
   const auto groups = metric.task_groups(dumps);
   std::vector<analysis::TaskSet> sets;
@@ -103,8 +106,9 @@ int run_separability(const std::vector<std::string>& args) {
   if (!output.empty()) {
     const auto rows = analysis::sweep_table(dumps, groups, sets, results, metric.alpha);
     const auto arrays = analysis::sweep_point_arrays(results, metric.save_null);
+    const auto summary = analysis::summary_table(summaries);
     io::OutputSet set;
-    add_sweep_outputs(set, output, rows, with_warnings(metric.metadata("separability"), warnings), arrays);
+    add_sweep_outputs(set, output, rows, summary, with_warnings(metric.metadata("separability"), warnings), arrays);
     set.write();
   }
   fmt::print("{}", separability_summary_text(summaries, metric.alpha, markdown));
