@@ -10,12 +10,13 @@
 namespace wam::analysis {
 namespace {
 
-// The widest row's number of principal directions: rows of dumps narrower than k (D < k) have
-// fewer, and their per-direction cells are padded with 0 (no variance, no weight) up to it.
+// The widest row's number of principal directions, min(k, D): rows of dumps narrower than k
+// (D < k) and rank-deficient rows use fewer, and their per-direction cells are padded with 0 (no
+// variance, no weight) up to it.
 std::size_t table_components(const SweepResults& results) {
   std::size_t k = 0;
   for (const auto& set : results.results)
-    for (const auto& r : set) k = std::max(k, static_cast<std::size_t>(r.components));
+    for (const auto& r : set) k = std::max(k, static_cast<std::size_t>(r.explained_variance_ratio.size()));
   return k;
 }
 

@@ -27,7 +27,8 @@ TEST_CASE("analyze equals separability, pairwise, groups and predict run separat
   const std::string dir = std::string(WAM_BINARY_DIR) + "/test_analyze";
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir + "/separate");
-  const std::string dump = std::string(WAM_SOURCE_DIR) + "/data/example.h5";
+  // 30 permutations: every null column and decision, at under a third of the default's cost.
+  const std::string dump = std::string(WAM_SOURCE_DIR) + "/data/example.h5 --permutations 30";
   const CliResult report = run_cli("analyze " + dump + " -o " + dir + "/report --threads 2");
   INFO(report.err);
   REQUIRE(report.exit_code == 0);
@@ -35,9 +36,9 @@ TEST_CASE("analyze equals separability, pairwise, groups and predict run separat
   REQUIRE(run_cli("pairwise " + dump + " -o " + dir + "/separate/pairwise").exit_code == 0);
   REQUIRE(run_cli("groups " + dump + " -o " + dir + "/separate/groups").exit_code == 0);
   REQUIRE(run_cli("predict " + dump + " -o " + dir + "/separate/predict").exit_code == 0);
-  for (const std::string name : {"separability.csv", "separability.json", "separability.h5", "pairwise.csv",
-                                 "pairwise_best-layer.csv", "pairwise_mean.csv", "pairwise_pairs.csv", "pairwise.h5",
-                                 "groups.csv", "groups.json", "predict.csv", "predict.json"}) {
+  for (const std::string name : {"separability.csv", "separability.json", "separability.h5", "separability_summary.csv",
+                                 "pairwise.csv", "pairwise_best-layer.csv", "pairwise_mean.csv", "pairwise_best-cell.csv",
+                                 "pairwise_pairs.csv", "pairwise.h5", "groups.csv", "groups.json", "predict.csv", "predict.json"}) {
     INFO(name);
     const std::string separate = read_whole_file(dir + "/separate/" + name);
     CHECK(!separate.empty());

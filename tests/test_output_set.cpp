@@ -39,15 +39,18 @@ struct WritingCommand {
 };
 
 const std::string analyze_files[] = {"report.md", "separability.csv", "separability.json", "separability.h5",
-                                     "pairwise.csv", "pairwise_best-layer.csv", "pairwise_mean.csv", "pairwise_pairs.csv",
+                                     "separability_summary.csv", "pairwise.csv", "pairwise_best-layer.csv",
+                                     "pairwise_mean.csv", "pairwise_best-cell.csv", "pairwise_pairs.csv",
                                      "pairwise.h5", "groups.csv", "groups.json", "predict.csv", "predict.json"};
 
 std::vector<WritingCommand> writing_commands() {
-  const std::string metric = example + " ";
+  // A few permutations: every null column is written, at a small fraction of the default's cost.
+  const std::string metric = example + " --permutations 5 ";
   std::vector<std::string> analyze(std::begin(analyze_files), std::end(analyze_files));
   for (auto& name : analyze) name = "/" + name;
-  return {{"separability", "separability " + metric, "-C 1", "-C 2", {".csv", ".json", ".h5"}},
-          {"pairwise", "pairwise " + metric, "-C 1", "-C 2", {".csv", "_best-layer.csv", "_mean.csv", "_pairs.csv", ".h5"}},
+  return {{"separability", "separability " + metric, "-C 1", "-C 2", {".csv", ".json", ".h5", "_summary.csv"}},
+          {"pairwise", "pairwise " + metric, "-C 1", "-C 2",
+           {".csv", "_best-layer.csv", "_mean.csv", "_best-cell.csv", "_pairs.csv", ".h5"}},
           {"groups", "groups " + metric, "-C 1", "-C 2", {".csv", ".json"}},
           {"predict", "predict " + metric, "-C 1", "-C 2", {".csv", ".json"}},
           {"analyze", "analyze " + metric, "-C 1", "-C 2", analyze},

@@ -140,7 +140,7 @@ TEST_CASE("separability CLI writes CSV, JSON and HDF5 with options, identical fo
   CHECK(csv.find("# C = 10\n") != std::string::npos);
   CHECK(csv.find("# scale = rms\n") != std::string::npos);
   CHECK(csv.find("# center = false\n") != std::string::npos);
-  CHECK(count_lines(csv) == 17 + 1 + 4 * 8 * 2);  // option lines (the last the run id), header, rows
+  CHECK(count_lines(csv) == 22 + 1 + 4 * 8 * 2);  // option lines (the last the run id), header, rows
   CHECK(csv.find("nan") == std::string::npos);
   CHECK(outputs[1][".json"].find("\"hinge_loss\":") != std::string::npos);
   CHECK(outputs[1]["stdout"].find("task_3") != std::string::npos);
