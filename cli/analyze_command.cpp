@@ -9,7 +9,6 @@
 #include "cli/figure_renderer.hpp"
 #include "cli/pairwise_output.hpp"
 #include "cli/report_parts.hpp"
-#include "analysis/sweep_warnings.hpp"
 #include "io/atomic_output.hpp"
 #include "io/dump_reader.hpp"
 #include "io/error.hpp"
@@ -65,10 +64,8 @@ int run_analyze(const std::vector<std::string>& args) {
   const auto separability_rows = analysis::sweep_table(dumps, groups, singles, separability, metric.alpha);
   const auto separability_arrays = analysis::sweep_point_arrays(separability, metric.save_null);
   const auto separability_summary = analysis::summary_table(summaries);
-  const auto warnings = analysis::sweep_warnings(dumps, groups, singles, separability, metric.components);
-  print_warnings(warnings);
   add_sweep_outputs(set, dir + "separability", separability_rows, separability_summary,
-                    with_warnings(metric.metadata("separability"), warnings), separability_arrays);
+                    metric.metadata("separability"), separability_arrays);
   const auto pairwise = pairwise_tables(dumps, groups, metric.alpha, run);
   add_pairwise_outputs(set, dir + "pairwise", pairwise, metric.metadata("pairwise"));
 

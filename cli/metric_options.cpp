@@ -6,6 +6,7 @@
 #include <fmt/ranges.h>
 #include <thread>
 
+#include "analysis/sweep_warnings.hpp"
 #include "cli/option_lists.hpp"
 #include "io/result_table.hpp"
 #include "svm/linear_svm.hpp"
@@ -87,6 +88,12 @@ analysis::MetricOptions MetricCliOptions::metric() const {
   return options;
 }
 
+void MetricCliOptions::note_warnings(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups,
+                                     const std::vector<analysis::TaskSet>& sets, const analysis::SweepResults& results) {
+  warnings = analysis::sweep_warnings(dumps, groups, sets, results, components);
+  for (const auto& w : warnings) fmt::print(stderr, "wam-separability: warning: {}\n", w);
+}
+
 io::DumpSet MetricCliOptions::open_dumps() const { return cli::open_dumps(files, containment); }
 
 io::Metadata MetricCliOptions::metadata(const std::string& command) const {
@@ -112,7 +119,8 @@ io::Metadata MetricCliOptions::metadata(const std::string& command) const {
           {"cv_folds", std::to_string(cv_folds)},
           {"alpha", io::format_number(alpha)},
           {"drop_nonfinite", drop_non_finite ? fmt::format("true ({} sample{} dropped)", dropped_samples, dropped_samples == 1 ? "" : "s")
-                                             : "false"}};
+                                             : "false"},
+          {"warnings", warnings.empty() ? "none" : fmt::format("{}", fmt::join(warnings, " | "))}};
 }
 
 }  // namespace wam::cli

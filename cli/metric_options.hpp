@@ -26,6 +26,7 @@ struct MetricCliOptions {
   double svm_tolerance = 1e-7;
   bool drop_non_finite = false;
   std::int64_t dropped_samples = 0;  // set by task_groups with --drop-nonfinite
+  std::vector<std::string> warnings;  // set by note_warnings: printed once, recorded in metadata()
   ContainmentOptions containment;
 
   void add_to(po::options_description& options);
@@ -37,7 +38,10 @@ struct MetricCliOptions {
   static int default_threads();  // the machine's hardware threads
   analysis::MetricOptions metric() const;  // validates; throws UsageError naming the option
   io::DumpSet open_dumps() const;           // the files, validated in child processes unless --trusted
-  // The options that determine the results (not --threads, which never changes them).
+  // Prints each warning about the sweep's results on stderr (one line each) and keeps them for metadata().
+  void note_warnings(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups,
+                     const std::vector<analysis::TaskSet>& sets, const analysis::SweepResults& results);
+  // The options that determine the results (not --threads, which never changes them), and the warnings.
   io::Metadata metadata(const std::string& command) const;
 };
 

@@ -20,6 +20,7 @@ analysis::PairwiseRun run_pairwise_sweep(MetricCliOptions& metric, const io::Dum
   auto run = analysis::run_pairwise(dumps, groups, options, metric.threads,
                                     [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });
   progress.finish();
+  metric.note_warnings(dumps, groups, run.sets, run.results);
   return run;
 }
 

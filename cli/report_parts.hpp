@@ -16,9 +16,7 @@ namespace wam::cli {
 std::string separability_summary_text(const std::vector<analysis::SetSummary>& summaries, double alpha, bool markdown);
 // What the chance columns mean, in a few sentences under the tables.
 std::string chance_explanation(int permutations, double alpha);
-// One "wam-separability: warning: ..." line on stderr per warning; the same lines in the metadata.
-void print_warnings(const std::vector<std::string>& warnings);
-io::Metadata with_warnings(io::Metadata metadata, const std::vector<std::string>& warnings);
+
 // OUT.csv, OUT.json, OUT.h5 and OUT_summary.csv (one row per task) as members of the set (the
 // tables must outlive its write()).
 void add_sweep_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& rows,

@@ -5,7 +5,6 @@
 #include <fmt/ranges.h>
 
 #include "analysis/sweep_table.hpp"
-#include "analysis/sweep_warnings.hpp"
 #include "cli/command.hpp"
 #include "cli/output_option.hpp"
 #include "io/atomic_output.hpp"
@@ -59,15 +58,6 @@ std::string chance_explanation(int permutations, double alpha) {
       permutations, permutations, alpha);
 }
 
-void print_warnings(const std::vector<std::string>& warnings) {
-  for (const auto& w : warnings) fmt::print(stderr, "wam-separability: warning: {}\n", w);
-}
-
-io::Metadata with_warnings(io::Metadata metadata, const std::vector<std::string>& warnings) {
-  metadata.emplace_back("warnings", warnings.empty() ? "none" : fmt::format("{}", fmt::join(warnings, " | ")));
-  return metadata;
-}
-
 void add_sweep_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& rows,
                        const io::ResultTable& summary, const io::Metadata& metadata, const std::vector<io::Array>& arrays) {
   io::require_finite(rows);  // a non-finite number stops the set before any file is written
@@ -101,14 +91,13 @@ int run_separability(const std::vector<std::string>& args) {
                                                   [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });
   progress.finish();
   const auto summaries = analysis::summarize_sets(dumps, groups, sets, results);
-  const auto warnings = analysis::sweep_warnings(dumps, groups, sets, results, metric.components);
-  print_warnings(warnings);
+  metric.note_warnings(dumps, groups, sets, results);
   if (!output.empty()) {
     const auto rows = analysis::sweep_table(dumps, groups, sets, results, metric.alpha);
     const auto arrays = analysis::sweep_point_arrays(results, metric.save_null);
     const auto summary = analysis::summary_table(summaries);
     io::OutputSet set;
-    add_sweep_outputs(set, output, rows, summary, with_warnings(metric.metadata("separability"), warnings), arrays);
+    add_sweep_outputs(set, output, rows, summary, metric.metadata("separability"), arrays);
     set.write();
   }
   fmt::print("{}", separability_summary_text(summaries, metric.alpha, markdown));
