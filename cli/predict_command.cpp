@@ -17,6 +17,7 @@
 #include "cli/report_parts.hpp"
 #include "cli/text_table.hpp"
 #include "io/csv_reader.hpp"
+#include "io/input_file.hpp"
 #include "io/error.hpp"
 
 namespace wam::cli {
@@ -140,6 +141,10 @@ int run_predict(const std::vector<std::string>& args) {
 
   if (values.count("output")) check_output_option(output, OutputKind::prefix, {".csv", ".json"});
   io::refuse_output_over_input("-o", output, {".csv", ".json"}, [&] { auto in = metric.files; in.push_back(cases_path); in.push_back(outcomes_path); return in; }());
+  // A CSV that cannot be read stops the run before the sweep (and before its warnings).
+  for (const std::string* path : {&cases_path, &outcomes_path})
+    if (!path->empty())
+      if (auto refusal = io::refuse_input_file(*path, "a CSV file")) throw InputError(*refusal);
   std::vector<analysis::SteeringCase> cases, all_pairs;
   if (!cases_path.empty()) {
     cases = read_cases(cases_path);
