@@ -1,4 +1,5 @@
-"""What the bench scripts share: timing a child process with its peak RSS, and the peers' environment."""
+"""What the bench scripts share: timing a child process with its peak RSS, the paper-scale dump, and the peers'
+environment."""
 import os
 import subprocess
 import sys
@@ -37,6 +38,26 @@ def settle_page_cache(path):
         return time.perf_counter() - start
     finally:
         os.close(fd)
+
+
+PAPER_DUMP = "/tmp/wam-bench/paper_plain.h5"
+
+
+def paper_dump(tool, path=PAPER_DUMP):
+    """The paper-scale dump (10 tasks x 28 layers x 5 timesteps x 30 pairs, D = 2048, no checksums: the read
+    floor of SPEC.md is an uncompressed, unfiltered dump), made once with `tool synth` and kept at path, then
+    settled in the page cache (settle_page_cache). Returns (its size in MB, the seconds of the settling read)."""
+    if not os.path.exists(path):
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        print(f"making {path} ...", flush=True)
+        run([tool, "synth", "-o", path, "--tasks", "10", "--layers", "28", "--timesteps", "5", "--pairs", "30",
+             "--dim", "2048", "--no-checksum"])
+    return os.path.getsize(path) / 1e6, settle_page_cache(path)
+
+
+def best_of(cmd, repeats=3, env=None):
+    """run(cmd) repeats times; the fastest (seconds, peak RSS MiB, stdout). These machines are shared and noisy."""
+    return min((run(cmd, env) for _ in range(repeats)), key=lambda r: r[0])
 
 
 def peer_env(openblas_dir=None):

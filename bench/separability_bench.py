@@ -16,12 +16,12 @@ import os
 import subprocess
 import time
 
-from bench_util import peer_env, run, settle_page_cache
+from bench_util import PAPER_DUMP, best_of, paper_dump, peer_env, run
 
 here = os.path.dirname(os.path.abspath(__file__))
 parser = argparse.ArgumentParser()
 parser.add_argument("--build", default=os.path.join(here, "..", "build"))
-parser.add_argument("--dump", default="/tmp/wam-bench/paper_plain.h5")
+parser.add_argument("--dump", default=PAPER_DUMP)
 parser.add_argument("--pairwise", action="store_true")
 parser.add_argument("--threads", type=int, default=2)
 parser.add_argument("--modes", default="default,center", help="PCA modes to compare: default, center or both")
@@ -32,12 +32,7 @@ tool = os.path.join(args.build, "cli", "wam-separability")
 command = "pairwise" if args.pairwise else "separability"
 
 
-if not os.path.exists(args.dump):
-    os.makedirs(os.path.dirname(args.dump), exist_ok=True)
-    print(f"making {args.dump} ...", flush=True)
-    run([tool, "synth", "-o", args.dump, "--tasks", "10", "--layers", "28", "--timesteps", "5", "--pairs", "30", "--dim", "2048", "--no-checksum"])
-size = os.path.getsize(args.dump) / 1e6
-settle_page_cache(args.dump)
+size, _ = paper_dump(tool, args.dump)
 _, _, read_out = run([os.path.join(args.build, "bench", "bench_read"), args.dump])
 read_seconds = float(read_out.split(" in ")[1].split(" s")[0])
 print(f"dump {args.dump}: {size:.0f} MB; {read_out.strip()}")
@@ -94,7 +89,7 @@ for center in [mode == "center" for mode in args.modes.split(",")]:
     mode = "--center" if center else "default (uncentred)"
     prefix = os.path.join(out_dir, f"{command}{'_center' if center else ''}")
     cmd = [tool, command, args.dump, "--threads", str(args.threads), "-o", prefix] + (["--center"] if center else [])
-    ours = min((run(cmd) for _ in range(3)), key=lambda r: r[0])
+    ours = best_of(cmd)
     ours_read_bytes = read_bytes_of(cmd) if args.pairwise else 0
     env = peer_env(args.openblas_dir)
     ref_csv, tight_csv = prefix + "_sklearn.csv", prefix + "_sklearn_tight.csv"
