@@ -8,9 +8,15 @@ import time
 
 
 def run(cmd, env=None):
-    """Runs cmd, returns (seconds, peak RSS in MiB of that child, stdout); exits on failure.
-    The output goes to temporary files, not pipes, so that a chatty child cannot fill a pipe and
-    block while this waits for its rusage."""
+    """Runs cmd, returns (seconds, peak RSS in MiB of that child, stdout); exits on failure."""
+    seconds, _, rss, out = run_usage(cmd, env)
+    return seconds, rss, out
+
+
+def run_usage(cmd, env=None):
+    """Runs cmd, returns (wall seconds, CPU seconds (user + system), peak RSS in MiB of that child,
+    stdout); exits on failure. The output goes to temporary files, not pipes, so that a chatty child
+    cannot fill a pipe and block while this waits for its rusage."""
     with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
         start = time.perf_counter()
         child = subprocess.Popen(cmd, stdout=out, stderr=err, env=env, text=True)
@@ -20,7 +26,7 @@ def run(cmd, env=None):
         err.seek(0)
         if os.waitstatus_to_exitcode(status) != 0:
             sys.exit(f"failed: {' '.join(cmd)}\n{err.read()}")
-        return seconds, usage.ru_maxrss / 1024.0, out.read()
+        return seconds, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024.0, out.read()
 
 
 def settle_page_cache(path):

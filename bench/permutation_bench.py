@@ -1,10 +1,11 @@
 """Cost of the permutation chance level (--permutations K): against the plain sweep and against scikit-learn, in one run.
 
 usage: /usr/bin/python3 bench/permutation_bench.py [--build build] [--dump PATH] [--threads 2] [--repeats 3]
-           [--budget 45] [--rows 20] [--commands separability,pairwise] [--openblas-dir DIR]
+           [--budget 40] [--rows 20] [--commands separability,pairwise] [--openblas-dir DIR]
 On the paper-scale dump of bench_util.paper_dump (10 tasks x 28 layers x 5 timesteps x 30 pairs, D = 2048,
-made once, settled in the page cache), times (best of --repeats runs each, fewer where the runs of one
-timing pass --budget seconds, on --threads threads)
+made once, settled in the page cache), times (best of --repeats runs each, taken round robin over the K so
+that each meets the same spells of load, fewer rounds where they pass --budget seconds per K; wall and CPU
+time (user + system) of the child, on --threads threads)
   * `separability` and `pairwise` (10 tasks -> 10 + 45 sets) with --permutations 0 (the plain sweep), with
     the tool's default K (read from its --help) and with K = 100, each with -o to a temporary prefix (as a
     user runs it) and without -o; a K equal to one already measured is not run again (its line stays, so a
@@ -18,7 +19,8 @@ timing pass --budget seconds, on --threads threads)
     keeps the SVD, projection and scaling (a sign flip leaves the uncentred subspace and the point set
     unchanged) and re-fits only the SVC. The peer runs in its own process with OPENBLAS_CORETYPE /
     OPENBLAS_L2_SIZE unset (its best kernels; threadpoolctl says which ran), on one BLAS thread (its fastest
-    for a 30 x 2048 SVD).
+    for a 30 x 2048 SVD), and with MALLOC_MMAP_THRESHOLD_ / MALLOC_TRIM_THRESHOLD_ at 1 GiB, so that its
+    fresh arrays reuse freed memory instead of first-touching new pages (slow here, SPEC.md).
 Per row: ours = the K = 100 run with -o / rows (wall time on --threads threads), and the marginal cost
 (K = 100 run - plain run) / rows; scikit-learn = its time per row (reading the row included, tiny), single
 core; the ratio is also given per core-second (ours x --threads).
@@ -37,12 +39,15 @@ import time
 
 import numpy as np
 
-from bench_util import PAPER_DUMP, paper_dump, peer_env, run
+from bench_util import PAPER_DUMP, paper_dump, peer_env, run, run_usage
 
 here = os.path.dirname(os.path.abspath(__file__))
 K_PEER = 100
 MAX_DEFAULT_RATIO = 5.0
 MIN_PEER_RATIO = 50.0
+# glibc keeps the peer's freed arrays for reuse instead of unmapping them: first-touching fresh pages is very
+# slow on these machines (SPEC.md), and without these the naive variant ran ~3x slower (1.7 s a row, not 0.58).
+PEER_HEAP = ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_")
 
 
 def verdict(ok):
@@ -126,8 +131,8 @@ def main():
     parser.add_argument("--dump", default=PAPER_DUMP)
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--repeats", type=int, default=3, help="runs per timing; the fastest counts")
-    parser.add_argument("--budget", type=float, default=45.0,
-                        help="seconds per timing after which no further repeat starts (keeps a loaded machine's run short)")
+    parser.add_argument("--budget", type=float, default=40.0,
+                        help="seconds per K after which no further round starts (keeps a loaded machine's run short)")
     parser.add_argument("--rows", type=int, default=20, help="separability rows the scikit-learn peer computes")
     parser.add_argument("--commands", default="separability,pairwise")
     parser.add_argument("--openblas-dir", help="folder with OpenBLAS's libblas.so.3 / liblapack.so.3 for the peer's numpy "
@@ -146,27 +151,34 @@ def main():
     settings = [("plain (--permutations 0)", 0), (f"default (K = {k_default})", k_default), ("K = 100", 100)]
 
     with tempfile.TemporaryDirectory(prefix="wam-permutation-bench-") as scratch:
-        times, counts = {}, {}  # (command, K, with -o) -> best seconds, runs
+        times, cpu, counts = {}, {}, {}  # (command, K, with -o) -> best wall s, best CPU s, runs
         for command in args.commands.split(","):
-            print(f"\n[{command}] {'permutations':<26}{'output':>8}{'best s':>9}{'runs':>5}{'/ plain':>9}   target", flush=True)
+            print(f"\n[{command}] {'permutations':<26}{'output':>8}{'wall s':>9}{'/ plain':>9}{'CPU s':>9}{'/ plain':>9}"
+                  f"{'runs':>5}   target (wall)", flush=True)
             for with_output in (True, False):
-                for label, k in settings:
-                    key = (command, k, with_output)
-                    again = key in times
-                    if not again:
+                # Round robin over the distinct K, so that every K meets the same spells of load.
+                ks = sorted({k for _, k in settings})
+                started, rounds = time.perf_counter(), 0
+                while rounds < args.repeats and (rounds == 0 or time.perf_counter() - started < args.budget * len(ks)):
+                    for k in ks:
                         cmd = [tool, command, args.dump, "--threads", str(args.threads), "--permutations", str(k)]
                         if with_output:
                             cmd += ["-o", os.path.join(scratch, f"{command}_{k}")]
-                        runs = []
-                        while len(runs) < args.repeats and (not runs or sum(runs) < args.budget):
-                            runs.append(run(cmd)[0])
-                        times[key], counts[key] = min(runs), len(runs)
-                    ratio = times[key] / times[(command, 0, with_output)]
-                    target = ""
-                    if label.startswith("default"):
-                        target = f"<= {MAX_DEFAULT_RATIO:g}x: {verdict(ratio <= MAX_DEFAULT_RATIO)}"
-                    print(f"  {label:<35}{'-o' if with_output else 'none':>8}{times[key]:>9.3f}{counts[key]:>5}{ratio:>8.2f}x   {target}"
-                          f"{'  (= the line above: same K, measured once)' if again else ''}", flush=True)
+                        wall, cpu_seconds, _, _ = run_usage(cmd)
+                        key = (command, k, with_output)
+                        times[key] = min(times.get(key, wall), wall)
+                        cpu[key] = min(cpu.get(key, cpu_seconds), cpu_seconds)
+                        counts[key] = rounds + 1
+                    rounds += 1
+                shown = set()
+                for label, k in settings:
+                    key, plain = (command, k, with_output), (command, 0, with_output)
+                    ratio = times[key] / times[plain]
+                    target = f"<= {MAX_DEFAULT_RATIO:g}x: {verdict(ratio <= MAX_DEFAULT_RATIO)}" if label.startswith("default") else ""
+                    print(f"  {label:<35}{'-o' if with_output else 'none':>8}{times[key]:>9.3f}{ratio:>8.2f}x{cpu[key]:>9.3f}"
+                          f"{cpu[key] / cpu[plain]:>8.2f}x{counts[key]:>5}   {target}"
+                          f"{'  (= the line above: same K, measured once)' if k in shown else ''}", flush=True)
+                    shown.add(k)
 
         # Our rows and relabellings (untimed), then the peer on a deterministic subset of them.
         prefix = os.path.join(scratch, "separability_null")
@@ -189,7 +201,9 @@ def main():
         job_path, out_path = os.path.join(scratch, "peer_job.json"), os.path.join(scratch, "peer_out.json")
         with open(job_path, "w") as f:
             json.dump(job, f)
-        run([sys.executable, os.path.abspath(__file__), "--peer", job_path, out_path], peer_env(args.openblas_dir))
+        env = peer_env(args.openblas_dir)
+        env.update({name: str(1 << 30) for name in PEER_HEAP})
+        run([sys.executable, os.path.abspath(__file__), "--peer", job_path, out_path], env)
         with open(out_path) as f:
             peer_out = json.load(f)
 
