@@ -88,7 +88,8 @@ out_dir = os.path.dirname(args.dump)
 for center in [mode == "center" for mode in args.modes.split(",")]:
     mode = "--center" if center else "default (uncentred)"
     prefix = os.path.join(out_dir, f"{command}{'_center' if center else ''}")
-    cmd = [tool, command, args.dump, "--threads", str(args.threads), "-o", prefix] + (["--center"] if center else [])
+    # --permutations 0: the reference computes no chance level (bench/permutation_bench.py times that).
+    cmd = [tool, command, args.dump, "--threads", str(args.threads), "--permutations", "0", "-o", prefix] + (["--center"] if center else [])
     ours = best_of(cmd)
     ours_read_bytes = read_bytes_of(cmd) if args.pairwise else 0
     env = peer_env(args.openblas_dir)
