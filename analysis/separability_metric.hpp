@@ -29,8 +29,9 @@ const char* point_scaling_name(PointScaling scaling);
 enum class NullKind { sign_flip, label_permutation };
 const char* null_kind_name(NullKind kind);
 
-// 100 permutations cost about 4x the plain sweep (bench/permutation_bench.py) and resolve p-values
-// down to 1/101, enough for a Benjamini-Hochberg cut at 0.05 over a run's groups.
+// 100 permutations resolve p-values down to 1/101, enough for a Benjamini-Hochberg cut at 0.05 over
+// the ~55 tasks and pairs of a grouping (at 50, 21 significant sets of 55 would not pass), and cost
+// about 6-7x the plain sweep at paper scale (bench/permutation_bench.py).
 inline constexpr int kDefaultPermutations = 100;
 inline constexpr std::uint64_t kDefaultSeed = 20260101;
 
