@@ -43,7 +43,7 @@ int run_analyze(const std::vector<std::string>& args) {
       "figures", po::bool_switch(&figures), "also render the notebooks' figures into DIR/figures (needs Python)");
   po::variables_map values;
   if (!parse_options("analyze", "FILE... -o DIR [options]", options, "files", args, values)) return kExitOk;
-  const auto rule = grouping_rule(summary_name, threshold, link, metric.alpha);
+  const auto rule = grouping_rule(summary_name, threshold, link, metric);
   check_output_option(output, OutputKind::folder);
   metric.metric();
   const auto dumps = metric.open_dumps();

@@ -6,6 +6,7 @@
 #include <fmt/ranges.h>
 #include <thread>
 
+#include "analysis/pairing.hpp"
 #include "analysis/sweep_warnings.hpp"
 #include "cli/option_lists.hpp"
 #include "io/result_table.hpp"
@@ -27,7 +28,7 @@ void MetricCliOptions::add_to(po::options_description& options) {
       "seed", seed_value(seed, "--seed"), "random seed of the permutations and the CV folds (the PCA and SVM are exact)")(
       "permutations", po::value(&permutations)->default_value(permutations),
       "relabelled copies per row for the chance level and p-values (0: none; README.md, \"Chance level\")")(
-      "cv", po::value(&cv_folds)->default_value(cv_folds), "F-fold held-out loss over pairs (0: none; 5 is a good choice)")(
+      "cv", po::value(&cv_folds)->default_value(cv_folds), "F-fold held-out loss over pairs (0: none; 5 is a good choice; a set with fewer than F pairs uses one fold per pair)")(
       "alpha", po::value(&alpha)->default_value(alpha), "significance level of beats_chance and of the steerable / group decisions")(
       "save-null", po::bool_switch(&save_null), "also write every permutation's labels and the CV folds into OUT.h5")(
       "drop-nonfinite", po::bool_switch(&drop_non_finite),
@@ -53,6 +54,15 @@ std::vector<analysis::TaskGroup> MetricCliOptions::task_groups(const io::DumpSet
     if (file.dim < components)
       fmt::print(stderr, "wam-separability: warning: {}: D = {} is less than --components {}; its rows use {} principal direction{} (column 'components')\n",
                  file.path, file.dim, components, file.dim, file.dim == 1 ? "" : "s");
+  if (cv_folds > 0)
+    for (const auto& group : groups)
+      for (std::size_t e : group.entries) {
+        const auto& entry = dumps.entries()[e];
+        const auto pairs = analysis::contrast_pairs(entry).pairs.size();
+        if (pairs < 2)
+          throw UsageError(fmt::format("--cv: {}: {} has {} pair; a held-out loss needs at least 2 (use --cv 0)",
+                                       dumps.file_of(entry).path, entry.group_path, pairs));
+      }
   if (drop_non_finite) {
     dropped_samples = analysis::drop_non_finite_samples(dumps, groups);
     fmt::print(stderr, "wam-separability: --drop-nonfinite: dropped {} sample{} holding non-finite values\n", dropped_samples,

@@ -66,7 +66,7 @@ int run_groups(const std::vector<std::string>& args) {
       "markdown", po::bool_switch(&markdown), "print Markdown tables");
   po::variables_map values;
   if (!parse_options("groups", "FILE... [options]", options, "files", args, values)) return kExitOk;
-  const auto rule = grouping_rule(summary, threshold, link, metric.alpha);
+  const auto rule = grouping_rule(summary, threshold, link, metric);
   if (values.count("output")) check_output_option(output, OutputKind::prefix, {".csv", ".json"});
   io::refuse_output_over_input("-o", output, {".csv", ".json"}, metric.files);
   metric.metric();

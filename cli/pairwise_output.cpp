@@ -117,9 +117,7 @@ void add_pairwise_outputs(io::OutputSet& set, const std::string& prefix, const P
 
 std::vector<Grouping> group_all(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups,
                                 const std::vector<analysis::PairwiseMatrix>& matrices, const GroupingRule& rule) {
-  const bool significant = rule.link == analysis::LinkRule::significant;
-  if (significant && !matrices.empty() && !matrices.front().has_null)
-    throw UsageError("--rule significant needs the chance level: --permutations must be > 0 (or use --rule threshold)");
+  const bool significant = rule.link == analysis::LinkRule::significant;  // grouping_rule checked there is a null
   std::vector<Grouping> out;
   for (std::size_t g = 0; g < matrices.size(); ++g) {
     const auto& m = matrices[g];
@@ -247,9 +245,12 @@ void add_grouping_options(po::options_description& options, std::string& summary
       "threshold: the loss alone");
 }
 
-GroupingRule grouping_rule(const std::string& summary, double threshold, const std::string& link, double alpha) {
+GroupingRule grouping_rule(const std::string& summary, double threshold, const std::string& link, const MetricCliOptions& metric) {
   if (!(threshold >= 0) || threshold > 10) throw UsageError(fmt::format("--threshold: expected a number in [0, 10], got {}", threshold));
-  return {analysis::parse_pair_summary(summary), threshold, analysis::parse_link_rule(link), alpha};
+  const GroupingRule rule{analysis::parse_pair_summary(summary), threshold, analysis::parse_link_rule(link), metric.alpha};
+  if (rule.link == analysis::LinkRule::significant && metric.permutations == 0)
+    throw UsageError("--rule significant needs the chance level: --permutations must be > 0 (or use --rule threshold)");
+  return rule;
 }
 
 std::vector<analysis::SteeringCase> group_cases(const std::vector<Grouping>& groupings, analysis::PairSummary summary) {

@@ -10,6 +10,7 @@
 #include "io/output_set.hpp"
 #include "io/result_table.hpp"
 #include "cli/command.hpp"
+#include "cli/metric_options.hpp"
 
 namespace wam::cli {
 
@@ -45,7 +46,6 @@ struct Grouping {
   Eigen::MatrixXd q;        // K x K Benjamini-Hochberg q-values of the summary's p-values (NaN: no null)
   double planted_ari = -2;  // adjusted Rand index against the planted groups, when the dump has them
 };
-// Throws UsageError when the rule is `significant` but the run has no null (--permutations 0).
 std::vector<Grouping> group_all(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups,
                                 const std::vector<analysis::PairwiseMatrix>& matrices, const GroupingRule& rule);
 std::string grouping_text(const std::vector<Grouping>& groupings, const GroupingRule& rule, bool markdown);
@@ -54,7 +54,8 @@ io::ResultTable grouping_table(const std::vector<Grouping>& groupings, const Gro
 io::Metadata grouping_metadata(io::Metadata metadata, const GroupingRule& rule);
 // --summary, --threshold, --rule of groups and analyze.
 void add_grouping_options(po::options_description& options, std::string& summary, double& threshold, std::string& link);
-GroupingRule grouping_rule(const std::string& summary, double threshold, const std::string& link, double alpha);
+// Throws UsageError naming the option; --rule significant with --permutations 0 is one.
+GroupingRule grouping_rule(const std::string& summary, double threshold, const std::string& link, const MetricCliOptions& metric);
 // Source -> member cases of every group, with the pooled loss of the summary.
 std::vector<analysis::SteeringCase> group_cases(const std::vector<Grouping>& groupings, analysis::PairSummary summary);
 

@@ -137,7 +137,7 @@ int run_predict(const std::vector<std::string>& args) {
   po::variables_map values;
   if (!parse_options("predict", "[FILE...] [--cases CSV] [--outcomes CSV] [options]", options, "files", args, values))
     return kExitOk;
-  const auto rule = grouping_rule(summary_name, threshold, link, metric.alpha);
+  const auto rule = grouping_rule(summary_name, threshold, link, metric);
 
   if (values.count("output")) check_output_option(output, OutputKind::prefix, {".csv", ".json"});
   io::refuse_output_over_input("-o", output, {".csv", ".json"}, [&] { auto in = metric.files; in.push_back(cases_path); in.push_back(outcomes_path); return in; }());

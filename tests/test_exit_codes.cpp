@@ -59,6 +59,9 @@ TEST_CASE("exit codes: the metric commands refuse bad option values with exit 2"
       {"--layers 99", "--layers"},         {"--timesteps x", "--timesteps"},    {"--timesteps 0.5", "--timesteps"},
       {"--tasks nosuch", "--tasks"},       {"--perturbation nosuch", "--perturbation"}, {"--seed -1", "--seed"},
       {"--timeout 0", "--timeout"},        {"--timeout -1", "--timeout"},       {"--bogus", "--bogus"},
+      {"--permutations -1", "--permutations"}, {"--permutations x", "--permutations"}, {"--cv 1", "--cv"},
+      {"--cv -2", "--cv"},                 {"--cv 101", "--cv"},                {"--alpha 0", "--alpha"},
+      {"--alpha 1", "--alpha"},            {"--alpha nan", "--alpha"},
   };
   for (const auto& bad : metric) expect_usage_error({"separability " + example + " " + bad.args, bad.option});
   // The other metric commands share these options (cli/metric_options); one of each kind of check:
@@ -68,6 +71,12 @@ TEST_CASE("exit codes: the metric commands refuse bad option values with exit 2"
                                         {"--timeout 0", "--timeout"}};
   for (const std::string command : {"pairwise", "groups", "predict"})
     for (const auto& bad : shared) expect_usage_error({command + " " + example + " " + bad.args, bad.option});
+  // Grouping rules, and the significant rule without a null.
+  for (const std::string command : {"groups", "predict"}) {
+    expect_usage_error({command + " " + example + " --rule bogus", "--rule"});
+    expect_usage_error({command + " " + example + " --summary bogus", "--summary"});
+    expect_usage_error({command + " " + example + " --permutations 0 --tasks task_0,task_1", "--rule"});
+  }
   for (const auto& bad : shared)
     expect_usage_error({"analyze " + example + " -o " + std::string(WAM_BINARY_DIR) + "/exit_codes_report " + bad.args, bad.option});
   const std::vector<BadUsage> own = {
