@@ -3,8 +3,9 @@
 // in mu from 0.03, preconditioned Polak-Ribiere+ CG with exact line searches on F_mu, a KKT
 // polish on the band's partition after every stage, the same stopping rules), written for
 // these sizes: fixed-size n-vectors and n x n matrices (the preconditioner's LDLT, the
-// polish's eigen-decompositions), one buffer allocated per call, and the passes over the
-// points as '#pragma omp simd' reductions (compiled with -fopenmp-simd; no OpenMP runtime).
+// polish's Cholesky factor where Z_M'Z_M is well conditioned, else its eigen-decompositions),
+// one buffer allocated per call, and the passes over the points as '#pragma omp simd' loops
+// over one column at a time (compiled with -fopenmp-simd; no OpenMP runtime).
 // The certificate is computed the same way: the best primal point and the best feasible dual
 // point, gap (P - D) / max(P, 1e-12). Where it is not within tolerance the caller runs the
 // general path from the start, so the fast path can cost time but never the contract.
@@ -29,13 +30,14 @@ class SmallSolver {
  public:
   SmallSolver(const ScaledProblem& pb, double tolerance)
       : N_(pb.N()), np_(pb.positives), c_(pb.c), tol_(tolerance),
-        buf_(5 * static_cast<std::size_t>(N_)), zone_(N_), last_(N_, -1) {
+        buf_(6 * static_cast<std::size_t>(N_)), zone_(N_), last_(N_, -1) {
     for (int j = 0; j < n; ++j) z_[j] = pb.Z.data() + static_cast<std::ptrdiff_t>(j) * N_;
     m_ = buf_.data();
     s_ = m_ + N_;
     alpha_ = s_ + N_;
     best_alpha_ = alpha_ + N_;
     pm_ = best_alpha_ + N_;
+    a_ = pm_ + N_;
     ZtZ_.setZero();
     for (int i = 0; i < N_; ++i) ZtZ_.template selfadjointView<Eigen::Lower>().rankUpdate(row(i));
     ZtZ_ = ZtZ_.template selfadjointView<Eigen::Lower>();
@@ -87,12 +89,20 @@ class SmallSolver {
     return z;
   }
 
-  void margins(const Vec& theta, double* out) const {
+  // One pass per column (local pointers and coefficients, so that the loops vectorise over i).
+  void margins(const Vec& theta, double* __restrict out) const {
+    const int N = N_;
+    {
+      const double* __restrict z = z_[0];
+      const double t = theta[0];
 #pragma omp simd
-    for (int i = 0; i < N_; ++i) {
-      double sum = 0.0;
-      for (int j = 0; j < n; ++j) sum += z_[j][i] * theta[j];
-      out[i] = sum;
+      for (int i = 0; i < N; ++i) out[i] = z[i] * t;
+    }
+    for (int j = 1; j < n; ++j) {
+      const double* __restrict z = z_[j];
+      const double t = theta[j];
+#pragma omp simd
+      for (int i = 0; i < N; ++i) out[i] += z[i] * t;
     }
   }
 
@@ -137,24 +147,29 @@ class SmallSolver {
   // Over the rows [begin, end): adds sum h (in units of mu), sum of the smoothed hinge and
   // sum a^2 to hinge, smooth and q, and writes sum a z to g.
   void class_sums(int begin, int end, double& hinge, double& smooth, double& q, Vec& g) const {
-    const double* m = m_;
+    const double* __restrict m = m_;
+    double* __restrict a = a_;
     const double inv_mu = inv_mu_;
-    double h = 0.0, sm = 0.0, qq = 0.0, acc[n] = {};
-    const double* z[n];
-    for (int j = 0; j < n; ++j) z[j] = z_[j];
-#pragma omp simd reduction(+ : h, sm, qq, acc[:n])
+    double h = 0.0, sm = 0.0, qq = 0.0;
+#pragma omp simd reduction(+ : h, sm, qq)
     for (int i = begin; i < end; ++i) {
       const double r = (1.0 - m[i]) * inv_mu;
-      const double a = std::min(std::max(r, 0.0), 1.0);
+      const double ai = std::min(std::max(r, 0.0), 1.0);
       h += std::max(r, 0.0);
-      sm += r >= 1.0 ? r - 0.5 : 0.5 * a * a;
-      qq += a * a;
-      for (int j = 0; j < n; ++j) acc[j] += a * z[j][i];
+      sm += r >= 1.0 ? r - 0.5 : 0.5 * ai * ai;
+      qq += ai * ai;
+      a[i] = ai;
     }
     hinge += h;
     smooth += sm;
     q += qq;
-    for (int j = 0; j < n; ++j) g[j] = acc[j];
+    for (int j = 0; j < n; ++j) {
+      const double* __restrict z = z_[j];
+      double acc = 0.0;
+#pragma omp simd reduction(+ : acc)
+      for (int i = begin; i < end; ++i) acc += a[i] * z[i];
+      g[j] = acc;
+    }
   }
 
   void smoothed_alpha() {
@@ -280,16 +295,31 @@ class SmallSolver {
     const double c = c_;
     Vec g_inside = Vec::Zero(), q = Vec::Zero();
     Mat G = Mat::Zero();
+    int on_margin = 0;
     for (int i = 0; i < N_; ++i) {
       if (zone_[i] == kInside) {
         g_inside += row(i);
       } else if (zone_[i] == kOnMargin) {
+        ++on_margin;
         const Vec z = row(i);
         G.template selfadjointView<Eigen::Lower>().rankUpdate(z);
         q += z * (1.0 - m_[i]);
       }
     }
     G = G.template selfadjointView<Eigen::Lower>();
+    if (on_margin >= n) {
+      // Usually G is well conditioned: then its pseudo-inverse is its inverse and a Cholesky
+      // factor does what the eigen-decomposition below does, at a fraction of the cost.
+      const Eigen::LLT<Mat> llt(G);
+      if (llt.info() == Eigen::Success && llt.rcond() > 1e-8) {
+        theta_out = theta + llt.solve(q);
+        Vec residual = theta_out;
+        residual[d] = 0.0;
+        residual -= c * g_inside;
+        const Vec u = llt.solve(residual);
+        return finish_polish(theta_out, u);
+      }
+    }
     const Eigen::SelfAdjointEigenSolver<Mat> eig(G);
     const Vec& lambda = eig.eigenvalues();
     const Mat& V = eig.eigenvectors();
@@ -329,7 +359,12 @@ class SmallSolver {
     Vec residual = theta_out;
     residual[d] = 0.0;
     residual -= c * g_inside;
-    const Vec u = pinv_G(residual);
+    return finish_polish(theta_out, pinv_G(residual));
+  }
+
+  // The multipliers alpha = c inside, z'u on the margin, 0 outside, clipped to [0, c].
+  bool finish_polish(const Vec& theta_out, const Vec& u) {
+    const double c = c_;
     bool finite = theta_out.allFinite();
     for (int i = 0; i < N_; ++i) {
       const double a = zone_[i] == kInside ? c : zone_[i] == kOnMargin ? row(i).dot(u) : 0.0;
@@ -379,7 +414,7 @@ class SmallSolver {
   const double c_, tol_;
   const double* z_[n];
   std::vector<double> buf_;
-  double *m_, *s_, *alpha_, *best_alpha_, *pm_;
+  double *m_, *s_, *alpha_, *best_alpha_, *pm_, *a_;
   std::vector<signed char> zone_, last_;
   double mu_ = 1.0, inv_mu_ = 1.0;
   Vec g_;
