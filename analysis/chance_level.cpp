@@ -14,16 +14,9 @@ namespace wam::analysis {
 
 const char* null_kind_name(NullKind kind) { return kind == NullKind::sign_flip ? "sign-flip" : "label-permutation"; }
 
-std::vector<std::pair<int, int>> RowPoints::pairs() const {
-  std::vector<std::pair<int, int>> out;
-  for (const auto& set : sets)
-    for (const auto& [p, n] : set.pairs) out.emplace_back(set.pos[static_cast<std::size_t>(p)], set.neg[static_cast<std::size_t>(n)]);
-  return out;
-}
-
 bool RowPoints::paired() const {
   std::vector<char> used(rows.size(), 0);
-  for (const auto& [a, b] : pairs()) {
+  for (const auto& [a, b] : pairs) {
     if (used[static_cast<std::size_t>(a)] || used[static_cast<std::size_t>(b)]) return false;
     used[static_cast<std::size_t>(a)] = used[static_cast<std::size_t>(b)] = 1;
   }
@@ -39,7 +32,7 @@ double RowPoints::noise_floor(const std::vector<std::pair<int, int>>& of) const 
 Relabelling relabel(const RowPoints& row, NullKind kind, RandomStream& random) {
   Relabelling out{row.labels, {}};
   if (kind == NullKind::sign_flip) {
-    out.pairs = row.pairs();
+    out.pairs = row.pairs;
     for (auto& [a, b] : out.pairs)
       if (random.coin()) {
         std::swap(a, b);
@@ -160,7 +153,7 @@ std::vector<std::int8_t> assign_folds(const RowPoints& row, int folds, RandomStr
     for (std::size_t q = 0; q < items.size(); ++q) assign(items[q], static_cast<std::int8_t>(q % static_cast<std::size_t>(folds)));
   };
   if (row.paired()) {
-    const auto pairs = row.pairs();
+    const auto& pairs = row.pairs;
     std::vector<int> order(pairs.size());
     for (std::size_t k = 0; k < order.size(); ++k) order[k] = static_cast<int>(k);
     deal(order, [&](int k, std::int8_t f) {
@@ -185,7 +178,7 @@ std::vector<std::int8_t> assign_folds(const RowPoints& row, int folds, RandomStr
 
 void fill_held_out_loss(const RowPoints& row, const pca::FloatRowTable& differences, const MetricOptions& options,
                         std::uint64_t set_key, MetricResult& result) {
-  const auto pairs = row.pairs();
+  const auto& pairs = row.pairs;
   if (options.chance.cv_folds <= 0 || pairs.size() < 2) return;
   const int folds = std::min<int>(options.chance.cv_folds, static_cast<int>(pairs.size()));
   RandomStream random(options.chance.seed, set_key, kFoldStream);

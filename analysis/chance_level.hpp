@@ -23,8 +23,8 @@ struct RowPoints {
   std::vector<std::int8_t> labels;
   std::vector<double> squared_norms;                 // |x_i|^2 per point
   std::vector<Set> sets;
+  std::vector<std::pair<int, int>> pairs;            // (pos point, neg point) of every pair, set by set
 
-  std::vector<std::pair<int, int>> pairs() const;    // (pos point, neg point) of every pair, set by set
   bool paired() const;                               // every sample of every set in at most one pair
   // What float32 rounding of the paired samples can put into the d_k: 2^-23 sqrt(sum |x_a|^2 + |x_b|^2).
   double noise_floor(const std::vector<std::pair<int, int>>& pairs) const;

@@ -55,7 +55,10 @@ RowPoints row_points(const std::vector<PooledSlab>& sets, std::int64_t dim) {
       }
     }
   for (std::size_t s = 0; s < sets.size(); ++s)
-    for (const auto& [p, n] : *sets[s].pairs) row.sets[s].pairs.emplace_back(static_cast<int>(p), static_cast<int>(n));
+    for (const auto& [p, n] : *sets[s].pairs) {
+      row.sets[s].pairs.emplace_back(static_cast<int>(p), static_cast<int>(n));
+      row.pairs.emplace_back(row.sets[s].pos[static_cast<std::size_t>(p)], row.sets[s].neg[static_cast<std::size_t>(n)]);
+    }
   row.squared_norms.reserve(row.rows.size());
   for (const float* x : row.rows) row.squared_norms.push_back(Eigen::Map<const Eigen::VectorXf>(x, dim).cast<double>().squaredNorm());
   return row;
@@ -94,7 +97,7 @@ MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int6
 
   pca::DirectionsOptions pca_options = options.pca;
   pca_options.k = static_cast<int>(std::min<std::int64_t>(pca_options.k, dim));
-  pca_options.noise_floor = row.noise_floor(row.pairs());
+  pca_options.noise_floor = row.noise_floor(row.pairs);
   pca::Directions directions;
   try {
     directions = pca::top_directions(differences, pca_options);
