@@ -215,6 +215,18 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
                              i < group.dropped_neg.size() ? group.dropped_neg[i] : none);
     }
 
+  // A held-out loss needs two pairs in every set (after --drop-nonfinite): say so before any read.
+  if (options.chance.cv_folds > 0)
+    for (const auto& set : sets) {
+      std::size_t pairs = 0;
+      for (std::size_t e : set.entries) pairs += used[e].pairs.size();
+      if (pairs < 2) {
+        const auto& entry = dumps.entries()[set.entries.front()];
+        throw InputError(fmt::format("{}: {}: {} pair{} to use; the held-out loss (--cv) needs at least 2 (use --cv 0)",
+                                     dumps.file_of(entry).path, entry.group_path, pairs, pairs == 1 ? "" : "s"));
+      }
+    }
+
   // What one pipeline slab holds: some of a group's sets, the entries they read at one (layer,
   // timestep) and where those sit in a slab buffer. Where every entry serves one set only
   // (separability) each set is a slab of its own: buffers of one task instead of all tasks keep

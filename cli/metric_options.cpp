@@ -6,7 +6,6 @@
 #include <fmt/ranges.h>
 #include <thread>
 
-#include "analysis/pairing.hpp"
 #include "analysis/sweep_warnings.hpp"
 #include "cli/option_lists.hpp"
 #include "io/result_table.hpp"
@@ -54,15 +53,6 @@ std::vector<analysis::TaskGroup> MetricCliOptions::task_groups(const io::DumpSet
     if (file.dim < components)
       fmt::print(stderr, "wam-separability: warning: {}: D = {} is less than --components {}; its rows use {} principal direction{} (column 'components')\n",
                  file.path, file.dim, components, file.dim, file.dim == 1 ? "" : "s");
-  if (cv_folds > 0)
-    for (const auto& group : groups)
-      for (std::size_t e : group.entries) {
-        const auto& entry = dumps.entries()[e];
-        const auto pairs = analysis::contrast_pairs(entry).pairs.size();
-        if (pairs < 2)
-          throw UsageError(fmt::format("--cv: {}: {} has {} pair; a held-out loss needs at least 2 (use --cv 0)",
-                                       dumps.file_of(entry).path, entry.group_path, pairs));
-      }
   if (drop_non_finite) {
     dropped_samples = analysis::drop_non_finite_samples(dumps, groups);
     fmt::print(stderr, "wam-separability: --drop-nonfinite: dropped {} sample{} holding non-finite values\n", dropped_samples,

@@ -3,6 +3,9 @@
 // dumps every planted task beats chance and the planted groups come out; outputs are identical
 // for any thread count.
 #include <catch2/catch.hpp>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <string>
 
 #include "cli_runner.hpp"
@@ -122,4 +125,32 @@ TEST_CASE("chance level: outputs are byte-identical for 1, 2 and 4 threads", "[c
       }
     }
   }
+}
+
+TEST_CASE("chance level: a held-out loss with fewer than 2 pairs to use is a one-line error", "[chance]") {
+  const std::string dir = fresh_test_dir("chance_cv_pairs");
+  // 1 pair; and 2 pairs of which --drop-nonfinite leaves 1 (a NaN in pos sample 1).
+  const std::string script =
+      "import h5py, numpy as np, sys\n"
+      "for name, n, nan in (('one_pair', 1, False), ('nan_pair', 2, True)):\n"
+      "    with h5py.File(sys.argv[1] + '/' + name + '.h5', 'w') as f:\n"
+      "        f.attrs['format_version'] = 1; f.attrs['model'] = 'm'; f.attrs['module'] = 'action'\n"
+      "        f['layers'] = np.arange(2); f['timesteps'] = np.arange(1, dtype=np.float64)\n"
+      "        g = f.create_group('perturbations/camera/task_0')\n"
+      "        pos = np.random.default_rng(1).normal(size=(n, 2, 1, 8)).astype(np.float32)\n"
+      "        if nan: pos[1, 0, 0, 0] = np.nan\n"
+      "        g['pos'] = pos; g['neg'] = np.random.default_rng(2).normal(size=(n, 2, 1, 8)).astype(np.float32)\n";
+  {
+    std::ofstream(dir + "/make.py") << script;
+  }
+  REQUIRE(std::system((std::string(WAM_PYTHON) + " " + dir + "/make.py " + dir).c_str()) == 0);
+  for (const std::string args : {"one_pair.h5 --cv 3", "nan_pair.h5 --drop-nonfinite --cv 3"}) {
+    const CliResult run = run_cli("separability " + dir + "/" + args + " -o " + dir + "/out");
+    INFO(args << ": " << run.err);
+    CHECK(run.exit_code == 1);
+    CHECK(run.err.find("task_0: 1 pair to use; the held-out loss (--cv) needs at least 2") != std::string::npos);
+    CHECK(run.err.find("internal error") == std::string::npos);
+    CHECK(!std::filesystem::exists(dir + "/out.csv"));
+  }
+  CHECK(run_cli("separability " + dir + "/one_pair.h5 -o " + dir + "/out").exit_code == 0);  // without --cv it runs
 }
