@@ -12,18 +12,6 @@
 
 namespace wam::cli {
 
-analysis::PairwiseRun run_pairwise_sweep(MetricCliOptions& metric, const io::DumpSet& dumps,
-                                         std::vector<analysis::TaskGroup>& groups) {
-  const auto options = metric.metric();
-  groups = metric.task_groups(dumps);
-  Progress progress("pairwise");
-  auto run = analysis::run_pairwise(dumps, groups, options, metric.threads,
-                                    [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });
-  progress.finish();
-  metric.note_warnings(dumps, groups, run.sets, run.results);
-  return run;
-}
-
 int run_pairwise_command(const std::vector<std::string>& args) {
   MetricCliOptions metric;
   std::string output, summary = "best-cell";

@@ -53,68 +53,6 @@ std::vector<analysis::Outcome> read_outcomes(const std::string& path) {
 
 }  // namespace
 
-io::ResultTable prediction_table(const std::vector<analysis::GroupPrediction>& predictions) {
-  std::vector<std::string> model, perturbation, source, targets;
-  std::vector<std::string> verdict, reason;
-  std::vector<double> mean, max, p_value, q_value;
-  std::vector<std::int64_t> steerable, pairs;
-  bool has_p = false;
-  for (const auto& p : predictions) {
-    model.push_back(p.model), perturbation.push_back(p.perturbation), source.push_back(p.source_task);
-    targets.push_back(fmt::format("{}", fmt::join(p.targets, " ")));
-    mean.push_back(p.mean_hinge), max.push_back(p.max_hinge), steerable.push_back(p.steerable ? 1 : 0);
-    // Without a p-value the columns hold 1 (no evidence against chance); `verdict` says why.
-    has_p = has_p || !std::isnan(p.p_value);
-    p_value.push_back(std::isnan(p.p_value) ? 1.0 : p.p_value), q_value.push_back(std::isnan(p.q_value) ? 1.0 : p.q_value);
-    pairs.push_back(p.min_pairs), verdict.push_back(p.verdict), reason.push_back(p.reason);
-  }
-  io::ResultTable table;
-  table.add("model", model);
-  table.add("perturbation", perturbation);
-  table.add("source_task", source);
-  table.add("targets", targets);
-  table.add("mean_hinge_loss", mean);
-  table.add("max_hinge_loss", max);
-  table.add("predicted_steerable", steerable);
-  if (has_p) {
-    table.add("p_value", p_value);
-    table.add("q_value", q_value);
-  }
-  table.add("min_pairs", pairs);
-  table.add("verdict", verdict);
-  table.add("reason", reason);
-  return table;
-}
-
-namespace {
-
-std::string prediction_rule(double threshold, double alpha) {
-  return fmt::format("steerable when every set behind the group has >= {} pairs, the mean pooled hinge loss from the source "
-                     "to its targets is <= {}, and the group beats chance: its p-value (the largest of its pooled losses' "
-                     "p-values) has a Benjamini-Hochberg q-value over the groups of the run <= {}",
-                     analysis::kFewPairs, threshold, alpha);
-}
-
-}  // namespace
-
-io::Metadata prediction_metadata(io::Metadata metadata, double threshold, double alpha) {
-  metadata.emplace_back("threshold", io::format_number(threshold));
-  metadata.emplace_back("alpha", io::format_number(alpha));
-  metadata.emplace_back("rule", prediction_rule(threshold, alpha));
-  return metadata;
-}
-
-std::string prediction_text(const std::vector<analysis::GroupPrediction>& predictions, double threshold, double alpha,
-                            bool markdown) {
-  TextTable table({"model", "perturbation", "source", "targets", "mean hinge", "max hinge", "q", "predicted", "why"},
-                  {false, false, false, false, true, true, true, false, false});
-  for (const auto& p : predictions)
-    table.add_row({p.model, p.perturbation, p.source_task, fmt::format("{}", fmt::join(p.targets, ", ")),
-                   fmt::format("{:.3f}", p.mean_hinge), fmt::format("{:.3f}", p.max_hinge),
-                   std::isnan(p.q_value) ? "-" : fmt::format("{:.3g}", p.q_value), p.verdict, p.reason});
-  return fmt::format("rule: {}\n{}", prediction_rule(threshold, alpha), table.render(markdown));
-}
-
 int run_predict(const std::vector<std::string>& args) {
   MetricCliOptions metric;
   std::string cases_path, outcomes_path, output;

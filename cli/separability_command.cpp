@@ -17,57 +17,6 @@
 
 namespace wam::cli {
 
-std::string hinge_text(double value) { return fmt::format("{:.3f}", value); }
-
-std::string separability_summary_text(const std::vector<analysis::SetSummary>& summaries, double alpha, bool markdown) {
-  const bool chance = !summaries.empty() && summaries.front().has_null;
-  std::vector<std::string> header{"model", "perturbation", "task", "first block", "best block", "final block", "best (layer, t)"};
-  std::vector<bool> right{false, false, false, true, true, true, true};
-  if (chance) {
-    header.insert(header.end(), {"chance", "chance (best of cells)", "p best (FWE)", "verdict"});
-    right.insert(right.end(), {true, true, true, false});
-  }
-  header.push_back("converged");
-  right.push_back(true);
-  TextTable table(header, right);
-  for (const auto& s : summaries) {
-    std::vector<std::string> row{s.model, s.perturbation, s.task, fmt::format("{} @ L{}", hinge_text(s.first), s.first_layer),
-                                 fmt::format("{} @ L{}", hinge_text(s.best_block), s.best_block_layer),
-                                 fmt::format("{} @ L{}", hinge_text(s.final), s.final_layer),
-                                 fmt::format("{} @ ({}, {})", hinge_text(s.best), s.best_layer, s.best_timestep)};
-    if (chance)
-      row.insert(row.end(), {hinge_text(s.chance_cell), hinge_text(s.chance_best), fmt::format("{:.3g}", s.best_p_fwe),
-                             s.best_p_fwe <= alpha ? "beats chance" : "chance level"});
-    row.push_back(fmt::format("{}/{}", s.converged, s.rows));
-    table.add_row(row);
-  }
-  return table.render(markdown);
-}
-
-std::string chance_explanation(int permutations, double alpha) {
-  if (permutations == 0)
-    return "no chance level (--permutations 0): a low loss at small N may be noise; see README.md, \"Chance level\".\n";
-  return fmt::format(
-      "chance: median loss of the same metric (PCA, projection, scaling, SVM) on {} relabelled copies of each row "
-      "(pos and neg swapped inside random pairs; labels permuted where samples are unpaired: column 'null'), i.e. what a "
-      "perturbation-free dump reaches here; chance (best of "
-      "cells): the same for the best of all (layer, t) cells, the pick the best column makes. p best (FWE): the best "
-      "cell's family-wise p-value, (1 + #{{relabellings whose best cell is as low}}) / ({} + 1); 'chance level' where it "
-      "exceeds {}. A loss of 0.000 at N = 5 pairs means nothing by itself: 10 points in the 3-D space fitted to them "
-      "are separable by chance; only the p-value says whether it beats that.\n",
-      permutations, permutations, alpha);
-}
-
-void add_sweep_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& rows,
-                       const io::ResultTable& summary, const io::Metadata& metadata, const std::vector<io::Array>& arrays) {
-  io::require_finite(rows);  // a non-finite number stops the set before any file is written
-  io::require_finite(summary);
-  set.csv(prefix + ".csv", rows, metadata);
-  set.json(prefix + ".json", rows, metadata);
-  set.hdf5(prefix + ".h5", rows, metadata, arrays);
-  set.csv(prefix + "_summary.csv", summary, metadata);
-}
-
 int run_separability(const std::vector<std::string>& args) {
   MetricCliOptions metric;
   std::string output;
