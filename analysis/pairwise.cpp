@@ -71,8 +71,7 @@ PairwiseRun run_pairwise(const io::DumpSet& dumps, const std::vector<TaskGroup>&
     for (int i = 0; i < K; ++i)
       for (int j = 0; j < K; ++j) {
         const auto& cells = run.results.results[static_cast<std::size_t>(set_of[g](i, j))];
-        double best = std::numeric_limits<double>::infinity(), total = 0;
-        int best_layer = m.layers.front();
+        double total = 0;
         for (std::size_t l = 0; l < L; ++l) {
           double layer_sum = 0;
           for (std::size_t t = 0; t < T; ++t) {
@@ -81,12 +80,12 @@ PairwiseRun run_pairwise(const io::DumpSet& dumps, const std::vector<TaskGroup>&
             layer_sum += h;
           }
           total += layer_sum;
-          if (layer_sum / static_cast<double>(T) < best) best = layer_sum / static_cast<double>(T), best_layer = m.layers[l];
         }
-        m.best_layer(i, j) = best;
-        m.best_layer_index(i, j) = best_layer;
         m.mean(i, j) = total / static_cast<double>(L * T);
+        // The best-layer and best-cell summaries are the set's summary (summarize_sets).
         const SetSummary& summary = summaries[static_cast<std::size_t>(set_of[g](i, j))];
+        m.best_layer(i, j) = summary.best_block;
+        m.best_layer_index(i, j) = summary.best_block_layer;
         m.best_cell(i, j) = summary.best;
         m.best_cell_layer(i, j) = summary.best_layer;
         m.best_cell_timestep(i, j) = summary.best_timestep;

@@ -173,10 +173,12 @@ std::vector<io::Array> sweep_point_arrays(const SweepResults& results, bool keep
     // Row r's permutation j: null_labels[K * point_offsets[r] + j * n_r : ... + n_r], n_r its points.
     if (!null_labels.empty()) arrays.push_back({"null_labels", {null_labels.size()}, std::move(null_labels)});
   }
-  std::vector<std::int64_t> folds;
-  for (const auto& set : results.results)
-    for (const auto& r : set) folds.insert(folds.end(), r.cv_fold.begin(), r.cv_fold.end());
-  if (keep_folds && !folds.empty()) arrays.push_back({"cv_fold", {folds.size()}, std::move(folds)});
+  if (keep_folds && has_held_out_loss(results)) {
+    std::vector<std::int64_t> folds;
+    for (const auto& set : results.results)
+      for (const auto& r : set) folds.insert(folds.end(), r.cv_fold.begin(), r.cv_fold.end());
+    arrays.push_back({"cv_fold", {folds.size()}, std::move(folds)});
+  }
   return arrays;
 }
 
