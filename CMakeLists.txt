@@ -29,6 +29,7 @@ find_package(Spectra REQUIRED PATHS /usr/share/spectra/cmake)
 find_package(Boost REQUIRED COMPONENTS program_options)
 find_package(fmt REQUIRED)
 find_package(Threads REQUIRED)
+include(GNUInstallDirs)
 
 # The Python interpreter used by the differential tests: Debian's, which has
 # numpy / h5py / scikit-learn from apt (a pyenv shim on PATH may not).
@@ -51,11 +52,27 @@ if(WAM_NATIVE)
   target_compile_options(wam_warnings INTERFACE -march=native)
 endif()
 
+# The public API (include/wamsep/, installed) and the HDF5 headers, which only io/ may see.
+add_library(wam_api INTERFACE)
+target_include_directories(wam_api INTERFACE $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(wam_api INTERFACE Eigen3::Eigen)
+# The public types hold Eigen matrices made inside the library (built with -march=native: 64-byte
+# aligned allocations on AVX-512) and freed by the caller: both sides must agree on the alignment,
+# whatever SIMD flags the caller compiles with. 64 is what AVX-512 builds use anyway.
+target_compile_definitions(wam_api INTERFACE EIGEN_MAX_ALIGN_BYTES=64)
+add_library(wam_hdf5_headers INTERFACE)
+target_include_directories(wam_hdf5_headers SYSTEM INTERFACE ${HDF5_INCLUDE_DIRS})
+target_compile_definitions(wam_hdf5_headers INTERFACE ${HDF5_DEFINITIONS})
+
+include(cmake/WamLayers.cmake)
 add_subdirectory(io)
 add_subdirectory(pca)
 add_subdirectory(svm)
 add_subdirectory(analysis)
 add_subdirectory(cli)
+
+include(cmake/WamInstall.cmake)
 
 if(WAM_BUILD_TESTS)
   enable_testing()

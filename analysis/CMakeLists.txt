@@ -1,5 +1,11 @@
 # analysis: composes io, pca and svm into separability, pairwise, grouping, prediction and basis.
-file(GLOB WAM_ANALYSIS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-add_library(wam_analysis STATIC ${WAM_ANALYSIS_SOURCES})
-target_include_directories(wam_analysis PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(wam_analysis PUBLIC wam_io wam_pca wam_svm Threads::Threads PRIVATE wam_warnings)
+wam_layer_library(wam_analysis LAYER analysis
+  SOURCES
+    basis_file.cpp chance_level.cpp contrast_rows.cpp metric_sweep.cpp pairing.cpp pairwise.cpp point_scaling.cpp
+    separability_metric.cpp significance.cpp slab_buffer.cpp slab_pipeline.cpp steerability.cpp subspace_basis.cpp
+    sweep_table.cpp sweep_warnings.cpp synthetic_dump.cpp task_grouping.cpp
+  EXPORTED_HEADERS
+    basis_file.hpp pairing.hpp significance.hpp sweep_table.hpp sweep_warnings.hpp synthetic_dump.hpp
+  PUBLIC_LIBRARIES wam_io wam_pca wam_svm
+  PRIVATE_LIBRARIES fmt::fmt Threads::Threads
+  LINK_ONLY fmt::fmt Threads::Threads)

@@ -6,9 +6,9 @@
 
 #include "analysis/point_scaling.hpp"
 #include "analysis/significance.hpp"
-#include "pca/top_directions.hpp"
+#include "wamsep/top_directions.hpp"
 #include "pca/top_eigenpairs.hpp"
-#include "svm/linear_svm.hpp"
+#include "wamsep/linear_svm.hpp"
 
 namespace wam::analysis {
 

@@ -7,8 +7,8 @@
 #include <vector>
 
 #include "analysis/random_stream.hpp"
-#include "analysis/separability_metric.hpp"
-#include "pca/matrix_types.hpp"
+#include "wamsep/separability_metric.hpp"
+#include "wamsep/matrix_types.hpp"
 
 namespace wam::analysis {
 

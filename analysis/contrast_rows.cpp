@@ -5,8 +5,7 @@
 #include <future>
 
 #include "analysis/pairing.hpp"
-#include "io/error.hpp"
-#include "io/hdf5_handle.hpp"
+#include "wamsep/error.hpp"
 
 namespace wam::analysis {
 
@@ -166,7 +165,6 @@ void ContrastRowSource::for_each_block_with_prefetch(const PrefetchVisitor& visi
     std::function<void()> prepare_next;
     if (b + 1 < blocks_.size()) prepare_next = [this, b, first_pass, &prepared] {
         prepared = true;
-        io::silence_hdf5_errors();  // HDF5 is built thread-safe here: its error printing is per thread
         load_block(blocks_[b + 1], first_pass, next_d_);  // after block b's: the row sum keeps its order
       };
     visit(ConstRows(d_.data(), blocks_[b].rows, dim_), prepare_next);

@@ -12,18 +12,12 @@
 #include <functional>
 #include <vector>
 
-#include "io/dump_reader.hpp"
-#include "pca/row_block_source.hpp"
+#include "wamsep/contrast_slab.hpp"
+#include "wamsep/dump_reader.hpp"
+#include "wamsep/row_block_source.hpp"
 
 namespace wam::analysis {
 
-struct ContrastSlab {
-  std::size_t entry = 0;  // index into DumpSet::entries()
-  int layer_position = 0;
-  int timestep_position = 0;
-};
-
-inline constexpr std::uint64_t kDefaultBasisMemory = std::uint64_t(512) << 20;  // 512 MiB
 // Blocks above this many rows gain nothing (the GEMMs run at full speed on far fewer rows) and cost
 // first-touch time (~11 us per fresh 4 KiB page on these machines), so larger budgets are not
 // spent beyond it.

@@ -1,4 +1,4 @@
-#include "analysis/metric_sweep.hpp"
+#include "wamsep/metric_sweep.hpp"
 
 #include <algorithm>
 #include <cstring>
@@ -12,7 +12,7 @@
 #include "analysis/random_stream.hpp"
 #include "analysis/slab_buffer.hpp"
 #include "analysis/slab_pipeline.hpp"
-#include "io/error.hpp"
+#include "wamsep/error.hpp"
 
 namespace wam::analysis {
 namespace {

@@ -4,7 +4,7 @@
 #include <utility>
 #include <vector>
 
-#include "io/dump_format.hpp"
+#include "wamsep/dump_format.hpp"
 
 namespace wam::analysis {
 

@@ -1,10 +1,10 @@
-#include "analysis/pairwise.hpp"
+#include "wamsep/pairwise.hpp"
 
 #include <fmt/format.h>
 #include <limits>
 
 #include "analysis/sweep_table.hpp"
-#include "io/error.hpp"
+#include "wamsep/error.hpp"
 
 namespace wam::analysis {
 

@@ -4,7 +4,7 @@
 #include <Eigen/Dense>
 #include <vector>
 
-#include "analysis/separability_metric.hpp"
+#include "wamsep/separability_metric.hpp"
 
 namespace wam::analysis {
 

@@ -1,4 +1,4 @@
-#include "analysis/separability_metric.hpp"
+#include "wamsep/separability_metric.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +6,7 @@
 
 #include "analysis/chance_level.hpp"
 #include "analysis/point_scaling.hpp"
-#include "io/error.hpp"
+#include "wamsep/error.hpp"
 #include "pca/projection.hpp"
 
 namespace wam::analysis {

@@ -1,4 +1,4 @@
-#include "analysis/steerability.hpp"
+#include "wamsep/steerability.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,7 @@
 
 #include "analysis/significance.hpp"
 #include "analysis/sweep_warnings.hpp"
-#include "io/error.hpp"
+#include "wamsep/error.hpp"
 
 namespace wam::analysis {
 namespace {

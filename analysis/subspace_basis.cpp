@@ -1,12 +1,11 @@
-#include "analysis/subspace_basis.hpp"
+#include "wamsep/subspace_basis.hpp"
 
 #include <algorithm>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
-#include "io/atomic_output.hpp"
-#include "io/error.hpp"
-#include "io/hdf5_write.hpp"
+#include "analysis/contrast_rows.hpp"
+#include "wamsep/error.hpp"
 
 namespace wam::analysis {
 
@@ -115,102 +114,6 @@ SubspaceBasis compute_subspace_basis(const io::DumpSet& dumps, const BasisJob& j
   basis.row_source = source.any_unpooled() ? (source.any_pooled() ? "rows+pooled" : "rows") : "pooled";
   basis.block_rows = source.block_rows();
   return basis;
-}
-
-namespace {
-
-void write_scalar(io::Hdf5Target target, const std::string& name, hid_t file_type, hid_t memory_type, const void* value) {
-  io::Hdf5Handle space(H5Screate(H5S_SCALAR));
-  io::check_hdf5(space.get(), target.file, name, "creating dataspace");
-  io::Hdf5Handle plist(H5Pcreate(H5P_DATASET_CREATE));
-  io::check_hdf5(plist.get(), target.file, name, "creating property list");
-  io::check_hdf5(H5Pset_obj_track_times(plist.get(), 0), target.file, name, "setting property");
-  io::Hdf5Handle dataset(H5Dcreate2(target.location, name.c_str(), file_type, space.get(), H5P_DEFAULT, plist.get(), H5P_DEFAULT));
-  io::check_hdf5(dataset.get(), target.file, name, "creating dataset");
-  io::check_hdf5(H5Dwrite(dataset.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, value), target.file, name, "writing dataset");
-}
-
-void write_vector(io::Hdf5Target target, const std::string& name, const Eigen::VectorXd& values) {
-  write_dataset(target, name, {static_cast<std::uint64_t>(values.size())}, values.data());
-}
-
-void write_one_basis(io::Hdf5Target group, const BasisJob& job, const SubspaceBasis& basis) {
-  const pca::RowMajorMatrixXf V = basis.V.cast<float>();
-  write_dataset(group, "V", {static_cast<std::uint64_t>(V.rows()), static_cast<std::uint64_t>(V.cols())}, V.data());
-  write_vector(group, "singular_values", basis.singular_values);
-  write_vector(group, "explained_variance_cumulative", basis.explained_variance_cumulative);
-  write_vector(group, "ez", basis.ez);
-  write_vector(group, "vz", basis.vz);
-  write_scalar(group, "ez_norm", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &basis.ez_norm);
-  write_vector(group, "actadd", basis.actadd);
-  write_scalar(group, "n_rows", H5T_STD_I64LE, H5T_NATIVE_INT64, &basis.n_rows);
-  const std::int64_t rank = basis.rank;
-  write_scalar(group, "rank", H5T_STD_I64LE, H5T_NATIVE_INT64, &rank);
-  const std::vector<std::int64_t> layers(job.layers.begin(), job.layers.end());
-  write_dataset(group, "layers", {layers.size()}, layers.data());
-  write_string_attribute(group, "model", job.model);
-  write_string_attribute(group, "perturbation", job.perturbation);
-  write_string_attribute(group, "task", job.task_label);
-  write_string_attribute(group, "layer_group", job.layer_label);
-  write_double_attribute(group, "timestep", job.timestep);
-  write_double_attribute(group, "total_squared_norm", basis.total_squared_norm);
-  write_integer_attribute(group, "passes", basis.passes);
-  write_integer_attribute(group, "block_rows", basis.block_rows);
-  write_string_attribute(group, "row_source", basis.row_source);
-}
-
-void write_index(io::Hdf5Target root, const std::vector<BasisJob>& jobs, const std::vector<SubspaceBasis>& bases,
-                 const std::vector<std::string>& paths) {
-  io::Hdf5Handle index = io::create_group(root, "index");
-  const io::Hdf5Target target{index.get(), root.file};
-  std::vector<std::string> model, perturbation, task, layers;
-  std::vector<double> timestep, ez_norm;
-  std::vector<std::int64_t> n_rows, rank;
-  for (std::size_t i = 0; i < jobs.size(); ++i) {
-    model.push_back(jobs[i].model);
-    perturbation.push_back(jobs[i].perturbation);
-    task.push_back(jobs[i].task_label);
-    layers.push_back(jobs[i].layer_label);
-    timestep.push_back(jobs[i].timestep);
-    ez_norm.push_back(bases[i].ez_norm);
-    n_rows.push_back(bases[i].n_rows);
-    rank.push_back(bases[i].rank);
-  }
-  write_strings_dataset(target, "model", model);
-  write_strings_dataset(target, "perturbation", perturbation);
-  write_strings_dataset(target, "task", task);
-  write_strings_dataset(target, "layer_group", layers);
-  write_dataset(target, "timestep", {timestep.size()}, timestep.data());
-  write_dataset(target, "n_rows", {n_rows.size()}, n_rows.data());
-  write_dataset(target, "rank", {rank.size()}, rank.data());
-  write_dataset(target, "ez_norm", {ez_norm.size()}, ez_norm.data());
-  write_strings_dataset(target, "path", paths);
-}
-
-}  // namespace
-
-void write_basis_file(const std::string& path, const std::vector<BasisJob>& jobs, const std::vector<SubspaceBasis>& bases,
-                      const io::Metadata& metadata) {
-  if (jobs.size() != bases.size()) throw std::logic_error("write_basis_file: one basis per job expected");
-  io::AtomicOutput output(path);
-  std::size_t data_bytes = 0;
-  for (const auto& basis : bases) data_bytes += 4 * basis.V.size() + 8 * (2 * basis.V.cols() + basis.actadd.size()) + 4096;
-  io::MemoryHdf5File file(output.temporary_path(), data_bytes);
-  const io::Hdf5Target root{file.get(), path};
-  for (const auto& [key, value] : metadata) write_string_attribute(root, key, value);
-  const int width = std::max<int>(4, static_cast<int>(std::to_string(jobs.size()).size()));
-  std::vector<std::string> paths;
-  for (std::size_t i = 0; i < jobs.size(); ++i) {
-    paths.push_back(fmt::format("/bases/{:0{}}", i, width));
-    io::Hdf5Handle group = io::create_group(root, paths.back());
-    write_one_basis({group.get(), path}, jobs[i], bases[i]);
-  }
-  write_index(root, jobs, bases, paths);
-  // Written last: a reader that finds it knows every other object is complete.
-  write_string_attribute(root, "complete", "yes");
-  const auto image = file.image();
-  io::write_temporary(output, std::string_view(image.data(), image.size()));
-  output.commit();
 }
 
 }  // namespace wam::analysis

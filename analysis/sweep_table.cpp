@@ -5,7 +5,7 @@
 
 #include "analysis/pairing.hpp"
 #include "analysis/significance.hpp"
-#include "pca/matrix_types.hpp"
+#include "wamsep/matrix_types.hpp"
 
 namespace wam::analysis {
 namespace {

@@ -15,8 +15,8 @@
 #include <sstream>
 
 #include "io/dump_writer.hpp"
-#include "io/error.hpp"
-#include "io/hdf5_util.hpp"
+#include "wamsep/error.hpp"
+#include "io/read_limits.hpp"
 #include "pca/normal_sampler.hpp"
 
 namespace wam::analysis {

@@ -1,11 +1,11 @@
-#include "analysis/task_grouping.hpp"
+#include "wamsep/task_grouping.hpp"
 
 #include <algorithm>
 #include <limits>
 #include <fmt/format.h>
 #include <map>
 
-#include "io/error.hpp"
+#include "wamsep/error.hpp"
 
 namespace wam::analysis {
 

@@ -5,8 +5,8 @@
 #include <fmt/format.h>
 #include <vector>
 
-#include "io/dump_reader.hpp"
-#include "io/error.hpp"
+#include "wamsep/dump_reader.hpp"
+#include "wamsep/error.hpp"
 
 int main(int argc, char** argv) {
   if (argc < 2) {

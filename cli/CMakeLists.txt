@@ -1,7 +1,12 @@
 # cli: parses arguments and prints.
-file(GLOB WAM_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-add_executable(wam-separability ${WAM_CLI_SOURCES})
-target_link_libraries(wam-separability PRIVATE wam_analysis Boost::program_options wam_warnings)
+wam_own_view(wam-separability cli root)
+add_executable(wam-separability
+  analyze_command.cpp basis_command.cpp child_process.cpp command.cpp contained_open.cpp figure_renderer.cpp
+  inspect_command.cpp main.cpp metric_options.cpp option_lists.cpp output_option.cpp pairwise_command.cpp
+  pairwise_output.cpp predict_command.cpp report_parts.cpp separability_command.cpp synth_command.cpp
+  text_table.cpp)
+target_include_directories(wam-separability PRIVATE ${root}/own)
+target_link_libraries(wam-separability PRIVATE wam_analysis Boost::program_options fmt::fmt wam_warnings)
 target_compile_definitions(wam-separability PRIVATE
   WAM_DEFAULT_PYTHON="${WAM_PYTHON}"
   WAM_DEFAULT_NOTEBOOK_DIR="${PROJECT_SOURCE_DIR}/notebooks")

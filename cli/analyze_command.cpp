@@ -10,8 +10,8 @@
 #include "cli/pairwise_output.hpp"
 #include "cli/report_parts.hpp"
 #include "io/atomic_output.hpp"
-#include "io/dump_reader.hpp"
-#include "io/error.hpp"
+#include "wamsep/dump_reader.hpp"
+#include "wamsep/error.hpp"
 #include "io/printable_text.hpp"
 #include "io/output_set.hpp"
 

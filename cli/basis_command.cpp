@@ -6,7 +6,8 @@
 #include <set>
 
 #include "analysis/pairing.hpp"
-#include "analysis/subspace_basis.hpp"
+#include "analysis/basis_file.hpp"
+#include "wamsep/subspace_basis.hpp"
 #include "cli/command.hpp"
 #include "cli/contained_open.hpp"
 #include "cli/output_option.hpp"
@@ -15,7 +16,7 @@
 #include "cli/option_lists.hpp"
 #include "cli/progress.hpp"
 #include "cli/text_table.hpp"
-#include "io/dump_reader.hpp"
+#include "wamsep/dump_reader.hpp"
 #include "io/printable_text.hpp"
 
 namespace wam::cli {
@@ -230,7 +231,7 @@ int run_basis(const std::vector<std::string>& args) {
         {"rank_tolerance", fmt::format("{:g}", analysis::kRankTolerance)},
         {"rank", "numerical rank of each basis' rows, at most k: singular values above rank_tolerance x sigma_1; V's columns past it are arbitrary"},
         {"warnings", warning.empty() ? "none" : warning}};
-    analysis::write_basis_file(output, jobs, bases, metadata);
+    io::write_hdf5_file(output, analysis::basis_document(jobs, bases, metadata));
   }
   fmt::print("{}", summary_text(jobs, bases, markdown));
   fmt::print("\nvariance captured by the top 1 / 3 / 16 / 64 directions: cumulative sigma_i^2 / ||A||_F^2 of the rows d "

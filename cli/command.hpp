@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "io/error.hpp"
+#include "wamsep/error.hpp"
 
 namespace wam::cli {
 

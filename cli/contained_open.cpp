@@ -5,7 +5,7 @@
 #include <fmt/format.h>
 
 #include "cli/child_process.hpp"
-#include "io/error.hpp"
+#include "wamsep/error.hpp"
 #include "io/read_trace.hpp"
 
 namespace wam::cli {

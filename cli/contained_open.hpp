@@ -9,7 +9,7 @@
 
 #include "cli/child_process.hpp"
 #include "cli/command.hpp"
-#include "io/dump_reader.hpp"
+#include "wamsep/dump_reader.hpp"
 
 namespace wam::cli {
 

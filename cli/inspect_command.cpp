@@ -11,7 +11,7 @@
 #include "cli/child_process.hpp"
 #include "cli/command.hpp"
 #include "cli/contained_open.hpp"
-#include "io/dump_reader.hpp"
+#include "wamsep/dump_reader.hpp"
 #include "io/json_writer.hpp"
 #include "io/printable_text.hpp"
 #include "io/read_trace.hpp"

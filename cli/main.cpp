@@ -7,7 +7,7 @@
 
 #include "cli/command.hpp"
 #include "cli/contained_open.hpp"
-#include "io/error.hpp"
+#include "wamsep/error.hpp"
 
 namespace {
 

@@ -9,7 +9,7 @@
 #include "analysis/sweep_warnings.hpp"
 #include "cli/option_lists.hpp"
 #include "io/result_table.hpp"
-#include "svm/linear_svm.hpp"
+#include "wamsep/linear_svm.hpp"
 
 namespace wam::cli {
 

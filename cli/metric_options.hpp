@@ -3,7 +3,7 @@
 #include <string>
 #include <vector>
 
-#include "analysis/metric_sweep.hpp"
+#include "wamsep/metric_sweep.hpp"
 #include "cli/command.hpp"
 #include "cli/contained_open.hpp"
 #include "io/result_table.hpp"

@@ -1,7 +1,7 @@
 // wam-separability pairwise FILE... : every pair of tasks pooled, per layer and timestep.
 #include <fmt/format.h>
 
-#include "analysis/pairwise.hpp"
+#include "wamsep/pairwise.hpp"
 #include "cli/command.hpp"
 #include "cli/output_option.hpp"
 #include "io/atomic_output.hpp"

@@ -5,7 +5,7 @@
 
 #include "analysis/sweep_table.hpp"
 #include "cli/text_table.hpp"
-#include "io/error.hpp"
+#include "wamsep/error.hpp"
 #include "io/printable_text.hpp"
 #include "analysis/significance.hpp"
 #include <limits>

@@ -4,9 +4,9 @@
 #include <string>
 #include <vector>
 
-#include "analysis/pairwise.hpp"
-#include "analysis/steerability.hpp"
-#include "analysis/task_grouping.hpp"
+#include "wamsep/pairwise.hpp"
+#include "wamsep/steerability.hpp"
+#include "wamsep/task_grouping.hpp"
 #include "io/output_set.hpp"
 #include "io/result_table.hpp"
 #include "cli/command.hpp"

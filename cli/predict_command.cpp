@@ -7,7 +7,7 @@
 #include <map>
 #include <tuple>
 
-#include "analysis/steerability.hpp"
+#include "wamsep/steerability.hpp"
 #include "analysis/sweep_warnings.hpp"
 #include "cli/command.hpp"
 #include "cli/output_option.hpp"
@@ -18,7 +18,7 @@
 #include "cli/text_table.hpp"
 #include "io/csv_reader.hpp"
 #include "io/input_file.hpp"
-#include "io/error.hpp"
+#include "wamsep/error.hpp"
 
 namespace wam::cli {
 

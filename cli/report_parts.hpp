@@ -4,8 +4,8 @@
 #include <string>
 #include <vector>
 
-#include "analysis/pairwise.hpp"
-#include "analysis/steerability.hpp"
+#include "wamsep/pairwise.hpp"
+#include "wamsep/steerability.hpp"
 #include "analysis/sweep_table.hpp"
 #include "cli/metric_options.hpp"
 #include "io/output_set.hpp"

@@ -1,7 +1,11 @@
-# io: reads and writes files, nothing else.
-file(GLOB WAM_IO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-add_library(wam_io STATIC ${WAM_IO_SOURCES})
-target_include_directories(wam_io PUBLIC ${PROJECT_SOURCE_DIR})
-target_include_directories(wam_io SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
-target_link_libraries(wam_io PUBLIC Eigen3::Eigen fmt::fmt ${HDF5_C_LIBRARIES} PRIVATE wam_warnings)
-target_compile_definitions(wam_io PUBLIC ${HDF5_DEFINITIONS})
+# io: reads and writes files, nothing else. HDF5 is private to it.
+wam_layer_library(wam_io LAYER io
+  SOURCES
+    atomic_output.cpp csv_reader.cpp dump_image.cpp dump_reader.cpp dump_validation.cpp dump_writer.cpp
+    error.cpp file_validator.cpp fnv1a.cpp hdf5_document.cpp hdf5_util.cpp hdf5_write.cpp input_file.cpp
+    layout_advice.cpp output_set.cpp printable_text.cpp read_trace.cpp result_table.cpp value_digest.cpp
+  EXPORTED_HEADERS
+    atomic_output.hpp csv_reader.hpp dump_writer.hpp fnv1a.hpp hdf5_document.hpp input_file.hpp json_writer.hpp
+    output_set.hpp printable_text.hpp read_limits.hpp read_trace.hpp result_table.hpp value_digest.hpp
+  PRIVATE_LIBRARIES wam_hdf5_headers fmt::fmt
+  LINK_ONLY ${HDF5_C_LIBRARIES} fmt::fmt)

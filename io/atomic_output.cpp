@@ -13,7 +13,7 @@
 #include <pthread.h>
 #include <unistd.h>
 
-#include "io/error.hpp"
+#include "wamsep/error.hpp"
 
 namespace wam::io {
 namespace {

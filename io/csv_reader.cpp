@@ -5,7 +5,7 @@
 #include <fmt/ranges.h>
 #include <fstream>
 
-#include "io/error.hpp"
+#include "wamsep/error.hpp"
 #include "io/input_file.hpp"
 
 namespace wam::io {

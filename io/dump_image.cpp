@@ -1,6 +1,7 @@
 // DumpSet::open_image: a dump from a memory image, validated like a file on disk.
-#include "io/dump_reader.hpp"
+#include "wamsep/dump_reader.hpp"
 #include "io/dump_state.hpp"
+#include "io/printable_text.hpp"
 
 namespace wam::io {
 

@@ -1,11 +1,12 @@
-#include "io/dump_reader.hpp"
+#include "wamsep/dump_reader.hpp"
 
 #include <Eigen/Core>
 #include <cmath>
 #include <fmt/format.h>
 
 #include "io/dump_state.hpp"
-#include "io/error.hpp"
+#include "wamsep/error.hpp"
+#include "io/printable_text.hpp"
 #include "io/read_trace.hpp"
 
 namespace wam::io {
@@ -51,6 +52,7 @@ namespace {
 
 void read_hyperslab(hid_t dataset, const std::vector<hsize_t>& start, const std::vector<hsize_t>& count, float* out,
                     const std::string& file, const std::string& object, const DumpSet::State* float16_via = nullptr) {
+  silence_hdf5_errors();  // the reading thread may be one of the caller's (a prefetch)
   Hdf5Handle file_space(H5Dget_space(dataset));
   // A memory space of the selection's own shape keeps HDF5 on its fast contiguous-copy path.
   Hdf5Handle memory_space(H5Screate_simple(static_cast<int>(count.size()), count.data(), nullptr));

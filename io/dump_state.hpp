@@ -3,8 +3,8 @@
 #include <string>
 #include <vector>
 
-#include "io/dump_format.hpp"
-#include "io/dump_reader.hpp"
+#include "wamsep/dump_format.hpp"
+#include "wamsep/dump_reader.hpp"
 #include "io/hdf5_handle.hpp"
 #include "io/hdf5_util.hpp"
 

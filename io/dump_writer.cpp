@@ -4,7 +4,7 @@
 #include <map>
 
 #include "io/atomic_output.hpp"
-#include "io/error.hpp"
+#include "wamsep/error.hpp"
 #include "io/hdf5_util.hpp"
 #include "io/hdf5_write.hpp"
 

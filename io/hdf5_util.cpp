@@ -23,8 +23,12 @@ namespace {
 }  // namespace
 
 void silence_hdf5_errors() {
+  // HDF5 is built thread-safe here: its error printing is set per thread, once is enough.
+  thread_local bool silenced = false;
+  if (silenced) return;
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   H5PLset_loading_state(0);  // never load filter plugins named by a file
+  silenced = true;
 }
 
 bool link_exists(hid_t location, const std::string& name) {

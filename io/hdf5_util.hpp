@@ -6,8 +6,9 @@
 #include <string>
 #include <vector>
 
-#include "io/dump_format.hpp"
+#include "wamsep/dump_format.hpp"
 #include "io/hdf5_handle.hpp"
+#include "io/read_limits.hpp"
 
 namespace wam::io {
 
@@ -32,8 +33,6 @@ std::optional<std::vector<double>> read_doubles(hid_t dataset);
 std::vector<std::string> list_children(hid_t group);
 bool natural_less(const std::string& a, const std::string& b);
 
-// Largest declared dataset size accepted (bytes); WAM_MAX_DATASET_BYTES overrides it. Default 2^40.
-std::uint64_t max_declared_bytes();
 // Storage checks made on every dataset before any of its values is read: no external raw
 // storage, no virtual layout, chunk rank and dims in range, declared size under the cap and
 // (where HDF5 can tell) stored as declared, no filter that is not built in. Returns the reason

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <fmt/format.h>
 
-#include "io/error.hpp"
+#include "wamsep/error.hpp"
 #include "io/hdf5_util.hpp"
 
 namespace wam::io {
@@ -68,7 +68,28 @@ void write_whole(Hdf5Target target, const std::string& name, const std::vector<s
                "writing dataset");
 }
 
+void write_scalar(Hdf5Target target, const std::string& name, hid_t file_type, hid_t memory_type, const void* value) {
+  Hdf5Handle space(H5Screate(H5S_SCALAR));
+  check_hdf5(space.get(), target.file, name, "creating dataspace");
+  Hdf5Handle plist(H5Pcreate(H5P_DATASET_CREATE));
+  check_hdf5(plist.get(), target.file, name, "creating property list");
+  check_hdf5(H5Pset_obj_track_times(plist.get(), 0), target.file, name, "setting property");
+  Hdf5Handle dataset(H5Dcreate2(target.location, name.c_str(), file_type, space.get(), H5P_DEFAULT, plist.get(), H5P_DEFAULT));
+  check_hdf5(dataset.get(), target.file, name, "creating dataset");
+  check_hdf5(H5Dwrite(dataset.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, value), target.file, name, "writing dataset");
+}
+
 }  // namespace
+
+void write_scalar_dataset(Hdf5Target target, const std::string& name, double value) {
+  write_scalar(target, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &value);
+}
+void write_scalar_dataset(Hdf5Target target, const std::string& name, float value) {
+  write_scalar(target, name, H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, &value);
+}
+void write_scalar_dataset(Hdf5Target target, const std::string& name, std::int64_t value) {
+  write_scalar(target, name, H5T_STD_I64LE, H5T_NATIVE_INT64, &value);
+}
 
 void write_string_attribute(Hdf5Target target, const std::string& name, const std::string& value) {
   Hdf5Handle type(H5Tcopy(H5T_C_S1));

@@ -48,6 +48,10 @@ void write_dataset(Hdf5Target target, const std::string& name, const std::vector
                    const float* values, bool compact = false);
 void write_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
                    const std::int64_t* values, bool compact = false);
+// A scalar dataset (one value; default link creation, no intermediate groups).
+void write_scalar_dataset(Hdf5Target target, const std::string& name, double value);
+void write_scalar_dataset(Hdf5Target target, const std::string& name, float value);
+void write_scalar_dataset(Hdf5Target target, const std::string& name, std::int64_t value);
 void write_strings_dataset(Hdf5Target target, const std::string& name, const std::vector<std::string>& values);
 
 Hdf5Handle create_group(Hdf5Target target, const std::string& name);

@@ -5,9 +5,8 @@
 #include <iterator>
 #include <string_view>
 
-#include "io/error.hpp"
-#include "io/hdf5_util.hpp"
-#include "io/hdf5_write.hpp"
+#include "wamsep/error.hpp"
+#include "io/hdf5_document.hpp"
 #include "io/json_writer.hpp"
 #include "io/printable_text.hpp"
 
@@ -153,39 +152,18 @@ std::string to_json(const ResultTable& table, const Metadata& metadata, const st
 
 std::vector<char> to_hdf5_image(const std::string& path, const ResultTable& table, const Metadata& metadata,
                                 const std::vector<Array>& arrays, const std::string& group) {
-  std::size_t data_bytes = 0;
-  for (const auto& column : table.columns())
-    std::visit([&](const auto& values) { data_bytes += values.size() * 16; }, column.values);  // strings: a heap entry each
-  for (const auto& array : arrays)
-    std::visit([&](const auto& values) { data_bytes += values.size() * sizeof(values[0]); }, array.values);
-  MemoryHdf5File file(path, data_bytes);
-  const Hdf5Target root{file.get(), path};
-  for (const auto& [key, value] : metadata) write_string_attribute(root, key, value);
-  {
-    Hdf5Handle rows = create_group(root, group);
-    const Hdf5Target target{rows.get(), path};
-    for (const auto& column : table.columns()) {
-      std::visit(
-          [&](const auto& values) {
-            using T = typename std::decay_t<decltype(values)>::value_type;
-            if constexpr (std::is_same_v<T, std::string>) {
-              write_strings_dataset(target, column.name, values);
-            } else if constexpr (std::is_same_v<T, double>) {
-              std::vector<std::uint64_t> shape{table.rows()};
-              if (column.width > 1) shape.push_back(column.width);
-              write_dataset(target, column.name, shape, values.data());
-            } else {
-              write_dataset(target, column.name, {table.rows()}, values.data());
-            }
-          },
-          column.values);
-    }
+  Hdf5Document document;
+  for (const auto& [key, value] : metadata) document.attribute("/", key, value);
+  const std::string rows = "/" + group;
+  document.group(rows);
+  for (const auto& column : table.columns()) {
+    std::vector<std::uint64_t> shape{table.rows()};
+    if (column.width > 1) shape.push_back(column.width);
+    std::visit([&](const auto& values) { document.dataset(rows, column.name, shape, values); }, column.values);
   }
   for (const auto& array : arrays)
-    std::visit([&](const auto& values) { write_dataset(root, array.name, array.shape, values.data()); }, array.values);
-  // Written last: a reader that finds it knows every other object is complete.
-  write_string_attribute(root, "complete", "yes");
-  return file.image();
+    std::visit([&](const auto& values) { document.dataset("/", array.name, array.shape, values); }, array.values);
+  return hdf5_image(path, document);
 }
 
 }  // namespace wam::io

@@ -4,7 +4,7 @@
 #include <cstring>
 #include <vector>
 
-#include "io/error.hpp"
+#include "wamsep/error.hpp"
 #include "io/read_trace.hpp"
 
 namespace wam::io {

@@ -5,7 +5,7 @@
 #include <optional>
 #include <string>
 
-#include "io/dump_reader.hpp"
+#include "wamsep/dump_reader.hpp"
 #include "io/fnv1a.hpp"  // digest_text
 
 namespace wam::io {

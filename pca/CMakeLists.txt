@@ -1,5 +1,7 @@
 # pca: pure numerics on Eigen types (top-k directions, randomized SVD over a row-block source).
-file(GLOB WAM_PCA_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-add_library(wam_pca STATIC ${WAM_PCA_SOURCES})
-target_include_directories(wam_pca PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(wam_pca PUBLIC Eigen3::Eigen Spectra::Spectra PRIVATE wam_warnings)
+wam_layer_library(wam_pca LAYER pca
+  SOURCES
+    gram_operator_pass.cpp orthonormal_basis.cpp projection.cpp randomized_svd.cpp small_matrix_kernels.cpp
+    top_directions.cpp top_eigenpairs.cpp
+  EXPORTED_HEADERS normal_sampler.hpp projection.hpp top_eigenpairs.hpp
+  PRIVATE_LIBRARIES Spectra::Spectra)

@@ -21,7 +21,7 @@
 #include <thread>
 #include <vector>
 
-#include "pca/row_block_source.hpp"
+#include "wamsep/row_block_source.hpp"
 
 namespace wam::pca {
 

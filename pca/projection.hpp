@@ -3,7 +3,7 @@
 // float rows read as they are (no double copy of X).
 #include <Eigen/Dense>
 
-#include "pca/matrix_types.hpp"
+#include "wamsep/matrix_types.hpp"
 
 namespace wam::pca {
 

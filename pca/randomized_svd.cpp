@@ -20,7 +20,7 @@
 // Deterministic: bitwise identical for any thread count (see GramOperatorPass); the block size of
 // the source changes only float32 rounding inside the per-block GEMMs (~1e-7 relative).
 // V's columns follow the sign convention "largest-magnitude component positive".
-#include "pca/randomized_svd.hpp"
+#include "wamsep/randomized_svd.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -5,7 +5,7 @@
 // columns at a time, written with GCC/Clang vector extensions so that -O2 vectorises them.
 #include <Eigen/Dense>
 
-#include "pca/matrix_types.hpp"
+#include "wamsep/matrix_types.hpp"
 
 namespace wam::pca::kernels {
 

@@ -18,7 +18,7 @@
 // Larger P converts to double once and uses Eigen's GEMM. Scratch buffers are per thread and
 // reused across calls (first-touching fresh pages is slow on the target machines), so calls from
 // several threads at once are safe.
-#include "pca/top_directions.hpp"
+#include "wamsep/top_directions.hpp"
 
 #include <algorithm>
 #include <cmath>

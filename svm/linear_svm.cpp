@@ -21,7 +21,7 @@
 // relative gap (P - D) / max(P, 1e-12) <= tolerance. P and D are those of the rescaled
 // problem, P' = s^2 P, so the ratio is that of the caller's problem and scale-free; P is
 // re-evaluated at the returned (w, b).
-#include "svm/linear_svm.hpp"
+#include "wamsep/linear_svm.hpp"
 
 #include <algorithm>
 #include <cmath>

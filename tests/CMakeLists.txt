@@ -16,7 +16,9 @@ file(GLOB WAM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.
 foreach(source ${WAM_TEST_SOURCES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source} $<TARGET_OBJECTS:wam_catch_main>)
-  target_link_libraries(${name} PRIVATE wam_analysis Catch2::Catch2 wam_warnings)
+  # Tests reach every layer's internals (and HDF5, to write damaged files) from the project root.
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE wam_analysis wam_hdf5_headers fmt::fmt Catch2::Catch2 wam_warnings)
   target_compile_definitions(${name} PRIVATE
     WAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     WAM_BINARY_DIR="${PROJECT_BINARY_DIR}"
@@ -31,3 +33,12 @@ file(GLOB WAM_REFERENCE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/refe
 foreach(script ${WAM_REFERENCE_TESTS})
   include(${script})
 endforeach()
+add_subdirectory(layering)
+
+# cmake --install's tree serves a project outside this one (find_package(wam_separability)).
+add_test(NAME install.consumer_project
+         COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DPREFIX=${PROJECT_BINARY_DIR}/consumer-install
+                 -DWORK=${PROJECT_BINARY_DIR}/consumer-build -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+                 -DCXX=${CMAKE_CXX_COMPILER} -DDUMP=${PROJECT_SOURCE_DIR}/data/example.h5
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
+set_tests_properties(install.consumer_project PROPERTIES PASS_REGULAR_EXPRESSION "sweep: [0-9]+ rows")

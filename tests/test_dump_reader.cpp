@@ -5,9 +5,9 @@
 #include <filesystem>
 #include <fstream>
 
-#include "io/dump_reader.hpp"
+#include "wamsep/dump_reader.hpp"
 #include "io/dump_writer.hpp"
-#include "io/error.hpp"
+#include "wamsep/error.hpp"
 
 using namespace wam;
 

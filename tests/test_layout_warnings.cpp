@@ -4,7 +4,7 @@
 #include <vector>
 
 #include "cli_runner.hpp"
-#include "io/dump_reader.hpp"
+#include "wamsep/dump_reader.hpp"
 
 namespace {
 

@@ -15,7 +15,7 @@
 #include <time.h>
 
 #include "pca/normal_sampler.hpp"
-#include "svm/linear_svm.hpp"
+#include "wamsep/linear_svm.hpp"
 #include "svm/scaled_problem.hpp"
 
 using wam::svm::SvmResult;

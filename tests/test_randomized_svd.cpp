@@ -7,7 +7,7 @@
 #include <string>
 
 #include "pca/normal_sampler.hpp"
-#include "pca/randomized_svd.hpp"
+#include "wamsep/randomized_svd.hpp"
 
 using wam::pca::MatrixRowBlockSource;
 using wam::pca::randomized_svd;

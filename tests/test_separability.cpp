@@ -8,12 +8,12 @@
 #include <string>
 #include <vector>
 
-#include "analysis/metric_sweep.hpp"
+#include "wamsep/metric_sweep.hpp"
 #include "analysis/pairing.hpp"
 #include "analysis/synthetic_dump.hpp"
 #include "analysis/sweep_table.hpp"
 #include "cli_runner.hpp"
-#include "io/dump_reader.hpp"
+#include "wamsep/dump_reader.hpp"
 
 using namespace wam;
 

@@ -5,9 +5,9 @@
 #include <vector>
 
 #include "analysis/chance_level.hpp"
-#include "analysis/separability_metric.hpp"
-#include "pca/top_directions.hpp"
-#include "svm/linear_svm.hpp"
+#include "wamsep/separability_metric.hpp"
+#include "wamsep/top_directions.hpp"
+#include "wamsep/linear_svm.hpp"
 
 using namespace wam;
 

@@ -3,9 +3,9 @@
 #include <filesystem>
 #include <fstream>
 
-#include "analysis/steerability.hpp"
+#include "wamsep/steerability.hpp"
 #include "cli_runner.hpp"
-#include "io/error.hpp"
+#include "wamsep/error.hpp"
 
 using namespace wam;
 

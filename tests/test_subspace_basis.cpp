@@ -6,7 +6,7 @@
 
 #include "analysis/contrast_rows.hpp"
 #include "analysis/pairing.hpp"
-#include "analysis/subspace_basis.hpp"
+#include "wamsep/subspace_basis.hpp"
 #include "analysis/synthetic_dump.hpp"
 #include "cli_runner.hpp"
 #include "io/dump_writer.hpp"

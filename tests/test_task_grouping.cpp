@@ -4,11 +4,11 @@
 #include <filesystem>
 #include <limits>
 
-#include "analysis/metric_sweep.hpp"
-#include "analysis/pairwise.hpp"
+#include "wamsep/metric_sweep.hpp"
+#include "wamsep/pairwise.hpp"
 #include "analysis/synthetic_dump.hpp"
-#include "analysis/task_grouping.hpp"
-#include "io/dump_reader.hpp"
+#include "wamsep/task_grouping.hpp"
+#include "wamsep/dump_reader.hpp"
 
 using namespace wam;
 

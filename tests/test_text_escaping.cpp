@@ -5,7 +5,7 @@
 #include <fstream>
 
 #include "io/csv_reader.hpp"
-#include "io/error.hpp"
+#include "wamsep/error.hpp"
 #include "io/json_writer.hpp"
 #include "io/printable_text.hpp"
 #include "io/result_table.hpp"

@@ -9,7 +9,7 @@
 #include <thread>
 
 #include "pca/normal_sampler.hpp"
-#include "pca/top_directions.hpp"
+#include "wamsep/top_directions.hpp"
 #include "pca/top_eigenpairs.hpp"
 
 using wam::pca::DirectionsOptions;

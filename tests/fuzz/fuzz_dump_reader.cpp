@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "io/dump_reader.hpp"
+#include "wamsep/dump_reader.hpp"
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
   // A declared shape must be refused above 16 MiB (the shape-bomb cap), not allocated.

@@ -3,7 +3,7 @@
 // Pure numerics on Eigen types; no file or CLI knowledge.
 #include <Eigen/Dense>
 
-#include "pca/matrix_types.hpp"
+#include "wamsep/matrix_types.hpp"
 
 namespace wam::pca {
 

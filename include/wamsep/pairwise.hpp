@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "analysis/metric_sweep.hpp"
+#include "wamsep/metric_sweep.hpp"
 
 namespace wam::analysis {
 

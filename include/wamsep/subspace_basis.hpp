@@ -9,10 +9,9 @@
 #include <string>
 #include <vector>
 
-#include "analysis/contrast_rows.hpp"
-#include "analysis/metric_sweep.hpp"
-#include "io/result_table.hpp"
-#include "pca/randomized_svd.hpp"
+#include "wamsep/contrast_slab.hpp"
+#include "wamsep/metric_sweep.hpp"
+#include "wamsep/randomized_svd.hpp"
 
 namespace wam::analysis {
 
@@ -69,11 +68,5 @@ SubspaceBasis describe_basis(const pca::RandomizedSvdResult& svd, const Eigen::V
 // Streams the job's contrast rows through the randomized SVD. progress(rows visited) per block.
 SubspaceBasis compute_subspace_basis(const io::DumpSet& dumps, const BasisJob& job, const BasisOptions& options,
                                      const std::function<void(Eigen::Index)>& progress = {});
-
-// The output file (README.md, "basis"): root attributes from metadata, /index with one row per basis,
-// /bases/<i> per basis (datasets V, singular_values, explained_variance_cumulative, ez, vz, ez_norm,
-// actadd, n_rows, rank; attributes naming the job). Atomic; attribute "complete" written last.
-void write_basis_file(const std::string& path, const std::vector<BasisJob>& jobs, const std::vector<SubspaceBasis>& bases,
-                      const io::Metadata& metadata);
 
 }  // namespace wam::analysis

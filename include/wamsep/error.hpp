@@ -2,16 +2,15 @@
 #include <stdexcept>
 #include <string>
 
-#include "io/printable_text.hpp"
 
 namespace wam {
 
 // A problem with the user's input or environment: the message is one line naming the file,
 // the object and what was expected. The CLI prints it and exits non-zero. Names in the message
-// may come from a file: they are escaped here (io::printable), so the line stays one line.
+// may come from a file: they are escaped (io::printable), so the line stays one line.
 class InputError : public std::runtime_error {
  public:
-  explicit InputError(const std::string& message) : std::runtime_error(io::printable(message)) {}
+  explicit InputError(const std::string& message);  // io/error.cpp
   explicit InputError(const char* message) : InputError(std::string(message)) {}
 };
 

@@ -4,7 +4,7 @@
 #include <Eigen/Dense>
 #include <functional>
 
-#include "pca/matrix_types.hpp"
+#include "wamsep/matrix_types.hpp"
 
 namespace wam::pca {
 

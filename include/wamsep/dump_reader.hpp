@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "io/dump_format.hpp"
+#include "wamsep/dump_format.hpp"
 
 namespace wam::io {
 

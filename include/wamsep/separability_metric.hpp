@@ -9,8 +9,8 @@
 #include <utility>
 #include <vector>
 
-#include "pca/top_directions.hpp"
-#include "svm/linear_svm.hpp"
+#include "wamsep/top_directions.hpp"
+#include "wamsep/linear_svm.hpp"
 
 namespace wam::analysis {
 

@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "analysis/separability_metric.hpp"
-#include "io/dump_reader.hpp"
+#include "wamsep/separability_metric.hpp"
+#include "wamsep/dump_reader.hpp"
 
 namespace wam::analysis {
 

@@ -2,7 +2,7 @@
 // Streaming randomized SVD (Halko, Martinsson, Tropp 2011) of a matrix given as row blocks.
 // Pure numerics; the matrix is only touched through RowBlockSource::for_each_block.
 #include <cstdint>
-#include "pca/row_block_source.hpp"
+#include "wamsep/row_block_source.hpp"
 
 namespace wam::pca {
 

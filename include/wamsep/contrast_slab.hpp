@@ -1,0 +1,16 @@
+#pragma once
+// Where the contrast rows d = x+ - x- of a basis come from: one (task, layer, timestep) slab of a dump.
+#include <cstddef>
+#include <cstdint>
+
+namespace wam::analysis {
+
+struct ContrastSlab {
+  std::size_t entry = 0;  // index into DumpSet::entries()
+  int layer_position = 0;
+  int timestep_position = 0;
+};
+
+inline constexpr std::uint64_t kDefaultBasisMemory = std::uint64_t(512) << 20;  // 512 MiB
+
+}  // namespace wam::analysis
