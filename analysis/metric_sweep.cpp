@@ -205,6 +205,7 @@ std::int64_t drop_non_finite_samples(const io::DumpSet& dumps, std::vector<TaskG
 SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
                               const std::vector<TaskSet>& sets, const MetricOptions& options, int threads,
                               const std::function<void(std::int64_t, std::int64_t)>& progress) {
+  check_metric_options(options);
   threads = std::max(1, threads);
   static const std::vector<std::int64_t> none;
   std::vector<UsedSamples> used(dumps.entries().size());

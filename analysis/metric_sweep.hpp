@@ -50,8 +50,9 @@ struct SweepResults {
   std::vector<std::vector<MetricResult>> results;
 };
 
-// Throws InputError naming the task when a held-out loss is asked for (options.chance.cv_folds > 0)
-// and a set has fewer than 2 pairs to use.
+// Throws ParameterError when check_metric_options refuses `options`, and InputError naming the
+// task when a held-out loss is asked for (options.chance.cv_folds > 0) and a set has fewer than 2
+// pairs to use.
 SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
                               const std::vector<TaskSet>& sets, const MetricOptions& options, int threads,
                               const std::function<void(std::int64_t, std::int64_t)>& progress = {});

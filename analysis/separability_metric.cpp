@@ -18,6 +18,32 @@ PointScaling parse_point_scaling(const std::string& text) {
   throw UsageError(fmt::format("--scale: '{}' is not a scaling; expected rms (default), standardize or none", text));
 }
 
+void check_metric_options(const MetricOptions& options) {
+  if (!(options.svm.C > 0) || !(options.svm.C <= svm::kMaxExactC))  // also refuses NaN and inf
+    throw ParameterError(Parameter::metric_C, fmt::format("expected a number in (0, {:g}] (where the SVM solver is exact), got {:g}",
+                                                          svm::kMaxExactC, options.svm.C));
+  if (options.pca.k < 1 || options.pca.k > kMaxComponents)
+    throw ParameterError(Parameter::metric_components, fmt::format("expected 1 to {}, got {}", kMaxComponents, options.pca.k));
+  if (!(options.svm.tolerance > 0) || !(options.svm.tolerance <= kMaxSvmTolerance))
+    throw ParameterError(Parameter::metric_tolerance,
+                         fmt::format("expected a number in (0, {}], got {}", kMaxSvmTolerance, options.svm.tolerance));
+  if (options.svm.max_iterations < 1)
+    throw ParameterError(Parameter::metric_max_iterations, fmt::format("expected at least 1, got {}", options.svm.max_iterations));
+  if (options.chance.permutations < 0 || options.chance.permutations > kMaxPermutations)
+    throw ParameterError(Parameter::metric_permutations,
+                         fmt::format("expected 0 to {}, got {}", kMaxPermutations, options.chance.permutations));
+  if (options.chance.cv_folds < 0 || options.chance.cv_folds == 1 || options.chance.cv_folds > kMaxCvFolds)
+    throw ParameterError(Parameter::metric_cv_folds,
+                         fmt::format("expected 0 (off) or 2 to {} folds, got {}", kMaxCvFolds, options.chance.cv_folds));
+  switch (options.scaling) {
+    case PointScaling::none:
+    case PointScaling::rms:
+    case PointScaling::standardize: return;
+  }
+  throw ParameterError(Parameter::metric_scaling,
+                       fmt::format("{} is not a PointScaling; expected none, rms or standardize", static_cast<int>(options.scaling)));
+}
+
 const char* point_scaling_name(PointScaling scaling) {
   switch (scaling) {
     case PointScaling::none: return "none";
@@ -68,6 +94,7 @@ RowPoints row_points(const std::vector<PooledSlab>& sets, std::int64_t dim) {
 
 MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int64_t dim, const MetricOptions& options,
                                   MetricWorkspace& workspace, std::uint64_t set_key) {
+  check_metric_options(options);
   MetricResult result;
   for (const auto& set : sets) {
     result.n_pairs += static_cast<std::int64_t>(set.pairs->size());

@@ -49,6 +49,19 @@ struct MetricOptions {
   ChanceOptions chance;
 };
 
+// The ranges check_metric_options holds MetricOptions to (svm.C: (0, svm::kMaxExactC]).
+inline constexpr int kMaxComponents = 16;         // pca.k: 1 to 16
+inline constexpr double kMaxSvmTolerance = 0.1;   // svm.tolerance: (0, 0.1]
+inline constexpr int kMaxPermutations = 100000;   // chance.permutations: 0 to 100000
+inline constexpr int kMaxCvFolds = 100;           // chance.cv_folds: 0 (none) or 2 to 100
+
+// liblinear's check_parameter for the metric: throws ParameterError (io/error.hpp) naming the
+// first field of `options` out of range: svm.C, pca.k, svm.tolerance, svm.max_iterations (>= 1),
+// chance.permutations, chance.cv_folds, scaling (a PointScaling value). NaN and inf are out of
+// every range. measure_separability and run_metric_sweep call it first; a caller may call it to
+// refuse options before it reads anything.
+void check_metric_options(const MetricOptions& options);
+
 // One task's slab: n_pos x D and n_neg x D row-major floats and its pairs (pos, neg); optionally
 // its contrastive rows pos[p] - neg[n], one per pair, already computed (pairs.size() x D), which
 // the sweeps do once per slab for all the sets that share the task.
@@ -100,13 +113,14 @@ struct NonFiniteInput : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// Pools every slab of `sets` (one task, or several tasks pooled together). Throws NonFiniteInput
-// (before the SVM) when a value is not finite. The points are projected on the numerically real
-// principal directions only (`components` = `pca_rank` <= k): a direction counts when its singular
-// value exceeds both the double-precision threshold of pca::top_directions and 2^-23 times the
-// norm of the paired samples (what float32 rounding of the inputs can produce). `set_key` names
-// the task set in the random streams of the null and the folds (stream_key of its names), so
-// that every (layer, timestep) of a set sees the same flips and folds.
+// Pools every slab of `sets` (one task, or several tasks pooled together). Throws ParameterError
+// when check_metric_options refuses `options`, and NonFiniteInput (before the SVM) when a value is
+// not finite. The points are projected on the numerically real principal directions only
+// (`components` = `pca_rank` <= k): a direction counts when its singular value exceeds both the
+// double-precision threshold of pca::top_directions and 2^-23 times the norm of the paired samples
+// (what float32 rounding of the inputs can produce). `set_key` names the task set in the random
+// streams of the null and the folds (stream_key of its names), so that every (layer, timestep) of a
+// set sees the same flips and folds.
 MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int64_t dim, const MetricOptions& options,
                                   MetricWorkspace& workspace, std::uint64_t set_key = 0);
 

@@ -53,6 +53,20 @@ std::vector<LayerUnit> layer_units(const io::FileInfo& file, const TaskGroup& gr
 
 }  // namespace
 
+void check_basis_options(const BasisOptions& options) {
+  const auto& svd = options.svd;
+  if (svd.k < 1 || svd.k > kMaxBasisRank)
+    throw ParameterError(Parameter::basis_k, fmt::format("expected 1 to {}, got {}", kMaxBasisRank, svd.k));
+  if (svd.oversampling < 0 || svd.oversampling > kMaxOversampling)
+    throw ParameterError(Parameter::basis_oversampling, fmt::format("expected 0 to {}, got {}", kMaxOversampling, svd.oversampling));
+  if (svd.power_iterations < -1 || svd.power_iterations > kMaxPowerIterations)
+    throw ParameterError(Parameter::basis_power_iterations,
+                         fmt::format("expected 0 to {} (or -1 for the default), got {}", kMaxPowerIterations, svd.power_iterations));
+  if (svd.threads < 1 || svd.threads > kMaxThreads)
+    throw ParameterError(Parameter::basis_threads, fmt::format("expected 1 to {}, got {}", kMaxThreads, svd.threads));
+  if (options.memory_bytes < 1) throw ParameterError(Parameter::basis_memory_bytes, "expected at least 1 byte, got 0");
+}
+
 std::vector<BasisJob> plan_basis_jobs(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
                                       const std::vector<std::vector<int>>& layer_groups, bool pool_tasks) {
   std::vector<BasisJob> jobs;
@@ -108,6 +122,7 @@ SubspaceBasis describe_basis(const pca::RandomizedSvdResult& svd, const Eigen::V
 
 SubspaceBasis compute_subspace_basis(const io::DumpSet& dumps, const BasisJob& job, const BasisOptions& options,
                                      const std::function<void(Eigen::Index)>& progress) {
+  check_basis_options(options);
   ContrastRowSource source(dumps, job.slabs(), options.memory_bytes);
   if (progress) source.set_on_block(progress);
   const auto svd = pca::randomized_svd(source, options.svd);

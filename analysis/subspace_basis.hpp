@@ -21,6 +21,16 @@ struct BasisOptions {
   std::uint64_t memory_bytes = kDefaultBasisMemory;  // bounds the contrast-row block buffers
 };
 
+// The ranges check_basis_options holds BasisOptions to.
+inline constexpr int kMaxBasisRank = 4096;           // svd.k: 1 to 4096 (and at most a dump's D)
+inline constexpr int kMaxOversampling = 4096;        // svd.oversampling: 0 to 4096
+inline constexpr int kMaxPowerIterations = 100;      // svd.power_iterations: 0 to 100, or -1 (the default)
+inline constexpr int kMaxThreads = 256;              // svd.threads: 1 to 256
+
+// liblinear's check_parameter for the bases: throws ParameterError (io/error.hpp) naming the first
+// field of `options` out of range (memory_bytes: at least 1). compute_subspace_basis calls it first.
+void check_basis_options(const BasisOptions& options);
+
 // One basis to compute: the rows of every (entry, layer position) at one timestep, stacked.
 struct BasisJob {
   std::string model, perturbation;

@@ -166,14 +166,9 @@ int run_basis(const std::vector<std::string>& args) {
   po::variables_map values;
   if (!parse_options("basis", kBasisUsage, options, "files", args, values)) return kExitOk;
   const auto& svd = basis.svd;
-  if (svd.k < 1 || svd.k > 4096) throw UsageError(fmt::format("-k: expected 1 to 4096, got {}", svd.k));
-  if (svd.oversampling < 0 || svd.oversampling > 4096)
-    throw UsageError(fmt::format("--oversampling: expected 0 to 4096, got {}", svd.oversampling));
-  if (svd.power_iterations < -1 || svd.power_iterations > 100)
-    throw UsageError(fmt::format("--power-iterations: expected 0 to 100 (or -1 for the default), got {}", svd.power_iterations));
-  if (svd.threads < 1 || svd.threads > 256) throw UsageError(fmt::format("--threads: expected 1 to 256, got {}", svd.threads));
-  containment.check();
   basis.memory_bytes = parse_memory_size(memory_text);
+  analysis::check_basis_options(basis);  // ParameterError: -k, --oversampling, --power-iterations, --threads
+  containment.check();
   if (!layer_groups_text.empty() && !layers.empty()) throw UsageError("--layer-groups: give either --layers or --layer-groups, not both");
   const auto layer_groups = layer_groups_text.empty() ? std::vector<std::vector<int>>{} : parse_layer_groups(layer_groups_text);
   analysis::SweepSelection selection{parse_name_list(perturbations), parse_name_list(tasks),

@@ -7,6 +7,7 @@
 
 #include "cli/command.hpp"
 #include "cli/contained_open.hpp"
+#include "cli/parameter_flags.hpp"
 #include "io/error.hpp"
 
 namespace {
@@ -40,6 +41,9 @@ int main(int argc, char** argv) {
       return command.run(std::vector<std::string>(all.begin() + 1, all.end()));
     } catch (const wam::cli::UsageError& error) {
       fmt::print(stderr, "wam-separability: error: {}\n", error.what());
+      return wam::cli::kExitUsage;
+    } catch (const wam::ParameterError& error) {  // a bad value of an option the library checks
+      fmt::print(stderr, "wam-separability: error: {}\n", wam::cli::usage_message(error));
       return wam::cli::kExitUsage;
     } catch (const wam::cli::ContainedCrash& error) {
       fmt::print(stderr, "wam-separability: error: {}\n", error.what());

@@ -9,7 +9,6 @@
 #include "analysis/sweep_warnings.hpp"
 #include "cli/option_lists.hpp"
 #include "io/result_table.hpp"
-#include "svm/linear_svm.hpp"
 
 namespace wam::cli {
 
@@ -63,18 +62,6 @@ std::vector<analysis::TaskGroup> MetricCliOptions::task_groups(const io::DumpSet
 
 analysis::MetricOptions MetricCliOptions::metric() const {
   if (files.empty()) throw UsageError("no dump file given; expected one or more .h5 activation dumps");
-  if (!(C > 0) || !(C <= svm::kMaxExactC))  // also refuses NaN and inf
-    throw UsageError(fmt::format("-C: expected a number in (0, {:g}] (where the SVM solver is exact), got {:g}", svm::kMaxExactC, C));
-  if (components < 1 || components > 16) throw UsageError(fmt::format("--components: expected 1 to 16, got {}", components));
-  if (threads < 1 || threads > 256) throw UsageError(fmt::format("--threads: expected 1 to 256, got {}", threads));
-  if (!(svm_tolerance > 0) || svm_tolerance > 0.1)
-    throw UsageError(fmt::format("--svm-tolerance: expected a number in (0, 0.1], got {}", svm_tolerance));
-  if (permutations < 0 || permutations > 100000)
-    throw UsageError(fmt::format("--permutations: expected 0 to 100000, got {}", permutations));
-  if (cv_folds < 0 || cv_folds == 1 || cv_folds > 100)
-    throw UsageError(fmt::format("--cv: expected 0 (off) or 2 to 100 folds, got {}", cv_folds));
-  if (!(alpha > 0) || !(alpha < 1)) throw UsageError(fmt::format("--alpha: expected a number in (0, 1), got {}", alpha));
-  containment.check();
   analysis::MetricOptions options;
   options.chance.permutations = permutations;
   options.chance.cv_folds = cv_folds;
@@ -85,6 +72,10 @@ analysis::MetricOptions MetricCliOptions::metric() const {
   options.pca.k = components;
   options.pca.center = center;
   options.scaling = analysis::parse_point_scaling(scale);
+  analysis::check_metric_options(options);  // ParameterError: -C, --components, --svm-tolerance, --permutations, --cv
+  if (threads < 1 || threads > 256) throw UsageError(fmt::format("--threads: expected 1 to 256, got {}", threads));
+  if (!(alpha > 0) || !(alpha < 1)) throw UsageError(fmt::format("--alpha: expected a number in (0, 1), got {}", alpha));
+  containment.check();
   return options;
 }
 

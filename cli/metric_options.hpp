@@ -36,7 +36,8 @@ struct MetricCliOptions {
   // narrower than --components (D < k: its rows use D directions).
   std::vector<analysis::TaskGroup> task_groups(const io::DumpSet& dumps);
   static int default_threads();  // the machine's hardware threads
-  analysis::MetricOptions metric() const;  // validates; throws UsageError naming the option
+  // Validates: throws ParameterError (analysis::check_metric_options, parse_point_scaling) or UsageError.
+  analysis::MetricOptions metric() const;
   io::DumpSet open_dumps() const;           // the files, validated in child processes unless --trusted
   // Prints each warning about the sweep's results on stderr (one line each) and keeps them for metadata().
   void note_warnings(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups,

@@ -1,0 +1,18 @@
+#pragma once
+// The one table from the library's parameters (io/error.hpp, Parameter) to the CLI options that
+// set them, and the line the CLI prints for a ParameterError: a usage error, exit 2.
+#include <string>
+
+#include "io/error.hpp"
+
+namespace wam::cli {
+
+// "--tasks", "-C", ...: the option that sets `parameter` in every command that has it; nullptr for
+// a parameter that no option sets (its default is always used).
+const char* parameter_flag(Parameter parameter);
+
+// "--tasks: 'x' is not in the dump (it holds a, b)": the option and the library's detail (the
+// library's own line, error.what(), for a parameter that no option sets).
+std::string usage_message(const ParameterError& error);
+
+}  // namespace wam::cli
