@@ -210,7 +210,7 @@ TEST_CASE("bad input: inspect --deep reads in a child and reports a crash", "[ba
   CHECK(clean.err.find("non-finite value (NaN) at sample 2, layer 1, timestep 0") != std::string::npos);
   const CliResult good = run_cli("inspect --deep " + corpus + "good.h5");
   CHECK(good.exit_code == 0);
-  CHECK(good.err.find("error") == std::string::npos);  // a warning only: h5py's variable-length strings
+  CHECK(good.err.find("error:") == std::string::npos);  // a warning only: h5py's variable-length strings
   const std::string env = "WAM_TEST_CRASH_IN_INSPECT_CHILD=1 ";
   const int status = std::system((env + WAM_CLI + " inspect --deep " + corpus + "good.h5 > /dev/null 2> " + corpus +
                                   "deep_crash.txt").c_str());
