@@ -17,9 +17,11 @@
 namespace wam::analysis {
 namespace {
 
+// The positions along `axis` (the file's /layers or /timesteps, named `dataset`) of the `wanted`
+// values; all of them when `wanted` is empty.
 template <typename T>
-std::vector<int> positions_of(const std::vector<T>& axis, const std::vector<T>& wanted, const char* option,
-                              const std::string& path) {
+std::vector<int> positions_of(const std::vector<T>& axis, const std::vector<T>& wanted, Parameter parameter,
+                              const char* dataset, const std::string& path) {
   std::vector<int> positions;
   if (wanted.empty()) {
     for (std::size_t i = 0; i < axis.size(); ++i) positions.push_back(static_cast<int>(i));
@@ -28,8 +30,7 @@ std::vector<int> positions_of(const std::vector<T>& axis, const std::vector<T>& 
   for (const T& value : wanted) {
     const auto it = std::find(axis.begin(), axis.end(), value);
     if (it == axis.end())
-      throw UsageError(fmt::format("{}: {} is not in {} of {} (it holds {})", option, value,
-                                   option[2] == 'l' ? "/layers" : "/timesteps", path, fmt::join(axis, ", ")));
+      throw ParameterError(parameter, fmt::format("{} is not in {} of {} (it holds {})", value, dataset, path, fmt::join(axis, ", ")));
     positions.push_back(static_cast<int>(it - axis.begin()));
   }
   return positions;
@@ -53,18 +54,21 @@ std::vector<TaskGroup> select_task_groups(const io::DumpSet& dumps, const SweepS
     if (inserted) {
       const auto& file = dumps.file_of(entry);
       TaskGroup group{entry.model, entry.perturbation, {}, {}, {}, {}, {}};
-      group.layer_positions = positions_of(file.layers, selection.layers, "--layers", file.path);
-      group.timestep_positions = positions_of(file.timesteps, selection.timesteps, "--timesteps", file.path);
+      group.layer_positions = positions_of(file.layers, selection.layers, Parameter::selection_layers, "/layers", file.path);
+      group.timestep_positions = positions_of(file.timesteps, selection.timesteps, Parameter::selection_timesteps,
+                                              "/timesteps", file.path);
       groups.push_back(group);
     }
     groups[it->second].entries.push_back(i);
   }
   for (const auto& name : selection.perturbations)
     if (!perturbations_seen.count(name))
-      throw UsageError(fmt::format("--perturbation: '{}' is not in the dump (it holds {})", name, fmt::join(perturbations_seen, ", ")));
+      throw ParameterError(Parameter::selection_perturbations,
+                           fmt::format("'{}' is not in the dump (it holds {})", name, fmt::join(perturbations_seen, ", ")));
   for (const auto& name : selection.tasks)
     if (!tasks_seen.count(name))
-      throw UsageError(fmt::format("--tasks: '{}' is not in the dump (it holds {})", name, fmt::join(tasks_seen, ", ")));
+      throw ParameterError(Parameter::selection_tasks,
+                           fmt::format("'{}' is not in the dump (it holds {})", name, fmt::join(tasks_seen, ", ")));
   return groups;
 }
 

@@ -30,7 +30,8 @@ struct TaskGroup {
   std::vector<std::vector<std::int64_t>> dropped_pos, dropped_neg;
 };
 
-// Throws UsageError naming the option when a selected name or index does not exist.
+// Throws ParameterError (Parameter::selection_perturbations, _tasks, _layers, _timesteps) when a
+// selected name or value is not in the dumps.
 std::vector<TaskGroup> select_task_groups(const io::DumpSet& dumps, const SweepSelection& selection);
 
 // --drop-nonfinite: finds the samples of every entry that hold a non-finite value in any selected

@@ -12,7 +12,8 @@ PairSummary parse_pair_summary(const std::string& text) {
   if (text == "best-layer") return PairSummary::best_layer;
   if (text == "mean") return PairSummary::mean;
   if (text == "best-cell") return PairSummary::best_cell;
-  throw UsageError(fmt::format("--summary: '{}' is not a summary; expected best-cell, best-layer or mean", text));
+  throw ParameterError(Parameter::pair_summary,
+                       fmt::format("'{}' is not a summary; expected best-cell, best-layer or mean", text));
 }
 
 const char* pair_summary_name(PairSummary summary) {

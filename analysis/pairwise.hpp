@@ -16,7 +16,7 @@ enum class PairSummary {
   mean,        // the mean over all layers and timesteps
   best_cell,   // the minimum over (layer, timestep) cells: the default of groups and predict
 };
-PairSummary parse_pair_summary(const std::string& text);  // throws UsageError naming --summary
+PairSummary parse_pair_summary(const std::string& text);  // throws ParameterError (Parameter::pair_summary)
 const char* pair_summary_name(PairSummary summary);
 
 struct PairwiseMatrix {

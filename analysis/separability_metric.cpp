@@ -15,7 +15,8 @@ PointScaling parse_point_scaling(const std::string& text) {
   if (text == "rms") return PointScaling::rms;
   if (text == "none") return PointScaling::none;
   if (text == "standardize") return PointScaling::standardize;
-  throw UsageError(fmt::format("--scale: '{}' is not a scaling; expected rms (default), standardize or none", text));
+  throw ParameterError(Parameter::metric_scaling,
+                       fmt::format("'{}' is not a scaling; expected rms (default), standardize or none", text));
 }
 
 void check_metric_options(const MetricOptions& options) {

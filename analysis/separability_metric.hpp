@@ -20,7 +20,7 @@ enum class PointScaling {
   rms,          // default: centre, divide by the RMS distance to the centroid (rotation invariant)
   standardize,  // centre, divide each axis by its standard deviation
 };
-PointScaling parse_point_scaling(const std::string& text);  // throws UsageError naming --scale
+PointScaling parse_point_scaling(const std::string& text);  // throws ParameterError (Parameter::metric_scaling)
 const char* point_scaling_name(PointScaling scaling);
 
 // The chance level of a row (README.md, "Chance level"): the whole metric re-run on K relabelled

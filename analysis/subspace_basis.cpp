@@ -42,8 +42,8 @@ std::vector<LayerUnit> layer_units(const io::FileInfo& file, const TaskGroup& gr
     for (int layer : layers) {
       const auto it = std::find(file.layers.begin(), file.layers.end(), layer);
       if (it == file.layers.end())
-        throw UsageError(fmt::format("--layer-groups: layer {} is not in /layers of {} (it holds {})", layer, file.path,
-                                     fmt::join(file.layers, ", ")));
+        throw ParameterError(Parameter::basis_layer_groups, fmt::format("layer {} is not in /layers of {} (it holds {})",
+                                                                        layer, file.path, fmt::join(file.layers, ", ")));
       unit.positions.push_back(static_cast<int>(it - file.layers.begin()));
     }
     units.push_back(std::move(unit));

@@ -45,7 +45,7 @@ struct BasisJob {
 };
 
 // layer_groups: real layer indices per group (empty: one job per selected layer of each group).
-// Throws UsageError naming --layer-groups when a layer is not in a model's /layers.
+// Throws ParameterError (Parameter::basis_layer_groups) when a layer is not in a model's /layers.
 std::vector<BasisJob> plan_basis_jobs(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
                                       const std::vector<std::vector<int>>& layer_groups, bool pool_tasks);
 

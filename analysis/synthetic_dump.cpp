@@ -63,32 +63,33 @@ int group_of(const SyntheticDumpSpec& spec, int task) {
 }  // namespace
 
 void check_synthetic_spec(const SyntheticDumpSpec& spec) {
-  auto require = [](bool ok, const std::string& message) {
-    if (!ok) throw UsageError(message);
+  auto require = [](bool ok, Parameter parameter, const std::string& detail) {
+    if (!ok) throw ParameterError(parameter, detail);
   };
-  require(spec.tasks >= 1 && spec.tasks <= 10000, "--tasks: expected 1 to 10000");
-  require(spec.layers >= 1 && spec.layers <= 4096, "--layers: expected 1 to 4096");
-  require(spec.timesteps >= 1 && spec.timesteps <= 4096, "--timesteps: expected 1 to 4096");
-  require(spec.pairs >= 1, "--pairs: expected at least 1");
-  require(spec.rows >= 0, "--rows: expected 0 or more");
-  require(spec.perturbations.size() >= 1, "--perturbations: expected at least one name");
+  require(spec.tasks >= 1 && spec.tasks <= 10000, Parameter::synth_tasks, "expected 1 to 10000");
+  require(spec.layers >= 1 && spec.layers <= 4096, Parameter::synth_layers, "expected 1 to 4096");
+  require(spec.timesteps >= 1 && spec.timesteps <= 4096, Parameter::synth_timesteps, "expected 1 to 4096");
+  require(spec.pairs >= 1, Parameter::synth_pairs, "expected at least 1");
+  require(spec.rows >= 0, Parameter::synth_rows, "expected 0 or more");
+  require(spec.perturbations.size() >= 1, Parameter::synth_perturbations, "expected at least one name");
   for (const auto& p : spec.perturbations)
-    require(!p.empty() && p.find('/') == std::string::npos, fmt::format("--perturbations: bad name '{}'", p));
+    require(!p.empty() && p.find('/') == std::string::npos, Parameter::synth_perturbations, fmt::format("bad name '{}'", p));
   const int needed = static_cast<int>(spec.groups.size() * spec.perturbations.size()) + kLatentRank + 2;
-  require(spec.dim >= needed, fmt::format("--dim: expected at least {} for {} groups", needed, spec.groups.size()));
-  require(spec.strength >= 0 && std::isfinite(spec.strength), "--strength: expected a finite value >= 0");
-  require(!spec.model.empty(), "--model: expected a non-empty name");
-  require(!spec.module.empty(), "--module: expected a non-empty name (action, video, ...)");
+  require(spec.dim >= needed, Parameter::synth_dim, fmt::format("expected at least {} for {} groups", needed, spec.groups.size()));
+  require(spec.strength >= 0 && std::isfinite(spec.strength), Parameter::synth_strength, "expected a finite value >= 0");
+  require(!spec.model.empty(), Parameter::synth_model, "expected a non-empty name");
+  require(!spec.module.empty(), Parameter::synth_module, "expected a non-empty name (action, video, ...)");
   const double value_bytes = spec.dtype == "float16" ? 2 : spec.dtype == "float32" ? 4 : spec.dtype == "float64" ? 8 : 0;
-  require(value_bytes > 0, fmt::format("--dtype: '{}' is not supported; expected float16, float32 or float64", spec.dtype));
+  require(value_bytes > 0, Parameter::synth_dtype,
+          fmt::format("'{}' is not supported; expected float16, float32 or float64", spec.dtype));
   // Every dataset within the readers' shape-bomb cap, so that synth never writes a dump they refuse.
   const double pooled = double(spec.pairs) * spec.layers * spec.timesteps * spec.dim * value_bytes;
   const double limit = static_cast<double>(io::max_declared_bytes());
-  require(pooled <= limit, fmt::format("--pairs: pos would be {} x {} x {} x {} values ({:.3g} bytes), over the readers' limit "
-                                       "of {:.3g} bytes (WAM_MAX_DATASET_BYTES)", spec.pairs, spec.layers, spec.timesteps,
-                                       spec.dim, pooled, limit));
-  require(pooled * std::max(spec.rows, 1) <= limit,
-          fmt::format("--rows: pos_rows would be {} x {} x {} x {} x {} values ({:.3g} bytes), over the readers' limit of "
+  require(pooled <= limit, Parameter::synth_pairs,
+          fmt::format("pos would be {} x {} x {} x {} values ({:.3g} bytes), over the readers' limit of {:.3g} bytes "
+                      "(WAM_MAX_DATASET_BYTES)", spec.pairs, spec.layers, spec.timesteps, spec.dim, pooled, limit));
+  require(pooled * std::max(spec.rows, 1) <= limit, Parameter::synth_rows,
+          fmt::format("pos_rows would be {} x {} x {} x {} x {} values ({:.3g} bytes), over the readers' limit of "
                       "{:.3g} bytes (WAM_MAX_DATASET_BYTES)", spec.pairs, spec.layers, spec.timesteps, spec.rows, spec.dim,
                       pooled * spec.rows, limit));
 }
@@ -101,7 +102,7 @@ double planted_strength(const SyntheticDumpSpec& spec, int layer_position, int t
   return spec.strength * ramp * (1.0 - 0.35 * late * late) * (1.0 - 0.3 * tau);
 }
 
-std::vector<std::vector<int>> parse_groups(const std::string& text, int tasks, const std::string& option) {
+std::vector<std::vector<int>> parse_groups(const std::string& text, int tasks) {
   std::vector<std::vector<int>> groups;
   std::set<int> seen;
   std::stringstream groups_stream(text);
@@ -119,8 +120,9 @@ std::vector<std::vector<int>> parse_groups(const std::string& text, int tasks, c
         used = 0;
       }
       if (used == 0 || used != member.size() || task < 0 || task >= tasks || !seen.insert(task).second)
-        throw UsageError(fmt::format("{}: '{}' is not a new task index in 0..{} (groups look like \"0,2,4;1,3\")",
-                                     option, member, tasks - 1));
+        throw ParameterError(Parameter::synth_groups,
+                             fmt::format("'{}' is not a new task index in 0..{} (groups look like \"0,2,4;1,3\")", member,
+                                         tasks - 1));
       group.push_back(task);
     }
     if (!group.empty()) groups.push_back(group);

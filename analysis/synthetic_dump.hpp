@@ -36,11 +36,13 @@ double planted_strength(const SyntheticDumpSpec& spec, int layer_position, int t
 void write_synthetic_dump(const std::string& path, const SyntheticDumpSpec& spec,
                           const std::function<void(std::int64_t, std::int64_t)>& progress = {});
 
-// Throws UsageError naming the option (--tasks, --dim, --dtype, ...) when `spec` cannot be written.
-// write_synthetic_dump checks it first; callers may check before parsing --groups against spec.tasks.
+// Throws ParameterError naming the field (Parameter::synth_tasks, synth_dim, synth_dtype, ...) when
+// `spec` cannot be written. write_synthetic_dump checks it first; callers may check before parsing
+// the groups against spec.tasks.
 void check_synthetic_spec(const SyntheticDumpSpec& spec);
 
-// Parses "0,2,4,5,9;1,3,7" into groups; throws UsageError naming `option` on bad syntax.
-std::vector<std::vector<int>> parse_groups(const std::string& text, int tasks, const std::string& option);
+// Parses "0,2,4,5,9;1,3,7" into groups of task indices in 0..tasks-1; throws ParameterError
+// (Parameter::synth_groups) on bad syntax, an index out of range or one named twice.
+std::vector<std::vector<int>> parse_groups(const std::string& text, int tasks);
 
 }  // namespace wam::analysis

@@ -12,7 +12,8 @@ namespace wam::analysis {
 LinkRule parse_link_rule(const std::string& text) {
   if (text == "significant") return LinkRule::significant;
   if (text == "threshold") return LinkRule::threshold;
-  throw UsageError(fmt::format("--rule: '{}' is not a grouping rule; expected significant (default) or threshold", text));
+  throw ParameterError(Parameter::link_rule,
+                       fmt::format("'{}' is not a grouping rule; expected significant (default) or threshold", text));
 }
 
 const char* link_rule_name(LinkRule rule) { return rule == LinkRule::significant ? "significant" : "threshold"; }

@@ -25,7 +25,7 @@ enum class LinkRule {
   significant,  // default: pooled loss <= threshold AND its q-value <= alpha (beats its own chance level)
   threshold,    // the loss alone: pooled loss <= threshold
 };
-LinkRule parse_link_rule(const std::string& text);  // throws UsageError naming --rule
+LinkRule parse_link_rule(const std::string& text);  // throws ParameterError (Parameter::link_rule)
 const char* link_rule_name(LinkRule rule);
 
 // pooled: K x K symmetric, pooled(i, i) = task i's own loss. Tasks whose own loss exceeds the

@@ -18,7 +18,13 @@ inline constexpr int kExitUsage = 2;      // unknown option, bad option value
 inline constexpr int kExitInternal = 3;   // a bug: please report
 inline constexpr int kExitCrash = 5;      // reading a file crashed or hung the child process that read it
 
-using wam::UsageError;  // io/error.hpp: a bad option value, exit 2
+// A bad option value that the CLI itself checks (its parsing, -o, --threads, --alpha, ...): the
+// message is one line naming the option; exit 2. The values the library checks throw
+// ParameterError (io/error.hpp), which main() reports the same way (cli/parameter_flags.hpp).
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 struct Command {
   const char* name;

@@ -39,8 +39,8 @@ int run_synth(const std::vector<std::string>& args) {
   spec.perturbations.clear();
   std::stringstream names(perturbations);
   for (std::string name; std::getline(names, name, ',');) spec.perturbations.push_back(name);
-  analysis::check_synthetic_spec(spec);  // --tasks before --groups is parsed against it
-  spec.groups = groups == "none" ? std::vector<std::vector<int>>{} : analysis::parse_groups(groups, spec.tasks, "--groups");
+  analysis::check_synthetic_spec(spec);  // --tasks before --groups is parsed against it (ParameterError: exit 2)
+  spec.groups = groups == "none" ? std::vector<std::vector<int>>{} : analysis::parse_groups(groups, spec.tasks);
   spec.command = fmt::format("wam-separability synth {}", fmt::join(args, " "));
   Progress progress("synth");
   analysis::write_synthetic_dump(output, spec, [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });

@@ -98,7 +98,9 @@ DumpWriter::DumpWriter(const std::string& path, const std::string& model, const 
   if (options.dtype == "float16") state_->file_type = make_float16_type();
   else if (options.dtype == "float32") state_->file_type = Hdf5Handle(H5Tcopy(H5T_IEEE_F32LE));
   else if (options.dtype == "float64") state_->file_type = Hdf5Handle(H5Tcopy(H5T_IEEE_F64LE));
-  else throw InputError(fmt::format("--dtype: '{}' is not supported; expected float16, float32 or float64", options.dtype));
+  else
+    throw ParameterError(Parameter::dump_dtype,
+                         fmt::format("'{}' is not supported; expected float16, float32 or float64", options.dtype));
   // HDF5 1.10's file format: superblock, object headers and chunk indexes carry checksums, so
   // damaged metadata is an error instead of changed names or numbers (data/FORMAT.md). With
   // fixed-length strings and compact small datasets, nothing lives outside a checksummed header

@@ -11,7 +11,7 @@
 namespace wam::io {
 
 struct DumpWriterOptions {
-  std::string dtype = "float32";  // "float16", "float32" or "float64"
+  std::string dtype = "float32";  // "float16", "float32" or "float64"; anything else: ParameterError
   bool gzip = false;              // deflate + shuffle: ~0.2 GB/s reads; off by default (FORMAT.md)
   bool fletcher32 = true;         // per-chunk checksums, verified on every read
 };

@@ -17,13 +17,6 @@ class InputError : public std::runtime_error {
   explicit InputError(const char* message) : InputError(std::string(message)) {}
 };
 
-// A bad option value: unusable on its own (--scale foo, --tasks 0) or for the dumps given
-// (--tasks nosuch, -k above D). The message is one line naming the option; the CLI exits 2.
-class UsageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
 // Every parameter of the library that a caller can give a bad value (liblinear's
 // check_parameter): a field of an options struct, or what a parse_* function reads. The CLI maps
 // each to its option (cli/parameter_flags.cpp); a binding to its keyword argument.

@@ -210,7 +210,7 @@ TEST_CASE("layer groups and pooled tasks stack the rows of all their slabs", "[b
   REQUIRE(pooled.size() == 2);
   CHECK(pooled[0].task_label == "task_0+task_1");
   CHECK_THROWS_WITH(analysis::plan_basis_jobs(dumps, groups, {{0, 7}}, false),
-                    Catch::Contains("--layer-groups: layer 7 is not in /layers"));
+                    Catch::Contains("layer_groups: layer 7 is not in /layers"));
   analysis::BasisOptions options;
   options.svd.k = 4;
   options.memory_bytes = budget_for_rows(20, 64);
