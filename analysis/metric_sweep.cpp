@@ -196,7 +196,7 @@ std::int64_t drop_non_finite_samples(const io::DumpSet& dumps, std::vector<TaskG
       const UsedSamples used = used_samples(entry, group.dropped_pos.back(), group.dropped_neg.back());
       const auto& file = dumps.file_of(entry).path;
       if (used.n_pos == 0 || used.n_neg == 0 || used.pairs.empty())
-        throw InputError(fmt::format("--drop-nonfinite: {}: {}: dropping the {} pos and {} neg samples that hold non-finite "
+        throw InputError(fmt::format("{}: {}: dropping the {} pos and {} neg samples that hold non-finite "
                                      "values leaves no {}; expected finite samples on both sides",
                                      file, entry.group_path, group.dropped_pos.back().size(),
                                      group.dropped_neg.back().size(),
@@ -220,15 +220,16 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
                              i < group.dropped_neg.size() ? group.dropped_neg[i] : none);
     }
 
-  // A held-out loss needs two pairs in every set (after --drop-nonfinite): say so before any read.
+  // A held-out loss needs two pairs in every set (after drop_non_finite_samples): say so before any read.
   if (options.chance.cv_folds > 0)
     for (const auto& set : sets) {
       std::size_t pairs = 0;
       for (std::size_t e : set.entries) pairs += used[e].pairs.size();
       if (pairs < 2) {
         const auto& entry = dumps.entries()[set.entries.front()];
-        throw InputError(fmt::format("{}: {}: {} pair{} to use; the held-out loss (--cv) needs at least 2 (use --cv 0)",
-                                     dumps.file_of(entry).path, entry.group_path, pairs, pairs == 1 ? "" : "s"));
+        throw InputError(fmt::format("{}: {}: {} pair{} to use; the held-out loss ({} = {}) needs at least 2",
+                                     dumps.file_of(entry).path, entry.group_path, pairs, pairs == 1 ? "" : "s",
+                                     parameter_name(Parameter::metric_cv_folds), options.chance.cv_folds));
       }
     }
 

@@ -34,10 +34,10 @@ struct TaskGroup {
 // selected name or value is not in the dumps.
 std::vector<TaskGroup> select_task_groups(const io::DumpSet& dumps, const SweepSelection& selection);
 
-// --drop-nonfinite: finds the samples of every entry that hold a non-finite value in any selected
-// slab and records them in the groups, so that the sweeps leave them (and the pairs that use them)
-// out of every row. Returns how many samples it dropped; throws InputError when a task would be
-// left without a pos sample, a neg sample or a pair.
+// Finds the samples of every entry that hold a non-finite value in any selected slab and records
+// them in the groups, so that the sweeps leave them (and the pairs that use them) out of every row.
+// Returns how many samples it dropped; throws InputError when a task would be left without a pos
+// sample, a neg sample or a pair.
 std::int64_t drop_non_finite_samples(const io::DumpSet& dumps, std::vector<TaskGroup>& groups);
 
 // A set of tasks (entry indices) measured together: one task, or a pair pooled together.

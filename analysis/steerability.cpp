@@ -59,11 +59,11 @@ std::vector<double> average_ranks(const std::vector<double>& values) {
 
 CorrelationReport correlate(const std::vector<double>& hinge, const std::vector<double>& gain) {
   if (hinge.size() != gain.size() || hinge.size() < 3)
-    throw InputError(fmt::format("--outcomes: {} matched (hinge loss, steering gain) pairs; at least 3 are needed for a "
+    throw InputError(fmt::format("{} matched (hinge loss, steering gain) pairs; at least 3 are needed for a "
                                  "correlation and a leave-one-out error",
                                  std::min(hinge.size(), gain.size())));
   if (!has_spread(hinge) || !has_spread(gain))
-    throw InputError("--outcomes: the hinge losses or the steering gains are all equal; a correlation is undefined");
+    throw InputError("the hinge losses or the steering gains are all equal; a correlation is undefined");
   CorrelationReport report;
   report.n = hinge.size();
   report.pearson_r = pearson(hinge, gain);

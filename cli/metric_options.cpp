@@ -53,7 +53,11 @@ std::vector<analysis::TaskGroup> MetricCliOptions::task_groups(const io::DumpSet
       fmt::print(stderr, "wam-separability: warning: {}: D = {} is less than --components {}; its rows use {} principal direction{} (column 'components')\n",
                  file.path, file.dim, components, file.dim, file.dim == 1 ? "" : "s");
   if (drop_non_finite) {
-    dropped_samples = analysis::drop_non_finite_samples(dumps, groups);
+    try {
+      dropped_samples = analysis::drop_non_finite_samples(dumps, groups);
+    } catch (const InputError& error) {
+      throw InputError(fmt::format("--drop-nonfinite: {}", error.what()));
+    }
     fmt::print(stderr, "wam-separability: --drop-nonfinite: dropped {} sample{} holding non-finite values\n", dropped_samples,
                dropped_samples == 1 ? "" : "s");
   }

@@ -127,8 +127,15 @@ int run_predict(const std::vector<std::string>& args) {
     by_model[o.model].second.push_back(o.success_steered - o.success_unsteered);
   }
   TextTable table({"model", "n", "pearson r", "spearman rho", "gain = a + b * hinge", "LOO RMSE"}, {false, true, true, true, false, true});
+  const auto correlate = [](const std::vector<double>& h, const std::vector<double>& g) {
+    try {
+      return analysis::correlate(h, g);
+    } catch (const InputError& error) {
+      throw InputError(fmt::format("--outcomes: {}", error.what()));
+    }
+  };
   auto add = [&](const std::string& name, const std::vector<double>& h, const std::vector<double>& g) {
-    const auto r = analysis::correlate(h, g);
+    const auto r = correlate(h, g);
     table.add_row({name, std::to_string(r.n), fmt::format("{:.3f}", r.pearson_r), fmt::format("{:.3f}", r.spearman_rho),
                    fmt::format("{:.4f} + {:.4f} * hinge", r.intercept, r.slope), fmt::format("{:.4f}", r.loo_rmse)});
   };

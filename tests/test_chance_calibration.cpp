@@ -148,7 +148,8 @@ TEST_CASE("chance level: a held-out loss with fewer than 2 pairs to use is a one
     const CliResult run = run_cli("separability " + dir + "/" + args + " -o " + dir + "/out");
     INFO(args << ": " << run.err);
     CHECK(run.exit_code == 1);
-    CHECK(run.err.find("task_0: 1 pair to use; the held-out loss (--cv) needs at least 2") != std::string::npos);
+    CHECK(run.err.find("task_0: 1 pair to use; the held-out loss (MetricOptions::chance.cv_folds = 3) needs at least 2") !=
+          std::string::npos);
     CHECK(run.err.find("internal error") == std::string::npos);
     CHECK(!std::filesystem::exists(dir + "/out.csv"));
   }
