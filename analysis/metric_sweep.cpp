@@ -17,9 +17,11 @@
 namespace wam::analysis {
 namespace {
 
+// The positions along `axis` (the file's /layers or /timesteps, named `dataset`) of the `wanted`
+// values; all of them when `wanted` is empty.
 template <typename T>
-std::vector<int> positions_of(const std::vector<T>& axis, const std::vector<T>& wanted, const char* option,
-                              const std::string& path) {
+std::vector<int> positions_of(const std::vector<T>& axis, const std::vector<T>& wanted, Parameter parameter,
+                              const char* dataset, const std::string& path) {
   std::vector<int> positions;
   if (wanted.empty()) {
     for (std::size_t i = 0; i < axis.size(); ++i) positions.push_back(static_cast<int>(i));
@@ -28,8 +30,7 @@ std::vector<int> positions_of(const std::vector<T>& axis, const std::vector<T>& 
   for (const T& value : wanted) {
     const auto it = std::find(axis.begin(), axis.end(), value);
     if (it == axis.end())
-      throw UsageError(fmt::format("{}: {} is not in {} of {} (it holds {})", option, value,
-                                   option[2] == 'l' ? "/layers" : "/timesteps", path, fmt::join(axis, ", ")));
+      throw ParameterError(parameter, fmt::format("{} is not in {} of {} (it holds {})", value, dataset, path, fmt::join(axis, ", ")));
     positions.push_back(static_cast<int>(it - axis.begin()));
   }
   return positions;
@@ -53,18 +54,21 @@ std::vector<TaskGroup> select_task_groups(const io::DumpSet& dumps, const SweepS
     if (inserted) {
       const auto& file = dumps.file_of(entry);
       TaskGroup group{entry.model, entry.perturbation, {}, {}, {}, {}, {}};
-      group.layer_positions = positions_of(file.layers, selection.layers, "--layers", file.path);
-      group.timestep_positions = positions_of(file.timesteps, selection.timesteps, "--timesteps", file.path);
+      group.layer_positions = positions_of(file.layers, selection.layers, Parameter::selection_layers, "/layers", file.path);
+      group.timestep_positions = positions_of(file.timesteps, selection.timesteps, Parameter::selection_timesteps,
+                                              "/timesteps", file.path);
       groups.push_back(group);
     }
     groups[it->second].entries.push_back(i);
   }
   for (const auto& name : selection.perturbations)
     if (!perturbations_seen.count(name))
-      throw UsageError(fmt::format("--perturbation: '{}' is not in the dump (it holds {})", name, fmt::join(perturbations_seen, ", ")));
+      throw ParameterError(Parameter::selection_perturbations,
+                           fmt::format("'{}' is not in the dump (it holds {})", name, fmt::join(perturbations_seen, ", ")));
   for (const auto& name : selection.tasks)
     if (!tasks_seen.count(name))
-      throw UsageError(fmt::format("--tasks: '{}' is not in the dump (it holds {})", name, fmt::join(tasks_seen, ", ")));
+      throw ParameterError(Parameter::selection_tasks,
+                           fmt::format("'{}' is not in the dump (it holds {})", name, fmt::join(tasks_seen, ", ")));
   return groups;
 }
 
@@ -192,7 +196,7 @@ std::int64_t drop_non_finite_samples(const io::DumpSet& dumps, std::vector<TaskG
       const UsedSamples used = used_samples(entry, group.dropped_pos.back(), group.dropped_neg.back());
       const auto& file = dumps.file_of(entry).path;
       if (used.n_pos == 0 || used.n_neg == 0 || used.pairs.empty())
-        throw InputError(fmt::format("--drop-nonfinite: {}: {}: dropping the {} pos and {} neg samples that hold non-finite "
+        throw InputError(fmt::format("{}: {}: dropping the {} pos and {} neg samples that hold non-finite "
                                      "values leaves no {}; expected finite samples on both sides",
                                      file, entry.group_path, group.dropped_pos.back().size(),
                                      group.dropped_neg.back().size(),
@@ -205,6 +209,7 @@ std::int64_t drop_non_finite_samples(const io::DumpSet& dumps, std::vector<TaskG
 SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
                               const std::vector<TaskSet>& sets, const MetricOptions& options, int threads,
                               const std::function<void(std::int64_t, std::int64_t)>& progress) {
+  check_metric_options(options);
   threads = std::max(1, threads);
   static const std::vector<std::int64_t> none;
   std::vector<UsedSamples> used(dumps.entries().size());
@@ -215,15 +220,16 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
                              i < group.dropped_neg.size() ? group.dropped_neg[i] : none);
     }
 
-  // A held-out loss needs two pairs in every set (after --drop-nonfinite): say so before any read.
+  // A held-out loss needs two pairs in every set (after drop_non_finite_samples): say so before any read.
   if (options.chance.cv_folds > 0)
     for (const auto& set : sets) {
       std::size_t pairs = 0;
       for (std::size_t e : set.entries) pairs += used[e].pairs.size();
       if (pairs < 2) {
         const auto& entry = dumps.entries()[set.entries.front()];
-        throw InputError(fmt::format("{}: {}: {} pair{} to use; the held-out loss (--cv) needs at least 2 (use --cv 0)",
-                                     dumps.file_of(entry).path, entry.group_path, pairs, pairs == 1 ? "" : "s"));
+        throw InputError(fmt::format("{}: {}: {} pair{} to use; the held-out loss ({} = {}) needs at least 2",
+                                     dumps.file_of(entry).path, entry.group_path, pairs, pairs == 1 ? "" : "s",
+                                     parameter_name(Parameter::metric_cv_folds), options.chance.cv_folds));
       }
     }
 

@@ -30,13 +30,14 @@ struct TaskGroup {
   std::vector<std::vector<std::int64_t>> dropped_pos, dropped_neg;
 };
 
-// Throws UsageError naming the option when a selected name or index does not exist.
+// Throws ParameterError (Parameter::selection_perturbations, _tasks, _layers, _timesteps) when a
+// selected name or value is not in the dumps.
 std::vector<TaskGroup> select_task_groups(const io::DumpSet& dumps, const SweepSelection& selection);
 
-// --drop-nonfinite: finds the samples of every entry that hold a non-finite value in any selected
-// slab and records them in the groups, so that the sweeps leave them (and the pairs that use them)
-// out of every row. Returns how many samples it dropped; throws InputError when a task would be
-// left without a pos sample, a neg sample or a pair.
+// Finds the samples of every entry that hold a non-finite value in any selected slab and records
+// them in the groups, so that the sweeps leave them (and the pairs that use them) out of every row.
+// Returns how many samples it dropped; throws InputError when a task would be left without a pos
+// sample, a neg sample or a pair.
 std::int64_t drop_non_finite_samples(const io::DumpSet& dumps, std::vector<TaskGroup>& groups);
 
 // A set of tasks (entry indices) measured together: one task, or a pair pooled together.
@@ -50,8 +51,9 @@ struct SweepResults {
   std::vector<std::vector<MetricResult>> results;
 };
 
-// Throws InputError naming the task when a held-out loss is asked for (options.chance.cv_folds > 0)
-// and a set has fewer than 2 pairs to use.
+// Throws ParameterError when check_metric_options refuses `options`, and InputError naming the
+// task when a held-out loss is asked for (options.chance.cv_folds > 0) and a set has fewer than 2
+// pairs to use.
 SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
                               const std::vector<TaskSet>& sets, const MetricOptions& options, int threads,
                               const std::function<void(std::int64_t, std::int64_t)>& progress = {});
