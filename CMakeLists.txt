@@ -43,6 +43,9 @@ if(WAM_FUZZ)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# The Python binding (python/, module wamsep): WAM_BUILD_PYTHON and what it needs of the libraries.
+include(python/configure.cmake)
+
 add_library(wam_warnings INTERFACE)
 # -W(maybe-)uninitialized: GCC 12 false positives in its own AVX-512 intrinsics headers, inlined from Eigen.
 target_compile_options(wam_warnings INTERFACE -Wall -Wextra -Wpedantic $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>
