@@ -1,0 +1,40 @@
+// The Python module `wamsep`: the library's metric, sweeps and bases on numpy arrays and dump
+// files, with the CLI's numbers bit for bit (README.md, "Python binding").
+#include "binding.hpp"
+
+#ifndef WAMSEP_VERSION
+#define WAMSEP_VERSION "0"
+#endif
+
+PYBIND11_MODULE(wamsep, m) {
+  namespace py = pybind11;
+  m.doc() =
+      "Separability of perturbations in activation dumps of robot World Action Models: the C++ library of\n"
+      "wam-separability on numpy arrays and dump files, with the CLI's numbers bit for bit.\n\n"
+      "separability(pos, neg, pairs=None, **options)   the metric of one task at one (layer, timestep)\n"
+      "sweep(paths, ...)                               `wam-separability separability`\n"
+      "pairwise(paths, ...)                            `wam-separability pairwise`\n"
+      "basis(rows=None, *, pos=None, neg=None, ...)    one steering subspace basis\n"
+      "basis_sweep(paths, ...)                         `wam-separability basis`\n"
+      "benjamini_hochberg(p)                           q-values\n\n"
+      "Errors: ValueError for a bad argument or option value (the CLI's exit 2), wamsep.InputError (an OSError)\n"
+      "for a bad input file (exit 1), each with the library's one-line message.";
+  m.attr("__version__") = WAMSEP_VERSION;
+
+  // wam::InputError: a problem with an input file (the CLI's exit 1). wam::UsageError: a bad option
+  // value (exit 2), a ValueError here, as is wam::ParameterError once the library throws it.
+  static py::exception<wam::InputError> input_error(m, "InputError", PyExc_OSError);
+  py::register_exception_translator([](std::exception_ptr error) {
+    try {
+      if (error) std::rethrow_exception(error);
+    } catch (const wam::UsageError& e) {
+      PyErr_SetString(PyExc_ValueError, e.what());
+    } catch (const wam::InputError& e) {
+      input_error(e.what());
+    }
+  });
+
+  wamsep::add_metric_bindings(m);
+  wamsep::add_sweep_bindings(m);
+  wamsep::add_basis_bindings(m);
+}
