@@ -16,3 +16,7 @@ target_link_options(wamsep PRIVATE -Wl,--exclude-libs,ALL)
 set_target_properties(wamsep PROPERTIES
   WAM_SHARED_HDF5 ON
   LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python)
+
+if(WAM_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()
