@@ -44,6 +44,9 @@ if(WAM_FUZZ)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# The Python binding (python/, module wamsep): WAM_BUILD_PYTHON and what it needs of the libraries.
+include(python/configure.cmake)
+
 add_library(wam_warnings INTERFACE)
 # -W(maybe-)uninitialized: GCC 12 false positives in its own AVX-512 intrinsics headers, inlined from Eigen.
 target_compile_options(wam_warnings INTERFACE -Wall -Wextra -Wpedantic $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>
@@ -77,6 +80,9 @@ include(cmake/WamInstall.cmake)
 if(WAM_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(WAM_BUILD_PYTHON)
+  add_subdirectory(python)  # after enable_testing(): python/tests registers CTest tests
 endif()
 if(WAM_BUILD_BENCH)
   add_subdirectory(bench)
