@@ -54,8 +54,9 @@ int run_analyze(const std::vector<std::string>& args) {
     throw InputError(fmt::format("{}: cannot create the report folder: {}", output, error ? error.message() : "not a folder"));
   const std::string dir = (std::filesystem::path(output) / "").string();
 
-  std::vector<analysis::TaskGroup> groups;
-  const auto run = run_pairwise_sweep(metric, dumps, groups);
+  const auto sweep = run_pairwise_sweep(metric, dumps);
+  const auto& groups = sweep.groups;
+  const auto& run = sweep.run;
   std::vector<analysis::TaskSet> singles;
   const auto separability = singleton_results(run, singles);
   const auto summaries = analysis::summarize_sets(dumps, groups, singles, separability);
@@ -65,23 +66,23 @@ int run_analyze(const std::vector<std::string>& args) {
   const auto separability_arrays = analysis::sweep_point_arrays(separability, metric.save_null);
   const auto separability_summary = analysis::summary_table(summaries);
   add_sweep_outputs(set, dir + "separability", separability_rows, separability_summary,
-                    metric.metadata("separability"), separability_arrays);
+                    metric.metadata("separability", sweep.record), separability_arrays);
   const auto pairwise = pairwise_tables(dumps, groups, metric.alpha, run);
-  add_pairwise_outputs(set, dir + "pairwise", pairwise, metric.metadata("pairwise"));
+  add_pairwise_outputs(set, dir + "pairwise", pairwise, metric.metadata("pairwise", sweep.record));
 
   const auto summary = rule.summary;
   const auto groupings = group_all(dumps, groups, run.matrices, rule);
   const auto grouping_rows = grouping_table(groupings, rule);
-  set.csv_and_json(dir + "groups", grouping_rows, grouping_metadata(metric.metadata("groups"), rule));
+  set.csv_and_json(dir + "groups", grouping_rows, grouping_metadata(metric.metadata("groups", sweep.record), rule));
   const auto cases = group_cases(groupings, summary);
   const auto predictions = analysis::predict_groups(cases, threshold, metric.alpha);
   const auto prediction_rows = prediction_table(predictions);
-  set.csv_and_json(dir + "predict", prediction_rows, prediction_metadata(metric.metadata("predict"), threshold, metric.alpha));
+  set.csv_and_json(dir + "predict", prediction_rows, prediction_metadata(metric.metadata("predict", sweep.record), threshold, metric.alpha));
 
   // Paths and option values as given: shown through io::printable, one line each.
   std::string report = fmt::format("# Separability report\n\nFiles: {}\n\nOptions:\n\n",
                                    io::printable(fmt::format("{}", fmt::join(metric.files, ", "))));
-  for (const auto& [key, value] : metric.metadata("analyze")) report += fmt::format("- `{}` = {}\n", key, io::printable(value));
+  for (const auto& [key, value] : metric.metadata("analyze", sweep.record)) report += fmt::format("- `{}` = {}\n", key, io::printable(value));
   report += fmt::format("- `run_id` = {} (shared by every file of this folder)\n", set.run_id());
   report += "\n## Separability per task (paper Fig. 2)\n\nMean hinge loss over timesteps per block; 0 = separable, ~1 = not.\n\n";
   report += separability_summary_text(summaries, metric.alpha, true);

@@ -12,7 +12,7 @@
 #include "cli/contained_open.hpp"
 #include "cli/output_option.hpp"
 #include "io/atomic_output.hpp"
-#include "cli/metric_options.hpp"
+#include "cli/option_groups.hpp"
 #include "cli/option_lists.hpp"
 #include "cli/progress.hpp"
 #include "cli/text_table.hpp"
@@ -139,50 +139,48 @@ std::int64_t job_rows(const io::DumpSet& dumps, const analysis::BasisJob& job) {
 }  // namespace
 
 int run_basis(const std::vector<std::string>& args) {
-  std::vector<std::string> files;
-  std::string perturbations, tasks, layers, timesteps, layer_groups_text, memory_text = "512M", output;
+  InputOptions input;
+  SelectionOptions selected;
+  ThreadsOption threads;
+  std::string layer_groups_text, memory_text = "512M", output;
   analysis::BasisOptions basis;
   bool pool_tasks = false, markdown = false;
-  ContainmentOptions containment;
-  basis.svd.threads = MetricCliOptions::default_threads();
   po::options_description options("basis options");
-  options.add_options()("files", po::value(&files)->required(), "dump files (.h5)")(
-      "perturbation", po::value(&perturbations), "perturbations to analyse, comma-separated (default: all)")(
-      "tasks", po::value(&tasks), "tasks to analyse, comma-separated names (default: all)")(
-      "layers", po::value(&layers), "layer indices, e.g. 0-9,27: one basis per layer (default: all stored)")(
-      "timesteps", po::value(&timesteps), "timestep values, comma-separated (default: all stored)")(
-      "layer-groups", po::value(&layer_groups_text),
+  input.add_files_to(options, true);
+  selected.add_to(options, "layer indices, e.g. 0-9,27: one basis per layer (default: all stored)");
+  options.add_options()("layer-groups", po::value(&layer_groups_text),
       "pool the rows of several layers, real indices, e.g. 0-9,10-19,20-29 (',' between groups, '+' joins parts)")(
       "pool-tasks", po::bool_switch(&pool_tasks), "one basis per perturbation from all selected tasks' rows")(
       "k,k", po::value(&basis.svd.k)->default_value(basis.svd.k), "rank k of each basis")(
       "oversampling", po::value(&basis.svd.oversampling)->default_value(basis.svd.oversampling), "oversampling p")(
       "power-iterations", po::value(&basis.svd.power_iterations)->default_value(basis.svd.power_iterations),
       fmt::format("power iterations q, q + 1 passes over the rows (-1: the library default, q = {})", kLibraryPowerIterations).c_str())(
-      "seed", seed_value(basis.svd.seed, "--seed"), "random seed of the test matrix")(
-      "threads", po::value(&basis.svd.threads)->default_value(basis.svd.threads), "worker threads, default all cores (results identical for any value)")(
+      "seed", seed_value(basis.svd.seed, "--seed"), "random seed of the test matrix");
+  threads.add_to(options);
+  options.add_options()(
       "memory", po::value(&memory_text)->default_value(memory_text), "budget for the row-block buffers, e.g. 512M, 2G (K/M/G = 1024^n bytes)")(
       "output,o", po::value(&output), "write the bases to OUT.h5")(
       "markdown", po::bool_switch(&markdown), "print the summary as a Markdown table");
-  containment.add_to(options);
+  input.add_containment_to(options);
   po::variables_map values;
   if (!parse_options("basis", kBasisUsage, options, "files", args, values)) return kExitOk;
+  basis.svd.threads = threads.threads;
   const auto& svd = basis.svd;
   if (svd.k < 1 || svd.k > 4096) throw UsageError(fmt::format("-k: expected 1 to 4096, got {}", svd.k));
   if (svd.oversampling < 0 || svd.oversampling > 4096)
     throw UsageError(fmt::format("--oversampling: expected 0 to 4096, got {}", svd.oversampling));
   if (svd.power_iterations < -1 || svd.power_iterations > 100)
     throw UsageError(fmt::format("--power-iterations: expected 0 to 100 (or -1 for the default), got {}", svd.power_iterations));
-  if (svd.threads < 1 || svd.threads > 256) throw UsageError(fmt::format("--threads: expected 1 to 256, got {}", svd.threads));
-  containment.check();
+  threads.check();
+  input.containment.check();
   basis.memory_bytes = parse_memory_size(memory_text);
-  if (!layer_groups_text.empty() && !layers.empty()) throw UsageError("--layer-groups: give either --layers or --layer-groups, not both");
+  if (!layer_groups_text.empty() && !selected.layers.empty()) throw UsageError("--layer-groups: give either --layers or --layer-groups, not both");
   const auto layer_groups = layer_groups_text.empty() ? std::vector<std::vector<int>>{} : parse_layer_groups(layer_groups_text);
-  analysis::SweepSelection selection{parse_name_list(perturbations), parse_name_list(tasks),
-                                     parse_index_list(layers, "--layers"), parse_number_list(timesteps, "--timesteps")};
+  const auto selection = selected.selection();
 
   if (values.count("output")) check_output_option(output, OutputKind::file);
-  io::refuse_output_over_input("-o", output, {""}, files);
-  const auto dumps = open_dumps(files, containment);
+  io::refuse_output_over_input("-o", output, {""}, input.files);
+  const auto dumps = input.open_dumps();
   for (const auto& file : dumps.files())
     if (svd.k > file.dim) throw UsageError(fmt::format("-k: {} is more than the width D = {} of {}", svd.k, file.dim, file.path));
   const auto jobs = analysis::plan_basis_jobs(dumps, analysis::select_task_groups(dumps, selection), layer_groups, pool_tasks);
@@ -208,14 +206,10 @@ int run_basis(const std::vector<std::string>& args) {
   if (!warning.empty()) fmt::print(stderr, "wam-separability: warning: {}\n", warning);
 
   if (!output.empty()) {
-    const io::Metadata metadata = {
-        {"tool", "wam-separability 0.1.0"},
-        {"command", "basis"},
-        {"files", fmt::format("{}", fmt::join(files, ","))},
-        {"perturbation", perturbations.empty() ? "all" : perturbations},
-        {"tasks", tasks.empty() ? "all" : tasks},
-        {"layers", layers.empty() ? "all" : layers},
-        {"timesteps", timesteps.empty() ? "all" : timesteps},
+    io::Metadata metadata = {{"tool", "wam-separability 0.1.0"}, {"command", "basis"}};
+    input.add_metadata(metadata);
+    selected.add_metadata(metadata);
+    metadata.insert(metadata.end(), {
         {"layer_groups", layer_groups_text.empty() ? "none" : layer_groups_text},
         {"pool_tasks", pool_tasks ? "true" : "false"},
         {"k", std::to_string(svd.k)},
@@ -230,7 +224,7 @@ int run_basis(const std::vector<std::string>& args) {
         {"explained_variance", "cumulative sigma_i^2 / ||A||_F^2, uncentred"},
         {"rank_tolerance", fmt::format("{:g}", analysis::kRankTolerance)},
         {"rank", "numerical rank of each basis' rows, at most k: singular values above rank_tolerance x sigma_1; V's columns past it are arbitrary"},
-        {"warnings", warning.empty() ? "none" : warning}};
+        {"warnings", warning.empty() ? "none" : warning}});
     io::write_hdf5_file(output, analysis::basis_document(jobs, bases, metadata));
   }
   fmt::print("{}", summary_text(jobs, bases, markdown));

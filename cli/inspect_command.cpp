@@ -11,6 +11,7 @@
 #include "cli/child_process.hpp"
 #include "cli/command.hpp"
 #include "cli/contained_open.hpp"
+#include "cli/option_groups.hpp"
 #include "wamsep/dump_reader.hpp"
 #include "io/json_writer.hpp"
 #include "io/printable_text.hpp"
@@ -190,13 +191,15 @@ bool scan_in_children(const io::DumpSet& dumps, double silence_limit_s, std::vec
 
 int run_inspect(const std::vector<std::string>& args) {
   po::options_description options("inspect options");
-  options.add_options()("files", po::value<std::vector<std::string>>()->required(), "dump files (.h5)")(
+  InputOptions input;
+  input.add_files_to(options, true);
+  options.add_options()(
       "json", po::bool_switch(), "print JSON instead of a table")(
       "structure-only", po::bool_switch(), "check structure and shapes only, do not read every value")(
       "deep", po::bool_switch(), "also read every value in child processes: a crash becomes one error line (exit 5)")(
       "digest", po::bool_switch(), "print a digest of each task's values as read (equal digests: the same numbers)");
-  ContainmentOptions containment;
-  containment.add_to(options);
+  input.add_containment_to(options);
+  const ContainmentOptions& containment = input.containment;
   po::variables_map values;
   if (!parse_options("inspect", "FILE... [--json] [--structure-only] [--deep] [--trusted] [--timeout S] [--digest]", options,
                      "files", args, values))
@@ -204,7 +207,7 @@ int run_inspect(const std::vector<std::string>& args) {
   const bool deep = values["deep"].as<bool>(), read_values = !values["structure-only"].as<bool>();
   std::vector<std::string> problems;
   bool crashed = false;
-  std::vector<std::string> paths = values["files"].as<std::vector<std::string>>();
+  std::vector<std::string> paths = input.files;
   containment.check();
   if (deep && containment.trusted) throw UsageError("--trusted: --deep reads in child processes; give one or the other");
   if (!containment.trusted) paths = validate_in_children(paths, containment.timeout_s, problems, crashed);

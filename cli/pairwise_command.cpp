@@ -30,12 +30,12 @@ int run_pairwise_command(const std::vector<std::string>& args) {
   io::refuse_output_over_input("-o", output, {".csv", "_best-layer.csv", "_mean.csv", "_best-cell.csv", "_pairs.csv", ".h5"}, metric.files);
   metric.metric();
   const auto dumps = metric.open_dumps();
-  std::vector<analysis::TaskGroup> groups;
-  const auto run = run_pairwise_sweep(metric, dumps, groups);
+  const auto sweep = run_pairwise_sweep(metric, dumps);
+  const auto& run = sweep.run;
   if (!output.empty()) {
-    const auto tables = pairwise_tables(dumps, groups, metric.alpha, run);
+    const auto tables = pairwise_tables(dumps, sweep.groups, metric.alpha, run);
     io::OutputSet set;
-    add_pairwise_outputs(set, output, tables, metric.metadata("pairwise"));
+    add_pairwise_outputs(set, output, tables, metric.metadata("pairwise", sweep.record));
     set.write();
   }
   for (const auto& m : run.matrices) fmt::print("{}\n", matrix_text(m, which, markdown));
@@ -59,13 +59,12 @@ int run_groups(const std::vector<std::string>& args) {
   io::refuse_output_over_input("-o", output, {".csv", ".json"}, metric.files);
   metric.metric();
   const auto dumps = metric.open_dumps();
-  std::vector<analysis::TaskGroup> groups;
-  const auto run = run_pairwise_sweep(metric, dumps, groups);
-  const auto groupings = group_all(dumps, groups, run.matrices, rule);
+  const auto sweep = run_pairwise_sweep(metric, dumps);
+  const auto groupings = group_all(dumps, sweep.groups, sweep.run.matrices, rule);
   if (!output.empty()) {
     const auto table = grouping_table(groupings, rule);
     io::OutputSet set;
-    set.csv_and_json(output, table, grouping_metadata(metric.metadata("groups"), rule));
+    set.csv_and_json(output, table, grouping_metadata(metric.metadata("groups", sweep.record), rule));
     set.write();
   }
   fmt::print("{}", grouping_text(groupings, rule, markdown));

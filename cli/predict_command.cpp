@@ -84,15 +84,16 @@ int run_predict(const std::vector<std::string>& args) {
     if (!path->empty())
       if (auto refusal = io::refuse_input_file(*path, "a CSV file")) throw InputError(*refusal);
   std::vector<analysis::SteeringCase> cases, all_pairs;
+  RunRecord record;  // of the sweep, without --cases
   if (!cases_path.empty()) {
     cases = read_cases(cases_path);
     all_pairs = cases;
   } else {
     metric.metric();
     const auto dumps = metric.open_dumps();
-    std::vector<analysis::TaskGroup> groups;
-    const auto run = run_pairwise_sweep(metric, dumps, groups);
-    const auto groupings = group_all(dumps, groups, run.matrices, rule);
+    const auto sweep = run_pairwise_sweep(metric, dumps);
+    record = sweep.record;
+    const auto groupings = group_all(dumps, sweep.groups, sweep.run.matrices, rule);
     cases = group_cases(groupings, rule.summary);
     for (const auto& g : groupings) {
       const auto& m = *g.matrix;
@@ -103,7 +104,7 @@ int run_predict(const std::vector<std::string>& args) {
   }
   const auto predictions = analysis::predict_groups(cases, threshold, metric.alpha);
   if (!output.empty()) {
-    auto metadata = cases_path.empty() ? metric.metadata("predict") : io::Metadata{{"command", "predict"}, {"cases", cases_path}};
+    auto metadata = cases_path.empty() ? metric.metadata("predict", record) : io::Metadata{{"command", "predict"}, {"cases", cases_path}};
     const auto table = prediction_table(predictions);
     io::OutputSet set;
     set.csv_and_json(output, table, prediction_metadata(metadata, threshold, metric.alpha));

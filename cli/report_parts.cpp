@@ -129,16 +129,16 @@ std::string prediction_text(const std::vector<analysis::GroupPrediction>& predic
   return fmt::format("rule: {}\n{}", prediction_rule(threshold, alpha), table.render(markdown));
 }
 
-analysis::PairwiseRun run_pairwise_sweep(MetricCliOptions& metric, const io::DumpSet& dumps,
-                                         std::vector<analysis::TaskGroup>& groups) {
+PairwiseSweep run_pairwise_sweep(const MetricCliOptions& metric, const io::DumpSet& dumps) {
   const auto options = metric.metric();
-  groups = metric.task_groups(dumps);
+  auto selected = metric.task_groups(dumps);
+  PairwiseSweep sweep{std::move(selected.groups), {}, {selected.dropped_samples, {}}};
   Progress progress("pairwise");
-  auto run = analysis::run_pairwise(dumps, groups, options, metric.threads,
-                                    [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });
+  sweep.run = analysis::run_pairwise(dumps, sweep.groups, options, metric.threads,
+                                     [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });
   progress.finish();
-  metric.note_warnings(dumps, groups, run.sets, run.results);
-  return run;
+  sweep.record.warnings = metric.note_warnings(dumps, sweep.groups, sweep.run.sets, sweep.run.results);
+  return sweep;
 }
 
 }  // namespace wam::cli

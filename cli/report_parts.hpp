@@ -21,8 +21,13 @@ std::string chance_explanation(int permutations, double alpha);
 // tables must outlive its write()).
 void add_sweep_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& rows,
                        const io::ResultTable& summary, const io::Metadata& metadata, const std::vector<io::Array>& arrays);
-analysis::PairwiseRun run_pairwise_sweep(MetricCliOptions& metric, const io::DumpSet& dumps,
-                                         std::vector<analysis::TaskGroup>& groups);
+// The pairwise sweep of pairwise, groups, predict and analyze, with its progress and warnings.
+struct PairwiseSweep {
+  std::vector<analysis::TaskGroup> groups;
+  analysis::PairwiseRun run;
+  RunRecord record;  // for MetricCliOptions::metadata
+};
+PairwiseSweep run_pairwise_sweep(const MetricCliOptions& metric, const io::DumpSet& dumps);
 io::ResultTable prediction_table(const std::vector<analysis::GroupPrediction>& predictions);
 // The options with the threshold, alpha and the rule.
 io::Metadata prediction_metadata(io::Metadata metadata, double threshold, double alpha);

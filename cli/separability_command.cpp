@@ -31,7 +31,8 @@ int run_separability(const std::vector<std::string>& args) {
   if (values.count("output")) check_output_option(output, OutputKind::prefix, {".csv", ".json", ".h5", "_summary.csv"});
   io::refuse_output_over_input("-o", output, {".csv", ".json", ".h5", "_summary.csv"}, metric.files);
   const auto dumps = metric.open_dumps();
-  const auto groups = metric.task_groups(dumps);
+  const auto selected = metric.task_groups(dumps);
+  const auto& groups = selected.groups;
   std::vector<analysis::TaskSet> sets;
   for (std::size_t g = 0; g < groups.size(); ++g)
     for (std::size_t e : groups[g].entries) sets.push_back({g, {e}});
@@ -40,13 +41,13 @@ int run_separability(const std::vector<std::string>& args) {
                                                   [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });
   progress.finish();
   const auto summaries = analysis::summarize_sets(dumps, groups, sets, results);
-  metric.note_warnings(dumps, groups, sets, results);
+  const RunRecord record{selected.dropped_samples, metric.note_warnings(dumps, groups, sets, results)};
   if (!output.empty()) {
     const auto rows = analysis::sweep_table(dumps, groups, sets, results, metric.alpha);
     const auto arrays = analysis::sweep_point_arrays(results, metric.save_null);
     const auto summary = analysis::summary_table(summaries);
     io::OutputSet set;
-    add_sweep_outputs(set, output, rows, summary, metric.metadata("separability"), arrays);
+    add_sweep_outputs(set, output, rows, summary, metric.metadata("separability", record), arrays);
     set.write();
   }
   fmt::print("{}", separability_summary_text(summaries, metric.alpha, markdown));

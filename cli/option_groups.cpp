@@ -1,0 +1,121 @@
+#include "cli/option_groups.hpp"
+
+#include <algorithm>
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <thread>
+
+#include "cli/option_lists.hpp"
+
+namespace wam::cli {
+
+void InputOptions::add_files_to(po::options_description& options, bool required) {
+  auto* value = po::value(&files);
+  if (required) value->required();
+  options.add_options()("files", value, "dump files (.h5)");
+}
+
+io::DumpSet InputOptions::open_dumps() const { return cli::open_dumps(files, containment); }
+
+void InputOptions::add_metadata(io::Metadata& metadata) const {
+  metadata.emplace_back("files", fmt::format("{}", fmt::join(files, ",")));
+}
+
+void SelectionOptions::add_to(po::options_description& options, const char* layers_help) {
+  options.add_options()("perturbation", po::value(&perturbations), "perturbations to analyse, comma-separated (default: all)")(
+      "tasks", po::value(&tasks), "tasks to analyse, comma-separated names (default: all)")(
+      "layers", po::value(&layers), layers_help)(
+      "timesteps", po::value(&timesteps), "timestep values, comma-separated (default: all stored)");
+}
+
+analysis::SweepSelection SelectionOptions::selection() const {
+  analysis::SweepSelection selection;
+  selection.perturbations = parse_name_list(perturbations);
+  selection.tasks = parse_name_list(tasks);
+  selection.layers = parse_index_list(layers, "--layers");
+  selection.timesteps = parse_number_list(timesteps, "--timesteps");
+  return selection;
+}
+
+void SelectionOptions::add_metadata(io::Metadata& metadata) const {
+  metadata.emplace_back("perturbation", perturbations.empty() ? "all" : perturbations);
+  metadata.emplace_back("tasks", tasks.empty() ? "all" : tasks);
+  metadata.emplace_back("layers", layers.empty() ? "all" : layers);
+  metadata.emplace_back("timesteps", timesteps.empty() ? "all" : timesteps);
+}
+
+void DropNonFiniteOption::add_to(po::options_description& options) {
+  options.add_options()("drop-nonfinite", po::bool_switch(&drop_non_finite),
+                        "leave out every sample holding a NaN or Inf (and its pairs) instead of stopping; the count is printed and recorded");
+}
+
+std::string DropNonFiniteOption::metadata_value(std::int64_t dropped_samples) const {
+  return drop_non_finite ? fmt::format("true ({} sample{} dropped)", dropped_samples, dropped_samples == 1 ? "" : "s") : "false";
+}
+
+int ThreadsOption::default_threads() { return static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 256u)); }
+
+void ThreadsOption::add_to(po::options_description& options) {
+  options.add_options()("threads", po::value(&threads)->default_value(threads),
+                        "worker threads, default all cores (results identical for any value)");
+}
+
+void ThreadsOption::check() const {
+  if (threads < 1 || threads > 256) throw UsageError(fmt::format("--threads: expected 1 to 256, got {}", threads));
+}
+
+void MetricModelOptions::add_to(po::options_description& options) {
+  options.add_options()("C,C", po::value(&C)->default_value(C), "SVM regularisation constant C")(
+      "center", po::bool_switch(&center), "textbook PCA: subtract the mean contrastive direction first")(
+      "scale", po::value(&scale)->default_value(scale), "scaling of the projected points: rms, standardize or none")(
+      "components", po::value(&components)->default_value(components), "number of principal directions k")(
+      "svm-tolerance", po::value(&svm_tolerance)->default_value(svm_tolerance), "relative duality gap at which the SVM stops");
+}
+
+void MetricModelOptions::apply_to(analysis::MetricOptions& options) const {
+  options.svm.C = C;
+  options.svm.tolerance = svm_tolerance;
+  options.pca.k = components;
+  options.pca.center = center;
+  options.scaling = analysis::parse_point_scaling(scale);
+}
+
+void MetricModelOptions::add_metadata(io::Metadata& metadata) const {
+  metadata.emplace_back("C", io::format_number(C));
+  metadata.emplace_back("center", center ? "true" : "false");
+  metadata.emplace_back("scale", scale);
+  metadata.emplace_back("components", std::to_string(components));
+  metadata.emplace_back("svm_method", "conjugate-gradient descent on a smoothed hinge with continuation, exact KKT polish, certified by the duality gap");
+  metadata.emplace_back("svm_tolerance", io::format_number(svm_tolerance));
+  metadata.emplace_back("pairing", "explicit pairs if present; by index if N+ = N-; else cyclic (k mod N+, k mod N-)");
+}
+
+void ChanceCliOptions::add_to(po::options_description& options) {
+  options.add_options()("seed", seed_value(seed, "--seed"), "random seed of the permutations and the CV folds (the PCA and SVM are exact)")(
+      "permutations", po::value(&permutations)->default_value(permutations),
+      "relabelled copies per row for the chance level and p-values (0: none; README.md, \"Chance level\")")(
+      "cv", po::value(&cv_folds)->default_value(cv_folds), "F-fold held-out loss over pairs (0: none; 5 is a good choice; a set with fewer than F pairs uses one fold per pair)")(
+      "alpha", po::value(&alpha)->default_value(alpha), "significance level of beats_chance and of the steerable / group decisions")(
+      "save-null", po::bool_switch(&save_null), "also write every permutation's labels and the CV folds into OUT.h5");
+}
+
+analysis::ChanceOptions ChanceCliOptions::chance() const {
+  analysis::ChanceOptions chance;
+  chance.permutations = permutations;
+  chance.cv_folds = cv_folds;
+  chance.seed = seed;
+  chance.keep_null_labels = save_null;
+  return chance;
+}
+
+void ChanceCliOptions::add_metadata(io::Metadata& metadata) const {
+  metadata.emplace_back("seed", std::to_string(seed));
+  metadata.emplace_back("permutations", std::to_string(permutations));
+  metadata.emplace_back("null", permutations > 0 ? "sign-flip of d_k within pairs where every sample is in at most one pair, else label "
+                                                   "permutation within each task (column 'null'); p = (1 + #{null <= observed}) / (K + 1)"
+                                                 : "none");
+  metadata.emplace_back("cv_folds", std::to_string(cv_folds));
+  metadata.emplace_back("alpha", io::format_number(alpha));
+}
+
+}  // namespace wam::cli

@@ -1,0 +1,84 @@
+#pragma once
+// The option groups that several commands share, each declared once: its options (add_to, in the
+// order --help lists them), its conversion to the library's types and what it records in an
+// output's metadata. A command composes the groups it needs (cli/metric_options.hpp: the metric
+// commands'; basis: input, selection and threads).
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "wamsep/metric_sweep.hpp"
+#include "cli/command.hpp"
+#include "cli/contained_open.hpp"
+#include "io/result_table.hpp"
+
+namespace wam::cli {
+
+// The dump files (the positional arguments) and how they are opened (--trusted, --timeout).
+struct InputOptions {
+  std::vector<std::string> files;
+  ContainmentOptions containment;
+
+  // "files"; required: boost refuses a command line without one (else the command checks).
+  void add_files_to(po::options_description& options, bool required = false);
+  void add_containment_to(po::options_description& options) { containment.add_to(options); }
+  io::DumpSet open_dumps() const;  // the files, validated in child processes unless --trusted
+  void add_metadata(io::Metadata& metadata) const;  // files
+};
+
+// Which (perturbation, task, layer, timestep) cells a command reads.
+struct SelectionOptions {
+  std::string perturbations, tasks, layers, timesteps;
+
+  static constexpr const char* kLayersHelp = "layer indices, e.g. 0-9,27 (default: all stored)";
+  void add_to(po::options_description& options, const char* layers_help = kLayersHelp);
+  analysis::SweepSelection selection() const;  // throws UsageError naming --layers or --timesteps
+  void add_metadata(io::Metadata& metadata) const;  // perturbation, tasks, layers, timesteps
+};
+
+// --drop-nonfinite: samples holding a NaN or Inf are left out instead of stopping the run.
+struct DropNonFiniteOption {
+  bool drop_non_finite = false;
+
+  void add_to(po::options_description& options);
+  // The metadata value, with the count dropped.
+  std::string metadata_value(std::int64_t dropped_samples) const;
+};
+
+// --threads (never changes the results, so recorded nowhere).
+struct ThreadsOption {
+  int threads = default_threads();
+
+  static int default_threads();  // the machine's hardware threads
+  void add_to(po::options_description& options);
+  void check() const;  // throws UsageError naming --threads
+};
+
+// The metric itself: the SVM, the PCA and the scaling of the projected points.
+struct MetricModelOptions {
+  double C = 10.0;
+  bool center = false;
+  std::string scale = "rms";
+  int components = 3;
+  double svm_tolerance = 1e-7;
+
+  void add_to(po::options_description& options);
+  // Into options.svm, options.pca and options.scaling (--scale checked there).
+  void apply_to(analysis::MetricOptions& options) const;
+  void add_metadata(io::Metadata& metadata) const;  // C ... svm_tolerance, pairing
+};
+
+// The chance level, the p-values and the held-out loss.
+struct ChanceCliOptions {
+  std::uint64_t seed = analysis::kDefaultSeed;
+  int permutations = analysis::kDefaultPermutations;
+  int cv_folds = 0;
+  double alpha = 0.05;
+  bool save_null = false;
+
+  void add_to(po::options_description& options);
+  analysis::ChanceOptions chance() const;
+  void add_metadata(io::Metadata& metadata) const;  // seed ... alpha
+};
+
+}  // namespace wam::cli
