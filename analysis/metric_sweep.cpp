@@ -8,6 +8,7 @@
 #include <set>
 #include <stdexcept>
 
+#include "analysis/metric_sweep_plan.hpp"
 #include "analysis/pairing.hpp"
 #include "analysis/random_stream.hpp"
 #include "analysis/slab_buffer.hpp"
@@ -79,14 +80,6 @@ std::vector<std::int64_t> renumbering(std::int64_t n, const std::vector<std::int
   return index;
 }
 
-// The samples of one entry that the rows use, and the pairs between them in that numbering.
-struct UsedSamples {
-  std::int64_t n_pos = 0, n_neg = 0;
-  const std::vector<std::int64_t>* dropped_pos = nullptr;
-  const std::vector<std::int64_t>* dropped_neg = nullptr;
-  std::vector<std::pair<std::int64_t, std::int64_t>> pairs;
-};
-
 UsedSamples used_samples(const io::TaskEntry& entry, const std::vector<std::int64_t>& dropped_pos,
                          const std::vector<std::int64_t>& dropped_neg) {
   UsedSamples used{entry.n_pos - static_cast<std::int64_t>(dropped_pos.size()),
@@ -112,16 +105,6 @@ void compact_rows(float* rows, std::int64_t n, std::int64_t dim, const std::vect
     ++kept;
   }
 }
-
-// Where each needed entry's pos and neg rows of one (layer, timestep) sit in a slab buffer, and,
-// for an entry that several sets pool (pairwise), its contrastive rows, computed once per slab
-// right after the read. An entry used by one set only (separability) gets none: its set computes
-// them itself, in parallel with the others, instead of lengthening the one-at-a-time read.
-struct SlabLayout {
-  std::vector<std::size_t> pos_offset, neg_offset, differences_offset;  // by entry index
-  std::vector<char> shared;                                              // by entry index
-  std::size_t floats = 0;
-};
 
 SlabLayout layout_of(const io::DumpSet& dumps, const std::vector<std::size_t>& entries,
                      const std::vector<UsedSamples>& used, const std::vector<int>& uses) {
@@ -202,12 +185,12 @@ std::int64_t drop_non_finite_samples(const io::DumpSet& dumps, std::vector<TaskG
   return dropped;
 }
 
-SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
-                              const std::vector<TaskSet>& sets, const MetricOptions& options, int threads,
-                              const std::function<void(std::int64_t, std::int64_t)>& progress) {
-  threads = std::max(1, threads);
+SweepPlan plan_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups, const std::vector<TaskSet>& sets,
+                            const MetricOptions& options) {
   static const std::vector<std::int64_t> none;
-  std::vector<UsedSamples> used(dumps.entries().size());
+  SweepPlan plan;
+  auto& used = plan.used;
+  used.resize(dumps.entries().size());
   for (const auto& group : groups)
     for (std::size_t i = 0; i < group.entries.size(); ++i) {
       const std::size_t e = group.entries[i];
@@ -227,28 +210,8 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
       }
     }
 
-  // What one pipeline slab holds: some of a group's sets, the entries they read at one (layer,
-  // timestep) and where those sit in a slab buffer. Where every entry serves one set only
-  // (separability) each set is a slab of its own: buffers of one task instead of all tasks keep
-  // the sweep's fresh memory small (first-touching a page costs ~11 us on the target machines).
-  struct UnitPlan {
-    std::vector<std::size_t> sets, needed;
-    SlabLayout layout;
-  };
-  struct GroupPlan {
-    std::vector<UnitPlan> units;
-    std::int64_t dim = 0;
-  };
-  SweepResults out;
-  out.results.resize(sets.size());
-  std::vector<GroupPlan> plans(groups.size());
-  struct Slab {
-    std::size_t group, unit, index;  // index: position in the group's (layer, timestep) grid
-    std::pair<int, int> where;
-  };
-  std::vector<Slab> slabs;
-  std::vector<std::size_t> items_per_slab;
-  std::size_t buffer_floats = 0;
+  plan.cells.assign(sets.size(), 0);
+  plan.groups.resize(groups.size());
   const auto entries_of = [&](const std::vector<std::size_t>& unit_sets) {
     std::vector<std::size_t> needed;
     for (std::size_t set : unit_sets) needed.insert(needed.end(), sets[set].entries.begin(), sets[set].entries.end());
@@ -258,12 +221,12 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
   };
   for (std::size_t g = 0; g < groups.size(); ++g) {
     const auto& group = groups[g];
-    auto& plan = plans[g];
+    auto& group_plan = plan.groups[g];
     std::vector<std::size_t> group_sets;
     for (std::size_t s = 0; s < sets.size(); ++s)
       if (sets[s].group == g) {
         group_sets.push_back(s);
-        out.results[s].resize(group.layer_positions.size() * group.timestep_positions.size());
+        plan.cells[s] = group.layer_positions.size() * group.timestep_positions.size();
       }
     if (group_sets.empty()) continue;
     std::vector<int> uses(dumps.entries().size(), 0);
@@ -271,58 +234,74 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
       for (std::size_t e : sets[set].entries) ++uses[e];
     const bool disjoint = std::all_of(uses.begin(), uses.end(), [](int n) { return n <= 1; });
     if (disjoint)
-      for (std::size_t set : group_sets) plan.units.push_back({{set}, entries_of({set}), {}});
+      for (std::size_t set : group_sets) group_plan.units.push_back({{set}, entries_of({set}), {}});
     else
-      plan.units.push_back({group_sets, entries_of(group_sets), {}});
-    for (auto& unit : plan.units) {
+      group_plan.units.push_back({group_sets, entries_of(group_sets), {}});
+    for (auto& unit : group_plan.units) {
       unit.layout = layout_of(dumps, unit.needed, used, uses);
-      buffer_floats = std::max(buffer_floats, unit.layout.floats);
+      plan.buffer_floats = std::max(plan.buffer_floats, unit.layout.floats);
     }
-    plan.dim = dumps.entries()[plan.units.front().needed.front()].dim;
+    group_plan.dim = dumps.entries()[group_plan.units.front().needed.front()].dim;
     std::size_t index = 0;
     for (int l : group.layer_positions)
       for (int t : group.timestep_positions) {
-        for (std::size_t u = 0; u < plan.units.size(); ++u) {
-          slabs.push_back({g, u, index, {l, t}});
-          items_per_slab.push_back(plan.units[u].sets.size());
+        for (std::size_t u = 0; u < group_plan.units.size(); ++u) {
+          plan.slabs.push_back({g, u, index, {l, t}});
+          plan.items_per_slab.push_back(group_plan.units[u].sets.size());
         }
         ++index;
       }
   }
 
-  std::vector<SlabBuffer> buffers(kSlabPipelineBuffers);
-  for (std::size_t b = 0; b < buffers.size() && b < slabs.size(); ++b) buffers[b].reserve(buffer_floats);
-  std::vector<MetricWorkspace> workspaces(static_cast<std::size_t>(threads));
   // The random streams of a set's null and folds are named by the set, not by its position.
-  std::vector<std::uint64_t> keys;
   for (const auto& set : sets) {
     std::string name = groups[set.group].model + '\n' + groups[set.group].perturbation;
     for (std::size_t e : set.entries) name += '\n' + dumps.entries()[e].task;
-    keys.push_back(stream_key(name));
+    plan.keys.push_back(stream_key(name));
   }
+  return plan;
+}
+
+SweepResults execute_metric_sweep(const SweepPlan& plan, const io::DumpSet& dumps, const std::vector<TaskSet>& sets,
+                                  const MetricOptions& options, int threads,
+                                  const std::function<void(std::int64_t, std::int64_t)>& progress) {
+  threads = std::max(1, threads);
+  SweepResults out;
+  out.results.resize(sets.size());
+  for (std::size_t s = 0; s < sets.size(); ++s) out.results[s].resize(plan.cells[s]);
+  std::vector<SlabBuffer> buffers(kSlabPipelineBuffers);
+  for (std::size_t b = 0; b < buffers.size() && b < plan.slabs.size(); ++b) buffers[b].reserve(plan.buffer_floats);
+  std::vector<MetricWorkspace> workspaces(static_cast<std::size_t>(threads));
+  const auto& used = plan.used;
   SlabPipelineSteps steps;
-  const auto unit_of = [&](std::size_t s) -> const UnitPlan& { return plans[slabs[s].group].units[slabs[s].unit]; };
   steps.read = [&](std::size_t s, int buffer) {
-    const auto& unit = unit_of(s);
-    read_slab(dumps, unit.needed, unit.layout, used, slabs[s].where, buffers[static_cast<std::size_t>(buffer)].data());
+    const auto& unit = plan.unit_of(plan.slabs[s]);
+    read_slab(dumps, unit.needed, unit.layout, used, plan.slabs[s].where, buffers[static_cast<std::size_t>(buffer)].data());
   };
   steps.compute = [&](std::size_t s, std::size_t item, int buffer, std::size_t worker) {
-    const auto& unit = unit_of(s);
+    const auto& slab = plan.slabs[s];
+    const auto& unit = plan.unit_of(slab);
     const float* base = buffers[static_cast<std::size_t>(buffer)].data();
     const std::size_t set = unit.sets[item];
     std::vector<PooledSlab> contrast;
     for (std::size_t e : sets[set].entries) contrast.push_back(pooled_slab(unit.layout, used[e], e, base));
     try {
-      out.results[set][slabs[s].index] =
-          measure_separability(contrast, plans[slabs[s].group].dim, options, workspaces[worker], keys[set]);
+      out.results[set][slab.index] = measure_separability(contrast, plan.groups[slab.group].dim, options, workspaces[worker], plan.keys[set]);
     } catch (const NonFiniteInput& detected) {
-      report_non_finite(dumps, sets[set].entries, unit.layout, slabs[s].where, base, detected);
+      report_non_finite(dumps, sets[set].entries, unit.layout, slab.where, base, detected);
     }
   };
-  const auto total = static_cast<std::int64_t>(slabs.size());
+  const auto total = static_cast<std::int64_t>(plan.slabs.size());
   if (progress) steps.slab_done = [&](std::size_t done) { progress(static_cast<std::int64_t>(done), total); };
-  run_slab_pipeline(items_per_slab, threads, steps);
+  run_slab_pipeline(plan.items_per_slab, threads, steps);
   return out;
+}
+
+SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
+                              const std::vector<TaskSet>& sets, const MetricOptions& options, int threads,
+                              const std::function<void(std::int64_t, std::int64_t)>& progress) {
+  const auto plan = plan_metric_sweep(dumps, groups, sets, options);
+  return execute_metric_sweep(plan, dumps, sets, options, threads, progress);
 }
 
 }  // namespace wam::analysis
