@@ -71,7 +71,7 @@ int run_analyze(const std::vector<std::string>& args) {
   add_pairwise_outputs(set, dir + "pairwise", pairwise, metric.metadata("pairwise", sweep.record));
 
   const auto summary = rule.summary;
-  const auto groupings = group_all(dumps, groups, run.matrices, rule);
+  const auto groupings = analysis::group_matrices(dumps, groups, run.matrices, rule);
   const auto grouping_rows = grouping_table(groupings, rule);
   set.csv_and_json(dir + "groups", grouping_rows, grouping_metadata(metric.metadata("groups", sweep.record), rule));
   const auto cases = group_cases(groupings, summary);

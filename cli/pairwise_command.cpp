@@ -60,7 +60,7 @@ int run_groups(const std::vector<std::string>& args) {
   metric.metric();
   const auto dumps = metric.open_dumps();
   const auto sweep = run_pairwise_sweep(metric, dumps);
-  const auto groupings = group_all(dumps, sweep.groups, sweep.run.matrices, rule);
+  const auto groupings = analysis::group_matrices(dumps, sweep.groups, sweep.run.matrices, rule);
   if (!output.empty()) {
     const auto table = grouping_table(groupings, rule);
     io::OutputSet set;

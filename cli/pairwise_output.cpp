@@ -7,7 +7,6 @@
 #include "cli/text_table.hpp"
 #include "wamsep/error.hpp"
 #include "io/printable_text.hpp"
-#include "analysis/significance.hpp"
 #include <limits>
 
 namespace wam::cli {
@@ -115,41 +114,6 @@ void add_pairwise_outputs(io::OutputSet& set, const std::string& prefix, const P
   set.hdf5(prefix + ".h5", tables.rows, metadata, tables.arrays);
 }
 
-std::vector<Grouping> group_all(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups,
-                                const std::vector<analysis::PairwiseMatrix>& matrices, const GroupingRule& rule) {
-  const bool significant = rule.link == analysis::LinkRule::significant;  // grouping_rule checked there is a null
-  std::vector<Grouping> out;
-  for (std::size_t g = 0; g < matrices.size(); ++g) {
-    const auto& m = matrices[g];
-    const auto K = static_cast<Eigen::Index>(m.tasks.size());
-    // Benjamini-Hochberg over the distinct sets of the matrix: the K tasks and the K (K - 1) / 2 pairs.
-    Eigen::MatrixXd q = Eigen::MatrixXd::Constant(K, K, std::numeric_limits<double>::quiet_NaN());
-    if (m.has_null) {
-      std::vector<double> p;
-      for (Eigen::Index i = 0; i < K; ++i)
-        for (Eigen::Index j = i; j < K; ++j) p.push_back(m.summary_p(rule.summary)(i, j));
-      const auto adjusted = analysis::benjamini_hochberg(p);
-      std::size_t next = 0;
-      for (Eigen::Index i = 0; i < K; ++i)
-        for (Eigen::Index j = i; j < K; ++j) q(i, j) = q(j, i) = adjusted[next++];
-    }
-    Grouping grouping{&m, analysis::group_tasks(m.summary(rule.summary), rule.threshold, significant ? &q : nullptr, rule.alpha), q};
-    std::vector<int> planted;
-    bool has_truth = true;
-    for (std::size_t e : groups[g].entries) {
-      const auto truth = dumps.entries()[e].truth_group;
-      has_truth = has_truth && truth >= -1;
-      // Tasks in no planted group are singletons: give each a label of its own.
-      planted.push_back(truth >= 0 ? static_cast<int>(truth) : 1000 + static_cast<int>(planted.size()));
-    }
-    if (has_truth)
-      grouping.planted_ari = analysis::adjusted_rand_index(
-          analysis::group_labels(grouping.groups, static_cast<int>(planted.size())), planted);
-    out.push_back(grouping);
-  }
-  return out;
-}
-
 namespace {
 
 // The largest q-value of the links inside a group (a singleton: its own).
@@ -191,7 +155,7 @@ std::string grouping_text(const std::vector<Grouping>& groupings, const Grouping
       table.add_row(row);
     }
     text += table.render(markdown);
-    if (g.planted_ari > -2) text += fmt::format("planted groups in the dump: adjusted Rand index {:.3f}\n", g.planted_ari);
+    if (g.planted_ari) text += fmt::format("planted groups in the dump: adjusted Rand index {:.3f}\n", *g.planted_ari);
     text += "\n";
   }
   return text;

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "wamsep/pairwise.hpp"
+#include "wamsep/pairwise_grouping.hpp"
 #include "wamsep/steerability.hpp"
 #include "wamsep/task_grouping.hpp"
 #include "io/output_set.hpp"
@@ -31,23 +32,9 @@ void add_pairwise_outputs(io::OutputSet& set, const std::string& prefix, const P
                           const io::Metadata& metadata);
 io::ResultTable pair_cases_table(const std::vector<analysis::PairwiseMatrix>& matrices, analysis::PairSummary summary);
 
-// How the groups are formed: the summary of each pair's [layer, timestep] grid, the largest loss
-// inside a group, the link rule and its significance level.
-struct GroupingRule {
-  analysis::PairSummary summary = analysis::PairSummary::best_cell;
-  double threshold = analysis::kDefaultGroupThreshold;
-  analysis::LinkRule link = analysis::LinkRule::significant;
-  double alpha = 0.05;
-};
-
-struct Grouping {
-  const analysis::PairwiseMatrix* matrix;
-  analysis::TaskGroupSet groups;
-  Eigen::MatrixXd q;        // K x K Benjamini-Hochberg q-values of the summary's p-values (NaN: no null)
-  double planted_ari = -2;  // adjusted Rand index against the planted groups, when the dump has them
-};
-std::vector<Grouping> group_all(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups,
-                                const std::vector<analysis::PairwiseMatrix>& matrices, const GroupingRule& rule);
+// The groups themselves: analysis::group_matrices (wamsep/pairwise_grouping.hpp).
+using analysis::GroupingRule;
+using Grouping = analysis::MatrixGrouping;
 std::string grouping_text(const std::vector<Grouping>& groupings, const GroupingRule& rule, bool markdown);
 io::ResultTable grouping_table(const std::vector<Grouping>& groupings, const GroupingRule& rule);
 // The options with the rule.

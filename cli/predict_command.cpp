@@ -93,7 +93,7 @@ int run_predict(const std::vector<std::string>& args) {
     const auto dumps = metric.open_dumps();
     const auto sweep = run_pairwise_sweep(metric, dumps);
     record = sweep.record;
-    const auto groupings = group_all(dumps, sweep.groups, sweep.run.matrices, rule);
+    const auto groupings = analysis::group_matrices(dumps, sweep.groups, sweep.run.matrices, rule);
     cases = group_cases(groupings, rule.summary);
     for (const auto& g : groupings) {
       const auto& m = *g.matrix;

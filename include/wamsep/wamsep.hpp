@@ -6,6 +6,7 @@
 #include "wamsep/linear_svm.hpp"
 #include "wamsep/metric_sweep.hpp"
 #include "wamsep/pairwise.hpp"
+#include "wamsep/pairwise_grouping.hpp"
 #include "wamsep/randomized_svd.hpp"
 #include "wamsep/separability_metric.hpp"
 #include "wamsep/steerability.hpp"
