@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "wamsep/metric_sweep.hpp"
+#include "analysis/metric_sweep_plan.hpp"
 #include "analysis/pairing.hpp"
 #include "analysis/synthetic_dump.hpp"
 #include "analysis/sweep_table.hpp"
@@ -263,4 +264,36 @@ TEST_CASE("pooled rank-1 contrast rows (Lanczos size) run in every pairwise comm
   REQUIRE(rank.size() == 3u);  // task_4, task_5 and the pooled pair
   CHECK(n_pairs.back() == "48");
   CHECK(rank.back() == "1");
+}
+
+TEST_CASE("the sweep plan reads each slab once per unit, in (group, layer, timestep) order, before computing", "[separability]") {
+  const auto dumps = io::DumpSet::open({planted_dump()});
+  auto groups = analysis::select_task_groups(dumps, {});
+  REQUIRE(groups.size() == 1);
+  groups[0].layer_positions = {1, 4};
+  groups[0].timestep_positions = {0, 1};
+  std::vector<analysis::TaskSet> singles;
+  for (std::size_t e : groups[0].entries) singles.push_back({0, {e}});
+  // Separability: every entry serves one set, so each set is a unit of its own.
+  const auto plan = analysis::plan_metric_sweep(dumps, groups, singles, {});
+  REQUIRE(plan.groups[0].units.size() == singles.size());
+  REQUIRE(plan.slabs.size() == 2 * 2 * singles.size());
+  CHECK(plan.slabs[0].where == std::pair<int, int>{1, 0});
+  CHECK(plan.slabs[singles.size()].where == std::pair<int, int>{1, 1});
+  CHECK(plan.slabs.back().where == std::pair<int, int>{4, 1});
+  CHECK(plan.slabs.back().index == 3);
+  for (std::size_t s = 0; s < singles.size(); ++s) CHECK(plan.cells[s] == 4);
+  CHECK(plan.items_per_slab == std::vector<std::size_t>(plan.slabs.size(), 1));
+  // Pooled pairs share their entries: one unit holds every set and reads every entry once.
+  std::vector<analysis::TaskSet> pairs = singles;
+  pairs.push_back({0, {groups[0].entries[0], groups[0].entries[1]}});
+  const auto pooled = analysis::plan_metric_sweep(dumps, groups, pairs, {});
+  REQUIRE(pooled.groups[0].units.size() == 1);
+  CHECK(pooled.groups[0].units[0].needed == groups[0].entries);
+  CHECK(pooled.items_per_slab == std::vector<std::size_t>(4, pairs.size()));
+  // The plan's execution is run_metric_sweep.
+  const auto executed = analysis::execute_metric_sweep(plan, dumps, singles, {}, 2);
+  const auto direct = analysis::run_metric_sweep(dumps, groups, singles, {}, 2);
+  for (std::size_t s = 0; s < singles.size(); ++s)
+    for (std::size_t c = 0; c < 4; ++c) CHECK(executed.results[s][c].svm.mean_hinge == direct.results[s][c].svm.mean_hinge);
 }
