@@ -5,8 +5,8 @@ wam_layer_library(wam_analysis LAYER analysis
     separability_metric.cpp significance.cpp slab_buffer.cpp slab_pipeline.cpp steerability.cpp subspace_basis.cpp
     sweep_table.cpp sweep_warnings.cpp synthetic_dump.cpp task_grouping.cpp
   EXPORTED_HEADERS
-    basis_file.hpp pairing.hpp random_stream.hpp significance.hpp sweep_table.hpp sweep_warnings.hpp
-    synthetic_dump.hpp
+    basis_file.hpp contrast_rows.hpp pairing.hpp random_stream.hpp significance.hpp sweep_table.hpp
+    sweep_warnings.hpp synthetic_dump.hpp
   PUBLIC_LIBRARIES wam_io wam_pca wam_svm
   PRIVATE_LIBRARIES fmt::fmt Threads::Threads
   LINK_ONLY fmt::fmt Threads::Threads)

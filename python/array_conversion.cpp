@@ -99,6 +99,22 @@ std::vector<std::pair<std::int64_t, std::int64_t>> pair_list(py::handle object, 
   return pairs;
 }
 
+PairedRows paired_rows(py::handle pos_object, py::handle neg_object, py::handle pairs_object) {
+  PairedRows paired;
+  paired.pos = float_rows(pos_object, "pos");
+  paired.neg = float_rows(neg_object, "neg");
+  const FloatRows &pos = paired.pos, &neg = paired.neg;
+  if (pos.cols != neg.cols)
+    throw py::value_error(fmt::format("neg: width D = {} differs from D = {} of pos; expected the same activations", neg.cols, pos.cols));
+  io::TaskEntry entry;
+  entry.n_pos = pos.rows;
+  entry.n_neg = neg.rows;
+  entry.dim = pos.cols;
+  if (!pairs_object.is_none()) entry.pairs = pair_list(pairs_object, pos.rows, neg.rows);
+  paired.pairing = analysis::contrast_pairs(entry);
+  return paired;
+}
+
 std::vector<std::string> path_list(py::handle object) {
   const py::object fspath = py::module_::import("os").attr("fspath");
   std::vector<std::string> paths;

@@ -17,7 +17,7 @@ analysis::BasisOptions basis_options(int k, int oversampling, int power_iteratio
   options.svd.seed = seed;
   options.svd.threads = threads;
   options.memory_bytes = memory;
-  check_basis_options(options);
+  analysis::check_basis_options(options);
   return options;
 }
 
@@ -61,7 +61,8 @@ py::dict basis(py::object rows_object, py::object pos_object, py::object neg_obj
   if (given_rows == given_sides) throw py::value_error("basis: give either rows, or pos and neg (with optional pairs)");
   // The contrast rows d, row-major float32: given, or pos[i] - neg[j] per pair (the CLI's rows for a
   // dump without unpooled rows; analysis::contrastive_rows).
-  FloatRows given, pos, neg;
+  FloatRows given;
+  PairedRows paired;
   std::vector<float> differences;
   const float* data = nullptr;
   Eigen::Index n = 0, dim = 0;
@@ -71,19 +72,11 @@ py::dict basis(py::object rows_object, py::object pos_object, py::object neg_obj
     data = given.data, n = given.rows, dim = given.cols;
   } else {
     if (pos_object.is_none() || neg_object.is_none()) throw py::value_error("basis: give both pos and neg");
-    pos = float_rows(pos_object, "pos");
-    neg = float_rows(neg_object, "neg");
-    if (pos.cols != neg.cols)
-      throw py::value_error(fmt::format("neg: width D = {} differs from D = {} of pos; expected the same activations", neg.cols, pos.cols));
-    io::TaskEntry entry;
-    entry.n_pos = pos.rows;
-    entry.n_neg = neg.rows;
-    entry.dim = pos.cols;
-    if (!pairs_object.is_none()) entry.pairs = pair_list(pairs_object, pos.rows, neg.rows);
-    const auto pairing = analysis::contrast_pairs(entry);
-    n = static_cast<Eigen::Index>(pairing.pairs.size()), dim = pos.cols;
+    paired = paired_rows(pos_object, neg_object, pairs_object);
+    const FloatRows &pos = paired.pos, &neg = paired.neg;
+    n = static_cast<Eigen::Index>(paired.pairing.pairs.size()), dim = pos.cols;
     differences.resize(static_cast<std::size_t>(n * dim));
-    const analysis::PooledSlab slab{pos.data, pos.rows, neg.data, neg.rows, &pairing.pairs, nullptr};
+    const analysis::PooledSlab slab{pos.data, pos.rows, neg.data, neg.rows, &paired.pairing.pairs, nullptr};
     analysis::contrastive_rows(slab, dim, differences.data());
     data = differences.data();
   }
@@ -110,8 +103,8 @@ py::dict basis(py::object rows_object, py::object pos_object, py::object neg_obj
     if (given_rows) {
       require_finite(given);
     } else {
-      require_finite(pos);
-      require_finite(neg);
+      require_finite(paired.pos);
+      require_finite(paired.neg);
     }
     throw py::value_error("basis: a contrast row overflows float32 or holds a non-finite value; expected finite activations well below 1e38");
   }

@@ -46,6 +46,13 @@ void require_finite(const FloatRows& rows);
 // A (P, 2) integer array of (pos index, neg index) pairs, checked against n_pos / n_neg as the dump
 // validator checks /pairs.
 std::vector<std::pair<std::int64_t, std::int64_t>> pair_list(py::handle object, std::int64_t n_pos, std::int64_t n_neg);
+// pos and neg of one task (same width D) and their pairs: the given (P, 2) array, else the CLI's
+// pairing rule (data/FORMAT.md, "Pairing rule") as for a dump's task: by index when N+ = N-, else cyclic.
+struct PairedRows {
+  FloatRows pos, neg;
+  analysis::Pairing pairing;
+};
+PairedRows paired_rows(py::handle pos_object, py::handle neg_object, py::handle pairs_object);
 // A path (str or os.PathLike) or a sequence of them.
 std::vector<std::string> path_list(py::handle object);
 // None: all; a str: that one name; else a sequence of str.
@@ -84,7 +91,6 @@ std::string metric_options_doc();
 // ValueError naming the keyword for a value the CLI would refuse (its exit 2).
 void check_options(const analysis::MetricOptions& options, double alpha);
 void check_threads(int threads);
-void check_basis_options(const analysis::BasisOptions& options);
 // The binding's keyword for a library parameter (the library's name where the binding has none).
 const char* keyword_of(Parameter parameter);
 

@@ -13,17 +13,9 @@ namespace {
 py::dict separability(py::object pos_object, py::object neg_object, py::object pairs_object, py::object names_object,
                       py::kwargs kwargs) {
   const MetricArgs args = take_metric_options(kwargs, "separability");
-  const FloatRows pos = float_rows(pos_object, "pos"), neg = float_rows(neg_object, "neg");
-  if (pos.cols != neg.cols)
-    throw py::value_error(fmt::format("neg: width D = {} differs from D = {} of pos; expected the same activations", neg.cols, pos.cols));
-  // The CLI's pairing rule (data/FORMAT.md, "Pairing rule"), as for a dump's task: explicit pairs if
-  // given, else by index when N+ = N-, else cyclic.
-  io::TaskEntry entry;
-  entry.n_pos = pos.rows;
-  entry.n_neg = neg.rows;
-  entry.dim = pos.cols;
-  if (!pairs_object.is_none()) entry.pairs = pair_list(pairs_object, pos.rows, neg.rows);
-  const analysis::Pairing pairing = analysis::contrast_pairs(entry);
+  const PairedRows paired = paired_rows(pos_object, neg_object, pairs_object);
+  const FloatRows &pos = paired.pos, &neg = paired.neg;
+  const analysis::Pairing& pairing = paired.pairing;
   if (args.metric.chance.cv_folds > 0 && pairing.pairs.size() < 2)
     throw py::value_error(fmt::format("cv: {} pair{} to use; the held-out loss needs at least 2 (use cv=0)", pairing.pairs.size(),
                                       pairing.pairs.size() == 1 ? "" : "s"));

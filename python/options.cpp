@@ -27,13 +27,19 @@ double take_number(py::kwargs& kwargs, const char* name, double fallback) {
   }
 }
 
-long long take_integer(py::kwargs& kwargs, const char* name, long long fallback) {
-  const py::object value = take(kwargs, name);
-  if (!value) return fallback;
+// An integer (anything with __index__ but a bool) as a Python int; TypeError naming `name` otherwise.
+py::int_ integer_index(const py::object& value, const char* name) {
   if (py::isinstance<py::bool_>(value) || !py::hasattr(value, "__index__"))
     throw py::type_error(fmt::format("{}: expected an integer, got {}", name, py::repr(value).cast<std::string>()));
   const py::int_ index = py::reinterpret_steal<py::int_>(PyNumber_Index(value.ptr()));
   if (!index) throw py::error_already_set();
+  return index;
+}
+
+long long take_integer(py::kwargs& kwargs, const char* name, long long fallback) {
+  const py::object value = take(kwargs, name);
+  if (!value) return fallback;
+  const py::int_ index = integer_index(value, name);
   int overflow = 0;
   const long long result = PyLong_AsLongLongAndOverflow(index.ptr(), &overflow);
   if (overflow != 0) throw py::value_error(fmt::format("{}: {} is out of range", name, py::repr(value).cast<std::string>()));
@@ -49,10 +55,7 @@ int take_int(py::kwargs& kwargs, const char* name, int fallback) {
 std::uint64_t take_seed(py::kwargs& kwargs, const char* name, std::uint64_t fallback) {
   const py::object value = take(kwargs, name);
   if (!value) return fallback;
-  if (py::isinstance<py::bool_>(value) || !py::hasattr(value, "__index__"))
-    throw py::type_error(fmt::format("{}: expected an integer, got {}", name, py::repr(value).cast<std::string>()));
-  const py::int_ index = py::reinterpret_steal<py::int_>(PyNumber_Index(value.ptr()));
-  if (!index) throw py::error_already_set();
+  const py::int_ index = integer_index(value, name);
   const unsigned long long result = PyLong_AsUnsignedLongLong(index.ptr());
   if (PyErr_Occurred()) {
     PyErr_Clear();
@@ -137,8 +140,6 @@ void check_options(const analysis::MetricOptions& o, double alpha) {
 void check_threads(int threads) {
   if (threads < 1 || threads > 256) throw py::value_error(fmt::format("threads: expected 1 to 256, got {}", threads));
 }
-
-void check_basis_options(const analysis::BasisOptions& options) { analysis::check_basis_options(options); }
 
 const char* keyword_of(Parameter parameter) {
   switch (parameter) {
