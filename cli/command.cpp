@@ -1,10 +1,16 @@
 #include "cli/command.hpp"
 
+#include "io/result_table.hpp"
+
 #include <fmt/format.h>
 #include <iostream>
 #include <sstream>
 
 namespace wam::cli {
+
+po::typed_value<double>* number_value(double* value) {
+  return po::value(value)->default_value(*value, io::format_number(*value));
+}
 
 const std::vector<Command>& commands() {
   static const std::vector<Command> table = {

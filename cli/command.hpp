@@ -11,6 +11,10 @@ namespace wam::cli {
 
 namespace po = boost::program_options;
 
+// A floating-point option whose help shows its default as the shortest text that reads back
+// exactly ("1e-07", "0.05"; Boost would print "9.9999999999999995e-08").
+po::typed_value<double>* number_value(double* value);
+
 // Exit codes (README.md, "Exit codes").
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitBadInput = 1;   // a file or its contents is unusable

@@ -7,6 +7,7 @@
 
 #include "cli/command.hpp"
 #include "cli/contained_open.hpp"
+#include "cli/name_suggestion.hpp"
 #include "cli/parameter_flags.hpp"
 #include "wamsep/error.hpp"
 
@@ -59,6 +60,10 @@ int main(int argc, char** argv) {
       return wam::cli::kExitInternal;
     }
   }
-  fmt::print(stderr, "wam-separability: error: unknown command '{}' (see 'wam-separability --help')\n", all[0]);
+  std::vector<std::string> names;
+  for (const auto& command : wam::cli::commands()) names.push_back(command.name);
+  const auto suggestion = wam::cli::closest_name(all[0], names);
+  fmt::print(stderr, "wam-separability: error: unknown command '{}'{} (see 'wam-separability --help')\n", all[0],
+             suggestion ? fmt::format("; did you mean '{}'?", *suggestion) : std::string());
   return wam::cli::kExitUsage;
 }

@@ -65,11 +65,11 @@ void ThreadsOption::check() const {
 }
 
 void MetricModelOptions::add_to(po::options_description& options) {
-  options.add_options()("C,C", po::value(&C)->default_value(C), "SVM regularisation constant C")(
+  options.add_options()("C,C", number_value(&C), "SVM regularisation constant C")(
       "center", po::bool_switch(&center), "textbook PCA: subtract the mean contrastive direction first")(
       "scale", po::value(&scale)->default_value(scale), "scaling of the projected points: rms, standardize or none")(
       "components", po::value(&components)->default_value(components), "number of principal directions k")(
-      "svm-tolerance", po::value(&svm_tolerance)->default_value(svm_tolerance), "relative duality gap at which the SVM stops");
+      "svm-tolerance", number_value(&svm_tolerance), "relative duality gap at which the SVM stops");
 }
 
 void MetricModelOptions::apply_to(analysis::MetricOptions& options) const {
@@ -95,7 +95,7 @@ void ChanceCliOptions::add_to(po::options_description& options) {
       "permutations", po::value(&permutations)->default_value(permutations),
       "relabelled copies per row for the chance level and p-values (0: none; README.md, \"Chance level\")")(
       "cv", po::value(&cv_folds)->default_value(cv_folds), "F-fold held-out loss over pairs (0: none; 5 is a good choice; a set with fewer than F pairs uses one fold per pair)")(
-      "alpha", po::value(&alpha)->default_value(alpha), "significance level of beats_chance and of the steerable / group decisions")(
+      "alpha", number_value(&alpha), "significance level of beats_chance and of the steerable / group decisions")(
       "save-null", po::bool_switch(&save_null), "also write every permutation's labels and the CV folds into OUT.h5");
 }
 

@@ -202,7 +202,7 @@ io::Metadata grouping_metadata(io::Metadata metadata, const GroupingRule& rule) 
 void add_grouping_options(po::options_description& options, std::string& summary, double& threshold, std::string& link) {
   options.add_options()("summary", po::value(&summary)->default_value(summary),
                         "pair summary: best-cell (min over layer x timestep), best-layer or mean")(
-      "threshold", po::value(&threshold)->default_value(threshold),
+      "threshold", number_value(&threshold),
       "largest pooled hinge loss allowed inside a group and predicted steerable (README, 'Task groups')")(
       "rule", po::value(&link)->default_value(link),
       "significant: a pair links when its loss is <= threshold and beats its own chance level (q <= --alpha); "

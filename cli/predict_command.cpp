@@ -69,7 +69,7 @@ int run_predict(const std::vector<std::string>& args) {
                         "instead of dumps")(
       "outcomes", po::value(&outcomes_path),
       "CSV with model, perturbation, source_task, target_task, success_unsteered, success_steered[, n_trials]")(
-      "threshold", po::value(&threshold)->default_value(threshold), "largest mean pooled hinge loss predicted steerable (and inside a group)")(
+      "threshold", number_value(&threshold), "largest mean pooled hinge loss predicted steerable (and inside a group)")(
       "output,o", po::value(&output), "write OUT.csv and OUT.json (the predictions and the options)")(
       "markdown", po::bool_switch(&markdown), "print Markdown tables");
   po::variables_map values;

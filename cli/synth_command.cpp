@@ -27,7 +27,7 @@ int run_synth(const std::vector<std::string>& args) {
       "rows", po::value(&spec.rows)->default_value(spec.rows), "unpooled rows per sample R (0 = none)")(
       "groups", po::value(&groups)->default_value(groups),
       "planted task groups, ';' between groups, ',' between tasks; 'none' for no shared structure")(
-      "strength", po::value(&spec.strength)->default_value(spec.strength), "peak shift along a group's direction")(
+      "strength", number_value(&spec.strength), "peak shift along a group's direction")(
       "dtype", po::value(&spec.dtype)->default_value(spec.dtype), "float16, float32 or float64")(
       "gzip", po::bool_switch(&spec.gzip), "compress with shuffle + gzip (slow to read; see FORMAT.md)")(
       "no-checksum", po::bool_switch(), "omit the fletcher32 chunk checksums (faster reads, no damage detection)")(

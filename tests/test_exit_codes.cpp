@@ -124,5 +124,7 @@ TEST_CASE("exit codes: no command or an unknown one is a usage error, the usage 
   CHECK(help.exit_code == 0);
   CHECK(help.out.find("usage: wam-separability <command>") == 0);
   CHECK(help.err.empty());
-  expect_usage_error({"nosuch", "unknown command 'nosuch'"});
+  expect_usage_error({"nosuch", "unknown command 'nosuch' (see"});  // nothing close: no suggestion
+  expect_usage_error({"separabilty", "unknown command 'separabilty'; did you mean 'separability'?"});
+  expect_usage_error({"pairwse", "did you mean 'pairwise'?"});
 }
