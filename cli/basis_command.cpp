@@ -88,20 +88,33 @@ std::string fraction_text(const analysis::SubspaceBasis& basis, Eigen::Index top
   return top <= k ? fmt::format("{:.3f}", basis.explained_variance_cumulative[top - 1]) : "-";
 }
 
+// The "top n" columns of the summary: 1, 3, 16 and 64 directions where k reaches them, and k itself.
+std::vector<Eigen::Index> summary_tops(int k) {
+  std::vector<Eigen::Index> tops;
+  for (Eigen::Index top : {1, 3, 16, 64})
+    if (top <= k) tops.push_back(top);
+  if (tops.empty() || tops.back() != k) tops.push_back(k);
+  return tops;
+}
+
 std::string summary_text(const std::vector<analysis::BasisJob>& jobs, const std::vector<analysis::SubspaceBasis>& bases,
-                         bool markdown) {
+                         int k, bool markdown) {
   std::set<std::string> models;
   for (const auto& job : jobs) models.insert(job.model);
   const bool show_model = models.size() > 1;
-  std::vector<std::string> header = {"perturbation", "task", "layers", "t", "rows", "rank", "top 1", "top 3", "top 16", "top 64", "|e^z|"};
-  std::vector<bool> right = {false, false, true, true, true, true, true, true, true, true, true};
+  const auto tops = summary_tops(k);
+  std::vector<std::string> header = {"perturbation", "task", "layers", "t", "rows", "rank"};
+  for (auto top : tops) header.push_back(fmt::format("top {}", top));
+  header.push_back("|e^z|");
+  std::vector<bool> right(header.size(), true);
+  right[0] = right[1] = false;
   if (show_model) header.insert(header.begin(), "model"), right.insert(right.begin(), false);
   TextTable table(header, right);
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     std::vector<std::string> row = {jobs[i].perturbation, jobs[i].task_label, jobs[i].layer_label,
-                                    io::format_number(jobs[i].timestep), std::to_string(bases[i].n_rows), std::to_string(bases[i].rank),
-                                    fraction_text(bases[i], 1), fraction_text(bases[i], 3), fraction_text(bases[i], 16),
-                                    fraction_text(bases[i], 64), fmt::format("{:.4g}", bases[i].ez_norm)};
+                                    io::format_number(jobs[i].timestep), std::to_string(bases[i].n_rows), std::to_string(bases[i].rank)};
+    for (auto top : tops) row.push_back(fraction_text(bases[i], top));
+    row.push_back(fmt::format("{:.4g}", bases[i].ez_norm));
     if (show_model) row.insert(row.begin(), jobs[i].model);
     table.add_row(std::move(row));
   }
@@ -222,10 +235,10 @@ int run_basis(const std::vector<std::string>& args) {
         {"warnings", warning.empty() ? "none" : warning}});
     io::write_hdf5_file(output, analysis::basis_document(jobs, bases, metadata));
   }
-  fmt::print("{}", summary_text(jobs, bases, markdown));
-  fmt::print("\nvariance captured by the top 1 / 3 / 16 / 64 directions: cumulative sigma_i^2 / ||A||_F^2 of the rows d "
+  fmt::print("{}", summary_text(jobs, bases, svd.k, markdown));
+  fmt::print("\nvariance captured by the top {} directions: cumulative sigma_i^2 / ||A||_F^2 of the rows d "
              "(uncentred). k = {}, p = {}, q = {}, {} passes over the rows per basis.\n",
-             svd.k, svd.oversampling, svd.power_iterations >= 0 ? svd.power_iterations : kLibraryPowerIterations,
+             fmt::join(summary_tops(svd.k), " / "), svd.k, svd.oversampling, svd.power_iterations >= 0 ? svd.power_iterations : kLibraryPowerIterations,
              bases.empty() ? 0 : bases.front().passes);
   return kExitOk;
 }

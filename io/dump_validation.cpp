@@ -14,6 +14,20 @@
 namespace wam::io {
 namespace {
 
+// What an attribute that is not a single integer holds, for a message: "a string", "a float64",
+// "3 values of int64".
+std::string attribute_kind(hid_t object, const char* name) {
+  Hdf5Handle attribute(H5Aopen(object, name, H5P_DEFAULT));
+  if (!attribute) return "unreadable";
+  Hdf5Handle type(H5Aget_type(attribute.get()));
+  Hdf5Handle space(H5Aget_space(attribute.get()));
+  if (!type || !space) return "unreadable";
+  const std::string kind = describe_type(type.get());
+  const hssize_t points = H5Sget_simple_extent_npoints(space.get());
+  if (points != 1) return fmt::format("{} values of {}", points, kind);
+  return (std::string("aeiou").find(kind.front()) != std::string::npos ? "an " : "a ") + kind;
+}
+
 std::optional<std::vector<std::uint8_t>> read_success(FileValidator& v, hid_t group, const std::string& group_path,
                                                       const char* name, std::int64_t n) {
   Hdf5Handle dataset = v.open_child(group, group_path, name, H5O_TYPE_DATASET, false);
@@ -220,7 +234,10 @@ bool load_opened_file(const std::string& path, std::uint64_t file_size, hid_t fa
   info.path = path;
   info.size_on_disk = file_size;
   const auto version = read_integer_attribute(file.get(), names::format_version);
-  if (!version)
+  if (!version && H5Aexists(file.get(), names::format_version) > 0)
+    v.problem("/", fmt::format("attribute 'format_version' is {}; expected the integer {}",
+                               attribute_kind(file.get(), names::format_version), kFormatVersion));
+  else if (!version)
     v.problem("/", "missing integer attribute 'format_version' (expected 1); is this an activation dump?");
   else if (*version != kFormatVersion)
     v.problem("/", fmt::format("format_version = {} is not supported; expected {}", *version, kFormatVersion));

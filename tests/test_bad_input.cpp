@@ -52,6 +52,9 @@ TEST_CASE("bad input: missing format_version", "[bad_input]") {
 TEST_CASE("bad input: unsupported format_version", "[bad_input]") {
   expect_file_rejected("wrong_version", "/", "format_version = 7 is not supported");
 }
+TEST_CASE("bad input: format_version stored as a string is named as such, not as missing", "[bad_input]") {
+  expect_file_rejected("string_version", "/", "attribute 'format_version' is a string; expected the integer 1");
+}
 TEST_CASE("bad input: missing model attribute", "[bad_input]") {
   expect_file_rejected("missing_model", "/", "missing string attribute 'model'");
 }

@@ -231,7 +231,12 @@ TEST_CASE("basis CLI writes the documented HDF5 file (checked against numpy) and
   INFO(result.err);
   REQUIRE(result.exit_code == 0);
   CHECK(result.err.empty());
-  CHECK(result.out.find("top 16") != std::string::npos);
+  // Only the "top n" columns that -k 6 reaches, and k itself: no column of "-" for 16 or 64.
+  CHECK(result.out.find("top 3") != std::string::npos);
+  CHECK(result.out.find("top 6") != std::string::npos);
+  CHECK(result.out.find("top 16") == std::string::npos);
+  CHECK(result.out.find("top 64") == std::string::npos);
+  CHECK(result.out.find("the top 1 / 3 / 6 directions") != std::string::npos);
   CHECK(result.out.find("0-1") != std::string::npos);
   CHECK(result.out.find("q = 3, 4 passes") != std::string::npos);  // the recorded default is the library's
   const std::string check = std::string(WAM_PYTHON) + " " + WAM_SOURCE_DIR + "/tests/reference/basis_reference.py " +
