@@ -1,4 +1,5 @@
 // wam-separability inspect FILE... : structure, shapes, storage and every problem found.
+#include <algorithm>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 #include <csignal>
@@ -57,10 +58,17 @@ std::string digest_cell(const Digests& digests, std::size_t entry) {
 }
 
 // Names come from the files: each is shown through io::printable, so a row stays one line.
-void print_text(const io::DumpSet& dumps, const Digests& digests) {
+// A file with a problem gets no summary (its fields would be the defaults of what could not be
+// read: "D 0", no perturbations), only a line pointing at the errors.
+void print_text(const io::DumpSet& dumps, const Digests& digests, const std::vector<std::string>& problems) {
   using io::printable;
   for (std::size_t f = 0; f < dumps.files().size(); ++f) {
     const auto& file = dumps.files()[f];
+    const std::string named = printable(file.path) + ":";
+    if (std::any_of(problems.begin(), problems.end(), [&](const std::string& p) { return p.starts_with(named); })) {
+      fmt::print("{}  invalid: not summarised (the errors are on stderr)\n\n", printable(file.path));
+      continue;
+    }
     std::map<std::string, int> tasks_per_perturbation;
     for (const auto& entry : dumps.entries())
       if (entry.file_index == f) ++tasks_per_perturbation[entry.perturbation];
@@ -225,7 +233,7 @@ int run_inspect(const std::vector<std::string>& args) {
   if (values["json"].as<bool>()) {
     fmt::print("{}", to_json(dumps, digests, problems, warnings));
   } else {
-    print_text(dumps, digests);
+    print_text(dumps, digests, problems);
     if (problems.empty())
       fmt::print("valid: {} file{}, {} task entries, {}\n", dumps.files().size(), dumps.files().size() == 1 ? "" : "s",
                  dumps.entries().size(),

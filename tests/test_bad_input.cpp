@@ -24,6 +24,10 @@ void expect_rejected(const std::string& args, const std::string& object, const s
 void expect_file_rejected(const std::string& name, const std::string& object, const std::string& expected) {
   const std::string path = corpus + name + ".h5";
   expect_rejected("inspect " + path, path + ": " + object, expected);
+  // No summary of a file that could not be read whole ("D 0", an empty perturbations line).
+  const CliResult result = run_cli("inspect " + path);
+  CHECK(result.out.find("  D  ") == std::string::npos);
+  CHECK(result.out.find("invalid: not summarised") != std::string::npos);
 }
 
 }  // namespace
