@@ -32,6 +32,14 @@ fs::file_type type_of(const std::string& path) {
 
 }  // namespace
 
+std::string output_prefix(const std::string& value, const std::vector<std::string>& suffixes) {
+  std::size_t longest = 0;
+  for (const auto& suffix : suffixes)
+    if (suffix.size() > longest && value.size() > suffix.size() && value.ends_with(suffix) && value[value.size() - suffix.size() - 1] != '/')
+      longest = suffix.size();
+  return value.substr(0, value.size() - longest);
+}
+
 void check_output_option(const std::string& value, OutputKind kind, const std::vector<std::string>& suffixes) {
   if (value.empty()) throw UsageError("-o: empty output name");
   const fs::path path(value);

@@ -26,8 +26,10 @@ int run_pairwise_command(const std::vector<std::string>& args) {
   po::variables_map values;
   if (!parse_options("pairwise", "FILE... [options]", options, "files", args, values)) return kExitOk;
   const auto which = analysis::parse_pair_summary(summary);
-  if (values.count("output")) check_output_option(output, OutputKind::prefix, {".csv", "_best-layer.csv", "_mean.csv", "_best-cell.csv", "_pairs.csv", ".h5"});
-  io::refuse_output_over_input("-o", output, {".csv", "_best-layer.csv", "_mean.csv", "_best-cell.csv", "_pairs.csv", ".h5"}, metric.files);
+  const std::vector<std::string> suffixes = {".csv", "_best-layer.csv", "_mean.csv", "_best-cell.csv", "_pairs.csv", ".h5"};
+  output = output_prefix(output, suffixes);
+  if (values.count("output")) check_output_option(output, OutputKind::prefix, suffixes);
+  io::refuse_output_over_input("-o", output, suffixes, metric.files);
   metric.metric();
   const auto dumps = metric.open_dumps();
   const auto sweep = run_pairwise_sweep(metric, dumps);
@@ -55,8 +57,10 @@ int run_groups(const std::vector<std::string>& args) {
   po::variables_map values;
   if (!parse_options("groups", "FILE... [options]", options, "files", args, values)) return kExitOk;
   const auto rule = grouping_rule(summary, threshold, link, metric);
-  if (values.count("output")) check_output_option(output, OutputKind::prefix, {".csv", ".json"});
-  io::refuse_output_over_input("-o", output, {".csv", ".json"}, metric.files);
+  const std::vector<std::string> suffixes = {".csv", ".json"};
+  output = output_prefix(output, suffixes);
+  if (values.count("output")) check_output_option(output, OutputKind::prefix, suffixes);
+  io::refuse_output_over_input("-o", output, suffixes, metric.files);
   metric.metric();
   const auto dumps = metric.open_dumps();
   const auto sweep = run_pairwise_sweep(metric, dumps);

@@ -77,8 +77,10 @@ int run_predict(const std::vector<std::string>& args) {
     return kExitOk;
   const auto rule = grouping_rule(summary_name, threshold, link, metric);
 
-  if (values.count("output")) check_output_option(output, OutputKind::prefix, {".csv", ".json"});
-  io::refuse_output_over_input("-o", output, {".csv", ".json"}, [&] { auto in = metric.files; in.push_back(cases_path); in.push_back(outcomes_path); return in; }());
+  const std::vector<std::string> suffixes = {".csv", ".json"};
+  output = output_prefix(output, suffixes);
+  if (values.count("output")) check_output_option(output, OutputKind::prefix, suffixes);
+  io::refuse_output_over_input("-o", output, suffixes, [&] { auto in = metric.files; in.push_back(cases_path); in.push_back(outcomes_path); return in; }());
   // A CSV that cannot be read stops the run before the sweep (and before its warnings).
   for (const std::string* path : {&cases_path, &outcomes_path})
     if (!path->empty())

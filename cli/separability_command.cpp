@@ -28,8 +28,10 @@ int run_separability(const std::vector<std::string>& args) {
   po::variables_map values;
   if (!parse_options("separability", "FILE... [options]", options, "files", args, values)) return kExitOk;
   const auto metric_options = metric.metric();
-  if (values.count("output")) check_output_option(output, OutputKind::prefix, {".csv", ".json", ".h5", "_summary.csv"});
-  io::refuse_output_over_input("-o", output, {".csv", ".json", ".h5", "_summary.csv"}, metric.files);
+  const std::vector<std::string> suffixes = {".csv", ".json", ".h5", "_summary.csv"};
+  output = output_prefix(output, suffixes);
+  if (values.count("output")) check_output_option(output, OutputKind::prefix, suffixes);
+  io::refuse_output_over_input("-o", output, suffixes, metric.files);
   const auto dumps = metric.open_dumps();
   const auto selected = metric.task_groups(dumps);
   const auto& groups = selected.groups;

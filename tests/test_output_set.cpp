@@ -278,3 +278,17 @@ TEST_CASE("output sets: SIGINT, SIGTERM and SIGHUP in the write phase never leav
   CHECK(stopped >= 26);  // most trials stop the run in its write phase
   WARN(fmt::format("{} of {} runs stopped by the signal, the others finished first", stopped, trial));
 }
+
+TEST_CASE("output sets: -o naming one of the files (out/x.csv) is the prefix out/x, not out/x.csv.csv", "[output_set]") {
+  const std::string dir = fresh_dir("prefix_with_suffix");
+  const CliResult separability = run_cli("separability " + example + " --permutations 0 --tasks task_0 --layers 0 -o " + dir + "/x.csv");
+  INFO(separability.err);
+  REQUIRE(separability.exit_code == 0);
+  for (const char* name : {"x.csv", "x.json", "x.h5", "x_summary.csv"}) CHECK(std::filesystem::exists(dir + "/" + name));
+  CHECK_FALSE(std::filesystem::exists(dir + "/x.csv.csv"));
+  const CliResult pairwise = run_cli("pairwise " + example + " --permutations 0 --tasks task_0,task_1 --layers 0 -o " + dir + "/p.h5");
+  INFO(pairwise.err);
+  REQUIRE(pairwise.exit_code == 0);
+  CHECK(std::filesystem::exists(dir + "/p.csv"));
+  CHECK_FALSE(std::filesystem::exists(dir + "/p.h5.csv"));
+}
