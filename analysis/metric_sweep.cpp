@@ -1,6 +1,7 @@
 #include "wamsep/metric_sweep.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -18,6 +19,14 @@
 namespace wam::analysis {
 namespace {
 
+// Layers match exactly. A timestep matches within a relative 1e-6: dumps often store float32
+// timesteps widened to float64 (0.0292 as 0.029200000688433647), which no one types to the last
+// digit; float32 rounding is below 6e-8 of the value.
+bool same_value(int stored, int wanted) { return stored == wanted; }
+bool same_value(double stored, double wanted) {
+  return std::abs(stored - wanted) <= kTimestepTolerance * std::max({std::abs(stored), std::abs(wanted), 1e-300});
+}
+
 // The positions along `axis` (the file's /layers or /timesteps, named `dataset`) of the `wanted`
 // values; all of them when `wanted` is empty.
 template <typename T>
@@ -29,9 +38,14 @@ std::vector<int> positions_of(const std::vector<T>& axis, const std::vector<T>& 
     return positions;
   }
   for (const T& value : wanted) {
-    const auto it = std::find(axis.begin(), axis.end(), value);
+    const auto matches = [&](const T& stored) { return same_value(stored, value); };
+    auto it = std::find(axis.begin(), axis.end(), value);  // an exact match wins
+    if (it == axis.end()) it = std::find_if(axis.begin(), axis.end(), matches);
     if (it == axis.end())
       throw ParameterError(parameter, fmt::format("{} is not in {} of {} (it holds {})", value, dataset, path, fmt::join(axis, ", ")));
+    if (*it != value && std::find_if(it + 1, axis.end(), matches) != axis.end())
+      throw ParameterError(parameter, fmt::format("{} matches more than one value of {} of {} (it holds {}); give it to more digits",
+                                                  value, dataset, path, fmt::join(axis, ", ")));
     positions.push_back(static_cast<int>(it - axis.begin()));
   }
   return positions;

@@ -25,7 +25,7 @@ void SelectionOptions::add_to(po::options_description& options, const char* laye
   options.add_options()("perturbation", po::value(&perturbations), "perturbations to analyse, comma-separated (default: all)")(
       "tasks", po::value(&tasks), "tasks to analyse, comma-separated names (default: all)")(
       "layers", po::value(&layers), layers_help)(
-      "timesteps", po::value(&timesteps), "timestep values, comma-separated (default: all stored)");
+      "timesteps", po::value(&timesteps), "timestep values, comma-separated, each matching a stored one within a relative 1e-6 (default: all stored)");
 }
 
 analysis::SweepSelection SelectionOptions::selection() const {

@@ -14,7 +14,9 @@
 #include "analysis/synthetic_dump.hpp"
 #include "analysis/sweep_table.hpp"
 #include "cli_runner.hpp"
+#include "io/dump_writer.hpp"
 #include "wamsep/dump_reader.hpp"
+#include "wamsep/error.hpp"
 
 using namespace wam;
 
@@ -296,4 +298,30 @@ TEST_CASE("the sweep plan reads each slab once per unit, in (group, layer, times
   const auto direct = analysis::run_metric_sweep(dumps, groups, singles, {}, 2);
   for (std::size_t s = 0; s < singles.size(); ++s)
     for (std::size_t c = 0; c < 4; ++c) CHECK(executed.results[s][c].svm.mean_hinge == direct.results[s][c].svm.mean_hinge);
+}
+
+TEST_CASE("timesteps are selected by value within a relative 1e-6: float32 timesteps stored as float64 match their text",
+          "[separability]") {
+  const std::string path = work_dir() + "/float32_timesteps.h5";
+  const double stored = static_cast<double>(0.0292f);  // 0.029200000688433647
+  {
+    io::DumpWriter writer(path, "m", "action", {0}, {stored, 1.0, 1.0000001}, {});
+    writer.add_task("p", "t", 2, 2, 3, 0);
+    const std::vector<float> values(2 * 3, 1.0f);
+    for (int t = 0; t < 3; ++t)
+      for (auto side : {io::Side::pos, io::Side::neg}) writer.write_pooled("p", "t", side, 0, t, values.data());
+    writer.commit();
+  }
+  const auto dumps = io::DumpSet::open({path});
+  analysis::SweepSelection selection;
+  selection.timesteps = {0.0292};
+  const auto groups = analysis::select_task_groups(dumps, selection);
+  REQUIRE(groups.size() == 1);
+  CHECK(groups[0].timestep_positions == std::vector<int>{0});
+  selection.timesteps = {0.0293};  // 3e-3 away: not a match
+  CHECK_THROWS_AS(analysis::select_task_groups(dumps, selection), ParameterError);
+  selection.timesteps = {1.0000001, 1.0};  // exact matches win over near ones
+  CHECK(analysis::select_task_groups(dumps, selection)[0].timestep_positions == std::vector<int>{2, 1});
+  selection.timesteps = {1.00000005};  // near both 1.0 and 1.0000001, equal to neither: ambiguous, refused
+  CHECK_THROWS_WITH(analysis::select_task_groups(dumps, selection), Catch::Contains("matches more than one value"));
 }

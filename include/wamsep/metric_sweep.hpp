@@ -12,11 +12,15 @@
 
 namespace wam::analysis {
 
+// A selected timestep matches a stored one within this relative difference (a float32 timestep
+// stored as float64 matches its decimal text).
+inline constexpr double kTimestepTolerance = 1e-6;
+
 struct SweepSelection {
   std::vector<std::string> perturbations;  // empty: all
   std::vector<std::string> tasks;          // empty: all
   std::vector<int> layers;                 // real layer indices; empty: all
-  std::vector<double> timesteps;           // timestep values; empty: all
+  std::vector<double> timesteps;           // timestep values, each within kTimestepTolerance; empty: all
 };
 
 // The tasks of one (model, perturbation) that the selection keeps, in dump order.
