@@ -8,5 +8,5 @@ wam_layer_library(wam_analysis LAYER analysis
     basis_file.hpp contrast_rows.hpp pairing.hpp random_stream.hpp significance.hpp sweep_table.hpp
     sweep_warnings.hpp synthetic_dump.hpp
   PUBLIC_LIBRARIES wam_io wam_pca wam_svm
-  PRIVATE_LIBRARIES fmt::fmt Threads::Threads
+  PRIVATE_LIBRARIES fmt::fmt Threads::Threads Boost::headers
   LINK_ONLY fmt::fmt Threads::Threads)

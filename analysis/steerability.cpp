@@ -1,6 +1,7 @@
 #include "wamsep/steerability.hpp"
 
 #include <algorithm>
+#include <boost/math/distributions/students_t.hpp>
 #include <cmath>
 #include <fmt/format.h>
 #include <numeric>
@@ -38,6 +39,14 @@ std::pair<double, double> fit_line(const std::vector<double>& x, const std::vect
   return {my - slope * mx, slope};
 }
 
+// Two-sided p-value of a correlation coefficient r of n points against 0 (Student's t, n - 2 df).
+double correlation_p_value(double r, std::size_t n) {
+  if (std::abs(r) >= 1) return 0.0;
+  const double df = static_cast<double>(n) - 2;
+  const double t = std::abs(r) * std::sqrt(df / ((1 - r) * (1 + r)));
+  return 2 * boost::math::cdf(boost::math::complement(boost::math::students_t(df), t));
+}
+
 bool has_spread(const std::vector<double>& v) { return std::adjacent_find(v.begin(), v.end(), std::not_equal_to<>()) != v.end(); }
 
 }  // namespace
@@ -68,6 +77,8 @@ CorrelationReport correlate(const std::vector<double>& hinge, const std::vector<
   report.n = hinge.size();
   report.pearson_r = pearson(hinge, gain);
   report.spearman_rho = pearson(average_ranks(hinge), average_ranks(gain));
+  report.pearson_p = correlation_p_value(report.pearson_r, report.n);
+  report.spearman_p = correlation_p_value(report.spearman_rho, report.n);
   std::tie(report.intercept, report.slope) = fit_line(hinge, gain, hinge.size());
   double squared = 0, absolute = 0;
   for (std::size_t i = 0; i < hinge.size(); ++i) {
@@ -79,6 +90,15 @@ CorrelationReport correlate(const std::vector<double>& hinge, const std::vector<
   report.loo_rmse = std::sqrt(squared / static_cast<double>(hinge.size()));
   report.loo_mean_abs = absolute / static_cast<double>(hinge.size());
   return report;
+}
+
+std::string correlation_caveat(const CorrelationReport& report, double alpha) {
+  std::string text;
+  if (report.n < kFewOutcomes)
+    text = fmt::format("only {} cases (< {}): one case moves r a lot, and its p-value rests on normality", report.n, kFewOutcomes);
+  if (report.pearson_p > alpha)
+    text += fmt::format("{}p = {:.3g} > {}: an r this size arises by chance", text.empty() ? "" : "; ", report.pearson_p, alpha);
+  return text;
 }
 
 std::vector<GroupPrediction> predict_groups(const std::vector<SteeringCase>& cases, double threshold, double alpha) {

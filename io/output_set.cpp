@@ -59,23 +59,26 @@ RunId& RunId::add(const std::vector<Array>& arrays) {
 std::string RunId::text() const { return digest_text(state_); }
 
 void OutputSet::csv(std::string path, const ResultTable& table, Metadata metadata) {
-  members_.push_back({Format::csv, std::move(path), &table, std::move(metadata), nullptr, {}});
+  members_.push_back({Format::csv, std::move(path), &table, std::move(metadata), nullptr, {}, {}});
 }
 void OutputSet::json(std::string path, const ResultTable& table, Metadata metadata) {
-  members_.push_back({Format::json, std::move(path), &table, std::move(metadata), nullptr, {}});
+  members_.push_back({Format::json, std::move(path), &table, std::move(metadata), nullptr, {}, {}});
+}
+void OutputSet::json(std::string path, const ResultTable& table, Metadata metadata, NamedTables more) {
+  members_.push_back({Format::json, std::move(path), &table, std::move(metadata), nullptr, {}, std::move(more)});
 }
 void OutputSet::csv_and_json(const std::string& prefix, const ResultTable& table, const Metadata& metadata) {
   csv(prefix + ".csv", table, metadata);
   json(prefix + ".json", table, metadata);
 }
 void OutputSet::hdf5(std::string path, const ResultTable& table, Metadata metadata) {
-  members_.push_back({Format::hdf5, std::move(path), &table, std::move(metadata), nullptr, {}});
+  members_.push_back({Format::hdf5, std::move(path), &table, std::move(metadata), nullptr, {}, {}});
 }
 void OutputSet::hdf5(std::string path, const ResultTable& table, Metadata metadata, const std::vector<Array>& arrays) {
-  members_.push_back({Format::hdf5, std::move(path), &table, std::move(metadata), &arrays, {}});
+  members_.push_back({Format::hdf5, std::move(path), &table, std::move(metadata), &arrays, {}, {}});
 }
 void OutputSet::text(std::string path, std::string text) {
-  members_.push_back({Format::text, std::move(path), nullptr, {}, nullptr, std::move(text)});
+  members_.push_back({Format::text, std::move(path), nullptr, {}, nullptr, std::move(text), {}});
 }
 
 std::string OutputSet::run_id() const {
@@ -84,6 +87,7 @@ std::string OutputSet::run_id() const {
     if (member.format == Format::text) continue;
     id.add(std::string_view(member.format == Format::csv ? "csv" : member.format == Format::json ? "json" : "hdf5"));
     id.add(member.metadata).add(*member.table);
+    for (const auto& [name, table] : member.more) id.add(name).add(*table);
     if (member.arrays) id.add(*member.arrays);
   }
   return id.text();
@@ -125,7 +129,7 @@ void OutputSet::write() {
         if (m.format == Format::hdf5) continue;
         test_write_delay();
         if (m.format == Format::csv) write_temporary(outputs[i], to_csv(*m.table, m.metadata));
-        else if (m.format == Format::json) write_temporary(outputs[i], to_json(*m.table, m.metadata));
+        else if (m.format == Format::json) write_temporary(outputs[i], to_json(*m.table, m.metadata, "rows", m.more));
         else write_temporary(outputs[i], m.text);
       }
     });

@@ -34,6 +34,8 @@ class OutputSet {
  public:
   void csv(std::string path, const ResultTable& table, Metadata metadata);
   void json(std::string path, const ResultTable& table, Metadata metadata);
+  // A JSON document holding further tables after "rows" (io::to_json), e.g. predict's calibration.
+  void json(std::string path, const ResultTable& table, Metadata metadata, NamedTables more);
   // PREFIX.csv and PREFIX.json of one table.
   void csv_and_json(const std::string& prefix, const ResultTable& table, const Metadata& metadata);
   // Arrays: extra datasets under / (the table's columns go under /rows).
@@ -58,6 +60,7 @@ class OutputSet {
     Metadata metadata;
     const std::vector<Array>* arrays = nullptr;
     std::string text;
+    NamedTables more;  // JSON only
   };
   std::vector<Member> members_;
 };

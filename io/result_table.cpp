@@ -117,12 +117,10 @@ std::string to_csv(const ResultTable& table, const Metadata& metadata) {
   return text;
 }
 
-std::string to_json(const ResultTable& table, const Metadata& metadata, const std::string& table_name) {
-  JsonWriter json;
-  json.reserve(2 * text_size_guess(table));  // names and indentation on every field
-  json.begin_object().key("options").begin_object();
-  for (const auto& [key, value] : metadata) json.field(key, value);
-  json.end_object().key(table_name).begin_array();
+namespace {
+
+void append_json_rows(JsonWriter& json, const ResultTable& table) {
+  json.begin_array();
   for (std::size_t row = 0; row < table.rows(); ++row) {
     json.begin_object();
     for (const auto& column : table.columns()) {
@@ -146,7 +144,25 @@ std::string to_json(const ResultTable& table, const Metadata& metadata, const st
     }
     json.end_object();
   }
-  json.end_array().end_object();
+  json.end_array();
+}
+
+}  // namespace
+
+std::string to_json(const ResultTable& table, const Metadata& metadata, const std::string& table_name, const NamedTables& more) {
+  JsonWriter json;
+  std::size_t size = text_size_guess(table);
+  for (const auto& [name, extra] : more) size += text_size_guess(*extra);
+  json.reserve(2 * size);  // names and indentation on every field
+  json.begin_object().key("options").begin_object();
+  for (const auto& [key, value] : metadata) json.field(key, value);
+  json.end_object().key(table_name);
+  append_json_rows(json, table);
+  for (const auto& [name, extra] : more) {
+    json.key(name);
+    append_json_rows(json, *extra);
+  }
+  json.end_object();
   return std::move(json).str();
 }
 

@@ -43,7 +43,10 @@ std::string format_number(double value);  // shortest round-trip; never "nan" (t
 // writing a table's files at once, so that none of them is written.
 void require_finite(const ResultTable& table);
 std::string to_csv(const ResultTable& table, const Metadata& metadata);
-std::string to_json(const ResultTable& table, const Metadata& metadata, const std::string& table_name = "rows");
+// Further tables of the same document, each an array of row objects under its name after the first.
+using NamedTables = std::vector<std::pair<std::string, const ResultTable*>>;
+std::string to_json(const ResultTable& table, const Metadata& metadata, const std::string& table_name = "rows",
+                    const NamedTables& more = {});
 
 // The HDF5 file's bytes, built in memory (MemoryHdf5File): columns become datasets under
 // /<group>, metadata root attributes, arrays datasets under /. `name` is for messages.

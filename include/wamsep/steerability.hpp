@@ -27,16 +27,27 @@ struct Outcome {
   double n_trials = 0;  // 0 when not given
 };
 
+// Below this many matched (hinge loss, gain) cases a correlation is reported with a warning beside
+// it: one case moves r a lot, and its p-value rests on the t-test's normality assumption.
+inline constexpr std::size_t kFewOutcomes = 10;
+
 struct CorrelationReport {
   std::size_t n = 0;
   double pearson_r = 0, spearman_rho = 0;
+  // Two-sided p-values of r = 0 and rho = 0: Student's t with n - 2 degrees of freedom on
+  // t = r sqrt((n - 2) / (1 - r^2)) (scipy.stats.pearsonr's exact null for r, spearmanr's for rho).
+  double pearson_p = 1, spearman_p = 1;
   double slope = 0, intercept = 0;           // gain = intercept + slope * hinge (least squares)
   double loo_rmse = 0, loo_mean_abs = 0;     // leave-one-out prediction error of the line
 };
 
-// Pearson, Spearman (average ranks for ties), least squares, leave-one-out. Needs n >= 3 and
-// some spread in both variables; otherwise throws InputError naming what is missing.
+// Pearson, Spearman (average ranks for ties), their p-values, least squares, leave-one-out. Needs
+// n >= 3 and some spread in both variables; otherwise throws InputError naming what is missing.
 CorrelationReport correlate(const std::vector<double>& hinge, const std::vector<double>& gain);
+
+// What chance could make of a correlation, for beside its numbers: "" when n >= kFewOutcomes and
+// Pearson's p <= alpha; otherwise one sentence naming the few cases and / or the p-value.
+std::string correlation_caveat(const CorrelationReport& report, double alpha);
 
 std::vector<double> average_ranks(const std::vector<double>& values);
 
