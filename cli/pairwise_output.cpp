@@ -63,6 +63,8 @@ io::ResultTable pair_rows(const std::vector<analysis::PairwiseMatrix>& matrices,
   table.add("n_pairs", pairs);
   if (cases && summary != analysis::PairSummary::mean) table.add("best_layer", layer);
   if (cases && summary == analysis::PairSummary::best_cell) table.add("best_timestep", timestep);
+  // What hinge_loss is, on every row: predict --cases groups by it.
+  if (cases) table.add("summary", std::vector<std::string>(model.size(), analysis::pair_summary_name(summary)));
   return table;
 }
 
@@ -215,6 +217,15 @@ GroupingRule grouping_rule(const std::string& summary, double threshold, const s
   if (rule.link == analysis::LinkRule::significant && metric.permutations == 0)
     throw UsageError("--rule significant needs the chance level: --permutations must be > 0 (or use --rule threshold)");
   return rule;
+}
+
+std::vector<analysis::SteeringCase> matrix_cases(const std::vector<analysis::PairwiseMatrix>& matrices, analysis::PairSummary summary) {
+  std::vector<analysis::SteeringCase> cases;
+  for (const auto& m : matrices)
+    for (std::size_t i = 0; i < m.tasks.size(); ++i)
+      for (std::size_t j = 0; j < m.tasks.size(); ++j)
+        cases.push_back({m.model, m.perturbation, m.tasks[i], m.tasks[j], m.summary(summary)(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j))});
+  return cases;
 }
 
 std::vector<analysis::SteeringCase> group_cases(const std::vector<Grouping>& groupings, analysis::PairSummary summary) {

@@ -19,8 +19,8 @@ std::string matrix_text(const analysis::PairwiseMatrix& matrix, analysis::PairSu
 
 // OUT.csv (every set x layer x timestep), OUT_best-layer.csv, OUT_mean.csv and OUT_best-cell.csv
 // (the matrices, with p-values), OUT_pairs.csv (model, perturbation, source_task, target_task,
-// hinge_loss (best cell), p_value, n_pairs, best_layer, best_timestep: the input format of
-// `predict`), OUT.h5 (the full [task, task, layer, timestep] arrays and the summaries).
+// hinge_loss (best cell), p_value, n_pairs, best_layer, best_timestep, summary: the input format of
+// `predict --cases`, which groups them as the run did), OUT.h5 (the full [task, task, layer, timestep] arrays and the summaries).
 struct PairwiseTables {
   io::ResultTable rows, best_layer, mean, best_cell, pairs;
   std::vector<io::Array> arrays;
@@ -43,6 +43,8 @@ io::Metadata grouping_metadata(io::Metadata metadata, const GroupingRule& rule);
 void add_grouping_options(po::options_description& options, std::string& summary, double& threshold, std::string& link);
 // Throws UsageError naming the option; --rule significant with --permutations 0 is one.
 GroupingRule grouping_rule(const std::string& summary, double threshold, const std::string& link, const MetricCliOptions& metric);
+// Every (task, task) of every matrix as a case, with the pooled loss of the summary (what --outcomes matches).
+std::vector<analysis::SteeringCase> matrix_cases(const std::vector<analysis::PairwiseMatrix>& matrices, analysis::PairSummary summary);
 // Source -> member cases of every group, with the pooled loss of the summary.
 std::vector<analysis::SteeringCase> group_cases(const std::vector<Grouping>& groupings, analysis::PairSummary summary);
 

@@ -4,18 +4,18 @@
 #include <fmt/ranges.h>
 #include <cmath>
 #include <limits>
-#include <map>
-#include <tuple>
+#include <optional>
 
+#include "wamsep/pairwise_grouping.hpp"
 #include "wamsep/steerability.hpp"
 #include "analysis/sweep_warnings.hpp"
+#include "cli/calibration.hpp"
 #include "cli/command.hpp"
 #include "cli/output_option.hpp"
 #include "io/atomic_output.hpp"
 #include "cli/metric_options.hpp"
 #include "cli/pairwise_output.hpp"
 #include "cli/report_parts.hpp"
-#include "cli/text_table.hpp"
 #include "io/csv_reader.hpp"
 #include "io/input_file.hpp"
 #include "wamsep/error.hpp"
@@ -24,31 +24,29 @@ namespace wam::cli {
 
 namespace {
 
-using CaseKey = std::tuple<std::string, std::string, std::string, std::string>;
+struct CaseFile {
+  std::vector<analysis::SteeringCase> cases;
+  std::string summary;  // the file's `summary` column (pairwise's OUT_pairs.csv), or "" without one
+};
 
-std::vector<analysis::SteeringCase> read_cases(const std::string& path) {
+CaseFile read_cases(const std::string& path) {
   const auto csv = io::CsvTable::read(path);
   csv.require({"model", "perturbation", "source_task", "target_task", "hinge_loss"}, "--cases");
-  std::vector<analysis::SteeringCase> cases;
+  CaseFile file;
   // p_value and n_pairs are optional (pairwise's OUT_pairs.csv has them): without them nothing
   // can be called steerable.
-  for (std::size_t r = 0; r < csv.rows(); ++r)
-    cases.push_back({csv.text(r, "model"), csv.text(r, "perturbation"), csv.text(r, "source_task"),
-                     csv.text(r, "target_task"), csv.number(r, "hinge_loss"),
-                     csv.has("p_value") ? csv.number(r, "p_value") : std::numeric_limits<double>::quiet_NaN(),
-                     csv.has("n_pairs") ? static_cast<std::int64_t>(csv.number(r, "n_pairs")) : -1});
-  return cases;
-}
-
-std::vector<analysis::Outcome> read_outcomes(const std::string& path) {
-  const auto csv = io::CsvTable::read(path);
-  csv.require({"model", "perturbation", "source_task", "target_task", "success_unsteered", "success_steered"}, "--outcomes");
-  std::vector<analysis::Outcome> outcomes;
-  for (std::size_t r = 0; r < csv.rows(); ++r)
-    outcomes.push_back({csv.text(r, "model"), csv.text(r, "perturbation"), csv.text(r, "source_task"),
-                        csv.text(r, "target_task"), csv.number(r, "success_unsteered"), csv.number(r, "success_steered"),
-                        csv.has("n_trials") ? csv.number(r, "n_trials") : 0.0});
-  return outcomes;
+  for (std::size_t r = 0; r < csv.rows(); ++r) {
+    file.cases.push_back({csv.text(r, "model"), csv.text(r, "perturbation"), csv.text(r, "source_task"),
+                          csv.text(r, "target_task"), csv.number(r, "hinge_loss"),
+                          csv.has("p_value") ? csv.number(r, "p_value") : std::numeric_limits<double>::quiet_NaN(),
+                          csv.has("n_pairs") ? static_cast<std::int64_t>(csv.number(r, "n_pairs")) : -1});
+    if (!csv.has("summary")) continue;
+    const auto& summary = csv.text(r, "summary");
+    if (r > 0 && summary != file.summary)
+      throw InputError(fmt::format("{}: column 'summary' holds both '{}' and '{}'; one summary per file", path, file.summary, summary));
+    file.summary = summary;
+  }
+  return file;
 }
 
 }  // namespace
@@ -62,22 +60,23 @@ int run_predict(const std::vector<std::string>& args) {
   po::options_description options("predict options");
   metric.add_to(options);
   options.add_options()("summary", po::value(&summary_name)->default_value(summary_name),
-                        "pair summary of the groups: best-cell, best-layer or mean")(
+                        "pair summary of the groups: best-cell, best-layer or mean (with --cases: the file's, its column 'summary')")(
       "rule", po::value(&link)->default_value(link), "grouping rule: significant or threshold (see groups --help)");
   options.add_options()("cases", po::value(&cases_path),
-                        "CSV with model, perturbation, source_task, target_task, hinge_loss (e.g. pairwise's OUT_pairs.csv) "
-                        "instead of dumps")(
+                        "CSV with model, perturbation, source_task, target_task, hinge_loss[, p_value, n_pairs, summary] instead "
+                        "of dumps: pairwise's OUT_pairs.csv gives the groups and predictions of the dumps themselves")(
       "outcomes", po::value(&outcomes_path),
       "CSV with model, perturbation, source_task, target_task, success_unsteered, success_steered[, n_trials]")(
       "threshold", number_value(&threshold), "largest mean pooled hinge loss predicted steerable (and inside a group)")(
-      "output,o", po::value(&output), "write OUT.csv and OUT.json (the predictions and the options)")(
+      "output,o", po::value(&output),
+      "write OUT.csv and OUT.json (the predictions and the options); with --outcomes also OUT_calibration.csv and OUT_outcomes.csv")(
       "markdown", po::bool_switch(&markdown), "print Markdown tables");
   po::variables_map values;
   if (!parse_options("predict", "[FILE...] [--cases CSV] [--outcomes CSV] [options]", options, "files", args, values))
     return kExitOk;
-  const auto rule = grouping_rule(summary_name, threshold, link, metric);
+  auto rule = grouping_rule(summary_name, threshold, link, metric);
 
-  const std::vector<std::string> suffixes = {".csv", ".json"};
+  const std::vector<std::string> suffixes = {".csv", ".json", "_calibration.csv", "_outcomes.csv"};
   output = output_prefix(output, suffixes);
   if (values.count("output")) check_output_option(output, OutputKind::prefix, suffixes);
   io::refuse_output_over_input("-o", output, suffixes, [&] { auto in = metric.files; in.push_back(cases_path); in.push_back(outcomes_path); return in; }());
@@ -86,10 +85,36 @@ int run_predict(const std::vector<std::string>& args) {
     if (!path->empty())
       if (auto refusal = io::refuse_input_file(*path, "a CSV file")) throw InputError(*refusal);
   std::vector<analysis::SteeringCase> cases, all_pairs;
+  std::size_t partial_cases = 0;
   RunRecord record;  // of the sweep, without --cases
   if (!cases_path.empty()) {
-    cases = read_cases(cases_path);
-    all_pairs = cases;
+    auto file = read_cases(cases_path);
+    if (!file.summary.empty()) {
+      auto given = rule.summary;
+      try {
+        given = analysis::parse_pair_summary(file.summary);
+      } catch (const ParameterError&) {
+        throw InputError(fmt::format("{}: column 'summary': '{}' is not best-cell, best-layer or mean", cases_path, file.summary));
+      }
+      if (values["summary"].defaulted()) rule.summary = given;
+      else if (given != rule.summary)
+        throw UsageError(fmt::format("--summary {}: {} holds {} losses (column 'summary')", summary_name, cases_path, file.summary));
+    }
+    all_pairs = std::move(file.cases);
+    // The same groups as a run on the dumps: every model x perturbation that the file spells out
+    // as a whole task x task matrix is grouped by the rule; other cases are explicit groups.
+    const auto split = analysis::matrices_from_cases(all_pairs, rule.summary);
+    std::vector<analysis::MatrixGrouping> groupings;  // pointing into split.matrices
+    for (const auto& m : split.matrices) {
+      if (rule.link == analysis::LinkRule::significant && !m.has_null)
+        throw InputError(fmt::format("{}: no p_value for model '{}', perturbation '{}': --rule significant needs each pair's "
+                                     "p-value (pairwise with --permutations > 0), or use --rule threshold",
+                                     cases_path, m.model, m.perturbation));
+      groupings.push_back(analysis::group_matrix(m, rule));
+    }
+    cases = group_cases(groupings, rule.summary);
+    partial_cases = split.partial.size();
+    cases.insert(cases.end(), split.partial.begin(), split.partial.end());
   } else {
     metric.metric();
     const auto dumps = metric.open_dumps();
@@ -97,56 +122,29 @@ int run_predict(const std::vector<std::string>& args) {
     record = sweep.record;
     const auto groupings = analysis::group_matrices(dumps, sweep.groups, sweep.run.matrices, rule);
     cases = group_cases(groupings, rule.summary);
-    for (const auto& g : groupings) {
-      const auto& m = *g.matrix;
-      for (std::size_t i = 0; i < m.tasks.size(); ++i)
-        for (std::size_t j = 0; j < m.tasks.size(); ++j)
-          all_pairs.push_back({m.model, m.perturbation, m.tasks[i], m.tasks[j], m.summary(rule.summary)(i, j)});
-    }
+    all_pairs = matrix_cases(sweep.run.matrices, rule.summary);
   }
   const auto predictions = analysis::predict_groups(cases, threshold, metric.alpha);
+  const auto calibration = outcomes_path.empty() ? std::optional<Calibration>{} : calibrate(all_pairs, outcomes_path, metric.alpha);
   if (!output.empty()) {
-    auto metadata = cases_path.empty() ? metric.metadata("predict", record) : io::Metadata{{"command", "predict"}, {"cases", cases_path}};
+    auto metadata = cases_path.empty() ? metric.metadata("predict", record)
+                                       : io::Metadata{{"command", "predict"},
+                                                      {"cases", cases_path},
+                                                      {"summary", analysis::pair_summary_name(rule.summary)},
+                                                      {"grouping_rule", analysis::link_rule_name(rule.link)},
+                                                      {"explicit_group_cases", std::to_string(partial_cases)}};
     const auto table = prediction_table(predictions);
     io::OutputSet set;
-    set.csv_and_json(output, table, prediction_metadata(metadata, threshold, metric.alpha));
+    add_prediction_outputs(set, output, table, prediction_metadata(metadata, threshold, metric.alpha),
+                           calibration ? &*calibration : nullptr);
     set.write();
   }
+  if (partial_cases > 0)
+    fmt::print("{} of the cases do not make a whole task x task matrix for their model and perturbation: taken as given, "
+               "each source task with its targets as one group\n",
+               partial_cases);
   fmt::print("{}", prediction_text(predictions, threshold, metric.alpha, markdown));
-  if (outcomes_path.empty()) return kExitOk;
-
-  std::map<CaseKey, double> hinge_of;
-  for (const auto& c : all_pairs) hinge_of[{c.model, c.perturbation, c.source_task, c.target_task}] = c.hinge_loss;
-  std::map<std::string, std::pair<std::vector<double>, std::vector<double>>> by_model;
-  std::vector<double> hinge, gain;
-  for (const auto& o : read_outcomes(outcomes_path)) {
-    const auto it = hinge_of.find({o.model, o.perturbation, o.source_task, o.target_task});
-    if (it == hinge_of.end())
-      throw InputError(fmt::format("{}: no hinge loss for model '{}', perturbation '{}', {} -> {}", outcomes_path, o.model,
-                                   o.perturbation, o.source_task, o.target_task));
-    hinge.push_back(it->second);
-    gain.push_back(o.success_steered - o.success_unsteered);
-    by_model[o.model].first.push_back(it->second);
-    by_model[o.model].second.push_back(o.success_steered - o.success_unsteered);
-  }
-  TextTable table({"model", "n", "pearson r", "spearman rho", "gain = a + b * hinge", "LOO RMSE"}, {false, true, true, true, false, true});
-  const auto correlate = [](const std::vector<double>& h, const std::vector<double>& g) {
-    try {
-      return analysis::correlate(h, g);
-    } catch (const InputError& error) {
-      throw InputError(fmt::format("--outcomes: {}", error.what()));
-    }
-  };
-  auto add = [&](const std::string& name, const std::vector<double>& h, const std::vector<double>& g) {
-    const auto r = correlate(h, g);
-    table.add_row({name, std::to_string(r.n), fmt::format("{:.3f}", r.pearson_r), fmt::format("{:.3f}", r.spearman_rho),
-                   fmt::format("{:.4f} + {:.4f} * hinge", r.intercept, r.slope), fmt::format("{:.4f}", r.loo_rmse)});
-  };
-  if (by_model.size() > 1)
-    for (const auto& [model, data] : by_model)
-      if (data.first.size() >= 3) add(model, data.first, data.second);
-  add("all", hinge, gain);
-  fmt::print("\nhinge loss against steering gain (success_steered - success_unsteered):\n{}", table.render(markdown));
+  if (calibration) fmt::print("\n{}", calibration_text(*calibration, markdown));
   return kExitOk;
 }
 

@@ -9,7 +9,7 @@
 
 using namespace wam;
 
-TEST_CASE("correlation, least-squares line and leave-one-out error match scipy", "[steerability]") {
+TEST_CASE("correlation, its p-values, least-squares line and leave-one-out error match scipy", "[steerability]") {
   const std::string dir = std::string(WAM_BINARY_DIR) + "/test_steerability";
   const std::string command = std::string(WAM_PYTHON) + " " + WAM_SOURCE_DIR + "/tests/reference/steerability_reference.py " + dir;
   REQUIRE(std::system(command.c_str()) == 0);
@@ -17,8 +17,8 @@ TEST_CASE("correlation, least-squares line and leave-one-out error match scipy",
     std::ifstream data(dir + "/case_" + std::to_string(c) + ".txt"), ref(dir + "/case_" + std::to_string(c) + ".ref");
     std::vector<double> hinge, gain;
     for (double h, g; data >> h >> g;) hinge.push_back(h), gain.push_back(g);
-    double r, rho, slope, intercept, loo;
-    REQUIRE(static_cast<bool>(ref >> r >> rho >> slope >> intercept >> loo));
+    double r, rho, slope, intercept, loo, r_p, rho_p;
+    REQUIRE(static_cast<bool>(ref >> r >> rho >> slope >> intercept >> loo >> r_p >> rho_p));
     const auto report = analysis::correlate(hinge, gain);
     INFO("case " << c << " n " << hinge.size());
     CHECK(report.pearson_r == Approx(r).margin(1e-12));
@@ -26,6 +26,8 @@ TEST_CASE("correlation, least-squares line and leave-one-out error match scipy",
     CHECK(report.slope == Approx(slope).margin(1e-10));
     CHECK(report.intercept == Approx(intercept).margin(1e-10));
     CHECK(report.loo_rmse == Approx(loo).margin(1e-10));
+    CHECK(report.pearson_p == Approx(r_p).epsilon(1e-9).margin(1e-14));
+    CHECK(report.spearman_p == Approx(rho_p).epsilon(1e-9).margin(1e-14));
   }
 }
 
@@ -90,4 +92,120 @@ TEST_CASE("predict reads hinge losses from a CSV and outcomes for several models
   const CliResult missing = run_cli("predict --cases " + dir + "/outcomes.csv");
   CHECK(missing.exit_code == 1);
   CHECK(missing.err.find("missing column 'hinge_loss'") != std::string::npos);
+}
+
+TEST_CASE("the caveat beside a correlation names few cases and a p-value above alpha", "[steerability]") {
+  analysis::CorrelationReport report;
+  report.n = 30, report.pearson_p = 0.001;
+  CHECK(analysis::correlation_caveat(report, 0.05).empty());
+  report.n = 5;
+  CHECK(analysis::correlation_caveat(report, 0.05).find("only 5 cases") != std::string::npos);
+  report.n = 30, report.pearson_p = 0.2;
+  CHECK(analysis::correlation_caveat(report, 0.05).find("p = 0.2 > 0.05") != std::string::npos);
+}
+
+namespace {
+
+// The data rows of a CSV (its "# key = value" lines left out, whatever their number).
+std::string csv_rows(const std::string& path) {
+  std::string rows, line;
+  std::ifstream in(path);
+  while (std::getline(in, line))
+    if (!line.starts_with("#")) rows += line + "\n";
+  return rows;
+}
+
+// predict on a dump and predict --cases on pairwise's OUT_pairs.csv of the same dump and sweep
+// options, with the same grouping options.
+void check_cases_agree(const std::string& dir, const std::string& dump, const std::string& sweep, const std::string& rule = "") {
+  const CliResult pairwise = run_cli("pairwise " + dump + " " + sweep + " -o " + dir + "/pairwise");
+  INFO(pairwise.err);
+  REQUIRE(pairwise.exit_code == 0);
+  const CliResult direct = run_cli("predict " + dump + " " + sweep + " " + rule + " -o " + dir + "/direct");
+  REQUIRE(direct.exit_code == 0);
+  const CliResult from_cases = run_cli("predict --cases " + dir + "/pairwise_pairs.csv " + rule + " -o " + dir + "/cases");
+  INFO(from_cases.err);
+  REQUIRE(from_cases.exit_code == 0);
+  const std::string rows = csv_rows(dir + "/direct.csv");
+  CHECK(rows == csv_rows(dir + "/cases.csv"));
+  // The stdout tables too, below the rule line.
+  CHECK(direct.out.substr(direct.out.find('\n')) == from_cases.out.substr(from_cases.out.find('\n')));
+}
+
+}  // namespace
+
+TEST_CASE("predict --cases on pairwise's OUT_pairs.csv finds the groups and predictions of predict on the dump", "[steerability]") {
+  SECTION("the example dump") {
+    const std::string dir = fresh_test_dir("test_steerability_cases_example");
+    check_cases_agree(dir, std::string(WAM_SOURCE_DIR) + "/data/example.h5", "--permutations 50");
+    const std::string rows = csv_rows(dir + "/cases.csv");
+    // The README's example: four steerable groups, sources task_0 and task_1 per perturbation.
+    std::size_t steerable = 0;
+    for (auto at = rows.find(",steerable,"); at != std::string::npos; at = rows.find(",steerable,", at + 1)) ++steerable;
+    CHECK(steerable == 4);
+    CHECK(rows.find("task_0 task_2 task_4 task_5 task_9") != std::string::npos);
+    // Its losses are best-cell ones (column 'summary'): grouping them as another summary is refused.
+    const CliResult other = run_cli("predict --cases " + dir + "/pairwise_pairs.csv --summary best-layer");
+    CHECK(other.exit_code == 2);
+    CHECK(other.err.find("--summary best-layer") != std::string::npos);
+  }
+  SECTION("a second dump: six tasks, two perturbations, a task in no group") {
+    const std::string dir = fresh_test_dir("test_steerability_cases_synth");
+    REQUIRE(run_cli("synth -o " + dir + "/d.h5 --tasks 6 --groups '0,1,2;3,4' --perturbations camera,noise --layers 4 "
+                    "--timesteps 3 --pairs 12 --dim 48 --seed 7").exit_code == 0);
+    check_cases_agree(dir, dir + "/d.h5", "--permutations 40");
+    check_cases_agree(dir, dir + "/d.h5", "--permutations 40", "--rule threshold --threshold 0.3");
+  }
+}
+
+TEST_CASE("predict --cases refuses a pair given with two different losses", "[steerability]") {
+  const std::string dir = fresh_test_dir("test_steerability_asymmetric");
+  {
+    std::ofstream cases(dir + "/cases.csv");
+    cases << "model,perturbation,source_task,target_task,hinge_loss,p_value,n_pairs\n"
+          << "m,camera,a,a,0.1,0.01,20\nm,camera,a,b,0.2,0.01,40\nm,camera,b,a,0.3,0.01,40\nm,camera,b,b,0.1,0.01,20\n";
+  }
+  const CliResult result = run_cli("predict --cases " + dir + "/cases.csv");
+  CHECK(result.exit_code == 1);
+  CHECK(count_lines(result.err) == 1);
+  CHECK(result.err.find("tasks 'b' and 'a'") != std::string::npos);
+}
+
+TEST_CASE("predict --outcomes writes its calibration per model and pooled to OUT_calibration.csv, OUT_outcomes.csv and "
+          "OUT.json, equal to scipy's", "[steerability]") {
+  const std::string dir = fresh_test_dir("test_steerability_calibration");
+  {
+    std::ofstream cases(dir + "/cases.csv"), outcomes(dir + "/outcomes.csv");
+    cases << "model,perturbation,source_task,target_task,hinge_loss\n";
+    outcomes << "model,perturbation,source_task,target_task,success_unsteered,success_steered\n";
+    // cosmos: 12 outcomes, a clear negative slope; lingbot: 6, too few for a reliable r.
+    for (int t = 0; t < 12; ++t) {
+      const double hinge = 0.07 * t + 0.01 * (t % 3);
+      cases << "cosmos,camera,task_0,task_" << t << "," << hinge << "\n";
+      outcomes << "cosmos,camera,task_0,task_" << t << ",0.3," << 0.8 - 0.5 * hinge + 0.03 * ((t * 5) % 4) << "\n";
+    }
+    for (int t = 0; t < 6; ++t) {
+      const double hinge = 0.6 + 0.05 * t;
+      cases << "lingbot,gripper,task_1,task_" << t << "," << hinge << "\n";
+      outcomes << "lingbot,gripper,task_1,task_" << t << ",0.2," << 0.25 + 0.04 * ((t * 7) % 3) << "\n";
+    }
+  }
+  const CliResult result = run_cli("predict --cases " + dir + "/cases.csv --outcomes " + dir + "/outcomes.csv -o " + dir + "/pred");
+  INFO(result.err);
+  REQUIRE(result.exit_code == 0);
+  CHECK(result.out.find("p (r)") != std::string::npos);
+  CHECK(result.out.find("only 6 cases (< 10)") != std::string::npos);
+  const std::string check = std::string(WAM_PYTHON) + " " + WAM_SOURCE_DIR + "/tests/reference/calibration_reference.py " + dir +
+                            "/pred " + dir + "/cases.csv " + dir + "/outcomes.csv 0.05 " + std::to_string(analysis::kFewOutcomes);
+  CHECK(std::system(check.c_str()) == 0);
+  // An outcome without a hinge loss stops the run before any file is written.
+  std::filesystem::remove_all(dir + "/pred.csv");
+  {
+    std::ofstream outcomes(dir + "/outcomes.csv", std::ios::app);
+    outcomes << "cosmos,camera,task_0,nosuch,0.3,0.4\n";
+  }
+  const CliResult unmatched = run_cli("predict --cases " + dir + "/cases.csv --outcomes " + dir + "/outcomes.csv -o " + dir + "/pred");
+  CHECK(unmatched.exit_code == 1);
+  CHECK(unmatched.err.find("no hinge loss") != std::string::npos);
+  CHECK_FALSE(std::filesystem::exists(dir + "/pred.csv"));
 }

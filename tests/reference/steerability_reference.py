@@ -2,7 +2,7 @@
 
 usage: steerability_reference.py OUT_DIR
 Writes outcome tables (case_<i>.txt: hinge gain per line) and their reference statistics
-(case_<i>.ref: pearson spearman slope intercept loo_rmse), for generated data with ties.
+(case_<i>.ref: pearson spearman slope intercept loo_rmse pearson_p spearman_p), for generated data with ties.
 """
 import os
 import sys
@@ -21,8 +21,8 @@ for case in range(20):
     gain = -0.4 * hinge + rng.normal(0, 0.1 + 0.05 * case, n)
     if case % 5 == 0:
         gain = np.round(gain, 1)
-    r = stats.pearsonr(hinge, gain)[0]
-    rho = stats.spearmanr(hinge, gain)[0]
+    r, r_p = stats.pearsonr(hinge, gain)
+    rho, rho_p = stats.spearmanr(hinge, gain)
     fit = stats.linregress(hinge, gain)
     errors = []
     for i in range(n):
@@ -32,4 +32,4 @@ for case in range(20):
     loo = np.sqrt(np.mean(np.square(errors)))
     np.savetxt(os.path.join(out, f"case_{case}.txt"), np.column_stack([hinge, gain]), fmt="%.17g")
     with open(os.path.join(out, f"case_{case}.ref"), "w") as f:
-        f.write(" ".join(repr(float(v)) for v in (r, rho, fit.slope, fit.intercept, loo)) + "\n")
+        f.write(" ".join(repr(float(v)) for v in (r, rho, fit.slope, fit.intercept, loo, r_p, rho_p)) + "\n")

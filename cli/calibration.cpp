@@ -1,0 +1,145 @@
+#include "cli/calibration.hpp"
+
+#include <fmt/format.h>
+#include <map>
+#include <tuple>
+
+#include "cli/text_table.hpp"
+#include "io/csv_reader.hpp"
+#include "wamsep/error.hpp"
+
+namespace wam::cli {
+namespace {
+
+using CaseKey = std::tuple<std::string, std::string, std::string, std::string>;
+
+std::vector<analysis::Outcome> read_outcomes(const std::string& path) {
+  const auto csv = io::CsvTable::read(path);
+  csv.require({"model", "perturbation", "source_task", "target_task", "success_unsteered", "success_steered"}, "--outcomes");
+  std::vector<analysis::Outcome> outcomes;
+  for (std::size_t r = 0; r < csv.rows(); ++r)
+    outcomes.push_back({csv.text(r, "model"), csv.text(r, "perturbation"), csv.text(r, "source_task"),
+                        csv.text(r, "target_task"), csv.number(r, "success_unsteered"), csv.number(r, "success_steered"),
+                        csv.has("n_trials") ? csv.number(r, "n_trials") : 0.0});
+  return outcomes;
+}
+
+CalibrationRow correlation_row(const std::string& model, bool pooled, const std::vector<double>& hinge,
+                               const std::vector<double>& gain, double alpha) {
+  try {
+    const auto report = analysis::correlate(hinge, gain);
+    return {model, pooled, report, analysis::correlation_caveat(report, alpha)};
+  } catch (const InputError& error) {
+    throw InputError(fmt::format("--outcomes: {}{}", pooled ? "" : "model '" + model + "': ", error.what()));
+  }
+}
+
+io::ResultTable statistics_table(const std::vector<CalibrationRow>& rows) {
+  std::vector<std::string> model, caveat;
+  std::vector<std::int64_t> pooled, n;
+  std::vector<double> r, r_p, rho, rho_p, intercept, slope, rmse, mae;
+  for (const auto& row : rows) {
+    const auto& c = row.report;
+    model.push_back(row.model), pooled.push_back(row.pooled ? 1 : 0), n.push_back(static_cast<std::int64_t>(c.n));
+    r.push_back(c.pearson_r), r_p.push_back(c.pearson_p), rho.push_back(c.spearman_rho), rho_p.push_back(c.spearman_p);
+    intercept.push_back(c.intercept), slope.push_back(c.slope), rmse.push_back(c.loo_rmse), mae.push_back(c.loo_mean_abs);
+    caveat.push_back(row.caveat);
+  }
+  io::ResultTable table;
+  table.add("model", model);
+  table.add("pooled", pooled);
+  table.add("n", n);
+  table.add("pearson_r", r);
+  table.add("pearson_p", r_p);
+  table.add("spearman_rho", rho);
+  table.add("spearman_p", rho_p);
+  table.add("intercept", intercept);
+  table.add("slope", slope);
+  table.add("loo_rmse", rmse);
+  table.add("loo_mean_abs_error", mae);
+  table.add("caveat", caveat);
+  return table;
+}
+
+}  // namespace
+
+Calibration calibrate(const std::vector<analysis::SteeringCase>& pairs, const std::string& outcomes_path, double alpha) {
+  std::map<CaseKey, double> hinge_of;
+  for (const auto& c : pairs) hinge_of[{c.model, c.perturbation, c.source_task, c.target_task}] = c.hinge_loss;
+  Calibration calibration;
+  calibration.outcomes_path = outcomes_path;
+  calibration.alpha = alpha;
+  std::vector<std::string> model, perturbation, source, target;
+  std::vector<double> hinge, unsteered, steered, gain, trials;
+  std::vector<std::string> model_order;
+  std::map<std::string, std::pair<std::vector<double>, std::vector<double>>> by_model;
+  bool has_trials = false;
+  for (const auto& o : read_outcomes(outcomes_path)) {
+    const auto it = hinge_of.find({o.model, o.perturbation, o.source_task, o.target_task});
+    if (it == hinge_of.end())
+      throw InputError(fmt::format("{}: no hinge loss for model '{}', perturbation '{}', {} -> {}", outcomes_path, o.model,
+                                   o.perturbation, o.source_task, o.target_task));
+    const double g = o.success_steered - o.success_unsteered;
+    model.push_back(o.model), perturbation.push_back(o.perturbation), source.push_back(o.source_task), target.push_back(o.target_task);
+    hinge.push_back(it->second), unsteered.push_back(o.success_unsteered), steered.push_back(o.success_steered), gain.push_back(g);
+    trials.push_back(o.n_trials), has_trials = has_trials || o.n_trials > 0;
+    if (!by_model.count(o.model)) model_order.push_back(o.model);
+    by_model[o.model].first.push_back(it->second);
+    by_model[o.model].second.push_back(g);
+  }
+  if (by_model.size() > 1)
+    for (const auto& name : model_order) {
+      const auto& [h, g] = by_model[name];
+      if (h.size() >= 3) calibration.rows.push_back(correlation_row(name, false, h, g, alpha));
+    }
+  calibration.rows.push_back(correlation_row("all", true, hinge, gain, alpha));
+  auto& points = calibration.points;
+  points.add("model", model);
+  points.add("perturbation", perturbation);
+  points.add("source_task", source);
+  points.add("target_task", target);
+  points.add("hinge_loss", hinge);
+  points.add("success_unsteered", unsteered);
+  points.add("success_steered", steered);
+  points.add("gain", gain);
+  if (has_trials) points.add("n_trials", trials);
+  calibration.statistics = statistics_table(calibration.rows);
+  return calibration;
+}
+
+std::string calibration_text(const Calibration& calibration, bool markdown) {
+  TextTable table({"model", "n", "pearson r", "p (r)", "spearman rho", "p (rho)", "gain = a + b * hinge", "LOO RMSE", "caveat"},
+                  {false, true, true, true, true, true, false, true, false});
+  for (const auto& row : calibration.rows) {
+    const auto& r = row.report;
+    table.add_row({row.model, std::to_string(r.n), fmt::format("{:.3f}", r.pearson_r), fmt::format("{:.3g}", r.pearson_p),
+                   fmt::format("{:.3f}", r.spearman_rho), fmt::format("{:.3g}", r.spearman_p),
+                   fmt::format("{:.4f} + {:.4f} * hinge", r.intercept, r.slope), fmt::format("{:.4f}", r.loo_rmse),
+                   row.caveat.empty() ? "-" : row.caveat});
+  }
+  return fmt::format("hinge loss against steering gain (success_steered - success_unsteered), {} outcomes; p: two-sided, "
+                     "Student's t with n - 2 df; a caveat where n < {} or p > {}:\n{}",
+                     calibration.points.rows(), analysis::kFewOutcomes, calibration.alpha, table.render(markdown));
+}
+
+void add_prediction_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& predictions,
+                            const io::Metadata& metadata, const Calibration* calibration) {
+  if (!calibration) {
+    set.csv_and_json(prefix, predictions, metadata);
+    return;
+  }
+  auto with = metadata;
+  with.emplace_back("outcomes", calibration->outcomes_path);
+  with.emplace_back("calibration",
+                    "hinge loss of each outcome's source and target against gain = success_steered - success_unsteered: "
+                    "Pearson r, Spearman rho (average ranks), two-sided p-values (Student's t, n - 2 df), least squares "
+                    "gain = intercept + slope * hinge, leave-one-out RMSE and mean absolute error; per model when there "
+                    "are several (each with >= 3 outcomes), then pooled (model 'all', pooled 1)");
+  with.emplace_back("few_outcomes", std::to_string(analysis::kFewOutcomes));
+  set.csv(prefix + ".csv", predictions, with);
+  set.json(prefix + ".json", predictions, with, {{"calibration", &calibration->statistics}});
+  set.csv(prefix + "_calibration.csv", calibration->statistics, with);
+  set.csv(prefix + "_outcomes.csv", calibration->points, with);
+}
+
+}  // namespace wam::cli

@@ -1,0 +1,43 @@
+#pragma once
+// Measured steering outcomes against the hinge losses (paper Fig. 7), for predict --outcomes and
+// analyze --outcomes: every outcome matched to the pooled loss of its source and target, and per
+// model (when there are several) and pooled, Pearson r and Spearman rho with their p-values, the
+// least-squares line and its leave-one-out error, with a caveat where chance could give them.
+#include <string>
+#include <vector>
+
+#include "wamsep/steerability.hpp"
+#include "io/output_set.hpp"
+#include "io/result_table.hpp"
+
+namespace wam::cli {
+
+struct CalibrationRow {
+  std::string model;  // "all" for the pooled row
+  bool pooled = false;
+  analysis::CorrelationReport report;
+  std::string caveat;  // analysis::correlation_caveat
+};
+
+struct Calibration {
+  std::string outcomes_path;
+  double alpha = 0.05;
+  std::vector<CalibrationRow> rows;  // per model (several models, >= 3 cases each), then pooled
+  io::ResultTable points;            // model, perturbation, source_task, target_task, hinge_loss, success_*, gain[, n_trials]
+  io::ResultTable statistics;        // one row per CalibrationRow
+};
+
+// `pairs`: the hinge loss of every (model, perturbation, source, target) of the run. Throws
+// InputError naming the outcomes file for an outcome without a hinge loss, or too few outcomes.
+Calibration calibrate(const std::vector<analysis::SteeringCase>& pairs, const std::string& outcomes_path, double alpha);
+
+// The statistics as an aligned (or Markdown) table under a line saying what was correlated.
+std::string calibration_text(const Calibration& calibration, bool markdown);
+
+// PREFIX.csv and PREFIX.json (the predictions; with a calibration, the JSON also holds its
+// statistics under "calibration"), and with one PREFIX_calibration.csv (statistics) and
+// PREFIX_outcomes.csv (the matched points). The tables must outlive the set's write().
+void add_prediction_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& predictions,
+                            const io::Metadata& metadata, const Calibration* calibration);
+
+}  // namespace wam::cli
