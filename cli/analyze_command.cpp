@@ -1,15 +1,20 @@
 // wam-separability analyze FILE... -o DIR : separability, pairwise, groups and predict in one
-// run, with a report folder (report.md and every CSV / JSON / HDF5 behind it).
+// run, with a report folder (report.md and every CSV / JSON / HDF5 behind it, and with --figures
+// the notebooks' figures).
 #include <filesystem>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
+#include <optional>
 
+#include "cli/calibration.hpp"
 #include "cli/command.hpp"
 #include "cli/output_option.hpp"
 #include "cli/figure_renderer.hpp"
 #include "cli/pairwise_output.hpp"
+#include "cli/report_markdown.hpp"
 #include "cli/report_parts.hpp"
 #include "io/atomic_output.hpp"
+#include "io/input_file.hpp"
 #include "wamsep/dump_reader.hpp"
 #include "wamsep/error.hpp"
 #include "io/printable_text.hpp"
@@ -29,25 +34,48 @@ analysis::SweepResults singleton_results(const analysis::PairwiseRun& run, std::
   return results;
 }
 
+// The notebook's log in the report folder, the one file a failed rendering writes there.
+std::string keep_failure_log(const std::string& dir, const FigureFailure& failure) {
+  const auto path = std::filesystem::path(dir) / "notebooks" / (std::filesystem::path(failure.notebook).stem().string() + ".log");
+  std::filesystem::create_directories(path.parent_path());
+  io::AtomicOutput log(path.string());
+  io::write_temporary(log, failure.log);
+  log.commit();
+  return path.string();
+}
+
 }  // namespace
 
 int run_analyze(const std::vector<std::string>& args) {
   MetricCliOptions metric;
-  std::string output, summary_name = "best-cell", link = "significant";
+  std::string output, outcomes_path, summary_name = "best-cell", link = "significant";
   double threshold = analysis::kDefaultGroupThreshold;
   bool figures = false;
   po::options_description options("analyze options");
   metric.add_to(options);
   add_grouping_options(options, summary_name, threshold, link);
   options.add_options()("output,o", po::value(&output)->required(), "report folder (created if missing)")(
-      "figures", po::bool_switch(&figures), "also render the notebooks' figures into DIR/figures (needs Python)");
+      "outcomes", po::value(&outcomes_path),
+      "CSV of measured steering outcomes (model, perturbation, source_task, target_task, success_unsteered, "
+      "success_steered[, n_trials]): their agreement with the hinge losses (paper Fig. 7) in the report, "
+      "predict_calibration.csv, predict_outcomes.csv and predict.json")(
+      "figures", po::bool_switch(&figures),
+      "also render the notebooks' figures into DIR/figures and embed them in report.md (needs Python; if it is missing "
+      "or a notebook fails: exit 4, nothing written)");
   po::variables_map values;
   if (!parse_options("analyze", "FILE... -o DIR [options]", options, "files", args, values)) return kExitOk;
   const auto rule = grouping_rule(summary_name, threshold, link, metric);
   check_output_option(output, OutputKind::folder);
+  // Before any work: a run asked for figures that cannot have them stops here.
+  if (figures)
+    if (const auto problem = figure_stack_problem()) throw FigureError(*problem);
+  if (!outcomes_path.empty())
+    if (auto refusal = io::refuse_input_file(outcomes_path, "a CSV file")) throw InputError(*refusal);
   metric.metric();
   const auto dumps = metric.open_dumps();
-  io::refuse_output_over_input("-o", (std::filesystem::path(output) / "").string(), {"report.md", "separability.csv", "separability.json", "separability.h5", "separability_summary.csv", "pairwise.csv", "pairwise_best-layer.csv", "pairwise_mean.csv", "pairwise_best-cell.csv", "pairwise_pairs.csv", "pairwise.h5", "groups.csv", "groups.json", "predict.csv", "predict.json"}, metric.files);
+  auto inputs = metric.files;
+  if (!outcomes_path.empty()) inputs.push_back(outcomes_path);
+  io::refuse_output_over_input("-o", (std::filesystem::path(output) / "").string(), {"report.md", "separability.csv", "separability.json", "separability.h5", "separability_summary.csv", "pairwise.csv", "pairwise_best-layer.csv", "pairwise_mean.csv", "pairwise_best-cell.csv", "pairwise_pairs.csv", "pairwise.h5", "groups.csv", "groups.json", "predict.csv", "predict.json", "predict_calibration.csv", "predict_outcomes.csv"}, inputs);
   std::error_code error;
   std::filesystem::create_directories(output, error);
   if (error || !std::filesystem::is_directory(output))
@@ -60,43 +88,59 @@ int run_analyze(const std::vector<std::string>& args) {
   std::vector<analysis::TaskSet> singles;
   const auto separability = singleton_results(run, singles);
   const auto summaries = analysis::summarize_sets(dumps, groups, singles, separability);
-  // The folder's files are one set: all new, or all as before (README, "Outputs").
-  io::OutputSet set;
   const auto separability_rows = analysis::sweep_table(dumps, groups, singles, separability, metric.alpha);
   const auto separability_arrays = analysis::sweep_point_arrays(separability, metric.save_null);
   const auto separability_summary = analysis::summary_table(summaries);
-  add_sweep_outputs(set, dir + "separability", separability_rows, separability_summary,
-                    metric.metadata("separability", sweep.record), separability_arrays);
   const auto pairwise = pairwise_tables(dumps, groups, metric.alpha, run);
-  add_pairwise_outputs(set, dir + "pairwise", pairwise, metric.metadata("pairwise", sweep.record));
-
-  const auto summary = rule.summary;
   const auto groupings = analysis::group_matrices(dumps, groups, run.matrices, rule);
   const auto grouping_rows = grouping_table(groupings, rule);
-  set.csv_and_json(dir + "groups", grouping_rows, grouping_metadata(metric.metadata("groups", sweep.record), rule));
-  const auto cases = group_cases(groupings, summary);
+  const auto cases = group_cases(groupings, rule.summary);
   const auto predictions = analysis::predict_groups(cases, threshold, metric.alpha);
   const auto prediction_rows = prediction_table(predictions);
-  set.csv_and_json(dir + "predict", prediction_rows, prediction_metadata(metric.metadata("predict", sweep.record), threshold, metric.alpha));
+  const auto calibration = outcomes_path.empty() ? std::optional<Calibration>{}
+                                                 : calibrate(matrix_cases(run.matrices, rule.summary), outcomes_path, metric.alpha);
+  // The folder's files are one set: all new, or all as before (README, "Outputs").
+  const auto add_tables = [&](io::OutputSet& set, const std::string& prefix) {
+    add_sweep_outputs(set, prefix + "separability", separability_rows, separability_summary,
+                      metric.metadata("separability", sweep.record), separability_arrays);
+    add_pairwise_outputs(set, prefix + "pairwise", pairwise, metric.metadata("pairwise", sweep.record));
+    set.csv_and_json(prefix + "groups", grouping_rows, grouping_metadata(metric.metadata("groups", sweep.record), rule));
+    add_prediction_outputs(set, prefix + "predict", prediction_rows,
+                           prediction_metadata(metric.metadata("predict", sweep.record), threshold, metric.alpha),
+                           calibration ? &*calibration : nullptr);
+  };
 
-  // Paths and option values as given: shown through io::printable, one line each.
-  std::string report = fmt::format("# Separability report\n\nFiles: {}\n\nOptions:\n\n",
-                                   io::printable(fmt::format("{}", fmt::join(metric.files, ", "))));
-  for (const auto& [key, value] : metric.metadata("analyze", sweep.record)) report += fmt::format("- `{}` = {}\n", key, io::printable(value));
-  report += fmt::format("- `run_id` = {} (shared by every file of this folder)\n", set.run_id());
-  report += "\n## Separability per task (paper Fig. 2)\n\nMean hinge loss over timesteps per block; 0 = separable, ~1 = not.\n\n";
-  report += separability_summary_text(summaries, metric.alpha, true);
-  report += "\n" + chance_explanation(metric.permutations, metric.alpha);
-  report += "\n## Pairwise pooled hinge loss (paper Fig. 3)\n\n";
-  for (const auto& m : run.matrices) report += matrix_text(m, summary, true) + "\n";
-  report += "## Task groups\n\n" + grouping_text(groupings, rule, true);
-  report += "## Steerability prediction\n\n" + prediction_text(predictions, threshold, metric.alpha, true);
-  report += "\nFiles in this folder: separability.{csv,json,h5}, separability_summary.csv, pairwise.{csv,h5}, pairwise_best-layer.csv, "
-            "pairwise_mean.csv, pairwise_best-cell.csv, pairwise_pairs.csv, groups.{csv,json}, predict.{csv,json}.\n";
+  // The figures are drawn from a copy of the tables in a staging folder; only when every notebook
+  // ran do they join the folder's set.
+  std::vector<RenderedFile> rendered;
+  if (figures) {
+    FigureStaging staging;
+    io::OutputSet staged;
+    add_tables(staged, staging.data_dir());
+    staged.write();
+    auto drawn = render_report_figures(staging);
+    if (drawn.failure)
+      throw FigureError(fmt::format("--figures: notebook {} failed ({}); its log: {}; nothing else was written",
+                                    drawn.failure->notebook, io::printable(drawn.failure->last_line),
+                                    keep_failure_log(dir, *drawn.failure)));
+    rendered = std::move(drawn.files);
+  }
+
+  io::OutputSet set;
+  add_tables(set, dir);
+  std::vector<std::string> figure_names;
+  for (const auto& file : rendered) {
+    std::filesystem::create_directories(std::filesystem::path(dir) / std::filesystem::path(file.name).parent_path());
+    set.text(dir + file.name, file.bytes);
+    if (file.name.starts_with("figures/")) figure_names.push_back(file.name);
+  }
+  const std::string report = report_markdown({dumps, metric.files, summaries, run.matrices, groupings, rule, predictions,
+                                              threshold, metric.permutations, calibration ? &*calibration : nullptr,
+                                              figure_names, metric.metadata("analyze", sweep.record), set.run_id()});
   set.text(dir + "report.md", report);
   set.write();
   fmt::print("{}", report);
-  if (figures) fmt::print(stderr, "{}\n", render_report_figures(dir));
+  if (figures) fmt::print(stderr, "figures: rendered {} files into {}figures\n", figure_names.size(), dir);
   return kExitOk;
 }
 

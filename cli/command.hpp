@@ -20,12 +20,20 @@ inline constexpr int kExitOk = 0;
 inline constexpr int kExitBadInput = 1;   // a file or its contents is unusable
 inline constexpr int kExitUsage = 2;      // unknown option, bad option value
 inline constexpr int kExitInternal = 3;   // a bug: please report
+inline constexpr int kExitFigures = 4;    // analyze --figures could not render the figures: nothing written
 inline constexpr int kExitCrash = 5;      // reading a file crashed or hung the child process that read it
 
 // A bad option value that the CLI itself checks (its parsing, -o, --threads, --alpha, ...): the
 // message is one line naming the option; exit 2. The values the library checks throw
 // ParameterError (io/error.hpp), which main() reports the same way (cli/parameter_flags.hpp).
 class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// analyze --figures: the Python stack is missing or a notebook failed (one line naming it and its
+// log); the report folder is left as it was. Exit 4.
+class FigureError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };

@@ -1,11 +1,19 @@
 #include "cli/figure_renderer.hpp"
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fmt/format.h>
+#include <fstream>
+#include <sstream>
+#include <unistd.h>
+
+#include "wamsep/error.hpp"
 
 namespace wam::cli {
 namespace {
+
+namespace fs = std::filesystem;
 
 std::string quoted(const std::string& text) {
   std::string out = "'";
@@ -18,35 +26,92 @@ std::string env_or(const char* name, const std::string& fallback) {
   return value && *value ? value : fallback;
 }
 
+std::string python() { return env_or("WAM_PYTHON", WAM_DEFAULT_PYTHON); }
+fs::path notebook_dir() { return fs::absolute(env_or("WAM_NOTEBOOK_DIR", WAM_DEFAULT_NOTEBOOK_DIR)); }
+
+std::string read_file(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream bytes;
+  bytes << in.rdbuf();
+  return bytes.str();
+}
+
+std::string last_line(const std::string& text) {
+  std::size_t end = text.find_last_not_of(" \t\r\n");
+  if (end == std::string::npos) return "";
+  const std::size_t start = text.rfind('\n', end);
+  std::string line = text.substr(start == std::string::npos ? 0 : start + 1, end + 1 - (start == std::string::npos ? 0 : start + 1));
+  if (line.size() > 200) line = line.substr(0, 197) + "...";
+  return line;
+}
+
+// The regular files of a folder, sorted by name.
+std::vector<fs::path> files_in(const fs::path& dir) {
+  std::vector<fs::path> files;
+  std::error_code error;
+  for (const auto& item : fs::directory_iterator(dir, error))
+    if (item.is_regular_file()) files.push_back(item.path());
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
 }  // namespace
 
-std::string render_report_figures(const std::string& report_dir) {
-  const std::string python = env_or("WAM_PYTHON", WAM_DEFAULT_PYTHON);
-  const std::string notebooks = env_or("WAM_NOTEBOOK_DIR", WAM_DEFAULT_NOTEBOOK_DIR);
-  const std::string probe = quoted(python) + " -c 'import nbconvert, matplotlib, h5py, pandas' > /dev/null 2>&1";
+const std::vector<std::string>& report_notebooks() {
+  static const std::vector<std::string> names = {"separability.ipynb", "pairwise.ipynb", "steerability.ipynb"};
+  return names;
+}
+
+std::optional<std::string> figure_stack_problem() {
+  const std::string probe = quoted(python()) + " -c 'import nbconvert, matplotlib, h5py, pandas' > /dev/null 2>&1";
   if (std::system(probe.c_str()) != 0)
-    return fmt::format("figures: not rendered: {} with nbconvert, matplotlib, h5py and pandas is not available "
-                       "(set WAM_PYTHON, or install python3-matplotlib python3-h5py python3-pandas jupyter-nbconvert)",
-                       python);
-  const std::filesystem::path dir(report_dir), figures = dir / "figures", executed = dir / "notebooks";
-  std::filesystem::create_directories(figures);
-  std::filesystem::create_directories(executed);
-  std::string list;
-  // basis.ipynb needs a `basis` output, which analyze does not make.
-  for (const char* name : {"separability.ipynb", "pairwise.ipynb", "steerability.ipynb"}) {
-    const auto path = std::filesystem::path(notebooks) / name;
-    if (!std::filesystem::exists(path)) return fmt::format("figures: not rendered: {} is missing (set WAM_NOTEBOOK_DIR)", path.string());
-    list += " " + quoted(path.string());
+    return fmt::format("--figures: {} with nbconvert, matplotlib, h5py and pandas is not available (set WAM_PYTHON, or "
+                       "install python3-matplotlib python3-h5py python3-pandas jupyter-nbconvert; or run without --figures)",
+                       python());
+  for (const auto& name : report_notebooks())
+    if (!fs::is_regular_file(notebook_dir() / name))
+      return fmt::format("--figures: {} is missing (set WAM_NOTEBOOK_DIR to the notebooks/ folder)", (notebook_dir() / name).string());
+  return std::nullopt;
+}
+
+FigureStaging::FigureStaging() {
+  std::string pattern = (fs::temp_directory_path() / "wam-figures-XXXXXX").string();
+  if (::mkdtemp(pattern.data()) == nullptr)
+    throw InputError(fmt::format("{}: cannot create a staging folder for the figures", pattern));
+  root_ = pattern;
+  data_dir_ = (fs::path(root_) / "report" / "").string();
+  executed_dir_ = (fs::path(root_) / "executed").string();
+  fs::create_directories(fs::path(root_) / "report" / "figures");
+  fs::create_directories(executed_dir_);
+}
+
+FigureStaging::~FigureStaging() {
+  std::error_code ignored;
+  fs::remove_all(root_, ignored);
+}
+
+FigureRun render_report_figures(const FigureStaging& staging) {
+  const fs::path report = staging.data_dir(), figures = report / "figures";
+  const fs::path executed = staging.executed_dir();
+  FigureRun run;
+  for (const auto& name : report_notebooks()) {
+    const fs::path log = executed / (fs::path(name).stem().string() + ".log");
+    // Every path absolute and quoted: the command runs from any working directory, on any names.
+    const std::string command = fmt::format(
+        "WAM_REPORT_DIR={} WAM_FIGURE_DIR={} MPLBACKEND=Agg {} -m jupyter nbconvert --to notebook --execute "
+        "--ExecutePreprocessor.timeout=1800 --output-dir {} {} > {} 2>&1",
+        quoted(report.string()), quoted(figures.string()), quoted(python()), quoted(executed.string()),
+        quoted((notebook_dir() / name).string()), quoted(log.string()));
+    if (std::system(command.c_str()) != 0) {
+      const std::string text = read_file(log);
+      run.failure = FigureFailure{name, text, last_line(text)};
+      return run;
+    }
   }
-  const std::string command =
-      fmt::format("cd {} && WAM_REPORT_DIR={} WAM_FIGURE_DIR={} MPLBACKEND=Agg {} -m jupyter nbconvert --to notebook --execute "
-                  "--output-dir {}{} > {} 2>&1",
-                  quoted(dir.string()), quoted(std::filesystem::absolute(dir).string()),
-                  quoted(std::filesystem::absolute(figures).string()), quoted(python),
-                  quoted(std::filesystem::absolute(executed).string()), list, quoted((executed / "nbconvert.log").string()));
-  if (std::system(command.c_str()) != 0)
-    return fmt::format("figures: the notebooks failed; see {}", (executed / "nbconvert.log").string());
-  return fmt::format("figures: rendered into {}", figures.string());
+  for (const auto& path : files_in(figures)) run.files.push_back({"figures/" + path.filename().string(), read_file(path)});
+  for (const auto& path : files_in(executed))
+    if (path.extension() == ".ipynb") run.files.push_back({"notebooks/" + path.filename().string(), read_file(path)});
+  return run;
 }
 
 }  // namespace wam::cli

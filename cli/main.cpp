@@ -46,6 +46,9 @@ int main(int argc, char** argv) {
     } catch (const wam::ParameterError& error) {  // a bad value of an option the library checks
       fmt::print(stderr, "wam-separability: error: {}\n", wam::cli::usage_message(error));
       return wam::cli::kExitUsage;
+    } catch (const wam::cli::FigureError& error) {
+      fmt::print(stderr, "wam-separability: error: {}\n", error.what());
+      return wam::cli::kExitFigures;
     } catch (const wam::cli::ContainedCrash& error) {
       fmt::print(stderr, "wam-separability: error: {}\n", error.what());
       return wam::cli::kExitCrash;

@@ -1,5 +1,6 @@
 // analyze writes a report folder whose numbers are exactly those of the separate subcommands.
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <filesystem>
 
 #include "cli_runner.hpp"
@@ -57,20 +58,133 @@ TEST_CASE("analyze equals separability, pairwise, groups and predict run separat
     CHECK(item.path().filename().string().find(".tmp-") == std::string::npos);
 }
 
-TEST_CASE("analyze --figures renders the notebooks' figures, or says why it cannot", "[analyze]") {
-  const std::string dir = std::string(WAM_BINARY_DIR) + "/test_analyze_figures";
-  std::filesystem::remove_all(dir);
-  const std::string dump = std::string(WAM_SOURCE_DIR) + "/data/example.h5";
-  const std::string missing = "WAM_PYTHON=/nonexistent/python3 " + std::string(WAM_CLI) + " analyze " + dump + " -o " + dir +
-                              "/no_python --figures --tasks task_0,task_1 --perturbation camera > /dev/null 2> " + dir + ".err";
-  std::filesystem::create_directories(dir);
-  CHECK(std::system(missing.c_str()) == 0);
-  CHECK(read_whole_file(dir + ".err").find("figures: not rendered: /nonexistent/python3") != std::string::npos);
-  const CliResult with = run_cli("analyze " + dump + " -o " + dir + "/report --figures --tasks task_0,task_1,task_2 --perturbation camera");
-  INFO(with.err);
-  REQUIRE(with.exit_code == 0);
-  CHECK(with.err.find("figures: rendered into") != std::string::npos);
-  for (const std::string figure : {"separability_scatter_synthetic-wam_camera_task_0.png", "pairwise_synthetic-wam_camera.png",
-                                   "separability_heatmap_synthetic-wam_camera.png", "steerability.png"})
-    CHECK(std::filesystem::file_size(dir + "/report/figures/" + figure) > 10000);
+namespace {
+
+// A 4-task dump whose tasks have names with spaces and a model name with one, the outcomes of
+// every pair (tests/reference/named_dump.py), and with `broken`, notebooks with a failing one.
+void make_named_dump(const std::string& dir, bool broken = false) {
+  REQUIRE(run_cli("synth -o " + dir + "/named.h5 --model 'tiny dit' --tasks 4 --layers 3 --timesteps 2 --pairs 12 --dim 32 "
+                  "--groups '0,1;2,3'").exit_code == 0);
+  std::string command = std::string(WAM_PYTHON) + " " + WAM_SOURCE_DIR + "/tests/reference/named_dump.py " + dir + "/named.h5 " +
+                        dir + "/outcomes.csv";
+  if (broken) command += " " + dir + "/broken_notebooks " + WAM_SOURCE_DIR + "/notebooks";
+  REQUIRE(std::system(command.c_str()) == 0);
+}
+
+// Jupyter's, IPython's and matplotlib's state in the test's folder, not the user's.
+std::string python_state(const std::string& dir) {
+  return "MPLCONFIGDIR=" + dir + "/state/mpl IPYTHONDIR=" + dir + "/state/ipython JUPYTER_RUNTIME_DIR=" + dir +
+         "/state/runtime JUPYTER_DATA_DIR=" + dir + "/state/data JUPYTER_CONFIG_DIR=" + dir + "/state/config ";
+}
+
+std::string percent_decoded(const std::string& text) {
+  std::string out;
+  for (std::size_t i = 0; i < text.size(); ++i)
+    if (text[i] == '%' && i + 2 < text.size()) out += static_cast<char>(std::stoi(text.substr(i + 1, 2), nullptr, 16)), i += 2;
+    else out += text[i];
+  return out;
+}
+
+// The targets of the Markdown image links ![...](TARGET) of a text.
+std::vector<std::string> image_links(const std::string& markdown) {
+  std::vector<std::string> links;
+  for (auto at = markdown.find("]("); at != std::string::npos; at = markdown.find("](", at + 2)) {
+    const auto open = markdown.rfind("![", at);
+    if (open == std::string::npos || markdown.find('\n', open) < at) continue;
+    links.push_back(percent_decoded(markdown.substr(at + 2, markdown.find(')', at) - at - 2)));
+  }
+  return links;
+}
+
+// The "## " headings of a Markdown text, in order.
+std::vector<std::string> headings(const std::string& markdown) {
+  std::vector<std::string> found;
+  for (auto at = markdown.find("\n## "); at != std::string::npos; at = markdown.find("\n## ", at + 1))
+    found.push_back(markdown.substr(at + 4, markdown.find('\n', at + 1) - at - 4));
+  return found;
+}
+
+}  // namespace
+
+TEST_CASE("analyze --figures works from another folder with a relative -o, on tasks named with spaces, and links "
+          "every figure it drew", "[analyze]") {
+  const std::string dir = fresh_test_dir("test_analyze_figures");
+  make_named_dump(dir);
+  std::filesystem::create_directories(dir + "/elsewhere");
+  const CliResult result = run_cli("analyze ../named.h5 -o relfig --figures --outcomes ../outcomes.csv",
+                                   "cd " + dir + "/elsewhere && " + python_state(dir));
+  INFO(result.err);
+  REQUIRE(result.exit_code == 0);
+  CHECK(result.err.find("figures: rendered") != std::string::npos);
+  const std::string report_dir = dir + "/elsewhere/relfig/";
+  const std::string markdown = read_whole_file(report_dir + "report.md");
+  CHECK(markdown == result.out);
+
+  // Every figure the report links exists, and each of the four kinds is there.
+  const auto links = image_links(markdown);
+  for (const auto& link : links) {
+    INFO(link);
+    REQUIRE(std::filesystem::exists(report_dir + link));
+    CHECK(std::filesystem::file_size(report_dir + link) > 10000);
+  }
+  for (const std::string kind : {"figures/separability_heatmap_tiny-dit_camera.png", "figures/separability_scatter_tiny-dit_camera_",
+                                 "figures/pairwise_tiny-dit_camera.png", "figures/steerability.png"}) {
+    INFO(kind);
+    CHECK(std::any_of(links.begin(), links.end(), [&](const std::string& link) { return link.starts_with(kind); }));
+  }
+  const std::string check = std::string(WAM_PYTHON) + " " + WAM_SOURCE_DIR + "/tests/reference/check_figures.py " + report_dir +
+                            "figures 'separability_*.png' 'pairwise_*.png' steerability.png > /dev/null";
+  CHECK(std::system(check.c_str()) == 0);
+
+  // What to do next first, the options last; the steerable groups' sources, layers and basis commands.
+  const auto sections = headings(markdown);
+  REQUIRE(sections.size() >= 3);
+  CHECK(sections.front() == "What this means / what to do next");
+  CHECK(sections.back() == "Options");
+  CHECK(markdown.find("source task **pick up cup**") != std::string::npos);
+  CHECK(markdown.find("steer at layer") != std::string::npos);
+  CHECK(markdown.find("pooled r = ") != std::string::npos);
+  CHECK(markdown.find("| all | 16 |") != std::string::npos);
+  CHECK(std::filesystem::exists(report_dir + "predict_calibration.csv"));
+  // The basis commands run as printed, from the folder analyze ran in.
+  const auto block = markdown.find("```sh\n");
+  REQUIRE(block != std::string::npos);
+  const std::string commands = markdown.substr(block + 6, markdown.find("```", block + 6) - block - 6);
+  CHECK(commands.find("--tasks 'pick up cup'") != std::string::npos);
+  CHECK(commands.find("--tasks 'push button'") != std::string::npos);
+  std::size_t ran = 0;
+  for (std::size_t at = 0, end; (end = commands.find('\n', at)) != std::string::npos; at = end + 1) {
+    const std::string line = commands.substr(at, end - at);
+    REQUIRE(line.starts_with("wam-separability basis "));
+    INFO(line);
+    CHECK(std::system(("cd " + dir + "/elsewhere && " + WAM_CLI + line.substr(16) + " > /dev/null 2>&1").c_str()) == 0);
+    ++ran;
+  }
+  CHECK(ran == 2);
+  CHECK(std::filesystem::exists(dir + "/elsewhere/basis_tiny-dit_camera_pick-up-cup.h5"));
+}
+
+TEST_CASE("analyze --figures: a failing notebook or a missing Python exits 4 with one line and writes no report", "[analyze]") {
+  const std::string dir = fresh_test_dir("test_analyze_figures_fail");
+  make_named_dump(dir, true);
+  const std::string dump = dir + "/named.h5";
+  // An earlier report in the folder stays as it was.
+  REQUIRE(run_cli("analyze " + dump + " -o " + dir + "/report").exit_code == 0);
+  const std::string before = read_whole_file(dir + "/report/report.md");
+  const CliResult failed = run_cli("analyze " + dump + " -o " + dir + "/report --figures",
+                                   python_state(dir) + "WAM_NOTEBOOK_DIR=" + dir + "/broken_notebooks ");
+  CHECK(failed.exit_code == 4);
+  CHECK(count_lines(failed.err) == 1);
+  CHECK(failed.err.find("notebook pairwise.ipynb failed (RuntimeError: a planted failure)") != std::string::npos);
+  const std::string log = dir + "/report/notebooks/pairwise.log";
+  CHECK(failed.err.find("its log: " + log) != std::string::npos);
+  CHECK(read_whole_file(log).find("a planted failure") != std::string::npos);
+  CHECK(read_whole_file(dir + "/report/report.md") == before);
+  CHECK_FALSE(std::filesystem::exists(dir + "/report/figures"));
+
+  const CliResult no_python = run_cli("analyze " + dump + " -o " + dir + "/no_python --figures", "WAM_PYTHON=/nonexistent/python3 ");
+  CHECK(no_python.exit_code == 4);
+  CHECK(count_lines(no_python.err) == 1);
+  CHECK(no_python.err.find("--figures: /nonexistent/python3 with nbconvert") != std::string::npos);
+  CHECK_FALSE(std::filesystem::exists(dir + "/no_python"));
 }
