@@ -1,11 +1,13 @@
 #include "cli/figure_renderer.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdlib>
 #include <filesystem>
 #include <fmt/format.h>
 #include <fstream>
 #include <sstream>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "wamsep/error.hpp"
@@ -43,6 +45,21 @@ std::string last_line(const std::string& text) {
   std::string line = text.substr(start == std::string::npos ? 0 : start + 1, end + 1 - (start == std::string::npos ? 0 : start + 1));
   if (line.size() > 200) line = line.substr(0, 197) + "...";
   return line;
+}
+
+// Runs a shell command and returns its wait status. Unlike std::system this leaves SIGINT and
+// SIGQUIT as they are here, so Ctrl-C stops analyze (nbconvert itself carries on past one).
+int run_shell(const std::string& command) {
+  const pid_t child = ::fork();
+  if (child < 0) return -1;
+  if (child == 0) {
+    ::execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  int status = 0;
+  while (::waitpid(child, &status, 0) < 0)
+    if (errno != EINTR) return -1;
+  return status;
 }
 
 // The regular files of a folder, sorted by name.
@@ -102,9 +119,11 @@ FigureRun render_report_figures(const FigureStaging& staging) {
         "--ExecutePreprocessor.timeout=1800 --output-dir {} {} > {} 2>&1",
         quoted(report.string()), quoted(figures.string()), quoted(python()), quoted(executed.string()),
         quoted((notebook_dir() / name).string()), quoted(log.string()));
-    if (std::system(command.c_str()) != 0) {
+    const int status = run_shell(command);
+    if (status != 0) {
       const std::string text = read_file(log);
-      run.failure = FigureFailure{name, text, last_line(text)};
+      const std::string line = last_line(text);
+      run.failure = FigureFailure{name, text, line.empty() ? fmt::format("no output, status {}", status) : line};
       return run;
     }
   }
