@@ -44,7 +44,8 @@ if(WAM_FUZZ)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-# The Python binding (python/, module wamsep): WAM_BUILD_PYTHON and what it needs of the libraries.
+# The Python package (python/, wamsep): where it goes, WAM_BUILD_PYTHON (its compiled extension) and
+# what the extension needs of the libraries.
 include(python/configure.cmake)
 
 add_library(wam_warnings INTERFACE)
@@ -81,9 +82,7 @@ if(WAM_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
-if(WAM_BUILD_PYTHON)
-  add_subdirectory(python)  # after enable_testing(): python/tests registers CTest tests
-endif()
+add_subdirectory(python)  # after enable_testing(): python/tests registers CTest tests
 if(WAM_BUILD_BENCH)
   add_subdirectory(bench)
 endif()

@@ -1,9 +1,27 @@
-# Included by the top-level CMakeLists.txt before the libraries are defined: the option
-# WAM_BUILD_PYTHON (the module wamsep, python/; README.md, "Python binding"), ON by default where
-# Debian's pybind11-dev and python3-dev are installed for WAM_PYTHON (and not for WAM_FUZZ), and
-# what the module needs of the libraries' build.
+# Included by the top-level CMakeLists.txt before the libraries are defined: where the package
+# wamsep is assembled and installed, the option WAM_BUILD_PYTHON (its compiled extension
+# wamsep._core, python/; README.md, "Python binding"), ON by default where Debian's pybind11-dev and
+# python3-dev are installed for WAM_PYTHON (and not for WAM_FUZZ), and what the extension needs of
+# the libraries' build.
 set(Python_EXECUTABLE ${WAM_PYTHON})
 find_package(Python 3 QUIET COMPONENTS Interpreter Development.Module)
+
+# build/python: the folder to put on PYTHONPATH (it holds the package folder wamsep/).
+set(WAM_PYTHON_PATH ${PROJECT_BINARY_DIR}/python)
+# Where `cmake --install --prefix P` puts the package, relative to P: WAM_PYTHON's site-packages
+# of the posix_prefix scheme (lib/python3.11/site-packages), the layout `pip install --prefix` of
+# an upstream Python uses; e.g. -DWAM_PYTHON_INSTALL_DIR=lib/python3/dist-packages for Debian's
+# python3 to find it under /usr/local without PYTHONPATH.
+set(WAM_PYTHON_SITE lib/python3/site-packages)
+if(Python_Interpreter_FOUND)
+  execute_process(COMMAND ${Python_EXECUTABLE} -c
+                          "import sysconfig; print(sysconfig.get_path('platlib', 'posix_prefix', vars={'base': '', 'platbase': ''}).lstrip('/'))"
+                  OUTPUT_VARIABLE WAM_PYTHON_SITE OUTPUT_STRIP_TRAILING_WHITESPACE RESULT_VARIABLE site_result)
+  if(NOT site_result EQUAL 0 OR WAM_PYTHON_SITE STREQUAL "")
+    set(WAM_PYTHON_SITE lib/python3/site-packages)
+  endif()
+endif()
+set(WAM_PYTHON_INSTALL_DIR ${WAM_PYTHON_SITE} CACHE STRING "Where cmake --install puts the Python package wamsep, relative to the prefix")
 if(Python_FOUND)
   find_package(pybind11 2.6 CONFIG QUIET)
 endif()
@@ -11,7 +29,7 @@ set(WAM_PYTHON_DEFAULT OFF)
 if(pybind11_FOUND AND NOT WAM_FUZZ)
   set(WAM_PYTHON_DEFAULT ON)
 endif()
-option(WAM_BUILD_PYTHON "Build the Python binding python/ (module wamsep)" ${WAM_PYTHON_DEFAULT})
+option(WAM_BUILD_PYTHON "Build the compiled extension wamsep._core of the Python package python/" ${WAM_PYTHON_DEFAULT})
 if(WAM_BUILD_PYTHON)
   if(NOT pybind11_FOUND)
     message(FATAL_ERROR "WAM_BUILD_PYTHON needs pybind11 (pybind11-dev) and the headers of ${WAM_PYTHON} (python3-dev)")

@@ -1,4 +1,5 @@
-// The Python module `wamsep`: the library's metric, sweeps and bases on numpy arrays and dump
+// The compiled extension `wamsep._core` of the package wamsep (python/wamsep/__init__.py re-exports
+// it): the library's metric, sweeps and bases on numpy arrays and dump
 // files, with the CLI's numbers bit for bit (README.md, "Python binding").
 #include "binding.hpp"
 
@@ -8,7 +9,7 @@
 #define WAMSEP_VERSION "0"
 #endif
 
-PYBIND11_MODULE(wamsep, m) {
+PYBIND11_MODULE(_core, m) {
   namespace py = pybind11;
   m.doc() =
       "Separability of perturbations in activation dumps of robot World Action Models: the C++ library of\n"

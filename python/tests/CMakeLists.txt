@@ -1,9 +1,16 @@
-# The binding's tests (README.md, "Python binding"): Debian's python (WAM_PYTHON) with the built
-# module on PYTHONPATH; each writes into its own folder of the build tree.
-foreach(name bit_identity errors)
+# The package's tests (README.md, "Python binding" and "From PyTorch"): Debian's python (WAM_PYTHON)
+# with build/python (WAM_PYTHON_PATH) on PYTHONPATH; each writes into its own folder of the build
+# tree. Those that need python3-torch exit 77 (CTest: skipped) with one line saying so where it is
+# missing; .ci/setup installs it. bit_identity and errors test the compiled extension.
+set(tests package dump_writer interrupted_capture capture steering readme_pytorch install)
+if(WAM_BUILD_PYTHON)
+  list(PREPEND tests bit_identity errors)
+endif()
+foreach(name IN LISTS tests)
   add_test(NAME python_${name}
-           COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=$<TARGET_FILE_DIR:wamsep> WAM_CLI=$<TARGET_FILE:wam-separability>
-                   WAM_SOURCE_DIR=${PROJECT_SOURCE_DIR} WAM_TEST_DIR=${PROJECT_BINARY_DIR}/python_${name}
+           COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${WAM_PYTHON_PATH} WAM_CLI=$<TARGET_FILE:wam-separability>
+                   WAM_SOURCE_DIR=${PROJECT_SOURCE_DIR} WAM_BUILD_DIR=${PROJECT_BINARY_DIR}
+                   WAM_TEST_DIR=${PROJECT_BINARY_DIR}/python_${name} WAM_EXTENSION=$<BOOL:${WAM_BUILD_PYTHON}>
                    ${WAM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_${name}.py)
-  set_tests_properties(python_${name} PROPERTIES TIMEOUT 120 LABELS python)
+  set_tests_properties(python_${name} PROPERTIES TIMEOUT 120 LABELS python SKIP_RETURN_CODE 77)
 endforeach()

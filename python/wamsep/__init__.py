@@ -1,0 +1,61 @@
+"""wamsep: separability of perturbations in activation dumps of robot World Action Models.
+
+From PyTorch to a dump and back (pure Python: numpy, h5py; torch for the hooks):
+  Recorder(modules, sink, ...)     forward hooks that pool block outputs per denoising step and sample
+  DumpWriter(path, ...)            writes the dump format (data/FORMAT.md) as samples come, N unknown
+  MemorySink()                     keeps captured samples in memory instead
+  Clock()                          the denoising step hooks are in: clock.timestep(t), clock.steps(ts)
+  read_bases(path) / BasisFile     the `basis` command's output by perturbation, task, layer, timestep
+  Steering(modules, controller)    forward hooks that add a controller's correction to block outputs
+  Controller, ActAdd, SubspaceActAdd, SubspaceFeedback, SteeringContext   what steering adds, and why
+
+The analysis (the compiled extension wamsep._core, the C++ library's numbers bit for bit):
+"""
+from . import _extension
+from ._extension import InputError
+from ._version import __version__
+
+separability = _extension.functions["separability"]
+sweep = _extension.functions["sweep"]
+pairwise = _extension.functions["pairwise"]
+basis = _extension.functions["basis"]
+basis_sweep = _extension.functions["basis_sweep"]
+benjamini_hochberg = _extension.functions["benjamini_hochberg"]
+extension_available = _extension.available
+
+__doc__ += _extension.doc
+
+# The pure-Python parts load on first use, so that `import wamsep` needs neither torch nor h5py.
+_LAZY = {
+    "Clock": "timesteps",
+    "TokenSelection": "tokens",
+    "Recorder": "capture",
+    "MemorySink": "capture",
+    "DumpWriter": "dump_writer",
+    "BasisFile": "bases",
+    "Basis": "bases",
+    "read_bases": "bases",
+    "Steering": "steering",
+    "SteeringContext": "steering",
+    "Controller": "steering",
+    "ActAdd": "steering",
+    "SubspaceActAdd": "steering",
+    "SubspaceFeedback": "steering",
+}
+
+__all__ = ["separability", "sweep", "pairwise", "basis", "basis_sweep", "benjamini_hochberg", "InputError",
+           "extension_available", "__version__", *_LAZY]
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'wamsep' has no attribute '{name}'")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

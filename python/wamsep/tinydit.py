@@ -1,0 +1,167 @@
+"""A small but real diffusion-transformer policy, for the examples, tests and benchmarks (CPU, seconds).
+
+TinyDiT: a camera image cut into patches (a convolutional patch embedding), one proprio / gripper
+token and a chunk of noised action tokens form the sequence; adaLN-Zero blocks (DiT: LayerNorm
+without affine parameters, shift / scale / gate from the conditioning) are conditioned on the
+denoising timestep (sinusoidal embedding + MLP) plus a task embedding; the output head predicts the
+noise of the action tokens. sample() runs a deterministic DDIM sampler over the model's timesteps
+(x0 clipped to [-1, 1], as diffusers' clip_sample does).
+Weights are random with a fixed seed (the gates are not zero as in a freshly initialised DiT, so
+that the blocks do something); the numbers mean nothing, the structure is the real one.
+
+episodes() makes inputs for a task: a smooth random scene per task plus per-episode variation,
+seen through a camera crop, a proprio vector and the sampler's initial action noise, clean or with a
+perturbation: "noise" (Gaussian image noise), "camera" (the crop shifted), "gripper" (an offset on
+the proprio token's gripper entry).
+"""
+import math
+
+import numpy as np
+import torch
+from torch import nn
+
+
+def timestep_embedding(t, dim):
+    half = dim // 2
+    frequencies = torch.exp(-math.log(10000.0) * torch.arange(half, dtype=torch.float32) / half)
+    angles = t.float()[:, None] * frequencies[None, :]
+    return torch.cat([torch.cos(angles), torch.sin(angles)], dim=1)
+
+
+class Block(nn.Module):
+    """A DiT block with adaLN-Zero conditioning: x + g1 * attn(mod(LN(x))) then x + g2 * mlp(mod(LN(x)))."""
+
+    def __init__(self, dim, heads):
+        super().__init__()
+        self.heads = heads
+        self.norm1 = nn.LayerNorm(dim, elementwise_affine=False, eps=1e-6)
+        self.qkv = nn.Linear(dim, 3 * dim)
+        self.proj = nn.Linear(dim, dim)
+        self.norm2 = nn.LayerNorm(dim, elementwise_affine=False, eps=1e-6)
+        self.mlp = nn.Sequential(nn.Linear(dim, 4 * dim), nn.GELU(approximate="tanh"), nn.Linear(4 * dim, dim))
+        self.modulation = nn.Sequential(nn.SiLU(), nn.Linear(dim, 6 * dim))
+
+    def attention(self, x):
+        B, S, D = x.shape
+        q, k, v = self.qkv(x).reshape(B, S, 3, self.heads, D // self.heads).permute(2, 0, 3, 1, 4)
+        weights = torch.softmax(q @ k.transpose(-2, -1) / math.sqrt(D // self.heads), dim=-1)
+        return self.proj((weights @ v).transpose(1, 2).reshape(B, S, D))
+
+    def forward(self, x, c):
+        shift1, scale1, gate1, shift2, scale2, gate2 = self.modulation(c)[:, None, :].chunk(6, dim=2)
+        x = x + gate1 * self.attention(self.norm1(x) * (1 + scale1) + shift1)
+        return x + gate2 * self.mlp(self.norm2(x) * (1 + scale2) + shift2)
+
+
+class TinyDiT(nn.Module):
+    """image [B, 3, H, W] -> patches; proprio [B, P]; actions [B, A, action_dim]; t [B]; task [B] (ints)."""
+
+    def __init__(self, *, image_size=16, patch=4, dim=32, depth=6, heads=2, action_dim=7, chunk=4, proprio_dim=8,
+                 tasks=3, steps=5, seed=0):
+        super().__init__()
+        generator = torch.Generator().manual_seed(seed)
+        self.image_size, self.patch, self.chunk, self.action_dim, self.proprio_dim = image_size, patch, chunk, action_dim, proprio_dim
+        self.patches = (image_size // patch) ** 2
+        self.dim = dim
+        self.patch_embed = nn.Conv2d(3, dim, patch, stride=patch)
+        self.proprio_embed = nn.Linear(proprio_dim, dim)
+        self.action_embed = nn.Linear(action_dim, dim)
+        self.position = nn.Parameter(torch.zeros(1, self.patches + 1 + chunk, dim))
+        self.time_mlp = nn.Sequential(nn.Linear(dim, dim), nn.SiLU(), nn.Linear(dim, dim))
+        self.task_embed = nn.Embedding(tasks, dim)
+        self.blocks = nn.ModuleList(Block(dim, heads) for _ in range(depth))
+        self.final_norm = nn.LayerNorm(dim, elementwise_affine=False, eps=1e-6)
+        self.final_modulation = nn.Sequential(nn.SiLU(), nn.Linear(dim, 2 * dim))
+        self.head = nn.Linear(dim, action_dim)
+        with torch.no_grad():
+            for name, p in self.named_parameters():
+                fan_in = p.shape[1] if p.dim() > 1 else p.shape[0]
+                if p.dim() == 4:
+                    fan_in = p.shape[1] * p.shape[2] * p.shape[3]
+                scale = 0.02 if name == "position" else 0.3 if "modulation" in name else 1.0 / math.sqrt(fan_in)
+                p.copy_(torch.randn(p.shape, generator=generator) * scale)
+        # DDIM over `steps` of a 1000-step linear beta schedule: the stored timesteps are these values.
+        betas = torch.linspace(1e-4, 0.02, 1000, dtype=torch.float64)
+        self.register_buffer("alphas_cumprod", torch.cumprod(1 - betas, 0), persistent=False)
+        self.timesteps = [float(t) for t in np.linspace(999, 0, steps).round()]
+        self.eval()
+
+    @property
+    def action_tokens(self):
+        """The positions of the action tokens in the sequence (a slice)."""
+        return slice(self.patches + 1, self.patches + 1 + self.chunk)
+
+    @property
+    def proprio_token(self):
+        return self.patches
+
+    def tokens(self, image, proprio, actions):
+        patches = self.patch_embed(image).flatten(2).transpose(1, 2)
+        return torch.cat([patches, self.proprio_embed(proprio)[:, None], self.action_embed(actions)], dim=1) + self.position
+
+    def forward(self, image, proprio, actions, t, task, return_hidden=False):
+        """The predicted noise of the action tokens [B, A, action_dim] (and each block's output if return_hidden)."""
+        t = torch.as_tensor(t, dtype=torch.float32).reshape(-1).expand(image.shape[0])
+        c = self.time_mlp(timestep_embedding(t, self.dim)) + self.task_embed(torch.as_tensor(task).reshape(-1).expand(image.shape[0]))
+        x = self.tokens(image, proprio, actions)
+        hidden = []
+        for block in self.blocks:
+            x = block(x, c)
+            hidden.append(x)
+        shift, scale = self.final_modulation(c)[:, None, :].chunk(2, dim=2)
+        eps = self.head(self.final_norm(x) * (1 + scale) + shift)[:, self.action_tokens]
+        return (eps, hidden) if return_hidden else eps
+
+    @torch.no_grad()
+    def sample(self, episode, steps=None, return_hidden=False):
+        """Deterministic DDIM from the episode's initial action noise: the action chunk [B, A, action_dim].
+        steps: the timesteps to run, default self.timesteps; pass recorder.steps(model.timesteps) to
+        run each step inside the recorder's timestep context. return_hidden: also every step's block
+        outputs, [step][block] -> [B, S, D] (the direct forward pass the tests compare hooks with)."""
+        x = episode["noise"].clone()
+        hidden = []
+        schedule = self.timesteps
+        for t in (schedule if steps is None else steps):
+            i = schedule.index(float(t))
+            a_t = self.alphas_cumprod[int(t)]
+            a_prev = self.alphas_cumprod[int(schedule[i + 1])] if i + 1 < len(schedule) else torch.tensor(1.0, dtype=torch.float64)
+            out = self(episode["image"], episode["proprio"], x, t, episode["task"], return_hidden=return_hidden)
+            eps = out[0] if return_hidden else out
+            if return_hidden:
+                hidden.append(out[1])
+            x0 = ((x - math.sqrt(1 - a_t) * eps) / math.sqrt(a_t)).clamp(-1, 1)  # actions live in [-1, 1]
+            x = (math.sqrt(a_prev) * x0 + math.sqrt(1 - a_prev) * eps).float()
+        return (x, hidden) if return_hidden else x
+
+
+PERTURBATIONS = ("noise", "camera", "gripper")
+
+
+def episodes(model, task, n, *, seed, perturbation=None, strength=None):
+    """n episodes of `task` (an int) as a dict of tensors: image, proprio, noise (the sampler's initial
+    actions), task. The same seed gives the same scenes, proprio and noise, so that a clean and a
+    perturbed call with one seed are pairs that differ by the perturbation only. perturbation: None,
+    "noise" (Gaussian image noise of std strength, default 1), "camera" (the crop shifted by strength
+    pixels, default 2) or "gripper" (strength, default 1, added to the proprio token's last entry)."""
+    g = np.random.default_rng([seed, task])
+    size, margin = model.image_size, 4
+    full = size + 2 * margin
+    scene_rng = np.random.default_rng([1000, task])
+    coarse = scene_rng.normal(size=(3, 5, 5))
+    base = np.kron(coarse, np.ones((full // 5 + 1, full // 5 + 1)))[:, :full, :full]
+    variation = np.kron(g.normal(size=(n, 3, 4, 4)), np.ones((full // 4 + 1, full // 4 + 1)))[:, :, :full, :full]
+    scenes = base[None] + 0.5 * variation
+    dx = 0
+    if perturbation == "camera":
+        dx = int(2 if strength is None else strength)
+    image = scenes[:, :, margin:margin + size, margin + dx:margin + dx + size].copy()
+    proprio = g.normal(size=(n, model.proprio_dim)) * 0.5
+    noise = g.normal(size=(n, model.chunk, model.action_dim))
+    if perturbation == "noise":
+        image = image + (1.0 if strength is None else strength) * np.random.default_rng([seed, task, 7]).normal(size=image.shape)
+    elif perturbation == "gripper":
+        proprio[:, -1] += 1.0 if strength is None else strength
+    elif perturbation not in (None, "camera"):
+        raise ValueError(f"perturbation: expected None or one of {PERTURBATIONS}, got {perturbation!r}")
+    return {"image": torch.tensor(image, dtype=torch.float32), "proprio": torch.tensor(proprio, dtype=torch.float32),
+            "noise": torch.tensor(noise, dtype=torch.float32), "task": torch.full((n,), task, dtype=torch.long)}
