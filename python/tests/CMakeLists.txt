@@ -9,7 +9,8 @@ endif()
 foreach(name IN LISTS tests)
   add_test(NAME python_${name}
            COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${WAM_PYTHON_PATH} WAM_CLI=$<TARGET_FILE:wam-separability>
-                   WAM_SOURCE_DIR=${PROJECT_SOURCE_DIR} WAM_BUILD_DIR=${PROJECT_BINARY_DIR}
+                   WAM_SOURCE_DIR=${PROJECT_SOURCE_DIR} WAM_BUILD_DIR=${PROJECT_BINARY_DIR} WAM_CMAKE=${CMAKE_COMMAND}
+                   WAM_PYTHON_INSTALL_DIR=${WAM_PYTHON_INSTALL_DIR}
                    WAM_TEST_DIR=${PROJECT_BINARY_DIR}/python_${name} WAM_EXTENSION=$<BOOL:${WAM_BUILD_PYTHON}>
                    ${WAM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_${name}.py)
   set_tests_properties(python_${name} PROPERTIES TIMEOUT 120 LABELS python SKIP_RETURN_CODE 77)
