@@ -401,4 +401,7 @@ class DumpWriter:
     def __del__(self):
         # Dropped without close(): the samples are not a dump.
         if getattr(self, "_file", None) is not None:
-            self.abort()
+            try:
+                self.abort()
+            except Exception:  # interpreter shutdown: h5py or os may be gone already
+                pass
