@@ -1,18 +1,20 @@
 """Capture benchmark: what wamsep's hooks and streaming writer cost, in one run.
 
-usage: PYTHONPATH=build/python /usr/bin/python3 bench/capture_bench.py [--build build] [--small]
+usage: PYTHONPATH=build/python /usr/bin/python3 bench/capture_bench.py [--build build] [--small] [--chunk-samples C]
 
-1. Capture overhead on the test DiT (wamsep.tinydit.TinyDiT, CPU): the DDIM sampler over a batch,
-   plain against the same runs under a Recorder streaming into a DumpWriter (hooks on every block,
-   pooling over the action tokens, the writer's appends and its close), pooled only and with rows;
-   the runs alternate and the fastest of each kind counts. Target: at most 1.15.
-2. The sweep on a streamed dump: the same values (10 tasks x 28 layers x 5 timesteps x 30 pairs,
-   D = 2048, float32, fletcher32) written by a DumpWriter one sample at a time with chunks of
-   --chunk-samples samples (a slab read touches ceil(30 / c) chunks), and in one go by h5py as
-   FORMAT.md advises (one chunk per slab); `wam-separability separability --trusted` on each, with
-   the default chance level (100 permutations) and without (--permutations 0, where reads weigh
-   most), each dump dropped from the page cache and read back first, alternating, best of --repeats.
-   Target: at most 1.3.
+1. Capture overhead on the test DiT (wamsep.tinydit.TinyDiT, CPU, 1 thread): the DDIM sampler over a
+   batch, plain against the same runs under a Recorder streaming into an open DumpWriter (hooks on
+   every block, pooling over the action tokens, the appends), pooled only and with rows; the runs
+   alternate and the fastest of each kind counts. The writer's fixed cost per file (creating it,
+   and close(): the last writes, two fsyncs, the marker and the rename) is timed apart. Target: at
+   most 1.15.
+2. The sweep on a streamed dump: the same values (3 tasks x 28 layers x 5 timesteps x 120 pairs,
+   D = 2048, float32, fletcher32: 826 MB) written by a DumpWriter one sample at a time with its
+   default buffer (256 MiB: chunks of 58 samples, 3 per slab; --chunk-samples C for smaller ones),
+   and in one go by h5py as FORMAT.md advises (one chunk per slab); `wam-separability separability
+   --trusted` on each, with the default chance level (100 permutations) and without
+   (--permutations 0, where reads weigh most), each dump dropped from the page cache and read back
+   first, alternating, the fastest of --repeats; wall and CPU seconds. Target: at most 1.3.
 """
 import argparse
 import os
@@ -24,14 +26,14 @@ import numpy as np
 
 here = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, here)
-from bench_util import best_of, settle_page_cache  # noqa: E402
+from bench_util import run_usage, settle_page_cache  # noqa: E402
 
 parser = argparse.ArgumentParser()
 parser.add_argument("--build", default=os.path.join(here, "..", "build"))
 parser.add_argument("--work", default="/tmp/wam-bench")
-parser.add_argument("--small", action="store_true", help="a quick run: 3 tasks x 12 layers x 5 timesteps x 30 pairs, D = 512")
-parser.add_argument("--chunk-samples", type=int, default=8)
-parser.add_argument("--runs", type=int, default=5, help="sampler runs per kind in part 1")
+parser.add_argument("--small", action="store_true", help="a quick run: 3 tasks x 12 layers x 5 timesteps x 120 pairs, D = 256")
+parser.add_argument("--chunk-samples", type=int, help="c of the streamed dump (default: the writer's, from its buffer)")
+parser.add_argument("--runs", type=int, default=10, help="sampler runs per measurement in part 1")
 parser.add_argument("--batch", type=int, default=16)
 parser.add_argument("--repeats", type=int, default=5, help="alternating rounds of each measurement; the fastest counts")
 args = parser.parse_args()
@@ -56,37 +58,43 @@ def plain():
     return time.perf_counter() - start
 
 
-def captured(rows):
+def captured(recorder):
     start = time.perf_counter()
-    with wamsep.DumpWriter(path, model="tiny-dit", module="action", layers=range(len(model.blocks)),
-                           timesteps=model.timesteps) as dump, \
-         wamsep.Recorder(model.blocks, dump, tokens=model.action_tokens, rows=rows) as recorder:
-        for i in range(args.runs):
-            with recorder.sample("pos" if i % 2 == 0 else "neg", "task_0", "noise"):
-                model.sample(batch, steps=recorder.steps(model.timesteps))
+    for i in range(args.runs):
+        with recorder.sample("pos" if i % 2 == 0 else "neg", "task_0", "noise"):
+            model.sample(batch, steps=recorder.steps(model.timesteps))
     return time.perf_counter() - start
 
 
 torch.set_num_threads(1)
 plain()  # warm-up
-times = {"plain": [], "pooled": [], "pooled + rows": []}
+times = {"plain": [], "pooled": [], "pooled + rows": [], "open + close": []}
 for _ in range(args.repeats):
     times["plain"].append(plain())
-    times["pooled"].append(captured(False))
-    times["pooled + rows"].append(captured(True))
+    for kind, rows in (("pooled", False), ("pooled + rows", True)):
+        start = time.perf_counter()
+        dump = wamsep.DumpWriter(path, model="tiny-dit", module="action", layers=range(len(model.blocks)),
+                                 timesteps=model.timesteps)
+        fixed = time.perf_counter() - start
+        with wamsep.Recorder(model.blocks, dump, tokens=model.action_tokens, rows=rows) as recorder:
+            times[kind].append(captured(recorder))
+        start = time.perf_counter()
+        dump.close()
+        times["open + close"].append(fixed + time.perf_counter() - start)
 base = min(times["plain"])
 forwards = args.runs * len(model.timesteps)
 print(f"1. capture on the test DiT ({len(model.blocks)} blocks, D = {model.dim}, {args.batch} samples x "
       f"{len(model.timesteps)} steps per run, {args.runs} runs, torch {torch.__version__}, 1 thread):")
-print(f"   plain forward        {base:7.3f} s  ({1e3 * base / forwards:.2f} ms per forward)")
+print(f"   plain forward                  {base:7.3f} s  ({1e3 * base / forwards:.2f} ms per forward)")
 for kind in ("pooled", "pooled + rows"):
     t = min(times[kind])
-    print(f"   hooks + writer, {kind:13} {t:7.3f} s  ratio {t / base:.3f}  (target <= 1.15)")
+    print(f"   hooks + writer, {kind:14} {t:7.3f} s  ratio {t / base:.3f}  (target <= 1.15)")
+print(f"   the writer's fixed cost per file (create + close, 2 fsyncs): {1e3 * min(times['open + close']):.0f} ms")
 
 # ---------------------------------------------------------------- 2. the sweep on a streamed dump
-tasks, L, T, pairs, D = (3, 12, 5, 30, 512) if args.small else (10, 28, 5, 30, 2048)
+tasks, L, T, pairs, D = (3, 12, 5, 120, 256) if args.small else (3, 28, 5, 120, 2048)
 layers, timesteps = list(range(L)), [float(t) for t in range(T)]
-streamed = os.path.join(args.work, f"capture_bench_streamed_{tasks}x{L}x{T}x{pairs}x{D}_c{args.chunk_samples}.h5")
+streamed = os.path.join(args.work, f"capture_bench_streamed_{tasks}x{L}x{T}x{pairs}x{D}_c{args.chunk_samples or 'default'}.h5")
 one_go = os.path.join(args.work, f"capture_bench_one_go_{tasks}x{L}x{T}x{pairs}x{D}.h5")
 
 
@@ -100,12 +108,14 @@ def sample(task, side, i):
 if not os.path.exists(streamed):
     sample_bytes = L * T * D * 4
     start = time.perf_counter()
-    with wamsep.DumpWriter(streamed, model="bench", module="action", layers=layers, timesteps=timesteps,
-                           buffer_bytes=4 * args.chunk_samples * sample_bytes) as w:
+    buffer = {} if args.chunk_samples is None else {"buffer_bytes": 4 * args.chunk_samples * sample_bytes}
+    with wamsep.DumpWriter(streamed + ".tmp", model="bench", module="action", layers=layers, timesteps=timesteps,
+                           **buffer) as w:
         for task in range(tasks):
             for i in range(pairs):
                 for side in ("pos", "neg"):
                     w.append("shift", f"task_{task}", side, sample(task, side, i))
+    os.replace(streamed + ".tmp", streamed)
     print(f"   wrote {streamed} in {time.perf_counter() - start:.1f} s")
 if not os.path.exists(one_go):
     with h5py.File(one_go + ".tmp", "w", libver=("v110", "v110")) as f:
@@ -130,9 +140,11 @@ for label, options in (("default chance level", []), ("--permutations 0", ["--pe
     for _ in range(args.repeats):
         for name, dump in (("one go", one_go), ("streamed", streamed)):
             settle_page_cache(dump)
-            seconds, rss, out = best_of([tool, "separability", dump, "--trusted", "--threads", "2", *options], repeats=1)
-            results.setdefault(name, []).append((seconds, out))
-    (t_one, out_one), (t_streamed, out_streamed) = min(results["one go"]), min(results["streamed"])
-    same = out_one.replace(one_go, "") == out_streamed.replace(streamed, "")
-    print(f"   {label:20}: one go {t_one:.3f} s, streamed {t_streamed:.3f} s, ratio {t_streamed / t_one:.3f} "
-          f"(target <= 1.3); same table: {same}")
+            seconds, cpu, rss, out = run_usage([tool, "separability", dump, "--trusted", "--threads", "2", *options])
+            results.setdefault(name, []).append((seconds, cpu, out))
+    one, streaming = min(results["one go"]), min(results["streamed"])
+    cpu_one, cpu_streamed = min(r[1] for r in results["one go"]), min(r[1] for r in results["streamed"])
+    same = one[2] == streaming[2]
+    print(f"   {label:20}: one go {one[0]:.3f} s, streamed {streaming[0]:.3f} s, ratio {streaming[0] / one[0]:.3f} "
+          f"(target <= 1.3); CPU {cpu_one:.2f} s against {cpu_streamed:.2f} s, ratio {cpu_streamed / cpu_one:.3f}; "
+          f"same table: {same}")

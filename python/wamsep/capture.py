@@ -99,7 +99,11 @@ class _Sample:
         hidden = hidden.detach()
         if hidden.dtype != torch.float32:
             hidden = hidden.float()
-        pooled = self.tokens.pool(hidden)
+        if self.tokens.kind == "mask":
+            selected, pooled = None, self.tokens.pool(hidden)
+        else:
+            selected = self.tokens.select(hidden)
+            pooled = selected.mean(1)
         if self.pooled is None:
             L, T = self.filled.shape
             self.pooled = torch.empty((pooled.shape[0], L, T, pooled.shape[1]), dtype=torch.float32, device=pooled.device)
@@ -108,11 +112,13 @@ class _Sample:
                                f"D = {pooled.shape[1]} after batch {self.pooled.shape[0]} and D = {self.pooled.shape[3]}")
         self.pooled[:, position, slot] = pooled
         if self.rows_tokens is not None:
-            rows = self.rows_tokens.select(hidden)
+            rows = selected if self.rows_tokens is self.tokens else self.rows_tokens.select(hidden)
             if self.rows is None:
                 L, T = self.filled.shape
                 self.rows = torch.empty((rows.shape[0], L, T, rows.shape[1], rows.shape[2]), dtype=torch.float32,
                                         device=rows.device)
+            elif rows.shape[1] != self.rows.shape[3]:
+                raise RuntimeError(f"layer {self.recorder.layers[position]}: {rows.shape[1]} rows after {self.rows.shape[3]}")
             self.rows[:, position, slot] = rows
         self.filled[position, slot] = True
 

@@ -13,6 +13,7 @@ class TokenSelection:
         self._index = None  # integer positions as a numpy array (index / 1-D mask)
         self._mask = None   # [B, S] boolean mask as a numpy array
         self._cache = {}    # device -> tensor of the positions / mask
+        self._checked = set()  # block output shapes already checked (a hook sees the same shape every call)
         if spec is None or (isinstance(spec, str) and spec == "all"):
             return
         if isinstance(spec, str):
@@ -56,6 +57,8 @@ class TokenSelection:
         return self._cache[key]
 
     def _check(self, hidden, token_dim):
+        if token_dim == 1 and hidden.shape in self._checked:
+            return
         if hidden.dim() != 3 or token_dim != 1:
             raise ValueError(f"expected a block output of shape [batch, tokens, D], got {tuple(hidden.shape)}")
         S = hidden.shape[1]
@@ -68,6 +71,7 @@ class TokenSelection:
             raise ValueError(f"tokens: a mask of shape {self._mask.shape} for a block output of {tuple(hidden.shape)}")
         elif self.kind == "slice" and len(range(*self.spec.indices(S))) == 0:
             raise ValueError(f"tokens: {self.spec} selects none of the {S} tokens")
+        self._checked.add(hidden.shape)
 
     def select(self, hidden, token_dim=1):
         """The selected tokens [B, R, D] (not for a [B, S] mask, whose R may differ per sample)."""
