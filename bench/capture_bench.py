@@ -35,6 +35,7 @@ parser.add_argument("--small", action="store_true", help="a quick run: 3 tasks x
 parser.add_argument("--chunk-samples", type=int, help="c of the streamed dump (default: the writer's, from its buffer)")
 parser.add_argument("--runs", type=int, default=10, help="sampler runs per measurement in part 1")
 parser.add_argument("--batch", type=int, default=16)
+parser.add_argument("--only", choices=("capture", "sweep"), help="run part 1 (capture) or part 2 (sweep) only")
 parser.add_argument("--repeats", type=int, default=5, help="alternating rounds of each measurement; the fastest counts")
 args = parser.parse_args()
 sys.path.insert(0, os.path.join(args.build, "python"))
@@ -52,24 +53,24 @@ path = os.path.join(args.work, "capture_bench_dit.h5")
 
 
 def plain():
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for _ in range(args.runs):
         model.sample(batch)
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - cpu
 
 
 def captured(recorder):
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for i in range(args.runs):
         with recorder.sample("pos" if i % 2 == 0 else "neg", "task_0", "noise"):
             model.sample(batch, steps=recorder.steps(model.timesteps))
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - cpu
 
 
 torch.set_num_threads(1)
 plain()  # warm-up
 times = {"plain": [], "pooled": [], "pooled + rows": [], "open + close": []}
-for _ in range(args.repeats):
+for _ in range(0 if args.only == "sweep" else args.repeats):
     times["plain"].append(plain())
     for kind, rows in (("pooled", False), ("pooled + rows", True)):
         start = time.perf_counter()
@@ -81,15 +82,19 @@ for _ in range(args.repeats):
         start = time.perf_counter()
         dump.close()
         times["open + close"].append(fixed + time.perf_counter() - start)
-base = min(times["plain"])
-forwards = args.runs * len(model.timesteps)
-print(f"1. capture on the test DiT ({len(model.blocks)} blocks, D = {model.dim}, {args.batch} samples x "
-      f"{len(model.timesteps)} steps per run, {args.runs} runs, torch {torch.__version__}, 1 thread):")
-print(f"   plain forward                  {base:7.3f} s  ({1e3 * base / forwards:.2f} ms per forward)")
-for kind in ("pooled", "pooled + rows"):
-    t = min(times[kind])
-    print(f"   hooks + writer, {kind:14} {t:7.3f} s  ratio {t / base:.3f}  (target <= 1.15)")
-print(f"   the writer's fixed cost per file (create + close, 2 fsyncs): {1e3 * min(times['open + close']):.0f} ms")
+if times["plain"]:
+    base, base_cpu = min(t for t, _ in times["plain"]), min(c for _, c in times["plain"])
+    forwards = args.runs * len(model.timesteps)
+    print(f"1. capture on the test DiT ({len(model.blocks)} blocks, D = {model.dim}, {args.batch} samples x "
+          f"{len(model.timesteps)} steps per run, {args.runs} runs, torch {torch.__version__}, 1 thread), fastest of {args.repeats}:")
+    print(f"   plain forward                  {base:7.3f} s, CPU {base_cpu:.3f} s ({1e3 * base / forwards:.2f} ms per forward)")
+    for kind in ("pooled", "pooled + rows"):
+        t, c = min(t for t, _ in times[kind]), min(c for _, c in times[kind])
+        print(f"   hooks + writer, {kind:14} {t:7.3f} s, CPU {c:.3f} s: ratio {t / base:.3f} (CPU {c / base_cpu:.3f}); "
+              "target <= 1.15")
+    print(f"   the writer's fixed cost per file (create + close, 2 fsyncs): {1e3 * min(times['open + close']):.0f} ms")
+if args.only == "capture":
+    sys.exit(0)
 
 # ---------------------------------------------------------------- 2. the sweep on a streamed dump
 tasks, L, T, pairs, D = (3, 12, 5, 120, 256) if args.small else (3, 28, 5, 120, 2048)
