@@ -10,7 +10,7 @@
 namespace wam::analysis {
 
 // Root attributes from metadata, /bases/<i> per basis (datasets V, singular_values,
-// explained_variance_cumulative, ez, vz, ez_norm, actadd, n_rows, rank, layers; attributes naming
+// explained_variance_cumulative, ez, vz, ez_norm, actadd, n_rows, rank, layers, tasks; attributes naming
 // the job), then /index with one row per basis. io::write_hdf5_file writes it atomically, with the
 // attribute "complete" last.
 io::Hdf5Document basis_document(const std::vector<BasisJob>& jobs, const std::vector<SubspaceBasis>& bases,

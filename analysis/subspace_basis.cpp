@@ -83,7 +83,7 @@ std::vector<BasisJob> plan_basis_jobs(const io::DumpSet& dumps, const std::vecto
         for (int timestep_position : group.timestep_positions)
           jobs.push_back({group.model, group.perturbation, entries, unit.positions, timestep_position,
                           fmt::format("{}", fmt::join(names, "+")), layers_label(unit.layers), unit.layers,
-                          file.timesteps.at(timestep_position)});
+                          file.timesteps.at(timestep_position), names});
     }
   }
   return jobs;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <fmt/format.h>
+#include <stdexcept>
 
 #include "analysis/pairing.hpp"
 #include "analysis/significance.hpp"
@@ -46,9 +47,10 @@ bool has_held_out_loss(const SweepResults& results) {
 }
 
 io::ResultTable sweep_table(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
-                            const std::vector<TaskSet>& sets, const SweepResults& results, double alpha) {
-  std::vector<std::string> model, perturbation, task, pairing;
-  std::vector<std::int64_t> layer, n_pos, n_neg, n_pairs, iterations, converged, rank, components;
+                            const std::vector<TaskSet>& sets, const SweepResults& results, double alpha, TaskColumns columns) {
+  std::vector<std::string> model, perturbation, task_a, task_b, pairing;
+  std::vector<std::int64_t> layer, n_pos, n_neg, n_pairs, iterations, rank, components;
+  std::vector<bool> converged;
   const std::size_t k = std::max<std::size_t>(table_components(results), 1);
   std::vector<double> timestep, hinge, accuracy, objective, gap, explained, cosine, w, b, scale;
   std::vector<std::string> null_kind;
@@ -59,13 +61,19 @@ io::ResultTable sweep_table(const io::DumpSet& dumps, const std::vector<TaskGrou
     std::string rule;
     for (std::size_t e : sets[s].entries)
       rule += (rule.empty() ? "" : "+") + std::string(pairing_name(contrast_pairs(dumps.entries()[e]).rule));
+    if (sets[s].entries.size() > (columns == TaskColumns::single ? 1u : 2u))
+      throw std::logic_error(fmt::format("sweep_table: a set of {} tasks in a table of {}", sets[s].entries.size(),
+                                         columns == TaskColumns::single ? "single tasks" : "pairs"));
+    const std::string& first_task = dumps.entries()[sets[s].entries.front()].task;
+    const std::string& second_task = dumps.entries()[sets[s].entries.back()].task;
     std::size_t slab = 0;
     for (int l : group.layer_positions)
       for (int t : group.timestep_positions) {
         const MetricResult& r = results.results[s][slab++];
         model.push_back(group.model);
         perturbation.push_back(group.perturbation);
-        task.push_back(task_set_name(dumps, sets[s]));
+        task_a.push_back(first_task);
+        task_b.push_back(second_task);
         layer.push_back(file.layers[l]);
         timestep.push_back(file.timesteps[t]);
         n_pos.push_back(r.n_pos);
@@ -76,7 +84,7 @@ io::ResultTable sweep_table(const io::DumpSet& dumps, const std::vector<TaskGrou
         accuracy.push_back(r.svm.accuracy);
         objective.push_back(r.svm.objective);
         iterations.push_back(r.svm.iterations);
-        converged.push_back(r.svm.converged ? 1 : 0);
+        converged.push_back(r.svm.converged);
         gap.push_back(r.svm.duality_gap);
         append_padded(explained, r.explained_variance_ratio, k);
         cosine.push_back(r.cos_pc1_mean_difference);
@@ -94,42 +102,48 @@ io::ResultTable sweep_table(const io::DumpSet& dumps, const std::vector<TaskGrou
       }
   }
   io::ResultTable table;
-  table.add("model", model);
-  table.add("perturbation", perturbation);
-  table.add("task", task);
-  table.add("layer", layer);
-  table.add("timestep", timestep);
-  table.add("n_pos", n_pos);
-  table.add("n_neg", n_neg);
-  table.add("n_pairs", n_pairs);
-  table.add("pairing", pairing);
-  table.add("hinge_loss", hinge);
-  table.add("accuracy", accuracy);
-  table.add("svm_objective", objective);
-  table.add("svm_iterations", iterations);
-  table.add("svm_converged", converged);
-  table.add("svm_duality_gap", gap);
-  table.add("explained_variance_ratio", explained, k);
-  table.add("cos_pc1_mean_difference", cosine);
-  table.add("w", w, k);
-  table.add("b", b);
-  table.add("point_scale", scale);
-  table.add("pca_rank", rank);
-  table.add("components", components);
+  table.add("model", "the model (the dump's model attribute)", model);
+  table.add("perturbation", "the perturbation (/perturbations/<name> in the dump)", perturbation);
+  if (columns == TaskColumns::single) {
+    table.add("task", "the task", task_a);
+  } else {
+    table.add("task_a", "the first task of the pooled set", task_a);
+    table.add("task_b", "the second task of the pooled set (= task_a: the task alone)", task_b);
+  }
+  table.add("layer", "the layer (a value of the dump's /layers)", layer);
+  table.add("timestep", "the timestep (a value of the dump's /timesteps)", timestep);
+  table.add("n_pos", "samples with the perturbation (D+)", n_pos);
+  table.add("n_neg", "samples without it (D-)", n_neg);
+  table.add("n_pairs", "contrastive pairs d_k = x+ - x-", n_pairs);
+  table.add("pairing", "how the pairs were formed: explicit, by-index or cyclic (a pooled set: one per task, '+'-joined)", pairing);
+  table.add("hinge_loss", "mean hinge loss of the linear SVM on the projected points: 0 = separable, about 1 = not", hinge);
+  table.add("accuracy", "training accuracy of the SVM", accuracy);
+  table.add("svm_objective", "the SVM's primal objective at its solution", objective);
+  table.add("svm_iterations", "iterations of the SVM solver", iterations);
+  table.add("svm_converged", "true when the SVM's relative duality gap reached its tolerance", converged);
+  table.add("svm_duality_gap", "relative duality gap of the SVM's solution", gap);
+  table.add("explained_variance_ratio", "fraction of the contrastive directions' energy along each principal direction (0 past the row's components)",
+            explained, k);
+  table.add("cos_pc1_mean_difference", "cosine of the first principal direction with the mean contrastive direction", cosine);
+  table.add("w", "SVM weights on the principal coordinates of the scaled points (0 past the row's components)", w, k);
+  table.add("b", "SVM bias", b);
+  table.add("point_scale", "the factor the projected points were divided by (the point scaling)", scale);
+  table.add("pca_rank", "numerical rank of the contrastive directions", rank);
+  table.add("components", "principal directions this row used: k, or fewer where D or the rank is smaller", components);
   if (has_null(results)) {
     const std::vector<double> q_value = benjamini_hochberg(p_value);
-    std::vector<std::int64_t> beats_chance;
-    for (double q : q_value) beats_chance.push_back(q <= alpha ? 1 : 0);
-    table.add("null", null_kind);
-    table.add("null_hinge_median", null_median);
-    table.add("null_hinge_q05", null_q05);
-    table.add("p_value", p_value);
-    table.add("q_value", q_value);
-    table.add("beats_chance", beats_chance);
+    std::vector<bool> beats_chance;
+    for (double q : q_value) beats_chance.push_back(q <= alpha);
+    table.add("null", "the chance level's relabelling: sign-flip (pairs share no sample) or label-permutation", null_kind);
+    table.add("null_hinge_median", "median hinge loss of the relabelled copies: the chance level", null_median);
+    table.add("null_hinge_q05", "5 % quantile of the relabelled copies' hinge loss", null_q05);
+    table.add("p_value", "permutation p-value of hinge_loss: (1 + #{relabelled <= observed}) / (permutations + 1)", p_value);
+    table.add("q_value", "Benjamini-Hochberg q-value of p_value over every row of this table", q_value);
+    table.add("beats_chance", "true when q_value <= alpha (the options' significance level)", beats_chance);
   }
   if (has_held_out_loss(results)) {
-    table.add("cv_hinge_loss", cv_hinge);
-    table.add("cv_accuracy", cv_accuracy);
+    table.add("cv_hinge_loss", "held-out hinge loss over the cross-validation folds of the pairs", cv_hinge);
+    table.add("cv_accuracy", "held-out accuracy over the cross-validation folds of the pairs", cv_accuracy);
   }
   return table;
 }
@@ -156,9 +170,12 @@ std::vector<io::Array> sweep_point_arrays(const SweepResults& results, bool keep
       offsets.push_back(static_cast<std::int64_t>(labels.size()));
     }
   std::vector<io::Array> arrays;  // moved in: an initializer list would copy the megabytes of points
-  arrays.push_back({"points", {labels.size(), k}, std::move(points)});
-  arrays.push_back({"labels", {labels.size()}, std::move(labels)});
-  arrays.push_back({"point_offsets", {offsets.size()}, std::move(offsets)});
+  arrays.push_back({"points", {labels.size(), k}, std::move(points),
+                    "projected, scaled points of every row, stacked: row r owns points[point_offsets[r]:point_offsets[r + 1]] "
+                    "(row r of /rows), one column per principal direction"});
+  arrays.push_back({"labels", {labels.size()}, std::move(labels), "the SVM label of each point: +1 (D+) or -1 (D-)"});
+  arrays.push_back({"point_offsets", {offsets.size()}, std::move(offsets),
+                    "row r of /rows owns points[point_offsets[r]:point_offsets[r + 1]] (and the same labels)"});
   if (has_null(results)) {
     const std::size_t K = results.results.front().front().null_hinge.size();
     std::vector<double> null;
@@ -169,15 +186,19 @@ std::vector<io::Array> sweep_point_arrays(const SweepResults& results, bool keep
         null.insert(null.end(), r.null_hinge.begin(), r.null_hinge.end());
         null_labels.insert(null_labels.end(), r.null_labels.begin(), r.null_labels.end());
       }
-    arrays.push_back({"null_hinge", {n_rows, K}, std::move(null)});
+    arrays.push_back({"null_hinge", {n_rows, K}, std::move(null),
+                      "hinge loss of each row (of /rows) on each of its relabelled copies (the chance level's samples)"});
     // Row r's permutation j: null_labels[K * point_offsets[r] + j * n_r : ... + n_r], n_r its points.
-    if (!null_labels.empty()) arrays.push_back({"null_labels", {null_labels.size()}, std::move(null_labels)});
+    if (!null_labels.empty())
+      arrays.push_back({"null_labels", {null_labels.size()}, std::move(null_labels),
+                        "labels of every relabelled copy: row r's copy j is null_labels[K * point_offsets[r] + j * n_r : + n_r] "
+                        "(K copies, n_r the row's points)"});
   }
   if (keep_folds && has_held_out_loss(results)) {
     std::vector<std::int64_t> folds;
     for (const auto& set : results.results)
       for (const auto& r : set) folds.insert(folds.end(), r.cv_fold.begin(), r.cv_fold.end());
-    arrays.push_back({"cv_fold", {folds.size()}, std::move(folds)});
+    arrays.push_back({"cv_fold", {folds.size()}, std::move(folds), "the cross-validation fold each point is held out in (aligned with points)"});
   }
   return arrays;
 }
@@ -271,25 +292,25 @@ io::ResultTable summary_table(const std::vector<SetSummary>& summaries) {
     best.push_back(s.best), best_layer.push_back(s.best_layer), best_timestep.push_back(s.best_timestep);
     converged.push_back(s.converged), rows.push_back(s.rows);
   }
-  table.add("model", model);
-  table.add("perturbation", perturbation);
-  table.add("task", task);
-  table.add("first_layer", first_layer);
-  table.add("first_block_hinge", first);
-  table.add("best_block_layer", best_block_layer);
-  table.add("best_block_hinge", best_block);
-  table.add("final_layer", final_layer);
-  table.add("final_block_hinge", final);
-  table.add("best_layer", best_layer);
-  table.add("best_timestep", best_timestep);
-  table.add("best_hinge", best);
-  table.add("converged_rows", converged);
-  table.add("rows", rows);
+  table.add("model", "the model", model);
+  table.add("perturbation", "the perturbation", perturbation);
+  table.add("task", "the task", task);
+  table.add("first_layer", "the first selected layer", first_layer);
+  table.add("first_block_hinge", "hinge loss at the first layer, mean over the selected timesteps", first);
+  table.add("best_block_layer", "the layer of the lowest mean-over-timesteps hinge loss", best_block_layer);
+  table.add("best_block_hinge", "the lowest mean-over-timesteps hinge loss over the layers", best_block);
+  table.add("final_layer", "the last selected layer", final_layer);
+  table.add("final_block_hinge", "hinge loss at the last layer, mean over the selected timesteps", final);
+  table.add("best_layer", "the layer of the single best (layer, timestep) cell", best_layer);
+  table.add("best_timestep", "the timestep of the single best cell", best_timestep);
+  table.add("best_hinge", "the hinge loss of the single best cell", best);
+  table.add("converged_rows", "rows (cells) of the task whose SVM converged", converged);
+  table.add("rows", "rows (layers x timesteps) of the task", rows);
   if (!summaries.empty() && summaries.front().has_null) {
-    table.add("chance_hinge", chance_cell);
-    table.add("chance_best_hinge", chance_best);
-    table.add("best_p_fwe", best_p);
-    table.add("best_block_p_fwe", best_block_p);
+    table.add("chance_hinge", "median over the cells of each cell's chance level (null_hinge_median)", chance_cell);
+    table.add("chance_best_hinge", "median of the best-of-cells null: what picking the best cell reaches by chance", chance_best);
+    table.add("best_p_fwe", "family-wise p-value of the best cell against the best cell of the same relabellings", best_p);
+    table.add("best_block_p_fwe", "family-wise p-value of the best block against the best block of the same relabellings", best_block_p);
   }
   return table;
 }

@@ -12,10 +12,14 @@ namespace wam::analysis {
 // "task_0" for a single task, "task_0+task_2" for a pooled pair.
 std::string task_set_name(const io::DumpSet& dumps, const TaskSet& set);
 
+// The task columns of a table: `task` (separability: one task per set) or `task_a`, `task_b`
+// (pairwise: a pair pooled, or a task alone with task_b = task_a).
+enum class TaskColumns { single, pair };
+
 // With a null: also null, null_hinge_median, null_hinge_q05, p_value, q_value (Benjamini-Hochberg
 // over every row of the table) and beats_chance (q_value <= alpha); with CV: cv_hinge_loss, cv_accuracy.
 io::ResultTable sweep_table(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
-                            const std::vector<TaskSet>& sets, const SweepResults& results, double alpha);
+                            const std::vector<TaskSet>& sets, const SweepResults& results, double alpha, TaskColumns columns);
 bool has_null(const SweepResults& results);
 bool has_held_out_loss(const SweepResults& results);
 

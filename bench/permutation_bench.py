@@ -60,9 +60,9 @@ def default_permutations(tool):
 
 
 def load_rows(path):
-    """The rows of a -o CSV (comments skipped), as dicts, in the order of the HDF5 arrays."""
-    with open(path) as f:
-        return list(csv.DictReader(line for line in f if not line.startswith("#")))
+    """The rows of a -o CSV (a plain table), as dicts, in the order of the HDF5 arrays."""
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
 
 
 def peer(job_path, out_path):

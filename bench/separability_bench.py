@@ -106,12 +106,12 @@ for center in [mode == "center" for mode in args.modes.split(",")]:
     reference(tight_csv, "1e-8")
 
     def load(path, key_cols):
-        with open(path) as f:
-            rows = [r for r in csv.reader(line for line in f if not line.startswith("#"))]
-        header, body = rows[0], rows[1:]
-        idx = [header.index(c) for c in key_cols]
-        h = header.index("hinge_loss")
-        return {(r[idx[0]], r[idx[1]], int(r[idx[2]]), float(r[idx[3]])): float(r[h]) for r in body}
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+        for r in rows:  # pairwise's task_a, task_b: the reference's "a+b" (a task alone: "a")
+            if "task" not in r:
+                r["task"] = r["task_a"] if r["task_a"] == r["task_b"] else f"{r['task_a']}+{r['task_b']}"
+        return {(r[key_cols[0]], r[key_cols[1]], int(r[key_cols[2]]), float(r[key_cols[3]])): float(r["hinge_loss"]) for r in rows}
 
     keys = ["perturbation", "task", "layer", "timestep"]
     mine = load(prefix + ".csv", keys)

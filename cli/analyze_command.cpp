@@ -47,7 +47,7 @@ int run_analyze(const std::vector<std::string>& args) {
   check_output_option(output, OutputKind::folder);
   metric.metric();
   const auto dumps = metric.open_dumps();
-  io::refuse_output_over_input("-o", (std::filesystem::path(output) / "").string(), {"report.md", "separability.csv", "separability.json", "separability.h5", "separability_summary.csv", "pairwise.csv", "pairwise_best-layer.csv", "pairwise_mean.csv", "pairwise_best-cell.csv", "pairwise_pairs.csv", "pairwise.h5", "groups.csv", "groups.json", "predict.csv", "predict.json"}, metric.files);
+  io::refuse_output_over_input("-o", (std::filesystem::path(output) / "").string(), {"report.md", "separability.csv", "separability.json", "separability.h5", "separability_summary.csv", "pairwise.csv", "pairwise_best-layer.csv", "pairwise_mean.csv", "pairwise_best-cell.csv", "pairwise_pairs.csv", "pairwise.h5", "pairwise.json", "groups.csv", "groups.json", "predict.csv", "predict.json"}, metric.files);
   std::error_code error;
   std::filesystem::create_directories(output, error);
   if (error || !std::filesystem::is_directory(output))
@@ -62,8 +62,8 @@ int run_analyze(const std::vector<std::string>& args) {
   const auto summaries = analysis::summarize_sets(dumps, groups, singles, separability);
   // The folder's files are one set: all new, or all as before (README, "Outputs").
   io::OutputSet set;
-  const auto separability_rows = analysis::sweep_table(dumps, groups, singles, separability, metric.alpha);
-  const auto separability_arrays = analysis::sweep_point_arrays(separability, metric.save_null);
+  const auto separability_rows = analysis::sweep_table(dumps, groups, singles, separability, metric.alpha, analysis::TaskColumns::single);
+  const auto separability_arrays = io::array_document(analysis::sweep_point_arrays(separability, metric.save_null));
   const auto separability_summary = analysis::summary_table(summaries);
   add_sweep_outputs(set, dir + "separability", separability_rows, separability_summary,
                     metric.metadata("separability", sweep.record), separability_arrays);
@@ -82,7 +82,8 @@ int run_analyze(const std::vector<std::string>& args) {
   // Paths and option values as given: shown through io::printable, one line each.
   std::string report = fmt::format("# Separability report\n\nFiles: {}\n\nOptions:\n\n",
                                    io::printable(fmt::format("{}", fmt::join(metric.files, ", "))));
-  for (const auto& [key, value] : metric.metadata("analyze", sweep.record)) report += fmt::format("- `{}` = {}\n", key, io::printable(value));
+  for (const auto& [key, value] : metric.metadata("analyze", sweep.record))
+    report += fmt::format("- `{}` = {}\n", key, io::printable(io::value_text(value)));
   report += fmt::format("- `run_id` = {} (shared by every file of this folder)\n", set.run_id());
   report += "\n## Separability per task (paper Fig. 2)\n\nMean hinge loss over timesteps per block; 0 = separable, ~1 = not.\n\n";
   report += separability_summary_text(summaries, metric.alpha, true);
@@ -91,8 +92,9 @@ int run_analyze(const std::vector<std::string>& args) {
   for (const auto& m : run.matrices) report += matrix_text(m, summary, true) + "\n";
   report += "## Task groups\n\n" + grouping_text(groupings, rule, true);
   report += "## Steerability prediction\n\n" + prediction_text(predictions, threshold, metric.alpha, true);
-  report += "\nFiles in this folder: separability.{csv,json,h5}, separability_summary.csv, pairwise.{csv,h5}, pairwise_best-layer.csv, "
-            "pairwise_mean.csv, pairwise_best-cell.csv, pairwise_pairs.csv, groups.{csv,json}, predict.{csv,json}.\n";
+  report += "\nFiles in this folder: separability.{csv,json,h5}, separability_summary.csv, pairwise.{csv,json,h5}, pairwise_best-layer.csv, "
+            "pairwise_mean.csv, pairwise_best-cell.csv, pairwise_pairs.csv, groups.{csv,json}, predict.{csv,json}; each JSON holds "
+            "the options and what each of its files holds (columns, their types and meaning).\n";
   set.text(dir + "report.md", report);
   set.write();
   fmt::print("{}", report);

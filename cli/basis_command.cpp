@@ -217,22 +217,23 @@ int run_basis(const std::vector<std::string>& args) {
     io::Metadata metadata = {{"tool", "wam-separability 0.1.0"}, {"command", "basis"}};
     input.add_metadata(metadata);
     selected.add_metadata(metadata);
+    const std::int64_t power_iterations = svd.power_iterations >= 0 ? svd.power_iterations : kLibraryPowerIterations;
     metadata.insert(metadata.end(), {
         {"layer_groups", layer_groups_text.empty() ? "none" : layer_groups_text},
-        {"pool_tasks", pool_tasks ? "true" : "false"},
-        {"k", std::to_string(svd.k)},
-        {"oversampling", std::to_string(svd.oversampling)},
-        {"power_iterations", std::to_string(svd.power_iterations >= 0 ? svd.power_iterations : kLibraryPowerIterations)},
-        {"passes", bases.empty() ? "0" : std::to_string(bases.front().passes)},
-        {"seed", std::to_string(svd.seed)},
+        {"pool_tasks", pool_tasks},
+        {"k", std::int64_t{svd.k}},
+        {"oversampling", std::int64_t{svd.oversampling}},
+        {"power_iterations", power_iterations},
+        {"passes", std::int64_t{bases.empty() ? 0 : bases.front().passes}},
+        {"seed", svd.seed},
         {"memory", memory_text},
-        {"memory_bytes", std::to_string(basis.memory_bytes)},
+        {"memory_bytes", basis.memory_bytes},
         {"rows", "d = x+ - x-: unpooled row tau of pos sample i minus row tau of neg sample j per pair (i, j); pooled sets where a dump has no rows"},
         {"pairing", "explicit pairs if present; by index if N+ = N-; else cyclic (k mod N+, k mod N-)"},
         {"explained_variance", "cumulative sigma_i^2 / ||A||_F^2, uncentred"},
-        {"rank_tolerance", fmt::format("{:g}", analysis::kRankTolerance)},
+        {"rank_tolerance", analysis::kRankTolerance},
         {"rank", "numerical rank of each basis' rows, at most k: singular values above rank_tolerance x sigma_1; V's columns past it are arbitrary"},
-        {"warnings", warning.empty() ? "none" : warning}});
+        {"warnings", warning.empty() ? std::vector<std::string>{} : std::vector<std::string>{warning}}});
     io::write_hdf5_file(output, analysis::basis_document(jobs, bases, metadata));
   }
   fmt::print("{}", summary_text(jobs, bases, svd.k, markdown));

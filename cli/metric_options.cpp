@@ -65,8 +65,8 @@ io::Metadata MetricCliOptions::metadata(const std::string& command, const RunRec
   SelectionOptions::add_metadata(metadata);
   MetricModelOptions::add_metadata(metadata);
   ChanceCliOptions::add_metadata(metadata);
-  metadata.emplace_back("drop_nonfinite", metadata_value(run.dropped_samples));
-  metadata.emplace_back("warnings", run.warnings.empty() ? "none" : fmt::format("{}", fmt::join(run.warnings, " | ")));
+  DropNonFiniteOption::add_metadata(metadata, run.dropped_samples);
+  metadata.emplace_back("warnings", run.warnings);
   return metadata;
 }
 

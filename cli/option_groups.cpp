@@ -18,7 +18,7 @@ void InputOptions::add_files_to(po::options_description& options, bool required)
 io::DumpSet InputOptions::open_dumps() const { return cli::open_dumps(files, containment); }
 
 void InputOptions::add_metadata(io::Metadata& metadata) const {
-  metadata.emplace_back("files", fmt::format("{}", fmt::join(files, ",")));
+  metadata.emplace_back("files", files);
 }
 
 void SelectionOptions::add_to(po::options_description& options, const char* layers_help) {
@@ -37,11 +37,24 @@ analysis::SweepSelection SelectionOptions::selection() const {
   return selection;
 }
 
+namespace {
+
+// "all" for an option not given, else the list it selects.
+template <typename T>
+io::Value all_or(const std::vector<T>& list) {
+  if (list.empty()) return std::string("all");
+  if constexpr (std::is_same_v<T, int>) return std::vector<std::int64_t>(list.begin(), list.end());
+  else return list;
+}
+
+}  // namespace
+
 void SelectionOptions::add_metadata(io::Metadata& metadata) const {
-  metadata.emplace_back("perturbation", perturbations.empty() ? "all" : perturbations);
-  metadata.emplace_back("tasks", tasks.empty() ? "all" : tasks);
-  metadata.emplace_back("layers", layers.empty() ? "all" : layers);
-  metadata.emplace_back("timesteps", timesteps.empty() ? "all" : timesteps);
+  const auto chosen = selection();
+  metadata.emplace_back("perturbation", all_or(chosen.perturbations));
+  metadata.emplace_back("tasks", all_or(chosen.tasks));
+  metadata.emplace_back("layers", all_or(chosen.layers));
+  metadata.emplace_back("timesteps", all_or(chosen.timesteps));
 }
 
 void DropNonFiniteOption::add_to(po::options_description& options) {
@@ -49,8 +62,9 @@ void DropNonFiniteOption::add_to(po::options_description& options) {
                         "leave out every sample holding a NaN or Inf (and its pairs) instead of stopping; the count is printed and recorded");
 }
 
-std::string DropNonFiniteOption::metadata_value(std::int64_t dropped_samples) const {
-  return drop_non_finite ? fmt::format("true ({} sample{} dropped)", dropped_samples, dropped_samples == 1 ? "" : "s") : "false";
+void DropNonFiniteOption::add_metadata(io::Metadata& metadata, std::int64_t dropped_samples) const {
+  metadata.emplace_back("drop_nonfinite", drop_non_finite);
+  metadata.emplace_back("dropped_samples", dropped_samples);
 }
 
 int ThreadsOption::default_threads() { return static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 256u)); }
@@ -81,12 +95,12 @@ void MetricModelOptions::apply_to(analysis::MetricOptions& options) const {
 }
 
 void MetricModelOptions::add_metadata(io::Metadata& metadata) const {
-  metadata.emplace_back("C", io::format_number(C));
-  metadata.emplace_back("center", center ? "true" : "false");
+  metadata.emplace_back("C", C);
+  metadata.emplace_back("center", center);
   metadata.emplace_back("scale", scale);
-  metadata.emplace_back("components", std::to_string(components));
+  metadata.emplace_back("components", std::int64_t{components});
   metadata.emplace_back("svm_method", "conjugate-gradient descent on a smoothed hinge with continuation, exact KKT polish, certified by the duality gap");
-  metadata.emplace_back("svm_tolerance", io::format_number(svm_tolerance));
+  metadata.emplace_back("svm_tolerance", svm_tolerance);
   metadata.emplace_back("pairing", "explicit pairs if present; by index if N+ = N-; else cyclic (k mod N+, k mod N-)");
 }
 
@@ -109,13 +123,14 @@ analysis::ChanceOptions ChanceCliOptions::chance() const {
 }
 
 void ChanceCliOptions::add_metadata(io::Metadata& metadata) const {
-  metadata.emplace_back("seed", std::to_string(seed));
-  metadata.emplace_back("permutations", std::to_string(permutations));
+  metadata.emplace_back("seed", seed);
+  metadata.emplace_back("permutations", std::int64_t{permutations});
   metadata.emplace_back("null", permutations > 0 ? "sign-flip of d_k within pairs where every sample is in at most one pair, else label "
                                                    "permutation within each task (column 'null'); p = (1 + #{null <= observed}) / (K + 1)"
                                                  : "none");
-  metadata.emplace_back("cv_folds", std::to_string(cv_folds));
-  metadata.emplace_back("alpha", io::format_number(alpha));
+  metadata.emplace_back("cv_folds", std::int64_t{cv_folds});
+  metadata.emplace_back("alpha", alpha);
+  metadata.emplace_back("save_null", save_null);
 }
 
 }  // namespace wam::cli

@@ -41,8 +41,8 @@ struct DropNonFiniteOption {
   bool drop_non_finite = false;
 
   void add_to(po::options_description& options);
-  // The metadata value, with the count dropped.
-  std::string metadata_value(std::int64_t dropped_samples) const;
+  // drop_nonfinite (a boolean) and dropped_samples (the count).
+  void add_metadata(io::Metadata& metadata, std::int64_t dropped_samples) const;
 };
 
 // --threads (never changes the results, so recorded nowhere).

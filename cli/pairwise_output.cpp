@@ -27,10 +27,21 @@ std::string matrix_text(const analysis::PairwiseMatrix& m, analysis::PairSummary
 
 namespace {
 
+const char* summary_meaning(analysis::PairSummary summary) {
+  switch (summary) {
+    case analysis::PairSummary::best_cell: return "the lowest over layers x timesteps";
+    case analysis::PairSummary::best_layer: return "the lowest over layers of the mean over timesteps";
+    case analysis::PairSummary::mean: return "the mean over layers x timesteps";
+  }
+  return "";
+}
+
 struct PairColumnNames {
   const char* first;
   const char* second;
   const char* hinge;
+  const char* first_description;
+  const char* second_description;
 };
 
 // One row per (model, perturbation, task, task) of every matrix, in matrix order; with
@@ -53,65 +64,89 @@ io::ResultTable pair_rows(const std::vector<analysis::PairwiseMatrix>& matrices,
         layer.push_back(cell ? m.best_cell_layer(i, j) : m.best_layer_index(i, j));
         timestep.push_back(m.best_cell_timestep(i, j));
       }
+  const std::string name = analysis::pair_summary_name(summary);
   io::ResultTable table;
-  table.add("model", model);
-  table.add("perturbation", perturbation);
-  table.add(names.first, first);
-  table.add(names.second, second);
-  table.add(names.hinge, hinge);
-  if (has_null) table.add("p_value", p);
-  table.add("n_pairs", pairs);
-  if (cases && summary != analysis::PairSummary::mean) table.add("best_layer", layer);
-  if (cases && summary == analysis::PairSummary::best_cell) table.add("best_timestep", timestep);
+  table.add("model", "the model", model);
+  table.add("perturbation", "the perturbation", perturbation);
+  table.add(names.first, names.first_description, first);
+  table.add(names.second, names.second_description, second);
+  table.add(names.hinge, fmt::format("pooled hinge loss of the two tasks' pairs ({} summary: {})", name, summary_meaning(summary)), hinge);
+  if (has_null) table.add("p_value", fmt::format("permutation p-value of that loss against its own chance level ({} summary)", name), p);
+  table.add("n_pairs", "contrastive pairs of the pooled set", pairs);
+  if (cases && summary != analysis::PairSummary::mean)
+    table.add("best_layer", summary == analysis::PairSummary::best_cell ? "the layer of the best cell" : "the best layer", layer);
+  if (cases && summary == analysis::PairSummary::best_cell) table.add("best_timestep", "the timestep of the best cell", timestep);
   return table;
 }
 
 }  // namespace
 
 io::ResultTable pair_cases_table(const std::vector<analysis::PairwiseMatrix>& matrices, analysis::PairSummary summary) {
-  return pair_rows(matrices, summary, {"source_task", "target_task", "hinge_loss"}, true);
+  return pair_rows(matrices, summary,
+                   {"source_task", "target_task", "hinge_loss", "the task whose directions would steer",
+                    "the task steered (= source_task: the task alone)"},
+                   true);
 }
 
 PairwiseTables pairwise_tables(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups, double alpha,
                                const analysis::PairwiseRun& run) {
   PairwiseTables tables;
-  tables.rows = analysis::sweep_table(dumps, groups, run.sets, run.results, alpha);
-  const PairColumnNames names{"task_a", "task_b", "pooled_hinge_loss"};
+  tables.rows = analysis::sweep_table(dumps, groups, run.sets, run.results, alpha, analysis::TaskColumns::pair);
+  const PairColumnNames names{"task_a", "task_b", "pooled_hinge_loss", "the first task", "the second task (= task_a: the task alone)"};
   tables.best_layer = pair_rows(run.matrices, analysis::PairSummary::best_layer, names, false);
   tables.mean = pair_rows(run.matrices, analysis::PairSummary::mean, names, false);
   tables.best_cell = pair_rows(run.matrices, analysis::PairSummary::best_cell, names, false);
   tables.pairs = pair_cases_table(run.matrices, analysis::PairSummary::best_cell);
-  auto& arrays = tables.arrays;
+  auto& document = tables.matrices;
+  const std::vector<std::string> square{"tasks", "tasks"};
   for (const auto& m : run.matrices) {
-    const std::string base = "pairwise/" + m.model + "/" + m.perturbation + "/";
+    // Names as given: a model holding '/' nests deeper, so the group also names its model and perturbation.
+    const std::string base = "/pairwise/" + m.model + "/" + m.perturbation;
     const auto K = static_cast<std::uint64_t>(m.tasks.size());
-    arrays.push_back({base + "hinge", {K, K, m.layers.size(), m.timesteps.size()}, m.hinge});
-    std::vector<double> best(m.best_layer.data(), m.best_layer.data() + K * K), mean(m.mean.data(), m.mean.data() + K * K);
-    std::vector<std::int64_t> best_index(m.best_layer_index.data(), m.best_layer_index.data() + K * K);
-    arrays.push_back({base + "best_layer_hinge", {K, K}, best});  // symmetric: storage order does not matter
-    arrays.push_back({base + "best_layer_index", {K, K}, best_index});
-    arrays.push_back({base + "mean_hinge", {K, K}, mean});
-    arrays.push_back({base + "best_cell_hinge", {K, K}, std::vector<double>(m.best_cell.data(), m.best_cell.data() + K * K)});
+    document.group(base);
+    document.attribute(base, "model", m.model);
+    document.attribute(base, "perturbation", m.perturbation);
+    document.dataset(base, "tasks", {K}, m.tasks, "the tasks: the labels of the task axes of this group's matrices");
+    document.dataset(base, "layers", {m.layers.size()}, std::vector<std::int64_t>(m.layers.begin(), m.layers.end()),
+                     "the layers: the labels of the layer axis of hinge");
+    document.dataset(base, "timesteps", {m.timesteps.size()}, m.timesteps, "the timesteps: the labels of the timestep axis of hinge");
+    document.dataset(base, "hinge", {K, K, m.layers.size(), m.timesteps.size()}, m.hinge,
+                     "pooled hinge loss of tasks[i] and tasks[j] (i = j: the task alone) at layers[l], timesteps[t]",
+                     {"tasks", "tasks", "layers", "timesteps"});
+    // Symmetric matrices: storage order does not matter.
+    const auto matrix = [&](const Eigen::MatrixXd& values) { return std::vector<double>(values.data(), values.data() + K * K); };
+    document.dataset(base, "best_layer_hinge", {K, K}, matrix(m.best_layer),
+                     "pooled hinge loss, best-layer summary: the lowest over layers of the mean over timesteps", square);
+    document.dataset(base, "best_layer_index", {K, K},
+                     std::vector<std::int64_t>(m.best_layer_index.data(), m.best_layer_index.data() + K * K),
+                     "the layer (a value of layers) where best_layer_hinge is reached", square);
+    document.dataset(base, "mean_hinge", {K, K}, matrix(m.mean), "pooled hinge loss, mean over layers x timesteps", square);
+    document.dataset(base, "best_cell_hinge", {K, K}, matrix(m.best_cell),
+                     "pooled hinge loss, best-cell summary: the lowest over layers x timesteps", square);
     if (m.has_null)
       for (const auto which : {analysis::PairSummary::best_cell, analysis::PairSummary::best_layer, analysis::PairSummary::mean}) {
-        const auto& p = m.summary_p(which);
-        // Not symmetric in storage terms only if p were: it is (one pooled set per pair).
-        arrays.push_back({base + analysis::pair_summary_name(which) + "_p", {K, K}, std::vector<double>(p.data(), p.data() + K * K)});
+        const std::string name = analysis::pair_summary_name(which);
+        document.dataset(base, name + "_p", {K, K}, matrix(m.summary_p(which)),
+                         fmt::format("permutation p-value of the {} summary against its own chance level", name), square);
       }
-    arrays.push_back({base + "layers", {m.layers.size()}, std::vector<std::int64_t>(m.layers.begin(), m.layers.end())});
-    arrays.push_back({base + "timesteps", {m.timesteps.size()}, m.timesteps});
   }
   return tables;
 }
 
 void add_pairwise_outputs(io::OutputSet& set, const std::string& prefix, const PairwiseTables& tables,
                           const io::Metadata& metadata) {
-  set.csv(prefix + ".csv", tables.rows, metadata);
-  set.csv(fmt::format("{}_{}.csv", prefix, analysis::pair_summary_name(analysis::PairSummary::best_layer)), tables.best_layer, metadata);
-  set.csv(fmt::format("{}_{}.csv", prefix, analysis::pair_summary_name(analysis::PairSummary::mean)), tables.mean, metadata);
-  set.csv(fmt::format("{}_{}.csv", prefix, analysis::pair_summary_name(analysis::PairSummary::best_cell)), tables.best_cell, metadata);
-  set.csv(prefix + "_pairs.csv", tables.pairs, metadata);
-  set.hdf5(prefix + ".h5", tables.rows, metadata, tables.arrays);
+  const auto summary_csv = [&](analysis::PairSummary which) { return fmt::format("{}_{}.csv", prefix, analysis::pair_summary_name(which)); };
+  const std::vector<std::string> csvs{prefix + ".csv", summary_csv(analysis::PairSummary::best_layer), summary_csv(analysis::PairSummary::mean),
+                                      summary_csv(analysis::PairSummary::best_cell), prefix + "_pairs.csv"};
+  set.csv(csvs[0], tables.rows);
+  set.csv(csvs[1], tables.best_layer);
+  set.csv(csvs[2], tables.mean);
+  set.csv(csvs[3], tables.best_cell);
+  set.csv(csvs[4], tables.pairs);
+  set.hdf5(prefix + ".h5", tables.rows, metadata, &tables.matrices);
+  auto described = csvs;
+  described.push_back(prefix + ".h5");
+  set.json(prefix + ".json", nullptr, metadata, described);  // the options and the files; the rows are in OUT.csv and OUT.h5
 }
 
 namespace {
@@ -162,37 +197,39 @@ std::string grouping_text(const std::vector<Grouping>& groupings, const Grouping
 }
 
 io::ResultTable grouping_table(const std::vector<Grouping>& groupings, const GroupingRule& rule) {
-  std::vector<std::string> model, perturbation, source, targets;
+  std::vector<std::string> model, perturbation, task, source;
   std::vector<std::int64_t> group_index, size;
   std::vector<double> max_within, own, max_q;
   for (const auto& g : groupings)
     for (std::size_t k = 0; k < g.groups.groups.size(); ++k) {
-      std::vector<std::string> members;
-      for (int t : g.groups.groups[k]) members.push_back(g.matrix->tasks[t]);
-      model.push_back(g.matrix->model), perturbation.push_back(g.matrix->perturbation);
-      group_index.push_back(static_cast<std::int64_t>(k));
-      source.push_back(g.matrix->tasks[g.groups.sources[k]]);
-      targets.push_back(fmt::format("{}", fmt::join(members, " ")));
-      size.push_back(static_cast<std::int64_t>(members.size()));
-      max_within.push_back(g.groups.max_within[k]);
-      own.push_back(g.matrix->summary(rule.summary)(g.groups.sources[k], g.groups.sources[k]));
-      max_q.push_back(max_q_within(g, k));
+      const int s = g.groups.sources[k];
+      for (int t : g.groups.groups[k]) {  // one row per member
+        model.push_back(g.matrix->model), perturbation.push_back(g.matrix->perturbation);
+        group_index.push_back(static_cast<std::int64_t>(k));
+        task.push_back(g.matrix->tasks[t]);
+        source.push_back(g.matrix->tasks[s]);
+        size.push_back(static_cast<std::int64_t>(g.groups.groups[k].size()));
+        max_within.push_back(g.groups.max_within[k]);
+        own.push_back(g.matrix->summary(rule.summary)(s, s));
+        max_q.push_back(max_q_within(g, k));
+      }
     }
   io::ResultTable table;
-  table.add("model", model);
-  table.add("perturbation", perturbation);
-  table.add("group", group_index);
-  table.add("source_task", source);
-  table.add("tasks", targets);
-  table.add("size", size);
-  table.add("max_pooled_hinge_loss", max_within);
-  table.add("source_own_hinge_loss", own);
-  if (!groupings.empty() && groupings.front().matrix->has_null) table.add("max_q_value", max_q);
+  table.add("model", "the model", model);
+  table.add("perturbation", "the perturbation", perturbation);
+  table.add("group", "the group's number within its model and perturbation (one row per member task)", group_index);
+  table.add("task", "a member task of the group", task);
+  table.add("source_task", "the group's source: the member whose own directions would steer the group", source);
+  table.add("size", "member tasks of the group", size);
+  table.add("max_pooled_hinge_loss", "the largest pooled hinge loss between two members of the group", max_within);
+  table.add("source_own_hinge_loss", "the source task's own hinge loss (the matrix diagonal)", own);
+  if (!groupings.empty() && groupings.front().matrix->has_null)
+    table.add("max_q_value", "the largest Benjamini-Hochberg q-value of the links inside the group", max_q);
   return table;
 }
 
 io::Metadata grouping_metadata(io::Metadata metadata, const GroupingRule& rule) {
-  metadata.emplace_back("threshold", io::format_number(rule.threshold));
+  metadata.emplace_back("threshold", rule.threshold);
   metadata.emplace_back("summary", analysis::pair_summary_name(rule.summary));
   metadata.emplace_back("rule", analysis::link_rule_name(rule.link));
   metadata.emplace_back("grouping", rule_text(rule));

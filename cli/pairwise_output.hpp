@@ -20,14 +20,16 @@ std::string matrix_text(const analysis::PairwiseMatrix& matrix, analysis::PairSu
 // OUT.csv (every set x layer x timestep), OUT_best-layer.csv, OUT_mean.csv and OUT_best-cell.csv
 // (the matrices, with p-values), OUT_pairs.csv (model, perturbation, source_task, target_task,
 // hinge_loss (best cell), p_value, n_pairs, best_layer, best_timestep: the input format of
-// `predict`), OUT.h5 (the full [task, task, layer, timestep] arrays and the summaries).
+// `predict`), OUT.h5 (the rows, and per model x perturbation the [task, task, layer, timestep]
+// array and the summaries with their axes' labels), OUT.json (the options and what every file
+// holds).
 struct PairwiseTables {
   io::ResultTable rows, best_layer, mean, best_cell, pairs;
-  std::vector<io::Array> arrays;
+  io::Hdf5Document matrices;
 };
 PairwiseTables pairwise_tables(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups, double alpha,
                                const analysis::PairwiseRun& run);
-// The five files as members of the set (the tables must outlive its write()).
+// The seven files as members of the set (the tables must outlive its write()).
 void add_pairwise_outputs(io::OutputSet& set, const std::string& prefix, const PairwiseTables& tables,
                           const io::Metadata& metadata);
 io::ResultTable pair_cases_table(const std::vector<analysis::PairwiseMatrix>& matrices, analysis::PairSummary summary);

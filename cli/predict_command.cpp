@@ -106,7 +106,8 @@ int run_predict(const std::vector<std::string>& args) {
   }
   const auto predictions = analysis::predict_groups(cases, threshold, metric.alpha);
   if (!output.empty()) {
-    auto metadata = cases_path.empty() ? metric.metadata("predict", record) : io::Metadata{{"command", "predict"}, {"cases", cases_path}};
+    auto metadata = cases_path.empty() ? metric.metadata("predict", record)
+                                       : io::Metadata{{"tool", "wam-separability 0.1.0"}, {"command", "predict"}, {"cases", cases_path}};
     const auto table = prediction_table(predictions);
     io::OutputSet set;
     set.csv_and_json(output, table, prediction_metadata(metadata, threshold, metric.alpha));

@@ -2,6 +2,7 @@
 // (cli/report_parts.hpp): summaries, explanations and output sets.
 #include "cli/report_parts.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -58,45 +59,47 @@ std::string chance_explanation(int permutations, double alpha) {
 }
 
 void add_sweep_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& rows,
-                       const io::ResultTable& summary, const io::Metadata& metadata, const std::vector<io::Array>& arrays) {
+                       const io::ResultTable& summary, const io::Metadata& metadata, const io::Hdf5Document& arrays) {
   io::require_finite(rows);  // a non-finite number stops the set before any file is written
   io::require_finite(summary);
-  set.csv(prefix + ".csv", rows, metadata);
-  set.json(prefix + ".json", rows, metadata);
-  set.hdf5(prefix + ".h5", rows, metadata, arrays);
-  set.csv(prefix + "_summary.csv", summary, metadata);
+  set.csv(prefix + ".csv", rows);
+  set.json(prefix + ".json", &rows, metadata, {prefix + ".csv", prefix + "_summary.csv", prefix + ".h5"});
+  set.hdf5(prefix + ".h5", rows, metadata, &arrays);
+  set.csv(prefix + "_summary.csv", summary);
 }
 
 io::ResultTable prediction_table(const std::vector<analysis::GroupPrediction>& predictions) {
-  std::vector<std::string> model, perturbation, source, targets;
+  std::vector<std::string> model, perturbation, source, target;
   std::vector<std::string> verdict, reason;
   std::vector<double> mean, max, p_value, q_value;
-  std::vector<std::int64_t> steerable, pairs;
+  std::vector<bool> steerable;
+  std::vector<std::int64_t> pairs;
   bool has_p = false;
   for (const auto& p : predictions) {
-    model.push_back(p.model), perturbation.push_back(p.perturbation), source.push_back(p.source_task);
-    targets.push_back(fmt::format("{}", fmt::join(p.targets, " ")));
-    mean.push_back(p.mean_hinge), max.push_back(p.max_hinge), steerable.push_back(p.steerable ? 1 : 0);
-    // Without a p-value the columns hold 1 (no evidence against chance); `verdict` says why.
     has_p = has_p || !std::isnan(p.p_value);
-    p_value.push_back(std::isnan(p.p_value) ? 1.0 : p.p_value), q_value.push_back(std::isnan(p.q_value) ? 1.0 : p.q_value);
-    pairs.push_back(p.min_pairs), verdict.push_back(p.verdict), reason.push_back(p.reason);
+    for (const auto& t : p.targets) {  // one row per target: the group's columns repeat
+      model.push_back(p.model), perturbation.push_back(p.perturbation), source.push_back(p.source_task), target.push_back(t);
+      mean.push_back(p.mean_hinge), max.push_back(p.max_hinge), steerable.push_back(p.steerable);
+      // Without a p-value the columns hold 1 (no evidence against chance); `verdict` says why.
+      p_value.push_back(std::isnan(p.p_value) ? 1.0 : p.p_value), q_value.push_back(std::isnan(p.q_value) ? 1.0 : p.q_value);
+      pairs.push_back(p.min_pairs), verdict.push_back(p.verdict), reason.push_back(p.reason);
+    }
   }
   io::ResultTable table;
-  table.add("model", model);
-  table.add("perturbation", perturbation);
-  table.add("source_task", source);
-  table.add("targets", targets);
-  table.add("mean_hinge_loss", mean);
-  table.add("max_hinge_loss", max);
-  table.add("predicted_steerable", steerable);
+  table.add("model", "the model", model);
+  table.add("perturbation", "the perturbation", perturbation);
+  table.add("source_task", "the group's source: the task whose directions would steer (one group per source)", source);
+  table.add("target_task", "a target of the group (one row per target; the group's columns repeat)", target);
+  table.add("mean_hinge_loss", "the group's mean pooled hinge loss from the source to its targets", mean);
+  table.add("max_hinge_loss", "the group's largest pooled hinge loss from the source to a target", max);
+  table.add("predicted_steerable", "true when the group is predicted steerable (the options' rule)", steerable);
   if (has_p) {
-    table.add("p_value", p_value);
-    table.add("q_value", q_value);
+    table.add("p_value", "the group's p-value: the largest of its pooled losses' p-values", p_value);
+    table.add("q_value", "Benjamini-Hochberg q-value of p_value over the groups of the run", q_value);
   }
-  table.add("min_pairs", pairs);
-  table.add("verdict", verdict);
-  table.add("reason", reason);
+  table.add("min_pairs", "the fewest pairs of any set behind the group", pairs);
+  table.add("verdict", "steerable, not steerable or undetermined", verdict);
+  table.add("reason", "which test of the rule decided the verdict", reason);
   return table;
 }
 
@@ -112,8 +115,10 @@ std::string prediction_rule(double threshold, double alpha) {
 }  // namespace
 
 io::Metadata prediction_metadata(io::Metadata metadata, double threshold, double alpha) {
-  metadata.emplace_back("threshold", io::format_number(threshold));
-  metadata.emplace_back("alpha", io::format_number(alpha));
+  metadata.emplace_back("threshold", threshold);
+  // Once: the metric's options (a sweep) hold alpha already.
+  if (std::none_of(metadata.begin(), metadata.end(), [](const auto& entry) { return entry.first == "alpha"; }))
+    metadata.emplace_back("alpha", alpha);
   metadata.emplace_back("rule", prediction_rule(threshold, alpha));
   return metadata;
 }

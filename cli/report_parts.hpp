@@ -17,10 +17,11 @@ std::string separability_summary_text(const std::vector<analysis::SetSummary>& s
 // What the chance columns mean, in a few sentences under the tables.
 std::string chance_explanation(int permutations, double alpha);
 
-// OUT.csv, OUT.json, OUT.h5 and OUT_summary.csv (one row per task) as members of the set (the
-// tables must outlive its write()).
+// OUT.csv, OUT.json (the options, the rows and what every file holds), OUT.h5 (the rows and the
+// arrays) and OUT_summary.csv (one row per task) as members of the set (the tables and arrays
+// must outlive its write()).
 void add_sweep_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& rows,
-                       const io::ResultTable& summary, const io::Metadata& metadata, const std::vector<io::Array>& arrays);
+                       const io::ResultTable& summary, const io::Metadata& metadata, const io::Hdf5Document& arrays);
 // The pairwise sweep of pairwise, groups, predict and analyze, with its progress and warnings.
 struct PairwiseSweep {
   std::vector<analysis::TaskGroup> groups;

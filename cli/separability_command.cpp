@@ -23,7 +23,7 @@ int run_separability(const std::vector<std::string>& args) {
   bool markdown = false;
   po::options_description options("separability options");
   metric.add_to(options);
-  options.add_options()("output,o", po::value(&output), "write OUT.csv, OUT.json and OUT.h5 (every row, and the options) and OUT_summary.csv (per task)")(
+  options.add_options()("output,o", po::value(&output), "write OUT.csv and OUT.h5 (every row), OUT_summary.csv (per task) and OUT.json (the options, every row and what each file holds)")(
       "markdown", po::bool_switch(&markdown), "print the summary as a Markdown table");
   po::variables_map values;
   if (!parse_options("separability", "FILE... [options]", options, "files", args, values)) return kExitOk;
@@ -45,8 +45,8 @@ int run_separability(const std::vector<std::string>& args) {
   const auto summaries = analysis::summarize_sets(dumps, groups, sets, results);
   const RunRecord record{selected.dropped_samples, metric.note_warnings(dumps, groups, sets, results)};
   if (!output.empty()) {
-    const auto rows = analysis::sweep_table(dumps, groups, sets, results, metric.alpha);
-    const auto arrays = analysis::sweep_point_arrays(results, metric.save_null);
+    const auto rows = analysis::sweep_table(dumps, groups, sets, results, metric.alpha, analysis::TaskColumns::single);
+    const auto arrays = io::array_document(analysis::sweep_point_arrays(results, metric.save_null));
     const auto summary = analysis::summary_table(summaries);
     io::OutputSet set;
     add_sweep_outputs(set, output, rows, summary, metric.metadata("separability", record), arrays);

@@ -54,7 +54,7 @@ CsvTable CsvTable::read(const std::string& path) {
   bool header = true;
   while (std::getline(in, line)) {
     ++number;
-    if (line.empty() || line[0] == '#') continue;
+    if (line.empty() || line == "\r") continue;  // a blank line (pandas skips them too)
     const std::size_t first_line = number;
     auto cells = split_csv_record(std::move(line), in, number);
     if (header) {

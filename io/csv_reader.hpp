@@ -1,5 +1,6 @@
 #pragma once
-// Reads a CSV file with a header line (lines starting with '#' are comments) into columns.
+// Reads a plain CSV table (RFC 4180: the header row first, quoted fields may hold commas, quotes
+// and line breaks; blank lines are skipped), such as the tool's own, into columns.
 #include <map>
 #include <string>
 #include <vector>

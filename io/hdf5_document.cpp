@@ -13,8 +13,13 @@ void Hdf5Document::attribute(std::string object, std::string name, AttributeValu
   items_.push_back(Attribute{std::move(object), std::move(name), std::move(value)});
 }
 
-void Hdf5Document::dataset(std::string group, std::string name, std::vector<std::uint64_t> shape, DatasetValues values) {
-  items_.push_back(Dataset{std::move(group), std::move(name), std::move(shape), std::move(values)});
+void Hdf5Document::dataset(std::string group, std::string name, std::vector<std::uint64_t> shape, DatasetValues values,
+                           std::string description, std::vector<std::string> axes) {
+  if (description.empty()) throw std::logic_error("dataset " + name + " has no description");
+  if (!axes.empty() && axes.size() != shape.size())
+    throw std::logic_error(fmt::format("dataset {}: {} axes for {} dimensions", name, axes.size(), shape.size()));
+  items_.push_back(Dataset{std::move(group), std::move(name), std::move(shape), std::move(values), std::move(description),
+                           std::move(axes)});
 }
 
 std::size_t Hdf5Document::data_bytes() const {
@@ -24,7 +29,11 @@ std::size_t Hdf5Document::data_bytes() const {
       std::visit(
           [&](const auto& values) {
             using T = typename std::decay_t<decltype(values)>::value_type;
-            bytes += values.size() * (std::is_same_v<T, std::string> ? 16 : sizeof(T));  // strings: a heap entry each
+            if constexpr (std::is_same_v<T, std::string>) {
+              for (const auto& value : values) bytes += value.size();
+            } else {
+              bytes += values.size() * sizeof(T);
+            }
           },
           dataset->values);
   }
@@ -59,15 +68,20 @@ class GroupCursor {
   Hdf5Handle handle_;
 };
 
-void write_attribute_item(Hdf5Target target, const Hdf5Document::Attribute& attribute) {
+void write_value_attribute(Hdf5Target target, const std::string& name, const Value& value) {
   std::visit(
-      [&](const auto& value) {
-        using T = std::decay_t<decltype(value)>;
-        if constexpr (std::is_same_v<T, std::string>) write_string_attribute(target, attribute.name, value);
-        else if constexpr (std::is_same_v<T, std::int64_t>) write_integer_attribute(target, attribute.name, value);
-        else write_double_attribute(target, attribute.name, value);
+      [&](const auto& v) {
+        using T = std::decay_t<decltype(v)>;
+        if constexpr (std::is_same_v<T, std::string>) write_fixed_string_attribute(target, name, v);
+        else if constexpr (std::is_same_v<T, bool>) write_boolean_attribute(target, name, v);
+        else if constexpr (std::is_same_v<T, std::int64_t>) write_integer_attribute(target, name, v);
+        else if constexpr (std::is_same_v<T, std::uint64_t>) write_unsigned_attribute(target, name, v);
+        else if constexpr (std::is_same_v<T, double>) write_double_attribute(target, name, v);
+        else if constexpr (std::is_same_v<T, std::vector<std::string>>) write_fixed_strings_attribute(target, name, v);
+        else if constexpr (std::is_same_v<T, std::vector<std::int64_t>>) write_integers_attribute(target, name, v);
+        else write_doubles_attribute(target, name, v, {v.size()});
       },
-      attribute.value);
+      value);
 }
 
 void write_dataset_item(Hdf5Target target, const Hdf5Document::Dataset& dataset) {
@@ -81,6 +95,9 @@ void write_dataset_item(Hdf5Target target, const Hdf5Document::Dataset& dataset)
         if constexpr (std::is_same_v<T, std::string>) {
           if (dataset.shape.size() != 1) throw std::logic_error(dataset.name + ": strings are written as 1-D datasets");
           write_strings_dataset(target, dataset.name, values);
+        } else if constexpr (std::is_same_v<T, bool>) {
+          if (dataset.shape.empty()) throw std::logic_error(dataset.name + ": booleans are written as arrays");
+          write_booleans_dataset(target, dataset.name, dataset.shape, values);
         } else if (dataset.shape.empty()) {
           write_scalar_dataset(target, dataset.name, values.front());
         } else {
@@ -88,26 +105,36 @@ void write_dataset_item(Hdf5Target target, const Hdf5Document::Dataset& dataset)
         }
       },
       dataset.values);
+  Hdf5Handle written(H5Dopen2(target.location, dataset.name.c_str(), H5P_DEFAULT));
+  check_hdf5(written.get(), target.file, dataset.name, "opening dataset");
+  const Hdf5Target on{written.get(), target.file};
+  write_fixed_string_attribute(on, "description", dataset.description);
+  if (!dataset.axes.empty()) write_fixed_strings_attribute(on, "axes", dataset.axes);
+}
+
+void write_items(GroupCursor& cursor, const std::string& name, hid_t file, const Hdf5Document& document) {
+  for (const auto& item : document.items()) {
+    if (const auto* group = std::get_if<Hdf5Document::Group>(&item)) {
+      cursor.created(group->path, create_group({file, name}, group->path));
+    } else if (const auto* attribute = std::get_if<Hdf5Document::Attribute>(&item)) {
+      write_value_attribute(cursor.at(attribute->object), attribute->name, attribute->value);
+    } else {
+      const auto& dataset = std::get<Hdf5Document::Dataset>(item);
+      write_dataset_item(cursor.at(dataset.group), dataset);
+    }
+  }
 }
 
 }  // namespace
 
-std::vector<char> hdf5_image(const std::string& name, const Hdf5Document& document) {
-  MemoryHdf5File file(name, document.data_bytes());
+std::vector<char> hdf5_image(const std::string& name, const Hdf5Document& document, const Hdf5Document* more) {
+  MemoryHdf5File file(name, document.data_bytes() + (more ? more->data_bytes() : 0));
   {
     GroupCursor cursor(file.get(), name);
-    for (const auto& item : document.items()) {
-      if (const auto* group = std::get_if<Hdf5Document::Group>(&item)) {
-        cursor.created(group->path, create_group({file.get(), name}, group->path));
-      } else if (const auto* attribute = std::get_if<Hdf5Document::Attribute>(&item)) {
-        write_attribute_item(cursor.at(attribute->object), *attribute);
-      } else {
-        const auto& dataset = std::get<Hdf5Document::Dataset>(item);
-        write_dataset_item(cursor.at(dataset.group), dataset);
-      }
-    }
+    write_items(cursor, name, file.get(), document);
+    if (more) write_items(cursor, name, file.get(), *more);
   }
-  write_string_attribute({file.get(), name}, "complete", "yes");
+  write_boolean_attribute({file.get(), name}, "complete", true);
   return file.image();
 }
 

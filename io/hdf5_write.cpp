@@ -36,13 +36,43 @@ namespace {
 
 constexpr hsize_t kMaxCompactBytes = 32 * 1024;  // HDF5's limit is 64 KiB per header message
 
+// Strings as one fixed-length type, as long as the longest (HDF5 refuses a size of 0), NUL-padded.
+class FixedStrings {
+ public:
+  explicit FixedStrings(const std::vector<std::string>& values) : type_(H5Tcopy(H5T_C_S1)) {
+    std::size_t width = 1;
+    for (const auto& value : values) width = std::max(width, value.size());
+    H5Tset_size(type_.get(), width);
+    H5Tset_strpad(type_.get(), H5T_STR_NULLPAD);
+    H5Tset_cset(type_.get(), H5T_CSET_UTF8);
+    bytes_.assign(values.size() * width, '\0');
+    for (std::size_t i = 0; i < values.size(); ++i) std::copy(values[i].begin(), values[i].end(), bytes_.begin() + i * width);
+  }
+  hid_t type() const { return type_.get(); }
+  const char* data() const { return bytes_.data(); }
+
+ private:
+  Hdf5Handle type_;
+  std::vector<char> bytes_;
+};
+
+// numpy's bool as h5py stores it: an int8 enum with FALSE = 0 and TRUE = 1.
+Hdf5Handle boolean_type() {
+  Hdf5Handle type(H5Tenum_create(H5T_NATIVE_INT8));
+  const std::int8_t no = 0, yes = 1;
+  H5Tenum_insert(type.get(), "FALSE", &no);
+  H5Tenum_insert(type.get(), "TRUE", &yes);
+  return type;
+}
+
 void write_attribute(Hdf5Target target, const std::string& name, hid_t file_type, hid_t memory_type,
                      const std::vector<hsize_t>& shape, const void* data) {
   if (H5Aexists(target.location, name.c_str()) > 0) H5Adelete(target.location, name.c_str());
   Hdf5Handle space(shape.empty() ? H5Screate(H5S_SCALAR) : H5Screate_simple(static_cast<int>(shape.size()), shape.data(), nullptr));
   Hdf5Handle attribute(H5Acreate2(target.location, name.c_str(), file_type, space.get(), H5P_DEFAULT, H5P_DEFAULT));
   check_hdf5(attribute.get(), target.file, name, "creating attribute");
-  check_hdf5(H5Awrite(attribute.get(), memory_type, data), target.file, name, "writing attribute");
+  static const std::int64_t nothing = 0;  // an empty list's buffer: HDF5 refuses a null one
+  check_hdf5(H5Awrite(attribute.get(), memory_type, data ? data : &nothing), target.file, name, "writing attribute");
 }
 
 void write_whole(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape, hid_t file_type,
@@ -59,8 +89,8 @@ void write_whole(Hdf5Target target, const std::string& name, const std::vector<s
   Hdf5Handle dataset(H5Dcreate2(target.location, name.c_str(), file_type, space.get(), link_plist.get(), plist.get(),
                                 H5P_DEFAULT));
   check_hdf5(dataset.get(), target.file, name, "creating dataset");
-  // A small conversion buffer: strings are converted on the way (variable length), and HDF5's
-  // default 1 MiB buffer per write is fresh memory, costly to touch, for a few kilobytes of text.
+  // A small conversion buffer: HDF5's default 1 MiB buffer per write is fresh memory, costly to
+  // touch, for a few kilobytes of text.
   Hdf5Handle transfer(H5Pcreate(H5P_DATASET_XFER));
   H5Pset_buffer(transfer.get(), 64 * 1024, nullptr, nullptr);
   if (count > 0)
@@ -91,20 +121,31 @@ void write_scalar_dataset(Hdf5Target target, const std::string& name, std::int64
   write_scalar(target, name, H5T_STD_I64LE, H5T_NATIVE_INT64, &value);
 }
 
-void write_string_attribute(Hdf5Target target, const std::string& name, const std::string& value) {
-  Hdf5Handle type(H5Tcopy(H5T_C_S1));
-  H5Tset_size(type.get(), H5T_VARIABLE);
-  H5Tset_cset(type.get(), H5T_CSET_UTF8);
-  const char* data = value.c_str();
-  write_attribute(target, name, type.get(), type.get(), {}, &data);
-}
-
 void write_fixed_string_attribute(Hdf5Target target, const std::string& name, const std::string& value) {
   Hdf5Handle type(H5Tcopy(H5T_C_S1));
   H5Tset_size(type.get(), std::max<std::size_t>(1, value.size()));
   H5Tset_strpad(type.get(), H5T_STR_NULLPAD);
   H5Tset_cset(type.get(), H5T_CSET_UTF8);
   write_attribute(target, name, type.get(), type.get(), {}, value.empty() ? "" : value.data());
+}
+
+void write_fixed_strings_attribute(Hdf5Target target, const std::string& name, const std::vector<std::string>& values) {
+  const FixedStrings strings(values);
+  write_attribute(target, name, strings.type(), strings.type(), {values.size()}, strings.data());
+}
+
+void write_unsigned_attribute(Hdf5Target target, const std::string& name, std::uint64_t value) {
+  write_attribute(target, name, H5T_STD_U64LE, H5T_NATIVE_UINT64, {}, &value);
+}
+
+void write_integers_attribute(Hdf5Target target, const std::string& name, const std::vector<std::int64_t>& values) {
+  write_attribute(target, name, H5T_STD_I64LE, H5T_NATIVE_INT64, {values.size()}, values.data());
+}
+
+void write_boolean_attribute(Hdf5Target target, const std::string& name, bool value) {
+  const Hdf5Handle type = boolean_type();
+  const std::int8_t byte = value ? 1 : 0;
+  write_attribute(target, name, type.get(), type.get(), {}, &byte);
 }
 
 void write_integer_attribute(Hdf5Target target, const std::string& name, std::int64_t value) {
@@ -135,12 +176,15 @@ void write_dataset(Hdf5Target target, const std::string& name, const std::vector
 }
 
 void write_strings_dataset(Hdf5Target target, const std::string& name, const std::vector<std::string>& values) {
-  Hdf5Handle type(H5Tcopy(H5T_C_S1));
-  H5Tset_size(type.get(), H5T_VARIABLE);
-  H5Tset_cset(type.get(), H5T_CSET_UTF8);
-  std::vector<const char*> pointers;
-  for (const auto& value : values) pointers.push_back(value.c_str());
-  write_whole(target, name, {values.size()}, type.get(), type.get(), pointers.data());
+  const FixedStrings strings(values);
+  write_whole(target, name, {values.size()}, strings.type(), strings.type(), strings.data());
+}
+
+void write_booleans_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
+                            const std::vector<bool>& values) {
+  const Hdf5Handle type = boolean_type();
+  const std::vector<std::int8_t> bytes(values.begin(), values.end());
+  write_whole(target, name, shape, type.get(), type.get(), bytes.data());
 }
 
 Hdf5Handle create_group(Hdf5Target target, const std::string& name) {

@@ -31,11 +31,16 @@ struct Hdf5Target {
   const std::string& file; // for messages
 };
 
-void write_string_attribute(Hdf5Target target, const std::string& name, const std::string& value);
 // A fixed-length UTF-8 string: stored in the object header itself, not in the global heap (which
 // has no checksum), so files with checksummed metadata (DumpWriter) protect it too.
 void write_fixed_string_attribute(Hdf5Target target, const std::string& name, const std::string& value);
+// Fixed-length UTF-8 strings (as long as the longest, NUL-padded), a 1-D attribute.
+void write_fixed_strings_attribute(Hdf5Target target, const std::string& name, const std::vector<std::string>& values);
 void write_integer_attribute(Hdf5Target target, const std::string& name, std::int64_t value);
+void write_unsigned_attribute(Hdf5Target target, const std::string& name, std::uint64_t value);
+void write_integers_attribute(Hdf5Target target, const std::string& name, const std::vector<std::int64_t>& values);
+// The enum boolean (FALSE = 0, TRUE = 1 on int8: h5py reads it as numpy's bool).
+void write_boolean_attribute(Hdf5Target target, const std::string& name, bool value);
 void write_double_attribute(Hdf5Target target, const std::string& name, double value);
 void write_doubles_attribute(Hdf5Target target, const std::string& name, const std::vector<double>& values,
                              const std::vector<std::uint64_t>& shape);
@@ -52,7 +57,11 @@ void write_dataset(Hdf5Target target, const std::string& name, const std::vector
 void write_scalar_dataset(Hdf5Target target, const std::string& name, double value);
 void write_scalar_dataset(Hdf5Target target, const std::string& name, float value);
 void write_scalar_dataset(Hdf5Target target, const std::string& name, std::int64_t value);
+// Fixed-length UTF-8 strings, as long as the longest (at least 1 byte), NUL-padded.
 void write_strings_dataset(Hdf5Target target, const std::string& name, const std::vector<std::string>& values);
+// The enum boolean of write_boolean_attribute.
+void write_booleans_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
+                            const std::vector<bool>& values);
 
 Hdf5Handle create_group(Hdf5Target target, const std::string& name);
 // Throws InputError "file: object: <what> failed" when status < 0.

@@ -7,11 +7,13 @@
 #include <string>
 #include <string_view>
 #include <utility>
+#include <variant>
 #include <vector>
 
 #include <fmt/format.h>
 
 #include "io/printable_text.hpp"
+#include "io/value.hpp"
 
 namespace wam::io {
 
@@ -41,6 +43,14 @@ class JsonWriter {
   JsonWriter& value(std::int64_t v) { return number(v); }
   JsonWriter& value(int v) { return number(static_cast<std::int64_t>(v)); }
   JsonWriter& value(std::uint64_t v) { return number(v); }
+  // A typed option: a string, boolean, number or list as such.
+  JsonWriter& value(const Value& v) {
+    std::visit([&](const auto& x) {
+      if constexpr (requires { x.begin(); } && !std::is_convertible_v<decltype(x), std::string>) values(x);
+      else value(x);
+    }, v);
+    return *this;
+  }
   template <typename T>
   JsonWriter& values(const std::vector<T>& list) {
     begin_array();

@@ -18,19 +18,32 @@ void ResultTable::check_rows(std::size_t rows, const std::string& name) {
   rows_ = rows;
 }
 
-void ResultTable::add(const std::string& name, std::vector<std::string> values) {
+void ResultTable::add(const std::string& name, const std::string& description, std::vector<std::string> values) {
   check_rows(values.size(), name);
-  columns_.push_back({name, std::move(values), 1});
+  columns_.push_back({name, description, std::move(values), 1});
 }
 
-void ResultTable::add(const std::string& name, std::vector<std::int64_t> values) {
+void ResultTable::add(const std::string& name, const std::string& description, std::vector<std::int64_t> values) {
   check_rows(values.size(), name);
-  columns_.push_back({name, std::move(values), 1});
+  columns_.push_back({name, description, std::move(values), 1});
 }
 
-void ResultTable::add(const std::string& name, std::vector<double> values, std::size_t width) {
+void ResultTable::add(const std::string& name, const std::string& description, std::vector<double> values, std::size_t width) {
   check_rows(values.size() / width, name);
-  columns_.push_back({name, std::move(values), width});
+  columns_.push_back({name, description, std::move(values), width});
+}
+
+void ResultTable::add(const std::string& name, const std::string& description, std::vector<bool> values) {
+  check_rows(values.size(), name);
+  columns_.push_back({name, description, std::move(values), 1});
+}
+
+std::vector<std::string> csv_header(const ResultTable& table) {
+  std::vector<std::string> header;
+  for (const auto& column : table.columns())
+    for (std::size_t k = 0; k < column.width; ++k)
+      header.push_back(column.width == 1 ? column.name : fmt::format("{}_{}", column.name, k));
+  return header;
 }
 
 void require_finite(const ResultTable& table) {
@@ -76,6 +89,8 @@ void append_cell(std::string& out, const Column& column, std::size_t row, std::s
         using T = typename std::decay_t<decltype(values)>::value_type;
         if constexpr (std::is_same_v<T, std::string>) {
           append_csv_field(out, values[row]);
+        } else if constexpr (std::is_same_v<T, bool>) {
+          out += values[row] ? "true" : "false";  // pandas reads a column of these as bool
         } else if constexpr (std::is_same_v<T, double>) {
           append_number(out, values[row * column.width + k]);
         } else {
@@ -94,35 +109,91 @@ std::size_t text_size_guess(const ResultTable& table) {
 
 }  // namespace
 
-std::string to_csv(const ResultTable& table, const Metadata& metadata) {
+std::string to_csv(const ResultTable& table, const std::string& run_id) {
   std::string text;
-  // A comment line each: an option's value (a path, a task name) is shown through printable.
-  for (const auto& [key, value] : metadata) text += fmt::format("# {} = {}\n", key, printable(value));
-  std::vector<std::string> header;
-  for (const auto& column : table.columns())
-    for (std::size_t k = 0; k < column.width; ++k)
-      header.push_back(column.width == 1 ? column.name : fmt::format("{}_{}", column.name, k));
-  text += fmt::format("{}\n", fmt::join(header, ","));
-  text.reserve(text.size() + text_size_guess(table));
+  bool first = true;
+  auto header = csv_header(table);
+  if (!run_id.empty()) header.push_back("run_id");
+  for (const auto& name : header) {
+    if (!first) text += ',';
+    first = false;
+    append_csv_field(text, name);
+  }
+  text += '\n';
+  text.reserve(text.size() + text_size_guess(table) + table.rows() * (run_id.size() + 1));
   for (std::size_t row = 0; row < table.rows(); ++row) {
-    bool first = true;
+    first = true;
     for (const auto& column : table.columns())
       for (std::size_t k = 0; k < column.width; ++k) {
         if (!first) text += ',';
         first = false;
         append_cell(text, column, row, k);
       }
+    if (!run_id.empty()) text += ',', append_csv_field(text, run_id);
     text += '\n';
   }
   return text;
 }
 
-std::string to_json(const ResultTable& table, const Metadata& metadata, const std::string& table_name) {
+namespace {
+
+const char* type_name(const Column& column) {
+  return std::visit(
+      [](const auto& values) {
+        using T = typename std::decay_t<decltype(values)>::value_type;
+        if constexpr (std::is_same_v<T, std::string>) return "string";
+        else if constexpr (std::is_same_v<T, bool>) return "boolean";
+        else if constexpr (std::is_same_v<T, std::int64_t>) return "integer";
+        else return "number";
+      },
+      column.values);
+}
+
+void describe_file(JsonWriter& json, const DescribedFile& file, bool with_run_id) {
+  json.key(file.name).begin_object();
+  if (file.format == DescribedFile::Format::hdf5) {
+    json.field("format", "hdf5");
+    json.field("description", "the options as root attributes (complete = TRUE written last), every dataset with a one-line "
+                              "'description' attribute, matrices with an 'axes' attribute naming their label datasets");
+    json.end_object();
+    return;
+  }
+  json.field("format", "csv");
+  json.field("description", "a plain table: header row first, fields holding a comma, a quote or a line break quoted (RFC 4180)");
+  json.field("rows", static_cast<std::uint64_t>(file.table->rows()));
+  json.key("columns").begin_array();
+  const auto column_entry = [&](const std::string& name, const char* type, const std::string& description) {
+    json.begin_object().field("name", name).field("type", type).field("description", description).end_object();
+  };
+  for (const auto& column : file.table->columns())
+    for (std::size_t k = 0; k < column.width; ++k)
+      column_entry(column.width == 1 ? column.name : fmt::format("{}_{}", column.name, k), type_name(column),
+                   column.width == 1 ? column.description : fmt::format("{} (entry {} of {})", column.description, k, column.width));
+  if (with_run_id) column_entry("run_id", "string", "the run id of the set of files this one belongs to (README, 'Outputs')");
+  json.end_array().end_object();
+}
+
+}  // namespace
+
+std::string to_json(const ResultTable* rows, const Metadata& metadata, const std::vector<DescribedFile>& files,
+                    const std::string& table_name) {
   JsonWriter json;
-  json.reserve(2 * text_size_guess(table));  // names and indentation on every field
+  if (rows) json.reserve(2 * text_size_guess(*rows));  // names and indentation on every field
   json.begin_object().key("options").begin_object();
-  for (const auto& [key, value] : metadata) json.field(key, value);
-  json.end_object().key(table_name).begin_array();
+  bool has_run_id = false;
+  for (const auto& [key, value] : metadata) {
+    json.key(key).value(value);
+    has_run_id = has_run_id || key == "run_id";
+  }
+  json.end_object();
+  if (!files.empty()) {
+    json.key("files").begin_object();
+    for (const auto& file : files) describe_file(json, file, has_run_id);
+    json.end_object();
+  }
+  if (!rows) return std::move(json.end_object()).str();
+  const ResultTable& table = *rows;
+  json.key(table_name).begin_array();
   for (std::size_t row = 0; row < table.rows(); ++row) {
     json.begin_object();
     for (const auto& column : table.columns()) {
@@ -138,6 +209,8 @@ std::string to_json(const ResultTable& table, const Metadata& metadata, const st
                 for (std::size_t k = 0; k < column.width; ++k) json.value(values[row * column.width + k]);
                 json.end_array();
               }
+            } else if constexpr (std::is_same_v<T, bool>) {
+              json.value(static_cast<bool>(values[row]));
             } else {
               json.value(values[row]);
             }
@@ -151,7 +224,7 @@ std::string to_json(const ResultTable& table, const Metadata& metadata, const st
 }
 
 std::vector<char> to_hdf5_image(const std::string& path, const ResultTable& table, const Metadata& metadata,
-                                const std::vector<Array>& arrays, const std::string& group) {
+                                const Hdf5Document* extras, const std::string& group) {
   Hdf5Document document;
   for (const auto& [key, value] : metadata) document.attribute("/", key, value);
   const std::string rows = "/" + group;
@@ -159,11 +232,17 @@ std::vector<char> to_hdf5_image(const std::string& path, const ResultTable& tabl
   for (const auto& column : table.columns()) {
     std::vector<std::uint64_t> shape{table.rows()};
     if (column.width > 1) shape.push_back(column.width);
-    std::visit([&](const auto& values) { document.dataset(rows, column.name, shape, values); }, column.values);
+    std::visit([&](const auto& values) { document.dataset(rows, column.name, shape, values, column.description); }, column.values);
   }
-  for (const auto& array : arrays)
-    std::visit([&](const auto& values) { document.dataset("/", array.name, array.shape, values); }, array.values);
-  return hdf5_image(path, document);
+  return hdf5_image(path, document, extras);
+}
+
+Hdf5Document array_document(std::vector<Array> arrays) {
+  Hdf5Document document;
+  for (auto& array : arrays)
+    std::visit([&](auto& values) { document.dataset("/", array.name, array.shape, std::move(values), array.description); },
+               array.values);
+  return document;
 }
 
 }  // namespace wam::io

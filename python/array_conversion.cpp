@@ -193,6 +193,10 @@ py::dict table_dict(const io::ResultTable& table) {
           using T = typename std::decay_t<decltype(values)>::value_type;
           if constexpr (std::is_same_v<T, std::string>) {
             out[text(column.name)] = numpy_strings(values);
+          } else if constexpr (std::is_same_v<T, bool>) {
+            py::array_t<bool> flags(rows);
+            for (py::ssize_t r = 0; r < rows; ++r) flags.mutable_data()[r] = values[static_cast<std::size_t>(r)];
+            out[text(column.name)] = flags;
           } else {
             std::vector<py::ssize_t> shape{rows};
             if (column.width > 1) shape.push_back(static_cast<py::ssize_t>(column.width));

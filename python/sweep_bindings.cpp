@@ -76,7 +76,7 @@ py::dict sweep(py::object paths, py::object perturbations, py::object tasks, py:
     for (std::size_t g = 0; g < run.groups.size(); ++g)
       for (std::size_t e : run.groups[g].entries) sets.push_back({g, {e}});
     const auto results = analysis::run_metric_sweep(run.dumps, run.groups, sets, args.metric, s.threads);
-    rows = analysis::sweep_table(run.dumps, run.groups, sets, results, args.alpha);
+    rows = analysis::sweep_table(run.dumps, run.groups, sets, results, args.alpha, analysis::TaskColumns::single);
     summary = analysis::summary_table(analysis::summarize_sets(run.dumps, run.groups, sets, results));
     arrays = analysis::sweep_point_arrays(results, args.metric.chance.keep_null_labels);
     warnings = std::move(run.warnings);
@@ -105,7 +105,7 @@ py::dict pairwise(py::object paths, py::object perturbations, py::object tasks, 
     DefaultFloatingPoint floating_point;
     OpenRun run = open_run(s, args.metric.pca.k);
     pairs = analysis::run_pairwise(run.dumps, run.groups, args.metric, s.threads);
-    rows = analysis::sweep_table(run.dumps, run.groups, pairs.sets, pairs.results, args.alpha);
+    rows = analysis::sweep_table(run.dumps, run.groups, pairs.sets, pairs.results, args.alpha, analysis::TaskColumns::pair);
     warnings = std::move(run.warnings);
     for (auto& w : analysis::sweep_warnings(run.dumps, run.groups, pairs.sets, pairs.results, args.metric.pca.k))
       warnings.push_back(std::move(w));

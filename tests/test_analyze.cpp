@@ -6,7 +6,7 @@
 
 namespace {
 
-// The bytes with every occurrence of the run id written in them (CSV comment, JSON option,
+// The bytes with every occurrence of the run id written in them (CSV column, JSON option,
 // HDF5 attribute) replaced: analyze's folder is one set, so its id differs from the separate runs'.
 std::string without_run_id(std::string bytes, const std::string& id) {
   REQUIRE(id.size() == 16);
@@ -14,9 +14,9 @@ std::string without_run_id(std::string bytes, const std::string& id) {
   return bytes;
 }
 
-// The id in a CSV's "# run_id = ID" or report.md's "- `run_id` = ID".
+// The id in a JSON's "run_id": "ID" or report.md's "- `run_id` = ID".
 std::string run_id_in(const std::string& text) {
-  for (const std::string key : {"# run_id = ", "`run_id` = "})
+  for (const std::string key : {"\"run_id\": \"", "`run_id` = "})
     if (const auto at = text.find(key); at != std::string::npos) return text.substr(at + key.size(), 16);
   return "";
 }
@@ -38,12 +38,12 @@ TEST_CASE("analyze equals separability, pairwise, groups and predict run separat
   REQUIRE(run_cli("predict " + dump + " -o " + dir + "/separate/predict").exit_code == 0);
   for (const std::string name : {"separability.csv", "separability.json", "separability.h5", "separability_summary.csv",
                                  "pairwise.csv", "pairwise_best-layer.csv", "pairwise_mean.csv", "pairwise_best-cell.csv",
-                                 "pairwise_pairs.csv", "pairwise.h5", "groups.csv", "groups.json", "predict.csv", "predict.json"}) {
+                                 "pairwise_pairs.csv", "pairwise.h5", "pairwise.json", "groups.csv", "groups.json", "predict.csv", "predict.json"}) {
     INFO(name);
     const std::string separate = read_whole_file(dir + "/separate/" + name);
     CHECK(!separate.empty());
     const std::string stem = name.substr(0, name.find_first_of("_."));  // the separate run's set
-    const std::string separate_id = run_id_in(read_whole_file(dir + "/separate/" + stem + ".csv"));
+    const std::string separate_id = run_id_in(read_whole_file(dir + "/separate/" + stem + ".json"));
     const std::string report_id = run_id_in(read_whole_file(dir + "/report/report.md"));
     CHECK(without_run_id(read_whole_file(dir + "/report/" + name), report_id) == without_run_id(separate, separate_id));
   }

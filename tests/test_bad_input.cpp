@@ -166,9 +166,19 @@ TEST_CASE("bad input: big-endian float32 is read and converted", "[bad_input]") 
   INFO(a.err << b.err);
   REQUIRE(a.exit_code == 0);
   REQUIRE(b.exit_code == 0);
-  auto rows = [](const std::string& csv) { return csv.substr(std::min(csv.size(), csv.find("\nmodel,"))); };  // past the options
+  // Every line without its last column, the run id (a digest of the options too: the file names differ).
+  auto rows = [](const std::string& csv) {
+    std::string kept;
+    for (std::size_t at = 0, end; at < csv.size(); at = end + 1) {
+      end = csv.find('\n', at);
+      const std::string line = csv.substr(at, end - at);
+      kept += line.substr(0, line.rfind(',')) + "\n";
+    }
+    return kept;
+  };
   const std::string big_csv = read_whole_file(out + "_big.csv"), little_csv = read_whole_file(out + "_little.csv");
-  REQUIRE(big_csv.find("\nmodel,") != std::string::npos);
+  REQUIRE(big_csv.rfind("model,", 0) == 0);
+  REQUIRE(count_lines(big_csv) > 1);
   CHECK(rows(big_csv) == rows(little_csv));  // the same numbers, bit for bit
 }
 TEST_CASE("bad input: separability, pairwise and basis stop at a non-finite value with the reader's message", "[bad_input]") {
@@ -195,7 +205,8 @@ TEST_CASE("bad input: with --drop-nonfinite, the samples holding NaN or Inf are 
   REQUIRE(result.exit_code == 0);
   CHECK(result.err.find("--drop-nonfinite: dropped 1 sample holding non-finite values") != std::string::npos);
   const std::string csv = read_whole_file(out + ".csv");
-  CHECK(csv.find("# drop_nonfinite = true (1 sample dropped)") != std::string::npos);
+  const std::string json = read_whole_file(out + ".json");
+  CHECK(json.find("\"drop_nonfinite\": true,\n    \"dropped_samples\": 1,") != std::string::npos);
   CHECK(csv.find(",nan") == std::string::npos);
   // neg sample 2 is gone from every row, and so is the one pair that used it; pos 2 stays a point.
   CHECK(count_lines(csv) > 3);

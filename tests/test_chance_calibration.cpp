@@ -34,7 +34,7 @@ TEST_CASE("chance level: p-values on same-distribution dumps are calibrated and 
       for (std::size_t r = 0; r < table.rows(); ++r) {
         ++rows;
         small_rows += table.number(r, "p_value") <= 0.05;
-        CHECK(table.number(r, "beats_chance") == 0);  // BH over the run's rows
+        CHECK(table.text(r, "beats_chance") == "false");  // BH over the run's rows
         CHECK(table.text(r, "null") == "sign-flip");
       }
       const auto summary = wam::io::CsvTable::read(name + "_summary.csv");
@@ -66,7 +66,7 @@ TEST_CASE("chance level: predict calls nothing steerable on same-distribution du
     REQUIRE(table.rows() >= 1);
     for (std::size_t r = 0; r < table.rows(); ++r) {
       INFO("N = " << n << ": " << table.text(r, "source_task") << " " << table.text(r, "verdict"));
-      CHECK(table.number(r, "predicted_steerable") == 0);
+      CHECK(table.text(r, "predicted_steerable") == "false");
       if (n < 10) CHECK(table.text(r, "verdict") == "undetermined (too few pairs)");
     }
   }

@@ -41,7 +41,7 @@ struct WritingCommand {
 const std::string analyze_files[] = {"report.md", "separability.csv", "separability.json", "separability.h5",
                                      "separability_summary.csv", "pairwise.csv", "pairwise_best-layer.csv",
                                      "pairwise_mean.csv", "pairwise_best-cell.csv", "pairwise_pairs.csv",
-                                     "pairwise.h5", "groups.csv", "groups.json", "predict.csv", "predict.json"};
+                                     "pairwise.h5", "pairwise.json", "groups.csv", "groups.json", "predict.csv", "predict.json"};
 
 std::vector<WritingCommand> writing_commands() {
   // A few permutations: every null column is written, at a small fraction of the default's cost.
@@ -50,7 +50,7 @@ std::vector<WritingCommand> writing_commands() {
   for (auto& name : analyze) name = "/" + name;
   return {{"separability", "separability " + metric, "-C 1", "-C 2", {".csv", ".json", ".h5", "_summary.csv"}},
           {"pairwise", "pairwise " + metric, "-C 1", "-C 2",
-           {".csv", "_best-layer.csv", "_mean.csv", "_best-cell.csv", "_pairs.csv", ".h5"}},
+           {".csv", "_best-layer.csv", "_mean.csv", "_best-cell.csv", "_pairs.csv", ".h5", ".json"}},
           {"groups", "groups " + metric, "-C 1", "-C 2", {".csv", ".json"}},
           {"predict", "predict " + metric, "-C 1", "-C 2", {".csv", ".json"}},
           {"analyze", "analyze " + metric, "-C 1", "-C 2", analyze},
@@ -99,13 +99,15 @@ std::string compare_sets(const FileSet& now, const FileSet& a, const FileSet& b)
   return "mixed:" + which;
 }
 
-// The set's run ids, read from the CSV comments and the JSON fields: one distinct value expected.
+// The set's run ids, read from the CSVs' last column (the end of the first row) and the JSON
+// fields: one distinct value expected.
 std::set<std::string> run_ids(const FileSet& files) {
   std::set<std::string> ids;
   for (const auto& [path, bytes] : files) {
-    for (const std::string key : {"# run_id = ", "\"run_id\": \""}) {
-      const auto at = bytes.find(key);
-      if (at != std::string::npos) ids.insert(bytes.substr(at + key.size(), 16));
+    if (const auto at = bytes.find("\"run_id\": \""); at != std::string::npos) ids.insert(bytes.substr(at + 11, 16));
+    if (path.size() > 4 && path.compare(path.size() - 4, 4, ".csv") == 0) {
+      const auto first_row_end = bytes.find('\n', bytes.find('\n') + 1);
+      if (first_row_end != std::string::npos && first_row_end >= 16) ids.insert(bytes.substr(first_row_end - 16, 16));
     }
   }
   return ids;

@@ -140,12 +140,19 @@ TEST_CASE("separability CLI writes CSV, JSON and HDF5 with options, identical fo
     CHECK(outputs[1][key] == outputs[4][key]);
   }
   const auto& csv = outputs[1][".csv"];
-  CHECK(csv.find("# C = 10\n") != std::string::npos);
-  CHECK(csv.find("# scale = rms\n") != std::string::npos);
-  CHECK(csv.find("# center = false\n") != std::string::npos);
-  CHECK(count_lines(csv) == 22 + 1 + 4 * 8 * 2);  // option lines (the last the run id), header, rows
+  CHECK(csv.rfind("model,perturbation,task,layer,timestep,", 0) == 0);  // a plain table: the header first
+  CHECK(count_lines(csv) == 1 + 4 * 8 * 2);  // header, rows
   CHECK(csv.find("nan") == std::string::npos);
-  CHECK(outputs[1][".json"].find("\"hinge_loss\":") != std::string::npos);
+  CHECK(csv.find('#') == std::string::npos);
+  // The options, typed, are in the JSON beside it.
+  const auto& json = outputs[1][".json"];
+  CHECK(json.find("\"hinge_loss\":") != std::string::npos);
+  CHECK(json.find("\"C\": 10,") != std::string::npos);
+  CHECK(json.find("\"scale\": \"rms\",") != std::string::npos);
+  CHECK(json.find("\"center\": false,") != std::string::npos);
+  CHECK(json.find("\"permutations\": 100,") != std::string::npos);
+  CHECK(json.find("\"sep.csv\": {") != std::string::npos);  // the files it describes
+  CHECK(json.find("\"sep_summary.csv\": {") != std::string::npos);
   CHECK(outputs[1]["stdout"].find("task_3") != std::string::npos);
   CHECK(outputs[1]["stdout"].find("16/16") != std::string::npos);  // 8 layers x 2 timesteps, all converged
 }
@@ -178,7 +185,7 @@ namespace {
 const std::string faults = std::string(WAM_SOURCE_DIR) + "/tests/faults/";
 const std::string example = std::string(WAM_SOURCE_DIR) + "/data/example.h5";
 
-// The value of a column in every data row of a CSV written by the tool (comment lines skipped).
+// The value of a column in every data row of a CSV written by the tool (no field holding a comma).
 std::vector<std::string> csv_column(const std::string& path, const std::string& name) {
   std::ifstream in(path);
   std::string line;
@@ -190,7 +197,6 @@ std::vector<std::string> csv_column(const std::string& path, const std::string& 
     return cells;
   };
   while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
     if (header.empty()) {
       header = split(line);
       continue;
@@ -218,7 +224,7 @@ TEST_CASE("every SVM command refuses a C outside 0 < C <= 1e15 with exit 2 and o
   const CliResult edge = run_cli("separability " + example + " -C 1e15 --tasks task_0 --layers 0 -o " + out);
   INFO(edge.err);
   REQUIRE(edge.exit_code == 0);
-  for (const auto& converged : csv_column(out + ".csv", "svm_converged")) CHECK(converged == "1");
+  for (const auto& converged : csv_column(out + ".csv", "svm_converged")) CHECK(converged == "true");
 }
 
 TEST_CASE("dumps narrower than k (D = 1 and 2) use D principal directions and say so", "[separability]") {
@@ -236,7 +242,9 @@ TEST_CASE("dumps narrower than k (D = 1 and 2) use D principal directions and sa
       const auto components = csv_column(out + ".csv", "components");
       REQUIRE(components.size() == (command == std::string("pairwise") ? 12u : 8u));  // (2 or 3 sets) x 2 x 2
       for (const auto& c : components) CHECK(c == std::to_string(D));
-      CHECK(read_whole_file(out + ".json").find("\"components\": " + std::to_string(D)) != std::string::npos);
+      // separability's JSON holds the rows too; pairwise's the options (and what each file holds).
+      const std::string json = read_whole_file(out + ".json");
+      CHECK(json.find("\"components\": " + std::string(command == std::string("pairwise") ? "3" : std::to_string(D))) != std::string::npos);
       if (command == std::string("separability"))
         CHECK(r.out.find("k = 3 (" + std::to_string(D) + " where D = " + std::to_string(D) + " < k") != std::string::npos);
     }

@@ -277,18 +277,19 @@ TEST_CASE("basis CLI: -k above the rank of the rows: a rank per basis, one warni
   CHECK(std::system((std::string(WAM_PYTHON) + " " + WAM_SOURCE_DIR + "/tests/reference/basis_reference.py " + pooled_dump() +
                      " " + out + " 12").c_str()) == 0);
   const std::string attributes = work_dir() + "/bases_rank_attributes.txt";
+  // rank_tolerance a number, warnings a list of strings (one here).
   REQUIRE(std::system((std::string(WAM_PYTHON) + " -c \"import h5py, sys; f = h5py.File(sys.argv[1], 'r'); "
-                       "print(*(f.attrs[n].decode() if isinstance(f.attrs[n], bytes) else f.attrs[n] for n in "
-                       "('rank_tolerance', 'warnings')), sep='\\n')\" " + out + " > " + attributes).c_str()) == 0);
+                       "print(float(f.attrs['rank_tolerance']), *(w.decode() for w in f.attrs['warnings']), sep='\\n')\" " + out +
+                       " > " + attributes).c_str()) == 0);
   CHECK(read_whole_file(attributes) == "0.001\n" + line + "\n");
   // At the rank: no warning, and the output says so.
   const CliResult at_rank = run_cli("basis " + pooled_dump() + " -k 8 -o " + out);
   CHECK(at_rank.exit_code == 0);
   CHECK(at_rank.err.empty());
   REQUIRE(std::system((std::string(WAM_PYTHON) + " -c \"import h5py, sys; f = h5py.File(sys.argv[1], 'r'); "
-                       "v = f.attrs['warnings']; print(v.decode() if isinstance(v, bytes) else v)\" " + out + " > " + attributes)
+                       "print(len(f.attrs['warnings']))\" " + out + " > " + attributes)
                           .c_str()) == 0);
-  CHECK(read_whole_file(attributes) == "none\n");
+  CHECK(read_whole_file(attributes) == "0\n");  // an empty list
 }
 
 TEST_CASE("basis CLI: one-line errors naming the option or file", "[basis]") {

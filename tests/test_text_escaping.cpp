@@ -36,12 +36,12 @@ TEST_CASE("an InputError is one line whatever its message holds", "[text_escapin
   CHECK(std::string(error.what()) == "f.h5: /perturbations/camera/bad\\ntask/neg: missing dataset");
 }
 
-TEST_CASE("CSV quotes fields with line breaks and reads them back, comments stay one line", "[text_escaping]") {
+TEST_CASE("CSV quotes fields with line breaks and reads them back", "[text_escaping]") {
   io::ResultTable table;
-  table.add("task", std::vector<std::string>{"plain", "new\nline", "cr\rhere", "com,ma", "quo\"te", "tab\there"});
-  table.add("value", std::vector<double>{1, 2, 3, 4, 5, 6});
-  const std::string csv = io::to_csv(table, {{"files", "a\nb.h5"}});
-  CHECK(csv == "# files = a\\nb.h5\ntask,value\nplain,1\n\"new\nline\",2\n\"cr\rhere\",3\n\"com,ma\",4\n\"quo\"\"te\",5\ntab\there,6\n");
+  table.add("task", "a name", std::vector<std::string>{"plain", "new\nline", "cr\rhere", "com,ma", "quo\"te", "tab\there"});
+  table.add("value", "a number", std::vector<double>{1, 2, 3, 4, 5, 6});
+  const std::string csv = io::to_csv(table);
+  CHECK(csv == "task,value\nplain,1\n\"new\nline\",2\n\"cr\rhere\",3\n\"com,ma\",4\n\"quo\"\"te\",5\ntab\there,6\n");
   const auto dir = std::filesystem::path(WAM_BINARY_DIR) / "test_text_escaping";
   std::filesystem::create_directories(dir);
   const std::string path = (dir / "names.csv").string();
@@ -144,7 +144,8 @@ TEST_CASE("text escaping: names with control bytes, pipes and bytes that are not
   const std::string script = corpus + "control_names_check.py";
   std::ofstream(script) << "import csv, json, sys\n"
                            "lines = open(sys.argv[1], newline='', encoding='utf-8', errors='surrogateescape').read()\n"
-                           "rows = list(csv.DictReader(lines[lines.index('\\nmodel,') + 1:].splitlines(keepends=True)))\n"
+                           "assert lines.startswith('model,'), lines[:40]  # a plain table: the header first\n"
+                           "rows = list(csv.DictReader(lines.splitlines(keepends=True)))\n"
                            "names = {'new\\nline', 'pipe|bar', 'tab\\there'}\n"
                            "assert {r['source_task'] for r in rows} == names | {'bad\\udcffutf8'}, rows\n"
                            "assert {r['model'] for r in rows} == {'m\\x1b[31m'}\n"

@@ -40,6 +40,7 @@ struct BasisJob {
   std::string layer_label;            // "12", or "0-9" for a group
   std::vector<int> layers;            // real layer indices
   double timestep = 0.0;
+  std::vector<std::string> tasks;     // the task names behind task_label, one each
   std::vector<ContrastSlab> slabs() const;
 };
 

@@ -89,13 +89,20 @@ def same_scalar(test, a, b, what):
 
 
 def read_csv(path):
+    """A plain table (the header row first), without its last column: the run id of the set."""
     with open(path, newline="") as f:
-        lines = [line for line in f if not line.startswith("#")]
-    return list(csv.DictReader(lines))
+        rows = list(csv.DictReader(f))
+    for row in rows:
+        assert len(row["run_id"]) == 16, row["run_id"]
+        del row["run_id"]
+    return rows
 
 
 def csv_cell(value, kind):
     # Doubles are written in shortest round-trip form: float() gives back the exact double.
+    if kind == "b":
+        assert value in ("true", "false"), value
+        return value == "true"
     return float(value) if kind == "f" else int(value) if kind in "iu" else value
 
 

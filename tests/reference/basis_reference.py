@@ -14,7 +14,8 @@ import sys
 import h5py
 import numpy as np
 
-DATASETS = ["V", "singular_values", "explained_variance_cumulative", "ez", "vz", "ez_norm", "actadd", "n_rows", "rank", "layers"]
+DATASETS = ["V", "singular_values", "explained_variance_cumulative", "ez", "vz", "ez_norm", "actadd", "n_rows", "rank", "layers",
+            "tasks"]
 ROOT_ATTRS = ["k", "oversampling", "power_iterations", "seed", "memory", "memory_bytes", "layer_groups", "rank_tolerance", "warnings", "complete"]
 
 
@@ -43,12 +44,20 @@ def main():
     dump_path, bases_path, k = sys.argv[1], sys.argv[2], int(sys.argv[3])
     problems = []
     with h5py.File(dump_path, "r") as dump, h5py.File(bases_path, "r") as out:
-        tolerance = float(out.attrs.get("rank_tolerance", b"0"))
+        tolerance = float(out.attrs.get("rank_tolerance", 0.0))
         layers = list(dump["layers"][()])
         timesteps = list(dump["timesteps"][()])
         for name in ROOT_ATTRS:
             if name not in out.attrs:
                 problems.append(f"root attribute {name} missing")
+        # Typed: numbers as numbers, complete the enum boolean (numpy's bool through h5py).
+        for name in ["k", "oversampling", "power_iterations", "seed", "memory_bytes"]:
+            if not isinstance(out.attrs.get(name), (np.integer, int)):
+                problems.append(f"root attribute {name} is {out.attrs.get(name)!r}, not an integer")
+        if not isinstance(out.attrs.get("rank_tolerance"), (np.floating, float)):
+            problems.append("root attribute rank_tolerance is not a number")
+        if out.attrs.get("complete") is not np.True_:
+            problems.append(f"root attribute complete is {out.attrs.get('complete')!r}, not True")
         index = out["index"]
         paths = [p.decode() if isinstance(p, bytes) else p for p in index["path"][()]]
         for row, path in enumerate(paths):
@@ -58,8 +67,8 @@ def main():
                     problems.append(f"{path}: dataset {name} missing")
             if problems:
                 break
-            perturbation = basis.attrs["perturbation"]
-            tasks = basis.attrs["task"].split("+")
+            perturbation = basis.attrs["perturbation"].decode()
+            tasks = [t.decode() for t in basis["tasks"][()]]
             t = timesteps.index(basis.attrs["timestep"])
             d = np.concatenate([contrast_rows(dump, perturbation, task, layers.index(layer), t)
                                 for task in tasks for layer in basis["layers"][()]]).astype(np.float64)
@@ -86,7 +95,7 @@ def main():
                 "ez_norm": np.isclose(basis["ez_norm"][()], np.linalg.norm(ez), rtol=1e-5),
                 "vz": np.allclose(basis["vz"][()], ez / np.linalg.norm(ez), atol=1e-5),
             }
-            problems += [f"{path} ({perturbation}, {'+'.join(tasks)}, layers {basis.attrs['layer_group']}, t {t}): {name}"
+            problems += [f"{path} ({perturbation}, {'+'.join(tasks)}, layers {basis.attrs['layer_group'].decode()}, t {t}): {name}"
                          for name, ok in checks.items() if not ok]
     for problem in problems:
         print(problem)

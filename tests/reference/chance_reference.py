@@ -241,10 +241,8 @@ def benjamini_hochberg(p):
 # Reading the tool's outputs.
 
 def read_csv(path):
-    with open(path, newline="") as handle:
-        lines = [line for line in handle if not line.startswith("#")]
-    rows = list(csv.DictReader(lines))
-    return rows
+    with open(path, newline="") as handle:  # a plain table: the header row first
+        return list(csv.DictReader(handle))
 
 
 def read_outputs(prefix):
@@ -292,7 +290,7 @@ def check_rows(dump_path, rows, arrays, table, alpha, mutate, problems):
     for r, row in enumerate(rows):
         if abs(tool_q[r] - want_q[r]) > 1e-12:
             problems.append(f"row {r}: q_value {tool_q[r]!r}, Benjamini-Hochberg {want_q[r]!r}")
-        if int(row["beats_chance"]) != int(tool_q[r] <= alpha):
+        if row["beats_chance"] != ("true" if tool_q[r] <= alpha else "false"):
             problems.append(f"row {r}: beats_chance {row['beats_chance']} with q = {tool_q[r]!r}, alpha = {alpha}")
     worst = {"null": 0.0, "observed": 0.0, "points": 0.0, "cv_hinge": 0.0, "quantile": 0.0, "bound": 0.0}
     kinds = {}
