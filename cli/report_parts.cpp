@@ -89,7 +89,7 @@ io::ResultTable prediction_table(const std::vector<analysis::GroupPrediction>& p
   table.add("model", "the model", model);
   table.add("perturbation", "the perturbation", perturbation);
   table.add("source_task", "the group's source: the task whose directions would steer (one group per source)", source);
-  table.add("target_task", "a target of the group (one row per target; the group's columns repeat)", target);
+  table.add("target_task", "a target of the group, the source among them (one row per target; the group's columns repeat)", target);
   table.add("mean_hinge_loss", "the group's mean pooled hinge loss from the source to its targets", mean);
   table.add("max_hinge_loss", "the group's largest pooled hinge loss from the source to a target", max);
   table.add("predicted_steerable", "true when the group is predicted steerable (the options' rule)", steerable);

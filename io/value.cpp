@@ -15,13 +15,14 @@ std::string value_text(const Value& value) {
         else if constexpr (std::is_same_v<T, bool>) return v ? "true" : "false";
         else if constexpr (std::is_same_v<T, double>) return format_number(v);
         else if constexpr (std::is_same_v<T, std::vector<double>>) {
+          if (v.empty()) return "none";
           std::vector<std::string> items;
           for (double x : v) items.push_back(format_number(x));
           return fmt::format("{}", fmt::join(items, ", "));
         } else if constexpr (std::is_same_v<T, std::int64_t> || std::is_same_v<T, std::uint64_t>) {
           return std::to_string(v);
         } else {
-          return fmt::format("{}", fmt::join(v, ", "));
+          return v.empty() ? "none" : fmt::format("{}", fmt::join(v, ", "));
         }
       },
       value);

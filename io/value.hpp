@@ -18,7 +18,7 @@ using Value = std::variant<std::string, bool, std::int64_t, std::uint64_t, doubl
 using Metadata = std::vector<std::pair<std::string, Value>>;
 
 // The value for people (report.md): text as it is, true / false, numbers in shortest round-trip
-// form, lists joined by ", ".
+// form, lists joined by ", " (an empty one: "none").
 std::string value_text(const Value& value);
 
 }  // namespace wam::io

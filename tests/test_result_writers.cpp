@@ -118,6 +118,7 @@ TEST_CASE("JSON: options typed (strings, booleans, integers, doubles, lists), fi
   CHECK(io::value_text(metadata[6].second) == "a.h5, b,c.h5");
   CHECK(io::value_text(metadata[4].second) == "10");
   CHECK(io::value_text(metadata[1].second) == "false");
+  CHECK(io::value_text(metadata[9].second) == "none");  // an empty list
 }
 
 TEST_CASE("HDF5: typed root attributes, described datasets, fixed-length strings, enum booleans, complete = TRUE", "[result_writers]") {

@@ -53,6 +53,10 @@ TEST_CASE("CSV quotes fields with line breaks and reads them back", "[text_escap
   CHECK(back.text(3, "task") == "com,ma");
   CHECK(back.text(4, "task") == "quo\"te");
   CHECK(back.number(5, "value") == 6);
+  std::ofstream(path) << "task,value\n#hash,1\n";  // a plain table: a name starting with '#' is a name, not a comment
+  const auto hash = io::CsvTable::read(path);
+  REQUIRE(hash.rows() == 1);
+  CHECK(hash.text(0, "task") == "#hash");
   std::ofstream(path) << "task,value\n\"two\r\nlines\",1\nnext,2\n";  // CRLF inside a quoted field
   const auto crlf = io::CsvTable::read(path);
   REQUIRE(crlf.rows() == 2);
