@@ -75,7 +75,7 @@ int run_analyze(const std::vector<std::string>& args) {
   const auto dumps = metric.open_dumps();
   auto inputs = metric.files;
   if (!outcomes_path.empty()) inputs.push_back(outcomes_path);
-  io::refuse_output_over_input("-o", (std::filesystem::path(output) / "").string(), {"report.md", "separability.csv", "separability.json", "separability.h5", "separability_summary.csv", "pairwise.csv", "pairwise_best-layer.csv", "pairwise_mean.csv", "pairwise_best-cell.csv", "pairwise_pairs.csv", "pairwise.h5", "groups.csv", "groups.json", "predict.csv", "predict.json", "predict_calibration.csv", "predict_outcomes.csv"}, inputs);
+  io::refuse_output_over_input("-o", (std::filesystem::path(output) / "").string(), {"report.md", "separability.csv", "separability.json", "separability.h5", "separability_summary.csv", "pairwise.csv", "pairwise_best-layer.csv", "pairwise_mean.csv", "pairwise_best-cell.csv", "pairwise_pairs.csv", "pairwise.h5", "pairwise.json", "groups.csv", "groups.json", "predict.csv", "predict.json", "predict_calibration.csv", "predict_outcomes.csv"}, inputs);
   std::error_code error;
   std::filesystem::create_directories(output, error);
   if (error || !std::filesystem::is_directory(output))
@@ -88,8 +88,8 @@ int run_analyze(const std::vector<std::string>& args) {
   std::vector<analysis::TaskSet> singles;
   const auto separability = singleton_results(run, singles);
   const auto summaries = analysis::summarize_sets(dumps, groups, singles, separability);
-  const auto separability_rows = analysis::sweep_table(dumps, groups, singles, separability, metric.alpha);
-  const auto separability_arrays = analysis::sweep_point_arrays(separability, metric.save_null);
+  const auto separability_rows = analysis::sweep_table(dumps, groups, singles, separability, metric.alpha, analysis::TaskColumns::single);
+  const auto separability_arrays = io::array_document(analysis::sweep_point_arrays(separability, metric.save_null));
   const auto separability_summary = analysis::summary_table(summaries);
   const auto pairwise = pairwise_tables(dumps, groups, metric.alpha, run);
   const auto groupings = analysis::group_matrices(dumps, groups, run.matrices, rule);

@@ -128,11 +128,12 @@ int run_predict(const std::vector<std::string>& args) {
   const auto calibration = outcomes_path.empty() ? std::optional<Calibration>{} : calibrate(all_pairs, outcomes_path, metric.alpha);
   if (!output.empty()) {
     auto metadata = cases_path.empty() ? metric.metadata("predict", record)
-                                       : io::Metadata{{"command", "predict"},
+                                       : io::Metadata{{"tool", "wam-separability 0.1.0"},
+                                                      {"command", "predict"},
                                                       {"cases", cases_path},
                                                       {"summary", analysis::pair_summary_name(rule.summary)},
                                                       {"grouping_rule", analysis::link_rule_name(rule.link)},
-                                                      {"explicit_group_cases", std::to_string(partial_cases)}};
+                                                      {"explicit_group_cases", static_cast<std::int64_t>(partial_cases)}};
     const auto table = prediction_table(predictions);
     io::OutputSet set;
     add_prediction_outputs(set, output, table, prediction_metadata(metadata, threshold, metric.alpha),

@@ -193,7 +193,7 @@ std::string report_markdown(const ReportContent& c) {
   if (c.calibration) report += ", predict_calibration.csv, predict_outcomes.csv";
   if (!c.figures.empty()) report += ", figures/ (the PNGs above), notebooks/ (the executed notebooks that drew them)";
   report += ".\n\n## Options\n\n";
-  for (const auto& [key, value] : c.options) report += fmt::format("- `{}` = {}\n", key, io::printable(value));
+  for (const auto& [key, value] : c.options) report += fmt::format("- `{}` = {}\n", key, io::printable(io::value_text(value)));
   report += fmt::format("- `run_id` = {} (shared by every file of this folder)\n", c.run_id);
   return report;
 }
