@@ -126,7 +126,7 @@ def main():
     dump = os.path.join(args.dir, f"basis_{pairs}x1000x2048.h5")
     if not os.path.exists(dump):
         print(f"making {dump} ...", flush=True)
-        run([tool, "synth", "-o", dump, "--tasks", "1", "--layers", "1", "--timesteps", "1", "--pairs", str(pairs),
+        run([tool, "synth", "-o", dump, "--n-tasks", "1", "--n-layers", "1", "--n-timesteps", "1", "--pairs", str(pairs),
              "--rows", "1000", "--dim", "2048", "--groups", "0", "--no-checksum"])
     m, D = pairs * 1000, 2048
     settle_page_cache(dump)

@@ -56,7 +56,7 @@ def paper_dump(tool, path=PAPER_DUMP):
     if not os.path.exists(path):
         os.makedirs(os.path.dirname(path), exist_ok=True)
         print(f"making {path} ...", flush=True)
-        run([tool, "synth", "-o", path, "--tasks", "10", "--layers", "28", "--timesteps", "5", "--pairs", "30",
+        run([tool, "synth", "-o", path, "--n-tasks", "10", "--n-layers", "28", "--n-timesteps", "5", "--pairs", "30",
              "--dim", "2048", "--no-checksum"])
     return os.path.getsize(path) / 1e6, settle_page_cache(path)
 

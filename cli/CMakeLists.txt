@@ -1,7 +1,7 @@
 # cli: parses arguments and prints.
 wam_own_view(wam-separability cli root)
 add_executable(wam-separability
-  analyze_command.cpp basis_command.cpp child_process.cpp command.cpp contained_open.cpp figure_renderer.cpp
+  analyze_command.cpp basis_command.cpp child_process.cpp command.cpp contained_open.cpp deprecated_options.cpp figure_renderer.cpp
   inspect_command.cpp main.cpp metric_options.cpp name_suggestion.cpp option_groups.cpp option_lists.cpp output_option.cpp
   pairwise_command.cpp parameter_flags.cpp
   pairwise_output.cpp predict_command.cpp report_parts.cpp separability_command.cpp synth_command.cpp

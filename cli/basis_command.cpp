@@ -164,7 +164,7 @@ int run_basis(const std::vector<std::string>& args) {
   options.add_options()("layer-groups", po::value(&layer_groups_text),
       "pool the rows of several layers, real indices, e.g. 0-9,10-19,20-29 (',' between groups, '+' joins parts)")(
       "pool-tasks", po::bool_switch(&pool_tasks), "one basis per perturbation from all selected tasks' rows")(
-      "k,k", po::value(&basis.svd.k)->default_value(basis.svd.k), "rank k of each basis")(
+      ",k", po::value(&basis.svd.k)->default_value(basis.svd.k), "rank k of each basis")(
       "oversampling", po::value(&basis.svd.oversampling)->default_value(basis.svd.oversampling), "oversampling p")(
       "power-iterations", po::value(&basis.svd.power_iterations)->default_value(basis.svd.power_iterations),
       fmt::format("power iterations q, q + 1 passes over the rows (-1: the library default, q = {})", kLibraryPowerIterations).c_str())(

@@ -1,5 +1,6 @@
 #include "cli/command.hpp"
 
+#include "cli/deprecated_options.hpp"
 #include "io/result_table.hpp"
 
 #include <fmt/format.h>
@@ -32,7 +33,7 @@ bool parse_options(const std::string& command, const std::string& usage, po::opt
   po::positional_options_description positionals;
   if (!positional.empty()) positionals.add(positional.c_str(), -1);
   try {
-    po::store(po::command_line_parser(args).options(options).positional(positionals).run(), values);
+    po::store(po::command_line_parser(replace_renamed_options(command, args)).options(options).positional(positionals).run(), values);
     if (values.count("help")) {
       std::ostringstream text;
       text << options;

@@ -22,7 +22,7 @@ void InputOptions::add_metadata(io::Metadata& metadata) const {
 }
 
 void SelectionOptions::add_to(po::options_description& options, const char* layers_help) {
-  options.add_options()("perturbation", po::value(&perturbations), "perturbations to analyse, comma-separated (default: all)")(
+  options.add_options()("perturbations", po::value(&perturbations), "perturbations to analyse, comma-separated names (default: all)")(
       "tasks", po::value(&tasks), "tasks to analyse, comma-separated names (default: all)")(
       "layers", po::value(&layers), layers_help)(
       "timesteps", po::value(&timesteps), "timestep values, comma-separated, each matching a stored one within a relative 1e-6 (default: all stored)");
@@ -65,7 +65,7 @@ void ThreadsOption::check() const {
 }
 
 void MetricModelOptions::add_to(po::options_description& options) {
-  options.add_options()("C,C", number_value(&C), "SVM regularisation constant C")(
+  options.add_options()(",C", number_value(&C), "SVM regularisation constant C")(
       "center", po::bool_switch(&center), "textbook PCA: subtract the mean contrastive direction first")(
       "scale", po::value(&scale)->default_value(scale), "scaling of the projected points: rms, standardize or none")(
       "components", po::value(&components)->default_value(components), "number of principal directions k")(

@@ -4,7 +4,7 @@ namespace wam::cli {
 
 const char* parameter_flag(Parameter parameter) {
   switch (parameter) {
-    case Parameter::selection_perturbations: return "--perturbation";
+    case Parameter::selection_perturbations: return "--perturbations";
     case Parameter::selection_tasks: return "--tasks";
     case Parameter::selection_layers: return "--layers";
     case Parameter::selection_timesteps: return "--timesteps";
@@ -26,9 +26,9 @@ const char* parameter_flag(Parameter parameter) {
     case Parameter::synth_model: return "--model";
     case Parameter::synth_module: return "--module";
     case Parameter::synth_perturbations: return "--perturbations";
-    case Parameter::synth_tasks: return "--tasks";
-    case Parameter::synth_layers: return "--layers";
-    case Parameter::synth_timesteps: return "--timesteps";
+    case Parameter::synth_tasks: return "--n-tasks";
+    case Parameter::synth_layers: return "--n-layers";
+    case Parameter::synth_timesteps: return "--n-timesteps";
     case Parameter::synth_pairs: return "--pairs";
     case Parameter::synth_dim: return "--dim";
     case Parameter::synth_rows: return "--rows";

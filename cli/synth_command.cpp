@@ -19,9 +19,9 @@ int run_synth(const std::vector<std::string>& args) {
       "model", po::value(&spec.model)->default_value(spec.model), "model name attribute")(
       "module", po::value(&spec.module)->default_value(spec.module), "module attribute (action, video, ...)")(
       "perturbations", po::value(&perturbations)->default_value(perturbations), "comma-separated perturbation names")(
-      "tasks", po::value(&spec.tasks)->default_value(spec.tasks), "number of tasks")(
-      "layers", po::value(&spec.layers)->default_value(spec.layers), "number of layers L")(
-      "timesteps", po::value(&spec.timesteps)->default_value(spec.timesteps), "number of denoising timesteps T")(
+      "n-tasks", po::value(&spec.tasks)->default_value(spec.tasks), "number of tasks (task_0, task_1, ...)")(
+      "n-layers", po::value(&spec.layers)->default_value(spec.layers), "number of layers L (layers 0 to L-1)")(
+      "n-timesteps", po::value(&spec.timesteps)->default_value(spec.timesteps), "number of denoising timesteps T")(
       "pairs", po::value(&spec.pairs)->default_value(spec.pairs), "samples per side N (paired by index)")(
       "dim", po::value(&spec.dim)->default_value(spec.dim), "activation width D")(
       "rows", po::value(&spec.rows)->default_value(spec.rows), "unpooled rows per sample R (0 = none)")(
@@ -39,7 +39,7 @@ int run_synth(const std::vector<std::string>& args) {
   spec.perturbations.clear();
   std::stringstream names(perturbations);
   for (std::string name; std::getline(names, name, ',');) spec.perturbations.push_back(name);
-  analysis::check_synthetic_spec(spec);  // --tasks before --groups is parsed against it (ParameterError: exit 2)
+  analysis::check_synthetic_spec(spec);  // --n-tasks before --groups is parsed against it (ParameterError: exit 2)
   spec.groups = groups == "none" ? std::vector<std::vector<int>>{} : analysis::parse_groups(groups, spec.tasks);
   spec.command = fmt::format("wam-separability synth {}", fmt::join(args, " "));
   Progress progress("synth");

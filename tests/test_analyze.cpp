@@ -62,11 +62,11 @@ TEST_CASE("analyze --figures renders the notebooks' figures, or says why it cann
   std::filesystem::remove_all(dir);
   const std::string dump = std::string(WAM_SOURCE_DIR) + "/data/example.h5";
   const std::string missing = "WAM_PYTHON=/nonexistent/python3 " + std::string(WAM_CLI) + " analyze " + dump + " -o " + dir +
-                              "/no_python --figures --tasks task_0,task_1 --perturbation camera > /dev/null 2> " + dir + ".err";
+                              "/no_python --figures --tasks task_0,task_1 --perturbations camera > /dev/null 2> " + dir + ".err";
   std::filesystem::create_directories(dir);
   CHECK(std::system(missing.c_str()) == 0);
   CHECK(read_whole_file(dir + ".err").find("figures: not rendered: /nonexistent/python3") != std::string::npos);
-  const CliResult with = run_cli("analyze " + dump + " -o " + dir + "/report --figures --tasks task_0,task_1,task_2 --perturbation camera");
+  const CliResult with = run_cli("analyze " + dump + " -o " + dir + "/report --figures --tasks task_0,task_1,task_2 --perturbations camera");
   INFO(with.err);
   REQUIRE(with.exit_code == 0);
   CHECK(with.err.find("figures: rendered into") != std::string::npos);

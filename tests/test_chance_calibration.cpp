@@ -92,7 +92,7 @@ TEST_CASE("chance level: unpaired sets use the label-permutation null, also with
 TEST_CASE("chance level: planted tasks beat chance and the planted groups are recovered", "[chance]") {
   const std::string dir = fresh_test_dir("chance_planted");
   const std::string dump = dir + "/planted.h5";
-  REQUIRE(run_cli("synth -o " + dump + " --tasks 10 --layers 4 --timesteps 2 --pairs 30 --dim 256").exit_code == 0);
+  REQUIRE(run_cli("synth -o " + dump + " --n-tasks 10 --n-layers 4 --n-timesteps 2 --pairs 30 --dim 256").exit_code == 0);
   const CliResult run = run_cli("separability " + dump + " -o " + dir + "/sep");
   REQUIRE(run.exit_code == 0);
   const auto summary = wam::io::CsvTable::read(dir + "/sep_summary.csv");

@@ -40,7 +40,7 @@ std::string synth(const std::string& name, const std::string& extra) {
   const std::string dump = work_dir() + "/" + name + ".h5";
   std::filesystem::remove(dump);
   const CliResult result = run_cli("synth -o " + dump +
-                                   " --tasks 2 --layers 2 --timesteps 2 --pairs 12 --dim 64 --seed 3 --groups '0;1' " + extra);
+                                   " --n-tasks 2 --n-layers 2 --n-timesteps 2 --pairs 12 --dim 64 --seed 3 --groups '0;1' " + extra);
   INFO(result.err);
   REQUIRE(result.exit_code == 0);
   return dump;

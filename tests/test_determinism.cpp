@@ -34,7 +34,7 @@ std::map<std::string, std::string> files_under(const std::string& dir) {
   return files;
 }
 
-const std::string synth_args = "synth -o dump.h5 --tasks 4 --layers 4 --timesteps 2 --pairs 12 --dim 32 --rows 3 "
+const std::string synth_args = "synth -o dump.h5 --n-tasks 4 --n-layers 4 --n-timesteps 2 --pairs 12 --dim 32 --rows 3 "
                                "--groups 0,1 --dtype float16 --seed 5";
 
 // The input of every command below: made once per process.

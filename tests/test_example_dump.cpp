@@ -10,7 +10,7 @@ TEST_CASE("data/example.h5 matches the generator", "[example]") {
   // The command as written in data/FORMAT.md, run from a folder of its own so the stored
   // command line (and so every byte) is the same.
   const std::string command = "cd " + dir.string() + " && " + WAM_CLI +
-                              " synth -o data/example.h5 --tasks 10 --layers 12 --timesteps 3 --pairs 16 --dim 128"
+                              " synth -o data/example.h5 --n-tasks 10 --n-layers 12 --n-timesteps 3 --pairs 16 --dim 128"
                               " --perturbations camera,gripper --dtype float16 --seed 7";
   REQUIRE(std::system(command.c_str()) == 0);
   const std::string shipped = read_whole_file(std::string(WAM_SOURCE_DIR) + "/data/example.h5");
@@ -19,7 +19,7 @@ TEST_CASE("data/example.h5 matches the generator", "[example]") {
   CHECK(shipped.size() == made.size());
   CHECK(shipped == made);
   const std::string format = read_whole_file(std::string(WAM_SOURCE_DIR) + "/data/FORMAT.md");
-  CHECK(format.find("--tasks 10 --layers 12 --timesteps 3 --pairs 16 --dim 128 --perturbations camera,gripper --dtype float16 --seed 7") !=
+  CHECK(format.find("--n-tasks 10 --n-layers 12 --n-timesteps 3 --pairs 16 --dim 128 --perturbations camera,gripper --dtype float16 --seed 7") !=
         std::string::npos);
 }
 

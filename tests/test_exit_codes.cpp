@@ -32,12 +32,12 @@ void expect_usage_error(const BadUsage& bad) {
 
 TEST_CASE("exit codes: synth refuses bad option values with exit 2 and writes nothing", "[exit_codes]") {
   const std::vector<BadUsage> table = {
-      {"--tasks 0", "--tasks"},         {"--tasks 1000000", "--tasks"},  {"--tasks x", "--tasks"},
-      {"--layers 0", "--layers"},       {"--timesteps 0", "--timesteps"}, {"--pairs 0", "--pairs"},
+      {"--n-tasks 0", "--n-tasks"},     {"--n-tasks 1000000", "--n-tasks"}, {"--n-tasks x", "--n-tasks"},
+      {"--n-layers 0", "--n-layers"},   {"--n-timesteps 0", "--n-timesteps"}, {"--pairs 0", "--pairs"},
       {"--pairs -3", "--pairs"},        {"--dim 0", "--dim"},            {"--dim 10", "--dim"},
       {"--rows -1", "--rows"},          {"--rows 100000000", "--rows"},  {"--pairs 2000000000", "--pairs"},
       {"--strength -1", "--strength"},  {"--strength nan", "--strength"}, {"--dtype int8", "--dtype"},
-      {"--groups 0,0", "--groups"},     {"--groups x", "--groups"},      {"--tasks 3 --groups 0,5", "--groups"},
+      {"--groups 0,0", "--groups"},     {"--groups x", "--groups"},      {"--n-tasks 3 --groups 0,5", "--groups"},
       {"--perturbations ''", "--perturbations"}, {"--perturbations a/b", "--perturbations"},
       {"--model ''", "--model"},        {"--module ''", "--module"},     {"--seed -1", "--seed"},
       {"--seed x", "--seed"},           {"--bogus", "--bogus"},
@@ -47,7 +47,7 @@ TEST_CASE("exit codes: synth refuses bad option values with exit 2 and writes no
     expect_usage_error({"synth -o " + synth_out + " " + bad.args, bad.option});
     CHECK(!std::filesystem::exists(synth_out));
   }
-  expect_usage_error({"synth --tasks 2", "--output"});
+  expect_usage_error({"synth --n-tasks 2", "--output"});
 }
 
 TEST_CASE("exit codes: the metric commands refuse bad option values with exit 2", "[exit_codes]") {
@@ -57,7 +57,7 @@ TEST_CASE("exit codes: the metric commands refuse bad option values with exit 2"
       {"--threads 0", "--threads"},        {"--threads 257", "--threads"},      {"--svm-tolerance 0", "--svm-tolerance"},
       {"--svm-tolerance 1", "--svm-tolerance"}, {"--layers x", "--layers"},     {"--layers 5-2", "--layers"},
       {"--layers 99", "--layers"},         {"--timesteps x", "--timesteps"},    {"--timesteps 0.5", "--timesteps"},
-      {"--tasks nosuch", "--tasks"},       {"--perturbation nosuch", "--perturbation"}, {"--seed -1", "--seed"},
+      {"--tasks nosuch", "--tasks"},       {"--perturbations nosuch", "--perturbations"}, {"--seed -1", "--seed"},
       {"--timeout 0", "--timeout"},        {"--timeout -1", "--timeout"},       {"--bogus", "--bogus"},
       {"--permutations -1", "--permutations"}, {"--permutations x", "--permutations"}, {"--cv 1", "--cv"},
       {"--cv -2", "--cv"},                 {"--cv 101", "--cv"},                {"--alpha 0", "--alpha"},

@@ -61,7 +61,7 @@ TEST_CASE("inspect layout warnings: none for the advised layout", "[inspect]") {
   CHECK(has(result.out, "valid: 1 file, 2 task entries, no problems found"));
   CHECK(has(run_cli("inspect --json " + path).out, "\"warnings\": []"));
   const std::string synth = corpus + "synth.h5";
-  REQUIRE(run_cli("synth -o " + synth + " --tasks 2 --groups 0,1 --layers 3 --timesteps 2 --pairs 8 --dim 64 --rows 4").exit_code == 0);
+  REQUIRE(run_cli("synth -o " + synth + " --n-tasks 2 --groups 0,1 --n-layers 3 --n-timesteps 2 --pairs 8 --dim 64 --rows 4").exit_code == 0);
   CHECK(run_cli("inspect " + synth).err.empty());
 }
 
@@ -101,7 +101,7 @@ TEST_CASE("inspect layout warnings: variable-length string attributes", "[inspec
 
 TEST_CASE("inspect layout warnings: gzip on a large dump, with the read time and the h5repack command", "[inspect]") {
   const std::string path = corpus + "gzip.h5";
-  REQUIRE(run_cli("synth -o " + path + " --tasks 2 --groups 0,1 --layers 3 --timesteps 2 --pairs 8 --dim 64 --gzip").exit_code == 0);
+  REQUIRE(run_cli("synth -o " + path + " --n-tasks 2 --groups 0,1 --n-layers 3 --n-timesteps 2 --pairs 8 --dim 64 --gzip").exit_code == 0);
   // 2 tasks x 2 sides x 8 x 3 x 2 x 64 float32 = 49152 bytes of values; "large" from WAM_GZIP_WARNING_BYTES.
   CHECK(run_cli("inspect " + path).err.empty());  // far below the default, 2e8 bytes
   CHECK(run_cli("inspect " + path, "WAM_GZIP_WARNING_BYTES=49153 ").err.empty());

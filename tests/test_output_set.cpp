@@ -54,8 +54,8 @@ std::vector<WritingCommand> writing_commands() {
           {"groups", "groups " + metric, "-C 1", "-C 2", {".csv", ".json"}},
           {"predict", "predict " + metric, "-C 1", "-C 2", {".csv", ".json"}},
           {"analyze", "analyze " + metric, "-C 1", "-C 2", analyze},
-          {"basis", "basis " + example + " -k 2 --layers 0-1 --perturbation camera", "--seed 1", "--seed 2", {""}},
-          {"synth", "synth --tasks 4 --layers 6 --timesteps 2 --pairs 64 --dim 256 --groups none", "--seed 1", "--seed 2", {""}}};
+          {"basis", "basis " + example + " -k 2 --layers 0-1 --perturbations camera", "--seed 1", "--seed 2", {""}},
+          {"synth", "synth --n-tasks 4 --n-layers 6 --n-timesteps 2 --pairs 64 --dim 256 --groups none", "--seed 1", "--seed 2", {""}}};
 }
 
 std::string output_of(const WritingCommand& command, const std::string& dir) {

@@ -30,8 +30,8 @@ struct BadValue {
 const std::multimap<Parameter, BadValue>& bad_values() {
   const std::string synth = "synth -o " + synth_out + " ";
   static const std::multimap<Parameter, BadValue> table = {
-      {Parameter::selection_perturbations, {"separability " + example + " --perturbation nosuch", "--perturbation"}},
-      {Parameter::selection_perturbations, {"basis " + example + " --perturbation nosuch", "--perturbation"}},
+      {Parameter::selection_perturbations, {"separability " + example + " --perturbations nosuch", "--perturbations"}},
+      {Parameter::selection_perturbations, {"basis " + example + " --perturbations nosuch", "--perturbations"}},
       {Parameter::selection_tasks, {"separability " + example + " --tasks nosuch", "--tasks"}},
       {Parameter::selection_tasks, {"pairwise " + example + " --tasks nosuch", "--tasks"}},
       {Parameter::selection_tasks, {"basis " + example + " --tasks nosuch", "--tasks"}},
@@ -64,9 +64,9 @@ const std::multimap<Parameter, BadValue>& bad_values() {
       {Parameter::synth_model, {synth + "--model ''", "--model"}},
       {Parameter::synth_module, {synth + "--module ''", "--module"}},
       {Parameter::synth_perturbations, {synth + "--perturbations a/b", "--perturbations"}},
-      {Parameter::synth_tasks, {synth + "--tasks 0", "--tasks"}},
-      {Parameter::synth_layers, {synth + "--layers 0", "--layers"}},
-      {Parameter::synth_timesteps, {synth + "--timesteps 0", "--timesteps"}},
+      {Parameter::synth_tasks, {synth + "--n-tasks 0", "--n-tasks"}},
+      {Parameter::synth_layers, {synth + "--n-layers 0", "--n-layers"}},
+      {Parameter::synth_timesteps, {synth + "--n-timesteps 0", "--n-timesteps"}},
       {Parameter::synth_pairs, {synth + "--pairs 0", "--pairs"}},
       {Parameter::synth_dim, {synth + "--dim 10", "--dim"}},
       {Parameter::synth_rows, {synth + "--rows -1", "--rows"}},

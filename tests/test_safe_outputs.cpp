@@ -80,7 +80,7 @@ TEST_CASE("safe outputs: SIGTERM removes the temporaries", "[safe_outputs]") {
   REQUIRE(child >= 0);
   if (child == 0) {
     std::freopen("/dev/null", "w", stderr);
-    ::execl(WAM_CLI, WAM_CLI, "synth", "-o", (dir + "/big.h5").c_str(), "--tasks", "4", "--layers", "28", "--timesteps",
+    ::execl(WAM_CLI, WAM_CLI, "synth", "-o", (dir + "/big.h5").c_str(), "--n-tasks", "4", "--n-layers", "28", "--n-timesteps",
             "5", "--pairs", "200", "--dim", "1024", "--groups", "none", "--no-checksum", static_cast<char*>(nullptr));
     ::_exit(127);
   }
@@ -101,7 +101,7 @@ TEST_CASE("safe outputs: SIGTERM removes the temporaries", "[safe_outputs]") {
 
 TEST_CASE("safe outputs: SIGTERM during separability exits non-zero and leaves no temporary", "[safe_outputs]") {
   const std::string dir = fresh_dir("signal_sep");
-  REQUIRE(run_cli("synth -o " + dir + "/in.h5 --tasks 10 --layers 12 --timesteps 3 --pairs 64 --dim 256").exit_code == 0);
+  REQUIRE(run_cli("synth -o " + dir + "/in.h5 --n-tasks 10 --n-layers 12 --n-timesteps 3 --pairs 64 --dim 256").exit_code == 0);
   const pid_t child = ::fork();
   REQUIRE(child >= 0);
   if (child == 0) {

@@ -151,7 +151,7 @@ class BitIdentity(unittest.TestCase):
         cls.toy = WORK / "toy.h5"
         write_toy_dump(cls.toy)
         cls.rows_dump = WORK / "rows.h5"
-        run_cli("synth", "-o", cls.rows_dump, "--tasks", "2", "--layers", "4", "--timesteps", "2", "--pairs", "8", "--rows",
+        run_cli("synth", "-o", cls.rows_dump, "--n-tasks", "2", "--n-layers", "4", "--n-timesteps", "2", "--pairs", "8", "--rows",
                 "16", "--dim", "64", "--groups", "0,1")
 
     def test_sweep_equals_separability_command(self):
@@ -168,7 +168,7 @@ class BitIdentity(unittest.TestCase):
         compare_sweep_files(self, WORK / "toy_out", result)
 
     def test_pairwise_equals_pairwise_command(self):
-        run_cli("pairwise", EXAMPLE, "--tasks", "task_0,task_1,task_2", "--layers", "0,11", "--perturbation", "camera",
+        run_cli("pairwise", EXAMPLE, "--tasks", "task_0,task_1,task_2", "--layers", "0,11", "--perturbations", "camera",
                 "--permutations", "20", "--trusted", "-o", WORK / "pairwise")
         result = wamsep.pairwise(EXAMPLE, tasks=["task_0", "task_1", "task_2"], layers=[0, 11], perturbations="camera",
                                  permutations=20)

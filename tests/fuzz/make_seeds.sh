@@ -7,12 +7,12 @@ set -eu
 cli=$1 out=$2
 mkdir -p "$out"
 cp data/example.h5 "$out/example.h5"
-small="--tasks 2 --layers 2 --timesteps 2 --pairs 4 --dim 24 --groups 0,1"
+small="--n-tasks 2 --n-layers 2 --n-timesteps 2 --pairs 4 --dim 24 --groups 0,1"
 "$cli" synth -o "$out/synth_f16.h5" $small --dtype float16
 "$cli" synth -o "$out/synth_f32_rows.h5" $small --rows 3
 "$cli" synth -o "$out/synth_f64_gzip.h5" $small --dtype float64 --gzip
 "$cli" synth -o "$out/synth_nochecksum.h5" $small --no-checksum --perturbations camera,noise
-"$cli" synth -o "$out/synth_ten_tasks.h5" --tasks 10 --layers 1 --timesteps 1 --pairs 2 --dim 24 --groups none
+"$cli" synth -o "$out/synth_ten_tasks.h5" --n-tasks 10 --n-layers 1 --n-timesteps 1 --pairs 2 --dim 24 --groups none
 /usr/bin/python3 tests/reference/make_bad_dumps.py "$out/bad" data/example.h5 > /dev/null
 rm "$out"/bad/heap_*.h5  # known HDF5 1.10.8 crash and endless loop: they would stop every run at once
 for f in "$out"/bad/*.h5; do mv "$f" "$out/bad_$(basename "$f")"; done

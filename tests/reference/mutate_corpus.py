@@ -31,7 +31,7 @@ import numpy as np
 cli, example, work = sys.argv[1], sys.argv[2], sys.argv[3]
 os.makedirs(work, exist_ok=True)
 small = os.path.join(work, "small_f16.h5")
-subprocess.run([cli, "synth", "-o", small, "--tasks", "2", "--layers", "3", "--timesteps", "2", "--pairs", "8",
+subprocess.run([cli, "synth", "-o", small, "--n-tasks", "2", "--n-layers", "3", "--n-timesteps", "2", "--pairs", "8",
                 "--dim", "32", "--dtype", "float16", "--groups", "0,1", "--perturbations", "camera"], check=True,
                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
