@@ -1,7 +1,7 @@
 # analysis: composes io, pca and svm into separability, pairwise, grouping, prediction and basis.
 wam_layer_library(wam_analysis LAYER analysis
   SOURCES
-    basis_file.cpp chance_level.cpp contrast_rows.cpp metric_sweep.cpp pairing.cpp pairwise.cpp pairwise_grouping.cpp point_scaling.cpp
+    axis_selection.cpp basis_file.cpp chance_level.cpp contrast_rows.cpp metric_sweep.cpp pairing.cpp pairwise.cpp pairwise_grouping.cpp point_scaling.cpp
     separability_metric.cpp significance.cpp slab_buffer.cpp slab_pipeline.cpp steerability.cpp subspace_basis.cpp
     sweep_table.cpp sweep_warnings.cpp synthetic_dump.cpp task_grouping.cpp
   EXPORTED_HEADERS

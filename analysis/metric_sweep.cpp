@@ -9,6 +9,7 @@
 #include <set>
 #include <stdexcept>
 
+#include "analysis/axis_selection.hpp"
 #include "analysis/metric_sweep_plan.hpp"
 #include "analysis/pairing.hpp"
 #include "analysis/random_stream.hpp"
@@ -17,43 +18,9 @@
 #include "wamsep/error.hpp"
 
 namespace wam::analysis {
-namespace {
-
-// Layers match exactly. A timestep matches within a relative 1e-6: dumps often store float32
-// timesteps widened to float64 (0.0292 as 0.029200000688433647), which no one types to the last
-// digit; float32 rounding is below 6e-8 of the value.
-bool same_value(int stored, int wanted) { return stored == wanted; }
-bool same_value(double stored, double wanted) {
-  return std::abs(stored - wanted) <= kTimestepTolerance * std::max({std::abs(stored), std::abs(wanted), 1e-300});
-}
-
-// The positions along `axis` (the file's /layers or /timesteps, named `dataset`) of the `wanted`
-// values; all of them when `wanted` is empty.
-template <typename T>
-std::vector<int> positions_of(const std::vector<T>& axis, const std::vector<T>& wanted, Parameter parameter,
-                              const char* dataset, const std::string& path) {
-  std::vector<int> positions;
-  if (wanted.empty()) {
-    for (std::size_t i = 0; i < axis.size(); ++i) positions.push_back(static_cast<int>(i));
-    return positions;
-  }
-  for (const T& value : wanted) {
-    const auto matches = [&](const T& stored) { return same_value(stored, value); };
-    auto it = std::find(axis.begin(), axis.end(), value);  // an exact match wins
-    if (it == axis.end()) it = std::find_if(axis.begin(), axis.end(), matches);
-    if (it == axis.end())
-      throw ParameterError(parameter, fmt::format("{} is not in {} of {} (it holds {})", value, dataset, path, fmt::join(axis, ", ")));
-    if (*it != value && std::find_if(it + 1, axis.end(), matches) != axis.end())
-      throw ParameterError(parameter, fmt::format("{} matches more than one value of {} of {} (it holds {}); give it to more digits",
-                                                  value, dataset, path, fmt::join(axis, ", ")));
-    positions.push_back(static_cast<int>(it - axis.begin()));
-  }
-  return positions;
-}
-
-}  // namespace
-
 std::vector<TaskGroup> select_task_groups(const io::DumpSet& dumps, const SweepSelection& selection) {
+  if (!selection.timesteps.empty() && !selection.timestep_indices.empty())
+    throw ParameterError(Parameter::selection_timestep_indices, "give either timestep values or timestep indices, not both");
   std::vector<TaskGroup> groups;
   std::map<std::pair<std::string, std::string>, std::size_t> index;
   std::set<std::string> perturbations_seen, tasks_seen;
@@ -69,9 +36,10 @@ std::vector<TaskGroup> select_task_groups(const io::DumpSet& dumps, const SweepS
     if (inserted) {
       const auto& file = dumps.file_of(entry);
       TaskGroup group{entry.model, entry.perturbation, {}, {}, {}, {}, {}};
-      group.layer_positions = positions_of(file.layers, selection.layers, Parameter::selection_layers, "/layers", file.path);
-      group.timestep_positions = positions_of(file.timesteps, selection.timesteps, Parameter::selection_timesteps,
-                                              "/timesteps", file.path);
+      group.layer_positions = layer_positions(file.layers, selection.layers, Parameter::selection_layers, file.path);
+      group.timestep_positions = selection.timestep_indices.empty()
+                                     ? timestep_positions(file.timesteps, selection.timesteps, file.path)
+                                     : timestep_index_positions(file.timesteps.size(), selection.timestep_indices, file.path);
       groups.push_back(group);
     }
     groups[it->second].entries.push_back(i);

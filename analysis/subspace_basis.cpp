@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "analysis/axis_selection.hpp"
 #include "analysis/contrast_rows.hpp"
 #include "wamsep/error.hpp"
 
@@ -30,21 +31,16 @@ struct LayerUnit {
 };
 
 std::vector<LayerUnit> layer_units(const io::FileInfo& file, const TaskGroup& group,
-                                   const std::vector<std::vector<int>>& layer_groups) {
+                                   const std::vector<std::vector<IndexRange>>& layer_groups) {
   std::vector<LayerUnit> units;
   if (layer_groups.empty()) {
     for (int position : group.layer_positions) units.push_back({{position}, {file.layers.at(position)}});
     return units;
   }
-  for (const auto& layers : layer_groups) {
-    LayerUnit unit{{}, layers};
-    for (int layer : layers) {
-      const auto it = std::find(file.layers.begin(), file.layers.end(), layer);
-      if (it == file.layers.end())
-        throw ParameterError(Parameter::basis_layer_groups, fmt::format("layer {} is not in /layers of {} (it holds {})",
-                                                                        layer, file.path, fmt::join(file.layers, ", ")));
-      unit.positions.push_back(static_cast<int>(it - file.layers.begin()));
-    }
+  for (const auto& wanted : layer_groups) {
+    if (wanted.empty()) throw ParameterError(Parameter::basis_layer_groups, "a layer group is empty");
+    LayerUnit unit{layer_positions(file.layers, wanted, Parameter::basis_layer_groups, file.path), {}};
+    for (int position : unit.positions) unit.layers.push_back(file.layers.at(static_cast<std::size_t>(position)));
     units.push_back(std::move(unit));
   }
   return units;
@@ -67,7 +63,7 @@ void check_basis_options(const BasisOptions& options) {
 }
 
 std::vector<BasisJob> plan_basis_jobs(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
-                                      const std::vector<std::vector<int>>& layer_groups, bool pool_tasks) {
+                                      const std::vector<std::vector<IndexRange>>& layer_groups, bool pool_tasks) {
   std::vector<BasisJob> jobs;
   for (const auto& group : groups) {
     if (group.entries.empty()) continue;

@@ -63,24 +63,42 @@ std::uint64_t parse_memory_size(const std::string& text) {
   return static_cast<std::uint64_t>(bytes);
 }
 
-// "0-9,10-19,20-29": groups separated by ',', each an index, a range, or parts joined by '+'.
-std::vector<std::vector<int>> parse_layer_groups(const std::string& text) {
-  std::vector<std::vector<int>> groups;
+// "0-9,10-19,20-29": groups separated by ',', each an index, a range, or parts joined by '+'. A
+// range selects the stored layers inside it (as --layers does); parts of a group may not overlap.
+std::vector<std::vector<analysis::IndexRange>> parse_layer_groups(const std::string& text) {
+  std::vector<std::vector<analysis::IndexRange>> groups;
   for (const auto& item : parse_name_list(text)) {
-    std::vector<int> group;
+    std::vector<analysis::IndexRange> group;
     std::size_t start = 0;
     for (std::size_t plus; start <= item.size(); start = plus + 1) {
       plus = std::min(item.find('+', start), item.size());
-      const auto part = parse_index_list(item.substr(start, plus - start), "--layer-groups");
+      const auto part = parse_index_ranges(item.substr(start, plus - start), "--layer-groups");
       if (part.empty()) throw UsageError(fmt::format("--layer-groups: empty group in '{}'", text));
       group.insert(group.end(), part.begin(), part.end());
     }
-    if (std::set<int>(group.begin(), group.end()).size() != group.size())
-      throw UsageError(fmt::format("--layer-groups: group '{}' names a layer twice", item));
+    for (std::size_t i = 0; i < group.size(); ++i)
+      for (std::size_t j = i + 1; j < group.size(); ++j)
+        if (std::max(group[i].first, group[j].first) <= std::min(group[i].last, group[j].last))
+          throw UsageError(fmt::format("--layer-groups: group '{}' names a layer twice", item));
     groups.push_back(std::move(group));
   }
   if (groups.empty()) throw UsageError("--layer-groups: expected groups like 0-9,10-19,20-29");
   return groups;
+}
+
+// The layer groups the jobs pool, as the summary labels them ("3+7,11,20+25+27").
+std::string selected_layer_groups(const std::vector<analysis::BasisJob>& jobs) {
+  std::vector<std::string> labels;
+  for (const auto& job : jobs)
+    if (std::find(labels.begin(), labels.end(), job.layer_label) == labels.end()) labels.push_back(job.layer_label);
+  return labels.empty() ? "none" : fmt::format("{}", fmt::join(labels, ","));
+}
+
+// Every layer the groups pool, ascending ("3,7,11,20").
+std::string layers_in_groups(const std::vector<analysis::BasisJob>& jobs) {
+  std::set<int> layers;
+  for (const auto& job : jobs) layers.insert(job.layers.begin(), job.layers.end());
+  return layers.empty() ? "none" : fmt::format("{}", fmt::join(layers, ","));
 }
 
 std::string fraction_text(const analysis::SubspaceBasis& basis, Eigen::Index top) {
@@ -160,9 +178,11 @@ int run_basis(const std::vector<std::string>& args) {
   bool pool_tasks = false, markdown = false;
   po::options_description options("basis options");
   input.add_files_to(options, true);
-  selected.add_to(options, "layer indices, e.g. 0-9,27: one basis per layer (default: all stored)");
+  selected.add_to(options, "layer indices and ranges, e.g. 0-9,27 (a range selects the stored layers inside it): one basis per "
+                          "layer (default: all stored)");
   options.add_options()("layer-groups", po::value(&layer_groups_text),
-      "pool the rows of several layers, real indices, e.g. 0-9,10-19,20-29 (',' between groups, '+' joins parts)")(
+      "pool the rows of several layers, real indices, e.g. 0-9,10-19,20-29 (',' between groups, '+' joins parts); a range "
+      "pools the stored layers inside it")(
       "pool-tasks", po::bool_switch(&pool_tasks), "one basis per perturbation from all selected tasks' rows")(
       ",k", po::value(&basis.svd.k)->default_value(basis.svd.k), "rank k of each basis")(
       "oversampling", po::value(&basis.svd.oversampling)->default_value(basis.svd.oversampling), "oversampling p")(
@@ -183,7 +203,8 @@ int run_basis(const std::vector<std::string>& args) {
   analysis::check_basis_options(basis);  // ParameterError: -k, --oversampling, --power-iterations, --threads
   input.containment.check();
   if (!layer_groups_text.empty() && !selected.layers.empty()) throw UsageError("--layer-groups: give either --layers or --layer-groups, not both");
-  const auto layer_groups = layer_groups_text.empty() ? std::vector<std::vector<int>>{} : parse_layer_groups(layer_groups_text);
+  const auto layer_groups =
+      layer_groups_text.empty() ? std::vector<std::vector<analysis::IndexRange>>{} : parse_layer_groups(layer_groups_text);
   const auto selection = selected.selection();
 
   if (values.count("output")) check_output_option(output, OutputKind::file);
@@ -191,7 +212,8 @@ int run_basis(const std::vector<std::string>& args) {
   const auto dumps = input.open_dumps();
   for (const auto& file : dumps.files())
     if (svd.k > file.dim) throw UsageError(fmt::format("-k: {} is more than the width D = {} of {}", svd.k, file.dim, file.path));
-  const auto jobs = analysis::plan_basis_jobs(dumps, analysis::select_task_groups(dumps, selection), layer_groups, pool_tasks);
+  const auto groups = analysis::select_task_groups(dumps, selection);
+  const auto jobs = analysis::plan_basis_jobs(dumps, groups, layer_groups, pool_tasks);
 
   // Progress in rows streamed; the passes per basis are known after the first one.
   std::int64_t total_rows = 0, streamed = 0, passes = 4;
@@ -216,9 +238,12 @@ int run_basis(const std::vector<std::string>& args) {
   if (!output.empty()) {
     io::Metadata metadata = {{"tool", "wam-separability 0.1.0"}, {"command", "basis"}};
     input.add_metadata(metadata);
-    selected.add_metadata(metadata);
+    auto axes = SelectionOptions::selected_axes(dumps, groups);
+    if (!layer_groups.empty()) axes.layers = layers_in_groups(jobs);
+    selected.add_metadata(metadata, axes);
     metadata.insert(metadata.end(), {
         {"layer_groups", layer_groups_text.empty() ? "none" : layer_groups_text},
+        {"layer_groups_selected", layer_groups.empty() ? "none" : selected_layer_groups(jobs)},
         {"pool_tasks", pool_tasks ? "true" : "false"},
         {"k", std::to_string(svd.k)},
         {"oversampling", std::to_string(svd.oversampling)},

@@ -21,7 +21,8 @@ void MetricCliOptions::add_to(po::options_description& options) {
 }
 
 SelectedGroups MetricCliOptions::task_groups(const io::DumpSet& dumps) const {
-  SelectedGroups selected{analysis::select_task_groups(dumps, selection()), 0};
+  SelectedGroups selected{analysis::select_task_groups(dumps, selection()), 0, {}};
+  selected.axes = selected_axes(dumps, selected.groups);
   for (const auto& file : dumps.files())
     if (file.dim < components)
       fmt::print(stderr, "wam-separability: warning: {}: D = {} is less than --components {}; its rows use {} principal direction{} (column 'components')\n",
@@ -62,7 +63,7 @@ std::vector<std::string> MetricCliOptions::note_warnings(const io::DumpSet& dump
 io::Metadata MetricCliOptions::metadata(const std::string& command, const RunRecord& run) const {
   io::Metadata metadata{{"tool", "wam-separability 0.1.0"}, {"command", command}};
   InputOptions::add_metadata(metadata);
-  SelectionOptions::add_metadata(metadata);
+  SelectionOptions::add_metadata(metadata, run.axes);
   MetricModelOptions::add_metadata(metadata);
   ChanceCliOptions::add_metadata(metadata);
   metadata.emplace_back("drop_nonfinite", metadata_value(run.dropped_samples));

@@ -11,16 +11,19 @@
 
 namespace wam::cli {
 
-// The selected task groups and what selecting them dropped (--drop-nonfinite).
+// The selected task groups, the layers and timesteps they read, and what selecting them dropped
+// (--drop-nonfinite).
 struct SelectedGroups {
   std::vector<analysis::TaskGroup> groups;
   std::int64_t dropped_samples = 0;
+  SelectedAxes axes;
 };
 
 // What a run found that its metadata records besides the options.
 struct RunRecord {
   std::int64_t dropped_samples = 0;   // SelectedGroups::dropped_samples
   std::vector<std::string> warnings;  // note_warnings
+  SelectedAxes axes;                  // SelectedGroups::axes
 };
 
 struct MetricCliOptions : InputOptions,

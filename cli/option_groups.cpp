@@ -25,23 +25,65 @@ void SelectionOptions::add_to(po::options_description& options, const char* laye
   options.add_options()("perturbations", po::value(&perturbations), "perturbations to analyse, comma-separated names (default: all)")(
       "tasks", po::value(&tasks), "tasks to analyse, comma-separated names (default: all)")(
       "layers", po::value(&layers), layers_help)(
-      "timesteps", po::value(&timesteps), "timestep values, comma-separated, each matching a stored one within a relative 1e-6 (default: all stored)");
+      "timesteps", po::value(&timesteps),
+      "timestep values, comma-separated, each matching a stored one within a relative 1e-6 (default: all stored)")(
+      "timestep-index", po::value(&timestep_index),
+      "timesteps by position in /timesteps (0: the first stored) instead of value, e.g. 0,2 or 0-2; a range selects the "
+      "stored positions inside it");
 }
 
 analysis::SweepSelection SelectionOptions::selection() const {
+  if (!timesteps.empty() && !timestep_index.empty())
+    throw UsageError("--timestep-index: give either --timesteps (values) or --timestep-index (positions), not both");
   analysis::SweepSelection selection;
   selection.perturbations = parse_name_list(perturbations);
   selection.tasks = parse_name_list(tasks);
-  selection.layers = parse_index_list(layers, "--layers");
+  selection.layers = parse_index_ranges(layers, "--layers");
   selection.timesteps = parse_number_list(timesteps, "--timesteps");
+  selection.timestep_indices = parse_index_ranges(timestep_index, "--timestep-index");
   return selection;
 }
 
-void SelectionOptions::add_metadata(io::Metadata& metadata) const {
-  metadata.emplace_back("perturbation", perturbations.empty() ? "all" : perturbations);
+namespace {
+
+// "a,b,c" when every model has the same list, else "m1: a,b; m2: c" (models in dump order).
+std::string per_model_text(const std::vector<std::pair<std::string, std::string>>& lists) {
+  std::vector<std::pair<std::string, std::string>> unique;
+  for (const auto& item : lists)
+    if (std::find_if(unique.begin(), unique.end(), [&](const auto& u) { return u.first == item.first; }) == unique.end())
+      unique.push_back(item);
+  if (unique.empty()) return "none";
+  const bool same = std::all_of(unique.begin(), unique.end(), [&](const auto& u) { return u.second == unique.front().second; });
+  if (same) return unique.front().second;
+  std::vector<std::string> parts;
+  for (const auto& [model, list] : unique) parts.push_back(fmt::format("{}: {}", model, list));
+  return fmt::format("{}", fmt::join(parts, "; "));
+}
+
+}  // namespace
+
+SelectedAxes SelectionOptions::selected_axes(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups) {
+  std::vector<std::pair<std::string, std::string>> layers, timesteps;
+  for (const auto& group : groups) {
+    if (group.entries.empty()) continue;
+    const auto& file = dumps.file_of(dumps.entries()[group.entries.front()]);
+    std::vector<std::string> layer_values, timestep_values;
+    for (int p : group.layer_positions) layer_values.push_back(std::to_string(file.layers.at(static_cast<std::size_t>(p))));
+    for (int p : group.timestep_positions) timestep_values.push_back(io::format_number(file.timesteps.at(static_cast<std::size_t>(p))));
+    layers.emplace_back(group.model, fmt::format("{}", fmt::join(layer_values, ",")));
+    timesteps.emplace_back(group.model, fmt::format("{}", fmt::join(timestep_values, ",")));
+  }
+  return {per_model_text(layers), per_model_text(timesteps)};
+}
+
+void SelectionOptions::add_metadata(io::Metadata& metadata, const SelectedAxes& selected) const {
+  metadata.emplace_back("perturbations", perturbations.empty() ? "all" : perturbations);
   metadata.emplace_back("tasks", tasks.empty() ? "all" : tasks);
   metadata.emplace_back("layers", layers.empty() ? "all" : layers);
-  metadata.emplace_back("timesteps", timesteps.empty() ? "all" : timesteps);
+  metadata.emplace_back("layers_selected", selected.layers);
+  metadata.emplace_back("timesteps", !timesteps.empty() ? timesteps : timestep_index.empty() ? "all" : "by index");
+  metadata.emplace_back("timestep_index", !timestep_index.empty() ? timestep_index : timesteps.empty() ? "all" : "by value");
+  metadata.emplace_back("timesteps_selected", selected.timesteps);
 }
 
 void DropNonFiniteOption::add_to(po::options_description& options) {

@@ -26,14 +26,24 @@ struct InputOptions {
   void add_metadata(io::Metadata& metadata) const;  // files
 };
 
+// What a selection chose in the dumps, for the outputs' metadata beside what was asked: the layers
+// and timesteps read ("20,25,27"; per model, "m1: 0,1; m2: 3,7", where the models' differ).
+struct SelectedAxes {
+  std::string layers, timesteps;
+};
+
 // Which (perturbation, task, layer, timestep) cells a command reads.
 struct SelectionOptions {
-  std::string perturbations, tasks, layers, timesteps;
+  std::string perturbations, tasks, layers, timesteps, timestep_index;
 
-  static constexpr const char* kLayersHelp = "layer indices, e.g. 0-9,27 (default: all stored)";
+  static constexpr const char* kLayersHelp =
+      "layer indices and ranges, e.g. 0-9,27; a range selects the stored layers inside it (default: all stored)";
   void add_to(po::options_description& options, const char* layers_help = kLayersHelp);
-  analysis::SweepSelection selection() const;  // throws UsageError naming --layers or --timesteps
-  void add_metadata(io::Metadata& metadata) const;  // perturbation, tasks, layers, timesteps
+  // Throws UsageError naming --layers, --timesteps or --timestep-index (also for both of the last two).
+  analysis::SweepSelection selection() const;
+  static SelectedAxes selected_axes(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups);
+  // perturbations, tasks, layers, layers_selected, timesteps, timestep_index, timesteps_selected
+  void add_metadata(io::Metadata& metadata, const SelectedAxes& selected) const;
 };
 
 // --drop-nonfinite: samples holding a NaN or Inf are left out instead of stopping the run.

@@ -32,19 +32,19 @@ T parse_whole(const std::string& text, const std::string& option) {
 }
 }  // namespace
 
-std::vector<int> parse_index_list(const std::string& text, const std::string& option) {
-  std::vector<int> values;
+std::vector<analysis::IndexRange> parse_index_ranges(const std::string& text, const std::string& option) {
+  std::vector<analysis::IndexRange> ranges;
   for (const auto& item : parse_name_list(text)) {
     const auto dash = item.find('-', 1);
     if (dash == std::string::npos) {
-      values.push_back(parse_whole<int>(item, option));
+      ranges.emplace_back(parse_whole<int>(item, option));
       continue;
     }
     const int first = parse_whole<int>(item.substr(0, dash), option), last = parse_whole<int>(item.substr(dash + 1), option);
     if (last < first) throw UsageError(fmt::format("{}: range '{}' runs backwards", option, item));
-    for (int v = first; v <= last; ++v) values.push_back(v);
+    ranges.push_back(analysis::IndexRange::between(first, last));
   }
-  return values;
+  return ranges;
 }
 
 boost::program_options::typed_value<std::string>* seed_value(std::uint64_t& seed, const std::string& option) {

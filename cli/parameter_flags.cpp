@@ -8,6 +8,7 @@ const char* parameter_flag(Parameter parameter) {
     case Parameter::selection_tasks: return "--tasks";
     case Parameter::selection_layers: return "--layers";
     case Parameter::selection_timesteps: return "--timesteps";
+    case Parameter::selection_timestep_indices: return "--timestep-index";
     case Parameter::metric_scaling: return "--scale";
     case Parameter::metric_components: return "--components";
     case Parameter::metric_C: return "-C";

@@ -132,7 +132,7 @@ std::string prediction_text(const std::vector<analysis::GroupPrediction>& predic
 PairwiseSweep run_pairwise_sweep(const MetricCliOptions& metric, const io::DumpSet& dumps) {
   const auto options = metric.metric();
   auto selected = metric.task_groups(dumps);
-  PairwiseSweep sweep{std::move(selected.groups), {}, {selected.dropped_samples, {}}};
+  PairwiseSweep sweep{std::move(selected.groups), {}, {selected.dropped_samples, {}, selected.axes}};
   Progress progress("pairwise");
   sweep.run = analysis::run_pairwise(dumps, sweep.groups, options, metric.threads,
                                      [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });

@@ -43,7 +43,7 @@ int run_separability(const std::vector<std::string>& args) {
                                                   [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });
   progress.finish();
   const auto summaries = analysis::summarize_sets(dumps, groups, sets, results);
-  const RunRecord record{selected.dropped_samples, metric.note_warnings(dumps, groups, sets, results)};
+  const RunRecord record{selected.dropped_samples, metric.note_warnings(dumps, groups, sets, results), selected.axes};
   if (!output.empty()) {
     const auto rows = analysis::sweep_table(dumps, groups, sets, results, metric.alpha);
     const auto arrays = analysis::sweep_point_arrays(results, metric.save_null);

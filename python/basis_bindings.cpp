@@ -117,16 +117,17 @@ py::list basis_sweep(py::object paths_object, py::object perturbations, py::obje
   const analysis::BasisOptions options = basis_options(k, oversampling, power_iterations, seed, threads, memory);
   const auto paths = path_list(paths_object);
   const analysis::SweepSelection selection{name_list(perturbations, "perturbations"), name_list(tasks, "tasks"),
-                                           int_list(layers, "layers"), number_list(timesteps, "timesteps")};
+                                           value_list(layers, "layers"), number_list(timesteps, "timesteps")};
   // layer_groups: a sequence of layer sequences (the CLI's --layer-groups 0-9,10-19 is [range(10), range(10, 20)]).
-  std::vector<std::vector<int>> layer_groups;
+  std::vector<std::vector<analysis::IndexRange>> layer_groups;
   if (!layer_groups_object.is_none()) {
     if (!selection.layers.empty()) throw py::value_error("layer_groups: give either layers or layer_groups, not both");
     for (py::handle group : layer_groups_object) {
-      layer_groups.push_back(int_list(group, "layer_groups"));
-      if (layer_groups.back().empty()) throw py::value_error("layer_groups: empty group");
-      if (std::set<int>(layer_groups.back().begin(), layer_groups.back().end()).size() != layer_groups.back().size())
+      const auto layers = int_list(group, "layer_groups");
+      if (layers.empty()) throw py::value_error("layer_groups: empty group");
+      if (std::set<int>(layers.begin(), layers.end()).size() != layers.size())
         throw py::value_error("layer_groups: a group names a layer twice");
+      layer_groups.emplace_back(layers.begin(), layers.end());
     }
     if (layer_groups.empty()) throw py::value_error("layer_groups: expected groups like [range(0, 10), range(10, 20)]");
   }

@@ -58,6 +58,11 @@ std::vector<std::string> path_list(py::handle object);
 // None: all; a str: that one name; else a sequence of str.
 std::vector<std::string> name_list(py::handle object, const char* option);
 std::vector<int> int_list(py::handle object, const char* option);
+// int_list as single values of a selection (each must be stored; no ranges).
+inline std::vector<analysis::IndexRange> value_list(py::handle object, const char* option) {
+  const auto values = int_list(object, option);
+  return {values.begin(), values.end()};
+}
 std::vector<double> number_list(py::handle object, const char* option);
 
 py::str text(const std::string& value);  // UTF-8, undecodable bytes kept as surrogates

@@ -18,7 +18,7 @@ Selection selection_of(py::object paths, py::object perturbations, py::object ta
                        int threads, bool drop_nonfinite) {
   check_threads(threads);
   return {path_list(paths),
-          {name_list(perturbations, "perturbations"), name_list(tasks, "tasks"), int_list(layers, "layers"),
+          {name_list(perturbations, "perturbations"), name_list(tasks, "tasks"), value_list(layers, "layers"),
            number_list(timesteps, "timesteps")},
           threads,
           drop_nonfinite};

@@ -61,14 +61,17 @@ TEST_CASE("exit codes: the metric commands refuse bad option values with exit 2"
       {"--timeout 0", "--timeout"},        {"--timeout -1", "--timeout"},       {"--bogus", "--bogus"},
       {"--permutations -1", "--permutations"}, {"--permutations x", "--permutations"}, {"--cv 1", "--cv"},
       {"--cv -2", "--cv"},                 {"--cv 101", "--cv"},                {"--alpha 0", "--alpha"},
-      {"--alpha 1", "--alpha"},            {"--alpha nan", "--alpha"},
+      {"--alpha 1", "--alpha"},            {"--alpha nan", "--alpha"},          {"--layers 20-27", "--layers"},
+      {"--timestep-index x", "--timestep-index"}, {"--timestep-index 2-0", "--timestep-index"},
+      {"--timestep-index 3", "--timestep-index"}, {"--timestep-index 5-9", "--timestep-index"},
+      {"--timestep-index 0 --timesteps 0", "--timestep-index"},
   };
   for (const auto& bad : metric) expect_usage_error({"separability " + example + " " + bad.args, bad.option});
   // The other metric commands share these options (cli/metric_options); one of each kind of check:
   // parsed by program_options, checked alone, checked against the dump.
   const std::vector<BadUsage> shared = {{"--scale foo", "--scale"}, {"-C 0", "-C"}, {"--threads x", "--threads"},
                                         {"--layers 99", "--layers"}, {"--tasks nosuch", "--tasks"}, {"--seed -1", "--seed"},
-                                        {"--timeout 0", "--timeout"}};
+                                        {"--timeout 0", "--timeout"}, {"--timestep-index 0 --timesteps 0", "--timestep-index"}};
   for (const std::string command : {"pairwise", "groups", "predict"})
     for (const auto& bad : shared) expect_usage_error({command + " " + example + " " + bad.args, bad.option});
   // Grouping rules, and the significant rule without a null.
@@ -105,6 +108,7 @@ TEST_CASE("exit codes: basis and inspect refuse bad option values with exit 2", 
       {"basis --layer-groups 99", "--layer-groups"}, {"basis --layer-groups 0 --layers 1", "--layer-groups"},
       {"basis --layers 99", "--layers"},          {"basis --tasks nosuch", "--tasks"},
       {"basis --seed -1", "--seed"},              {"basis --timeout 0", "--timeout"},
+      {"basis --layer-groups 20-29", "--layer-groups"}, {"basis --timestep-index 0 --timesteps 0", "--timestep-index"},
       {"inspect --timeout 0", "--timeout"},       {"inspect --timeout abc", "--timeout"},
       {"inspect --deep --trusted", "--trusted"},  {"inspect --bogus", "--bogus"},
   };

@@ -29,7 +29,7 @@ TEST_CASE("option names: every command spells the selection options alike, synth
   for (const auto& command : kSelecting) {
     INFO(command);
     const std::string help = help_of(command);
-    for (const std::string option : {"--perturbations arg", "--tasks arg", "--layers arg", "--timesteps arg"})
+    for (const std::string option : {"--perturbations arg", "--tasks arg", "--layers arg", "--timesteps arg", "--timestep-index arg"})
       CHECK(has_line_starting(help, "  " + option));
     CHECK(help.find("--perturbation ") == std::string::npos);
     CHECK(help.find("[ --C ]") == std::string::npos);

@@ -175,7 +175,7 @@ TEST_CASE("parameter errors: the selection names what the dumps do not hold", "[
                          "'nosuch' is not in the dump (it holds camera, gripper)");
   expect_parameter_error([&] { select({{}, {"nosuch"}, {}, {}}); }, Parameter::selection_tasks, "'nosuch' is not in the dump");
   expect_parameter_error([&] { select({{}, {}, {999}, {}}); }, Parameter::selection_layers,
-                         "999 is not in /layers of " + example + " (it holds 0, 1, 2");
+                         "layer 999 is not in /layers of " + example + " (it holds 0, 1, 2");
   expect_parameter_error([&] { select({{}, {}, {}, {0.5}}); }, Parameter::selection_timesteps,
                          "0.5 is not in /timesteps of " + example + " (it holds 0, 1, 2)");
   CHECK(analysis::select_task_groups(dumps, {{"camera"}, {"task_1"}, {3}, {2}}).size() == 1);

@@ -37,7 +37,10 @@ const std::multimap<Parameter, BadValue>& bad_values() {
       {Parameter::selection_tasks, {"basis " + example + " --tasks nosuch", "--tasks"}},
       {Parameter::selection_layers, {"separability " + example + " --layers 999", "--layers"}},
       {Parameter::selection_layers, {"basis " + example + " --layers 999", "--layers"}},
+      {Parameter::selection_layers, {"pairwise " + example + " --layers 20-27", "--layers"}},  // a range holding no stored layer
       {Parameter::selection_timesteps, {"separability " + example + " --timesteps 0.5", "--timesteps"}},
+      {Parameter::selection_timestep_indices, {"separability " + example + " --timestep-index 3", "--timestep-index"}},
+      {Parameter::selection_timestep_indices, {"basis " + example + " --timestep-index 3-5", "--timestep-index"}},
       {Parameter::metric_scaling, {"separability " + example + " --scale foo", "--scale"}},
       {Parameter::metric_scaling, {"groups " + example + " --scale foo", "--scale"}},
       {Parameter::metric_components, {"separability " + example + " --components 0", "--components"}},

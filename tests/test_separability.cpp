@@ -143,7 +143,7 @@ TEST_CASE("separability CLI writes CSV, JSON and HDF5 with options, identical fo
   CHECK(csv.find("# C = 10\n") != std::string::npos);
   CHECK(csv.find("# scale = rms\n") != std::string::npos);
   CHECK(csv.find("# center = false\n") != std::string::npos);
-  CHECK(count_lines(csv) == 22 + 1 + 4 * 8 * 2);  // option lines (the last the run id), header, rows
+  CHECK(count_lines(csv) == 25 + 1 + 4 * 8 * 2);  // option lines (the last the run id), header, rows
   CHECK(csv.find("nan") == std::string::npos);
   CHECK(outputs[1][".json"].find("\"hinge_loss\":") != std::string::npos);
   CHECK(outputs[1]["stdout"].find("task_3") != std::string::npos);
@@ -161,7 +161,7 @@ TEST_CASE("separability selection options and their errors", "[separability]") {
   CHECK(bad_task.err.find("--tasks: 'task_9' is not in the dump") != std::string::npos);
   const CliResult bad_layer = run_cli("separability " + planted_dump() + " --layers 40");
   CHECK(bad_layer.exit_code == 2);
-  CHECK(bad_layer.err.find("--layers: 40 is not in /layers") != std::string::npos);
+  CHECK(bad_layer.err.find("--layers: layer 40 is not in /layers") != std::string::npos);
   const CliResult bad_scale = run_cli("separability " + planted_dump() + " --scale huge");
   CHECK(bad_scale.exit_code == 2);
   CHECK(bad_scale.err.find("--scale: 'huge'") != std::string::npos);

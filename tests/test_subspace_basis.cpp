@@ -308,7 +308,8 @@ TEST_CASE("basis CLI: one-line errors naming the option or file", "[basis]") {
   fails(rows_dump() + " --threads 0", 2, "--threads");
   fails(rows_dump() + " --layer-groups 5-2", 2, "--layer-groups");
   fails(rows_dump() + " --layer-groups 0-1 --layers 2", 2, "--layer-groups");
-  fails(rows_dump() + " --layer-groups 0-9", 2, "--layer-groups: layer 3 is not in /layers");
+  fails(rows_dump() + " --layer-groups 0+3", 2, "--layer-groups: layer 3 is not in /layers");
+  fails(rows_dump() + " --layer-groups 5-9", 2, "--layer-groups: the range 5-9 holds no layer of /layers");
   fails(rows_dump() + " --tasks task_7", 2, "--tasks: 'task_7'");
   fails(rows_dump() + " --bogus", 2, "bogus");
   fails(std::string(WAM_BINARY_DIR) + "/no_such_dump.h5", 1, "no_such_dump.h5");

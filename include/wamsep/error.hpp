@@ -24,6 +24,7 @@ enum class Parameter {
   selection_tasks,
   selection_layers,
   selection_timesteps,
+  selection_timestep_indices,
   // MetricOptions (analysis/separability_metric.hpp): check_metric_options, parse_point_scaling.
   metric_scaling,
   metric_components,
@@ -61,17 +62,17 @@ enum class Parameter {
 
 // Every enumerator of Parameter, in declaration order.
 inline constexpr Parameter kParameters[] = {
-    Parameter::selection_perturbations, Parameter::selection_tasks,     Parameter::selection_layers,
-    Parameter::selection_timesteps,     Parameter::metric_scaling,      Parameter::metric_components,
-    Parameter::metric_C,                Parameter::metric_tolerance,    Parameter::metric_max_iterations,
-    Parameter::metric_permutations,     Parameter::metric_cv_folds,     Parameter::pair_summary,
-    Parameter::link_rule,               Parameter::basis_k,             Parameter::basis_oversampling,
-    Parameter::basis_power_iterations,  Parameter::basis_threads,       Parameter::basis_memory_bytes,
-    Parameter::basis_layer_groups,      Parameter::synth_model,         Parameter::synth_module,
-    Parameter::synth_perturbations,     Parameter::synth_tasks,         Parameter::synth_layers,
-    Parameter::synth_timesteps,         Parameter::synth_pairs,         Parameter::synth_dim,
-    Parameter::synth_rows,              Parameter::synth_groups,        Parameter::synth_strength,
-    Parameter::synth_dtype,             Parameter::dump_dtype,
+    Parameter::selection_perturbations,      Parameter::selection_tasks,              Parameter::selection_layers,
+    Parameter::selection_timesteps,          Parameter::selection_timestep_indices,   Parameter::metric_scaling,
+    Parameter::metric_components,            Parameter::metric_C,                     Parameter::metric_tolerance,
+    Parameter::metric_max_iterations,        Parameter::metric_permutations,          Parameter::metric_cv_folds,
+    Parameter::pair_summary,                 Parameter::link_rule,                    Parameter::basis_k,
+    Parameter::basis_oversampling,           Parameter::basis_power_iterations,       Parameter::basis_threads,
+    Parameter::basis_memory_bytes,           Parameter::basis_layer_groups,           Parameter::synth_model,
+    Parameter::synth_module,                 Parameter::synth_perturbations,          Parameter::synth_tasks,
+    Parameter::synth_layers,                 Parameter::synth_timesteps,              Parameter::synth_pairs,
+    Parameter::synth_dim,                    Parameter::synth_rows,                   Parameter::synth_groups,
+    Parameter::synth_strength,               Parameter::synth_dtype,                  Parameter::dump_dtype,
 };
 
 // The parameter as the library's API spells it: "SweepSelection::tasks", "MetricOptions::svm.C".
@@ -82,6 +83,7 @@ inline const char* parameter_name(Parameter parameter) {
     case Parameter::selection_tasks: return "SweepSelection::tasks";
     case Parameter::selection_layers: return "SweepSelection::layers";
     case Parameter::selection_timesteps: return "SweepSelection::timesteps";
+    case Parameter::selection_timestep_indices: return "SweepSelection::timestep_indices";
     case Parameter::metric_scaling: return "MetricOptions::scaling";
     case Parameter::metric_components: return "MetricOptions::pca.k";
     case Parameter::metric_C: return "MetricOptions::svm.C";

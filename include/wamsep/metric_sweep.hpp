@@ -16,11 +16,32 @@ namespace wam::analysis {
 // stored as float64 matches its decimal text).
 inline constexpr double kTimestepTolerance = 1e-6;
 
+// One value, or an inclusive range of values, along a dump's axis. A single value must be stored;
+// a range selects the stored values inside it and must hold at least one (layers 3, 7, 20, 25:
+// between(20, 27) selects 20 and 25; 21 alone is refused).
+struct IndexRange {
+  int first = 0, last = 0;  // last == first: a single value
+
+  IndexRange() = default;
+  IndexRange(int value) : first(value), last(value) {}  // implicit: {3, 7} selects the values 3 and 7
+  static IndexRange between(int first, int last) {
+    IndexRange range(first);
+    range.last = last;
+    return range;
+  }
+  bool is_range() const { return last != first; }
+};
+
+// What a sweep reads. Layers, timesteps and timestep indices select in the order given; a value
+// selected twice (by overlapping ranges) is read once.
 struct SweepSelection {
   std::vector<std::string> perturbations;  // empty: all
   std::vector<std::string> tasks;          // empty: all
-  std::vector<int> layers;                 // real layer indices; empty: all
+  std::vector<IndexRange> layers;          // real layer indices (values of /layers); empty: all
   std::vector<double> timesteps;           // timestep values, each within kTimestepTolerance; empty: all
+  // Positions along /timesteps (0: the first stored), instead of values; at most one of
+  // timesteps and timestep_indices may be given.
+  std::vector<IndexRange> timestep_indices = {};
 };
 
 // The tasks of one (model, perturbation) that the selection keeps, in dump order.
@@ -34,8 +55,9 @@ struct TaskGroup {
   std::vector<std::vector<std::int64_t>> dropped_pos, dropped_neg;
 };
 
-// Throws ParameterError (Parameter::selection_perturbations, _tasks, _layers, _timesteps) when a
-// selected name or value is not in the dumps.
+// Throws ParameterError (Parameter::selection_perturbations, _tasks, _layers, _timesteps,
+// _timestep_indices) when a selected name or value is not in the dumps, a range holds none of a
+// dump's values, or both timesteps and timestep_indices are given.
 std::vector<TaskGroup> select_task_groups(const io::DumpSet& dumps, const SweepSelection& selection);
 
 // Finds the samples of every entry that hold a non-finite value in any selected slab and records

@@ -37,16 +37,18 @@ struct BasisJob {
   std::vector<int> layer_positions;   // one layer, or a layer group
   int timestep_position = 0;
   std::string task_label;             // "task_3", or "task_0+task_1+..." when pooled
-  std::string layer_label;            // "12", or "0-9" for a group
+  std::string layer_label;            // "12"; for a group "0-9" (consecutive layers) or "3+7+11"
   std::vector<int> layers;            // real layer indices
   double timestep = 0.0;
   std::vector<ContrastSlab> slabs() const;
 };
 
-// layer_groups: real layer indices per group (empty: one job per selected layer of each group).
-// Throws ParameterError (Parameter::basis_layer_groups) when a layer is not in a model's /layers.
+// layer_groups: real layer indices and ranges per group (empty: one job per selected layer of each
+// group), selected as SweepSelection::layers are: a group {between(0, 9)} on a dump storing layers
+// 3, 7, 11 pools layers 3 and 7. Throws ParameterError (Parameter::basis_layer_groups) when a
+// single layer is not in a model's /layers, a range holds none of them, or a group is empty.
 std::vector<BasisJob> plan_basis_jobs(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
-                                      const std::vector<std::vector<int>>& layer_groups, bool pool_tasks);
+                                      const std::vector<std::vector<IndexRange>>& layer_groups, bool pool_tasks);
 
 // The numerical rank of a basis' rows: the number of singular values above kRankTolerance x sigma_1
 // (and at most the number of rows). The randomized SVD forms A'A from float32 rows, which leaves the
