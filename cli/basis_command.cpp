@@ -218,7 +218,7 @@ int run_basis(const std::vector<std::string>& args) {
   // Progress in rows streamed; the passes per basis are known after the first one.
   std::int64_t total_rows = 0, streamed = 0, passes = 4;
   for (const auto& job : jobs) total_rows += job_rows(dumps, job);
-  Progress progress("basis");
+  Progress progress("basis", "rows", "all passes");
   std::vector<analysis::SubspaceBasis> bases;
   std::int64_t rows_before = 0;
   for (const auto& job : jobs) {

@@ -133,7 +133,7 @@ PairwiseSweep run_pairwise_sweep(const MetricCliOptions& metric, const io::DumpS
   const auto options = metric.metric();
   auto selected = metric.task_groups(dumps);
   PairwiseSweep sweep{std::move(selected.groups), {}, {selected.dropped_samples, {}, selected.axes}};
-  Progress progress("pairwise");
+  Progress progress("pairwise", "cells");
   sweep.run = analysis::run_pairwise(dumps, sweep.groups, options, metric.threads,
                                      [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });
   progress.finish();

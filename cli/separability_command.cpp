@@ -38,7 +38,7 @@ int run_separability(const std::vector<std::string>& args) {
   std::vector<analysis::TaskSet> sets;
   for (std::size_t g = 0; g < groups.size(); ++g)
     for (std::size_t e : groups[g].entries) sets.push_back({g, {e}});
-  Progress progress("separability");
+  Progress progress("separability", "cells");
   const auto results = analysis::run_metric_sweep(dumps, groups, sets, metric_options, metric.threads,
                                                   [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });
   progress.finish();

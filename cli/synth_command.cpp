@@ -42,7 +42,7 @@ int run_synth(const std::vector<std::string>& args) {
   analysis::check_synthetic_spec(spec);  // --n-tasks before --groups is parsed against it (ParameterError: exit 2)
   spec.groups = groups == "none" ? std::vector<std::vector<int>>{} : analysis::parse_groups(groups, spec.tasks);
   spec.command = fmt::format("wam-separability synth {}", fmt::join(args, " "));
-  Progress progress("synth");
+  Progress progress("synth", "cells");
   analysis::write_synthetic_dump(output, spec, [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });
   return kExitOk;
 }
