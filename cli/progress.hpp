@@ -1,6 +1,6 @@
 #pragma once
 // A progress line on stderr, drawn only when stderr is a terminal (quiet in pipes, logs and CI):
-// "basis [######..............] 4230/168.0k rows (all passes), 12.3k rows/s, ETA 13s", cut to the
+// "basis [##########..........] 267.0k/491.5k rows (all passes), 285.4k rows/s, ETA 1s", cut to the
 // terminal's width.
 #include <algorithm>
 #include <chrono>
