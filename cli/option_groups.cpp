@@ -22,18 +22,25 @@ void InputOptions::add_metadata(io::Metadata& metadata) const {
 }
 
 void SelectionOptions::add_to(po::options_description& options, const char* layers_help) {
-  options.add_options()("perturbation", po::value(&perturbations), "perturbations to analyse, comma-separated (default: all)")(
+  options.add_options()("perturbations", po::value(&perturbations), "perturbations to analyse, comma-separated names (default: all)")(
       "tasks", po::value(&tasks), "tasks to analyse, comma-separated names (default: all)")(
       "layers", po::value(&layers), layers_help)(
-      "timesteps", po::value(&timesteps), "timestep values, comma-separated, each matching a stored one within a relative 1e-6 (default: all stored)");
+      "timesteps", po::value(&timesteps),
+      "timestep values, comma-separated, each matching a stored one within a relative 1e-6 (default: all stored)")(
+      "timestep-index", po::value(&timestep_index),
+      "timesteps by position in /timesteps (0: the first stored) instead of value, e.g. 0,2 or 0-2; a range selects the "
+      "stored positions inside it");
 }
 
 analysis::SweepSelection SelectionOptions::selection() const {
+  if (!timesteps.empty() && !timestep_index.empty())
+    throw UsageError("--timestep-index: give either --timesteps (values) or --timestep-index (positions), not both");
   analysis::SweepSelection selection;
   selection.perturbations = parse_name_list(perturbations);
   selection.tasks = parse_name_list(tasks);
-  selection.layers = parse_index_list(layers, "--layers");
+  selection.layers = parse_index_ranges(layers, "--layers");
   selection.timesteps = parse_number_list(timesteps, "--timesteps");
+  selection.timestep_indices = parse_index_ranges(timestep_index, "--timestep-index");
   return selection;
 }
 
@@ -43,18 +50,52 @@ namespace {
 template <typename T>
 io::Value all_or(const std::vector<T>& list) {
   if (list.empty()) return std::string("all");
-  if constexpr (std::is_same_v<T, int>) return std::vector<std::int64_t>(list.begin(), list.end());
-  else return list;
+  return list;
+}
+
+// One list when every model has the same (models in dump order), else "m1: a,b; m2: c".
+template <typename T>
+io::Value per_model_value(const std::vector<std::pair<std::string, std::vector<T>>>& lists) {
+  std::vector<std::pair<std::string, std::vector<T>>> unique;
+  for (const auto& item : lists)
+    if (std::find_if(unique.begin(), unique.end(), [&](const auto& u) { return u.first == item.first; }) == unique.end())
+      unique.push_back(item);
+  if (unique.empty()) return std::vector<T>{};
+  const bool same = std::all_of(unique.begin(), unique.end(), [&](const auto& u) { return u.second == unique.front().second; });
+  if (same) return unique.front().second;
+  std::vector<std::string> parts;
+  for (const auto& [model, list] : unique) parts.push_back(fmt::format("{}: {}", model, io::value_text(io::Value(list))));
+  return fmt::format("{}", fmt::join(parts, "; "));
 }
 
 }  // namespace
 
-void SelectionOptions::add_metadata(io::Metadata& metadata) const {
+SelectedAxes SelectionOptions::selected_axes(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups) {
+  std::vector<std::pair<std::string, std::vector<std::int64_t>>> layers;
+  std::vector<std::pair<std::string, std::vector<double>>> timesteps;
+  for (const auto& group : groups) {
+    if (group.entries.empty()) continue;
+    const auto& file = dumps.file_of(dumps.entries()[group.entries.front()]);
+    std::vector<std::int64_t> layer_values;
+    std::vector<double> timestep_values;
+    for (int p : group.layer_positions) layer_values.push_back(file.layers.at(static_cast<std::size_t>(p)));
+    for (int p : group.timestep_positions) timestep_values.push_back(file.timesteps.at(static_cast<std::size_t>(p)));
+    layers.emplace_back(group.model, std::move(layer_values));
+    timesteps.emplace_back(group.model, std::move(timestep_values));
+  }
+  return {per_model_value(layers), per_model_value(timesteps)};
+}
+
+void SelectionOptions::add_metadata(io::Metadata& metadata, const SelectedAxes& selected) const {
   const auto chosen = selection();
-  metadata.emplace_back("perturbation", all_or(chosen.perturbations));
+  metadata.emplace_back("perturbations", all_or(chosen.perturbations));
   metadata.emplace_back("tasks", all_or(chosen.tasks));
-  metadata.emplace_back("layers", all_or(chosen.layers));
-  metadata.emplace_back("timesteps", all_or(chosen.timesteps));
+  metadata.emplace_back("layers", layers.empty() ? std::string("all") : layers);  // as given: ranges select inside them
+  metadata.emplace_back("layers_selected", selected.layers);
+  if (!timesteps.empty()) metadata.emplace_back("timesteps", chosen.timesteps);
+  else metadata.emplace_back("timesteps", std::string(timestep_index.empty() ? "all" : "by index"));
+  metadata.emplace_back("timestep_index", !timestep_index.empty() ? timestep_index : std::string(timesteps.empty() ? "all" : "by value"));
+  metadata.emplace_back("timesteps_selected", selected.timesteps);
 }
 
 void DropNonFiniteOption::add_to(po::options_description& options) {
@@ -79,7 +120,7 @@ void ThreadsOption::check() const {
 }
 
 void MetricModelOptions::add_to(po::options_description& options) {
-  options.add_options()("C,C", number_value(&C), "SVM regularisation constant C")(
+  options.add_options()(",C", number_value(&C), "SVM regularisation constant C")(
       "center", po::bool_switch(&center), "textbook PCA: subtract the mean contrastive direction first")(
       "scale", po::value(&scale)->default_value(scale), "scaling of the projected points: rms, standardize or none")(
       "components", po::value(&components)->default_value(components), "number of principal directions k")(

@@ -106,7 +106,7 @@ NextSteps next_steps(const ReportContent& c) {
       std::int64_t rank = kBasisRank;  // at most D (basis refuses more)
       for (const auto& file : c.dumps.files())
         if (file.model == m.model) words.push_back(shell_word(file.path)), rank = std::min(rank, file.dim);
-      words.insert(words.end(), {"--perturbation", shell_word(m.perturbation), "--tasks", shell_word(p->source_task)});
+      words.insert(words.end(), {"--perturbations", shell_word(m.perturbation), "--tasks", shell_word(p->source_task)});
       if (!layers.empty()) words.insert(words.end(), {"--layers", fmt::format("{}", fmt::join(layers, ","))});
       words.insert(words.end(), {"-k", std::to_string(rank), "-o", shell_word(fmt::format("basis_{}_{}_{}.h5", file_slug(m.model),
                                                                           file_slug(m.perturbation), file_slug(p->source_task)))});

@@ -63,7 +63,7 @@ namespace {
 // A 4-task dump whose tasks have names with spaces and a model name with one, the outcomes of
 // every pair (tests/reference/named_dump.py), and with `broken`, notebooks with a failing one.
 void make_named_dump(const std::string& dir, bool broken = false) {
-  REQUIRE(run_cli("synth -o " + dir + "/named.h5 --model 'tiny dit' --tasks 4 --layers 3 --timesteps 2 --pairs 12 --dim 32 "
+  REQUIRE(run_cli("synth -o " + dir + "/named.h5 --model 'tiny dit' --n-tasks 4 --n-layers 3 --n-timesteps 2 --pairs 12 --dim 32 "
                   "--groups '0,1;2,3'").exit_code == 0);
   std::string command = std::string(WAM_PYTHON) + " " + WAM_SOURCE_DIR + "/tests/reference/named_dump.py " + dir + "/named.h5 " +
                         dir + "/outcomes.csv";

@@ -32,12 +32,12 @@ void expect_usage_error(const BadUsage& bad) {
 
 TEST_CASE("exit codes: synth refuses bad option values with exit 2 and writes nothing", "[exit_codes]") {
   const std::vector<BadUsage> table = {
-      {"--tasks 0", "--tasks"},         {"--tasks 1000000", "--tasks"},  {"--tasks x", "--tasks"},
-      {"--layers 0", "--layers"},       {"--timesteps 0", "--timesteps"}, {"--pairs 0", "--pairs"},
+      {"--n-tasks 0", "--n-tasks"},     {"--n-tasks 1000000", "--n-tasks"}, {"--n-tasks x", "--n-tasks"},
+      {"--n-layers 0", "--n-layers"},   {"--n-timesteps 0", "--n-timesteps"}, {"--pairs 0", "--pairs"},
       {"--pairs -3", "--pairs"},        {"--dim 0", "--dim"},            {"--dim 10", "--dim"},
       {"--rows -1", "--rows"},          {"--rows 100000000", "--rows"},  {"--pairs 2000000000", "--pairs"},
       {"--strength -1", "--strength"},  {"--strength nan", "--strength"}, {"--dtype int8", "--dtype"},
-      {"--groups 0,0", "--groups"},     {"--groups x", "--groups"},      {"--tasks 3 --groups 0,5", "--groups"},
+      {"--groups 0,0", "--groups"},     {"--groups x", "--groups"},      {"--n-tasks 3 --groups 0,5", "--groups"},
       {"--perturbations ''", "--perturbations"}, {"--perturbations a/b", "--perturbations"},
       {"--model ''", "--model"},        {"--module ''", "--module"},     {"--seed -1", "--seed"},
       {"--seed x", "--seed"},           {"--bogus", "--bogus"},
@@ -47,7 +47,7 @@ TEST_CASE("exit codes: synth refuses bad option values with exit 2 and writes no
     expect_usage_error({"synth -o " + synth_out + " " + bad.args, bad.option});
     CHECK(!std::filesystem::exists(synth_out));
   }
-  expect_usage_error({"synth --tasks 2", "--output"});
+  expect_usage_error({"synth --n-tasks 2", "--output"});
 }
 
 TEST_CASE("exit codes: the metric commands refuse bad option values with exit 2", "[exit_codes]") {
@@ -57,18 +57,21 @@ TEST_CASE("exit codes: the metric commands refuse bad option values with exit 2"
       {"--threads 0", "--threads"},        {"--threads 257", "--threads"},      {"--svm-tolerance 0", "--svm-tolerance"},
       {"--svm-tolerance 1", "--svm-tolerance"}, {"--layers x", "--layers"},     {"--layers 5-2", "--layers"},
       {"--layers 99", "--layers"},         {"--timesteps x", "--timesteps"},    {"--timesteps 0.5", "--timesteps"},
-      {"--tasks nosuch", "--tasks"},       {"--perturbation nosuch", "--perturbation"}, {"--seed -1", "--seed"},
+      {"--tasks nosuch", "--tasks"},       {"--perturbations nosuch", "--perturbations"}, {"--seed -1", "--seed"},
       {"--timeout 0", "--timeout"},        {"--timeout -1", "--timeout"},       {"--bogus", "--bogus"},
       {"--permutations -1", "--permutations"}, {"--permutations x", "--permutations"}, {"--cv 1", "--cv"},
       {"--cv -2", "--cv"},                 {"--cv 101", "--cv"},                {"--alpha 0", "--alpha"},
-      {"--alpha 1", "--alpha"},            {"--alpha nan", "--alpha"},
+      {"--alpha 1", "--alpha"},            {"--alpha nan", "--alpha"},          {"--layers 20-27", "--layers"},
+      {"--timestep-index x", "--timestep-index"}, {"--timestep-index 2-0", "--timestep-index"},
+      {"--timestep-index 3", "--timestep-index"}, {"--timestep-index 5-9", "--timestep-index"},
+      {"--timestep-index 0 --timesteps 0", "--timestep-index"},
   };
   for (const auto& bad : metric) expect_usage_error({"separability " + example + " " + bad.args, bad.option});
   // The other metric commands share these options (cli/metric_options); one of each kind of check:
   // parsed by program_options, checked alone, checked against the dump.
   const std::vector<BadUsage> shared = {{"--scale foo", "--scale"}, {"-C 0", "-C"}, {"--threads x", "--threads"},
                                         {"--layers 99", "--layers"}, {"--tasks nosuch", "--tasks"}, {"--seed -1", "--seed"},
-                                        {"--timeout 0", "--timeout"}};
+                                        {"--timeout 0", "--timeout"}, {"--timestep-index 0 --timesteps 0", "--timestep-index"}};
   for (const std::string command : {"pairwise", "groups", "predict"})
     for (const auto& bad : shared) expect_usage_error({command + " " + example + " " + bad.args, bad.option});
   // Grouping rules, and the significant rule without a null.
@@ -105,6 +108,7 @@ TEST_CASE("exit codes: basis and inspect refuse bad option values with exit 2", 
       {"basis --layer-groups 99", "--layer-groups"}, {"basis --layer-groups 0 --layers 1", "--layer-groups"},
       {"basis --layers 99", "--layers"},          {"basis --tasks nosuch", "--tasks"},
       {"basis --seed -1", "--seed"},              {"basis --timeout 0", "--timeout"},
+      {"basis --layer-groups 20-29", "--layer-groups"}, {"basis --timestep-index 0 --timesteps 0", "--timestep-index"},
       {"inspect --timeout 0", "--timeout"},       {"inspect --timeout abc", "--timeout"},
       {"inspect --deep --trusted", "--trusted"},  {"inspect --bogus", "--bogus"},
   };

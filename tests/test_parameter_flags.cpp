@@ -30,14 +30,17 @@ struct BadValue {
 const std::multimap<Parameter, BadValue>& bad_values() {
   const std::string synth = "synth -o " + synth_out + " ";
   static const std::multimap<Parameter, BadValue> table = {
-      {Parameter::selection_perturbations, {"separability " + example + " --perturbation nosuch", "--perturbation"}},
-      {Parameter::selection_perturbations, {"basis " + example + " --perturbation nosuch", "--perturbation"}},
+      {Parameter::selection_perturbations, {"separability " + example + " --perturbations nosuch", "--perturbations"}},
+      {Parameter::selection_perturbations, {"basis " + example + " --perturbations nosuch", "--perturbations"}},
       {Parameter::selection_tasks, {"separability " + example + " --tasks nosuch", "--tasks"}},
       {Parameter::selection_tasks, {"pairwise " + example + " --tasks nosuch", "--tasks"}},
       {Parameter::selection_tasks, {"basis " + example + " --tasks nosuch", "--tasks"}},
       {Parameter::selection_layers, {"separability " + example + " --layers 999", "--layers"}},
       {Parameter::selection_layers, {"basis " + example + " --layers 999", "--layers"}},
+      {Parameter::selection_layers, {"pairwise " + example + " --layers 20-27", "--layers"}},  // a range holding no stored layer
       {Parameter::selection_timesteps, {"separability " + example + " --timesteps 0.5", "--timesteps"}},
+      {Parameter::selection_timestep_indices, {"separability " + example + " --timestep-index 3", "--timestep-index"}},
+      {Parameter::selection_timestep_indices, {"basis " + example + " --timestep-index 3-5", "--timestep-index"}},
       {Parameter::metric_scaling, {"separability " + example + " --scale foo", "--scale"}},
       {Parameter::metric_scaling, {"groups " + example + " --scale foo", "--scale"}},
       {Parameter::metric_components, {"separability " + example + " --components 0", "--components"}},
@@ -64,9 +67,9 @@ const std::multimap<Parameter, BadValue>& bad_values() {
       {Parameter::synth_model, {synth + "--model ''", "--model"}},
       {Parameter::synth_module, {synth + "--module ''", "--module"}},
       {Parameter::synth_perturbations, {synth + "--perturbations a/b", "--perturbations"}},
-      {Parameter::synth_tasks, {synth + "--tasks 0", "--tasks"}},
-      {Parameter::synth_layers, {synth + "--layers 0", "--layers"}},
-      {Parameter::synth_timesteps, {synth + "--timesteps 0", "--timesteps"}},
+      {Parameter::synth_tasks, {synth + "--n-tasks 0", "--n-tasks"}},
+      {Parameter::synth_layers, {synth + "--n-layers 0", "--n-layers"}},
+      {Parameter::synth_timesteps, {synth + "--n-timesteps 0", "--n-timesteps"}},
       {Parameter::synth_pairs, {synth + "--pairs 0", "--pairs"}},
       {Parameter::synth_dim, {synth + "--dim 10", "--dim"}},
       {Parameter::synth_rows, {synth + "--rows -1", "--rows"}},

@@ -168,7 +168,7 @@ TEST_CASE("separability selection options and their errors", "[separability]") {
   CHECK(bad_task.err.find("--tasks: 'task_9' is not in the dump") != std::string::npos);
   const CliResult bad_layer = run_cli("separability " + planted_dump() + " --layers 40");
   CHECK(bad_layer.exit_code == 2);
-  CHECK(bad_layer.err.find("--layers: 40 is not in /layers") != std::string::npos);
+  CHECK(bad_layer.err.find("--layers: layer 40 is not in /layers") != std::string::npos);
   const CliResult bad_scale = run_cli("separability " + planted_dump() + " --scale huge");
   CHECK(bad_scale.exit_code == 2);
   CHECK(bad_scale.err.find("--scale: 'huge'") != std::string::npos);

@@ -151,8 +151,8 @@ TEST_CASE("predict --cases on pairwise's OUT_pairs.csv finds the groups and pred
   }
   SECTION("a second dump: six tasks, two perturbations, a task in no group") {
     const std::string dir = fresh_test_dir("test_steerability_cases_synth");
-    REQUIRE(run_cli("synth -o " + dir + "/d.h5 --tasks 6 --groups '0,1,2;3,4' --perturbations camera,noise --layers 4 "
-                    "--timesteps 3 --pairs 12 --dim 48 --seed 7").exit_code == 0);
+    REQUIRE(run_cli("synth -o " + dir + "/d.h5 --n-tasks 6 --groups '0,1,2;3,4' --perturbations camera,noise --n-layers 4 "
+                    "--n-timesteps 3 --pairs 12 --dim 48 --seed 7").exit_code == 0);
     check_cases_agree(dir, dir + "/d.h5", "--permutations 40");
     check_cases_agree(dir, dir + "/d.h5", "--permutations 40", "--rule threshold --threshold 0.3");
   }

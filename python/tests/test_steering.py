@@ -31,7 +31,7 @@ MODEL = TinyDiT(seed=0)
 DUMP, BASES = WORK / "noise.h5", WORK / "noise_basis.h5"
 N = 12
 BATCHES = capture_dit(DUMP, MODEL, tasks=1, n=N, perturbations=("noise",))
-run_cli("basis", DUMP, "--perturbation", "noise", "-k", "4", "-o", BASES)
+run_cli("basis", DUMP, "--perturbations", "noise", "-k", "4", "-o", BASES)
 LAYER, STEP = 3, 1                     # the steered block, and the position of its timestep
 TIMESTEP = MODEL.timesteps[STEP]       # 749
 R = MODEL.chunk                        # the action tokens pooled and steered

@@ -356,7 +356,7 @@ def main():
                 problem(f"gr.csv: members {members.tolist()!r} are not every task once per perturbation")
     # synth writes a dump (FORMAT.md), not a result: its strings must be fixed-length too.
     synth = WORK / "synth.h5"
-    run("synth", "-o", synth, "--tasks", 3, "--layers", 2, "--timesteps", 2, "--pairs", 8, "--dim", 32, "--groups", "none")
+    run("synth", "-o", synth, "--n-tasks", 3, "--n-layers", 2, "--n-timesteps", 2, "--pairs", 8, "--dim", 32, "--groups", "none")
     check_hdf5(synth, names_of(synth), {}, from_tool=False)
     print(f"checked {counts['csv']} CSV, {counts['json']} JSON and {counts['h5'] + 1} HDF5 files")
     for text in problems:
