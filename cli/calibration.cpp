@@ -36,28 +36,29 @@ CalibrationRow correlation_row(const std::string& model, bool pooled, const std:
 
 io::ResultTable statistics_table(const std::vector<CalibrationRow>& rows) {
   std::vector<std::string> model, caveat;
-  std::vector<std::int64_t> pooled, n;
+  std::vector<std::int64_t> n;
+  std::vector<bool> pooled;
   std::vector<double> r, r_p, rho, rho_p, intercept, slope, rmse, mae;
   for (const auto& row : rows) {
     const auto& c = row.report;
-    model.push_back(row.model), pooled.push_back(row.pooled ? 1 : 0), n.push_back(static_cast<std::int64_t>(c.n));
+    model.push_back(row.model), pooled.push_back(row.pooled), n.push_back(static_cast<std::int64_t>(c.n));
     r.push_back(c.pearson_r), r_p.push_back(c.pearson_p), rho.push_back(c.spearman_rho), rho_p.push_back(c.spearman_p);
     intercept.push_back(c.intercept), slope.push_back(c.slope), rmse.push_back(c.loo_rmse), mae.push_back(c.loo_mean_abs);
     caveat.push_back(row.caveat);
   }
   io::ResultTable table;
-  table.add("model", model);
-  table.add("pooled", pooled);
-  table.add("n", n);
-  table.add("pearson_r", r);
-  table.add("pearson_p", r_p);
-  table.add("spearman_rho", rho);
-  table.add("spearman_p", rho_p);
-  table.add("intercept", intercept);
-  table.add("slope", slope);
-  table.add("loo_rmse", rmse);
-  table.add("loo_mean_abs_error", mae);
-  table.add("caveat", caveat);
+  table.add("model", "the model ('all' on the pooled row)", model);
+  table.add("pooled", "true on the row pooling every model's outcomes", pooled);
+  table.add("n", "outcomes in the row", n);
+  table.add("pearson_r", "Pearson r between hinge loss and steering gain", r);
+  table.add("pearson_p", "two-sided p-value of r (Student's t, n - 2 df)", r_p);
+  table.add("spearman_rho", "Spearman rho (average ranks)", rho);
+  table.add("spearman_p", "two-sided p-value of rho (Student's t, n - 2 df)", rho_p);
+  table.add("intercept", "least squares gain = intercept + slope * hinge: the intercept", intercept);
+  table.add("slope", "least squares gain = intercept + slope * hinge: the slope", slope);
+  table.add("loo_rmse", "leave-one-out RMSE of the line's gain", rmse);
+  table.add("loo_mean_abs_error", "leave-one-out mean absolute error of the line's gain", mae);
+  table.add("caveat", "why chance could give this row (few outcomes, p above alpha), else empty", caveat);
   return table;
 }
 
@@ -94,15 +95,15 @@ Calibration calibrate(const std::vector<analysis::SteeringCase>& pairs, const st
     }
   calibration.rows.push_back(correlation_row("all", true, hinge, gain, alpha));
   auto& points = calibration.points;
-  points.add("model", model);
-  points.add("perturbation", perturbation);
-  points.add("source_task", source);
-  points.add("target_task", target);
-  points.add("hinge_loss", hinge);
-  points.add("success_unsteered", unsteered);
-  points.add("success_steered", steered);
-  points.add("gain", gain);
-  if (has_trials) points.add("n_trials", trials);
+  points.add("model", "the model", model);
+  points.add("perturbation", "the perturbation", perturbation);
+  points.add("source_task", "the task whose directions steered", source);
+  points.add("target_task", "the task steered", target);
+  points.add("hinge_loss", "the pooled hinge loss of source and target (the run's summary)", hinge);
+  points.add("success_unsteered", "success rate without steering (from the outcomes file)", unsteered);
+  points.add("success_steered", "success rate with steering (from the outcomes file)", steered);
+  points.add("gain", "success_steered - success_unsteered", gain);
+  if (has_trials) points.add("n_trials", "trials behind each success rate (from the outcomes file)", trials);
   calibration.statistics = statistics_table(calibration.rows);
   return calibration;
 }
@@ -134,12 +135,13 @@ void add_prediction_outputs(io::OutputSet& set, const std::string& prefix, const
                     "hinge loss of each outcome's source and target against gain = success_steered - success_unsteered: "
                     "Pearson r, Spearman rho (average ranks), two-sided p-values (Student's t, n - 2 df), least squares "
                     "gain = intercept + slope * hinge, leave-one-out RMSE and mean absolute error; per model when there "
-                    "are several (each with >= 3 outcomes), then pooled (model 'all', pooled 1)");
-  with.emplace_back("few_outcomes", std::to_string(analysis::kFewOutcomes));
-  set.csv(prefix + ".csv", predictions, with);
-  set.json(prefix + ".json", predictions, with, {{"calibration", &calibration->statistics}});
-  set.csv(prefix + "_calibration.csv", calibration->statistics, with);
-  set.csv(prefix + "_outcomes.csv", calibration->points, with);
+                    "are several (each with >= 3 outcomes), then pooled (model 'all', pooled true)");
+  with.emplace_back("few_outcomes", static_cast<std::int64_t>(analysis::kFewOutcomes));
+  set.csv(prefix + ".csv", predictions);
+  set.csv(prefix + "_calibration.csv", calibration->statistics);
+  set.csv(prefix + "_outcomes.csv", calibration->points);
+  set.json(prefix + ".json", &predictions, with, {prefix + ".csv", prefix + "_calibration.csv", prefix + "_outcomes.csv"},
+           {{"calibration", &calibration->statistics}});
 }
 
 }  // namespace wam::cli

@@ -86,8 +86,8 @@ void expect_parameter_error(F&& call, Parameter parameter, const std::string& de
 std::vector<std::string> csv_rows(const std::string& path) {
   std::vector<std::string> rows;
   std::istringstream in(read_whole_file(path));
-  for (std::string line; std::getline(in, line);)
-    if (!line.starts_with("#")) rows.push_back(line);
+  // Without the last column, the run id: it differs with the options recorded (by value, by index).
+  for (std::string line; std::getline(in, line);) rows.push_back(line.substr(0, line.rfind(',')));
   return rows;
 }
 
@@ -176,7 +176,11 @@ TEST_CASE("selection: the CLI selects ranges and timestep indices, and records w
   const std::string json = read_whole_file(dir + "/by_index.json");
   for (const std::string key : {"layers", "layers_selected", "timestep_index", "timesteps_selected"})
     CHECK(json.find("\"" + key + "\"") != std::string::npos);
-  CHECK(json.find("20,25,27") != std::string::npos);
+  std::string compact = json;
+  std::erase_if(compact, [](char c) { return c == ' ' || c == '\n'; });
+  CHECK(compact.find("\"layers\":\"20-27\"") != std::string::npos);  // as asked
+  CHECK(compact.find("\"layers_selected\":[20,25,27]") != std::string::npos);  // typed: a list of integers
+  CHECK(compact.find("\"timesteps_selected\":[0,0.5]") != std::string::npos);
 
   // The same timesteps by value: the same rows.
   const CliResult by_value = run_cli(common + "--timesteps 0,0.5 -o " + dir + "/by_value");
@@ -212,7 +216,7 @@ TEST_CASE("selection: basis takes layer ranges, layer-group ranges and timestep 
   CHECK(groups.out.find("20+25+27") != std::string::npos);
   const std::string file = read_whole_file(dir + "/groups.h5");
   CHECK(file.find("layer_groups_selected") != std::string::npos);
-  CHECK(file.find("3+7,11,20+25+27") != std::string::npos);
+  for (const std::string label : {"3+7", "20+25+27"}) CHECK(file.find(label) != std::string::npos);  // a list of labels
   const CliResult layers = run_cli(common + "--layers 20-27 --timestep-index 1-2");
   REQUIRE(layers.exit_code == 0);
   std::multiset<std::string> cells;  // (layer, t) of each summary row

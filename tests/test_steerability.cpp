@@ -2,6 +2,10 @@
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "wamsep/steerability.hpp"
 #include "cli_runner.hpp"
@@ -106,12 +110,11 @@ TEST_CASE("the caveat beside a correlation names few cases and a p-value above a
 
 namespace {
 
-// The data rows of a CSV (its "# key = value" lines left out, whatever their number).
+// The lines of a CSV without their last column, the run id (it differs with the options recorded).
 std::string csv_rows(const std::string& path) {
   std::string rows, line;
   std::ifstream in(path);
-  while (std::getline(in, line))
-    if (!line.starts_with("#")) rows += line + "\n";
+  while (std::getline(in, line)) rows += line.substr(0, line.rfind(',')) + "\n";
   return rows;
 }
 
@@ -140,10 +143,19 @@ TEST_CASE("predict --cases on pairwise's OUT_pairs.csv finds the groups and pred
     check_cases_agree(dir, std::string(WAM_SOURCE_DIR) + "/data/example.h5", "--permutations 50");
     const std::string rows = csv_rows(dir + "/cases.csv");
     // The README's example: four steerable groups, sources task_0 and task_1 per perturbation.
-    std::size_t steerable = 0;
-    for (auto at = rows.find(",steerable,"); at != std::string::npos; at = rows.find(",steerable,", at + 1)) ++steerable;
-    CHECK(steerable == 4);
-    CHECK(rows.find("task_0 task_2 task_4 task_5 task_9") != std::string::npos);
+    // One row per (group, target task): model,perturbation,source_task,target_task,...
+    std::set<std::string> steerable_groups, task_0_targets;
+    std::istringstream lines(rows);
+    for (std::string line; std::getline(lines, line);) {
+      if (line.find(",steerable,") == std::string::npos) continue;
+      std::vector<std::string> fields;
+      std::istringstream in(line);
+      for (std::string field; fields.size() < 4 && std::getline(in, field, ',');) fields.push_back(field);
+      steerable_groups.insert(fields[1] + "/" + fields[2]);
+      if (fields[1] == "camera" && fields[2] == "task_0") task_0_targets.insert(fields[3]);
+    }
+    CHECK(steerable_groups.size() == 4);
+    CHECK(task_0_targets == std::set<std::string>{"task_0", "task_2", "task_4", "task_5", "task_9"});
     // Its losses are best-cell ones (column 'summary'): grouping them as another summary is refused.
     const CliResult other = run_cli("predict --cases " + dir + "/pairwise_pairs.csv --summary best-layer");
     CHECK(other.exit_code == 2);

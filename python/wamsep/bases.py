@@ -68,7 +68,8 @@ class BasisFile:
         self.path = str(path)
         with h5py.File(self.path, "r") as f:
             complete = f.attrs.get("complete")
-            if complete is not None and _text(complete) != "yes":
+            # TRUE (the enum boolean h5py reads as numpy.bool_) since the outputs are typed; "yes" before.
+            if complete is not None and not (isinstance(complete, (bool, np.bool_)) and complete) and _text(complete) != "yes":
                 raise ValueError(f"{self.path}: /: attribute complete = {_text(complete)!r}; the file is not a complete basis output")
             if "bases" not in f or not isinstance(f["bases"], h5py.Group):
                 raise ValueError(f"{self.path}: no group /bases: not an output of `wam-separability basis`")

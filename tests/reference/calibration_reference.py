@@ -18,10 +18,10 @@ from scipy import stats
 out, cases_path, outcomes_path = sys.argv[1:4]
 alpha, few = float(sys.argv[4]), int(sys.argv[5])
 keys = ["model", "perturbation", "source_task", "target_task"]
-cases = pd.read_csv(cases_path, comment="#", float_precision="round_trip", dtype={k: str for k in keys})
-outcomes = pd.read_csv(outcomes_path, comment="#", float_precision="round_trip", dtype={k: str for k in keys})
-points = pd.read_csv(out + "_outcomes.csv", comment="#", float_precision="round_trip", dtype={k: str for k in keys})
-table = pd.read_csv(out + "_calibration.csv", comment="#", float_precision="round_trip", dtype={"model": str}, keep_default_na=False)
+cases = pd.read_csv(cases_path, float_precision="round_trip", dtype={k: str for k in keys})
+outcomes = pd.read_csv(outcomes_path, float_precision="round_trip", dtype={k: str for k in keys})
+points = pd.read_csv(out + "_outcomes.csv", float_precision="round_trip", dtype={k: str for k in keys})
+table = pd.read_csv(out + "_calibration.csv", float_precision="round_trip", dtype={"model": str}, keep_default_na=False)
 with open(out + ".json") as f:
     document = json.load(f)
 failures = []

@@ -108,7 +108,8 @@ OPTION_TYPES = {
     "files": lambda v: is_list_of(v, lambda x: isinstance(x, str)) and len(v) > 0,
     "perturbation": lambda v: v == "all" or is_list_of(v, lambda x: isinstance(x, str)),
     "tasks": lambda v: v == "all" or is_list_of(v, lambda x: isinstance(x, str)),
-    "layers": lambda v: v == "all" or is_list_of(v, is_int),
+    "layers": lambda v: isinstance(v, str),  # as given: "all", or indices and ranges ("0-9,27")
+    "layers_selected": lambda v: is_list_of(v, is_int) or isinstance(v, str),  # a list; text per model where they differ
     "timesteps": lambda v: v == "all" or is_list_of(v, is_number),
     "C": is_number, "center": lambda v: isinstance(v, bool), "scale": lambda v: isinstance(v, str),
     "components": is_int, "svm_tolerance": is_number, "seed": is_int, "permutations": is_int, "cv_folds": is_int,
