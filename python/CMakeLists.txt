@@ -14,6 +14,7 @@ set(WAM_PYTHON_MODULES
   _version.py
   timesteps.py
   tokens.py
+  hooks.py
   capture.py
   dump_writer.py
   bases.py

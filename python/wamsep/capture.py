@@ -18,6 +18,7 @@ import contextlib
 
 import numpy as np
 
+from .hooks import ForwardHooks
 from .timesteps import Clock, find_timestep
 from .tokens import TokenSelection
 
@@ -146,7 +147,7 @@ class _Sample:
                                                 success=flags)
 
 
-class Recorder:
+class Recorder(ForwardHooks):
     """Forward hooks on `modules` (the DiT blocks, in the order of `layers`) that record pooled
     outputs into `sink` (a DumpWriter, or by default a MemorySink).
 
@@ -157,6 +158,8 @@ class Recorder:
     [B, L, T, R, D] kept with each sample (FORMAT.md's pos_rows / neg_rows).
     clock: a Clock shared with a Steering, say (default: a new one).
     """
+
+    _what = "recorder's hooks"
 
     def __init__(self, modules, sink=None, *, layers=None, timesteps=None, tokens=None, rows=None, clock=None):
         import torch
@@ -198,29 +201,7 @@ class Recorder:
         """Wraps a sampler loop: each loop body runs inside timestep(t) (see Clock.steps)."""
         return self.clock.steps(timesteps)
 
-    # -- hooks
-    def attach(self):
-        if self._handles:
-            raise RuntimeError("the recorder's hooks are attached already")
-        try:
-            for position, module in enumerate(self.modules):
-                self._handles.append(module.register_forward_hook(self._hook(position)))
-        except BaseException:
-            self.detach()
-            raise
-        return self
-
-    def detach(self):
-        while self._handles:
-            self._handles.pop().remove()
-
-    def __enter__(self):
-        return self.attach()
-
-    def __exit__(self, *exc):
-        self.detach()
-        return False
-
+    # -- hooks (attach, detach, with: ForwardHooks)
     def _slot(self, t):
         if t not in self._slots:
             self._slots[t] = find_timestep(self.timesteps, t)

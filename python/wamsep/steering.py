@@ -29,6 +29,7 @@ import contextlib
 import numpy as np
 
 from .capture import block_output
+from .hooks import ForwardHooks
 from .timesteps import Clock, find_timestep
 from .tokens import TokenSelection
 
@@ -175,11 +176,13 @@ class SubspaceFeedback(Controller):
         return u @ V.T                                                     # [B, D]
 
 
-class Steering:
+class Steering(ForwardHooks):
     """Forward hooks on `modules` (in the order of `layers`, default 0 .. len - 1) that add the
     controller's correction to the selected tokens (tokens: as for Recorder; default all).
     controller: a Controller, or a list of them (their corrections add up). clock: a Clock shared
     with a Recorder (default: a new one); steps outside any timestep see context.timestep = None."""
+
+    _what = "steering hooks"
 
     def __init__(self, modules, controller, *, layers=None, tokens=None, clock=None):
         import torch
@@ -211,27 +214,6 @@ class Steering:
             if hasattr(c, "reset"):
                 c.reset()
 
-    def attach(self):
-        if self._handles:
-            raise RuntimeError("the steering hooks are attached already")
-        try:
-            for position, module in enumerate(self.modules):
-                self._handles.append(module.register_forward_hook(self._hook(position)))
-        except BaseException:
-            self.detach()
-            raise
-        return self
-
-    def detach(self):
-        while self._handles:
-            self._handles.pop().remove()
-
-    def __enter__(self):
-        return self.attach()
-
-    def __exit__(self, *exc):
-        self.detach()
-        return False
 
     def _as_tensor(self, correction, like):
         import torch
