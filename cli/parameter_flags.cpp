@@ -36,6 +36,10 @@ const char* parameter_flag(Parameter parameter) {
     case Parameter::synth_strength: return "--strength";
     case Parameter::synth_dtype: return "--dtype";
     case Parameter::dump_dtype: return "--dtype";
+    case Parameter::lqr_r_init: return "--r-init";
+    case Parameter::lqr_r_final: return "--r-final";
+    case Parameter::lqr_tau_r: return "--tau-r";
+    case Parameter::lqr_chunks: return "--chunks";
   }
   return nullptr;
 }

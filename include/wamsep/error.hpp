@@ -57,6 +57,11 @@ enum class Parameter {
   synth_dtype,
   // DumpWriterOptions (io/dump_writer.hpp).
   dump_dtype,
+  // ControlPenaltySchedule (wamsep/wa_lqr.hpp): check_penalty_schedule.
+  lqr_r_init,
+  lqr_r_final,
+  lqr_tau_r,
+  lqr_chunks,
 };
 
 // Every enumerator of Parameter, in declaration order.
@@ -71,7 +76,8 @@ inline constexpr Parameter kParameters[] = {
     Parameter::synth_perturbations,     Parameter::synth_tasks,         Parameter::synth_layers,
     Parameter::synth_timesteps,         Parameter::synth_pairs,         Parameter::synth_dim,
     Parameter::synth_rows,              Parameter::synth_groups,        Parameter::synth_strength,
-    Parameter::synth_dtype,             Parameter::dump_dtype,
+    Parameter::synth_dtype,             Parameter::dump_dtype,          Parameter::lqr_r_init,
+    Parameter::lqr_r_final,             Parameter::lqr_tau_r,           Parameter::lqr_chunks,
 };
 
 // The parameter as the library's API spells it: "SweepSelection::tasks", "MetricOptions::svm.C".
@@ -110,6 +116,10 @@ inline const char* parameter_name(Parameter parameter) {
     case Parameter::synth_strength: return "SyntheticDumpSpec::strength";
     case Parameter::synth_dtype: return "SyntheticDumpSpec::dtype";
     case Parameter::dump_dtype: return "DumpWriterOptions::dtype";
+    case Parameter::lqr_r_init: return "ControlPenaltySchedule::r_init";
+    case Parameter::lqr_r_final: return "ControlPenaltySchedule::r_final";
+    case Parameter::lqr_tau_r: return "ControlPenaltySchedule::tau_r";
+    case Parameter::lqr_chunks: return "ControlPenaltySchedule::chunks";
   }
   return nullptr;
 }

@@ -13,3 +13,4 @@
 #include "wamsep/subspace_basis.hpp"
 #include "wamsep/task_grouping.hpp"
 #include "wamsep/top_directions.hpp"
+#include "wamsep/wa_lqr.hpp"
