@@ -22,6 +22,7 @@ const std::vector<Command>& commands() {
       {"groups", "task groups sharing a representation, with a source task each", run_groups},
       {"predict", "steerability per task group; hinge loss vs steering gain", run_predict},
       {"analyze", "separability, pairwise, groups and predict in one report folder", run_analyze},
+      {"lqr", "WA-LQR gains per timestep, action chunk and block from a basis and a dynamics file", run_lqr},
   };
   return table;
 }

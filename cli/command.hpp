@@ -59,5 +59,6 @@ int run_pairwise_command(const std::vector<std::string>& args);
 int run_groups(const std::vector<std::string>& args);
 int run_predict(const std::vector<std::string>& args);
 int run_analyze(const std::vector<std::string>& args);
+int run_lqr(const std::vector<std::string>& args);
 
 }  // namespace wam::cli

@@ -75,6 +75,11 @@ const std::multimap<Parameter, BadValue>& bad_values() {
       {Parameter::synth_dtype, {synth + "--dtype int8", "--dtype"}},
       // synth checks its spec before the writer sees the dtype; the option is the same.
       {Parameter::dump_dtype, {synth + "--dtype float8", "--dtype"}},
+      // lqr checks its schedule before it opens a file.
+      {Parameter::lqr_r_init, {"lqr basis.h5 dynamics.h5 --r-init 0", "--r-init"}},
+      {Parameter::lqr_r_final, {"lqr basis.h5 dynamics.h5 --r-init 2 --r-final 1", "--r-final"}},
+      {Parameter::lqr_tau_r, {"lqr basis.h5 dynamics.h5 --tau-r -1", "--tau-r"}},
+      {Parameter::lqr_chunks, {"lqr basis.h5 dynamics.h5 --chunks 0", "--chunks"}},
   };
   return table;
 }

@@ -1,0 +1,258 @@
+#include "analysis/wa_lqr_gains.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fmt/format.h>
+
+#include "io/hdf5_reader.hpp"
+#include "io/printable_text.hpp"
+#include "wamsep/error.hpp"
+
+namespace wam::analysis {
+
+namespace {
+
+InputError file_error(const std::string& path, const std::string& object, const std::string& what) {
+  return InputError(io::printable(fmt::format("{}: {}: {}", path, object, what)));
+}
+
+std::string shape_text(const std::vector<std::uint64_t>& shape) {
+  std::string text;
+  for (auto n : shape) text += (text.empty() ? "" : " x ") + std::to_string(n);
+  return text.empty() ? "a scalar" : text;
+}
+
+bool same_timestep(double a, double b) { return std::abs(a - b) <= 1e-6 * std::max({1.0, std::abs(a), std::abs(b)}); }
+
+// values[offset ...] as a rows x cols row-major matrix.
+Eigen::MatrixXd matrix_at(const std::vector<double>& values, std::size_t offset, Eigen::Index rows, Eigen::Index cols) {
+  Eigen::MatrixXd m(rows, cols);
+  for (Eigen::Index i = 0; i < rows; ++i)
+    for (Eigen::Index j = 0; j < cols; ++j) m(i, j) = values[offset + static_cast<std::size_t>(i * cols + j)];
+  return m;
+}
+
+void check_finite(const io::NumericArray& array, const std::string& path, const std::string& object) {
+  for (double v : array.values)
+    if (!std::isfinite(v)) throw file_error(path, object, "holds a value that is not finite");
+}
+
+}  // namespace
+
+LatentDynamics read_latent_dynamics(const std::string& path) {
+  const io::Hdf5Reader file(path, "a dynamics file (docs/dynamics-format.md)");
+  const auto format = file.string_attribute("/", "format");
+  if (format != "wam-separability dynamics")
+    throw file_error(path, "/", "attribute 'format' is not 'wam-separability dynamics': not a dynamics file (docs/dynamics-format.md)");
+  const auto version = file.number_attribute("/", "format_version");
+  if (version != 1.0) throw file_error(path, "/", "attribute 'format_version' is not 1");
+  LatentDynamics d;
+  d.path = path;
+  d.model = file.string_attribute("/", "model").value_or("");
+  d.perturbation = file.string_attribute("/", "perturbation").value_or("");
+  d.task = file.string_attribute("/", "task").value_or("");
+  d.source = file.string_attribute("/", "source").value_or("");
+
+  const auto layers = file.numbers("/layers");
+  if (layers.shape.size() != 1 || layers.shape[0] < 2)
+    throw file_error(path, "/layers", fmt::format("is {}; expected L + 1 >= 2 layer indices", shape_text(layers.shape)));
+  for (double v : layers.values) {
+    if (v != std::floor(v) || v < 0 || v > 1e6) throw file_error(path, "/layers", "holds a value that is not a layer index");
+    d.layers.push_back(static_cast<int>(v));
+  }
+  const auto timesteps = file.numbers("/timesteps");
+  if (timesteps.shape.size() != 1 || timesteps.shape[0] < 1)
+    throw file_error(path, "/timesteps", fmt::format("is {}; expected T >= 1 timesteps", shape_text(timesteps.shape)));
+  check_finite(timesteps, path, "/timesteps");
+  d.timesteps = timesteps.values;
+  const std::uint64_t T = timesteps.shape[0], L = layers.shape[0] - 1;
+
+  const auto A = file.numbers("/A");
+  if (A.shape.size() != 4 || A.shape[0] != T || A.shape[1] != L || A.shape[2] != A.shape[3] || A.shape[2] < 1)
+    throw file_error(path, "/A", fmt::format("is {}; expected T x L x d_z x d_z = {} x {} x d_z x d_z", shape_text(A.shape), T, L));
+  check_finite(A, path, "/A");
+  d.dz = static_cast<Eigen::Index>(A.shape[2]);
+  d.du = d.dz;
+  const std::size_t a_block = static_cast<std::size_t>(d.dz * d.dz);
+  d.A.resize(T);
+  for (std::uint64_t t = 0; t < T; ++t)
+    for (std::uint64_t l = 0; l < L; ++l) d.A[t].push_back(matrix_at(A.values, (t * L + l) * a_block, d.dz, d.dz));
+
+  if (file.exists("/B")) {
+    const auto B = file.numbers("/B");
+    if (B.shape.size() != 4 || B.shape[0] != T || B.shape[1] != L || B.shape[2] != A.shape[2] || B.shape[3] < 1)
+      throw file_error(path, "/B", fmt::format("is {}; expected T x L x d_z x d_u = {} x {} x {} x d_u", shape_text(B.shape), T, L, d.dz));
+    check_finite(B, path, "/B");
+    d.du = static_cast<Eigen::Index>(B.shape[3]);
+    d.B.resize(T);
+    for (std::uint64_t t = 0; t < T; ++t)
+      for (std::uint64_t l = 0; l < L; ++l)
+        d.B[t].push_back(matrix_at(B.values, (t * L + l) * static_cast<std::size_t>(d.dz * d.du), d.dz, d.du));
+  }
+  if (file.exists("/z_nominal")) {
+    const auto z = file.numbers("/z_nominal");
+    if (z.shape.size() != 3 || z.shape[0] != T || z.shape[1] != L + 1 || z.shape[2] != A.shape[2])
+      throw file_error(path, "/z_nominal", fmt::format("is {}; expected T x (L + 1) x d_z = {} x {} x {}", shape_text(z.shape), T, L + 1, d.dz));
+    check_finite(z, path, "/z_nominal");
+    d.z_nominal.resize(T);
+    for (std::uint64_t t = 0; t < T; ++t)
+      for (std::uint64_t l = 0; l <= L; ++l)
+        d.z_nominal[t].push_back(matrix_at(z.values, (t * (L + 1) + l) * static_cast<std::size_t>(d.dz), d.dz, 1).col(0));
+  }
+  return d;
+}
+
+std::vector<std::vector<StageBasis>> read_stage_bases(const std::string& path, const LatentDynamics& dynamics,
+                                                      std::string perturbation, std::string task) {
+  const io::Hdf5Reader file(path, "a basis file (wam-separability basis)");
+  if (file.string_attribute("/", "command") != "basis")
+    throw file_error(path, "/", "attribute 'command' is not 'basis': not a wam-separability basis output");
+  if (perturbation.empty()) perturbation = dynamics.perturbation;
+  if (task.empty()) task = dynamics.task;
+  const auto paths = file.strings("/index/path");
+  const auto perturbations = file.strings("/index/perturbation");
+  const auto tasks = file.strings("/index/task");
+  const auto timesteps = file.numbers("/index/timestep").values;
+  if (perturbations.size() != paths.size() || tasks.size() != paths.size() || timesteps.size() != paths.size())
+    throw file_error(path, "/index", "its datasets differ in length");
+  struct Candidate {
+    std::size_t index;
+    std::vector<int> layers;
+  };
+  std::vector<Candidate> candidates;
+  for (std::size_t i = 0; i < paths.size(); ++i) {
+    if (!perturbation.empty() && perturbations[i] != perturbation) continue;
+    if (!task.empty() && tasks[i] != task) continue;
+    Candidate c{i, {}};
+    for (double v : file.numbers(paths[i] + "/layers").values) c.layers.push_back(static_cast<int>(v));
+    candidates.push_back(std::move(c));
+  }
+  const std::string selection = fmt::format("perturbation '{}', task '{}'", perturbation.empty() ? "any" : perturbation,
+                                            task.empty() ? "any" : task);
+  std::vector<std::vector<StageBasis>> bases(dynamics.timesteps.size());
+  for (std::size_t t = 0; t < dynamics.timesteps.size(); ++t) {
+    for (const int layer : dynamics.layers) {
+      std::vector<std::size_t> found;
+      for (const auto& c : candidates)
+        if (same_timestep(timesteps[c.index], dynamics.timesteps[t]) && std::find(c.layers.begin(), c.layers.end(), layer) != c.layers.end())
+          found.push_back(c.index);
+      const std::string stage = fmt::format("{}, layer {}, timestep {}", selection, layer, io::format_number(dynamics.timesteps[t]));
+      if (found.empty()) throw file_error(path, "/index", fmt::format("no basis for {} (the dynamics file's stage)", stage));
+      if (found.size() > 1)
+        throw file_error(path, "/index", fmt::format("{} bases match {} ({} and {}): choose the perturbation and task", found.size(), stage,
+                                                     paths[found[0]], paths[found[1]]));
+      StageBasis basis;
+      basis.path = paths[found.front()];
+      basis.layer_group = file.strings("/index/layer_group")[found.front()];
+      const auto vz = file.numbers(basis.path + "/vz");
+      if (vz.shape.size() != 1 || static_cast<Eigen::Index>(vz.shape[0]) != dynamics.dz)
+        throw file_error(path, basis.path + "/vz", fmt::format("is {}; the dynamics file's d_z is {} (a basis of another k?)",
+                                                              shape_text(vz.shape), dynamics.dz));
+      basis.vz = Eigen::Map<const Eigen::VectorXd>(vz.values.data(), dynamics.dz);
+      basis.ez_norm = file.numbers(basis.path + "/ez_norm").values.at(0);
+      bases[t].push_back(std::move(basis));
+    }
+  }
+  return bases;
+}
+
+WaLqrGains compute_wa_lqr_gains(const LatentDynamics& dynamics, const std::vector<std::vector<StageBasis>>& bases,
+                                const WaLqrOptions& options) {
+  if (options.setpoint == Setpoint::nominal && dynamics.z_nominal.empty())
+    throw file_error(dynamics.path, "/z_nominal", "missing: a nominal-relative setpoint needs the nominal latent trajectory");
+  if (options.control == ControlMap::dynamics && dynamics.B.empty())
+    throw file_error(dynamics.path, "/B", "missing: the dynamics' control map needs B~ in the file");
+  WaLqrGains gains;
+  gains.penalties = control_penalties(options.schedule);
+  const std::size_t T = dynamics.timesteps.size(), L = dynamics.layers.size() - 1;
+  const Eigen::Index dz = dynamics.dz;
+  const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(dz, dz);
+  for (std::size_t t = 0; t < T; ++t) {
+    LqrProblem problem;
+    problem.A = dynamics.A[t];
+    problem.B = options.control == ControlMap::dynamics ? dynamics.B[t] : std::vector<Eigen::MatrixXd>(L, I);
+    std::vector<double> target, nominal;
+    for (std::size_t l = 0; l <= L; ++l) {
+      const Eigen::VectorXd& v = bases[t][l].vz;
+      const Eigen::MatrixXd weight = options.q * I + options.q_feature * v * v.transpose();
+      problem.Q.push_back(l == L ? options.q_terminal * weight : weight);
+      const double base = options.setpoint == Setpoint::nominal ? v.dot(dynamics.z_nominal[t][l]) : 0.0;
+      target.push_back(base + options.lambda * bases[t][l].ez_norm);
+      if (!dynamics.z_nominal.empty()) nominal.push_back(v.dot(dynamics.z_nominal[t][l]));
+    }
+    gains.beta_target.push_back(std::move(target));
+    if (!nominal.empty()) gains.beta_nominal.push_back(std::move(nominal));
+    std::vector<double> open;
+    for (std::size_t l = 0; l < L; ++l)
+      open.push_back(Eigen::EigenSolver<Eigen::MatrixXd>(problem.A[l], false).eigenvalues().cwiseAbs().maxCoeff());
+    gains.open_radius.push_back(std::move(open));
+    gains.solutions.emplace_back();
+    gains.feature_cost.emplace_back();
+    gains.gain_norm.emplace_back();
+    gains.radius.emplace_back();
+    for (const double r : gains.penalties) {
+      problem.r = r;
+      LqrSolution solution = solve_lqr(problem);
+      const Eigen::VectorXd& v0 = bases[t][0].vz;
+      gains.feature_cost[t].push_back(v0.dot(solution.P.front() * v0));
+      std::vector<double> norms, radii;
+      for (std::size_t l = 0; l < L; ++l) {
+        norms.push_back(Eigen::JacobiSVD<Eigen::MatrixXd>(solution.K[l]).singularValues()(0));
+        radii.push_back(spectral_radius(problem.A[l], problem.B[l], solution.K[l]));
+      }
+      gains.gain_norm[t].push_back(std::move(norms));
+      gains.radius[t].push_back(std::move(radii));
+      gains.solutions[t].push_back(std::move(solution));
+    }
+  }
+  return gains;
+}
+
+io::Hdf5Document gains_document(const LatentDynamics& dynamics, const std::vector<std::vector<StageBasis>>& bases,
+                                const WaLqrOptions& options, const WaLqrGains& gains, const io::Metadata& metadata) {
+  io::Hdf5Document document;
+  for (const auto& [key, value] : metadata) document.attribute("/", key, value);
+  document.attribute("/", "format", std::string("wam-separability gains"));
+  document.attribute("/", "format_version", std::int64_t{1});
+  const std::uint64_t T = dynamics.timesteps.size(), H = gains.penalties.size(), L = dynamics.layers.size() - 1;
+  const auto dz = static_cast<std::uint64_t>(dynamics.dz);
+  const auto du = static_cast<std::uint64_t>(options.control == ControlMap::dynamics ? dynamics.du : dynamics.dz);
+  document.dataset("/", "layers", {L + 1}, std::vector<std::int64_t>(dynamics.layers.begin(), dynamics.layers.end()));
+  document.dataset("/", "timesteps", {T}, dynamics.timesteps);
+  document.dataset("/", "r", {H}, gains.penalties);
+  std::vector<double> K, cost, norm, radius, open, vz, ez_norm, target, nominal;
+  std::vector<std::string> paths;
+  for (std::uint64_t t = 0; t < T; ++t) {
+    for (std::uint64_t tau = 0; tau < H; ++tau) {
+      for (std::uint64_t l = 0; l < L; ++l) {
+        const Eigen::MatrixXd& k = gains.solutions[t][tau].K[l];
+        for (Eigen::Index i = 0; i < k.rows(); ++i)
+          for (Eigen::Index j = 0; j < k.cols(); ++j) K.push_back(k(i, j));
+        norm.push_back(gains.gain_norm[t][tau][l]);
+        radius.push_back(gains.radius[t][tau][l]);
+      }
+      cost.push_back(gains.feature_cost[t][tau]);
+    }
+    open.insert(open.end(), gains.open_radius[t].begin(), gains.open_radius[t].end());
+    for (std::uint64_t l = 0; l <= L; ++l) {
+      vz.insert(vz.end(), bases[t][l].vz.data(), bases[t][l].vz.data() + dz);
+      ez_norm.push_back(bases[t][l].ez_norm);
+      paths.push_back(bases[t][l].path);
+      target.push_back(gains.beta_target[t][l]);
+      if (!gains.beta_nominal.empty()) nominal.push_back(gains.beta_nominal[t][l]);
+    }
+  }
+  document.dataset("/", "K", {T, H, L, du, dz}, std::move(K));
+  document.dataset("/", "vz", {T, L + 1, dz}, std::move(vz));
+  document.dataset("/", "ez_norm", {T, L + 1}, std::move(ez_norm));
+  document.dataset("/", "beta_target", {T, L + 1}, std::move(target));
+  if (!nominal.empty()) document.dataset("/", "beta_nominal", {T, L + 1}, std::move(nominal));
+  document.dataset("/", "basis_path", {T * (L + 1)}, std::move(paths));  // 1-D (the writer's strings): row-major [t][stage]
+  document.dataset("/", "feature_cost", {T, H}, std::move(cost));
+  document.dataset("/", "gain_norm", {T, H, L}, std::move(norm));
+  document.dataset("/", "spectral_radius", {T, H, L}, std::move(radius));
+  document.dataset("/", "open_loop_spectral_radius", {T, L}, std::move(open));
+  return document;
+}
+
+}  // namespace wam::analysis
