@@ -18,6 +18,7 @@ set(WAM_PYTHON_MODULES
   dump_writer.py
   bases.py
   steering.py
+  dynamics.py
   tinydit.py)
 set(copied)
 foreach(file IN LISTS WAM_PYTHON_MODULES)

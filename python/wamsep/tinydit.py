@@ -23,8 +23,9 @@ from torch import nn
 
 def timestep_embedding(t, dim):
     half = dim // 2
-    frequencies = torch.exp(-math.log(10000.0) * torch.arange(half, dtype=torch.float32) / half)
-    angles = t.float()[:, None] * frequencies[None, :]
+    dtype = t.dtype if t.is_floating_point() else torch.float32  # float32, or float64 for a model after .double()
+    frequencies = torch.exp(-math.log(10000.0) * torch.arange(half, dtype=dtype) / half)
+    angles = t.to(dtype)[:, None] * frequencies[None, :]
     return torch.cat([torch.cos(angles), torch.sin(angles)], dim=1)
 
 
@@ -101,8 +102,7 @@ class TinyDiT(nn.Module):
 
     def forward(self, image, proprio, actions, t, task, return_hidden=False):
         """The predicted noise of the action tokens [B, A, action_dim] (and each block's output if return_hidden)."""
-        t = torch.as_tensor(t, dtype=torch.float32).reshape(-1).expand(image.shape[0])
-        c = self.time_mlp(timestep_embedding(t, self.dim)) + self.task_embed(torch.as_tensor(task).reshape(-1).expand(image.shape[0]))
+        c = self.conditioning(t, task, image.shape[0])
         x = self.tokens(image, proprio, actions)
         hidden = []
         for block in self.blocks:
@@ -111,6 +111,28 @@ class TinyDiT(nn.Module):
         shift, scale = self.final_modulation(c)[:, None, :].chunk(2, dim=2)
         eps = self.head(self.final_norm(x) * (1 + scale) + shift)[:, self.action_tokens]
         return (eps, hidden) if return_hidden else eps
+
+    def conditioning(self, t, task, batch):
+        """The blocks' conditioning c [batch, D] at timestep t for the tasks (an int or [batch])."""
+        t = torch.as_tensor(t, dtype=self.position.dtype).reshape(-1).expand(batch)  # float32, or float64 after .double()
+        return self.time_mlp(timestep_embedding(t, self.dim)) + self.task_embed(torch.as_tensor(task).reshape(-1).expand(batch))
+
+    @torch.no_grad()
+    def trajectory(self, episode):
+        """The nominal trajectory of one sampler run: per timestep of self.timesteps, (c [B, D], the
+        output of every block [B, S, D]): the states and conditioning wamsep.dynamics linearises at."""
+        _, hidden = self.sample(episode, return_hidden=True)
+        batch = episode["image"].shape[0]
+        return [(self.conditioning(t, episode["task"], batch), h) for t, h in zip(self.timesteps, hidden)]
+
+    def stage_map(self, c, layers):
+        """stage_map(l, x) for wamsep.dynamics: the blocks after block layers[l] up to block layers[l + 1],
+        conditioned on c, applied to x (the output of block layers[l])."""
+        def apply(l, x):
+            for block in self.blocks[layers[l] + 1:layers[l + 1] + 1]:
+                x = block(x, c)
+            return x
+        return apply
 
     @torch.no_grad()
     def sample(self, episode, steps=None, return_hidden=False):
@@ -130,7 +152,7 @@ class TinyDiT(nn.Module):
             if return_hidden:
                 hidden.append(out[1])
             x0 = ((x - math.sqrt(1 - a_t) * eps) / math.sqrt(a_t)).clamp(-1, 1)  # actions live in [-1, 1]
-            x = (math.sqrt(a_prev) * x0 + math.sqrt(1 - a_prev) * eps).float()
+            x = (math.sqrt(a_prev) * x0 + math.sqrt(1 - a_prev) * eps).to(eps.dtype)
         return (x, hidden) if return_hidden else x
 
 
