@@ -37,7 +37,7 @@ MatrixXd with_spectral_radius(Eigen::Index d, double radius, std::mt19937_64& ra
   return m * (radius / Eigen::EigenSolver<MatrixXd>(m, false).eigenvalues().cwiseAbs().maxCoeff());
 }
 
-// W W' / d + a small ridge, or a rank-deficient one (positive semi-definite) when `rank` < d.
+// W W' / d with W d x rank: positive definite (almost surely) at rank d, semi-definite below.
 MatrixXd random_weight(Eigen::Index d, Eigen::Index rank, std::mt19937_64& random) {
   const MatrixXd w = gaussian(d, rank, random);
   return w * w.transpose() / static_cast<double>(d);

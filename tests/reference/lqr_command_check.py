@@ -128,4 +128,10 @@ with h5py.File(bad, "a") as f:
 result = run("lqr", basis, bad, "--setpoint", "nominal", "-o", bad_gains, expect=1)
 assert "/z_nominal: missing" in result.stderr and result.stderr.count("\n") == 1, result.stderr
 assert not os.path.exists(bad_gains)
+# Files swapped (the dynamics file is no basis output), and a task the basis file does not hold.
+result = run("lqr", dynamics, dynamics, "-o", bad_gains, expect=1)
+assert result.stderr.count("\n") == 1 and f"{dynamics}: /: attribute 'command' is not 'basis'" in result.stderr, result.stderr
+result = run("lqr", basis, dynamics, "--task", "task_9", "-o", bad_gains, expect=1)
+assert result.stderr.count("\n") == 1 and "/index: no basis for perturbation" in result.stderr and "task 'task_9'" in result.stderr, result.stderr
+assert not os.path.exists(bad_gains)
 print(f"lqr: K of {T} timesteps x {chunks} chunks x {L} blocks equal numpy's Riccati recursion within 1e-10")
