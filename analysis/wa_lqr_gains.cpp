@@ -112,8 +112,10 @@ std::vector<std::vector<StageBasis>> read_stage_bases(const std::string& path, c
   const auto paths = file.strings("/index/path");
   const auto perturbations = file.strings("/index/perturbation");
   const auto tasks = file.strings("/index/task");
+  const auto layer_groups = file.strings("/index/layer_group");
   const auto timesteps = file.numbers("/index/timestep").values;
-  if (perturbations.size() != paths.size() || tasks.size() != paths.size() || timesteps.size() != paths.size())
+  if (perturbations.size() != paths.size() || tasks.size() != paths.size() || timesteps.size() != paths.size() ||
+      layer_groups.size() != paths.size())
     throw file_error(path, "/index", "its datasets differ in length");
   struct Candidate {
     std::size_t index;
@@ -143,7 +145,7 @@ std::vector<std::vector<StageBasis>> read_stage_bases(const std::string& path, c
                                                      paths[found[0]], paths[found[1]]));
       StageBasis basis;
       basis.path = paths[found.front()];
-      basis.layer_group = file.strings("/index/layer_group")[found.front()];
+      basis.layer_group = layer_groups[found.front()];
       const auto vz = file.numbers(basis.path + "/vz");
       if (vz.shape.size() != 1 || static_cast<Eigen::Index>(vz.shape[0]) != dynamics.dz)
         throw file_error(path, basis.path + "/vz", fmt::format("is {}; the dynamics file's d_z is {} (a basis of another k?)",

@@ -25,10 +25,8 @@ const char* const kLqrUsage =
     "v^z' z_nominal + lambda |e^z| (--setpoint nominal: relative to the nominal inputs' feature strength).\n"
     "B~ = I_{d_z} (--control subspace: additive control restricted to span V) or the file's B (--control dynamics).";
 
-double positive_or_zero(const char* option, double value, bool positive) {
-  if (!std::isfinite(value) || value < 0 || (positive && value == 0))
-    throw UsageError(fmt::format("{}: {} is not a {} finite number", option, value, positive ? "positive" : "non-negative"));
-  return value;
+void check_weight(const char* option, double value) {
+  if (!std::isfinite(value) || value < 0) throw UsageError(fmt::format("{}: {} is not a non-negative finite number", option, value));
 }
 
 std::string number(double value) { return fmt::format("{:.4g}", value); }
@@ -78,9 +76,9 @@ int run_lqr(const std::vector<std::string>& args) {
   po::variables_map values;
   if (!parse_options("lqr", kLqrUsage, options, "files", args, values)) return kExitOk;
   analysis::check_penalty_schedule(lqr.schedule);  // ParameterError: --r-init, --r-final, --tau-r, --chunks
-  positive_or_zero("--q", lqr.q, false);
-  positive_or_zero("--q-feature", lqr.q_feature, false);
-  positive_or_zero("--q-terminal", lqr.q_terminal, false);
+  check_weight("--q", lqr.q);
+  check_weight("--q-feature", lqr.q_feature);
+  check_weight("--q-terminal", lqr.q_terminal);
   if (!std::isfinite(lqr.lambda)) throw UsageError(fmt::format("--lambda: {} is not a finite number", lqr.lambda));
   if (setpoint == "absolute") lqr.setpoint = analysis::Setpoint::absolute;
   else if (setpoint == "nominal") lqr.setpoint = analysis::Setpoint::nominal;
