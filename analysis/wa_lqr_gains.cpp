@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <fmt/format.h>
 
 #include "io/hdf5_reader.hpp"
@@ -219,9 +220,13 @@ io::Hdf5Document gains_document(const LatentDynamics& dynamics, const std::vecto
   const std::uint64_t T = dynamics.timesteps.size(), H = gains.penalties.size(), L = dynamics.layers.size() - 1;
   const auto dz = static_cast<std::uint64_t>(dynamics.dz);
   const auto du = static_cast<std::uint64_t>(options.control == ControlMap::dynamics ? dynamics.du : dynamics.dz);
-  document.dataset("/", "layers", {L + 1}, std::vector<std::int64_t>(dynamics.layers.begin(), dynamics.layers.end()));
-  document.dataset("/", "timesteps", {T}, dynamics.timesteps);
-  document.dataset("/", "r", {H}, gains.penalties);
+  document.dataset("/", "layers", {L + 1}, std::vector<std::int64_t>(dynamics.layers.begin(), dynamics.layers.end()),
+                   "the block index of each stage (stage l is the output of block layers[l])");
+  document.dataset("/", "timesteps", {T}, dynamics.timesteps, "the denoising timesteps, as in the dynamics file");
+  document.dataset("/", "r", {H}, gains.penalties, "control penalty r(tau) = min(R_final, R_init exp(tau / tau_R)) per action chunk");
+  std::vector<std::int64_t> chunks(H);
+  std::iota(chunks.begin(), chunks.end(), std::int64_t{0});
+  document.dataset("/", "chunks", {H}, std::move(chunks), "the action chunk tau of each penalty");
   std::vector<double> K, cost, norm, radius, open, vz, ez_norm, target, nominal;
   std::vector<std::string> paths;
   for (std::uint64_t t = 0; t < T; ++t) {
@@ -244,16 +249,20 @@ io::Hdf5Document gains_document(const LatentDynamics& dynamics, const std::vecto
       if (!gains.beta_nominal.empty()) nominal.push_back(gains.beta_nominal[t][l]);
     }
   }
-  document.dataset("/", "K", {T, H, L, du, dz}, std::move(K));
-  document.dataset("/", "vz", {T, L + 1, dz}, std::move(vz));
-  document.dataset("/", "ez_norm", {T, L + 1}, std::move(ez_norm));
-  document.dataset("/", "beta_target", {T, L + 1}, std::move(target));
-  if (!nominal.empty()) document.dataset("/", "beta_nominal", {T, L + 1}, std::move(nominal));
-  document.dataset("/", "basis_path", {T * (L + 1)}, std::move(paths));  // 1-D (the writer's strings): row-major [t][stage]
-  document.dataset("/", "feature_cost", {T, H}, std::move(cost));
-  document.dataset("/", "gain_norm", {T, H, L}, std::move(norm));
-  document.dataset("/", "spectral_radius", {T, H, L}, std::move(radius));
-  document.dataset("/", "open_loop_spectral_radius", {T, L}, std::move(open));
+  document.dataset("/", "K", {T, H, L, du, dz}, std::move(K),
+                   "feedback gains: u_l = -K delta z_l, applied at stage l + 1 (docs/dynamics-format.md)");
+  document.dataset("/", "vz", {T, L + 1, dz}, std::move(vz), "feature direction v^z = e^z / |e^z| of each stage's basis");
+  document.dataset("/", "ez_norm", {T, L + 1}, std::move(ez_norm), "|e^z| of each stage's basis", {"timesteps", "layers"});
+  document.dataset("/", "beta_target", {T, L + 1}, std::move(target), "the setpoint beta* of the feature strength v^z' z", {"timesteps", "layers"});
+  if (!nominal.empty())
+    document.dataset("/", "beta_nominal", {T, L + 1}, std::move(nominal), "v^z' z of the nominal trajectory (the dynamics file's z_nominal)",
+                     {"timesteps", "layers"});
+  document.dataset("/", "basis_path", {T * (L + 1)}, std::move(paths), "the basis file's group of each (timestep, stage), row-major [t][stage]");
+  document.dataset("/", "feature_cost", {T, H}, std::move(cost), "closed-loop cost per unit alpha^2 from the first stage: v^z' P_0 v^z",
+                   {"timesteps", "chunks"});
+  document.dataset("/", "gain_norm", {T, H, L}, std::move(norm), "spectral norm of each gain K");
+  document.dataset("/", "spectral_radius", {T, H, L}, std::move(radius), "spectral radius of the closed-loop map A - B K");
+  document.dataset("/", "open_loop_spectral_radius", {T, L}, std::move(open), "spectral radius of the open-loop map A~");
   return document;
 }
 

@@ -82,7 +82,9 @@ def close(got, want, what):
 
 
 with h5py.File(gains, "r") as f:
-    assert f.attrs["complete"] == "yes" and f.attrs["command"] == "lqr" and f.attrs["setpoint"] == "nominal"
+    text = lambda value: value.decode() if isinstance(value, bytes) else value  # fixed-length strings read as bytes
+    assert f.attrs["complete"] == True and text(f.attrs["command"]) == "lqr" and text(f.attrs["setpoint"]) == "nominal"  # noqa: E712
+    assert f.attrs["lambda"] == lam and f.attrs["chunks"] == chunks  # typed: numbers, not text
     K = f["K"][()]
     assert K.shape == (T, chunks, L, dz, dz), K.shape
     r = np.minimum(r_final, r_init * np.exp(np.arange(chunks) / tau_r))
