@@ -10,18 +10,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "io/printable_text.hpp"
 #include "wamsep/error.hpp"
 
 namespace wam::cli {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string quoted(const std::string& text) {
-  std::string out = "'";
-  for (char c : text) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
 
 std::string env_or(const char* name, const std::string& fallback) {
   const char* value = std::getenv(name);
@@ -80,7 +75,7 @@ const std::vector<std::string>& report_notebooks() {
 }
 
 std::optional<std::string> figure_stack_problem() {
-  const std::string probe = quoted(python()) + " -c 'import nbconvert, matplotlib, h5py, pandas' > /dev/null 2>&1";
+  const std::string probe = io::shell_word(python()) + " -c 'import nbconvert, matplotlib, h5py, pandas' > /dev/null 2>&1";
   if (std::system(probe.c_str()) != 0)
     return fmt::format("--figures: {} with nbconvert, matplotlib, h5py and pandas is not available (set WAM_PYTHON, or "
                        "install python3-matplotlib python3-h5py python3-pandas jupyter-nbconvert; or run without --figures)",
@@ -117,8 +112,8 @@ FigureRun render_report_figures(const FigureStaging& staging) {
     const std::string command = fmt::format(
         "WAM_REPORT_DIR={} WAM_FIGURE_DIR={} MPLBACKEND=Agg {} -m jupyter nbconvert --to notebook --execute "
         "--ExecutePreprocessor.timeout=1800 --output-dir {} {} > {} 2>&1",
-        quoted(report.string()), quoted(figures.string()), quoted(python()), quoted(executed.string()),
-        quoted((notebook_dir() / name).string()), quoted(log.string()));
+        io::shell_word(report.string()), io::shell_word(figures.string()), io::shell_word(python()), io::shell_word(executed.string()),
+        io::shell_word((notebook_dir() / name).string()), io::shell_word(log.string()));
     const int status = run_shell(command);
     if (status != 0) {
       const std::string text = read_file(log);

@@ -13,17 +13,6 @@
 namespace wam::cli {
 namespace {
 
-// A word for a POSIX shell: as it is when it holds only safe characters, else single-quoted.
-std::string shell_word(const std::string& text) {
-  const bool safe = !text.empty() && std::all_of(text.begin(), text.end(), [](unsigned char c) {
-    return std::isalnum(c) || std::string_view("_./,:=+@%-").find(static_cast<char>(c)) != std::string_view::npos;
-  });
-  if (safe) return text;
-  std::string out = "'";
-  for (char c : text) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
-
 // A file name for a Markdown link: every byte but unreserved ones percent-encoded (RFC 3986).
 std::string link_target(const std::string& path) {
   std::string out;
@@ -105,10 +94,10 @@ NextSteps next_steps(const ReportContent& c) {
       std::vector<std::string> words{"wam-separability", "basis"};
       std::int64_t rank = kBasisRank;  // at most D (basis refuses more)
       for (const auto& file : c.dumps.files())
-        if (file.model == m.model) words.push_back(shell_word(file.path)), rank = std::min(rank, file.dim);
-      words.insert(words.end(), {"--perturbations", shell_word(m.perturbation), "--tasks", shell_word(p->source_task)});
+        if (file.model == m.model) words.push_back(io::shell_word(file.path)), rank = std::min(rank, file.dim);
+      words.insert(words.end(), {"--perturbations", io::shell_word(m.perturbation), "--tasks", io::shell_word(p->source_task)});
       if (!layers.empty()) words.insert(words.end(), {"--layers", fmt::format("{}", fmt::join(layers, ","))});
-      words.insert(words.end(), {"-k", std::to_string(rank), "-o", shell_word(fmt::format("basis_{}_{}_{}.h5", file_slug(m.model),
+      words.insert(words.end(), {"-k", std::to_string(rank), "-o", io::shell_word(fmt::format("basis_{}_{}_{}.h5", file_slug(m.model),
                                                                           file_slug(m.perturbation), file_slug(p->source_task)))});
       steps.commands.push_back(fmt::format("{}", fmt::join(words, " ")));
     }

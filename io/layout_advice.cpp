@@ -40,15 +40,6 @@ bool has_filter(const DatasetLayout& layout, const std::string& name) {
   return std::find(layout.filters.begin(), layout.filters.end(), name) != layout.filters.end();
 }
 
-// Shell-quoted when it holds anything but the characters of a plain path.
-std::string shell_word(const std::string& word) {
-  if (word.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-+./,:=") == std::string::npos)
-    return word;
-  std::string quoted = "'";
-  for (char c : word) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return quoted + "'";
-}
-
 // h5repack keeps the file format of FORMAT.md ("Checksummed metadata") with --low=2 --high=2 (v110).
 std::string repack_command(const std::string& path, const std::string& options) {
   const std::string stem = path.ends_with(".h5") ? path.substr(0, path.size() - 3) : path;

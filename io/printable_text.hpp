@@ -14,6 +14,10 @@ namespace wam::io {
 // through it at every layer without being escaped twice.
 std::string printable(std::string_view text);
 
+// A word for a POSIX shell, for the commands the tool prints or runs: as it is when it holds only
+// the characters of a plain path (letters, digits, _-+./,:=), else single-quoted ('\'' for a quote).
+std::string shell_word(const std::string& word);
+
 // The length of the valid UTF-8 sequence starting at text[i], or 0 if none starts there.
 std::size_t utf8_sequence_length(std::string_view text, std::size_t i);
 
