@@ -108,10 +108,14 @@ std::vector<GroupPrediction> predict_groups(const std::vector<SteeringCase>& cas
       return p.model == c.model && p.perturbation == c.perturbation && p.source_task == c.source_task;
     });
     if (it == predictions.end()) {
-      predictions.push_back({c.model, c.perturbation, c.source_task, {}, 0, 0});
+      GroupPrediction group;
+      group.model = c.model;
+      group.perturbation = c.perturbation;
+      group.source_task = c.source_task;
+      group.p_value = 0;
+      group.min_pairs = c.n_pairs;
+      predictions.push_back(std::move(group));
       it = predictions.end() - 1;
-      it->p_value = 0;
-      it->min_pairs = c.n_pairs;
     }
     it->targets.push_back(c.target_task);
     it->mean_hinge += c.hinge_loss;
