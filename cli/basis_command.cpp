@@ -187,7 +187,7 @@ int run_basis(const std::vector<std::string>& args) {
       ",k", po::value(&basis.svd.k)->default_value(basis.svd.k), "rank k of each basis")(
       "oversampling", po::value(&basis.svd.oversampling)->default_value(basis.svd.oversampling), "oversampling p")(
       "power-iterations", po::value(&basis.svd.power_iterations)->default_value(basis.svd.power_iterations),
-      fmt::format("power iterations q, q + 1 passes over the rows (-1: the library default, q = {})", kLibraryPowerIterations).c_str())(
+      fmt::format("power iterations q: at most q + 1 passes over the rows, fewer once the Krylov basis spans all D columns (-1: the library default, q = {})", kLibraryPowerIterations).c_str())(
       "seed", seed_value(basis.svd.seed, "--seed"), "random seed of the test matrix");
   threads.add_to(options);
   options.add_options()(
