@@ -18,6 +18,7 @@ set(WAM_PYTHON_MODULES
   capture.py
   dump_writer.py
   bases.py
+  gains.py
   steering.py
   dynamics.py
   tinydit.py)

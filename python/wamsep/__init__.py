@@ -8,6 +8,7 @@ From PyTorch to a dump and back (pure Python: numpy, h5py; torch for the hooks):
   read_bases(path) / BasisFile     the `basis` command's output by perturbation, task, layer, timestep
   Steering(modules, controller)    forward hooks that add a controller's correction to block outputs
   Controller, ActAdd, SubspaceActAdd, SubspaceFeedback, SteeringContext   what steering adds, and why
+  WALQR(bases, gains) / read_gains  WA-LQR: the `lqr` command's gains per block, timestep and action chunk
   latent_jacobians, linearity, write_dynamics   WA-LQR's latent maps A~ by JVPs, Fig. 6a, the dynamics file
 
 The analysis (the compiled extension wamsep._core, the C++ library's numbers bit for bit):
@@ -42,6 +43,9 @@ _LAZY = {
     "ActAdd": "steering",
     "SubspaceActAdd": "steering",
     "SubspaceFeedback": "steering",
+    "WALQR": "steering",
+    "read_gains": "gains",
+    "GainsFile": "gains",
     "latent_jacobians": "dynamics",
     "linearity": "dynamics",
     "write_dynamics": "dynamics",

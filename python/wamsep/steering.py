@@ -16,8 +16,11 @@ pooled mean moves by exactly that vector. Controllers:
   SubspaceFeedback(bases, target, gain)  V u with u = gain (target - V'x): a feedback law in the
                                        subspace's coordinates z = V'x, per sample
 
-A feedback controller such as WA-LQR (per step a gain from a Riccati recursion, a state carried
-over the denoising steps) is a Controller subclass: correction(context) returns V u for its u, and
+  WALQR(bases, gains)                  WA-LQR (paper Sec. 4.2): per (block, timestep, action chunk) the
+                                       `lqr` command's gain, V_{l+1} K_l alpha_l v_l from stage l's
+                                       feature-tracking error alpha_l, per sample
+
+A controller of one's own is a Controller subclass: correction(context) returns V u for its u, and
 reset() starts a rollout (Steering.rollout() calls it). Several controllers: Steering(modules,
 [c1, c2]) adds their corrections.
 
@@ -174,6 +177,144 @@ class SubspaceFeedback(Controller):
         gain = torch.as_tensor(np.asarray(self.gain, dtype=np.float64), device=V.device)
         u = error * gain if gain.dim() == 0 else error @ gain.T            # [B, k]
         return u @ V.T                                                     # [B, D]
+
+
+class WALQR(Controller):
+    """WA-LQR with the gains of `wam-separability lqr` (README.md, "lqr"; docs/dynamics-format.md).
+
+    Stage l is the output of block gains.layers[l]. In each forward pass the controller measures,
+    at every stage, each sample's coordinates z_l = V_l' pool(x_l) (its own correction included)
+    and feature-tracking error alpha_l = beta*_l - v_l' z_l; at stage l + 1 it adds
+    V_{l+1} delta u_l with delta u_l = K_{l,t,tau} alpha_l v_l (= -K delta z_l, delta z = -alpha v).
+    Stage 0 is measured only; the hooks must cover every layer of the gains file, in order.
+
+    The action chunk tau (which gain of the r(tau) schedule) is `controller.chunk`: 0 at the start,
+    set it before each sampler call of an episode (`controller.chunk = tau`) or call
+    `controller.next_chunk()` after each; `steering.rollout()` (reset()) clears the state of the
+    forward pass and keeps tau. A timestep the gains file lacks is a KeyError, unless
+    strict=False (such steps are left alone). `log`: when record=True, one entry per stage and
+    forward pass: (chunk, timestep, layer, alpha [B], |u| [B]) as numpy arrays (|u| = 0 at stage 0).
+    """
+
+    def __init__(self, bases, gains, *, chunk=0, strict=True, record=False, model=None):
+        from .bases import BasisFile, read_bases
+        from .gains import GainsFile, read_gains
+
+        self.bases = bases if isinstance(bases, BasisFile) else read_bases(bases)
+        self.gains = gains if isinstance(gains, GainsFile) else read_gains(gains)
+        g = self.gains
+        if g.control != "subspace":
+            raise ValueError(f"{g.path}: gains of `lqr --control {g.control}`: the runtime applies u = V_(l+1) delta u "
+                             "(B~ = I, `--control subspace`) only")
+        self.layers = [int(x) for x in g.layers]
+        if len(set(self.layers)) != len(self.layers):
+            raise ValueError(f"{g.path}: /layers {self.layers} repeats a layer")
+        self._stage = {layer: l for l, layer in enumerate(self.layers)}
+        self.V = [[self._matching_basis(t, l, model).V.astype(np.float64) for l in range(len(self.layers))]
+                  for t in range(len(g.timesteps))]
+        self.strict = bool(strict)
+        self.record = bool(record)
+        self.log = []
+        self._tensors = {}
+        self._state = {}
+        self.chunk = chunk
+
+    @classmethod
+    def from_files(cls, basis_path, gains_path, **options):
+        """The controller of a `basis` output and the `lqr` output made from it."""
+        return cls(basis_path, gains_path, **options)
+
+    def _matching_basis(self, t, l, model):
+        """The basis of stage l at timestep t, checked against what the gains file says it was made from."""
+        g, bases = self.gains, self.bases
+        layer, timestep = self.layers[l], float(g.timesteps[t])
+        mismatch = f"{g.path} does not match {bases.path}"
+        try:
+            b = bases.get(model=model, perturbation=g.perturbation or None, task=g.task or None, layer=layer, timestep=timestep)
+        except KeyError as error:
+            raise ValueError(f"{mismatch}: the gains' stage layer {layer}, timestep {timestep:g} "
+                             f"(perturbation {g.perturbation!r}, task {g.task!r}): {error.args[0]}") from None
+        where = f"layer {layer}, timestep {timestep:g} ({b.path})"
+        if g.model and b.model and g.model != b.model:
+            raise ValueError(f"{mismatch}: the gains are for model {g.model!r}, the basis at {where} for {b.model!r}")
+        if g.basis_path is not None and g.basis_path[t][l] != b.path:
+            raise ValueError(f"{mismatch}: the gains' basis at {where} is {g.basis_path[t][l]}")
+        if b.k != g.dz:
+            raise ValueError(f"{mismatch}: d_z = {g.dz} in the gains, k = {b.k} in the basis at {where}")
+        vz = b.vz if b.vz is not None else None
+        if vz is None or np.abs(np.asarray(vz, dtype=np.float64) - g.vz[t, l]).max() > 1e-6:
+            raise ValueError(f"{mismatch}: v^z of the basis at {where} differs from the gains' /vz (another basis file?)")
+        return b
+
+    # -- the action chunk
+    @property
+    def chunk(self):
+        return self._chunk
+
+    @chunk.setter
+    def chunk(self, tau):
+        if isinstance(tau, bool) or int(tau) != tau or not 0 <= int(tau) < self.gains.chunks:
+            raise KeyError(f"{self.gains.path}: no gains for action chunk {tau!r}: the file holds chunks "
+                           f"0 .. {self.gains.chunks - 1} (lqr --chunks)")
+        self._chunk = int(tau)
+        self._state = {}
+
+    def next_chunk(self):
+        """The next action chunk (after a sampler call): a KeyError past the file's last chunk."""
+        self.chunk = self._chunk + 1
+
+    def reset(self):
+        self._state = {}
+
+    # -- the hook
+    def _tensor(self, key, value, device):
+        cached = self._tensors.get((key, device))
+        if cached is None:
+            import torch
+
+            cached = torch.as_tensor(value, dtype=torch.float64, device=device)
+            self._tensors[(key, device)] = cached
+        return cached
+
+    def correction(self, context):
+        l = self._stage.get(int(context.layer))
+        if l is None:
+            return None
+        g = self.gains
+        if context.timestep is None:
+            raise RuntimeError(f"layer {context.layer}: a forward pass outside any timestep; WA-LQR's gains are per "
+                               "timestep (run each sampler step inside steering.timestep(t), or steering.steps(schedule))")
+        t = find_timestep(g.timesteps.tolist(), context.timestep)
+        if t is None:
+            self._state = {}
+            if self.strict:
+                raise KeyError(f"{g.path}: no gains at timestep {context.timestep:g}: the file holds "
+                               f"{[float(x) for x in g.timesteps]} (WALQR(..., strict=False) leaves other steps alone)")
+            return None
+        device = context.output.device
+        V = self._tensor(("V", t, l), self.V[t][l], device)
+        z = context.pooled.double() @ V                                        # [B, k]
+        u = None
+        if l > 0:
+            previous = self._state.get(l - 1)
+            if previous is None or previous[0] != t:
+                raise RuntimeError(f"layer {context.layer} at timestep {context.timestep:g}: stage {l - 1} (layer "
+                                   f"{self.layers[l - 1]}) was not measured before it in this forward pass: hook every "
+                                   f"layer of {g.path} ({self.layers}), in order")
+            alpha = previous[1]
+            Kv = self._tensor(("Kv", t, self._chunk, l - 1), g.K[t, self._chunk, l - 1] @ g.vz[t, l - 1], device)
+            du = alpha[:, None] * Kv[None, :]                                  # [B, k]
+            z = z + du                                                         # V' V = I: the steered state
+            u = du @ V.T                                                       # [B, D]
+        vz = self._tensor(("vz", t, l), g.vz[t, l], device)
+        alpha = g.beta_target[t, l] - z @ vz                                   # [B]
+        self._state[l] = (t, alpha)
+        if l == 0:
+            self._state = {0: (t, alpha)}
+        if self.record:
+            norm = u.norm(dim=1) if u is not None else alpha.new_zeros(alpha.shape)
+            self.log.append((self._chunk, float(g.timesteps[t]), int(context.layer), alpha.cpu().numpy(), norm.cpu().numpy()))
+        return u
 
 
 class Steering(ForwardHooks):
