@@ -37,7 +37,7 @@ def run_blocks(test, found, folder):
 class Readme(unittest.TestCase):
     def test_from_pytorch_runs_as_written(self):
         found = blocks(SOURCE / "README.md", "## From PyTorch")
-        self.assertEqual([language for language, _ in found], ["python", "sh", "python"])
+        self.assertEqual([language for language, _ in found], ["python", "sh", "python", "sh", "python", "sh", "python"])
         outputs = list(run_blocks(self, found, WORK / "readme"))
         self.assertIn("valid: 1 file", outputs[1])
         self.assertIn("(32, 8)", outputs[2])
@@ -45,6 +45,13 @@ class Readme(unittest.TestCase):
         perturbed = re.search(r"perturbed \[([^\]]*)\]", outputs[2]).group(1).split()
         self.assertEqual(float(steered[0]), 0.0)   # the first step: exactly onto the clean mean (to 3 decimals)
         self.assertGreater(float(perturbed[0]), 0.1)
+        # WA-LQR: basis -> Jacobians -> lqr -> steering; its tracking error at the last block is below
+        # half the unsteered one, and below ActAdd's.
+        self.assertTrue((WORK / "readme" / "gains.h5").is_file())
+        error = {name: float(value) for name, value in re.findall(r"^(\S+): \|alpha\| at block 5 ([0-9.]+)$", outputs[6], flags=re.M)}
+        self.assertEqual(sorted(error), ["ActAdd", "WA-LQR", "unsteered"])
+        self.assertLess(error["WA-LQR"], 0.5 * error["unsteered"])
+        self.assertLess(error["WA-LQR"], error["ActAdd"])
 
     def test_format_md_example_runs_as_written(self):
         found = [(language, code) for language, code in blocks(SOURCE / "data" / "FORMAT.md", "## Writing a dump from a PyTorch hook")

@@ -17,7 +17,7 @@ What it shows (figures printed; README.md quotes them):
 * The chunk schedule: at later chunks (larger r(tau)) the gains shrink, so does |u|, and tracking
   gets worse.
 * (b), measured: ActAdd's tracking on the perturbed inputs has a floor (the gamma minimising it,
-  found by golden-section search, is still ~2.3x WA-LQR's |alpha|): an open-loop shift moves every
+  found by golden-section search, is still ~2.2x WA-LQR's |alpha|): an open-loop shift moves every
   sample alike and cannot remove the samples' spread, so no gamma gives ActAdd WA-LQR's tracking.
   At ActAdd's best gamma, WA-LQR's intervention on clean inputs is NOT at most a quarter of
   ActAdd's (issue 17's expectation): it is larger than ActAdd's, because the clean inputs are not
@@ -171,8 +171,8 @@ class EndToEnd(unittest.TestCase):
               f"ratio {clean_norm / actadd_norm:.3f} (issue 17 expected <= 0.25)")
         print(f"    why: the clean inputs' own |alpha| at the last block is {clean_unsteered:.4f}, the perturbed run's "
               f"{noise_unsteered:.4f}: the clean inputs spread around the setpoint and the closed loop regulates each")
-        self.assertGreater(floor, 1.5 * target)              # measured 2.3: ActAdd cannot match WA-LQR's tracking
-        self.assertGreater(clean_norm / actadd_norm, 0.25)   # measured ~1.4: the issue's 1/4 is not met (see above)
+        self.assertGreater(floor, 1.5 * target)              # measured 2.2: ActAdd cannot match WA-LQR's tracking
+        self.assertGreater(clean_norm / actadd_norm, 0.25)   # measured 1.66: the issue's 1/4 is not met (see above)
         self.assertGreater(clean_unsteered, 0.5 * noise_unsteered)
         self.assertLess(np.abs(clean_alpha).mean(), 0.5 * clean_unsteered)
 
