@@ -22,7 +22,8 @@ What it shows (figures printed; README.md quotes them):
   At ActAdd's best gamma, WA-LQR's intervention on clean inputs is NOT at most a quarter of
   ActAdd's (issue 17's expectation): it is larger than ActAdd's, because the clean inputs are not
   individually near the setpoint: their feature strength spreads around its mean by a |alpha| of
-  ~0.8 against the perturbed run's ~1.1, and a per-sample closed loop regulates that spread too.
+  ~0.8 against the perturbed run's ~1.1, and a per-sample closed loop regulates that spread too
+  (on the nominal inputs themselves, whose mean alpha is 0 by construction, just as much).
   The test pins that (ratio > 1/4, clean spread > half the perturbed error) so that a change which
   makes the claim hold has to update README.md and this note.
 """
@@ -76,7 +77,8 @@ run_cli(*LQR_COMMAND)
 GAINS_FILE = wamsep.read_gains(GAINS)
 
 # held-out inputs: clean and perturbed pairs (seed 5)
-INPUTS = {"clean": episodes(MODEL, 0, 12, seed=5), "noise": episodes(MODEL, 0, 12, seed=5, perturbation="noise")}
+INPUTS = {"clean": episodes(MODEL, 0, 12, seed=5), "noise": episodes(MODEL, 0, 12, seed=5, perturbation="noise"),
+          "nominal": NOMINAL}
 LAST = [(basis(LAYERS[-1], t).V.astype(np.float64), GAINS_FILE.vz[s, -1], GAINS_FILE.beta_target[s, -1])
         for s, t in enumerate(MODEL.timesteps)]
 
@@ -171,6 +173,14 @@ class EndToEnd(unittest.TestCase):
               f"ratio {clean_norm / actadd_norm:.3f} (issue 17 expected <= 0.25)")
         print(f"    why: the clean inputs' own |alpha| at the last block is {clean_unsteered:.4f}, the perturbed run's "
               f"{noise_unsteered:.4f}: the clean inputs spread around the setpoint and the closed loop regulates each")
+        # The nominal inputs themselves: beta* is their mean feature strength, so their mean alpha is 0 at
+        # every timestep, and still the closed loop steers each of them by about as much.
+        nominal_alpha = run([], "nominal")
+        _, nominal_norm, _ = walqr("nominal")
+        print(f"    on the nominal inputs themselves (mean alpha {np.abs(nominal_alpha.mean(0)).max():.1e}, spread: |alpha| "
+              f"{np.abs(nominal_alpha).mean():.4f}): WA-LQR's sum |u| {nominal_norm:.3f}, ratio {nominal_norm / actadd_norm:.3f}")
+        self.assertLess(np.abs(nominal_alpha.mean(0)).max(), 1e-4)
+        self.assertGreater(nominal_norm / actadd_norm, 0.25)
         self.assertGreater(floor, 1.5 * target)              # measured 2.2: ActAdd cannot match WA-LQR's tracking
         self.assertGreater(clean_norm / actadd_norm, 0.25)   # measured 1.66: the issue's 1/4 is not met (see above)
         self.assertGreater(clean_unsteered, 0.5 * noise_unsteered)
