@@ -183,9 +183,10 @@ class WALQR(Controller):
     """WA-LQR with the gains of `wam-separability lqr` (README.md, "lqr"; docs/dynamics-format.md).
 
     Stage l is the output of block gains.layers[l]. In each forward pass the controller measures,
-    at every stage, each sample's coordinates z_l = V_l' pool(x_l) (its own correction included)
-    and feature-tracking error alpha_l = beta*_l - v_l' z_l; at stage l + 1 it adds
-    V_{l+1} delta u_l with delta u_l = K_{l,t,tau} alpha_l v_l (= -K delta z_l, delta z = -alpha v).
+    at every stage, each sample's coordinates z_l = V_l' pool(x_l) (its own correction included;
+    another controller's at the same block is not seen) and feature-tracking error
+    alpha_l = beta*_l - v_l' z_l; at stage l + 1 it adds V_{l+1} delta u_l with
+    delta u_l = K_{l,t,tau} alpha_l v_l (= -K delta z_l, delta z = -alpha v).
     Stage 0 is measured only; the hooks must cover every layer of the gains file, in order.
 
     The action chunk tau (which gain of the r(tau) schedule) is `controller.chunk`: 0 at the start,
@@ -241,8 +242,7 @@ class WALQR(Controller):
             raise ValueError(f"{mismatch}: the gains' basis at {where} is {g.basis_path[t][l]}")
         if b.k != g.dz:
             raise ValueError(f"{mismatch}: d_z = {g.dz} in the gains, k = {b.k} in the basis at {where}")
-        vz = b.vz if b.vz is not None else None
-        if vz is None or np.abs(np.asarray(vz, dtype=np.float64) - g.vz[t, l]).max() > 1e-6:
+        if b.vz is None or np.abs(np.asarray(b.vz, dtype=np.float64) - g.vz[t, l]).max() > 1e-6:
             raise ValueError(f"{mismatch}: v^z of the basis at {where} differs from the gains' /vz (another basis file?)")
         return b
 
@@ -308,9 +308,9 @@ class WALQR(Controller):
             u = du @ V.T                                                       # [B, D]
         vz = self._tensor(("vz", t, l), g.vz[t, l], device)
         alpha = g.beta_target[t, l] - z @ vz                                   # [B]
-        self._state[l] = (t, alpha)
         if l == 0:
-            self._state = {0: (t, alpha)}
+            self._state = {}  # a new forward pass
+        self._state[l] = (t, alpha)
         if self.record:
             norm = u.norm(dim=1) if u is not None else alpha.new_zeros(alpha.shape)
             self.log.append((self._chunk, float(g.timesteps[t]), int(context.layer), alpha.cpu().numpy(), norm.cpu().numpy()))
