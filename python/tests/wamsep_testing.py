@@ -58,11 +58,11 @@ class Fanout:
 PERTURBATIONS = ("noise", "camera", "gripper", "control")
 
 
-def capture_dit(path, model, *, tasks=3, n=12, perturbations=PERTURBATIONS, rows=True, buffer_bytes=None):
+def capture_dit(path, model, *, tasks=3, n=12, perturbations=PERTURBATIONS, rows=True, buffer_bytes=None, seed=1):
     """Captures the DiT's blocks (pooled over the action tokens, rows = the action tokens) into a dump:
-    the clean run (seed 1) as pos of every perturbation; each perturbation's run on the same seeds as
-    neg; "control" is a second clean run (seed 2): the same distribution, no perturbation. Returns
-    the batches run, by (perturbation or "clean")."""
+    the clean run (episodes' seed `seed`) as pos of every perturbation; each perturbation's run on the
+    same seeds as neg; "control" is a second clean run (seed + 1): the same distribution, no
+    perturbation. Returns the batches run, by (perturbation or "clean")."""
     import wamsep
 
     kwargs = {} if buffer_bytes is None else {"buffer_bytes": buffer_bytes}
@@ -70,12 +70,12 @@ def capture_dit(path, model, *, tasks=3, n=12, perturbations=PERTURBATIONS, rows
     with wamsep.DumpWriter(path, model="tiny-dit", module="action", layers=range(len(model.blocks)),
                            timesteps=model.timesteps, **kwargs) as dump:
         with wamsep.Recorder(model.blocks, Fanout(dump, perturbations), tokens=model.action_tokens, rows=rows) as clean:
-            batches["clean"], names = batch_of_tasks(model, tasks, n, seed=1)
+            batches["clean"], names = batch_of_tasks(model, tasks, n, seed=seed)
             with clean.sample("pos", names, "clean"):
                 model.sample(batches["clean"], steps=clean.steps(model.timesteps))
         with wamsep.Recorder(model.blocks, dump, tokens=model.action_tokens, rows=rows) as recorder:
             for p in perturbations:
-                batches[p], names = batch_of_tasks(model, tasks, n, seed=2 if p == "control" else 1,
+                batches[p], names = batch_of_tasks(model, tasks, n, seed=seed + 1 if p == "control" else seed,
                                                    perturbation=None if p == "control" else p)
                 with recorder.sample("neg", names, p):
                     model.sample(batches[p], steps=recorder.steps(model.timesteps))
