@@ -22,12 +22,12 @@ What it shows (figures printed; README.md quotes them):
   chunks (larger r(tau)) the gains shrink, so does |u|, and tracking gets worse.
 * (b), per perturbation: WA-LQR's intervention on clean inputs against ActAdd's. A per-sample
   closed loop regulates the clean inputs' own spread around the setpoint as well as the
-  perturbation's shift, so the ratio follows the separation along v^z: the perturbed inputs' mean
-  alpha against the clean inputs' std of alpha. Where the shift is many clean stds (camera,
-  gripper) the ratio is at most a quarter (issue 17's expectation); with Gaussian image noise the
-  shift is about one clean std, the clean spread is most of the perturbed error and the claim
-  misses: the test pins that (ratio > 1/4, clean |alpha| > half the perturbed one) so that a
-  change which makes it hold has to update README.md and this note.
+  perturbation's shift, while ActAdd removes the shift only, so the ratio follows the separation
+  along v^z: the perturbed inputs' mean alpha against the clean inputs' std of alpha. At the
+  default strengths the shift is within two clean stds (noise 0.86, camera 1.70, gripper 0.14),
+  and the ratio is above issue 17's quarter for each (1.66, 1.01; for gripper ActAdd's best gamma
+  is about 0, the ratio unbounded). The test pins each miss with its reason (MISS_REASON) so that
+  a change which makes the claim hold has to update README.md and this note.
 """
 import math
 import time
