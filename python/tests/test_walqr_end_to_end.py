@@ -38,6 +38,9 @@ import numpy as np
 from wamsep_testing import WORK, capture_dit, require_torch, run_cli
 
 torch = require_torch()
+# The model's tensors are tiny: one intra-op thread. Two spin against ctest -j2's other test on the
+# 2 cores (this test took 77 s in the full suite, 14 s with one thread under the same load).
+torch.set_num_threads(1)
 import wamsep  # noqa: E402
 from wamsep.tinydit import TinyDiT, episodes  # noqa: E402
 
