@@ -1,14 +1,16 @@
 # The package's tests (README.md, "Python binding" and "From PyTorch"): Debian's python (WAM_PYTHON)
 # with build/python (WAM_PYTHON_PATH) on PYTHONPATH; each writes into its own folder of the build
 # tree. Those that need python3-torch exit 77 (CTest: skipped) with one line saying so where it is
-# missing; .ci/setup installs it. bit_identity and errors test the compiled extension.
+# missing; .ci/setup installs it. bit_identity and errors test the compiled extension. OMP_NUM_THREADS=1:
+# torch's intra-op threads spun against ctest -j2's other test (python_walqr_end_to_end took 77 s in the
+# full suite with two, 20 s with one).
 set(tests package dump_writer interrupted_capture capture steering dynamics walqr walqr_end_to_end readme_pytorch install)
 if(WAM_BUILD_PYTHON)
   list(PREPEND tests bit_identity errors)
 endif()
 foreach(name IN LISTS tests)
   add_test(NAME python_${name}
-           COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${WAM_PYTHON_PATH} WAM_CLI=$<TARGET_FILE:wam-separability>
+           COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 PYTHONPATH=${WAM_PYTHON_PATH} WAM_CLI=$<TARGET_FILE:wam-separability>
                    WAM_SOURCE_DIR=${PROJECT_SOURCE_DIR} WAM_BUILD_DIR=${PROJECT_BINARY_DIR} WAM_CMAKE=${CMAKE_COMMAND}
                    WAM_PYTHON_INSTALL_DIR=${WAM_PYTHON_INSTALL_DIR}
                    WAM_TEST_DIR=${PROJECT_BINARY_DIR}/python_${name} WAM_EXTENSION=$<BOOL:${WAM_BUILD_PYTHON}>
