@@ -100,16 +100,29 @@ LatentDynamics read_latent_dynamics(const std::string& path) {
       for (std::uint64_t l = 0; l <= L; ++l)
         d.z_nominal[t].push_back(matrix_at(z.values, (t * (L + 1) + l) * static_cast<std::size_t>(d.dz), d.dz, 1).col(0));
   }
+  if (file.exists("/A_inputs")) {
+    const auto maps = file.numbers("/A_inputs");
+    if (maps.shape.size() != 5 || maps.shape[0] < 1 || maps.shape[1] != T || maps.shape[2] != L || maps.shape[3] != A.shape[2] ||
+        maps.shape[4] != A.shape[2])
+      throw file_error(path, "/A_inputs", fmt::format("is {}; expected N x T x L x d_z x d_z = N x {} x {} x {} x {}", shape_text(maps.shape),
+                                                      T, L, d.dz, d.dz));
+    check_finite(maps, path, "/A_inputs");
+    d.A_inputs.resize(maps.shape[0]);
+    for (std::uint64_t n = 0; n < maps.shape[0]; ++n) {
+      d.A_inputs[n].resize(T);
+      for (std::uint64_t t = 0; t < T; ++t)
+        for (std::uint64_t l = 0; l < L; ++l) d.A_inputs[n][t].push_back(matrix_at(maps.values, ((n * T + t) * L + l) * a_block, d.dz, d.dz));
+    }
+  }
   return d;
 }
 
-std::vector<std::vector<StageBasis>> read_stage_bases(const std::string& path, const LatentDynamics& dynamics,
-                                                      std::string perturbation, std::string task) {
+std::vector<std::vector<StageBasis>> read_stage_bases(const std::string& path, const StageQuery& query) {
   const io::Hdf5Reader file(path, "a basis file (wam-separability basis)");
   if (file.string_attribute("/", "command") != "basis")
     throw file_error(path, "/", "attribute 'command' is not 'basis': not a wam-separability basis output");
-  if (perturbation.empty()) perturbation = dynamics.perturbation;
-  if (task.empty()) task = dynamics.task;
+  const std::string& perturbation = query.perturbation;
+  const std::string& task = query.task;
   const auto paths = file.strings("/index/path");
   const auto perturbations = file.strings("/index/perturbation");
   const auto tasks = file.strings("/index/task");
@@ -132,15 +145,17 @@ std::vector<std::vector<StageBasis>> read_stage_bases(const std::string& path, c
   }
   const std::string selection = fmt::format("perturbation '{}', task '{}'", perturbation.empty() ? "any" : perturbation,
                                             task.empty() ? "any" : task);
-  std::vector<std::vector<StageBasis>> bases(dynamics.timesteps.size());
-  for (std::size_t t = 0; t < dynamics.timesteps.size(); ++t) {
-    for (const int layer : dynamics.layers) {
+  Eigen::Index k = query.k;
+  std::string k_source = query.k_source;
+  std::vector<std::vector<StageBasis>> bases(query.timesteps.size());
+  for (std::size_t t = 0; t < query.timesteps.size(); ++t) {
+    for (const int layer : query.layers) {
       std::vector<std::size_t> found;
       for (const auto& c : candidates)
-        if (same_timestep(timesteps[c.index], dynamics.timesteps[t]) && std::find(c.layers.begin(), c.layers.end(), layer) != c.layers.end())
+        if (same_timestep(timesteps[c.index], query.timesteps[t]) && std::find(c.layers.begin(), c.layers.end(), layer) != c.layers.end())
           found.push_back(c.index);
-      const std::string stage = fmt::format("{}, layer {}, timestep {}", selection, layer, io::format_number(dynamics.timesteps[t]));
-      if (found.empty()) throw file_error(path, "/index", fmt::format("no basis for {} (the dynamics file's stage)", stage));
+      const std::string stage = fmt::format("{}, layer {}, timestep {}", selection, layer, io::format_number(query.timesteps[t]));
+      if (found.empty()) throw file_error(path, "/index", fmt::format("no basis for {} ({})", stage, query.stage_source));
       if (found.size() > 1)
         throw file_error(path, "/index", fmt::format("{} bases match {} ({} and {}): choose the perturbation and task", found.size(), stage,
                                                      paths[found[0]], paths[found[1]]));
@@ -148,15 +163,40 @@ std::vector<std::vector<StageBasis>> read_stage_bases(const std::string& path, c
       basis.path = paths[found.front()];
       basis.layer_group = layer_groups[found.front()];
       const auto vz = file.numbers(basis.path + "/vz");
-      if (vz.shape.size() != 1 || static_cast<Eigen::Index>(vz.shape[0]) != dynamics.dz)
-        throw file_error(path, basis.path + "/vz", fmt::format("is {}; the dynamics file's d_z is {} (a basis of another k?)",
-                                                              shape_text(vz.shape), dynamics.dz));
-      basis.vz = Eigen::Map<const Eigen::VectorXd>(vz.values.data(), dynamics.dz);
+      if (k < 0 && vz.shape.size() == 1) {
+        k = static_cast<Eigen::Index>(vz.shape[0]);
+        k_source = fmt::format("the k of {}", basis.path);
+      }
+      if (vz.shape.size() != 1 || static_cast<Eigen::Index>(vz.shape[0]) != k)
+        throw file_error(path, basis.path + "/vz", fmt::format("is {}; {} is {} (a basis of another k?)", shape_text(vz.shape),
+                                                              k_source.empty() ? "the expected d_z" : k_source, k));
+      basis.vz = Eigen::Map<const Eigen::VectorXd>(vz.values.data(), k);
       basis.ez_norm = file.numbers(basis.path + "/ez_norm").values.at(0);
+      if (query.with_V) {
+        const auto V = file.numbers(basis.path + "/V");
+        if (V.shape.size() != 2 || static_cast<Eigen::Index>(V.shape[1]) != k || V.shape[0] < 1 ||
+            (query.dim >= 0 && static_cast<Eigen::Index>(V.shape[0]) != query.dim))
+          throw file_error(path, basis.path + "/V",
+                           fmt::format("is {}; expected D x k = {} x {}", shape_text(V.shape), query.dim >= 0 ? std::to_string(query.dim) : "D", k));
+        check_finite(V, path, basis.path + "/V");
+        basis.V = matrix_at(V.values, 0, static_cast<Eigen::Index>(V.shape[0]), k);
+      }
       bases[t].push_back(std::move(basis));
     }
   }
   return bases;
+}
+
+std::vector<std::vector<StageBasis>> read_stage_bases(const std::string& path, const LatentDynamics& dynamics,
+                                                      std::string perturbation, std::string task) {
+  StageQuery query;
+  query.perturbation = perturbation.empty() ? dynamics.perturbation : perturbation;
+  query.task = task.empty() ? dynamics.task : task;
+  query.layers = dynamics.layers;
+  query.timesteps = dynamics.timesteps;
+  query.k = dynamics.dz;
+  query.k_source = "the dynamics file's d_z";
+  return read_stage_bases(path, query);
 }
 
 WaLqrGains compute_wa_lqr_gains(const LatentDynamics& dynamics, const std::vector<std::vector<StageBasis>>& bases,

@@ -21,6 +21,8 @@ struct LatentDynamics {
   Eigen::Index dz = 0, du = 0;
   std::vector<std::vector<Eigen::MatrixXd>> A, B;       // [t][l], L each; B empty when the file has none
   std::vector<std::vector<Eigen::VectorXd>> z_nominal;  // [t][l], L + 1 each; empty when the file has none
+  // The optional per-input maps /A_inputs [N, T, L, d_z, d_z]: [input][t][l]; empty when absent.
+  std::vector<std::vector<std::vector<Eigen::MatrixXd>>> A_inputs;
 };
 LatentDynamics read_latent_dynamics(const std::string& path);
 
@@ -30,11 +32,26 @@ struct StageBasis {
   std::string layer_group; // its layer label ("3", "0-9")
   Eigen::VectorXd vz;      // d_z
   double ez_norm = 0.0;
+  Eigen::MatrixXd V;       // D x d_z; read only when asked (StageQuery::with_V)
 };
 
-// For every (t, stage) the one basis of the perturbation and task (empty: the dynamics file's) whose
-// layers hold the stage's layer at that timestep (relative 1e-6). InputError naming the basis file
-// when none or several match, or when its k is not the dynamics' d_z.
+// Which stages' bases to find in a basis file: for every timestep and layer the one basis of the
+// perturbation and task (empty: any) whose layers hold the layer at that timestep (relative 1e-6).
+struct StageQuery {
+  std::string perturbation, task;
+  std::vector<int> layers;
+  std::vector<double> timesteps;
+  Eigen::Index k = -1;      // the bases' k must equal it (-1: any, but the same for all)
+  Eigen::Index dim = -1;    // with_V: V's D must equal it (-1: any)
+  bool with_V = false;
+  std::string k_source;     // what fixes k, for messages ("the dynamics file's d_z")
+  std::string stage_source = "the dynamics file's stage";  // whose stages they are, for messages
+};
+// [t][stage]. InputError naming the basis file when none or several match, or when k or D differ.
+std::vector<std::vector<StageBasis>> read_stage_bases(const std::string& path, const StageQuery& query);
+
+// read_stage_bases for the dynamics' stages, timesteps and d_z; perturbation and task empty: the
+// dynamics file's.
 std::vector<std::vector<StageBasis>> read_stage_bases(const std::string& path, const LatentDynamics& dynamics,
                                                       std::string perturbation, std::string task);
 

@@ -23,7 +23,9 @@ const std::vector<Command>& commands() {
       {"groups", "task groups sharing a representation, with a source task each", run_groups},
       {"predict", "steerability per task group; hinge loss vs steering gain", run_predict},
       {"analyze", "separability, pairwise, groups and predict in one report folder", run_analyze},
+      {"dynamics", "WA-LQR latent maps between layers by least squares from a dump and a basis file", run_dynamics},
       {"lqr", "WA-LQR gains per timestep, action chunk and block from a basis and a dynamics file", run_lqr},
+      {"overlap", "overlap of the latent maps' top singular subspaces across inputs or tasks (Fig. 6b)", run_overlap},
   };
   return table;
 }

@@ -60,5 +60,7 @@ int run_groups(const std::vector<std::string>& args);
 int run_predict(const std::vector<std::string>& args);
 int run_analyze(const std::vector<std::string>& args);
 int run_lqr(const std::vector<std::string>& args);
+int run_dynamics(const std::vector<std::string>& args);
+int run_overlap(const std::vector<std::string>& args);
 
 }  // namespace wam::cli

@@ -13,7 +13,8 @@ are exact per sample (the samples of a batch do not interact), so one JVP gives 
   latent_jacobians(stage_map, states, V, tokens)   per-sample A~ [B, L, k, k] and z = V' pool(x) [B, L+1, k]
   linearity(stage_map, states, V, tokens, A, ...)  Fig. 6a: cosine and magnitude ratio of the true
                                                    latent response to random eps against A~ eps
-  write_dynamics(path, ...)                        the dynamics file, atomically
+  write_dynamics(path, ...)                        the dynamics file, atomically (optionally with the
+                                                   per-input maps /A_inputs that `overlap` compares)
 """
 import os
 import tempfile
@@ -88,16 +89,22 @@ def linearity(stage_map, states, V, tokens, A, *, scale=0.1, probes=4, seed=0):
 
 
 def write_dynamics(path, *, layers, timesteps, A, z_nominal=None, B=None, model="", perturbation="", task="",
-                   source="jvp", inputs=None, linearity=None):
+                   source="jvp", inputs=None, linearity=None, A_inputs=None):
     """The dynamics file (docs/dynamics-format.md): A [T, L, k, k], z_nominal [T, L + 1, k], B
     [T, L, k, d_u] optional; linearity: optional (cosine [T, L], ratio [T, L], scale) stored under
-    /linearity. Written to a temporary in the same folder and renamed: a file under `path` is complete."""
+    /linearity; A_inputs: optional per-input maps [N, T, L, k, k] (latent_jacobians' per-sample A,
+    stacked over timesteps: `wam-separability overlap` compares them, Fig. 6b). Written to a
+    temporary in the same folder and renamed: a file under `path` is complete."""
     import h5py
 
     A = np.asarray(A, dtype=np.float64)
     T, L = len(timesteps), len(layers) - 1
     if A.shape[:2] != (T, L) or A.shape[2] != A.shape[3]:
         raise ValueError(f"A: expected [T, L, k, k] = [{T}, {L}, k, k], got {list(A.shape)}")
+    if A_inputs is not None:
+        A_inputs = np.asarray(A_inputs, dtype=np.float64)
+        if A_inputs.ndim != 5 or A_inputs.shape[1:] != A.shape:
+            raise ValueError(f"A_inputs: expected [N, T, L, k, k] = [N, {T}, {L}, {A.shape[2]}, {A.shape[2]}], got {list(A_inputs.shape)}")
     folder = os.path.dirname(os.path.abspath(path))
     handle, temporary = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.partial-", dir=folder)
     os.close(handle)
@@ -116,6 +123,9 @@ def write_dynamics(path, *, layers, timesteps, A, z_nominal=None, B=None, model=
                 f["z_nominal"] = np.asarray(z_nominal, dtype=np.float64)
             if B is not None:
                 f["B"] = np.asarray(B, dtype=np.float64)
+            if A_inputs is not None:
+                f["A_inputs"] = A_inputs
+                f["A_inputs"].attrs["description"] = "per-input maps A~[n, t, l] of the nominal inputs (their mean is /A)"
             if linearity is not None:
                 cosine, ratio, scale = linearity
                 f["linearity/cosine"] = np.asarray(cosine, dtype=np.float64)
