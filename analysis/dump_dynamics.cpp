@@ -56,6 +56,7 @@ DumpDynamics fit_dump_dynamics(const io::DumpSet& dumps, const TaskGroup& group,
   for (std::size_t entry : group.entries) result.tasks.push_back(dumps.entries()[entry].task);
 
   StageQuery query;
+  query.model = d.model;
   query.perturbation = d.perturbation;
   query.task = d.task;
   query.layers = d.layers;

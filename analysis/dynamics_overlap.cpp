@@ -87,6 +87,7 @@ DynamicsOverlap compute_dynamics_overlap(const std::vector<LatentDynamics>& file
     for (const auto& f : files) {
       if (bases.count(f.task)) continue;
       StageQuery query;
+      query.model = f.model;
       query.perturbation = f.perturbation;
       query.task = f.task;
       query.layers = f.layers;

@@ -136,15 +136,18 @@ std::vector<std::vector<StageBasis>> read_stage_bases(const std::string& path, c
     std::vector<int> layers;
   };
   std::vector<Candidate> candidates;
+  const auto models = query.model.empty() ? std::vector<std::string>{} : file.strings("/index/model");
+  if (!query.model.empty() && models.size() != paths.size()) throw file_error(path, "/index", "its datasets differ in length");
   for (std::size_t i = 0; i < paths.size(); ++i) {
+    if (!query.model.empty() && models[i] != query.model) continue;
     if (!perturbation.empty() && perturbations[i] != perturbation) continue;
     if (!task.empty() && tasks[i] != task) continue;
     Candidate c{i, {}};
     for (double v : file.numbers(paths[i] + "/layers").values) c.layers.push_back(static_cast<int>(v));
     candidates.push_back(std::move(c));
   }
-  const std::string selection = fmt::format("perturbation '{}', task '{}'", perturbation.empty() ? "any" : perturbation,
-                                            task.empty() ? "any" : task);
+  const std::string selection = fmt::format("{}perturbation '{}', task '{}'", query.model.empty() ? "" : fmt::format("model '{}', ", query.model),
+                                            perturbation.empty() ? "any" : perturbation, task.empty() ? "any" : task);
   Eigen::Index k = query.k;
   std::string k_source = query.k_source;
   std::vector<std::vector<StageBasis>> bases(query.timesteps.size());

@@ -39,6 +39,7 @@ struct StageBasis {
 // perturbation and task (empty: any) whose layers hold the layer at that timestep (relative 1e-6).
 struct StageQuery {
   std::string perturbation, task;
+  std::string model;        // empty: any (the basis file's /index/model)
   std::vector<int> layers;
   std::vector<double> timesteps;
   Eigen::Index k = -1;      // the bases' k must equal it (-1: any, but the same for all)

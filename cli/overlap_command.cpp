@@ -80,7 +80,7 @@ int run_overlap(const std::vector<std::string>& args) {
                              {"top", std::int64_t{top}}, {"sources", sources}, {"bases", bases.empty() ? std::string("none") : bases},
                              {"compared_in", overlap.lifted ? std::string("activation space (V_l W)") : std::string("latent coordinates")},
                              {"space_dim", std::int64_t{overlap.space_dim}}, {"chance", overlap.chance},
-                             {"model", overlap.model}, {"perturbation", overlap.perturbation},
+                             {"dynamics_model", overlap.model}, {"dynamics_perturbation", overlap.perturbation},
                              {"overlap", "mean squared cosine of the principal angles between the top-r right singular subspaces of two maps A~"},
                              {"warnings", warning.empty() ? std::vector<std::string>{} : std::vector<std::string>{warning}}};
     const auto table = analysis::overlap_table(overlap);
@@ -107,8 +107,8 @@ int run_overlap(const std::vector<std::string>& args) {
     }
   fmt::print("{}", summary.render(markdown));
   fmt::print("\noverlap: mean squared cosine of the principal angles between the top-{} right singular subspaces of A~, over the {} "
-             "pairs of different sources ({}); compared in {} (n = {}): chance r/n = {:.4f}.\n",
-             top, N * (N - 1) / 2, sources, overlap.lifted ? "activation space, lifted by the bases' V" : "the latent coordinates",
+             "pair{} of different sources ({}); compared in {} (n = {}): chance r/n = {:.4f}.\n",
+             top, N * (N - 1) / 2, N == 2 ? "" : "s", sources, overlap.lifted ? "activation space, lifted by the bases' V" : "the latent coordinates",
              overlap.space_dim, overlap.chance);
   return kExitOk;
 }

@@ -119,6 +119,25 @@ TEST_CASE("exit codes: basis and inspect refuse bad option values with exit 2", 
   expect_usage_error({"inspect", "--files"});
 }
 
+TEST_CASE("exit codes: dynamics and overlap refuse bad option values with exit 2", "[exit_codes]") {
+  // Checked before the basis file (here the example dump, never opened as one) or the dynamics files are read.
+  const std::string dynamics = "dynamics " + example + " " + example + " --perturbations camera ";
+  const std::vector<BadUsage> table = {
+      {dynamics + "--samples foo", "--samples"},     {dynamics + "--ridge -1", "--ridge"},
+      {dynamics + "--ridge nan", "--ridge"},         {dynamics + "--ridge x", "--ridge"},
+      {dynamics + "--layers 0", "--layers"},         {dynamics + "--tasks nosuch", "--tasks"},
+      {dynamics + "--layers 99", "--layers"},        {dynamics + "--timestep-index 0 --timesteps 0", "--timestep-index"},
+      {dynamics + "--timeout 0", "--timeout"},       {dynamics + "--bogus", "--bogus"},
+      {"dynamics " + example + " " + example, "--perturbations"},  // two perturbations: a dynamics file is of one
+      {"dynamics " + example, "DUMP... BASIS.h5"},
+      {"overlap", "no dynamics file given"},
+      {"overlap a.h5 b.h5 --top 0", "--top"},        {"overlap a.h5 b.h5 --top x", "--top"},
+      {"overlap a.h5 b.h5 --sources foo", "--sources"}, {"overlap a.h5 --sources files", "--sources"},
+      {"overlap a.h5 b.h5 -o ''", "-o"},             {"overlap a.h5 b.h5 --bogus", "--bogus"},
+  };
+  for (const auto& bad : table) expect_usage_error(bad);
+}
+
 TEST_CASE("exit codes: no command or an unknown one is a usage error, the usage on stderr", "[exit_codes]") {
   const CliResult bare = run_cli("");
   CHECK(bare.exit_code == 2);

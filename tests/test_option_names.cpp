@@ -11,7 +11,7 @@
 namespace {
 
 const std::string example = std::string(WAM_SOURCE_DIR) + "/data/example.h5";
-const std::vector<std::string> kSelecting = {"separability", "pairwise", "groups", "predict", "analyze", "basis"};
+const std::vector<std::string> kSelecting = {"separability", "pairwise", "groups", "predict", "analyze", "basis", "dynamics"};
 
 std::string help_of(const std::string& command) {
   const CliResult result = run_cli(command + " --help");

@@ -2,7 +2,7 @@
 # with build/python (WAM_PYTHON_PATH) on PYTHONPATH; each writes into its own folder of the build
 # tree. Those that need python3-torch exit 77 (CTest: skipped) with one line saying so where it is
 # missing; .ci/setup installs it. bit_identity and errors test the compiled extension.
-set(tests package dump_writer interrupted_capture capture steering dynamics readme_pytorch install)
+set(tests package dump_writer interrupted_capture capture steering dynamics dynamics_figures readme_pytorch install)
 if(WAM_BUILD_PYTHON)
   list(PREPEND tests bit_identity errors)
 endif()

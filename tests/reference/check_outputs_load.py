@@ -2,7 +2,7 @@
 """Outputs a researcher can load without a manual (issue 15, Deliver 1).
 
 Runs every command that writes files (separability, pairwise, groups, predict, predict --cases,
-analyze, basis, synth) on data/example.h5 and on a dump written here with h5py whose model,
+analyze, basis, dynamics, overlap, synth) on data/example.h5 and on a dump written here with h5py whose model,
 perturbation and task names hold commas, quotes, spaces, a semicolon, a slash and non-ASCII
 letters; then
   * loads every CSV it finds with pandas.read_csv(path), no arguments, and checks the header is
@@ -86,6 +86,14 @@ def run_commands(dump, out, selection):
     run("analyze", dump, *metric, "-o", out / "report")
     run("basis", dump, *selection, "-k", 2, "-o", out / "basis.h5")
     run("basis", dump, *selection, "-k", 2, "--pool-tasks", "-o", out / "pooled_basis.h5")
+    # dynamics of one perturbation (one whose name holds no comma: --perturbations splits at them), every task
+    # pooled; overlap of the two kinds of samples' maps (the same task: the same coordinates).
+    with h5py.File(dump, "r") as f:
+        perturbation = next(p for p in f["perturbations"] if "," not in p)
+    for samples in ("pairs", "centred"):
+        run("dynamics", dump, out / "pooled_basis.h5", *selection, "--perturbations", perturbation, "--samples", samples,
+            "-o", out / f"dynamics_{samples}.h5")
+    run("overlap", out / "dynamics_pairs.h5", out / "dynamics_centred.h5", "--top", 1, "-o", out / "overlap")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -211,7 +219,8 @@ def check_csv(path, describing, names):
 # HDF5
 
 NUMERIC_ATTRIBUTES = {"C", "svm_tolerance", "alpha", "components", "seed", "permutations", "cv_folds", "k",
-                      "oversampling", "power_iterations", "memory_bytes", "rank_tolerance", "passes", "dropped_samples"}
+                      "oversampling", "power_iterations", "memory_bytes", "rank_tolerance", "passes", "dropped_samples",
+                      "ridge", "samples", "top", "chance", "space_dim"}
 BOOLEAN_ATTRIBUTES = {"center", "complete", "drop_nonfinite", "save_null", "pool_tasks"}
 
 
@@ -312,7 +321,7 @@ def check_folder(folder, names, given):
         describing = [(p, d) for p, d in jsons if p.parent == path.parent]
         frames[path] = check_csv(path, describing, names)
     for path in sorted(folder.rglob("*.h5")):
-        check_hdf5(path, names, {"permutations": PERMUTATIONS} if "basis" not in path.name else {})
+        check_hdf5(path, names, {"permutations": PERMUTATIONS} if not any(n in path.name for n in ("basis", "dynamics", "overlap")) else {})
     return frames, jsons
 
 
