@@ -105,7 +105,7 @@ DumpDynamics fit_dump_dynamics(const io::DumpSet& dumps, const TaskGroup& group,
       if (fit.underdetermined)
         throw InputError(io::printable(fmt::format(
             "{}: perturbation '{}', task '{}', layers {}, timestep {}: {} {} samples of rank {} for d_z = {} unknowns per row of "
-            "A~: underdetermined (the least-squares map would fit noise); give more {} or --ridge > 0",
+            "A~: underdetermined (the least-squares map would fit noise); give more {} or a ridge > 0",
             file.path, d.perturbation, d.task, map_label(d.layers[l], d.layers[l + 1]), io::format_number(d.timesteps[t]), fit.samples,
             dynamics_samples_name(options.samples), fit.rank, d.dz, options.samples == DynamicsSamples::pairs ? "pairs" : "samples")));
       result.samples = fit.samples;

@@ -71,8 +71,8 @@ DynamicsOverlap compute_dynamics_overlap(const std::vector<LatentDynamics>& file
   for (const auto& f : files) {
     if (!result.lifted && f.task != first.task)
       throw file_error(f.path, "/ attribute 'task'",
-                       fmt::format("is '{}' but {}'s is '{}': their maps are in different bases' coordinates; give --bases BASIS.h5 "
-                                   "(the basis output of both) to compare them in activation space",
+                       fmt::format("is '{}' but {}'s is '{}': their maps are in different bases' coordinates; give the basis output of "
+                                   "both to compare them in activation space",
                                    f.task, first.path, first.task));
     if (!result.lifted && f.dz != first.dz)
       throw file_error(f.path, "/A", fmt::format("has d_z = {} but {}'s has {}", f.dz, first.path, first.dz));

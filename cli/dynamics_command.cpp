@@ -145,12 +145,12 @@ int run_dynamics(const std::vector<std::string>& args) {
     io::write_hdf5_file(output, analysis::dynamics_document(fit, metadata));
   }
   fmt::print("{}", summary_text(fit, markdown));
-  fmt::print("\n{} / {} / task {}: {} timesteps x {} maps, d_z = {}, {} {} samples per map ({} unknowns per row of A~), ridge {}.\n"
+  fmt::print("\n{} / {} / task {}: {} timesteps x {} maps, d_z = {}, {} samples ({}) per map ({} unknowns per row of A~, d_z^2 = {} in all), ridge {}.\n"
              "R^2: centred, in sample; LOO R^2: leave-one-out (what the map predicts for a sample it did not see); residual: "
              "|dz_{{l+1}} - A~ dz_l|_F / |dz_{{l+1}}|_F; |A~|: spectral norm; rho: spectral radius.\n",
              io::printable(fit.dynamics.model), io::printable(fit.dynamics.perturbation), io::printable(fit.dynamics.task),
              fit.dynamics.timesteps.size(), fit.dynamics.layers.size() - 1, fit.dynamics.dz, fit.samples, samples, fit.dynamics.dz,
-             io::format_number(ridge));
+             fit.dynamics.dz * fit.dynamics.dz, io::format_number(ridge));
   return kExitOk;
 }
 

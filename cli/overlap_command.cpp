@@ -67,6 +67,12 @@ int run_overlap(const std::vector<std::string>& args) {
         dynamics.back().A_inputs.size() < 2)
       throw InputError(io::printable(fmt::format("{}: /A_inputs: holds one input; the overlap needs two or more", file)));
   }
+  for (const auto& d : dynamics)
+    if (bases.empty() && d.task != dynamics.front().task)
+      throw InputError(io::printable(fmt::format(
+          "{}: / attribute 'task': is '{}' but {}'s is '{}': their maps are in different bases' coordinates; give --bases BASIS.h5 "
+          "(the basis output of both tasks) to compare them in activation space",
+          d.path, d.task, dynamics.front().path, dynamics.front().task)));
   const auto overlap = analysis::compute_dynamics_overlap(dynamics, overlap_options);
   std::string warning;
   if (!overlap.lifted && top >= overlap.dz)

@@ -163,7 +163,7 @@ write_dump("few.h5", linear, n=3, seed=2)
 run("basis", path("few.h5"), "-k", K, "-o", path("few_basis.h5"))
 result = run("dynamics", path("few.h5"), path("few_basis.h5"), "-o", path("few_dynamics.h5"), expect=1)
 assert result.stderr.count("\n") == 1 and path("few.h5") in result.stderr and "underdetermined" in result.stderr, result.stderr
-assert "layers 0->1, timestep 0.75" in result.stderr and "--ridge" in result.stderr, result.stderr
+assert "layers 0->1, timestep 0.75" in result.stderr and "a ridge > 0" in result.stderr, result.stderr
 assert not os.path.exists(path("few_dynamics.h5"))
 result = run("dynamics", path("few.h5"), path("few_basis.h5"), "--ridge", "0.1", "-o", path("few_dynamics.h5"))
 assert "fewer than 2 per unknown" in result.stderr and "span fewer than d_z" in result.stderr, result.stderr
