@@ -12,6 +12,12 @@ set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG")
 option(WAM_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
 option(WAM_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(WAM_BUILD_BENCH "Build the benchmarks in bench/" ON)
+# MPI (README "MPI"): -DWAM_MPI=ON makes wam-separability an MPI program (mpirun -n R splits the
+# sweeps and the bases between ranks). Without it the CLI has no MPI in it; where MPI is installed
+# the tests still build the same CLI with MPI as tests/wam-separability-mpi (the library objects
+# shared, only main.cpp and parallel/ compiled for it) and run the MPI tests against it.
+option(WAM_MPI "Build wam-separability as an MPI program" OFF)
+option(WAM_MPI_TESTS "Where MPI is installed, build tests/wam-separability-mpi and run the MPI tests" ON)
 
 option(WAM_STATIC_DEPS "Link HDF5 and Boost.Program_options statically" ON)
 if(WAM_STATIC_DEPS)
@@ -29,6 +35,11 @@ find_package(Spectra REQUIRED PATHS /usr/share/spectra/cmake)
 find_package(Boost REQUIRED COMPONENTS program_options)
 find_package(fmt REQUIRED)
 find_package(Threads REQUIRED)
+if(WAM_MPI)
+  find_package(MPI REQUIRED COMPONENTS C)
+elseif(WAM_MPI_TESTS AND WAM_BUILD_TESTS)
+  find_package(MPI QUIET COMPONENTS C)
+endif()
 include(GNUInstallDirs)
 
 # The Python interpreter used by the differential tests: Debian's, which has
@@ -74,6 +85,9 @@ add_subdirectory(io)
 add_subdirectory(pca)
 add_subdirectory(svm)
 add_subdirectory(analysis)
+if(MPI_C_FOUND)
+  add_subdirectory(parallel)
+endif()
 add_subdirectory(cli)
 
 include(cmake/WamInstall.cmake)

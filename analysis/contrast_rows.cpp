@@ -20,6 +20,12 @@ ContrastRowSource::ContrastRowSource(const io::DumpSet& dumps, std::vector<Contr
       throw InputError(fmt::format("{}: {}: width D = {} differs from D = {} of the other slabs pooled with it",
                                    dumps.file_of(entry).path, entry.group_path, entry.dim, dim_));
     Slab slab{where, contrast_pairs(entry).pairs, std::max<std::int64_t>(1, entry.rows_per_sample), entry.rows_per_sample == 0};
+    if (where.first_pair > 0 || where.pair_count >= 0) {
+      const auto all = static_cast<std::int64_t>(slab.pairs.size());
+      const std::int64_t first = std::min(where.first_pair, all);
+      const std::int64_t count = where.pair_count < 0 ? all - first : std::min(where.pair_count, all - first);
+      slab.pairs = std::vector<std::pair<std::int64_t, std::int64_t>>(slab.pairs.begin() + first, slab.pairs.begin() + first + count);
+    }
     if (slab.pooled) {
       pooled_pos = std::max<std::size_t>(pooled_pos, entry.n_pos * entry.dim);
       pooled_neg = std::max<std::size_t>(pooled_neg, entry.n_neg * entry.dim);

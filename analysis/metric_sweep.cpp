@@ -15,6 +15,7 @@
 #include "analysis/random_stream.hpp"
 #include "analysis/slab_buffer.hpp"
 #include "analysis/slab_pipeline.hpp"
+#include "analysis/work_split.hpp"
 #include "wamsep/error.hpp"
 
 namespace wam::analysis {
@@ -252,21 +253,25 @@ SweepPlan plan_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGrou
 
 SweepResults execute_metric_sweep(const SweepPlan& plan, const io::DumpSet& dumps, const std::vector<TaskSet>& sets,
                                   const MetricOptions& options, int threads,
-                                  const std::function<void(std::int64_t, std::int64_t)>& progress) {
+                                  const std::function<void(std::int64_t, std::int64_t)>& progress,
+                                  std::pair<std::size_t, std::size_t> share) {
   threads = std::max(1, threads);
+  const std::size_t first = std::min(share.first, plan.slabs.size()), count = std::min(share.second, plan.slabs.size()) - first;
   SweepResults out;
   out.results.resize(sets.size());
   for (std::size_t s = 0; s < sets.size(); ++s) out.results[s].resize(plan.cells[s]);
   std::vector<SlabBuffer> buffers(kSlabPipelineBuffers);
-  for (std::size_t b = 0; b < buffers.size() && b < plan.slabs.size(); ++b) buffers[b].reserve(plan.buffer_floats);
+  for (std::size_t b = 0; b < buffers.size() && b < count; ++b) buffers[b].reserve(plan.buffer_floats);
   std::vector<MetricWorkspace> workspaces(static_cast<std::size_t>(threads));
   const auto& used = plan.used;
   SlabPipelineSteps steps;
-  steps.read = [&](std::size_t s, int buffer) {
+  steps.read = [&](std::size_t p, int buffer) {
+    const std::size_t s = first + p;
     const auto& unit = plan.unit_of(plan.slabs[s]);
     read_slab(dumps, unit.needed, unit.layout, used, plan.slabs[s].where, buffers[static_cast<std::size_t>(buffer)].data());
   };
-  steps.compute = [&](std::size_t s, std::size_t item, int buffer, std::size_t worker) {
+  steps.compute = [&](std::size_t p, std::size_t item, int buffer, std::size_t worker) {
+    const std::size_t s = first + p;
     const auto& slab = plan.slabs[s];
     const auto& unit = plan.unit_of(slab);
     const float* base = buffers[static_cast<std::size_t>(buffer)].data();
@@ -279,9 +284,10 @@ SweepResults execute_metric_sweep(const SweepPlan& plan, const io::DumpSet& dump
       report_non_finite(dumps, sets[set].entries, unit.layout, slab.where, base, detected);
     }
   };
-  const auto total = static_cast<std::int64_t>(plan.slabs.size());
+  const auto total = static_cast<std::int64_t>(count);
   if (progress) steps.slab_done = [&](std::size_t done) { progress(static_cast<std::int64_t>(done), total); };
-  run_slab_pipeline(plan.items_per_slab, threads, steps);
+  const auto begin = plan.items_per_slab.begin() + static_cast<std::ptrdiff_t>(first);
+  run_slab_pipeline(std::vector<std::size_t>(begin, begin + static_cast<std::ptrdiff_t>(count)), threads, steps);
   return out;
 }
 
@@ -289,6 +295,7 @@ SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGr
                               const std::vector<TaskSet>& sets, const MetricOptions& options, int threads,
                               const std::function<void(std::int64_t, std::int64_t)>& progress) {
   const auto plan = plan_metric_sweep(dumps, groups, sets, options);
+  if (const WorkSplit* split = work_split()) return execute_metric_sweep_distributed(plan, dumps, sets, options, threads, progress, *split);
   return execute_metric_sweep(plan, dumps, sets, options, threads, progress);
 }
 

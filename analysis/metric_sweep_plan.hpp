@@ -11,6 +11,8 @@
 
 namespace wam::analysis {
 
+class WorkSplit;  // analysis/work_split.hpp
+
 // The samples of one entry that the rows use, and the pairs between them in that numbering.
 struct UsedSamples {
   std::int64_t n_pos = 0, n_neg = 0;
@@ -64,9 +66,19 @@ struct SweepPlan {
 SweepPlan plan_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
                             const std::vector<TaskSet>& sets, const MetricOptions& options);
 
-// Reads every slab of the plan once and measures its sets.
+// Reads every slab of the plan once and measures its sets. `share`: only the slabs
+// [share.first, share.second) of plan.slabs (one rank's; analysis/work_split.hpp), the other rows
+// left default; progress then counts those.
 SweepResults execute_metric_sweep(const SweepPlan& plan, const io::DumpSet& dumps, const std::vector<TaskSet>& sets,
                                   const MetricOptions& options, int threads,
-                                  const std::function<void(std::int64_t, std::int64_t)>& progress = {});
+                                  const std::function<void(std::int64_t, std::int64_t)>& progress = {},
+                                  std::pair<std::size_t, std::size_t> share = {0, static_cast<std::size_t>(-1)});
+
+// The same on every rank of a distributed job: each rank measures its share of the slabs, and the
+// rows are gathered to every rank (analysis/distributed_sweep.cpp).
+SweepResults execute_metric_sweep_distributed(const SweepPlan& plan, const io::DumpSet& dumps,
+                                              const std::vector<TaskSet>& sets, const MetricOptions& options,
+                                              int threads, const std::function<void(std::int64_t, std::int64_t)>& progress,
+                                              const WorkSplit& split);
 
 }  // namespace wam::analysis

@@ -8,6 +8,7 @@
 
 #include "cli/calibration.hpp"
 #include "cli/command.hpp"
+#include "cli/rank_output.hpp"
 #include "cli/output_option.hpp"
 #include "cli/figure_renderer.hpp"
 #include "cli/pairwise_output.hpp"
@@ -109,6 +110,8 @@ int run_analyze(const std::vector<std::string>& args) {
                            prediction_metadata(metric.metadata("predict", sweep.record), threshold, metric.alpha),
                            calibration ? &*calibration : nullptr);
   };
+
+  if (!this_rank_writes()) return kExitOk;  // rank 0 of an MPI job writes and prints
 
   // The figures are drawn from a copy of the tables in a staging folder; only when every notebook
   // ran do they join the folder's set.

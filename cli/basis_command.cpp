@@ -7,6 +7,7 @@
 
 #include "analysis/pairing.hpp"
 #include "analysis/basis_file.hpp"
+#include "analysis/distributed_basis.hpp"
 #include "wamsep/subspace_basis.hpp"
 #include "cli/command.hpp"
 #include "cli/contained_open.hpp"
@@ -15,6 +16,7 @@
 #include "cli/option_groups.hpp"
 #include "cli/option_lists.hpp"
 #include "cli/progress.hpp"
+#include "cli/rank_output.hpp"
 #include "cli/text_table.hpp"
 #include "wamsep/dump_reader.hpp"
 #include "io/printable_text.hpp"
@@ -221,7 +223,11 @@ int run_basis(const std::vector<std::string>& args) {
   Progress progress("basis", "rows", "all passes");
   std::vector<analysis::SubspaceBasis> bases;
   std::int64_t rows_before = 0;
-  for (const auto& job : jobs) {
+  if (const auto* split = analysis::work_split())  // an MPI job: every rank gets every basis
+    bases = analysis::compute_subspace_bases_distributed(dumps, jobs, basis, *split, [&](std::int64_t done, std::int64_t total) {
+      progress.update(done, total);
+    });
+  else for (const auto& job : jobs) {
     bases.push_back(analysis::compute_subspace_basis(dumps, job, basis, [&](Eigen::Index rows) {
       streamed += rows;
       progress.update(std::min(streamed, total_rows * passes - 1), total_rows * passes);
@@ -230,8 +236,10 @@ int run_basis(const std::vector<std::string>& args) {
     rows_before += bases.back().n_rows;
     streamed = rows_before * passes;
   }
-  progress.update(total_rows * passes, total_rows * passes);
+  if (!analysis::work_split()) progress.update(total_rows * passes, total_rows * passes);
   progress.finish();
+  if (!this_rank_writes()) return kExitOk;  // rank 0 of an MPI job writes and prints
+
   const std::string warning = rank_warning(jobs, bases, svd.k);
   if (!warning.empty()) fmt::print(stderr, "wam-separability: warning: {}\n", warning);
 

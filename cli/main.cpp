@@ -10,8 +10,25 @@
 #include "cli/name_suggestion.hpp"
 #include "cli/parameter_flags.hpp"
 #include "wamsep/error.hpp"
+#ifdef WAM_MPI
+#include "parallel/mpi_job.hpp"
+#endif
 
 namespace {
+
+#ifdef WAM_MPI
+const wam::parallel::MpiJob* mpi_job = nullptr;
+#endif
+
+// A failed command's one line and exit code; under MPI the line names a failing rank and the whole
+// job ends (parallel/mpi_job.hpp).
+int failure(int code, const std::string& line) {
+#ifdef WAM_MPI
+  if (mpi_job) mpi_job->fail(code, line);
+#endif
+  fmt::print(stderr, "{}\n", line);
+  return code;
+}
 
 void print_usage(std::FILE* stream) {
   fmt::print(stream, "usage: wam-separability <command> [options]   ('<command> --help' for its options)\n\ncommands:\n");
@@ -26,6 +43,11 @@ int main(int argc, char** argv) {
   // buffers of a few MB per phase.
   mallopt(M_MMAP_THRESHOLD, 256 << 20);
   mallopt(M_TRIM_THRESHOLD, 512 << 20);
+#ifdef WAM_MPI
+  wam::parallel::MpiJob job(&argc, &argv);
+  mpi_job = &job;
+  wam::analysis::set_work_split(&job);
+#endif
   const std::vector<std::string> all(argv + 1, argv + argc);
   if (all.empty() || all[0] == "-h" || all[0] == "--help" || all[0] == "help") {
     // No command is a usage error: the usage goes to stderr, as every usage error's message does.
@@ -41,26 +63,19 @@ int main(int argc, char** argv) {
     try {
       return command.run(std::vector<std::string>(all.begin() + 1, all.end()));
     } catch (const wam::cli::UsageError& error) {
-      fmt::print(stderr, "wam-separability: error: {}\n", error.what());
-      return wam::cli::kExitUsage;
+      return failure(wam::cli::kExitUsage, fmt::format("wam-separability: error: {}", error.what()));
     } catch (const wam::ParameterError& error) {  // a bad value of an option the library checks
-      fmt::print(stderr, "wam-separability: error: {}\n", wam::cli::usage_message(error));
-      return wam::cli::kExitUsage;
+      return failure(wam::cli::kExitUsage, fmt::format("wam-separability: error: {}", wam::cli::usage_message(error)));
     } catch (const wam::cli::FigureError& error) {
-      fmt::print(stderr, "wam-separability: error: {}\n", error.what());
-      return wam::cli::kExitFigures;
+      return failure(wam::cli::kExitFigures, fmt::format("wam-separability: error: {}", error.what()));
     } catch (const wam::cli::ContainedCrash& error) {
-      fmt::print(stderr, "wam-separability: error: {}\n", error.what());
-      return wam::cli::kExitCrash;
+      return failure(wam::cli::kExitCrash, fmt::format("wam-separability: error: {}", error.what()));
     } catch (const wam::InputError& error) {
-      fmt::print(stderr, "wam-separability: error: {}\n", error.what());
-      return wam::cli::kExitBadInput;
+      return failure(wam::cli::kExitBadInput, fmt::format("wam-separability: error: {}", error.what()));
     } catch (const std::bad_alloc&) {
-      fmt::print(stderr, "wam-separability: error: out of memory\n");
-      return wam::cli::kExitBadInput;
+      return failure(wam::cli::kExitBadInput, "wam-separability: error: out of memory");
     } catch (const std::exception& error) {
-      fmt::print(stderr, "wam-separability: internal error: {} (please report)\n", error.what());
-      return wam::cli::kExitInternal;
+      return failure(wam::cli::kExitInternal, fmt::format("wam-separability: internal error: {} (please report)", error.what()));
     }
   }
   std::vector<std::string> names;

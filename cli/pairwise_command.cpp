@@ -8,6 +8,7 @@
 #include "cli/metric_options.hpp"
 #include "cli/pairwise_output.hpp"
 #include "cli/progress.hpp"
+#include "cli/rank_output.hpp"
 #include "cli/report_parts.hpp"
 
 namespace wam::cli {
@@ -34,6 +35,7 @@ int run_pairwise_command(const std::vector<std::string>& args) {
   const auto dumps = metric.open_dumps();
   const auto sweep = run_pairwise_sweep(metric, dumps);
   const auto& run = sweep.run;
+  if (!this_rank_writes()) return kExitOk;  // rank 0 of an MPI job writes and prints
   if (!output.empty()) {
     const auto tables = pairwise_tables(dumps, sweep.groups, metric.alpha, run);
     io::OutputSet set;
@@ -65,6 +67,7 @@ int run_groups(const std::vector<std::string>& args) {
   const auto dumps = metric.open_dumps();
   const auto sweep = run_pairwise_sweep(metric, dumps);
   const auto groupings = analysis::group_matrices(dumps, sweep.groups, sweep.run.matrices, rule);
+  if (!this_rank_writes()) return kExitOk;  // rank 0 of an MPI job writes and prints
   if (!output.empty()) {
     const auto table = grouping_table(groupings, rule);
     io::OutputSet set;

@@ -11,6 +11,7 @@
 #include "analysis/sweep_warnings.hpp"
 #include "cli/calibration.hpp"
 #include "cli/command.hpp"
+#include "cli/rank_output.hpp"
 #include "cli/output_option.hpp"
 #include "io/atomic_output.hpp"
 #include "cli/metric_options.hpp"
@@ -126,6 +127,7 @@ int run_predict(const std::vector<std::string>& args) {
   }
   const auto predictions = analysis::predict_groups(cases, threshold, metric.alpha);
   const auto calibration = outcomes_path.empty() ? std::optional<Calibration>{} : calibrate(all_pairs, outcomes_path, metric.alpha);
+  if (!this_rank_writes()) return kExitOk;  // rank 0 of an MPI job writes and prints
   if (!output.empty()) {
     auto metadata = cases_path.empty() ? metric.metadata("predict", record)
                                        : io::Metadata{{"tool", "wam-separability 0.1.0"},

@@ -10,6 +10,7 @@
 #include "io/atomic_output.hpp"
 #include "cli/metric_options.hpp"
 #include "cli/progress.hpp"
+#include "cli/rank_output.hpp"
 #include "cli/report_parts.hpp"
 #include "cli/text_table.hpp"
 #include "io/output_set.hpp"
@@ -44,6 +45,7 @@ int run_separability(const std::vector<std::string>& args) {
   progress.finish();
   const auto summaries = analysis::summarize_sets(dumps, groups, sets, results);
   const RunRecord record{selected.dropped_samples, metric.note_warnings(dumps, groups, sets, results), selected.axes};
+  if (!this_rank_writes()) return kExitOk;  // rank 0 of an MPI job writes and prints
   if (!output.empty()) {
     const auto rows = analysis::sweep_table(dumps, groups, sets, results, metric.alpha, analysis::TaskColumns::single);
     const auto arrays = io::array_document(analysis::sweep_point_arrays(results, metric.save_null));

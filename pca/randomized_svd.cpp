@@ -69,11 +69,10 @@ Eigen::MatrixXd next_krylov_block(const Eigen::Ref<const Eigen::MatrixXd>& K, Ei
   return Q;
 }
 
-void validate(const RowBlockSource& source, const RandomizedSvdOptions& options) {
+void validate(Eigen::Index cols, const RandomizedSvdOptions& options) {
   const auto fail = [](const std::string& what) { throw std::invalid_argument("randomized_svd: " + what); };
-  if (options.k < 1 || options.k > source.cols())
-    fail("need 1 <= k <= columns (k = " + std::to_string(options.k) + ", columns = " + std::to_string(source.cols()) +
-         ")");
+  if (options.k < 1 || options.k > cols)
+    fail("need 1 <= k <= columns (k = " + std::to_string(options.k) + ", columns = " + std::to_string(cols) + ")");
   if (options.oversampling < 0) fail("oversampling must be >= 0");
   if (options.power_iterations < -1) fail("power_iterations must be >= 0, or -1 for the default");
   if (options.threads < 1) fail("threads must be >= 1");
@@ -82,8 +81,17 @@ void validate(const RowBlockSource& source, const RandomizedSvdOptions& options)
 }  // namespace
 
 RandomizedSvdResult randomized_svd(const RowBlockSource& source, const RandomizedSvdOptions& options) {
-  validate(source, options);
-  const Eigen::Index dim = source.cols(), k = options.k;
+  validate(source.cols(), options);
+  GramOperatorPass gram(source.cols(), std::min<Eigen::Index>(options.k + options.oversampling, source.cols()), options.threads);
+  return randomized_svd(source.cols(), source.rows(), [&](const Eigen::Ref<const Eigen::MatrixXd>& Q, Eigen::Ref<Eigen::MatrixXd> W,
+                                                          double* squared_norm) { return gram.apply(source, Q, W, squared_norm); },
+                        options);
+}
+
+RandomizedSvdResult randomized_svd(Eigen::Index cols, Eigen::Index source_rows, const GramPass& apply,
+                                   const RandomizedSvdOptions& options) {
+  validate(cols, options);
+  const Eigen::Index dim = cols, k = options.k;
   const Eigen::Index block = std::min<Eigen::Index>(k + options.oversampling, dim);
   const int power_iterations = options.power_iterations < 0 ? kDefaultPowerIterations : options.power_iterations;
   const Eigen::Index max_basis = std::min<Eigen::Index>(dim, block * (power_iterations + 1));
@@ -95,15 +103,14 @@ RandomizedSvdResult randomized_svd(const RowBlockSource& source, const Randomize
 
   Eigen::MatrixXd K(dim, max_basis), W(dim, max_basis);  // Krylov basis and A'A K
   K.leftCols(block) = next_krylov_block(K.leftCols(0), std::move(omega));
-  GramOperatorPass gram(dim, block, options.threads);
   RandomizedSvdResult result;
   Eigen::Index used = 0, width = block;
   for (int pass = 0; pass <= power_iterations && width > 0; ++pass) {
-    const Eigen::Index rows = gram.apply(source, K.middleCols(used, width), W.middleCols(used, width),
-                                         pass == 0 ? &result.total_squared_norm : nullptr);
-    if (rows != source.rows())
+    const Eigen::Index rows = apply(K.middleCols(used, width), W.middleCols(used, width),
+                                    pass == 0 ? &result.total_squared_norm : nullptr);
+    if (rows != source_rows)
       throw std::runtime_error("randomized_svd: the source yielded " + std::to_string(rows) + " rows, expected " +
-                               std::to_string(source.rows()));
+                               std::to_string(source_rows));
     result.rows = rows;
     result.passes = pass + 1;
     const Eigen::Index next = std::min(block, max_basis - used - width);

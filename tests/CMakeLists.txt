@@ -34,6 +34,9 @@ foreach(script ${WAM_REFERENCE_TESTS})
   include(${script})
 endforeach()
 add_subdirectory(layering)
+if(TARGET wam-separability-mpi)
+  add_subdirectory(mpi)
+endif()
 
 # cmake --install's tree serves a project outside this one (find_package(wam_separability)).
 add_test(NAME install.consumer_project

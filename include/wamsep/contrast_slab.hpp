@@ -9,6 +9,9 @@ struct ContrastSlab {
   std::size_t entry = 0;  // index into DumpSet::entries()
   int layer_position = 0;
   int timestep_position = 0;
+  // The pairs used: [first_pair, first_pair + pair_count) of the slab's pairing; pair_count < 0: all
+  // (a distributed basis splits a slab's rows into chunks: analysis/distributed_basis.cpp).
+  std::int64_t first_pair = 0, pair_count = -1;
 };
 
 inline constexpr std::uint64_t kDefaultBasisMemory = std::uint64_t(512) << 20;  // 512 MiB

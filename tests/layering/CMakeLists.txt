@@ -23,6 +23,7 @@ wam_layering_probe(io_cannot_include_analysis wam_io_sources "\"analysis/sweep_t
 wam_layering_probe(analysis_cannot_include_hdf5 wam_analysis_sources "<hdf5.h>" fails)
 wam_layering_probe(analysis_cannot_include_io_internals wam_analysis_sources "\"io/hdf5_handle.hpp\"" fails)
 wam_layering_probe(analysis_cannot_include_cli wam_analysis_sources "\"cli/command.hpp\"" fails)
+wam_layering_probe(analysis_cannot_include_mpi wam_analysis_sources "<mpi.h>" fails)
 wam_layering_probe(analysis_sees_io_exports wam_analysis_sources "\"io/result_table.hpp\"" builds)
 wam_layering_probe(analysis_sees_public_api wam_analysis_sources "\"wamsep/wamsep.hpp\"" builds)
 wam_layering_probe(io_sees_hdf5 wam_io_sources "\"io/hdf5_handle.hpp\"" builds)
@@ -31,3 +32,8 @@ wam_layering_probe(io_sees_hdf5 wam_io_sources "\"io/hdf5_handle.hpp\"" builds)
 # named anywhere but io/.
 add_test(NAME layering.include_lines
          COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/check_include_lines.cmake)
+
+# The plain CLI has no MPI in it (README "MPI"): no MPI symbol, no MPI library.
+add_test(NAME layering.plain_cli_has_no_mpi
+         COMMAND ${CMAKE_COMMAND} -DBINARY=$<TARGET_FILE:wam-separability> -DWAM_MPI=${WAM_MPI}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/check_no_mpi.cmake)

@@ -1,0 +1,10 @@
+# -DBINARY=the CLI: fails if a plain build's CLI names an MPI function or links an MPI library.
+if(WAM_MPI)
+  message(STATUS "WAM_MPI=ON: the CLI is the MPI one; nothing to check")
+  return()
+endif()
+file(STRINGS ${BINARY} hits REGEX "MPI_Init|MPI_Abort|libmpi\\.so")
+if(hits)
+  message(FATAL_ERROR "${BINARY} holds MPI: ${hits}")
+endif()
+message(STATUS "${BINARY}: no MPI symbol or library")
