@@ -1,5 +1,9 @@
 #include "cli/option_groups.hpp"
 
+#include <cstdlib>
+
+#include "analysis/work_split.hpp"
+
 #include <algorithm>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -108,11 +112,22 @@ void DropNonFiniteOption::add_metadata(io::Metadata& metadata, std::int64_t drop
   metadata.emplace_back("dropped_samples", dropped_samples);
 }
 
-int ThreadsOption::default_threads() { return static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 256u)); }
+int ThreadsOption::default_threads() {
+  unsigned cores = std::clamp(std::thread::hardware_concurrency(), 1u, 256u);
+  // Ranks of an MPI job share their node's cores: each takes its part (the launchers say how many
+  // ranks run on this node).
+  if (const auto* split = analysis::work_split(); split && split->ranks() > 1)
+    for (const char* name : {"OMPI_COMM_WORLD_LOCAL_SIZE", "MPI_LOCALNRANKS", "SLURM_NTASKS_PER_NODE"})
+      if (const char* value = std::getenv(name); value && std::atoi(value) > 0) {
+        cores = std::max(1u, cores / static_cast<unsigned>(std::atoi(value)));
+        break;
+      }
+  return static_cast<int>(cores);
+}
 
 void ThreadsOption::add_to(po::options_description& options) {
   options.add_options()("threads", po::value(&threads)->default_value(threads),
-                        "worker threads, default all cores (results identical for any value)");
+                        "worker threads, default all cores (under MPI: per rank, the node's cores divided among its ranks); results identical for any value");
 }
 
 void ThreadsOption::check() const {

@@ -115,7 +115,7 @@ TEST_CASE("a basis' row chunks hold every row once, in order, whole pairs, at mo
   spec.timesteps = 1;
   spec.pairs = 30;
   spec.rows = 700;  // 21000 rows per (task, layer): each slab is cut, and chunks span slabs
-  spec.dim = 4;
+  spec.dim = 20;
   spec.groups = {{0}, {1}};
   const std::string file = (dir / "rows.h5").string();
   analysis::write_synthetic_dump(file, spec);
