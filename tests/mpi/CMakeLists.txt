@@ -4,7 +4,7 @@ find_program(WAM_MPIRUN NAMES mpirun mpiexec HINTS ${MPIEXEC_EXECUTABLE})
 if(NOT WAM_MPIRUN)
   return()
 endif()
-foreach(case separability pairwise groups predict analyze basis basis_per_layer
+foreach(case separability pairwise groups predict analyze basis basis_per_layer rank_zero_alone
              fault_throw fault_kill fault_last_rank_nan fault_last_rank_corrupt fault_basis_last_rank)
   add_test(NAME mpi.${case}
            COMMAND ${WAM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/mpi_runs.py ${case} --plain $<TARGET_FILE:wam-separability>

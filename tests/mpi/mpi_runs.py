@@ -214,7 +214,25 @@ def fault(case):
     sys.exit(f"unknown case {case}")
 
 
-if args.case in COMMANDS:
+def rank_zero_alone():
+    """synth (and inspect, lqr) split no work: rank 0 alone runs them, so the file is written once."""
+    os.makedirs(out_dir)
+    spec = ["synth", "-o", os.path.join(out_dir, "run.h5"), "--seed", "3", "--n-tasks", "2", "--n-layers", "2",
+            "--n-timesteps", "1", "--pairs", "4", "--dim", "20", "--groups", "0;1"]
+    run([args.plain] + spec)
+    files = take_outputs("plain")
+    mpirun(3, spec)
+    check(take_outputs("r3") == files == ["run.h5"], "synth under mpirun: other files")
+    same_files("r3", "plain", files)
+    dump = os.path.join(work, "plain", "run.h5")
+    inspected = mpirun(3, ["inspect", dump])
+    check(inspected.stdout == run([args.plain, "inspect", dump]).stdout, "inspect under mpirun: other output")
+    print("synth and inspect under mpirun -n 3: rank 0 alone, the plain build's dump and output")
+
+
+if args.case == "rank_zero_alone":
+    rank_zero_alone()
+elif args.case in COMMANDS:
     compare_command(args.case)
 else:
     fault(args.case)
