@@ -58,7 +58,7 @@ def synth(name, *options):
     return path
 
 
-sweep_dump = lambda: synth("sweep.h5", "--n-tasks", "4", "--n-layers", "4", "--n-timesteps", "2", "--pairs", "12", "--dim", "32",
+sweep_dump = lambda: synth("sweep.h5", "--n-tasks", "4", "--n-layers", "4", "--n-timesteps", "2", "--pairs", "8", "--dim", "32",
                            "--groups", "0,2;1,3")
 basis_dump = lambda: synth("rows.h5", "--n-tasks", "3", "--n-layers", "3", "--n-timesteps", "1", "--pairs", "20", "--dim", "24",
                            "--rows", "300", "--groups", "0,1;2")
@@ -120,6 +120,7 @@ def compare_command(case):
         result = mpirun(ranks, arguments(dump))
         check(take_outputs(f"r{ranks}") == files, f"R = {ranks}: other files")
         check(result.stdout == plain.stdout, f"R = {ranks}: stdout differs from the plain build's")
+        check(result.stderr == plain.stderr, f"R = {ranks}: stderr {result.stderr!r}, the plain build's {plain.stderr!r}")
         same_files(f"r{ranks}", "r1", files)
         if case == "basis":  # bases of several row chunks: the Gram sums in another order than one process's
             close_bases(f"r{ranks}", "plain")
