@@ -25,7 +25,10 @@ from bench_util import run
 SWEEP = ["--n-tasks", "10", "--n-layers", "8", "--n-timesteps", "2", "--pairs", "30", "--dim", "512", "--no-checksum"]
 ROWS = ["--n-tasks", "4", "--n-layers", "4", "--n-timesteps", "1", "--pairs", "32", "--rows", "128", "--dim", "512", "--groups", "0,1;2,3",
         "--no-checksum"]
-ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", WAM_MPI_STATS="1")
+# mpi_yield_when_idle: a rank waiting in a collective yields its core instead of spinning on it (the
+# default spins, which on a machine with more busy processes than cores takes time from the ranks still working).
+ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", WAM_MPI_STATS="1",
+           OMPI_MCA_mpi_yield_when_idle="1")
 
 
 def timed(cmd):
