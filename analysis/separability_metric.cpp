@@ -137,6 +137,7 @@ MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int6
   result.explained_variance_ratio = directions.explained_variance_ratio;
   result.cos_pc1_mean_difference = directions.cos_pc1_mean_difference;
   result.pca_rank = directions.rank;
+  result.pca_method = directions.method;
   // Only the numerically real directions: a completion of a rank-deficient set is arbitrary.
   result.components = directions.rank;
   const Eigen::MatrixXd V = directions.V.leftCols(directions.rank);

@@ -53,7 +53,7 @@ io::ResultTable sweep_table(const io::DumpSet& dumps, const std::vector<TaskGrou
   std::vector<bool> converged;
   const std::size_t k = std::max<std::size_t>(table_components(results), 1);
   std::vector<double> timestep, hinge, accuracy, objective, gap, explained, cosine, w, b, scale;
-  std::vector<std::string> null_kind;
+  std::vector<std::string> null_kind, pca_method;
   std::vector<double> null_median, null_q05, p_value, cv_hinge, cv_accuracy;
   for (std::size_t s = 0; s < sets.size(); ++s) {
     const auto& group = groups[sets[s].group];
@@ -93,6 +93,7 @@ io::ResultTable sweep_table(const io::DumpSet& dumps, const std::vector<TaskGrou
         scale.push_back(r.scale);
         rank.push_back(r.pca_rank);
         components.push_back(r.components);
+        pca_method.push_back(pca::pca_method_name(r.pca_method));
         null_kind.push_back(null_kind_name(r.null_kind));
         null_median.push_back(r.null_median);
         null_q05.push_back(r.null_q05);
@@ -130,6 +131,10 @@ io::ResultTable sweep_table(const io::DumpSet& dumps, const std::vector<TaskGrou
   table.add("point_scale", "the factor the projected points were divided by (the point scaling)", scale);
   table.add("pca_rank", "numerical rank of the contrastive directions", rank);
   table.add("components", "principal directions this row used: k, or fewer where D or the rank is smaller", components);
+  table.add("pca_method",
+            "how the principal directions were computed (all exact): gram (P x P Gram matrix), covariance (D x D, more pairs "
+            "than D) or krylov (matrix-free block Krylov, certified by its residuals; large P)",
+            pca_method);
   if (has_null(results)) {
     const std::vector<double> q_value = benjamini_hochberg(p_value);
     std::vector<bool> beats_chance;

@@ -150,6 +150,73 @@ void multiply_tile(const FloatRows& x, const double* v, Eigen::Index ldv, Eigen:
     }
 }
 
+// out[:, c0 .. c0 + kWidth) += sum over the tile's rows of a_i (a_i' v_c), a_i = x_i - m (m = 0
+// unless kCenter), for the rows [r0, r0 + 4) of x.
+template <int kWidth, bool kCenter>
+void covariance_tile(const FloatRows& x, const double* mean, const double* v, Eigen::Index ldv, Eigen::Index r0,
+                     Eigen::Index c0, double* out, Eigen::Index ldo) {
+  constexpr int kTile = 4;
+  const float* a[kTile];
+  tile_rows(x, r0, a);
+  const int live = static_cast<int>(std::min<Eigen::Index>(kTile, x.rows - r0));
+  Vec8d acc[kTile][kWidth] = {};
+  const Eigen::Index full = x.cols / kLanes * kLanes;
+  for (Eigen::Index j = 0; j < full; j += kLanes) {
+    const Vec8d m = kCenter ? load8(mean + j) : Vec8d{};
+    Vec8d columns[kWidth];
+#pragma GCC unroll 4
+    for (int c = 0; c < kWidth; ++c) columns[c] = load8(v + (c0 + c) * ldv + j);
+#pragma GCC unroll 4
+    for (int i = 0; i < kTile; ++i) {
+      const Vec8d row = load8(a[i] + j) - m;
+#pragma GCC unroll 4
+      for (int c = 0; c < kWidth; ++c) acc[i][c] += row * columns[c];
+    }
+  }
+  double s[kTile][kWidth];
+  for (int i = 0; i < kTile; ++i)
+    for (int c = 0; c < kWidth; ++c) {
+      double sum = sum_lanes(acc[i][c]);
+      for (Eigen::Index j = full; j < x.cols; ++j)
+        sum += (static_cast<double>(a[i][j]) - (kCenter ? mean[j] : 0.0)) * v[(c0 + c) * ldv + j];
+      s[i][c] = i < live ? sum : 0.0;  // a repeated last row adds nothing
+    }
+  for (Eigen::Index j = 0; j < full; j += kLanes) {
+    const Vec8d m = kCenter ? load8(mean + j) : Vec8d{};
+    Vec8d rows[kTile];
+#pragma GCC unroll 4
+    for (int i = 0; i < kTile; ++i) rows[i] = load8(a[i] + j) - m;
+#pragma GCC unroll 4
+    for (int c = 0; c < kWidth; ++c) {
+      Vec8d o = load8(out + (c0 + c) * ldo + j);
+      o += ((rows[0] * s[0][c] + rows[1] * s[1][c]) + (rows[2] * s[2][c] + rows[3] * s[3][c]));
+      store(out + (c0 + c) * ldo + j, o);
+    }
+  }
+  for (Eigen::Index j = full; j < x.cols; ++j) {
+    const double m = kCenter ? mean[j] : 0.0;
+    for (int c = 0; c < kWidth; ++c) {
+      double sum = 0.0;
+      for (int i = 0; i < kTile; ++i) sum += (static_cast<double>(a[i][j]) - m) * s[i][c];
+      out[(c0 + c) * ldo + j] += sum;
+    }
+  }
+}
+
+template <bool kCenter>
+void covariance_product_impl(const FloatRows& x, const double* mean, const double* v, Eigen::Index ldv,
+                             Eigen::Index width, double* out, Eigen::Index ldo) {
+  for (Eigen::Index r0 = 0; r0 < x.rows; r0 += 4)
+    for (Eigen::Index c0 = 0; c0 < width; c0 += 4) {
+      switch (std::min<Eigen::Index>(4, width - c0)) {
+        case 4: covariance_tile<4, kCenter>(x, mean, v, ldv, r0, c0, out, ldo); break;
+        case 3: covariance_tile<3, kCenter>(x, mean, v, ldv, r0, c0, out, ldo); break;
+        case 2: covariance_tile<2, kCenter>(x, mean, v, ldv, r0, c0, out, ldo); break;
+        default: covariance_tile<1, kCenter>(x, mean, v, ldv, r0, c0, out, ldo);
+      }
+    }
+}
+
 }  // namespace
 
 double squared_norm(const float* data, Eigen::Index count) {
@@ -211,6 +278,40 @@ void multiply(const FloatRows& x, const double* v, Eigen::Index ldv, Eigen::Inde
       }
     }
   }
+}
+
+void covariance_product(const FloatRows& x, const double* mean, const double* v, Eigen::Index ldv, Eigen::Index width,
+                        double* out, Eigen::Index ldo) {
+  for (Eigen::Index c = 0; c < width; ++c) std::fill(out + c * ldo, out + c * ldo + x.cols, 0.0);
+  if (x.rows == 0) return;
+  if (mean)
+    covariance_product_impl<true>(x, mean, v, ldv, width, out, ldo);
+  else
+    covariance_product_impl<false>(x, nullptr, v, ldv, width, out, ldo);
+}
+
+double centred_squared_norm(const FloatRows& x, const double* mean) {
+  if (!mean) {
+    double total = 0.0;
+    for (Eigen::Index r = 0; r < x.rows; ++r) total += squared_norm(x.row(r), x.cols);
+    return total;
+  }
+  const Eigen::Index full = x.cols / kLanes * kLanes;
+  double total = 0.0;
+  for (Eigen::Index r = 0; r < x.rows; ++r) {
+    Vec8d acc = {};
+    for (Eigen::Index j = 0; j < full; j += kLanes) {
+      const Vec8d a = load8(x.row(r) + j) - load8(mean + j);
+      acc += a * a;
+    }
+    double sum = sum_lanes(acc);
+    for (Eigen::Index j = full; j < x.cols; ++j) {
+      const double a = static_cast<double>(x.row(r)[j]) - mean[j];
+      sum += a * a;
+    }
+    total += sum;
+  }
+  return total;
 }
 
 }  // namespace wam::pca::kernels

@@ -38,4 +38,14 @@ void multiply_transposed(const FloatRows& x, const double* w, Eigen::Index width
 void multiply(const FloatRows& x, const double* v, Eigen::Index ldv, Eigen::Index width, double* out,
               Eigen::Index ldo);
 
+// out (x.cols x width, column-major, leading dimension ldo) = X_c' X_c v, X_c = X - 1 m' with m = mean
+// (or X itself if mean is null), for v (x.cols x width) column-major with leading dimension ldv:
+// one pass over the rows, four at a time (each tile's dot products, then its rank-4 update), in a
+// fixed order. The matrix-free route of top_directions applies it (pca/block_krylov.cpp).
+void covariance_product(const FloatRows& x, const double* mean, const double* v, Eigen::Index ldv, Eigen::Index width,
+                        double* out, Eigen::Index ldo);
+
+// sum over the rows of |x_r - m|^2 (|x_r|^2 if mean is null), accumulated in double.
+double centred_squared_norm(const FloatRows& x, const double* mean);
+
 }  // namespace wam::pca::kernels

@@ -28,6 +28,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "pca/block_krylov.hpp"
 #include "pca/orthonormal_basis.hpp"
 #include "pca/small_matrix_kernels.hpp"
 #include "pca/top_eigenpairs.hpp"
@@ -63,14 +64,109 @@ void apply_sign_convention(Directions& result) {
   result.cos_pc1_mean_difference = mean_norm > 0.0 ? std::abs(dot) / mean_norm : 0.0;
 }
 
+// sigma, V and the rest from the top eigenpairs (values descending, vectors D x count) of the
+// covariance X_c' X_c: the ending of the covariance and matrix-free routes.
+void finish_from_covariance(const Eigen::VectorXd& values, const Eigen::MatrixXd& vectors, Eigen::Index k, double total,
+                            double tolerance, PcaMethod method, Directions& result) {
+  const Eigen::Index dim = result.mean_difference.size();
+  Eigen::Index rank = 0;
+  while (total > 0.0 && rank < values.size() && values(rank) > tolerance) ++rank;
+  result.singular_values = Eigen::VectorXd::Zero(k);
+  for (Eigen::Index i = 0; i < rank; ++i) result.singular_values(i) = std::sqrt(std::max(values(i), 0.0));
+  result.V.resize(dim, k);
+  if (rank > 0) result.V.leftCols(rank) = vectors.leftCols(rank);
+  rank = orthonormalize_leading_columns(result.V, rank);
+  result.singular_values.tail(k - rank).setZero();
+  complete_orthonormal_basis(result.V, rank);
+  result.rank = static_cast<int>(rank);
+  result.explained_variance_ratio =
+      total > 0.0 ? Eigen::VectorXd(result.singular_values.array().square() / total) : Eigen::VectorXd::Zero(k);
+  result.method = method;
+  apply_sign_convention(result);
+}
+
+double rank_tolerance(Eigen::Index rows, double total, const DirectionsOptions& options) {
+  return std::max(8.0 * static_cast<double>(rows) * std::numeric_limits<double>::epsilon() * total,
+                  options.noise_floor * options.noise_floor);
+}
+
+// More rows than columns: the D x D covariance X_c' X_c, accumulated over blocks of rows converted
+// to double (so that no double copy of all P x D values is needed), cost ~ P D^2 / 2.
+Directions covariance_directions(const kernels::FloatRows& x_rows, const DirectionsOptions& options, Workspace& ws) {
+  constexpr Eigen::Index kBlockRows = 128;
+  const Eigen::Index rows = x_rows.rows, dim = x_rows.cols, k = options.k;
+  Directions result;
+  result.mean_difference.setZero(dim);
+  kernels::row_mean(x_rows, result.mean_difference.data());
+  Eigen::Map<Eigen::MatrixXd> block(grow(ws.converted, static_cast<std::size_t>(kBlockRows * dim)), kBlockRows, dim);
+  ws.gram.setZero(dim, dim);
+  for (Eigen::Index r0 = 0; r0 < rows; r0 += kBlockRows) {
+    const Eigen::Index count = std::min(kBlockRows, rows - r0);
+    for (Eigen::Index i = 0; i < count; ++i) {
+      block.row(i) = Eigen::Map<const Eigen::RowVectorXf>(x_rows.row(r0 + i), dim).cast<double>();
+      if (options.center) block.row(i) -= result.mean_difference.transpose();
+    }
+    ws.gram.selfadjointView<Eigen::Lower>().rankUpdate(block.topRows(count).transpose());
+  }
+  const double total = ws.gram.trace();
+  if (!std::isfinite(total)) throw std::invalid_argument("top_directions: input is not finite");
+  const double tolerance = rank_tolerance(rows, total, options);
+  const TopEigenpairs top = top_eigenpairs(ws.gram, k, tolerance);
+  finish_from_covariance(top.values, top.vectors, k, total, tolerance, PcaMethod::covariance, result);
+  return result;
+}
+
+// The matrix-free route; false (result untouched but for the mean) where the Krylov method did
+// not converge, and the caller takes the Gram route.
+bool krylov_directions(const kernels::FloatRows& x_rows, const DirectionsOptions& options, Directions& result) {
+  const Eigen::Index rows = x_rows.rows, k = options.k;
+  Eigen::VectorXd& mean = result.mean_difference;
+  kernels::row_mean(x_rows, mean.data());
+  const double* centre = options.center ? mean.data() : nullptr;
+  const double total = kernels::centred_squared_norm(x_rows, centre);  // ||X_c||_F^2
+  if (!std::isfinite(total)) throw std::invalid_argument("top_directions: input is not finite");
+  // The Gram route's threshold: the trace of X X' is that of X' X.
+  const double tolerance = rank_tolerance(rows, total, options);
+  const bool hint = !options.center && mean.squaredNorm() > 0.0;
+  // Give up where the explicit route is cheaper: it costs ~ min(P, D) P D / 2 multiply-adds at GEMM
+  // speed plus its own Lanczos iterations, about min(P, D) products (measured on the synthetic
+  // dumps of bench/scaling.py, whose noise-dominated PC2 and PC3 need ~200 products at P = 1000).
+  const int budget = options.route == DirectionsOptions::Route::krylov
+                         ? kMaxKrylovProducts
+                         : static_cast<int>(std::clamp<Eigen::Index>(std::min(rows, x_rows.cols) / 2, 24, kMaxKrylovProducts));
+  const KrylovEigenpairs top = top_covariance_eigenpairs(x_rows, centre, k, hint ? mean.data() : nullptr, tolerance, budget);
+  if (!top.converged || !top.values.allFinite() || !top.vectors.allFinite()) return false;
+  finish_from_covariance(top.values, top.vectors, k, total, tolerance, PcaMethod::krylov, result);
+  return true;
+}
+
 }  // namespace
+
+const char* pca_method_name(PcaMethod method) {
+  switch (method) {
+    case PcaMethod::gram: return "gram";
+    case PcaMethod::covariance: return "covariance";
+    case PcaMethod::krylov: return "krylov";
+  }
+  return "?";
+}
 
 Directions top_directions(const FloatRowTable& d, const DirectionsOptions& options) {
   const Eigen::Index rows = static_cast<Eigen::Index>(d.rows.size()), dim = d.cols, k = options.k;
   if (k < 1 || k > dim)
     throw std::invalid_argument("top_directions: need 1 <= k <= number of columns (k = " + std::to_string(k) +
                                 ", columns = " + std::to_string(dim) + ")");
+  const bool krylov = options.route == DirectionsOptions::Route::krylov ||
+                      (options.route == DirectionsOptions::Route::by_size && rows > kKrylovRows);
+  if (krylov && rows > 0) {
+    Directions result;
+    result.mean_difference.setZero(dim);
+    if (krylov_directions(kernels::float_rows(d), options, result)) return result;
+  }
   Workspace& ws = thread_workspace();
+  if (options.route == DirectionsOptions::Route::covariance ||
+      (rows > dim && rows > kMaxTiledRows && options.route != DirectionsOptions::Route::gram))
+    return covariance_directions(kernels::float_rows(d), options, ws);
   const bool tiled = rows <= kMaxTiledRows;
   const kernels::FloatRows x_rows = kernels::float_rows(d);
   Directions result;
@@ -88,7 +184,8 @@ Directions top_directions(const FloatRowTable& d, const DirectionsOptions& optio
     for (Eigen::Index i = 0; i < rows; ++i) x->row(i) = Eigen::Map<const Eigen::RowVectorXf>(d.rows[i], dim).cast<double>();
     mean = x->colwise().mean().transpose();
     if (options.center) x->rowwise() -= mean.transpose();
-    ws.gram.noalias() = *x * x->transpose();
+    ws.gram.setZero();
+    ws.gram.selfadjointView<Eigen::Lower>().rankUpdate(*x);  // half the products of X X'; the lower triangle is used
   }
   const double total = ws.gram.trace();  // ||X||_F^2
   if (!std::isfinite(total)) throw std::invalid_argument("top_directions: input is not finite");

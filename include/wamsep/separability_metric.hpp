@@ -84,6 +84,7 @@ struct MetricResult {
   double scale = 1.0;                        // the points were divided by this (after centring)
   int pca_rank = 0;
   int components = 0;                        // principal directions used: min(k, D)
+  pca::PcaMethod pca_method = pca::PcaMethod::gram;  // how the directions were computed
   std::int64_t n_pairs = 0, n_pos = 0, n_neg = 0;
   Eigen::MatrixXf points;                    // (n_pos + n_neg) x components, as given to the SVM
   std::vector<std::int8_t> labels;           // +1 pos, -1 neg, in the order of `points`

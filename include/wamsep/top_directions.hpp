@@ -15,7 +15,17 @@ struct DirectionsOptions {
   // Singular values at or below this count as zero in the rank (e.g. what float32 rounding of the
   // inputs can produce); the double-precision threshold below applies in any case.
   double noise_floor = 0.0;
+  // Forces a route (tests, benchmarks); by default the size decides (kKrylovRows).
+  enum class Route { by_size, gram, covariance, krylov } route = Route::by_size;
 };
+
+// How the directions were computed: the P x P Gram matrix X X' (cost ~ P^2 D / 2), the D x D
+// covariance X' X (more rows than columns: ~ P D^2 / 2), or the matrix-free block Krylov method on
+// the covariance (~ 2 P D per product, pca/block_krylov.cpp), which top_directions tries first
+// above kKrylovRows rows and keeps where its residual certificate holds within a product budget
+// smaller than the explicit route's cost. All three are exact to the same tolerance.
+enum class PcaMethod { gram, covariance, krylov };
+const char* pca_method_name(PcaMethod method);
 
 struct Directions {
   Eigen::MatrixXd V;                         // D x k orthonormal columns (fewer if rank < k: padded, see .cpp)
@@ -24,7 +34,12 @@ struct Directions {
   Eigen::VectorXd mean_difference;           // D: mean of the d_k
   double cos_pc1_mean_difference = 0.0;      // cos(V.col(0), mean_difference), >= 0 by the sign convention
   int rank = 0;                              // numerical rank of the (centred) data, capped at k
+  PcaMethod method = PcaMethod::gram;
 };
+
+// Above this many rows top_directions takes the matrix-free route (where the Gram matrix costs
+// more; measured on the target machines, see the .cpp), unless DirectionsOptions::method says.
+inline constexpr long kKrylovRows = 160;
 
 // Sign convention: PC1 points along the mean difference (positive dot product); every other PC has
 // its largest-magnitude component positive. Deterministic for identical input.
