@@ -7,6 +7,7 @@
 #include <limits>
 #include <string>
 #include <thread>
+#include <tuple>
 
 #include "pca/normal_sampler.hpp"
 #include "wamsep/top_directions.hpp"
@@ -14,6 +15,7 @@
 
 using wam::pca::DirectionsOptions;
 using wam::pca::top_directions;
+using RowMatrix = wam::pca::RowMajorMatrixXf;
 
 namespace {
 
@@ -303,22 +305,98 @@ TEST_CASE("top_directions matches numpy's SVD", "[pca][reference]") {
     in.read(reinterpret_cast<char*>(v.data()), static_cast<std::streamsize>(sizeof(double) * cols * k));
     REQUIRE(in.good());
 
-    INFO("case " << name);
-    const auto got = top_directions(Eigen::MatrixXf(d), {.k = k, .center = center});
-    for (int i = 0; i < k; ++i) {
-      INFO("component " << i);
-      CHECK(got.singular_values(i) == Approx(s(i)).epsilon(1e-6));
-      CHECK(got.explained_variance_ratio(i) == Approx(s(i) * s(i) / total).epsilon(1e-6));
+    // Every route on every case: the one the size picks, and each forced (where it applies).
+    using Route = DirectionsOptions::Route;
+    for (const Route route : {Route::by_size, Route::gram, Route::covariance, Route::krylov}) {
+      INFO("case " << name << ", route " << static_cast<int>(route));
+      const auto got = top_directions(Eigen::MatrixXf(d), {.k = k, .center = center, .route = route});
+      if (route == Route::covariance) CHECK(got.method == wam::pca::PcaMethod::covariance);
+      // Krylov keeps only a certified answer: on these cases it always is.
+      if (route == Route::krylov) CHECK(got.method == wam::pca::PcaMethod::krylov);
+      for (int i = 0; i < k; ++i) {
+        INFO("component " << i);
+        CHECK(got.singular_values(i) == Approx(s(i)).epsilon(1e-6));
+        CHECK(got.explained_variance_ratio(i) == Approx(s(i) * s(i) / total).epsilon(1e-6));
+      }
+      CHECK(orthonormality_error(got.V) < 1e-12);
+      // The subspace is defined where the spectrum has a gap after component k.
+      const double gap = s.size() > k ? 1.0 - s(k) / s(k - 1) : 1.0;
+      if (gap > 1e-3) CHECK(principal_cosines(got.V, v).minCoeff() >= 1.0 - 1e-8);
+      // Per component, wherever that singular value is isolated.
+      for (int i = 0; i < k; ++i) {
+        const double below = i + 1 < s.size() ? s(i + 1) : 0.0, above = i > 0 ? s(i - 1) : 2.0 * s(0);
+        if (s(i) - below > 1e-3 * s(i) && above - s(i) > 1e-3 * s(i))
+          CHECK(std::abs(got.V.col(i).dot(v.col(i))) >= 1.0 - 1e-8);
+      }
+      const double cosine = std::abs(got.V.col(0).dot(got.mean_difference)) / got.mean_difference.norm();
+      CHECK(got.cos_pc1_mean_difference == Approx(cosine).epsilon(1e-12));
     }
-    CHECK(orthonormality_error(got.V) < 1e-12);
-    // The subspace is defined where the spectrum has a gap after component k.
-    const double gap = s.size() > k ? 1.0 - s(k) / s(k - 1) : 1.0;
-    if (gap > 1e-3) CHECK(principal_cosines(got.V, v).minCoeff() >= 1.0 - 1e-8);
-    // Per component, wherever that singular value is isolated.
-    for (int i = 0; i < k; ++i) {
-      const double below = i + 1 < s.size() ? s(i + 1) : 0.0, above = i > 0 ? s(i - 1) : 2.0 * s(0);
-      if (s(i) - below > 1e-3 * s(i) && above - s(i) > 1e-3 * s(i))
-        CHECK(std::abs(got.V.col(i).dot(v.col(i))) >= 1.0 - 1e-8);
+  }
+}
+
+namespace {
+
+// The same answer from two routes: singular values, ratios, the subspace, PC1's sign and cosine.
+void check_routes_agree(const wam::pca::Directions& a, const wam::pca::Directions& b, int k) {
+  for (int i = 0; i < k; ++i) {
+    CHECK(a.singular_values(i) == Approx(b.singular_values(i)).epsilon(1e-9));
+    CHECK(a.explained_variance_ratio(i) == Approx(b.explained_variance_ratio(i)).epsilon(1e-9));
+  }
+  CHECK(principal_cosines(a.V, b.V).minCoeff() >= 1.0 - 1e-10);
+  CHECK(a.V.col(0).dot(b.V.col(0)) > 0.0);
+  CHECK(a.cos_pc1_mean_difference == Approx(b.cos_pc1_mean_difference).epsilon(1e-9));
+  CHECK(a.rank == b.rank);
+}
+
+}  // namespace
+
+TEST_CASE("top_directions: the matrix-free route agrees with the Gram route, wide and tall", "[pca]") {
+  using Route = DirectionsOptions::Route;
+  // (P, D): wide above kKrylovRows, tall (more pairs than columns), and pure noise (a clustered
+  // spectrum, where the certificate takes the most products).
+  for (const auto [rows, cols, signal] : {std::tuple{300, 1024, 1.0}, std::tuple{700, 200, 1.0}, std::tuple{400, 512, 0.0}}) {
+    Eigen::MatrixXf d = gaussian(rows, cols, 31);
+    const Eigen::MatrixXf planted = gaussian(rows, 4, 32) * Eigen::Vector4f(30, 15, 8, 4).asDiagonal() * gaussian(4, cols, 33);
+    d += static_cast<float>(signal) * planted;
+    d.rowwise() += static_cast<float>(signal) * 2.0f * gaussian(1, cols, 34).row(0);
+    const RowMatrix rm = d;
+    for (const bool center : {false, true}) {
+      INFO("P = " << rows << " D = " << cols << " signal " << signal << " center = " << center);
+      const auto gram = top_directions(rm, {.k = 3, .center = center, .route = Route::gram});
+      const auto krylov = top_directions(rm, {.k = 3, .center = center, .route = Route::krylov});
+      REQUIRE(gram.method == wam::pca::PcaMethod::gram);
+      REQUIRE(krylov.method == wam::pca::PcaMethod::krylov);
+      check_routes_agree(krylov, gram, 3);
+      const auto chosen = top_directions(rm, {.k = 3, .center = center});
+      // By size: Krylov first; it keeps a planted spectrum, the explicit route (Gram for P <= D,
+      // covariance for P > D) may take pure noise where the certificate would cost more.
+      if (signal > 0.0) CHECK(chosen.method == wam::pca::PcaMethod::krylov);
+      if (chosen.method != wam::pca::PcaMethod::krylov)
+        CHECK(chosen.method == (rows > cols ? wam::pca::PcaMethod::covariance : wam::pca::PcaMethod::gram));
+      check_routes_agree(chosen, gram, 3);
+      // Deterministic: the same bits again, and from another thread.
+      wam::pca::Directions other;
+      std::thread([&] { other = top_directions(rm, {.k = 3, .center = center, .route = Route::krylov}); }).join();
+      CHECK(other.V == krylov.V);
+      CHECK(other.singular_values == krylov.singular_values);
     }
+  }
+}
+
+TEST_CASE("top_directions: the matrix-free route on rank-deficient input", "[pca]") {
+  using Route = DirectionsOptions::Route;
+  // Rank 2 (and a few exact duplicates) above kKrylovRows rows: the Krylov basis runs out of
+  // directions; two real directions, the third a completion, as the Gram route says.
+  const Eigen::MatrixXf d = gaussian(240, 2, 41) * gaussian(2, 300, 42);
+  const RowMatrix rm = d;
+  for (const bool center : {false, true}) {
+    const auto gram = top_directions(rm, {.k = 3, .center = center, .route = Route::gram});
+    const auto krylov = top_directions(rm, {.k = 3, .center = center, .route = Route::krylov});
+    CHECK(gram.rank == 2);
+    CHECK(krylov.rank == gram.rank);
+    CHECK(orthonormality_error(krylov.V) < 1e-12);
+    for (int i = 0; i < gram.rank; ++i) CHECK(krylov.singular_values(i) == Approx(gram.singular_values(i)).epsilon(1e-9));
+    CHECK(principal_cosines(krylov.V.leftCols(gram.rank), gram.V.leftCols(gram.rank)).minCoeff() >= 1.0 - 1e-10);
+    CHECK(krylov.singular_values(2) == 0.0);
   }
 }

@@ -37,6 +37,16 @@ def cases(rng):
     pooled = np.concatenate([offset, 8.0 * rng.standard_normal(2048) + rng.standard_normal((30, 2048))])
     yield "two_tasks_pooled", pooled, 3, 0
     yield "two_tasks_pooled_centred", pooled, 3, 1
+    # Above kKrylovRows rows (the matrix-free route): wide (P < D) and tall (P > D, the covariance
+    # route by default), a planted decaying spectrum over noise plus a common offset.
+    wide = (rng.standard_normal((400, 6)) * [40.0, 25.0, 12.0, 6.0, 3.0, 2.0]) @ rng.standard_normal((6, 1024))
+    wide += rng.standard_normal((400, 1024)) + 2.0 * rng.standard_normal(1024)
+    yield "wide_many_pairs", wide, 3, 0
+    yield "wide_many_pairs_centred", wide, 3, 1
+    tall = (rng.standard_normal((900, 5)) * [30.0, 20.0, 10.0, 5.0, 2.0]) @ rng.standard_normal((5, 256))
+    tall += rng.standard_normal((900, 256)) + 3.0 * rng.standard_normal(256)
+    yield "tall_more_pairs_than_columns", tall, 3, 0
+    yield "tall_more_pairs_than_columns_centred", tall, 3, 1
 
 
 def main():
