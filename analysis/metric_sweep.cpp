@@ -15,6 +15,7 @@
 #include "analysis/random_stream.hpp"
 #include "analysis/slab_buffer.hpp"
 #include "analysis/slab_pipeline.hpp"
+#include "analysis/sweep_memory.hpp"
 #include "wamsep/error.hpp"
 
 namespace wam::analysis {
@@ -254,6 +255,7 @@ SweepResults execute_metric_sweep(const SweepPlan& plan, const io::DumpSet& dump
                                   const MetricOptions& options, int threads,
                                   const std::function<void(std::int64_t, std::int64_t)>& progress) {
   threads = std::max(1, threads);
+  check_sweep_memory(plan, dumps, sets, options, threads);  // before any buffer is allocated
   SweepResults out;
   out.results.resize(sets.size());
   for (std::size_t s = 0; s < sets.size(); ++s) out.results[s].resize(plan.cells[s]);

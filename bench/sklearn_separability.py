@@ -1,6 +1,6 @@
 """The separability sweep of wam-separability, done the scikit-learn way, as a reference.
 
-usage: sklearn_separability.py DUMP OUT.csv [--center] [--tol TOL] [--pairs-of-tasks]
+usage: sklearn_separability.py DUMP OUT.csv [--center] [--tol TOL] [--pairs-of-tasks] [--max-rows R]
 Per (perturbation, task, and with --pairs-of-tasks also every task pair pooled, layer, timestep): d = pos - neg (by index),
 PCA(3) of d (sklearn PCA(svd_solver="full") with --center, else numpy SVD of the uncentred d),
 projection of every pos / neg point, centring and division by the RMS distance to the centroid
@@ -22,6 +22,7 @@ parser.add_argument("out")
 parser.add_argument("--center", action="store_true")
 parser.add_argument("--tol", type=float, default=1e-3)
 parser.add_argument("--pairs-of-tasks", action="store_true")
+parser.add_argument("--max-rows", type=int, default=0, help="stop after this many rows (0: all); bench/scaling.py at large sizes")
 args = parser.parse_args()
 
 try:
@@ -61,10 +62,14 @@ with h5py.File(args.dump, "r") as f:
         sets = [(t,) for t in tasks] + (list(itertools.combinations(tasks, 2)) if args.pairs_of_tasks else [])
         for l in range(len(layers)):
             for t in range(len(timesteps)):
+                if args.max_rows and len(rows) >= args.max_rows:
+                    break
                 for task in tasks:
                     group[task]["pos"].read_direct(buffers[task][0], np.s_[:, l:l + 1, t:t + 1, :])
                     group[task]["neg"].read_direct(buffers[task][1], np.s_[:, l:l + 1, t:t + 1, :])
                 for task_set in sets:
+                    if args.max_rows and len(rows) >= args.max_rows:
+                        break
                     pos = np.concatenate([buffers[k][0][:, 0, 0, :] for k in task_set]).astype(np.float64)
                     neg = np.concatenate([buffers[k][1][:, 0, 0, :] for k in task_set]).astype(np.float64)
                     v = directions(pos - neg)

@@ -38,30 +38,6 @@ const char* const kBasisUsage =
     "top, whatever the number of rows; pooled sets (N x D) are read whole.\n"
     "Default 512M: with D = 2048 that is 1024-row blocks (24 MiB of buffers) for any number of rows.";
 
-// "512M", "2G", "1.5G", "65536" (bytes); K/M/G/T are powers of 1024; an optional B or iB may follow.
-std::uint64_t parse_memory_size(const std::string& text) {
-  const auto fail = [&] {
-    return UsageError(fmt::format("--memory: '{}' is not a size; expected e.g. 512M, 2G or 65536 (bytes)", text));
-  };
-  std::size_t used = 0;
-  double value = 0;
-  try {
-    value = std::stod(text, &used);
-  } catch (...) {
-    throw fail();
-  }
-  std::string suffix = text.substr(used);
-  for (auto& c : suffix) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-  if (suffix.size() > 1 && (suffix.ends_with("IB") || suffix.ends_with("B")))
-    suffix = suffix.substr(0, suffix.size() - (suffix.ends_with("IB") ? 2 : 1));
-  const std::string units = "KMGT";
-  double scale = 1;
-  if (suffix.size() == 1 && units.find(suffix[0]) != std::string::npos) scale = std::pow(1024.0, 1 + units.find(suffix[0]));
-  else if (!suffix.empty() && suffix != "B") throw fail();
-  const double bytes = value * scale;
-  if (!(bytes >= 1) || !std::isfinite(bytes) || bytes > 1e18) throw fail();
-  return static_cast<std::uint64_t>(bytes);
-}
 
 // "0-9,10-19,20-29": groups separated by ',', each an index, a range, or parts joined by '+'. A
 // range selects the stored layers inside it (as --layers does); parts of a group may not overlap.

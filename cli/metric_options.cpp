@@ -17,6 +17,7 @@ void MetricCliOptions::add_to(po::options_description& options) {
   ChanceCliOptions::add_to(options);
   DropNonFiniteOption::add_to(options);
   ThreadsOption::add_to(options);
+  SweepMemoryOption::add_to(options);
   add_containment_to(options);
 }
 
@@ -47,6 +48,7 @@ analysis::MetricOptions MetricCliOptions::metric() const {
   MetricModelOptions::apply_to(options);
   analysis::check_metric_options(options);  // ParameterError: -C, --components, --svm-tolerance, --permutations, --cv
   ThreadsOption::check();
+  options.memory_bytes = SweepMemoryOption::bytes();
   if (!(alpha > 0) || !(alpha < 1)) throw UsageError(fmt::format("--alpha: expected a number in (0, 1), got {}", alpha));
   containment.check();
   return options;

@@ -31,7 +31,8 @@ struct MetricCliOptions : InputOptions,
                           MetricModelOptions,
                           ChanceCliOptions,
                           DropNonFiniteOption,
-                          ThreadsOption {
+                          ThreadsOption,
+                          SweepMemoryOption {
   // Every group's options, in the order --help lists them.
   void add_to(po::options_description& options);
   // The selected task groups; with --drop-nonfinite, also finds the samples to drop (a pass over

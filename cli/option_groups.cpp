@@ -1,9 +1,12 @@
 #include "cli/option_groups.hpp"
 
 #include <algorithm>
+#include <cctype>
+#include <cmath>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 #include <thread>
+#include <unistd.h>
 
 #include "cli/option_lists.hpp"
 
@@ -106,6 +109,43 @@ void DropNonFiniteOption::add_to(po::options_description& options) {
 void DropNonFiniteOption::add_metadata(io::Metadata& metadata, std::int64_t dropped_samples) const {
   metadata.emplace_back("drop_nonfinite", drop_non_finite);
   metadata.emplace_back("dropped_samples", dropped_samples);
+}
+
+// "512M", "2G", "1.5G", "65536" (bytes); K/M/G/T are powers of 1024; an optional B or iB may follow.
+std::uint64_t parse_memory_size(const std::string& text) {
+  const auto fail = [&] {
+    return UsageError(fmt::format("--memory: '{}' is not a size; expected e.g. 512M, 2G or 65536 (bytes)", text));
+  };
+  std::size_t used = 0;
+  double value = 0;
+  try {
+    value = std::stod(text, &used);
+  } catch (...) {
+    throw fail();
+  }
+  std::string suffix = text.substr(used);
+  for (auto& c : suffix) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  if (suffix.size() > 1 && (suffix.ends_with("IB") || suffix.ends_with("B")))
+    suffix = suffix.substr(0, suffix.size() - (suffix.ends_with("IB") ? 2 : 1));
+  const std::string units = "KMGT";
+  double scale = 1;
+  if (suffix.size() == 1 && units.find(suffix[0]) != std::string::npos) scale = std::pow(1024.0, 1 + units.find(suffix[0]));
+  else if (!suffix.empty() && suffix != "B") throw fail();
+  const double bytes = value * scale;
+  if (!(bytes >= 1) || !std::isfinite(bytes) || bytes > 1e18) throw fail();
+  return static_cast<std::uint64_t>(bytes);
+}
+
+void SweepMemoryOption::add_to(po::options_description& options) {
+  options.add_options()("memory", po::value(&memory)->default_value(memory),
+                        "bound on the sweep's memory, e.g. 512M, 2G (K/M/G = 1024^n bytes); 'auto': 90% of the "
+                        "physical memory. A sweep that needs more stops before any read, naming the slab (exit 2)");
+}
+
+std::uint64_t SweepMemoryOption::bytes() const {
+  if (memory != "auto") return parse_memory_size(memory);
+  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
+  return pages > 0 && page > 0 ? static_cast<std::uint64_t>(0.9 * static_cast<double>(pages) * static_cast<double>(page)) : 0;
 }
 
 int ThreadsOption::default_threads() { return static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 256u)); }

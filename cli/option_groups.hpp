@@ -56,6 +56,16 @@ struct DropNonFiniteOption {
 };
 
 // --threads (never changes the results, so recorded nowhere).
+// "512M", "2G", "1.5G", "65536" (bytes); K/M/G/T are powers of 1024. Throws UsageError naming --memory.
+std::uint64_t parse_memory_size(const std::string& text);
+
+// --memory of the sweeps (separability, pairwise, analyze): MetricOptions::memory_bytes.
+struct SweepMemoryOption {
+  std::string memory = "auto";
+  void add_to(po::options_description& options);
+  std::uint64_t bytes() const;  // throws UsageError for a malformed size
+};
+
 struct ThreadsOption {
   int threads = default_threads();
 

@@ -154,6 +154,7 @@ const char* keyword_of(Parameter parameter) {
     case Parameter::metric_max_iterations: return "max_iterations";
     case Parameter::metric_permutations: return "permutations";
     case Parameter::metric_cv_folds: return "cv";
+    case Parameter::metric_memory_bytes: return "memory";
     case Parameter::pair_summary: return "summary";
     case Parameter::link_rule: return "rule";
     case Parameter::basis_k: return "k";

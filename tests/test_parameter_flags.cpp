@@ -62,6 +62,8 @@ const std::multimap<Parameter, BadValue>& bad_values() {
       {Parameter::basis_power_iterations, {"basis " + example + " --power-iterations 101", "--power-iterations"}},
       {Parameter::basis_threads, {"basis " + example + " --threads 0", "--threads"}},
       {Parameter::basis_memory_bytes, {"basis " + example + " --memory 0", "--memory"}},  // refused by its parser first
+      {Parameter::metric_memory_bytes, {"separability " + example + " --memory 1K", "--memory"}},
+      {Parameter::metric_memory_bytes, {"pairwise " + example + " --memory 64K", "--memory"}},
       {Parameter::basis_layer_groups, {"basis " + example + " --layer-groups 99", "--layer-groups"}},
       {Parameter::basis_layer_groups, {"basis " + example + " --layer-groups 0-1,999", "--layer-groups"}},
       {Parameter::synth_model, {synth + "--model ''", "--model"}},

@@ -33,6 +33,7 @@ enum class Parameter {
   metric_max_iterations,
   metric_permutations,
   metric_cv_folds,
+  metric_memory_bytes,
   // The pair summary and the grouping rule (analysis/pairwise.hpp, analysis/task_grouping.hpp).
   pair_summary,
   link_rule,
@@ -71,6 +72,7 @@ inline constexpr Parameter kParameters[] = {
     Parameter::selection_timesteps,          Parameter::selection_timestep_indices,   Parameter::metric_scaling,
     Parameter::metric_components,            Parameter::metric_C,                     Parameter::metric_tolerance,
     Parameter::metric_max_iterations,        Parameter::metric_permutations,          Parameter::metric_cv_folds,
+    Parameter::metric_memory_bytes,
     Parameter::pair_summary,                 Parameter::link_rule,                    Parameter::basis_k,
     Parameter::basis_oversampling,           Parameter::basis_power_iterations,       Parameter::basis_threads,
     Parameter::basis_memory_bytes,           Parameter::basis_layer_groups,           Parameter::synth_model,
@@ -98,6 +100,7 @@ inline const char* parameter_name(Parameter parameter) {
     case Parameter::metric_max_iterations: return "MetricOptions::svm.max_iterations";
     case Parameter::metric_permutations: return "MetricOptions::chance.permutations";
     case Parameter::metric_cv_folds: return "MetricOptions::chance.cv_folds";
+    case Parameter::metric_memory_bytes: return "MetricOptions::memory_bytes";
     case Parameter::pair_summary: return "PairSummary";
     case Parameter::link_rule: return "LinkRule";
     case Parameter::basis_k: return "BasisOptions::svd.k";

@@ -47,6 +47,9 @@ struct MetricOptions {
   pca::DirectionsOptions pca;
   PointScaling scaling = PointScaling::rms;
   ChanceOptions chance;
+  // A sweep whose slab buffers and per-thread workspaces need more bytes than this stops before
+  // any read, naming the largest slab and what it needs (ParameterError); 0: no bound.
+  std::uint64_t memory_bytes = 0;
 };
 
 // The ranges check_metric_options holds MetricOptions to (svm.C: (0, svm::kMaxExactC]).
