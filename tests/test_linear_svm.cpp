@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <cstdlib>
 #include <fstream>
 #include <limits>
@@ -364,4 +365,47 @@ TEST_CASE("svm: the small-problem fast path agrees with the general path", "[svm
     CHECK(dual == Approx(fast.dual).epsilon(1e-9));
     CHECK(fast.primal - dual <= tolerance * fast.primal);
   }
+}
+
+// The metric at rollout-sized sets: every pass of the solver over the points is linear in N
+// (smoothed_cg / small_solver: margins, gradients, line searches), and the number of iterations
+// stays bounded as N grows (measured: bench/scaling.py and the README's "Scaling" section); the
+// duality gap still certifies each answer, and the fast path agrees with the general one.
+TEST_CASE("svm: large N is certified, with an iteration count that does not grow with N", "[svm]") {
+  using namespace wam::svm::detail;
+  wam::NormalSampler rng(23);
+  std::map<int, int> most_iterations;
+  for (const int N : {100, 300, 1000, 3000}) {
+    for (int k = 0; k < 12; ++k) {
+      Eigen::MatrixXd X;
+      Eigen::VectorXd y;
+      two_clouds(rng, N, 4.0 * (k % 6) / 5.0, X, y);
+      INFO("N " << N << " problem " << k);
+      const SvmResult r = train_linear_svm(X, y);
+      CHECK(r.converged);
+      CHECK(r.duality_gap <= 1e-7);
+      most_iterations[N] = std::max(most_iterations[N], r.iterations);
+      if (k % 4 == 0) {  // against the general path on the same rescaled problem
+        ScaledProblem pb;
+        pb.c = kC;
+        pb.positives = static_cast<int>((y.array() > 0).count());
+        pb.Z.resize(N, 4);
+        const Eigen::RowVectorXd centre = X.colwise().mean();
+        const double s = std::sqrt((X.rowwise() - centre).squaredNorm() / N);
+        for (int i = 0, pos = 0, neg = pb.positives; i < N; ++i) {
+          const int row = y[i] > 0 ? pos++ : neg++;
+          pb.Z.row(row).head(3) = y[i] * (X.row(i) - centre) / s;
+          pb.Z(row, 3) = y[i];
+        }
+        pb.c = kC * s * s;
+        ScaledSolution fast;
+        REQUIRE(solve_small(pb, 1e-7, 200000, fast));
+        const ScaledSolution general = solve_scaled(pb, 1e-7, 200000, false);
+        CHECK(std::abs(fast.primal - general.primal) <= 1e-7 * general.primal);
+      }
+    }
+  }
+  for (const auto& [N, iterations] : most_iterations) INFO("N = " << N << ": at most " << iterations << " iterations");
+  CHECK(most_iterations[3000] <= 2 * most_iterations[100] + 20);
+  CHECK(most_iterations[3000] <= 250);
 }

@@ -333,3 +333,24 @@ TEST_CASE("timesteps are selected by value within a relative 1e-6: float32 times
   selection.timesteps = {1.00000005};  // near both 1.0 and 1.0000001, equal to neither: ambiguous, refused
   CHECK_THROWS_WITH(analysis::select_task_groups(dumps, selection), Catch::Contains("matches more than one value"));
 }
+
+TEST_CASE("separability and pairwise: a sweep larger than --memory stops before any read", "[separability]") {
+  for (const std::string command : {"separability", "pairwise"}) {
+    INFO(command);
+    const std::string prefix = std::string(WAM_BINARY_DIR) + "/memory_bound_" + command;
+    std::filesystem::remove(prefix + ".csv");
+    const CliResult small = run_cli(command + " " + example + " --memory 64K --permutations 0 -o " + prefix);
+    INFO(small.err);
+    CHECK(small.exit_code == 2);  // a bad option value for these dumps
+    CHECK(count_lines(small.err) == 1);
+    CHECK(small.err.find("--memory: 0.1 MiB is too little for the slabs of " + example + ": /perturbations/") != std::string::npos);
+    CHECK(small.err.find("give at least") != std::string::npos);
+    CHECK(!std::filesystem::exists(prefix + ".csv"));  // no partial output
+    // The amount it names is enough.
+    const auto at = small.err.find("give at least ") + std::string("give at least ").size();
+    const std::string enough = small.err.substr(at, small.err.find('M', at) + 1 - at);
+    const CliResult ok = run_cli(command + " " + example + " --memory " + enough + " --permutations 0 -o " + prefix);
+    INFO(ok.err);
+    CHECK(ok.exit_code == 0);
+  }
+}
