@@ -31,7 +31,7 @@ here = os.path.dirname(os.path.abspath(__file__))
 parser = argparse.ArgumentParser()
 parser.add_argument("--build", default=os.path.join(here, "..", "build"))
 parser.add_argument("--dir", default="/tmp/wam-bench/scaling")
-parser.add_argument("--quick", action="store_true", help="tiny sizes: N = 30, 200; D = 256; both dtypes and commands")
+parser.add_argument("--quick", action="store_true", help="tiny sizes: N = 30, 700; D = 256; both dtypes and commands")
 parser.add_argument("--threads", type=int, default=2)
 parser.add_argument("--sizes", default="30,100,300,1000,3000")
 parser.add_argument("--dims", default="2048,4096")
@@ -43,7 +43,7 @@ parser.add_argument("--check-hinge", type=float, default=1e-3)
 parser.add_argument("--openblas-dir", help="as bench/separability_bench.py")
 args = parser.parse_args()
 if args.quick:
-    args.sizes, args.dims, args.ref_rows, args.target_mb = "30,200", "256", 4, 8.0
+    args.sizes, args.dims, args.ref_rows, args.target_mb = "30,700", "256", 4, 8.0
 tool = os.path.join(args.build, "cli", "wam-separability")
 bench_read = os.path.join(args.build, "bench", "bench_read")
 os.makedirs(args.dir, exist_ok=True)

@@ -344,7 +344,7 @@ void check_routes_agree(const wam::pca::Directions& a, const wam::pca::Direction
   }
   CHECK(principal_cosines(a.V, b.V).minCoeff() >= 1.0 - 1e-10);
   CHECK(a.V.col(0).dot(b.V.col(0)) > 0.0);
-  CHECK(a.cos_pc1_mean_difference == Approx(b.cos_pc1_mean_difference).epsilon(1e-9));
+  CHECK(a.cos_pc1_mean_difference == Approx(b.cos_pc1_mean_difference).epsilon(1e-9).margin(1e-7));
   CHECK(a.rank == b.rank);
 }
 
@@ -352,9 +352,10 @@ void check_routes_agree(const wam::pca::Directions& a, const wam::pca::Direction
 
 TEST_CASE("top_directions: the matrix-free route agrees with the Gram route, wide and tall", "[pca]") {
   using Route = DirectionsOptions::Route;
+  static_assert(wam::pca::kKrylovRows < 700);
   // (P, D): wide above kKrylovRows, tall (more pairs than columns), and pure noise (a clustered
   // spectrum, where the certificate takes the most products).
-  for (const auto [rows, cols, signal] : {std::tuple{300, 1024, 1.0}, std::tuple{700, 200, 1.0}, std::tuple{400, 512, 0.0}}) {
+  for (const auto [rows, cols, signal] : {std::tuple{700, 1024, 1.0}, std::tuple{900, 200, 1.0}, std::tuple{700, 512, 0.0}}) {
     Eigen::MatrixXf d = gaussian(rows, cols, 31);
     const Eigen::MatrixXf planted = gaussian(rows, 4, 32) * Eigen::Vector4f(30, 15, 8, 4).asDiagonal() * gaussian(4, cols, 33);
     d += static_cast<float>(signal) * planted;

@@ -37,9 +37,11 @@ struct Directions {
   PcaMethod method = PcaMethod::gram;
 };
 
-// Above this many rows top_directions takes the matrix-free route (where the Gram matrix costs
-// more; measured on the target machines, see the .cpp), unless DirectionsOptions::method says.
-inline constexpr long kKrylovRows = 160;
+// Above this many rows top_directions tries the matrix-free route first (unless
+// DirectionsOptions::route says otherwise). Where PC2 and PC3 sit in a noise-dominated spectrum
+// (the synthetic dumps: relative gaps of ~0.3 %) its certificate takes ~200 products, which only
+// beats the Gram matrix's P^2 D / 2 from about 600 rows (measured with bench/scaling.py).
+inline constexpr long kKrylovRows = 640;
 
 // Sign convention: PC1 points along the mean difference (positive dot product); every other PC has
 // its largest-magnitude component positive. Deterministic for identical input.
