@@ -73,6 +73,7 @@ py::dict separability(py::object pos_object, py::object neg_object, py::object p
   out["point_scale"] = r.scale;
   out["pca_rank"] = static_cast<std::int64_t>(r.pca_rank);
   out["components"] = static_cast<std::int64_t>(r.components);
+  out["pca_method"] = wam::pca::pca_method_name(r.pca_method);
   const bool has_null = !r.null_hinge.empty();
   if (has_null) {
     const double q = analysis::benjamini_hochberg({r.p_value}).front();
