@@ -3,7 +3,7 @@ wam_layer_library(wam_analysis LAYER analysis
   SOURCES
     axis_selection.cpp basis_file.cpp chance_level.cpp contrast_rows.cpp distributed_basis.cpp distributed_sweep.cpp dump_dynamics.cpp
     dynamics_overlap.cpp linear_map_fit.cpp metric_sweep.cpp pairing.cpp pairwise.cpp pairwise_grouping.cpp point_scaling.cpp
-    result_bytes.cpp separability_metric.cpp significance.cpp slab_buffer.cpp slab_pipeline.cpp steerability.cpp subspace_basis.cpp
+    result_bytes.cpp separability_metric.cpp significance.cpp slab_buffer.cpp slab_pipeline.cpp steerability.cpp subspace_basis.cpp sweep_memory.cpp
     subspace_overlap.cpp sweep_table.cpp sweep_warnings.cpp synthetic_dump.cpp task_grouping.cpp wa_lqr.cpp wa_lqr_gains.cpp work_split.cpp
   EXPORTED_HEADERS
     basis_file.hpp contrast_rows.hpp distributed_basis.hpp dump_dynamics.hpp dynamics_overlap.hpp linear_map_fit.hpp pairing.hpp

@@ -16,6 +16,7 @@
 #include "analysis/slab_buffer.hpp"
 #include "analysis/slab_pipeline.hpp"
 #include "analysis/work_split.hpp"
+#include "analysis/sweep_memory.hpp"
 #include "wamsep/error.hpp"
 
 namespace wam::analysis {
@@ -257,6 +258,7 @@ SweepResults execute_metric_sweep(const SweepPlan& plan, const io::DumpSet& dump
                                   std::pair<std::size_t, std::size_t> share) {
   threads = std::max(1, threads);
   const std::size_t first = std::min(share.first, plan.slabs.size()), count = std::min(share.second, plan.slabs.size()) - first;
+  check_sweep_memory(plan, dumps, sets, options, threads);  // before any buffer is allocated
   SweepResults out;
   out.results.resize(sets.size());
   for (std::size_t s = 0; s < sets.size(); ++s) out.results[s].resize(plan.cells[s]);

@@ -16,6 +16,7 @@ void write_metric_result(ByteWriter& out, const MetricResult& r) {
   out.value(r.scale);
   out.value(r.pca_rank);
   out.value(r.components);
+  out.value(r.pca_method);
   out.value(r.n_pairs);
   out.value(r.n_pos);
   out.value(r.n_neg);
@@ -47,6 +48,7 @@ MetricResult read_metric_result(ByteReader& in) {
   r.scale = in.value<double>();
   r.pca_rank = in.value<int>();
   r.components = in.value<int>();
+  r.pca_method = in.value<pca::PcaMethod>();
   r.n_pairs = in.value<std::int64_t>();
   r.n_pos = in.value<std::int64_t>();
   r.n_neg = in.value<std::int64_t>();

@@ -46,6 +46,7 @@ TEST_CASE("a MetricResult goes through the gather's bytes bit for bit") {
   r.scale = 2.0;
   r.pca_rank = 3;
   r.components = 3;
+  r.pca_method = pca::PcaMethod::krylov;  // not the default: a field the bytes dropped would read back as gram
   r.n_pairs = 4;
   r.n_pos = 5;
   r.n_neg = 6;
@@ -74,6 +75,7 @@ TEST_CASE("a MetricResult goes through the gather's bytes bit for bit") {
   REQUIRE(again.bytes() == bytes);  // every field, NaN included
   REQUIRE(back.points == r.points);
   REQUIRE(back.null_kind == r.null_kind);
+  REQUIRE(back.pca_method == r.pca_method);
   REQUIRE(std::isnan(back.null_median) == false);
   REQUIRE(std::isnan(empty.p_value));
   analysis::ByteReader short_reader(bytes.substr(0, 40));
