@@ -66,6 +66,18 @@ void apply_sign_convention(Directions& result) {
 
 // sigma, V and the rest from the top eigenpairs (values descending, vectors D x count) of the
 // covariance X_c' X_c: the ending of the covariance and matrix-free routes.
+// V's leading `rank` columns hold the directions found: orthonormalises them, completes V to k
+// orthonormal columns (zero singular values past the rank) and sets the ratios and signs.
+void finish_directions(Eigen::Index rank, Eigen::Index k, double total, Directions& result) {
+  rank = orthonormalize_leading_columns(result.V, rank);
+  result.singular_values.tail(k - rank).setZero();
+  complete_orthonormal_basis(result.V, rank);
+  result.rank = static_cast<int>(rank);
+  result.explained_variance_ratio =
+      total > 0.0 ? Eigen::VectorXd(result.singular_values.array().square() / total) : Eigen::VectorXd::Zero(k);
+  apply_sign_convention(result);
+}
+
 void finish_from_covariance(const Eigen::VectorXd& values, const Eigen::MatrixXd& vectors, Eigen::Index k, double total,
                             double tolerance, PcaMethod method, Directions& result) {
   const Eigen::Index dim = result.mean_difference.size();
@@ -75,14 +87,8 @@ void finish_from_covariance(const Eigen::VectorXd& values, const Eigen::MatrixXd
   for (Eigen::Index i = 0; i < rank; ++i) result.singular_values(i) = std::sqrt(std::max(values(i), 0.0));
   result.V.resize(dim, k);
   if (rank > 0) result.V.leftCols(rank) = vectors.leftCols(rank);
-  rank = orthonormalize_leading_columns(result.V, rank);
-  result.singular_values.tail(k - rank).setZero();
-  complete_orthonormal_basis(result.V, rank);
-  result.rank = static_cast<int>(rank);
-  result.explained_variance_ratio =
-      total > 0.0 ? Eigen::VectorXd(result.singular_values.array().square() / total) : Eigen::VectorXd::Zero(k);
   result.method = method;
-  apply_sign_convention(result);
+  finish_directions(rank, k, total, result);
 }
 
 double rank_tolerance(Eigen::Index rows, double total, const DirectionsOptions& options) {
@@ -218,13 +224,7 @@ Directions top_directions(const FloatRowTable& d, const DirectionsOptions& optio
   }
   result.V.resize(dim, k);
   if (rank > 0) result.V.leftCols(rank) = product.leftCols(rank);
-  rank = orthonormalize_leading_columns(result.V, rank);
-  result.singular_values.tail(k - rank).setZero();
-  complete_orthonormal_basis(result.V, rank);
-  result.rank = static_cast<int>(rank);
-  result.explained_variance_ratio =
-      total > 0.0 ? Eigen::VectorXd(result.singular_values.array().square() / total) : Eigen::VectorXd::Zero(k);
-  apply_sign_convention(result);
+  finish_directions(rank, k, total, result);
   return result;
 }
 
