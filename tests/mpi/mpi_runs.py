@@ -139,6 +139,19 @@ def our_lines(stderr):
     return [line for line in stderr.splitlines() if line.startswith("wam-separability")]
 
 
+def expect_last_rank_failure(arguments, rank_counts, dump, obj, label):
+    """For each R: exit 1, one line of ours naming rank R - 1 (the last, the only one reading the bad part),
+    the dump and the object, and no output."""
+    for ranks in rank_counts:
+        result = mpirun(ranks, arguments, expect=None)
+        lines = our_lines(result.stderr)
+        check(result.returncode == 1, f"R = {ranks}: exit {result.returncode}, expected 1")
+        check(len(lines) == 1 and f"rank {ranks - 1} of {ranks}: error: {dump}" in lines[0] and obj in lines[0],
+              f"R = {ranks}: our lines {lines}")
+        no_outputs(f"{label}R = {ranks}")
+        print(f"{label}R = {ranks}: exit {result.returncode}: {lines}")
+
+
 def fault(case):
     os.makedirs(out_dir)
     if case in ("fault_throw", "fault_kill"):
@@ -186,14 +199,7 @@ def fault(case):
                 f.write(bytes([byte[0] ^ 0xFF]))
         plain = run([args.plain] + COMMANDS["separability"][1](dump), expect=1)
         no_outputs("plain")
-        for ranks in (2, 3, 4):
-            result = mpirun(ranks, COMMANDS["separability"][1](dump), expect=None)
-            lines = our_lines(result.stderr)
-            check(result.returncode == 1, f"R = {ranks}: exit {result.returncode}, expected 1")
-            check(len(lines) == 1 and f"rank {ranks - 1} of {ranks}: error: {dump}" in lines[0] and "task_3/neg" in lines[0],
-                  f"R = {ranks}: our lines {lines}")
-            no_outputs(f"R = {ranks}")
-            print(f"R = {ranks}: exit {result.returncode}: {lines}")
+        expect_last_rank_failure(COMMANDS["separability"][1](dump), (2, 3, 4), dump, "task_3/neg", "")
         print("plain:", plain.stderr.strip())
         return
     if case == "fault_basis_last_rank":
@@ -203,14 +209,7 @@ def fault(case):
             data[19, 2, 0, 299, 3] = np.nan  # the last row of the last chunk of the pooled basis
         arguments = ["basis", dump, "--threads", "1", "-k", "8", "--pool-tasks", "--layer-groups", "0-2",
                      "-o", os.path.join(out_dir, "run.h5")]
-        for ranks in (2, 4):
-            result = mpirun(ranks, arguments, expect=None)
-            lines = our_lines(result.stderr)
-            check(result.returncode == 1, f"R = {ranks}: exit {result.returncode}, expected 1")
-            check(len(lines) == 1 and f"rank {ranks - 1} of {ranks}: error: {dump}" in lines[0] and "task_2" in lines[0],
-                  f"R = {ranks}: our lines {lines}")
-            no_outputs(f"basis R = {ranks}")
-            print(f"basis R = {ranks}: exit {result.returncode}: {lines}")
+        expect_last_rank_failure(arguments, (2, 4), dump, "task_2", "basis ")
         return
     sys.exit(f"unknown case {case}")
 
