@@ -42,6 +42,7 @@ struct Command {
   const char* name;
   const char* summary;
   int (*run)(const std::vector<std::string>& args);
+  bool splits_work = false;  // under MPI every rank takes a share; otherwise rank 0 runs it alone
 };
 
 const std::vector<Command>& commands();

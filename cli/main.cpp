@@ -61,11 +61,8 @@ int main(int argc, char** argv) {
   for (const auto& command : wam::cli::commands()) {
     if (all[0] != command.name) continue;
 #ifdef WAM_MPI
-    // inspect, synth and lqr split no work: rank 0 runs them alone (the others would write the same files).
-    const std::string name = command.name;
-    if (job.rank() > 0 && name != "separability" && name != "pairwise" && name != "groups" && name != "predict" &&
-        name != "analyze" && name != "basis")
-      return wam::cli::kExitOk;
+    // A command that splits no work runs on rank 0 alone (the others would write the same files).
+    if (job.rank() > 0 && !command.splits_work) return wam::cli::kExitOk;
 #endif
     try {
       return command.run(std::vector<std::string>(all.begin() + 1, all.end()));
