@@ -1,13 +1,19 @@
 // Block Krylov with Rayleigh-Ritz and thick restarts (the block form of Krylov-Schur):
 //   Q = orthonormal basis, grown a block at a time by the images A S of the last block S
 //   (orthogonalised twice against Q, classical Gram-Schmidt, deflating columns that vanish);
-//   after each block the Ritz pairs of Q' A Q; stop once the top k have residuals
-//   ||A y - theta y|| <= kKrylovResidual * theta_1 (A Q is kept, so residuals cost no product).
+//   T = Q' A Q grown by the new block's rows and columns only; after each block the Ritz pairs of
+//   T; stop once the top k have residuals ||A y - theta y|| <= kKrylovResidual * theta (A Q is
+//   kept, so residuals cost no product).
 //   When Q is full, restart from the top Ritz vectors (their images are A Q times the Ritz
 //   coefficients, again no product) and continue from their residuals.
 // Why a block: a product with A reads all P x D floats once whatever the block's width, and up
 // to a few columns the arithmetic hides under that read; a block also finds clustered top
 // eigenvalues (noise-dominated spectra) that a single vector converges to slowly.
+// Why twelve blocks between restarts: a restart discards the Krylov space's polynomial, and on
+// clustered spectra every restart costs products (measured on bench/scaling.py's dumps at P = 1000:
+// 316 products with 6 blocks, 200 with 12, 188 with 24); past 12 the Rayleigh-Ritz step, cubic in
+// the basis, costs more than the products it saves. T grows by the new block's rows and columns
+// only, and Ritz vectors are formed for the top k (for all kept ones only at a restart).
 #include "pca/block_krylov.hpp"
 
 #include <algorithm>
@@ -21,24 +27,36 @@ namespace wam::pca {
 namespace {
 
 constexpr std::uint64_t kStartSeed = 0x5eed'b10c'c0de'0001ULL;
+constexpr Eigen::Index kBlocksPerRestart = 12;
 
-// Orthogonalises the columns of s against q.leftCols(used) and each other (two rounds each);
+// Orthogonalises the columns of s against q.leftCols(used) (two rounds of block classical
+// Gram-Schmidt, h: scratch of capacity x s.cols()) and then each other (two rounds per column);
 // returns how many independent columns it kept, moved to the front of s.
-Eigen::Index orthogonalise_block(const Eigen::MatrixXd& q, Eigen::Index used, Eigen::MatrixXd& s) {
-  Eigen::Index kept = 0;
-  for (Eigen::Index c = 0; c < s.cols(); ++c) {
-    Eigen::VectorXd v = s.col(c);
-    const double before = v.norm();
-    if (!(before > 0.0) || !std::isfinite(before)) continue;
+Eigen::Index orthogonalise_block(const Eigen::MatrixXd& q, Eigen::Index used, Eigen::MatrixXd& s, Eigen::MatrixXd& h) {
+  const Eigen::Index width = s.cols();
+  Eigen::VectorXd before(width);
+  for (Eigen::Index c = 0; c < width; ++c) before(c) = s.col(c).norm();
+  if (used > 0)
     for (int round = 0; round < 2; ++round) {
-      if (used > 0) v -= q.leftCols(used) * (q.leftCols(used).transpose() * v);
-      if (kept > 0) v -= s.leftCols(kept) * (s.leftCols(kept).transpose() * v);
+      h.topRows(used).noalias() = q.leftCols(used).transpose() * s;
+      s.noalias() -= q.leftCols(used) * h.topRows(used);
     }
+  Eigen::Index kept = 0;
+  for (Eigen::Index c = 0; c < width; ++c) {
+    if (!(before(c) > 0.0) || !std::isfinite(before(c))) continue;
+    auto v = s.col(c);
+    for (int round = 0; round < 2 && kept > 0; ++round) v -= s.leftCols(kept) * (s.leftCols(kept).transpose() * v);
     const double after = v.norm();
-    if (!(after > 1e-10 * before)) continue;  // (numerically) inside the span already
+    if (!(after > 1e-10 * before(c))) continue;  // (numerically) inside the span already
     s.col(kept++) = v / after;
   }
   return kept;
+}
+
+// Columns from.. of s: standard normal entries.
+void fill_normal(NormalSampler& sampler, Eigen::MatrixXd& s, Eigen::Index from) {
+  for (Eigen::Index c = from; c < s.cols(); ++c)
+    for (Eigen::Index i = 0; i < s.rows(); ++i) s(i, c) = sampler.normal();
 }
 
 }  // namespace
@@ -47,56 +65,64 @@ KrylovEigenpairs top_covariance_eigenpairs(const kernels::FloatRows& x, const do
                                            const double* hint, double floor, int max_products) {
   const Eigen::Index n = x.cols;
   const Eigen::Index block = std::min<Eigen::Index>(n, std::max<Eigen::Index>(k + 1, 4));
-  const Eigen::Index capacity = std::min<Eigen::Index>(n, std::max<Eigen::Index>(6 * block, 2 * k + 2 * block));
-  Eigen::MatrixXd q(n, capacity), aq(n, capacity), s(n, block), as(n, block);
+  const Eigen::Index capacity =
+      std::min<Eigen::Index>(n, std::max<Eigen::Index>(kBlocksPerRestart * block, 2 * k + 2 * block));
+  // Ritz pairs a restart keeps: half the basis, at least k and a block.
+  const Eigen::Index keep_at_restart = std::min(capacity, std::max(k + block, capacity / 2));
+  const Eigen::Index most_ritz = std::max(k, keep_at_restart);
+  // Every buffer is allocated here, once: no step allocates (fresh pages cost more than the step).
+  Eigen::MatrixXd q(n, capacity), aq(n, capacity), t(capacity, capacity), s(n, block), as(n, block),
+      h(capacity, block), coefficients(capacity, most_ritz), y(n, most_ritz), ay(n, most_ritz), residual(n, k);
+  Eigen::VectorXd theta(most_ritz);
   Eigen::Index used = 0;
   KrylovEigenpairs result;
 
   NormalSampler sampler(kStartSeed);
-  for (Eigen::Index c = 0; c < block; ++c)
-    for (Eigen::Index i = 0; i < n; ++i) s(i, c) = sampler.normal();
+  fill_normal(sampler, s, 0);
   if (hint) s.col(0) = Eigen::Map<const Eigen::VectorXd>(hint, n);
 
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> rayleigh_ritz;
-  Eigen::VectorXd theta;
-  Eigen::MatrixXd y, ay;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> rayleigh_ritz(capacity);
+  // The top `count` Ritz pairs of T: theta, y = Q c, ay = A Q c (leading columns).
+  const auto ritz_pairs = [&](Eigen::Index count) {
+    for (Eigen::Index i = 0; i < count; ++i) {  // descending
+      theta(i) = rayleigh_ritz.eigenvalues()(used - 1 - i);
+      coefficients.col(i).head(used) = rayleigh_ritz.eigenvectors().col(used - 1 - i);
+    }
+    const auto c = coefficients.topLeftCorner(used, count);
+    y.leftCols(count).noalias() = q.leftCols(used) * c;
+    ay.leftCols(count).noalias() = aq.leftCols(used) * c;
+  };
+  const auto finish = [&](Eigen::Index count, bool converged) {
+    result.converged = converged;
+    result.values = theta.head(count);
+    result.vectors = y.leftCols(count);
+    return result;
+  };
   std::vector<std::pair<int, double>> progress;  // (products, worst residual / its tolerance) per block
   for (;;) {
-    const Eigen::Index fresh = orthogonalise_block(q, used, s);
+    const Eigen::Index fresh = orthogonalise_block(q, used, s, h);
     const bool invariant = fresh == 0;  // Q spans an invariant subspace: its Ritz pairs are exact
     if (!invariant) {
       kernels::covariance_product(x, mean, s.data(), n, fresh, as.data(), n);
       result.products += static_cast<int>(fresh);
       q.middleCols(used, fresh) = s.leftCols(fresh);
       aq.middleCols(used, fresh) = as.leftCols(fresh);
-      used += fresh;
+      // T's new columns Q' A S and, by symmetry, its new rows.
+      const Eigen::Index grown = used + fresh;
+      t.block(0, used, grown, fresh).noalias() = q.leftCols(grown).transpose() * as.leftCols(fresh);
+      auto corner = t.block(used, used, fresh, fresh);
+      corner = 0.5 * (corner + corner.transpose()).eval();
+      t.block(used, 0, fresh, used) = t.block(0, used, used, fresh).transpose();
+      used = grown;
     }
-    Eigen::MatrixXd t = q.leftCols(used).transpose() * aq.leftCols(used);
-    t = 0.5 * (t + t.transpose()).eval();
-    rayleigh_ritz.compute(t);  // ascending
+    rayleigh_ritz.compute(t.topLeftCorner(used, used));  // ascending
     const Eigen::Index count = std::min(k, used);
-    // Ritz pairs, descending: as many as a restart keeps (half the basis, at least k + a block).
-    const Eigen::Index keep = std::min(used, std::max(k + block, capacity / 2));
-    const Eigen::Index ritz = std::max(count, keep);
-    Eigen::MatrixXd coefficients(used, ritz);
-    theta.resize(ritz);
-    for (Eigen::Index i = 0; i < ritz; ++i) {
-      theta(i) = rayleigh_ritz.eigenvalues()(used - 1 - i);
-      coefficients.col(i) = rayleigh_ritz.eigenvectors().col(used - 1 - i);
-    }
-    y.noalias() = q.leftCols(used) * coefficients;
-    ay.noalias() = aq.leftCols(used) * coefficients;
-    const Eigen::MatrixXd residual = ay.leftCols(count) - y.leftCols(count) * theta.head(count).asDiagonal();
+    ritz_pairs(count);
+    residual.leftCols(count).noalias() = ay.leftCols(count) - y.leftCols(count) * theta.head(count).asDiagonal();
     double worst = 0.0;  // the largest residual in units of its tolerance
     for (Eigen::Index i = 0; i < count; ++i)
       worst = std::max(worst, residual.col(i).norm() / (kKrylovResidual * std::max({theta(i), floor, 1e-300})));
-    const bool converged = worst <= 1.0;
-    if (converged || invariant || used == n) {
-      result.converged = true;
-      result.values = theta.head(count);
-      result.vectors = y.leftCols(count);
-      return result;
-    }
+    if (worst <= 1.0 || invariant || used == n) return finish(count, true);
     // Give up where the products would exceed the budget: now, or, past a third of it, at the rate
     // of decrease of the residuals over the last six blocks (restarts make it uneven).
     progress.emplace_back(result.products, worst);
@@ -106,28 +132,25 @@ KrylovEigenpairs top_covariance_eigenpairs(const kernels::FloatRows& x, const do
       const double rate = std::log(then_worst / worst) / (result.products - then_products);  // per product
       give_up = !(rate > 0.0) || result.products + std::log(worst) / rate > max_products;
     }
-    if (give_up) {
-      result.values = theta.head(count);
-      result.vectors = y.leftCols(count);
-      return result;  // not converged
-    }
+    if (give_up) return finish(count, false);
     if (used + block <= capacity) {
-      s = as.leftCols(fresh);
-      if (fresh < block) s.conservativeResize(n, fresh);
-      s.conservativeResize(n, block);
-      for (Eigen::Index c = fresh; c < block; ++c)  // refill deflated columns with fresh directions
-        for (Eigen::Index i = 0; i < n; ++i) s(i, c) = sampler.normal();
+      s.leftCols(fresh) = as.leftCols(fresh);
+      fill_normal(sampler, s, fresh);  // refill deflated columns with fresh directions
       continue;
     }
-    // Thick restart: keep the top Ritz vectors (orthonormal, with their images), continue from
-    // the residuals of the leading block of them.
+    // Thick restart: keep the top Ritz vectors (orthonormal, with their images; T = diag theta up to
+    // rounding, recomputed), continue from the residuals of the leading block of them.
+    const Eigen::Index keep = std::min(used, keep_at_restart);
+    ritz_pairs(keep);
     q.leftCols(keep) = y.leftCols(keep);
     aq.leftCols(keep) = ay.leftCols(keep);
+    auto kept = t.topLeftCorner(keep, keep);
+    kept.noalias() = y.leftCols(keep).transpose() * ay.leftCols(keep);
+    kept = 0.5 * (kept + kept.transpose()).eval();
     used = keep;
     const Eigen::Index from = std::min(block, keep);
     s.leftCols(from) = ay.leftCols(from) - y.leftCols(from) * theta.head(from).asDiagonal();
-    for (Eigen::Index c = from; c < block; ++c)
-      for (Eigen::Index i = 0; i < n; ++i) s(i, c) = sampler.normal();
+    fill_normal(sampler, s, from);
   }
 }
 
