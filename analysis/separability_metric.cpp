@@ -8,6 +8,7 @@
 #include "analysis/point_scaling.hpp"
 #include "wamsep/error.hpp"
 #include "pca/projection.hpp"
+#include "pca/small_matrix_kernels.hpp"
 
 namespace wam::analysis {
 
@@ -87,7 +88,7 @@ RowPoints row_points(const std::vector<PooledSlab>& sets, std::int64_t dim) {
       row.pairs.emplace_back(row.sets[s].pos[static_cast<std::size_t>(p)], row.sets[s].neg[static_cast<std::size_t>(n)]);
     }
   row.squared_norms.reserve(row.rows.size());
-  for (const float* x : row.rows) row.squared_norms.push_back(Eigen::Map<const Eigen::VectorXf>(x, dim).cast<double>().squaredNorm());
+  for (const float* x : row.rows) row.squared_norms.push_back(pca::kernels::squared_norm(x, dim));  // vectorised: Eigen's float->double cast is not
   return row;
 }
 
