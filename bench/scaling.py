@@ -8,7 +8,12 @@ checksums, settled in the page cache, with as many (layer, timestep) cells as ke
 (16 at most, 1 at least); then
   * the read floor: bench_read over every pooled slab (first line, the plain read), per row;
   * `wam-separability COMMAND --permutations 0 --trusted` on --threads threads: seconds per row
-    (the whole run, reads and writes included, divided by its rows) and peak RSS;
+    (the whole run, reads and writes included, divided by its rows) and peak RSS; and the marginal
+    seconds per row: the same command on the first (layer, timestep) alone, its time taken off and
+    the rest divided by the other rows. The whole run holds a fixed cost (process start, opening,
+    planning, writing CSV / HDF5 / JSON: ~15-25 ms) that scikit-learn's time leaves out (it is taken
+    inside Python, after the imports, and writes one small CSV); the marginal time leaves it out too.
+    Both are the best of 3 runs where a run takes under 2 s;
   * scikit-learn on the same rows (bench/sklearn_separability.py: numpy's exact SVD of d, or
     PCA(svd_solver="full") with --center, + SVC(kernel="linear", C=10)), with OPENBLAS_CORETYPE /
     OPENBLAS_L2_SIZE unset so that numpy runs its best kernels; on the first --ref-rows rows only
@@ -25,7 +30,7 @@ import csv
 import os
 import sys
 
-from bench_util import peer_env, run, settle_page_cache
+from bench_util import best_of, peer_env, run, settle_page_cache
 
 here = os.path.dirname(os.path.abspath(__file__))
 parser = argparse.ArgumentParser()
@@ -77,6 +82,10 @@ def load_rows(path):
     return keyed
 
 
+def fmt_ms(value):
+    return "n/a" if value is None else f"{value:.2f}"
+
+
 def load_average():
     with open("/proc/loadavg") as f:
         return " ".join(f.read().split()[:3])
@@ -94,10 +103,16 @@ for command in commands:
                 _, _, read_out = run([bench_read, dump])
                 read_seconds = float(read_out.split(" in ")[1].split(" s")[0])
                 prefix = os.path.join(args.dir, f"{command}_n{n}_d{dim}_{dtype}")
-                ours_seconds, ours_rss, _ = run([tool, command, dump, "--threads", str(args.threads), "--permutations", "0",
-                                                 "--trusted", "-o", prefix])
+                ours_cmd = [tool, command, dump, "--threads", str(args.threads), "--permutations", "0", "--trusted"]
+                ours_seconds, ours_rss, _ = run(ours_cmd + ["-o", prefix])
+                if ours_seconds < 2.0:
+                    ours_seconds, ours_rss, _ = best_of(ours_cmd + ["-o", prefix])
                 ours = load_rows(prefix + ".csv")
                 rows = len(ours)
+                one_cmd = ours_cmd + ["--layers", "0", "--timestep-index", "0", "-o", prefix + "_one_cell"]
+                one_seconds = (best_of(one_cmd) if ours_seconds < 2.0 else run(one_cmd))[0]
+                one_rows = len(load_rows(prefix + "_one_cell.csv"))
+                marginal = (ours_seconds - one_seconds) / (rows - one_rows) if rows > one_rows else None
                 methods = collections.Counter(r["pca_method"] for r in ours.values())
                 ref_rows = rows if n < 1000 else min(rows, args.ref_rows)
                 ref_cmd = ["/usr/bin/python3", os.path.join(here, "sklearn_separability.py"), dump, prefix + "_sklearn.csv",
@@ -110,36 +125,46 @@ for command in commands:
                 delta = max(abs(float(ours[key]["hinge_loss"]) - float(r["hinge_loss"])) for key, r in tight.items())
                 worst_delta = max(worst_delta, delta)
                 table.append(dict(command=command, dtype=dtype, D=dim, N=n, rows=rows, ms_row=1e3 * ours_seconds / rows,
+                                  marginal_ms_row=None if marginal is None else 1e3 * max(marginal, 0.0),
                                   rss=ours_rss, read_ms_row=1e3 * read_seconds / cells, ref_rows=len(tight),
                                   ref_ms_row=1e3 * ref_seconds / len(tight), delta=delta,
                                   methods=" ".join(f"{m}:{c}" for m, c in sorted(methods.items()))))
                 t = table[-1]
-                print(f"{command} {dtype} D={dim} N={n}: {t['ms_row']:.2f} ms/row, {ours_rss:.0f} MiB, sklearn "
+                print(f"{command} {dtype} D={dim} N={n}: {t['ms_row']:.2f} ms/row ({fmt_ms(t['marginal_ms_row'])} marginal), "
+                      f"{ours_rss:.0f} MiB, sklearn "
                       f"{t['ref_ms_row']:.1f} ms/row over {len(tight)} rows, |dhinge| {delta:.1e} [{t['methods']}]", flush=True)
 
 print()
 print(f"load average after: {load_average()}; scikit-learn's BLAS: {kernels}")
-print("time per row = the whole run (reads, outputs) / its rows; read floor = bench_read per (layer, timestep) slab of both tasks")
-header = ["command", "dtype", "D", "N", "rows", "ms/row", "peak RSS MiB", "read floor ms/row", "sklearn ms/row (rows)",
-          "sklearn / ours", "max |dhinge|", "pca_method"]
+print("ms/row = the whole run (reads, outputs, process start) / its rows; marginal = (the whole run - a run of the first\n"
+      "(layer, timestep) alone) / the other rows; read floor = bench_read per (layer, timestep) slab of both tasks;\n"
+      "sklearn's time is taken inside Python after its imports, so 'sklearn / ours (marginal)' compares like with like")
+header = ["command", "dtype", "D", "N", "rows", "ms/row", "marginal ms/row", "peak RSS MiB", "read floor ms/row",
+          "sklearn ms/row (rows)", "sklearn / ours", "sklearn / ours (marginal)", "max |dhinge|", "pca_method"]
 lines = [header]
 for t in table:
-    lines.append([t["command"], t["dtype"], str(t["D"]), str(t["N"]), str(t["rows"]), f"{t['ms_row']:.2f}", f"{t['rss']:.0f}",
-                  f"{t['read_ms_row']:.2f}", f"{t['ref_ms_row']:.1f} ({t['ref_rows']})", f"{t['ref_ms_row'] / t['ms_row']:.0f}x",
-                  f"{t['delta']:.1e}", t["methods"]])
+    marginal = t["marginal_ms_row"]
+    lines.append([t["command"], t["dtype"], str(t["D"]), str(t["N"]), str(t["rows"]), f"{t['ms_row']:.2f}", fmt_ms(marginal),
+                  f"{t['rss']:.0f}", f"{t['read_ms_row']:.2f}", f"{t['ref_ms_row']:.1f} ({t['ref_rows']})",
+                  f"{t['ref_ms_row'] / t['ms_row']:.0f}x",
+                  f"{t['ref_ms_row'] / marginal:.0f}x" if marginal else "n/a", f"{t['delta']:.1e}", t["methods"]])
 widths = [max(len(line[i]) for line in lines) for i in range(len(header))]
 for i, line in enumerate(lines):
-    print("| " + " | ".join(cell.rjust(w) if j >= 2 and j < 11 else cell.ljust(w) for j, (cell, w) in enumerate(zip(line, widths))) + " |")
+    print("| " + " | ".join(cell.rjust(w) if j >= 2 and j < 13 else cell.ljust(w) for j, (cell, w) in enumerate(zip(line, widths))) + " |")
     if i == 0:
         print("|" + "|".join("-" * (w + 2) for w in widths) + "|")
 
 print()
 print("growth of the time per row (the issue's bounds: N 100 -> 1000 at most 15x, 1000 -> 3000 at most 3.5x):")
-by_key = {(t["command"], t["dtype"], t["D"], t["N"]): t["ms_row"] for t in table}
-for (command, dtype, dim, n), ms in sorted(by_key.items()):
+by_key = {(t["command"], t["dtype"], t["D"], t["N"]): t for t in table}
+for (command, dtype, dim, n), t in sorted(by_key.items()):
     for small, large in ((100, 1000), (1000, 3000)):
         if n == large and (command, dtype, dim, small) in by_key:
-            print(f"  {command} {dtype} D={dim}: N={small} -> {large}: {ms / by_key[(command, dtype, dim, small)]:.1f}x")
+            before = by_key[(command, dtype, dim, small)]
+            growth = f"  {command} {dtype} D={dim}: N={small} -> {large}: {t['ms_row'] / before['ms_row']:.1f}x"
+            if t["marginal_ms_row"] and before["marginal_ms_row"]:
+                growth += f" (marginal {t['marginal_ms_row'] / before['marginal_ms_row']:.1f}x)"
+            print(growth)
 if worst_delta > args.check_hinge:
     sys.exit(f"max |delta hinge| {worst_delta:.2e} > {args.check_hinge}")
 print(f"max |delta hinge| over every compared row: {worst_delta:.1e} (<= {args.check_hinge})")
