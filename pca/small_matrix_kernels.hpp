@@ -1,8 +1,9 @@
 #pragma once
-// Register-tiled kernels for a few dozen row-major float rows x thousands of columns, accumulating
-// in double. Eigen's GEMM/SYRK are slow at this shape (packing overhead, 30 rows < one micro-panel)
-// and Eigen 3.4 has no vectorised float->double cast, so these read the float rows directly, eight
-// columns at a time, written with GCC/Clang vector extensions so that -O2 vectorises them.
+// Register-tiled kernels for row-major float rows (tens to thousands) x thousands of columns,
+// accumulating in double. Eigen's GEMM/SYRK would need a double copy of the rows first (Eigen 3.4
+// has no vectorised float->double cast) and pack their operands, so these read the float rows
+// directly, eight columns at a time, written with GCC/Clang vector extensions so that -O2
+// vectorises them.
 #include <Eigen/Dense>
 
 #include "wamsep/matrix_types.hpp"

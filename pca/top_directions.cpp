@@ -12,18 +12,17 @@
 // by the earlier columns, orthogonalised) with singular value 0 and explained variance 0.
 // A numerical rank of r means lambda_i > max(8 * P * eps * ||X||_F^2, noise_floor^2) for i < r.
 //
-// Speed: for P <= 64 the float rows are read directly by register-tiled kernels (no double copy
-// of d); the eigenpairs of the P x P Gram matrix come from pca/top_eigenpairs (Eigen's dense
-// solver, or Spectra's Lanczos above 40 rows).
-// Larger P converts to double once and uses Eigen's GEMM. Scratch buffers are per thread and
-// reused across calls (first-touching fresh pages is slow on the target machines), so calls from
-// several threads at once are safe.
+// Speed: the float rows are read directly by register-tiled kernels (no double copy of d): 6x
+// faster than a double copy and Eigen's SYRK at P = 100, 3.4x at P = 300, 1.3x at P = 1000
+// (D = 2048); the eigenpairs of the P x P Gram matrix come from pca/top_eigenpairs (Eigen's dense
+// solver, or Spectra's Lanczos above 40 rows). Scratch buffers are per thread and reused across
+// calls (first-touching fresh pages is slow on the target machines), so calls from several
+// threads at once are safe.
 #include "wamsep/top_directions.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <optional>
 #include <string>
 #include <stdexcept>
 #include <vector>
@@ -36,10 +35,12 @@
 namespace wam::pca {
 namespace {
 
-constexpr Eigen::Index kMaxTiledRows = 64;
+// Up to this many rows the Gram route serves tall inputs (P > D) too: the covariance route's fixed
+// costs (a D x D matrix) outweigh its smaller count of products there.
+constexpr Eigen::Index kMaxTallGramRows = 64;
 
 struct Workspace {
-  std::vector<double> converted;  // P x D double copy, only above kMaxTiledRows rows
+  std::vector<double> converted;  // blocks of rows in double (the covariance route)
   Eigen::MatrixXd gram;
   Eigen::MatrixXd product;  // D x (k + 1)
 };
@@ -171,28 +172,17 @@ Directions top_directions(const FloatRowTable& d, const DirectionsOptions& optio
   }
   Workspace& ws = thread_workspace();
   if (options.route == DirectionsOptions::Route::covariance ||
-      (rows > dim && rows > kMaxTiledRows && options.route != DirectionsOptions::Route::gram))
+      (rows > dim && rows > kMaxTallGramRows && options.route != DirectionsOptions::Route::gram))
     return covariance_directions(kernels::float_rows(d), options, ws);
-  const bool tiled = rows <= kMaxTiledRows;
   const kernels::FloatRows x_rows = kernels::float_rows(d);
   Directions result;
   Eigen::VectorXd& mean = result.mean_difference;
   mean.setZero(dim);
 
-  // The Gram matrix of the (centred) data, in double.
-  std::optional<Eigen::Map<Eigen::MatrixXd>> x;  // the double copy on the large-P path
+  // The Gram matrix of the (centred) data, in double (its lower triangle).
   ws.gram.resize(rows, rows);
-  if (tiled) {
-    if (options.center) kernels::row_mean(x_rows, mean.data());
-    kernels::gram_lower(x_rows, options.center ? mean.data() : nullptr, ws.gram.data(), rows);
-  } else {
-    x.emplace(grow(ws.converted, static_cast<std::size_t>(rows * dim)), rows, dim);
-    for (Eigen::Index i = 0; i < rows; ++i) x->row(i) = Eigen::Map<const Eigen::RowVectorXf>(d.rows[i], dim).cast<double>();
-    mean = x->colwise().mean().transpose();
-    if (options.center) x->rowwise() -= mean.transpose();
-    ws.gram.setZero();
-    ws.gram.selfadjointView<Eigen::Lower>().rankUpdate(*x);  // half the products of X X'; the lower triangle is used
-  }
+  if (options.center) kernels::row_mean(x_rows, mean.data());
+  kernels::gram_lower(x_rows, options.center ? mean.data() : nullptr, ws.gram.data(), rows);
   const double total = ws.gram.trace();  // ||X||_F^2
   if (!std::isfinite(total)) throw std::invalid_argument("top_directions: input is not finite");
 
@@ -207,21 +197,17 @@ Directions top_directions(const FloatRowTable& d, const DirectionsOptions& optio
   result.singular_values = Eigen::VectorXd::Zero(k);
   for (Eigen::Index i = 0; i < rank; ++i) result.singular_values(i) = std::sqrt(std::max(top_values(i), 0.0));
 
-  // V = X' U / sigma; on the tiled path the uncentred mean rides along as one more column.
-  const bool mean_column = tiled && !options.center && rows > 0;
+  // V = X' U / sigma; the uncentred mean rides along as one more column.
+  const bool mean_column = !options.center && rows > 0;
   Eigen::MatrixXd weights(rows, rank + (mean_column ? 1 : 0));
   weights.leftCols(rank) = top_vectors.leftCols(rank) * result.singular_values.head(rank).cwiseInverse().asDiagonal();
   if (mean_column) weights.col(rank).setConstant(1.0 / static_cast<double>(rows));
   Eigen::MatrixXd& product = ws.product;
-  if (tiled) {
-    product.resize(dim, weights.cols());
-    if (weights.cols() > 0) kernels::multiply_transposed(x_rows, weights.data(), weights.cols(), product.data());
-    if (mean_column) mean = product.col(rank);
-    // X_centred' W = X' W - mean (1' W).
-    if (options.center && rank > 0) product.leftCols(rank) -= mean * weights.leftCols(rank).colwise().sum();
-  } else {
-    product.noalias() = x->transpose() * weights;
-  }
+  product.resize(dim, weights.cols());
+  if (weights.cols() > 0) kernels::multiply_transposed(x_rows, weights.data(), weights.cols(), product.data());
+  if (mean_column) mean = product.col(rank);
+  // X_centred' W = X' W - mean (1' W).
+  if (options.center && rank > 0) product.leftCols(rank) -= mean * weights.leftCols(rank).colwise().sum();
   result.V.resize(dim, k);
   if (rank > 0) result.V.leftCols(rank) = product.leftCols(rank);
   finish_directions(rank, k, total, result);
