@@ -1,0 +1,13 @@
+#pragma once
+// Widening IEEE binary16 values (raw bits, as stored in a float16 dump) to float32.
+#include <cstddef>
+#include <cstdint>
+
+namespace wam::io {
+
+// out[i] = the float of the half whose bits are in[i], for i < n: exact (every half is a float),
+// subnormals, infinities and signed zeros included; the same floats as Eigen::half's cast
+// (a NaN stays a NaN). Vectorised with F16C (AVX-512 where the build has it); portable otherwise.
+void half_to_float(const std::uint16_t* in, float* out, std::size_t n);
+
+}  // namespace wam::io
