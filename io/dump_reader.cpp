@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "io/dump_state.hpp"
+#include "io/float16_read.hpp"
 #include "wamsep/error.hpp"
 #include "io/printable_text.hpp"
 #include "io/read_trace.hpp"
@@ -51,7 +52,7 @@ const std::vector<TaskEntry>& DumpSet::entries() const { return state_->entries;
 namespace {
 
 void read_hyperslab(hid_t dataset, const std::vector<hsize_t>& start, const std::vector<hsize_t>& count, float* out,
-                    const std::string& file, const std::string& object, const DumpSet::State* float16_via = nullptr) {
+                    const std::string& file, const std::string& object, hid_t half_type = H5I_INVALID_HID) {
   silence_hdf5_errors();  // the reading thread may be one of the caller's (a prefetch)
   Hdf5Handle file_space(H5Dget_space(dataset));
   // A memory space of the selection's own shape keeps HDF5 on its fast contiguous-copy path.
@@ -60,20 +61,10 @@ void read_hyperslab(hid_t dataset, const std::vector<hsize_t>& start, const std:
       H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr) < 0 ||
       H5Sget_select_npoints(file_space.get()) != H5Sget_select_npoints(memory_space.get()))
     throw InputError(fmt::format("{}: {}: cannot select the slab (corrupt file?)", file, object));
-  herr_t status = 0;
-  if (float16_via) {
-    const auto n = static_cast<std::size_t>(H5Sget_select_npoints(memory_space.get()));
-    auto& raw = float16_via->float16_buffer;
-    if (raw.size() < n) raw.resize(n);
-    status = H5Dread(dataset, float16_via->float16_type.get(), memory_space.get(), file_space.get(), H5P_DEFAULT, raw.data());
-    if (status >= 0) {
-      const Eigen::Map<const Eigen::Array<Eigen::half, Eigen::Dynamic, 1>> half(reinterpret_cast<const Eigen::half*>(raw.data()), n);
-      Eigen::Map<Eigen::ArrayXf>(out, n) = half.cast<float>();
-    }
-  } else {
-    status = H5Dread(dataset, H5T_NATIVE_FLOAT, memory_space.get(), file_space.get(), H5P_DEFAULT, out);
-  }
-  if (status < 0) throw InputError(fmt::format("{}: {}: read failed (corrupt or truncated data)", file, object));
+  // float16 (half_type given): read as halves and widened by us, a block at a time (io/float16_read.hpp).
+  const bool ok = half_type >= 0 ? read_float16_hyperslab(dataset, file_space.get(), half_type, start, count, out)
+                                 : H5Dread(dataset, H5T_NATIVE_FLOAT, memory_space.get(), file_space.get(), H5P_DEFAULT, out) >= 0;
+  if (!ok) throw InputError(fmt::format("{}: {}: read failed (corrupt or truncated data)", file, object));
 }
 
 std::string non_finite_message(const float* values, std::int64_t samples, std::int64_t per_sample,
@@ -123,7 +114,7 @@ void DumpSet::read_pooled(std::size_t entry_index, Side side, int layer_position
   read_hyperslab(side == Side::pos ? open.pos.get() : open.neg.get(),
                  {0, static_cast<hsize_t>(layer_position), static_cast<hsize_t>(timestep_position), 0},
                  {static_cast<hsize_t>(n), 1, 1, static_cast<hsize_t>(entry.dim)}, out, file.path, object,
-                 open.float16 ? state_.get() : nullptr);
+                 open.float16 ? state_->float16_type.get() : H5I_INVALID_HID);
   if (check == FiniteCheck::now)
     check_or_tally(out, n, entry.dim, file.path, object, 0, file.layers.at(layer_position),
                    file.timesteps.at(timestep_position));
@@ -170,7 +161,7 @@ void DumpSet::read_rows(std::size_t entry_index, Side side, std::int64_t first_s
                   static_cast<hsize_t>(timestep_position), 0, 0},
                  {static_cast<hsize_t>(count), 1, 1, static_cast<hsize_t>(entry.rows_per_sample),
                   static_cast<hsize_t>(entry.dim)},
-                 out, file.path, object, open.float16_rows ? state_.get() : nullptr);
+                 out, file.path, object, open.float16_rows ? state_->float16_type.get() : H5I_INVALID_HID);
   if (check == FiniteCheck::now)
     check_or_tally(out, count, entry.rows_per_sample * entry.dim, file.path, object, first_sample,
                    file.layers.at(layer_position), file.timesteps.at(timestep_position));

@@ -20,7 +20,8 @@ struct DumpSet::State {
   std::vector<Hdf5Handle> file_handles;
   std::vector<TaskEntry> entries;
   std::vector<OpenDatasets> datasets;  // parallel to entries
-  mutable std::vector<std::uint16_t> float16_buffer;
+  // The memory type float16 datasets are read through. The validator lets only IEEE binary16 through
+  // as float16 (is_ieee_float_type): a big-endian file's halves are byte-swapped by HDF5, exactly.
   Hdf5Handle float16_type = make_float16_type();
 };
 
