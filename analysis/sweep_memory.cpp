@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include "analysis/slab_pipeline.hpp"
+#include "io/read_limits.hpp"
 #include "wamsep/error.hpp"
 
 namespace wam::analysis {
@@ -45,13 +46,16 @@ SweepMemory sweep_memory(const SweepPlan& plan, const io::DumpSet& dumps, const 
         }
         workspace = std::max(workspace, row_workspace_bytes(pairs, points, static_cast<std::uint64_t>(group.dim), own, options));
       }
-      // float16 dumps are read through a buffer of one dataset's halves (io/dump_reader.cpp).
+      // float16 datasets are read through a block of halves per reading thread (io/read_limits.hpp);
+      // the pipeline's reads may come from any of its threads.
       std::uint64_t float16 = 0;
       for (std::size_t e : unit.needed) {
         const auto& entry = dumps.entries()[e];
-        float16 = std::max(float16, static_cast<std::uint64_t>(std::max(entry.n_pos, entry.n_neg) * entry.dim) * 2);
+        if (entry.pos.dtype != "float16" && entry.neg.dtype != "float16") continue;
+        const auto halves = static_cast<std::uint64_t>(std::max(entry.n_pos, entry.n_neg) * entry.dim);
+        float16 = std::max(float16, std::min<std::uint64_t>(halves, io::kFloat16BlockValues) * 2);
       }
-      const std::uint64_t total = kSlabPipelineBuffers * buffer + static_cast<std::uint64_t>(threads) * workspace + float16;
+      const std::uint64_t total = kSlabPipelineBuffers * buffer + static_cast<std::uint64_t>(threads) * (workspace + float16);
       memory.buffer_bytes = std::max(memory.buffer_bytes, buffer);
       memory.workspace_bytes = std::max(memory.workspace_bytes, workspace);
       if (total >= largest) {
