@@ -7,6 +7,7 @@
 #include <variant>
 
 #include "binding.hpp"
+#include "io/half_to_float.hpp"
 
 namespace wamsep {
 namespace {
@@ -60,12 +61,10 @@ FloatRows float_rows(py::handle object, const std::string& name) {
     rows.owner = std::move(contiguous);
     return rows;
   }
-  // float16: the dump reader's widening (io/dump_reader.cpp, read_hyperslab): Eigen::half -> float.
+  // float16: widened as the dump reader widens a float16 dump's values (the same floats).
   const py::array compact = py::module_::import("numpy").attr("ascontiguousarray")(array);
   rows.converted.resize(n);
-  const Eigen::Map<const Eigen::Array<Eigen::half, Eigen::Dynamic, 1>> half(static_cast<const Eigen::half*>(compact.data()),
-                                                                         static_cast<Eigen::Index>(n));
-  Eigen::Map<Eigen::ArrayXf>(rows.converted.data(), static_cast<Eigen::Index>(n)) = half.cast<float>();
+  io::half_to_float(static_cast<const std::uint16_t*>(compact.data()), rows.converted.data(), n);
   rows.data = rows.converted.data();
   return rows;
 }
