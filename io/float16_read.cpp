@@ -18,8 +18,8 @@ bool read_float16_hyperslab(hid_t dataset, hid_t file_space, hid_t half_type, co
   while (split > 0 && inner * count[split] <= block_values) inner *= count[split--];
   const hsize_t step = std::max<hsize_t>(1, block_values / inner);
 
-  // Per thread: the prefetching readers (analysis/contrast_rows.cpp) read from another thread than
-  // the sweep's, and a DumpSet's reads need not come from one thread.
+  // Per thread, not in the DumpSet: its reads come from whichever thread the sweep's pipeline or a
+  // prefetch runs them on. Those are one at a time today, but nothing here needs them to be.
   thread_local std::vector<std::uint16_t> halves;
   halves.resize(static_cast<std::size_t>(std::min(step, count[split])) * inner);
 
