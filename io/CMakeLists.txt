@@ -2,10 +2,12 @@
 wam_layer_library(wam_io LAYER io
   SOURCES
     atomic_output.cpp csv_reader.cpp dump_image.cpp dump_reader.cpp dump_validation.cpp dump_writer.cpp
-    error.cpp file_validator.cpp float16_read.cpp fnv1a.cpp half_to_float.cpp hdf5_document.cpp hdf5_reader.cpp
-    hdf5_util.cpp hdf5_write.cpp input_file.cpp layout_advice.cpp output_set.cpp printable_text.cpp read_trace.cpp result_table.cpp value.cpp value_digest.cpp
+    error.cpp file_validator.cpp fnv1a.cpp hdf5_document.cpp hdf5_reader.cpp hdf5_util.cpp hdf5_write.cpp input_file.cpp
+    layout_advice.cpp output_set.cpp printable_text.cpp read_trace.cpp result_table.cpp value.cpp value_digest.cpp
+    float16_read.cpp half_to_float.cpp  # float16 dumps' values
   EXPORTED_HEADERS
-    atomic_output.hpp csv_reader.hpp dump_writer.hpp fnv1a.hpp half_to_float.hpp hdf5_document.hpp hdf5_reader.hpp
-    input_file.hpp json_writer.hpp output_set.hpp printable_text.hpp read_limits.hpp read_trace.hpp result_table.hpp value.hpp value_digest.hpp
+    atomic_output.hpp csv_reader.hpp dump_writer.hpp fnv1a.hpp hdf5_document.hpp hdf5_reader.hpp input_file.hpp json_writer.hpp
+    output_set.hpp printable_text.hpp read_limits.hpp read_trace.hpp result_table.hpp value.hpp value_digest.hpp
+    half_to_float.hpp
   PRIVATE_LIBRARIES wam_hdf5_headers fmt::fmt
   LINK_ONLY ${HDF5_C_LIBRARIES} fmt::fmt)
