@@ -12,8 +12,8 @@
 // Why twelve blocks between restarts: a restart discards the Krylov space's polynomial, and on
 // clustered spectra every restart costs products (measured on bench/scaling.py's dumps at P = 1000:
 // 316 products with 6 blocks, 200 with 12, 188 with 24); past 12 the Rayleigh-Ritz step, cubic in
-// the basis, costs more than the products it saves. T grows by the new block's rows and columns
-// only, and Ritz vectors are formed for the top k (for all kept ones only at a restart).
+// the basis, costs more than the products it saves. That a step's other work stays small is why a
+// basis this large pays: Ritz vectors are formed for the top k only (all kept ones at a restart).
 #include "pca/block_krylov.hpp"
 
 #include <algorithm>
@@ -70,7 +70,7 @@ KrylovEigenpairs top_covariance_eigenpairs(const kernels::FloatRows& x, const do
   // Ritz pairs a restart keeps: half the basis, at least k and a block.
   const Eigen::Index keep_at_restart = std::min(capacity, std::max(k + block, capacity / 2));
   const Eigen::Index most_ritz = std::max(k, keep_at_restart);
-  // Every buffer is allocated here, once: no step allocates (fresh pages cost more than the step).
+  // Every D-sized buffer is allocated here, once, not per step (fresh pages cost more than a step).
   Eigen::MatrixXd q(n, capacity), aq(n, capacity), t(capacity, capacity), s(n, block), as(n, block),
       h(capacity, block), coefficients(capacity, most_ritz), y(n, most_ritz), ay(n, most_ritz), residual(n, k);
   Eigen::VectorXd theta(most_ritz);
