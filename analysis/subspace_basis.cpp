@@ -1,11 +1,14 @@
 #include "wamsep/subspace_basis.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
 #include "analysis/axis_selection.hpp"
 #include "analysis/contrast_rows.hpp"
+#include "io/printable_text.hpp"
+#include "io/result_table.hpp"
 #include "wamsep/error.hpp"
 
 namespace wam::analysis {
@@ -112,6 +115,12 @@ SubspaceBasis describe_basis(const pca::RandomizedSvdResult& svd, const Eigen::V
   basis.ez = svd.V.transpose() * mean_row;  // the mean of P d is P times the mean of d
   basis.ez_norm = basis.ez.norm();
   basis.vz = basis.ez_norm > 0 ? Eigen::VectorXd(basis.ez / basis.ez_norm) : Eigen::VectorXd::Zero(k);
+  // Never a non-finite basis (the float32 products are scaled, pca/gram_operator_pass.cpp; this
+  // is the guard that a result file never holds one marked complete).
+  if (!basis.V.allFinite() || !basis.singular_values.allFinite() || !basis.explained_variance_cumulative.allFinite() ||
+      !basis.ez.allFinite() || !std::isfinite(basis.ez_norm) || !basis.actadd.allFinite() || !std::isfinite(basis.total_squared_norm))
+    throw InputError("basis: the SVD of the contrast rows gave a value that is not finite; expected finite activations below 1e38 "
+                     "in magnitude");
   return basis;
 }
 
@@ -121,7 +130,15 @@ SubspaceBasis compute_subspace_basis(const io::DumpSet& dumps, const BasisJob& j
   ContrastRowSource source(dumps, job.slabs(), options.memory_bytes);
   if (progress) source.set_on_block(progress);
   const auto svd = pca::randomized_svd(source, options.svd);
-  SubspaceBasis basis = describe_basis(svd, source.mean_row());
+  SubspaceBasis basis;
+  try {
+    basis = describe_basis(svd, source.mean_row());
+  } catch (const InputError& error) {
+    const auto& entry = dumps.entries().at(job.entries.front());
+    throw InputError(io::printable(fmt::format("{}: model '{}', perturbation '{}', task '{}', layers {}, timestep {}: {}",
+                                               dumps.file_of(entry).path, job.model, job.perturbation, job.task_label, job.layer_label,
+                                               io::format_number(job.timestep), error.what())));
+  }
   basis.row_source = source.any_unpooled() ? (source.any_pooled() ? "rows+pooled" : "rows") : "pooled";
   basis.block_rows = source.block_rows();
   return basis;

@@ -1,5 +1,6 @@
 #include "pca/gram_operator_pass.hpp"
 
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -12,6 +13,20 @@ constexpr Eigen::Index kRowPanel = 256;  // rows of a block per task computing Y
 constexpr Eigen::Index kColPanel = 256;  // columns of A per task computing B' Y
 
 Eigen::Index panels(Eigen::Index size, Eigen::Index panel) { return (size + panel - 1) / panel; }
+
+// A block whose largest |value| m has its binary exponent e (m = f 2^e, f in [0.5, 1)) outside
+// [kMinExponent, kMaxExponent] is multiplied by 2^-e before the float32 products (exact: a power of
+// two) and its products by 2^2e after them, in double. Inside that range B'B Q stays below
+// rows sqrt(D) 2^64, far from float32's 2^128 for any block, and m^2 above 2^-64, far from its
+// subnormals at 2^-126. Unscaled, the products overflow to inf from |values| of about 1e17 to 1e19
+// (with the block's rows and D) and lose their digits below about 1e-19, where the separability
+// metric's products in double do not: scaled, a basis is the same for any finite activations. The
+// scan for m costs one read of the block per pass; blocks inside the range are processed as before,
+// bit for bit.
+constexpr int kMaxExponent = 32, kMinExponent = -31;
+// Rows per scaled copy: a block that needs scaling is copied and processed in chunks of this many
+// rows (the chunks' sizes depend only on the block's, so results stay the same for any thread count).
+constexpr Eigen::Index kScaledRows = 1024;
 }  // namespace
 
 GramOperatorPass::GramOperatorPass(Eigen::Index cols, Eigen::Index max_width, int threads)
@@ -70,6 +85,25 @@ void GramOperatorPass::process_block(const Eigen::Ref<const RowMajorMatrixXf>& b
     if (prepare_next) prepare_next();
     return;
   }
+  const float largest = block.cwiseAbs().maxCoeff();
+  int exponent = 0;
+  if (std::isfinite(largest) && largest > 0) std::frexp(largest, &exponent);
+  if (exponent >= kMinExponent && exponent <= kMaxExponent) {  // also a zero or non-finite block: as it is
+    process_rows(block, prepare_next, 1.0);
+    return;
+  }
+  const double down = std::ldexp(1.0, -exponent), up = std::ldexp(1.0, 2 * exponent);
+  if (scaled_.rows() == 0) scaled_.resize(std::min(kScaledRows, block.rows()), cols_);
+  for (Eigen::Index first = 0; first < block.rows(); first += kScaledRows) {
+    const Eigen::Index count = std::min(kScaledRows, block.rows() - first);
+    if (scaled_.rows() < count) scaled_.resize(count, cols_);
+    scaled_.topRows(count) = (block.middleRows(first, count).cast<double>() * down).cast<float>();
+    process_rows(scaled_.topRows(count), first == 0 ? prepare_next : std::function<void()>{}, up);
+  }
+}
+
+void GramOperatorPass::process_rows(const Eigen::Ref<const RowMajorMatrixXf>& block, const std::function<void()>& prepare_next,
+                                    double factor) {
   const std::size_t y_size = static_cast<std::size_t>(block.rows() * width_);
   if (y_.size() < y_size) y_.resize(y_size);  // only for the first (or a larger) block
   const Eigen::Index row_panels = panels(block.rows(), kRowPanel);
@@ -80,6 +114,7 @@ void GramOperatorPass::process_block(const Eigen::Ref<const RowMajorMatrixXf>& b
   row_panels_ = row_panels;
   col_panels_ = panels(cols_, kColPanel);
   next_row_panel_ = next_col_panel_ = rows_done_ = cols_done_ = 0;
+  factor_ = factor;
   error_ = nullptr;
   // Workers start with the first block that has a panel for them: a pass whose blocks the caller
   // finishes alone (one panel per phase) starts none, so it never waits, at the end, to join a
@@ -115,7 +150,7 @@ void GramOperatorPass::process_block(const Eigen::Ref<const RowMajorMatrixXf>& b
   lock.unlock();
   if (error) std::rethrow_exception(error);
   if (with_norm_)  // in panel order: the same sum for any thread count
-    for (Eigen::Index p = 0; p < row_panels; ++p) squared_norm_ += panel_norms_[p];
+    for (Eigen::Index p = 0; p < row_panels; ++p) squared_norm_ += factor * panel_norms_[p];
 }
 
 bool GramOperatorPass::can_claim(bool by_worker) const {
@@ -180,7 +215,8 @@ void GramOperatorPass::compute(Panel panel, int thread) {
   const Eigen::Index first = panel.index * kColPanel, count = std::min(kColPanel, cols_ - first);
   auto z = z_all.topRows(count);
   z.noalias() = block.middleCols(first, count).transpose() * y;
-  w_->middleRows(first, count) += z.cast<double>();
+  if (factor_ == 1.0) w_->middleRows(first, count) += z.cast<double>();
+  else w_->middleRows(first, count) += factor_ * z.cast<double>();
 }
 
 }  // namespace wam::pca

@@ -43,7 +43,11 @@ class GramOperatorPass {
     Eigen::Index index;
   };
 
+  // Scales a block whose values would overflow or underflow the float32 products (see the .cpp),
+  // then process_rows.
   void process_block(const Eigen::Ref<const RowMajorMatrixXf>& block, const std::function<void()>& prepare_next);
+  // W += factor B'B Q and the squared norm += factor |B|_F^2 for the rows B.
+  void process_rows(const Eigen::Ref<const RowMajorMatrixXf>& block, const std::function<void()>& prepare_next, double factor);
   void worker_loop(int thread);
   // Under the lock: whether a panel of the current block may start now, and claiming it.
   bool can_claim(bool by_worker) const;
@@ -64,6 +68,8 @@ class GramOperatorPass {
   std::vector<double> panel_norms_;
   Eigen::Ref<Eigen::MatrixXd>* w_ = nullptr;
   bool with_norm_ = false;
+  double factor_ = 1.0;     // the current rows' scale factor for W (process_rows)
+  RowMajorMatrixXf scaled_; // a scaled chunk of a block (process_block), allocated on first need
   double squared_norm_ = 0.0;
 
   std::mutex mutex_;

@@ -75,7 +75,8 @@ struct SubspaceBasis {
   Eigen::Index block_rows = 0;                     // rows per block streamed
 };
 
-// The derived quantities from an SVD of the rows and their mean (pure numerics).
+// The derived quantities from an SVD of the rows and their mean (pure numerics). Throws InputError
+// when any of them is not finite (compute_subspace_basis adds the slab to the message).
 SubspaceBasis describe_basis(const pca::RandomizedSvdResult& svd, const Eigen::VectorXd& mean_row);
 
 // Streams the job's contrast rows through the randomized SVD. progress(rows visited) per block.
