@@ -23,7 +23,14 @@ void check_lqr_problem(const LqrProblem& problem) {
   }
   for (std::size_t l = 0; l <= L; ++l)
     if (problem.Q[l].rows() != d || problem.Q[l].cols() != d) throw fail(fmt::format("Q[{}] is not {} x {}", l, d, d));
+  for (std::size_t l = 0; l < L; ++l)
+    if (!problem.A[l].allFinite() || !problem.B[l].allFinite()) throw fail(fmt::format("A[{}] or B[{}] holds a value that is not finite", l, l));
+  for (std::size_t l = 0; l <= L; ++l)
+    if (!problem.Q[l].allFinite()) throw fail(fmt::format("Q[{}] holds a value that is not finite", l));
 }
+
+LqrNotFinite::LqrNotFinite(std::size_t stage_index, std::string what)
+    : std::runtime_error(fmt::format("solve_lqr: {}_{} is not finite", what, stage_index)), stage(stage_index), quantity(std::move(what)) {}
 
 LqrSolution solve_lqr(const LqrProblem& problem) {
   check_lqr_problem(problem);
@@ -32,6 +39,7 @@ LqrSolution solve_lqr(const LqrProblem& problem) {
   solution.K.resize(L);
   solution.P.resize(L + 1);
   solution.P[L] = 0.5 * (problem.Q[L] + problem.Q[L].transpose());
+  if (!solution.P[L].allFinite()) throw LqrNotFinite(L, "P");
   for (std::size_t l = L; l-- > 0;) {
     const Eigen::MatrixXd& A = problem.A[l];
     const Eigen::MatrixXd& B = problem.B[l];
@@ -41,9 +49,11 @@ LqrSolution solve_lqr(const LqrProblem& problem) {
     S.diagonal().array() += problem.r;
     // S >= r I is symmetric positive definite: its Cholesky factor always exists.
     solution.K[l] = Eigen::LLT<Eigen::MatrixXd>(0.5 * (S + S.transpose())).solve(PB.transpose() * A);
+    if (!solution.K[l].allFinite()) throw LqrNotFinite(l, "K");
     const Eigen::MatrixXd closed = A - B * solution.K[l];
     Eigen::MatrixXd P = problem.Q[l] + problem.r * solution.K[l].transpose() * solution.K[l] + closed.transpose() * next * closed;
     solution.P[l] = 0.5 * (P + P.transpose());
+    if (!solution.P[l].allFinite()) throw LqrNotFinite(l, "P");
   }
   return solution;
 }
@@ -56,13 +66,16 @@ double spectral_radius(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const
 }
 
 void check_penalty_schedule(const ControlPenaltySchedule& schedule) {
-  if (!(schedule.r_init > 0) || !std::isfinite(schedule.r_init))
-    throw ParameterError(Parameter::lqr_r_init, fmt::format("{} is not a positive finite control penalty", schedule.r_init));
-  if (!(schedule.r_final >= schedule.r_init) || !std::isfinite(schedule.r_final))
-    throw ParameterError(Parameter::lqr_r_final, fmt::format("{} is not a finite penalty at or above the initial one ({})",
-                                                             schedule.r_final, schedule.r_init));
-  if (!(schedule.tau_r > 0) || !std::isfinite(schedule.tau_r))
-    throw ParameterError(Parameter::lqr_tau_r, fmt::format("{} is not a positive finite number of chunks", schedule.tau_r));
+  // The comparisons are written so that NaN fails them.
+  if (!(schedule.r_init >= kMinControlPenalty && schedule.r_init <= kMaxControlPenalty))
+    throw ParameterError(Parameter::lqr_r_init, fmt::format("{} is not a control penalty in [{:g}, {:g}] (where the Riccati "
+                                                            "arithmetic is exact)", schedule.r_init, kMinControlPenalty, kMaxControlPenalty));
+  if (!(schedule.r_final >= schedule.r_init && schedule.r_final <= kMaxControlPenalty))
+    throw ParameterError(Parameter::lqr_r_final, fmt::format("{} is not a penalty at or above the initial one ({}) and at most {:g}",
+                                                             schedule.r_final, schedule.r_init, kMaxControlPenalty));
+  if (!(schedule.tau_r >= kMinPenaltyChunks && schedule.tau_r <= kMaxPenaltyChunks))
+    throw ParameterError(Parameter::lqr_tau_r, fmt::format("{} is not a number of chunks in [{:g}, {:g}]", schedule.tau_r,
+                                                           kMinPenaltyChunks, kMaxPenaltyChunks));
   if (schedule.chunks < 1 || schedule.chunks > kMaxChunks)
     throw ParameterError(Parameter::lqr_chunks, fmt::format("{} is not a number of action chunks from 1 to {}", schedule.chunks, kMaxChunks));
 }

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <optional>
+#include <stdexcept>
 #include <fmt/format.h>
 
 #include "io/hdf5_reader.hpp"
@@ -38,6 +40,40 @@ void check_finite(const io::NumericArray& array, const std::string& path, const 
     if (!std::isfinite(v)) throw file_error(path, object, "holds a value that is not finite");
 }
 
+// Every value of the matrices at most `bound` in magnitude (README.md, "lqr": where the Riccati
+// arithmetic is exact); `object` names the dataset they came from.
+template <class Matrices>
+void check_bounded(const Matrices& per_timestep, double bound, const std::string& path, const std::string& object) {
+  for (const auto& stages : per_timestep)
+    for (const auto& m : stages)
+      for (Eigen::Index i = 0; i < m.size(); ++i)
+        if (!(std::abs(m.data()[i]) <= bound))
+          throw file_error(path, object, fmt::format("holds {:g}; expected values of magnitude at most {:g} (where lqr's arithmetic is exact)",
+                                                     m.data()[i], bound));
+}
+
+// A result file's root attribute complete: must be TRUE where present (`required`: and present).
+void check_complete(const io::Hdf5Reader& file, const std::string& path, bool required, const char* what) {
+  const auto complete = file.boolean_attribute("/", "complete");
+  if (complete && *complete) return;
+  if (!complete && !required) return;
+  throw file_error(path, "/", complete ? fmt::format("attribute complete = FALSE: the {} was not finished", what)
+                                       : fmt::format("no attribute 'complete': not a finished {}", what));
+}
+
+// Each stage's layer once, each timestep once (within the relative 1e-6 of the matching).
+void check_distinct_axes(const LatentDynamics& d) {
+  for (std::size_t i = 0; i < d.layers.size(); ++i)
+    for (std::size_t j = i + 1; j < d.layers.size(); ++j)
+      if (d.layers[i] == d.layers[j])
+        throw file_error(d.path, "/layers", fmt::format("names layer {} twice (stages {} and {}); expected L + 1 distinct layers", d.layers[i], i, j));
+  for (std::size_t i = 0; i < d.timesteps.size(); ++i)
+    for (std::size_t j = i + 1; j < d.timesteps.size(); ++j)
+      if (same_timestep(d.timesteps[i], d.timesteps[j]))
+        throw file_error(d.path, "/timesteps", fmt::format("holds timestep {} twice (positions {} and {}); expected T distinct timesteps",
+                                                           io::format_number(d.timesteps[i]), i, j));
+}
+
 }  // namespace
 
 LatentDynamics read_latent_dynamics(const std::string& path) {
@@ -47,6 +83,7 @@ LatentDynamics read_latent_dynamics(const std::string& path) {
     throw file_error(path, "/", "attribute 'format' is not 'wam-separability dynamics': not a dynamics file (docs/dynamics-format.md)");
   const auto version = file.number_attribute("/", "format_version");
   if (version != 1.0) throw file_error(path, "/", "attribute 'format_version' is not 1");
+  check_complete(file, path, false, "dynamics file");
   LatentDynamics d;
   d.path = path;
   d.model = file.string_attribute("/", "model").value_or("");
@@ -66,6 +103,7 @@ LatentDynamics read_latent_dynamics(const std::string& path) {
     throw file_error(path, "/timesteps", fmt::format("is {}; expected T >= 1 timesteps", shape_text(timesteps.shape)));
   check_finite(timesteps, path, "/timesteps");
   d.timesteps = timesteps.values;
+  check_distinct_axes(d);
   const std::uint64_t T = timesteps.shape[0], L = layers.shape[0] - 1;
 
   const auto A = file.numbers("/A");
@@ -121,6 +159,7 @@ std::vector<std::vector<StageBasis>> read_stage_bases(const std::string& path, c
   const io::Hdf5Reader file(path, "a basis file (wam-separability basis)");
   if (file.string_attribute("/", "command") != "basis")
     throw file_error(path, "/", "attribute 'command' is not 'basis': not a wam-separability basis output");
+  check_complete(file, path, true, "basis output");
   const std::string& perturbation = query.perturbation;
   const std::string& task = query.task;
   const auto paths = file.strings("/index/path");
@@ -143,7 +182,13 @@ std::vector<std::vector<StageBasis>> read_stage_bases(const std::string& path, c
     if (!perturbation.empty() && perturbations[i] != perturbation) continue;
     if (!task.empty() && tasks[i] != task) continue;
     Candidate c{i, {}};
-    for (double v : file.numbers(paths[i] + "/layers").values) c.layers.push_back(static_cast<int>(v));
+    const auto layers = file.numbers(paths[i] + "/layers");
+    if (layers.shape.size() != 1 || layers.shape[0] < 1)
+      throw file_error(path, paths[i] + "/layers", fmt::format("is {}; expected one or more layer indices", shape_text(layers.shape)));
+    for (double v : layers.values) {
+      if (v != std::floor(v) || v < 0 || v > 1e6) throw file_error(path, paths[i] + "/layers", "holds a value that is not a layer index");
+      c.layers.push_back(static_cast<int>(v));
+    }
     candidates.push_back(std::move(c));
   }
   const std::string selection = fmt::format("{}perturbation '{}', task '{}'", query.model.empty() ? "" : fmt::format("model '{}', ", query.model),
@@ -173,16 +218,34 @@ std::vector<std::vector<StageBasis>> read_stage_bases(const std::string& path, c
       if (vz.shape.size() != 1 || static_cast<Eigen::Index>(vz.shape[0]) != k)
         throw file_error(path, basis.path + "/vz", fmt::format("is {}; {} is {} (a basis of another k?)", shape_text(vz.shape),
                                                               k_source.empty() ? "the expected d_z" : k_source, k));
+      check_finite(vz, path, basis.path + "/vz");
       basis.vz = Eigen::Map<const Eigen::VectorXd>(vz.values.data(), k);
-      basis.ez_norm = file.numbers(basis.path + "/ez_norm").values.at(0);
+      const auto ez_norm = file.numbers(basis.path + "/ez_norm");
+      if (!(ez_norm.shape.empty() || (ez_norm.shape.size() == 1 && ez_norm.shape[0] == 1)) || ez_norm.values.size() != 1)
+        throw file_error(path, basis.path + "/ez_norm", fmt::format("is {}; expected one number, |e^z|", shape_text(ez_norm.shape)));
+      basis.ez_norm = ez_norm.values.front();
+      if (!(basis.ez_norm >= 0 && basis.ez_norm <= kMaxLatentValue))
+        throw file_error(path, basis.path + "/ez_norm", fmt::format("is {:g}; expected |e^z|, a finite number from 0 to {:g}", basis.ez_norm,
+                                                                   kMaxLatentValue));
+      // v^z = e^z / |e^z|: a unit vector, or zero where |e^z| = 0 (subspace_basis.hpp).
+      const double vz_norm = basis.vz.norm();
+      if (basis.ez_norm > 0 ? std::abs(vz_norm - 1.0) > 1e-6 : vz_norm != 0.0)
+        throw file_error(path, basis.path + "/vz",
+                         fmt::format("has norm {:g}; expected v^z = e^z / |e^z|, a unit vector ({} with ez_norm {:g})", vz_norm,
+                                     basis.ez_norm > 0 ? "norm 1" : "zero", basis.ez_norm));
       if (query.with_V) {
         const auto V = file.numbers(basis.path + "/V");
-        if (V.shape.size() != 2 || static_cast<Eigen::Index>(V.shape[1]) != k || V.shape[0] < 1 ||
+        if (V.shape.size() != 2 || static_cast<Eigen::Index>(V.shape[1]) != k || static_cast<Eigen::Index>(V.shape[0]) < k ||
             (query.dim >= 0 && static_cast<Eigen::Index>(V.shape[0]) != query.dim))
           throw file_error(path, basis.path + "/V",
-                           fmt::format("is {}; expected D x k = {} x {}", shape_text(V.shape), query.dim >= 0 ? std::to_string(query.dim) : "D", k));
+                           fmt::format("is {}; expected D x k = {} x {} (k <= D)", shape_text(V.shape), query.dim >= 0 ? std::to_string(query.dim) : "D", k));
         check_finite(V, path, basis.path + "/V");
         basis.V = matrix_at(V.values, 0, static_cast<Eigen::Index>(V.shape[0]), k);
+        // Orthonormal columns (float32: to ~1e-7; the coordinates z = V'x and the lifted overlaps assume it).
+        const double off = (basis.V.transpose() * basis.V - Eigen::MatrixXd::Identity(k, k)).cwiseAbs().maxCoeff();
+        if (!(off <= 1e-3))
+          throw file_error(path, basis.path + "/V", fmt::format("has columns that are not orthonormal (|V'V - I| up to {:.3g}); expected "
+                                                                "a basis' orthonormal V", off));
       }
       bases[t].push_back(std::move(basis));
     }
@@ -202,12 +265,44 @@ std::vector<std::vector<StageBasis>> read_stage_bases(const std::string& path, c
   return read_stage_bases(path, query);
 }
 
+namespace {
+
+// InputError for a non-finite quantity of the gains: names the dynamics file, the timestep, the
+// chunk and the stage, and why it happens.
+InputError gains_error(const LatentDynamics& d, std::size_t t, std::optional<std::size_t> tau, double r, std::optional<std::size_t> stage,
+                       const std::string& what) {
+  std::string where = fmt::format("timestep {}", io::format_number(d.timesteps[t]));
+  if (tau) where += fmt::format(", chunk {} (r = {:g})", *tau, r);
+  if (stage) where += fmt::format(", stage {} (layer {})", *stage, d.layers[*stage]);
+  return file_error(d.path, where,
+                    what + ": the maps' growth over the stages with these weights leaves double's range; expected dynamics whose "
+                           "products over the horizon stay finite (smaller |A~|, fewer stages, smaller --q / --q-terminal, or a "
+                           "larger control penalty)");
+}
+
+double largest_radius(const Eigen::MatrixXd& A) { return Eigen::EigenSolver<Eigen::MatrixXd>(A, false).eigenvalues().cwiseAbs().maxCoeff(); }
+
+}  // namespace
+
 WaLqrGains compute_wa_lqr_gains(const LatentDynamics& dynamics, const std::vector<std::vector<StageBasis>>& bases,
                                 const WaLqrOptions& options) {
   if (options.setpoint == Setpoint::nominal && dynamics.z_nominal.empty())
     throw file_error(dynamics.path, "/z_nominal", "missing: a nominal-relative setpoint needs the nominal latent trajectory");
   if (options.control == ControlMap::dynamics && dynamics.B.empty())
     throw file_error(dynamics.path, "/B", "missing: the dynamics' control map needs B~ in the file");
+  check_bounded(dynamics.A, kMaxMapValue, dynamics.path, "/A");
+  if (options.control == ControlMap::dynamics) check_bounded(dynamics.B, kMaxMapValue, dynamics.path, "/B");
+  check_bounded(dynamics.z_nominal, kMaxLatentValue, dynamics.path, "/z_nominal");
+  const auto check_weight = [](double value, const char* name) {
+    if (!(value >= 0 && value <= kMaxStateWeight))
+      throw std::invalid_argument(fmt::format("compute_wa_lqr_gains: {} = {} is outside [0, {:g}]", name, value, kMaxStateWeight));
+  };
+  check_weight(options.q, "q");
+  check_weight(options.q_feature, "q_feature");
+  check_weight(options.q_terminal, "q_terminal");
+  if (!(std::abs(options.lambda) <= kMaxSetpointStrength))
+    throw std::invalid_argument(fmt::format("compute_wa_lqr_gains: lambda = {} is outside [-{:g}, {:g}]", options.lambda,
+                                            kMaxSetpointStrength, kMaxSetpointStrength));
   WaLqrGains gains;
   gains.penalties = control_penalties(options.schedule);
   const std::size_t T = dynamics.timesteps.size(), L = dynamics.layers.size() - 1;
@@ -225,26 +320,38 @@ WaLqrGains compute_wa_lqr_gains(const LatentDynamics& dynamics, const std::vecto
       const double base = options.setpoint == Setpoint::nominal ? v.dot(dynamics.z_nominal[t][l]) : 0.0;
       target.push_back(base + options.lambda * bases[t][l].ez_norm);
       if (!dynamics.z_nominal.empty()) nominal.push_back(v.dot(dynamics.z_nominal[t][l]));
+      if (!std::isfinite(target.back()) || (!nominal.empty() && !std::isfinite(nominal.back())))
+        throw gains_error(dynamics, t, std::nullopt, 0.0, l, "the setpoint beta* is not finite");
     }
     gains.beta_target.push_back(std::move(target));
     if (!nominal.empty()) gains.beta_nominal.push_back(std::move(nominal));
     std::vector<double> open;
-    for (std::size_t l = 0; l < L; ++l)
-      open.push_back(Eigen::EigenSolver<Eigen::MatrixXd>(problem.A[l], false).eigenvalues().cwiseAbs().maxCoeff());
+    for (std::size_t l = 0; l < L; ++l) open.push_back(largest_radius(problem.A[l]));
     gains.open_radius.push_back(std::move(open));
     gains.solutions.emplace_back();
     gains.feature_cost.emplace_back();
     gains.gain_norm.emplace_back();
     gains.radius.emplace_back();
-    for (const double r : gains.penalties) {
+    for (std::size_t tau = 0; tau < gains.penalties.size(); ++tau) {
+      const double r = gains.penalties[tau];
       problem.r = r;
-      LqrSolution solution = solve_lqr(problem);
+      LqrSolution solution;
+      try {
+        solution = solve_lqr(problem);
+      } catch (const LqrNotFinite& e) {
+        throw gains_error(dynamics, t, tau, r, e.stage,
+                          fmt::format("the Riccati recursion's {} is not finite", e.quantity == "K" ? "gain K_l" : "cost-to-go P_l"));
+      }
       const Eigen::VectorXd& v0 = bases[t][0].vz;
       gains.feature_cost[t].push_back(v0.dot(solution.P.front() * v0));
+      if (!std::isfinite(gains.feature_cost[t].back()))
+        throw gains_error(dynamics, t, tau, r, 0, "the feature cost v^z' P_0 v^z is not finite");
       std::vector<double> norms, radii;
       for (std::size_t l = 0; l < L; ++l) {
         norms.push_back(Eigen::JacobiSVD<Eigen::MatrixXd>(solution.K[l]).singularValues()(0));
         radii.push_back(spectral_radius(problem.A[l], problem.B[l], solution.K[l]));
+        if (!std::isfinite(norms.back()) || !std::isfinite(radii.back()))
+          throw gains_error(dynamics, t, tau, r, l, "the gain's norm or the closed loop's spectral radius is not finite");
       }
       gains.gain_norm[t].push_back(std::move(norms));
       gains.radius[t].push_back(std::move(radii));

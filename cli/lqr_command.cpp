@@ -26,10 +26,13 @@ const char* const kLqrUsage =
     "B~ = I_{d_z} (--control subspace: additive control restricted to span V) or the file's B (--control dynamics).";
 
 void check_weight(const char* option, double value) {
-  if (!std::isfinite(value) || value < 0) throw UsageError(fmt::format("{}: {} is not a non-negative finite number", option, value));
+  if (!(value >= 0 && value <= analysis::kMaxStateWeight))  // NaN fails it
+    throw UsageError(fmt::format("{}: {} is not a number in [0, {:g}] (where the Riccati arithmetic is exact)", option, value,
+                                 analysis::kMaxStateWeight));
 }
 
-std::string number(double value) { return fmt::format("{:.4g}", value); }
+// Every value printed is finite (compute_wa_lqr_gains refuses others); "nan" rather than "-nan" all the same.
+std::string number(double value) { return std::isnan(value) ? std::string("nan") : fmt::format("{:.4g}", value); }
 
 std::string summary_text(const analysis::LatentDynamics& dynamics, const analysis::WaLqrGains& gains, bool markdown) {
   TextTable blocks({"t", "tau", "r", "stage", "layers", "|K|", "rho(A~)", "rho(A~ - B~K)"}, {true, true, true, true, false, true, true, true});
@@ -61,14 +64,14 @@ int run_lqr(const std::vector<std::string>& args) {
   options.add_options()("files", po::value(&files)->multitoken(), "the basis file and the dynamics file")(
       "perturbation", po::value(&perturbation), "the bases' perturbation (default: the dynamics file's)")(
       "task", po::value(&task), "the bases' task label, e.g. task_0 or task_0+task_1 (default: the dynamics file's)")(
-      "q", number_value(&lqr.q), "state weight q: Q_l = q I + q_feature v^z v^z'")(
-      "q-feature", number_value(&lqr.q_feature), "extra state weight along v^z")(
-      "q-terminal", number_value(&lqr.q_terminal), "terminal weight: Q_L = q_terminal (q I + q_feature v^z v^z')")(
-      "r-init", number_value(&lqr.schedule.r_init), "control penalty R_init of chunk 0")(
-      "r-final", number_value(&lqr.schedule.r_final), "saturation R_final of the control penalty")(
-      "tau-r", number_value(&lqr.schedule.tau_r), "chunks tau_R per e-fold of the control penalty")(
+      "q", number_value(&lqr.q), "state weight q: Q_l = q I + q_feature v^z v^z', 0 to 1e12")(
+      "q-feature", number_value(&lqr.q_feature), "extra state weight along v^z, 0 to 1e12")(
+      "q-terminal", number_value(&lqr.q_terminal), "terminal weight: Q_L = q_terminal (q I + q_feature v^z v^z'), 0 to 1e12")(
+      "r-init", number_value(&lqr.schedule.r_init), "control penalty R_init of chunk 0, 1e-12 to 1e12")(
+      "r-final", number_value(&lqr.schedule.r_final), "saturation R_final of the control penalty, R_init to 1e12")(
+      "tau-r", number_value(&lqr.schedule.tau_r), "chunks tau_R per e-fold of the control penalty, 1e-12 to 1e12")(
       "chunks", po::value(&lqr.schedule.chunks)->default_value(lqr.schedule.chunks), "number of action chunks H_a")(
-      "lambda", number_value(&lqr.lambda), "setpoint strength: beta* = lambda |e^z| (+ the nominal strength)")(
+      "lambda", number_value(&lqr.lambda), "setpoint strength: beta* = lambda |e^z| (+ the nominal strength), -1e12 to 1e12")(
       "setpoint", po::value(&setpoint)->default_value(setpoint), "absolute or nominal (beta* relative to the nominal inputs' v^z' z)")(
       "control", po::value(&control)->default_value(control), "subspace (B~ = I) or dynamics (B~ from the dynamics file)")(
       "output,o", po::value(&output), "write the gains to GAINS.h5")(
@@ -79,7 +82,9 @@ int run_lqr(const std::vector<std::string>& args) {
   check_weight("--q", lqr.q);
   check_weight("--q-feature", lqr.q_feature);
   check_weight("--q-terminal", lqr.q_terminal);
-  if (!std::isfinite(lqr.lambda)) throw UsageError(fmt::format("--lambda: {} is not a finite number", lqr.lambda));
+  if (!(std::abs(lqr.lambda) <= analysis::kMaxSetpointStrength))
+    throw UsageError(fmt::format("--lambda: {} is not a number in [-{:g}, {:g}] (where the setpoint's arithmetic is exact)", lqr.lambda,
+                                 analysis::kMaxSetpointStrength, analysis::kMaxSetpointStrength));
   if (setpoint == "absolute") lqr.setpoint = analysis::Setpoint::absolute;
   else if (setpoint == "nominal") lqr.setpoint = analysis::Setpoint::nominal;
   else throw UsageError(fmt::format("--setpoint: '{}' is not absolute or nominal", setpoint));

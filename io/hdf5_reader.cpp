@@ -141,4 +141,30 @@ std::optional<double> Hdf5Reader::number_attribute(const std::string& object, co
   return value;
 }
 
+std::optional<bool> Hdf5Reader::boolean_attribute(const std::string& object, const std::string& name) const {
+  if (!exists(object)) throw object_error(path_, object, "no such object (is this the right file?)");
+  const Hdf5Handle handle = open_any(file_->id.get(), path_, object);
+  if (H5Aexists(handle.get(), name.c_str()) <= 0) return std::nullopt;
+  Hdf5Handle attribute(H5Aopen(handle.get(), name.c_str(), H5P_DEFAULT));
+  Hdf5Handle type(attribute ? H5Aget_type(attribute.get()) : H5I_INVALID_HID);
+  Hdf5Handle space(attribute ? H5Aget_space(attribute.get()) : H5I_INVALID_HID);
+  const auto failure = [&] { return object_error(path_, object, fmt::format("attribute '{}' is not one boolean (TRUE or FALSE)", name)); };
+  if (!type || !space || H5Sget_simple_extent_npoints(space.get()) != 1) throw failure();
+  if (is_integer_type(type.get())) {
+    long long value = 0;
+    if (H5Aread(attribute.get(), H5T_NATIVE_LLONG, &value) < 0) throw failure();
+    return value != 0;
+  }
+  if (H5Tget_class(type.get()) != H5T_ENUM || H5Tget_size(type.get()) > 8) throw failure();
+  Hdf5Handle memory(H5Tget_native_type(type.get(), H5T_DIR_ASCEND));
+  unsigned char value[8] = {};
+  char member[16] = {};
+  if (!memory || H5Aread(attribute.get(), memory.get(), value) < 0 || H5Tenum_nameof(memory.get(), value, member, sizeof member) < 0)
+    throw failure();
+  const std::string text(member);
+  if (text == "TRUE") return true;
+  if (text == "FALSE") return false;
+  throw failure();
+}
+
 }  // namespace wam::io

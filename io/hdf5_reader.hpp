@@ -36,6 +36,9 @@ class Hdf5Reader {
   std::optional<std::string> string_attribute(const std::string& object, const std::string& name) const;
   // A numeric scalar attribute; nullopt when absent.
   std::optional<double> number_attribute(const std::string& object, const std::string& name) const;
+  // A boolean scalar attribute (the enum boolean FALSE / TRUE the tool and h5py write, or an
+  // integer: nonzero is true); nullopt when absent, InputError when it is something else.
+  std::optional<bool> boolean_attribute(const std::string& object, const std::string& name) const;
 
  private:
   std::string path_;
