@@ -1,6 +1,7 @@
 #include "analysis/dump_dynamics.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <fmt/format.h>
 #include <numeric>
 
@@ -84,6 +85,10 @@ DumpDynamics fit_dump_dynamics(const io::DumpSet& dumps, const TaskGroup& group,
       Eigen::VectorXd clean = Eigen::VectorXd::Zero(d.dz);
       for (const auto& z : pos) clean += z.colwise().sum().transpose();
       clean /= static_cast<double>(n_pos);
+      if (!clean.allFinite())
+        throw InputError(io::printable(fmt::format("{}: perturbation '{}', task '{}', layer {}, timestep {}: the clean samples' mean "
+                                                   "in the basis coordinates is not finite",
+                                                   file.path, d.perturbation, d.task, d.layers[s], io::format_number(d.timesteps[t]))));
       d.z_nominal[t].push_back(clean);
       std::vector<Eigen::RowVectorXd> list;
       for (std::size_t e = 0; e < group.entries.size(); ++e) {
@@ -108,6 +113,11 @@ DumpDynamics fit_dump_dynamics(const io::DumpSet& dumps, const TaskGroup& group,
             "A~: underdetermined (the least-squares map would fit noise); give more {} or a ridge > 0",
             file.path, d.perturbation, d.task, map_label(d.layers[l], d.layers[l + 1]), io::format_number(d.timesteps[t]), fit.samples,
             dynamics_samples_name(options.samples), fit.rank, d.dz, options.samples == DynamicsSamples::pairs ? "pairs" : "samples")));
+      if (!fit.A.allFinite() || !std::isfinite(fit.residual) || std::isnan(fit.r2) || std::isnan(fit.r2_loo))
+        throw InputError(io::printable(fmt::format(
+            "{}: perturbation '{}', task '{}', layers {}, timestep {}: the least-squares map is not finite (A~, R^2 or residual); "
+            "expected samples and a ridge whose products stay in double's range",
+            file.path, d.perturbation, d.task, map_label(d.layers[l], d.layers[l + 1]), io::format_number(d.timesteps[t]))));
       result.samples = fit.samples;
       d.A[t].push_back(fit.A);
       result.fits[t].push_back(std::move(fit));

@@ -9,7 +9,7 @@ namespace wam::analysis {
 LinearMapFit fit_linear_map(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, double ridge) {
   if (X.rows() != Y.rows() || X.rows() < 1 || X.cols() < 1 || Y.cols() < 1)
     throw std::invalid_argument("fit_linear_map: X and Y need the same number (> 0) of rows");
-  if (!std::isfinite(ridge) || ridge < 0) throw std::invalid_argument("fit_linear_map: ridge must be a non-negative finite number");
+  if (!(ridge >= 0 && ridge <= kMaxRidge)) throw std::invalid_argument("fit_linear_map: ridge must be a number in [0, 1e12]");
   const Eigen::Index n = X.rows(), k = X.cols();
   const double lambda = ridge * X.squaredNorm() / static_cast<double>(k);
   const Eigen::Index extra = lambda > 0 ? k : 0;

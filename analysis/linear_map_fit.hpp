@@ -25,7 +25,12 @@ struct LinearMapFit {
   bool underdetermined = false;
 };
 
-// Throws std::invalid_argument when X and Y differ in rows, have none, or ridge is negative or not finite.
+// The largest ridge (relative to the mean eigenvalue of X'X) fit_linear_map takes: above it the
+// map is shrunk to nothing but rounding (|A| ~ 1 / ridge), and near double's range lambda itself
+// overflows (ridge 1e308: lambda = inf, A NaN).
+inline constexpr double kMaxRidge = 1e12;
+
+// Throws std::invalid_argument when X and Y differ in rows, have none, or ridge is not in [0, kMaxRidge].
 LinearMapFit fit_linear_map(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, double ridge = 0.0);
 
 }  // namespace wam::analysis

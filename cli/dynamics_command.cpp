@@ -25,7 +25,10 @@ const char* const kDynamicsUsage =
     "leave-one-out R^2, relative residual, rank of the samples. Writes the dynamics file `lqr` reads\n"
     "(docs/dynamics-format.md; source = least-squares, z_nominal = V_l' mean of the clean samples, /fit/...).";
 
-std::string number(double value) { return std::isfinite(value) ? fmt::format("{:.4g}", value) : (value < 0 ? "-inf" : "inf"); }
+std::string number(double value) {
+  if (std::isnan(value)) return "nan";  // fit_dump_dynamics refuses a NaN fit: never printed as a number
+  return std::isfinite(value) ? fmt::format("{:.4g}", value) : (value < 0 ? "-inf" : "inf");
+}
 
 std::string summary_text(const analysis::DumpDynamics& fit, bool markdown) {
   const auto& d = fit.dynamics;
@@ -90,7 +93,7 @@ int run_dynamics(const std::vector<std::string>& args) {
   selected.add_to(options, "layer indices and ranges, e.g. 0-9,27: the stages, two or more (default: all stored)");
   options.add_options()("samples", po::value(&samples)->default_value(samples),
                         "pairs (contrast pairs x+ - x-) or centred (every sample minus the clean mean)")(
-      "ridge", number_value(&ridge), "ridge penalty, relative to the mean eigenvalue of X'X (0: plain least squares)")(
+      "ridge", number_value(&ridge), "ridge penalty, relative to the mean eigenvalue of X'X, 0 to 1e12 (0: plain least squares)")(
       "output,o", po::value(&output), "write the dynamics file DYNAMICS.h5")(
       "markdown", po::bool_switch(&markdown), "print the summary as a Markdown table");
   input.add_containment_to(options);
@@ -100,7 +103,8 @@ int run_dynamics(const std::vector<std::string>& args) {
   if (samples == "pairs") fit_options.samples = analysis::DynamicsSamples::pairs;
   else if (samples == "centred") fit_options.samples = analysis::DynamicsSamples::centred;
   else throw UsageError(fmt::format("--samples: '{}' is not pairs or centred", samples));
-  if (!std::isfinite(ridge) || ridge < 0) throw UsageError(fmt::format("--ridge: {} is not a non-negative finite number", ridge));
+  if (!(ridge >= 0 && ridge <= analysis::kMaxRidge))  // NaN fails it
+    throw UsageError(fmt::format("--ridge: {} is not a number in [0, {:g}] (where the fit's arithmetic is exact)", ridge, analysis::kMaxRidge));
   fit_options.ridge = ridge;
   if (files.size() < 2)
     throw UsageError(fmt::format("dynamics: expected DUMP... BASIS.h5, {} file{} given (see 'wam-separability dynamics --help')",
