@@ -180,9 +180,9 @@ int run_basis(const std::vector<std::string>& args) {
   basis.memory_bytes = parse_memory_size(memory_text);
   analysis::check_basis_options(basis);  // ParameterError: -k, --oversampling, --power-iterations, --threads
   input.containment.check();
-  if (!layer_groups_text.empty() && !selected.layers.empty()) throw UsageError("--layer-groups: give either --layers or --layer-groups, not both");
-  const auto layer_groups =
-      layer_groups_text.empty() ? std::vector<std::vector<analysis::IndexRange>>{} : parse_layer_groups(layer_groups_text);
+  const bool grouped = values.count("layer-groups") > 0;  // given, even as "": parse_layer_groups refuses an empty list
+  if (grouped && values.count("layers")) throw UsageError("--layer-groups: give either --layers or --layer-groups, not both");
+  const auto layer_groups = grouped ? parse_layer_groups(layer_groups_text) : std::vector<std::vector<analysis::IndexRange>>{};
   const auto selection = selected.selection();
 
   if (values.count("output")) check_output_option(output, OutputKind::file);

@@ -29,12 +29,15 @@ void InputOptions::add_metadata(io::Metadata& metadata) const {
 }
 
 void SelectionOptions::add_to(po::options_description& options, const char* layers_help) {
-  options.add_options()("perturbations", po::value(&perturbations), "perturbations to analyse, comma-separated names (default: all)")(
-      "tasks", po::value(&tasks), "tasks to analyse, comma-separated names (default: all)")(
-      "layers", po::value(&layers), layers_help)(
-      "timesteps", po::value(&timesteps),
+  const auto noted = [this](std::string* target, const char* option) {
+    return po::value(target)->notifier([this, option](const std::string&) { given.emplace_back(option); });
+  };
+  options.add_options()("perturbations", noted(&perturbations, "--perturbations"), "perturbations to analyse, comma-separated names (default: all)")(
+      "tasks", noted(&tasks, "--tasks"), "tasks to analyse, comma-separated names (default: all)")(
+      "layers", noted(&layers, "--layers"), layers_help)(
+      "timesteps", noted(&timesteps, "--timesteps"),
       "timestep values, comma-separated, each matching a stored one within a relative 1e-6 (default: all stored)")(
-      "timestep-index", po::value(&timestep_index),
+      "timestep-index", noted(&timestep_index, "--timestep-index"),
       "timesteps by position in /timesteps (0: the first stored) instead of value, e.g. 0,2 or 0-2; a range selects the "
       "stored positions inside it");
 }
@@ -48,6 +51,15 @@ analysis::SweepSelection SelectionOptions::selection() const {
   selection.layers = parse_index_ranges(layers, "--layers");
   selection.timesteps = parse_number_list(timesteps, "--timesteps");
   selection.timestep_indices = parse_index_ranges(timestep_index, "--timestep-index");
+  const std::pair<const char*, bool> lists[] = {{"--perturbations", selection.perturbations.empty()},
+                                                {"--tasks", selection.tasks.empty()},
+                                                {"--layers", selection.layers.empty()},
+                                                {"--timesteps", selection.timesteps.empty()},
+                                                {"--timestep-index", selection.timestep_indices.empty()}};
+  for (const auto& [option, empty] : lists)
+    if (empty && std::find(given.begin(), given.end(), option) != given.end())
+      throw UsageError(fmt::format("{}: the list selects nothing; expected one or more comma-separated items (leave the option out "
+                                   "for all)", option));
   return selection;
 }
 

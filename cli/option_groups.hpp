@@ -35,11 +35,14 @@ struct SelectedAxes {
 // Which (perturbation, task, layer, timestep) cells a command reads.
 struct SelectionOptions {
   std::string perturbations, tasks, layers, timesteps, timestep_index;
+  std::vector<std::string> given;  // the options given on the command line ("--tasks", ...), by add_to's notifiers
 
   static constexpr const char* kLayersHelp =
       "layer indices and ranges, e.g. 0-9,27; a range selects the stored layers inside it (default: all stored)";
   void add_to(po::options_description& options, const char* layers_help = kLayersHelp);
-  // Throws UsageError naming --layers, --timesteps or --timestep-index (also for both of the last two).
+  // Throws UsageError naming --layers, --timesteps or --timestep-index (also for both of the last two),
+  // and naming any option given with a list that selects nothing (--tasks "", --tasks ,): leaving an
+  // option out selects everything, an empty list is a mistake.
   analysis::SweepSelection selection() const;
   static SelectedAxes selected_axes(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups);
   // perturbations, tasks, layers, layers_selected, timesteps, timestep_index, timesteps_selected
