@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <stdexcept>
+#include <fmt/format.h>
 
 namespace wam::analysis {
 
@@ -30,9 +32,19 @@ std::vector<double> best_of_cells_null(const std::vector<const std::vector<doubl
 }
 
 std::vector<double> benjamini_hochberg(const std::vector<double>& p) {
-  std::vector<std::size_t> order;
   for (std::size_t i = 0; i < p.size(); ++i)
-    if (!std::isnan(p[i])) order.push_back(i);
+    if (std::isnan(p[i])) throw std::invalid_argument(fmt::format("benjamini_hochberg: p[{}] is NaN; expected p-values in [0, 1]", i));
+  return benjamini_hochberg_of_given(p);
+}
+
+std::vector<double> benjamini_hochberg_of_given(const std::vector<double>& p) {
+  std::vector<std::size_t> order;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (std::isnan(p[i])) continue;
+    if (!(p[i] >= 0.0 && p[i] <= 1.0))
+      throw std::invalid_argument(fmt::format("benjamini_hochberg: p[{}] = {} is outside [0, 1]; expected p-values", i, p[i]));
+    order.push_back(i);
+  }
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return p[a] < p[b]; });
   std::vector<double> q(p.size(), std::numeric_limits<double>::quiet_NaN());
   const auto m = static_cast<double>(order.size());

@@ -26,7 +26,11 @@ double permutation_p_value(const std::vector<double>& null, double observed);
 std::vector<double> best_of_cells_null(const std::vector<const std::vector<double>*>& cells);
 
 // Benjamini-Hochberg step-up q-values (adjusted p-values), in the order of `p`:
-// q_(i) = min_{j >= i} min(1, m p_(j) / j). NaN entries are left out of m and stay NaN.
+// q_(i) = min_{j >= i} min(1, m p_(j) / j). Throws std::invalid_argument naming the first entry
+// that is NaN or outside [0, 1].
 std::vector<double> benjamini_hochberg(const std::vector<double>& p);
+// The same where NaN means "no p-value": those entries are left out of m and stay NaN; the others
+// must be in [0, 1].
+std::vector<double> benjamini_hochberg_of_given(const std::vector<double>& p);
 
 }  // namespace wam::analysis

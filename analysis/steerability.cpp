@@ -129,7 +129,7 @@ std::vector<GroupPrediction> predict_groups(const std::vector<SteeringCase>& cas
     g.mean_hinge /= static_cast<double>(g.targets.size());
     p.push_back(g.p_value);
   }
-  const std::vector<double> q = benjamini_hochberg(p);
+  const std::vector<double> q = benjamini_hochberg_of_given(p);  // NaN: a group without a p-value (no p_value in --cases)
   for (std::size_t i = 0; i < predictions.size(); ++i) {
     auto& g = predictions[i];
     g.q_value = q[i];

@@ -37,10 +37,15 @@ CaseFile read_cases(const std::string& path) {
   // p_value and n_pairs are optional (pairwise's OUT_pairs.csv has them): without them nothing
   // can be called steerable.
   for (std::size_t r = 0; r < csv.rows(); ++r) {
+    constexpr double kMaxPairs = 9.007199254740992e15;  // 2^53: every whole number below it is exact in a double
     file.cases.push_back({csv.text(r, "model"), csv.text(r, "perturbation"), csv.text(r, "source_task"),
-                          csv.text(r, "target_task"), csv.number(r, "hinge_loss"),
-                          csv.has("p_value") ? csv.number(r, "p_value") : std::numeric_limits<double>::quiet_NaN(),
-                          csv.has("n_pairs") ? static_cast<std::int64_t>(csv.number(r, "n_pairs")) : -1});
+                          csv.text(r, "target_task"),
+                          csv.number_in(r, "hinge_loss", 0.0, std::numeric_limits<double>::max(), "a hinge loss (a number >= 0)"),
+                          csv.has("p_value") ? csv.number_in(r, "p_value", 0.0, 1.0, "a p-value in [0, 1]")
+                                             : std::numeric_limits<double>::quiet_NaN(),
+                          csv.has("n_pairs") ? static_cast<std::int64_t>(csv.number_in(r, "n_pairs", 0.0, kMaxPairs, "a number of pairs "
+                                                                                         "(a whole number >= 0)", true))
+                                             : -1});
     if (!csv.has("summary")) continue;
     const auto& summary = csv.text(r, "summary");
     if (r > 0 && summary != file.summary)

@@ -54,11 +54,15 @@ CsvTable CsvTable::read(const std::string& path) {
   bool header = true;
   while (std::getline(in, line)) {
     ++number;
+    if (number == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);  // a UTF-8 byte order mark
     if (line.empty() || line == "\r") continue;  // a blank line (pandas skips them too)
     const std::size_t first_line = number;
     auto cells = split_csv_record(std::move(line), in, number);
     if (header) {
-      for (std::size_t i = 0; i < cells.size(); ++i) table.index_[cells[i]] = i;
+      for (std::size_t i = 0; i < cells.size(); ++i)
+        if (!table.index_.emplace(cells[i], i).second)
+          throw InputError(fmt::format("{}: line {}: the header names column '{}' twice; expected each column once", path, first_line,
+                                       cells[i]));
       header = false;
       continue;
     }
@@ -92,6 +96,14 @@ double CsvTable::number(std::size_t row, const std::string& column) const {
   }
   if (used == 0 || used != cell.size() || !std::isfinite(value))
     throw InputError(fmt::format("{}: line {}: column '{}': '{}' is not a finite number", path_, line_numbers_[row], column, cell));
+  return value;
+}
+
+double CsvTable::number_in(std::size_t row, const std::string& column, double low, double high, const std::string& expected,
+                           bool whole) const {
+  const double value = number(row, column);
+  if (!(value >= low && value <= high) || (whole && value != std::floor(value)))
+    throw InputError(fmt::format("{}: line {}: column '{}': '{}' is not {}", path_, line_numbers_[row], column, text(row, column), expected));
   return value;
 }
 

@@ -1,6 +1,8 @@
 #pragma once
 // Reads a plain CSV table (RFC 4180: the header row first, quoted fields may hold commas, quotes
-// and line breaks; blank lines are skipped), such as the tool's own, into columns.
+// and line breaks; blank lines are skipped), such as the tool's own, into columns. A UTF-8 byte
+// order mark before the header (spreadsheets write one) is skipped; a header naming a column twice
+// is refused.
 #include <map>
 #include <string>
 #include <vector>
@@ -19,6 +21,11 @@ class CsvTable {
   const std::string& text(std::size_t row, const std::string& column) const;
   // Throws InputError naming file, line and column when the cell is not a finite number.
   double number(std::size_t row, const std::string& column) const;
+  // The same, also when the number is outside [low, high] or (whole) not an integer; `expected`
+  // says what the column holds, for the message ("a p-value in [0, 1]").
+  double number_in(std::size_t row, const std::string& column, double low, double high, const std::string& expected,
+                   bool whole = false) const;
+  std::size_t line(std::size_t row) const { return line_numbers_.at(row); }  // the file's line of a row
   const std::string& path() const { return path_; }
 
  private:

@@ -131,7 +131,7 @@ void add_metric_bindings(py::module_& m) {
          "null_labels (K, N+ + N-) with save_null, cv_fold with cv. The GIL is released while it runs.")
             .c_str());
   m.def("benjamini_hochberg", &benjamini_hochberg, py::arg("p"),
-        "Benjamini-Hochberg q-values of a sequence of p-values, in their order (NaN left out and kept): the q_value\n"
+        "Benjamini-Hochberg q-values of a sequence of p-values in [0, 1] (ValueError for NaN or outside), in their order: the q_value\n"
         "column of a sweep over those rows.");
 }
 
