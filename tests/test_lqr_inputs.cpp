@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <hdf5.h>
+#include <unistd.h>
 #include <limits>
 #include <vector>
 
@@ -29,11 +30,20 @@ struct Files {
   std::string dir, dump, basis, dynamics;
 };
 
+// Removes this process's folder at exit.
+struct FolderRemover {
+  std::string dir;
+  ~FolderRemover() {
+    std::error_code ignored;
+    fs::remove_all(dir, ignored);
+  }
+};
+
 // synth -> basis -> dynamics once for the whole executable (a D = 32 dump: well under a second).
 const Files& files() {
   static const Files made = [] {
     Files f;
-    f.dir = fresh_test_dir("lqr_inputs");
+    f.dir = fresh_test_dir("lqr_inputs_" + std::to_string(::getpid()));  // CTest runs the cases in parallel processes
     f.dump = f.dir + "/small.h5";
     f.basis = f.dir + "/basis.h5";
     f.dynamics = f.dir + "/dyn.h5";
@@ -47,6 +57,7 @@ const Files& files() {
     run("dynamics " + f.dump + " " + f.basis + " --tasks task_0 -o " + f.dynamics);
     return f;
   }();
+  static const FolderRemover remover{made.dir};
   return made;
 }
 
