@@ -12,6 +12,7 @@ set(WAM_PYTHON_MODULES
   __init__.py
   _extension.py
   _version.py
+  _contained.py
   timesteps.py
   tokens.py
   hooks.py

@@ -61,42 +61,112 @@ class Basis:
         return self.V.shape[0]
 
 
+def _finite(path, where, name, array):
+    array = np.asarray(array)
+    if array.dtype.kind not in "fiub":
+        raise ValueError(f"{path}: {where}/{name}: holds {array.dtype} values; expected numbers")
+    if not np.isfinite(array).all():
+        raise ValueError(f"{path}: {where}/{name}: holds a value that is not finite; a basis must be finite")
+    return array
+
+
+def _read_bases(path, trace):
+    """The bases of a `basis` output (BasisFile's reading, without the child): (file attributes, the
+    bases); trace(object) before each object it touches."""
+    path = str(path)
+    trace("/")
+    with h5py.File(path, "r") as f:
+        trace("/ attribute complete")
+        complete = f.attrs.get("complete")
+        # TRUE (the enum boolean h5py reads as numpy.bool_) since the outputs are typed; "yes" before.
+        if complete is not None and not (isinstance(complete, (bool, np.bool_)) and complete) and _text(complete) != "yes":
+            raise ValueError(f"{path}: /: attribute complete = {_text(complete)!r}; the file is not a complete basis output")
+        trace("/bases")
+        if "bases" not in f or not isinstance(f["bases"], h5py.Group):
+            raise ValueError(f"{path}: no group /bases: not an output of `wam-separability basis`")
+        attributes = {}
+        for name in f.attrs:
+            trace(f"/ attribute {name}")
+            attributes[name] = _text(f.attrs[name])
+        trace("/index/path")
+        if "index" in f and "path" in f["index"]:
+            raw = np.asarray(f["index/path"][()])
+            if raw.ndim != 1:
+                raise ValueError(f"{path}: /index/path is {list(raw.shape)}; expected a list of group paths")
+            paths = [_text(p) for p in raw]
+            if not all(isinstance(p, str) for p in paths):
+                raise ValueError(f"{path}: /index/path: expected strings")
+        else:
+            paths = [f"/bases/{name}" for name in sorted(f["bases"])]
+        return attributes, [_read_basis(path, f, p, trace) for p in paths]
+
+
+def _read_basis(file_path, f, path, trace):
+    trace(path)
+    if path not in f or not isinstance(f[path], h5py.Group):
+        raise ValueError(f"{file_path}: /index lists {path}, which the file does not hold as a group")
+    g = f[path]
+    for name in ("V", "actadd"):
+        if name not in g or not isinstance(g[name], h5py.Dataset):
+            raise ValueError(f"{file_path}: {path}: no dataset {name}")
+    attributes = {}
+    for name in g.attrs:
+        trace(f"{path} attribute {name}")
+        attributes[name] = _text(g.attrs[name])
+    values = {}
+    for name in ("V", "actadd", "ez", "vz", "ez_norm", "singular_values", "explained_variance_cumulative", "n_rows", "rank",
+                 "layers"):
+        if name in g:
+            trace(f"{path}/{name}")
+            if not isinstance(g[name], h5py.Dataset):
+                raise ValueError(f"{file_path}: {path}/{name}: is not a dataset")
+            values[name] = _finite(file_path, path, name, g[name][()])
+    V, actadd = values.pop("V"), values.pop("actadd")
+    if V.ndim != 2 or V.shape[0] < 1:
+        raise ValueError(f"{file_path}: {path}/V is {list(V.shape)}; expected [D, k]")
+    D, k = V.shape
+    if actadd.shape != (D,):
+        raise ValueError(f"{file_path}: {path}/actadd is {list(actadd.shape)}; expected [D] = [{D}]")
+    for name in ("ez", "vz", "singular_values", "explained_variance_cumulative"):
+        if name in values and values[name].shape != (k,):
+            raise ValueError(f"{file_path}: {path}/{name} is {list(values[name].shape)}; expected [k] = [{k}]")
+    for name in ("ez_norm", "n_rows", "rank"):
+        if name in values and values[name].size != 1:
+            raise ValueError(f"{file_path}: {path}/{name} is {list(values[name].shape)}; expected one number")
+    if "vz" in values:  # ez / |ez|: a unit vector, or 0 where |ez| = 0
+        norm = float(np.linalg.norm(values["vz"].astype(np.float64)))
+        if norm != 0 and abs(norm - 1) > 1e-3:
+            raise ValueError(f"{file_path}: {path}/vz has norm {norm:g}; expected a unit vector (ez / |ez|) or 0")
+    if "ez_norm" in values and not float(values["ez_norm"].reshape(-1)[0]) >= 0:
+        raise ValueError(f"{file_path}: {path}/ez_norm is {values['ez_norm'].reshape(-1)[0]}; expected |ez| >= 0")
+    layers = values.pop("layers", np.array([], np.int64))
+    if layers.dtype.kind not in "iu" and layers.size:
+        raise ValueError(f"{file_path}: {path}/layers holds {layers.dtype} values; expected block indices")
+    layers = np.asarray(layers, dtype=np.int64).reshape(-1)
+    optional = {name: _scalar(value) for name, value in values.items()}
+    timestep = attributes.get("timestep", np.nan)
+    try:
+        timestep = float(timestep)
+    except (TypeError, ValueError):
+        raise ValueError(f"{file_path}: {path}: attribute timestep is {timestep!r}; expected a number") from None
+    for name in ("model", "perturbation", "task", "layer_group"):
+        if name in attributes and not isinstance(attributes[name], str):
+            raise ValueError(f"{file_path}: {path}: attribute {name} is {attributes[name]!r}; expected a string")
+    layer_group = attributes.get("layer_group", ",".join(map(str, layers)))
+    return Basis(path=path, model=str(attributes.get("model", "")), perturbation=str(attributes.get("perturbation", "")),
+                 task=str(attributes.get("task", "")), layer_group=str(layer_group), layers=layers,
+                 timestep=timestep, V=V, actadd=actadd, attributes=attributes, **optional)
+
+
 class BasisFile:
-    """The bases of one `basis` output file, in the file's order."""
+    """The bases of one `basis` output file, in the file's order. The file is first read in a child
+    process (see read_bases); trusted=True skips it."""
 
-    def __init__(self, path):
+    def __init__(self, path, *, trusted=False, timeout=5.0):
+        from ._contained import read_file
+
         self.path = str(path)
-        with h5py.File(self.path, "r") as f:
-            complete = f.attrs.get("complete")
-            # TRUE (the enum boolean h5py reads as numpy.bool_) since the outputs are typed; "yes" before.
-            if complete is not None and not (isinstance(complete, (bool, np.bool_)) and complete) and _text(complete) != "yes":
-                raise ValueError(f"{self.path}: /: attribute complete = {_text(complete)!r}; the file is not a complete basis output")
-            if "bases" not in f or not isinstance(f["bases"], h5py.Group):
-                raise ValueError(f"{self.path}: no group /bases: not an output of `wam-separability basis`")
-            self.attributes = {name: _text(value) for name, value in f.attrs.items()}
-            if "index" in f and "path" in f["index"]:
-                paths = [_text(p) for p in f["index/path"][()]]
-            else:
-                paths = [f"/bases/{name}" for name in sorted(f["bases"])]
-            self.bases = [self._read(f, p) for p in paths]
-
-    def _read(self, f, path):
-        if path not in f:
-            raise ValueError(f"{self.path}: /index lists {path}, which the file does not hold")
-        g = f[path]
-        for name in ("V", "actadd"):
-            if name not in g:
-                raise ValueError(f"{self.path}: {path}: no dataset {name}")
-        attributes = {name: _text(value) for name, value in g.attrs.items()}
-        optional = {name: _scalar(g[name][()]) for name in ("ez", "vz", "ez_norm", "singular_values",
-                                                            "explained_variance_cumulative", "n_rows", "rank")
-                    if name in g}
-        layers = np.asarray(g["layers"][()], dtype=np.int64).reshape(-1) if "layers" in g else np.array([], np.int64)
-        layer_group = attributes.get("layer_group", ",".join(map(str, layers)))
-        return Basis(path=path, model=str(attributes.get("model", "")), perturbation=str(attributes.get("perturbation", "")),
-                     task=str(attributes.get("task", "")), layer_group=str(layer_group), layers=layers,
-                     timestep=float(attributes.get("timestep", np.nan)), V=np.asarray(g["V"][()]),
-                     actadd=np.asarray(g["actadd"][()]), attributes=attributes, **optional)
+        self.attributes, self.bases = read_file("basis", _read_bases, self.path, trusted=trusted, timeout=timeout)
 
     def __len__(self):
         return len(self.bases)
@@ -136,6 +206,10 @@ class BasisFile:
                        "name the model, task or layer too")
 
 
-def read_bases(path):
-    """The bases of a `wam-separability basis` output file (BasisFile)."""
-    return BasisFile(path)
+def read_bases(path, *, trusted=False, timeout=5.0):
+    """The bases of a `wam-separability basis` output file (BasisFile); a ValueError naming the file
+    and object when it is not one, incomplete, its shapes disagree, a value is not finite or HDF5
+    cannot read it. The file is first read in a child process (wamsep._contained: a damaged file
+    that crashes or hangs HDF5 is a ValueError, `timeout` seconds without progress a hang);
+    trusted=True skips the child, for files you made."""
+    return BasisFile(path, trusted=trusted, timeout=timeout)

@@ -67,6 +67,33 @@ def _create_compact(group, name, data):
     dataset.close()
 
 
+def _discard(file):
+    """Closes an h5py File that is given up, without letting HDF5 write to its disk again.
+
+    After a failed write (a full disk: ENOSPC) HDF5 1.10's metadata cache is left half-flushed, and
+    closing the file retries the writes, fails again and leaves freed objects behind: the process
+    dies of SIGSEGV later, when Python releases the dataset ids still referenced (by the
+    exception's traceback, at exit). So before the close the file's descriptor is pointed at an
+    anonymous memory file (memfd; dup2 keeps HDF5's descriptor number): the close then writes what
+    it wants there, succeeds and frees everything in order, and the temporary on disk is untouched
+    (the caller removes it)."""
+    try:
+        if file.id.valid:
+            descriptor = file.id.get_vfd_handle()
+            if hasattr(os, "memfd_create") and isinstance(descriptor, int) and descriptor >= 0:
+                sink = os.memfd_create("wamsep-discarded-hdf5")
+                try:
+                    os.dup2(sink, descriptor)
+                finally:
+                    os.close(sink)
+    except Exception:  # no descriptor to redirect (another driver): close it as it is
+        pass
+    try:
+        file.close()
+    except Exception:
+        pass
+
+
 def _fsync(path):
     fd = os.open(path, os.O_RDONLY)
     try:
@@ -124,23 +151,32 @@ class DumpWriter:
         self._sets = {}    # (perturbation, task, side) -> _SampleSet
         self._pairs = {}   # (perturbation, task) -> list of int64 arrays [P, 2]
         self._pending_bytes = 0
+        self._file = None
         if self.path.is_dir():
             raise IsADirectoryError(f"{self.path}: is a folder; expected the dump's file name")
         if not self.path.parent.is_dir():
             raise FileNotFoundError(f"{self.path}: folder {self.path.parent} does not exist")
         self.temporary_path = self.path.parent / f".{self.path.name}.partial-{os.getpid()}-{next(_temporary_numbers)}"
-        fapl = h5py.h5p.create(h5py.h5p.FILE_ACCESS)
-        fapl.set_libver_bounds(h5py.h5f.LIBVER_V110, h5py.h5f.LIBVER_V110)
-        fcpl = h5py.h5p.create(h5py.h5p.FILE_CREATE)
-        fcpl.set_obj_track_times(False)
-        self._file = h5py.File(h5py.h5f.create(str(self.temporary_path).encode(), h5py.h5f.ACC_EXCL, fcpl=fcpl, fapl=fapl))
+        if os.path.lexists(self.temporary_path):  # not ours (the name holds this process' id): never removed
+            raise FileExistsError(f"{self.temporary_path}: exists; expected a free temporary name")
+        # From here on the temporary is ours: whatever interrupts the rest of __init__ (a
+        # KeyboardInterrupt included, even one that lands before the file is assigned) removes it.
+        file_id = None
         try:
+            fapl = h5py.h5p.create(h5py.h5p.FILE_ACCESS)
+            fapl.set_libver_bounds(h5py.h5f.LIBVER_V110, h5py.h5f.LIBVER_V110)
+            fcpl = h5py.h5p.create(h5py.h5p.FILE_CREATE)
+            fcpl.set_obj_track_times(False)
+            file_id = h5py.h5f.create(str(self.temporary_path).encode(), h5py.h5f.ACC_EXCL, fcpl=fcpl, fapl=fapl)
+            self._file = h5py.File(file_id)
             self._file.attrs["model"] = _fixed_string(self.model)
             self._file.attrs["module"] = _fixed_string(self.module)
             _create_compact(self._file, "layers", self.layers)
             _create_compact(self._file, "timesteps", self.timesteps)
             # format_version comes last, in close(): without it no reader takes the file for a dump.
         except BaseException:
+            if self._file is None and file_id is not None:
+                self._file = h5py.File(file_id)
             self.abort()
             raise
 
@@ -224,17 +260,23 @@ class DumpWriter:
             if not np.isin(flags, (0, 1)).all():
                 raise ValueError(f"success: expected flags 0 or 1, got {np.unique(flags).tolist()}")
         first = s.count
-        if stored_rows is not None:
-            self._write_rows(s, stored_rows, first)
-        s.row_count = R
-        s.pending.append(stored)
-        s.pending_count += B
-        s.count += B
-        self._pending_bytes += stored.nbytes
-        s.success.extend(bytes(flags.astype(np.uint8)) if flags is not None else bytes(B))
-        s.flagged += 0 if flags is None else B
-        self._flush_full_chunks(s)
-        self._keep_within_buffer()
+        try:
+            if stored_rows is not None:
+                self._write_rows(s, stored_rows, first)
+            s.row_count = R
+            s.pending.append(stored)
+            s.pending_count += B
+            s.count += B
+            self._pending_bytes += stored.nbytes
+            s.success.extend(bytes(flags.astype(np.uint8)) if flags is not None else bytes(B))
+            s.flagged += 0 if flags is None else B
+            self._flush_full_chunks(s)
+            self._keep_within_buffer()
+        except BaseException:
+            # A write that failed (a full disk, an interrupt inside HDF5) leaves the file unusable:
+            # the capture is given up and the temporary removed; later appends are a ValueError.
+            self.abort()
+            raise
         return np.arange(first, first + B)
 
     def add_pairs(self, perturbation, task, pairs):
@@ -363,8 +405,11 @@ class DumpWriter:
             _fsync(self.temporary_path)
             # The completeness marker, in a second, one-attribute step after every value and every
             # other object is on disk: no state of an interrupted close has it without them.
-            with h5py.File(self.temporary_path, "r+", libver=("v110", "v110")) as f:
-                f.attrs["format_version"] = np.int64(FORMAT_VERSION)
+            self._file = h5py.File(self.temporary_path, "r+", libver=("v110", "v110"))
+            self._file.attrs["format_version"] = np.int64(FORMAT_VERSION)
+            self._file.flush()
+            self._file.close()
+            self._file = None
             _fsync(self.temporary_path)
             os.replace(self.temporary_path, self.path)
             _fsync(self.path.parent)
@@ -375,10 +420,7 @@ class DumpWriter:
     def abort(self):
         """Gives the capture up: closes and removes the temporary file. Nothing is left under the name."""
         if self._file is not None:
-            try:
-                self._file.close()
-            except Exception:
-                pass
+            _discard(self._file)
             self._file = None
         try:
             os.unlink(self.temporary_path)

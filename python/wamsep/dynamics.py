@@ -16,10 +16,13 @@ are exact per sample (the samples of a batch do not interact), so one JVP gives 
   write_dynamics(path, ...)                        the dynamics file, atomically (optionally with the
                                                    per-input maps /A_inputs that `overlap` compares)
 """
+import io
+import itertools
 import os
-import tempfile
 
 import numpy as np
+
+_temporary_numbers = itertools.count()
 
 
 def _torch():
@@ -88,50 +91,133 @@ def linearity(stage_map, states, V, tokens, A, *, scale=0.1, probes=4, seed=0):
     return cosine, ratio
 
 
+def _checked(name, value, dims=None):
+    """value as float64, refused (ValueError naming it) when it holds a value that is not finite."""
+    array = np.asarray(value, dtype=np.float64)
+    if dims is not None and array.ndim != dims:
+        raise ValueError(f"{name}: expected {dims} dimensions, got shape {list(array.shape)}")
+    if not np.isfinite(array).all():
+        where = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
+        raise ValueError(f"{name}: the value at {list(where)} is {array[where]}; every value must be finite")
+    return array
+
+
+def _dataset(f, name, data):
+    """A dataset with its values checksummed (fletcher32, one chunk: the files are small), as the dump
+    writer stores its samples: a flipped bit in a value is a read error, not a different number."""
+    data = np.ascontiguousarray(data)
+    if data.size == 0 or data.nbytes >= 1 << 31:  # HDF5 chunks hold at most 4 GiB; no chunk for nothing
+        f.create_dataset(name, data=data)
+    else:
+        f.create_dataset(name, data=data, chunks=data.shape, fletcher32=True)
+
+
+def _write_new_file(path, image):
+    """Writes bytes to a temporary in path's folder (created with the umask's mode, as open() does),
+    fsyncs it and renames it to path: path is either its earlier file or the whole new one. A full
+    disk or any other write error is an OSError, and the temporary is removed."""
+    folder = os.path.dirname(os.path.abspath(path))
+    for attempt in range(100):
+        temporary = os.path.join(folder, f".{os.path.basename(path)}.partial-{os.getpid()}-{next(_temporary_numbers)}")
+        try:
+            fd = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666)
+            break
+        except FileExistsError:
+            continue
+    else:
+        raise FileExistsError(f"{path}: no free temporary name in {folder}")
+    try:
+        try:
+            view = memoryview(image)
+            while view:
+                view = view[os.write(fd, view):]
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.replace(temporary, path)
+    except BaseException:
+        try:
+            os.unlink(temporary)
+        except FileNotFoundError:
+            pass
+        raise
+    try:
+        folder_fd = os.open(folder, os.O_RDONLY)
+        try:
+            os.fsync(folder_fd)
+        finally:
+            os.close(folder_fd)
+    except OSError:
+        pass
+
+
 def write_dynamics(path, *, layers, timesteps, A, z_nominal=None, B=None, model="", perturbation="", task="",
                    source="jvp", inputs=None, linearity=None, A_inputs=None):
     """The dynamics file (docs/dynamics-format.md): A [T, L, k, k], z_nominal [T, L + 1, k], B
     [T, L, k, d_u] optional; linearity: optional (cosine [T, L], ratio [T, L], scale) stored under
     /linearity; A_inputs: optional per-input maps [N, T, L, k, k] (latent_jacobians' per-sample A,
-    stacked over timesteps: `wam-separability overlap` compares them, Fig. 6b). Written to a
-    temporary in the same folder and renamed: a file under `path` is complete."""
+    stacked over timesteps: `wam-separability overlap` compares them, Fig. 6b). Every value must be
+    finite (a ValueError naming the argument otherwise).
+
+    The file is in the HDF5 1.10 format (checksummed metadata), with fixed-length string
+    attributes, a fletcher32 checksum on every dataset and the root attribute complete = TRUE; it
+    is built in memory, then written to a temporary in the same folder (with the umask's mode) and
+    renamed: a file under `path` is complete, and a full disk is an OSError that leaves the
+    earlier file as it was."""
     import h5py
 
-    A = np.asarray(A, dtype=np.float64)
+    A = _checked("A", A, 4)
+    layers = np.asarray(layers)
+    timesteps = _checked("timesteps", timesteps, 1)
+    if layers.ndim != 1 or layers.size < 2 or not np.issubdtype(layers.dtype, np.integer) or (layers < 0).any():
+        raise ValueError(f"layers: expected L + 1 >= 2 block indices (integers >= 0), got {layers.tolist()}")
+    if np.unique(layers).size != layers.size or np.unique(timesteps).size != timesteps.size:
+        raise ValueError("layers / timesteps: a value appears twice")
     T, L = len(timesteps), len(layers) - 1
-    if A.shape[:2] != (T, L) or A.shape[2] != A.shape[3]:
+    if A.shape[:2] != (T, L) or A.shape[2] != A.shape[3] or A.shape[2] < 1:
         raise ValueError(f"A: expected [T, L, k, k] = [{T}, {L}, k, k], got {list(A.shape)}")
+    k = A.shape[2]
+    if z_nominal is not None:
+        z_nominal = _checked("z_nominal", z_nominal)
+        if z_nominal.shape != (T, L + 1, k):
+            raise ValueError(f"z_nominal: expected [T, L + 1, k] = [{T}, {L + 1}, {k}], got {list(z_nominal.shape)}")
+    if B is not None:
+        B = _checked("B", B, 4)
+        if B.shape[:3] != (T, L, k) or B.shape[3] < 1:
+            raise ValueError(f"B: expected [T, L, k, d_u] = [{T}, {L}, {k}, d_u], got {list(B.shape)}")
     if A_inputs is not None:
-        A_inputs = np.asarray(A_inputs, dtype=np.float64)
-        if A_inputs.ndim != 5 or A_inputs.shape[1:] != A.shape:
-            raise ValueError(f"A_inputs: expected [N, T, L, k, k] = [N, {T}, {L}, {A.shape[2]}, {A.shape[2]}], got {list(A_inputs.shape)}")
-    folder = os.path.dirname(os.path.abspath(path))
-    handle, temporary = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.partial-", dir=folder)
-    os.close(handle)
-    try:
-        with h5py.File(temporary, "w") as f:
-            f.attrs["format"] = "wam-separability dynamics"
-            f.attrs["format_version"] = 1
-            for name, value in (("model", model), ("perturbation", perturbation), ("task", task), ("source", source)):
-                f.attrs[name] = value
-            if inputs is not None:
-                f.attrs["inputs"] = int(inputs)
-            f["layers"] = np.asarray(layers, dtype=np.int64)
-            f["timesteps"] = np.asarray(timesteps, dtype=np.float64)
-            f["A"] = A
-            if z_nominal is not None:
-                f["z_nominal"] = np.asarray(z_nominal, dtype=np.float64)
-            if B is not None:
-                f["B"] = np.asarray(B, dtype=np.float64)
-            if A_inputs is not None:
-                f["A_inputs"] = A_inputs
-                f["A_inputs"].attrs["description"] = "per-input maps A~[n, t, l] of the nominal inputs (their mean is /A)"
-            if linearity is not None:
-                cosine, ratio, scale = linearity
-                f["linearity/cosine"] = np.asarray(cosine, dtype=np.float64)
-                f["linearity/magnitude_ratio"] = np.asarray(ratio, dtype=np.float64)
-                f["linearity"].attrs["scale"] = float(scale)
-        os.replace(temporary, path)
-    except BaseException:
-        os.unlink(temporary)
-        raise
+        A_inputs = _checked("A_inputs", A_inputs)
+        if A_inputs.ndim != 5 or A_inputs.shape[1:] != A.shape or A_inputs.shape[0] < 1:
+            raise ValueError(f"A_inputs: expected [N, T, L, k, k] = [N, {T}, {L}, {k}, {k}], got {list(A_inputs.shape)}")
+    if linearity is not None:
+        cosine, ratio, scale = linearity
+        cosine, ratio, scale = _checked("linearity cosine", cosine), _checked("linearity ratio", ratio), float(_checked("linearity scale", scale))
+        for name, value in (("cosine", cosine), ("ratio", ratio)):
+            if value.shape != (T, L):
+                raise ValueError(f"linearity {name}: expected [T, L] = [{T}, {L}], got {list(value.shape)}")
+    text = {name: str(value) for name, value in (("model", model), ("perturbation", perturbation), ("task", task), ("source", source))}
+    buffer = io.BytesIO()  # the file is built in memory: HDF5 never meets the disk (nor a full one)
+    with h5py.File(buffer, "w", libver=("v110", "v110")) as f:
+        f.attrs["format"] = np.bytes_(b"wam-separability dynamics")
+        f.attrs["format_version"] = np.int64(1)
+        for name, value in text.items():
+            f.attrs[name] = np.bytes_(value.encode("utf-8"))
+        if inputs is not None:
+            f.attrs["inputs"] = np.int64(int(inputs))
+        _dataset(f, "layers", layers.astype(np.int64))
+        _dataset(f, "timesteps", timesteps)
+        _dataset(f, "A", A)
+        if z_nominal is not None:
+            _dataset(f, "z_nominal", z_nominal)
+        if B is not None:
+            _dataset(f, "B", B)
+        if A_inputs is not None:
+            _dataset(f, "A_inputs", A_inputs)
+            f["A_inputs"].attrs["description"] = np.bytes_(b"per-input maps A~[n, t, l] of the nominal inputs (their mean is /A)")
+        if linearity is not None:
+            g = f.create_group("linearity")
+            _dataset(g, "cosine", cosine)
+            _dataset(g, "magnitude_ratio", ratio)
+            g.attrs["scale"] = np.float64(scale)
+        f.attrs["complete"] = np.bool_(True)  # last, as the C++ writers do
+    _write_new_file(path, buffer.getbuffer())

@@ -42,37 +42,94 @@ class GainsFile:
         return self.K.shape[4]
 
 
-def read_gains(path):
+def _finite(path, name, array):
+    if not np.isfinite(array).all():
+        where = [int(i) for i in np.argwhere(~np.isfinite(array))[0]]
+        raise ValueError(f"{path}: /{name}: the value at {where} is {array[tuple(where)]}; the gains must be finite "
+                         "(a file `lqr` wrote from bad input?)")
+    return array
+
+
+def _numbers(path, name, value):
+    value = np.asarray(value)
+    if value.dtype.kind not in "fiub":
+        raise ValueError(f"{path}: /{name}: holds {value.dtype} values; expected numbers")
+    return value
+
+
+def read_gains(path, *, trusted=False, timeout=5.0):
     """The gains of a `wam-separability lqr -o GAINS.h5` output (GainsFile); a ValueError naming the
-    file and object when it is not one, or incomplete, or its shapes disagree."""
+    file and object when it is not one, or incomplete, or its shapes disagree, or a value is not
+    finite, or HDF5 cannot read it. The file is first read in a child process (wamsep._contained:
+    a damaged file that crashes or hangs HDF5 is a ValueError, `timeout` seconds without progress a
+    hang); trusted=True skips the child, for files you made."""
+    from ._contained import read_file
+
+    return read_file("gains", _read_gains, path, trusted=trusted, timeout=timeout)
+
+
+def _read_gains(path, trace):
+    """read_gains without the child: trace(object) before each object it touches."""
     path = str(path)
+    trace("/")
     with h5py.File(path, "r") as f:
-        attributes = {name: _text(value) for name, value in f.attrs.items()}
+        attributes = {}
+        for name in f.attrs:
+            trace(f"/ attribute {name}")
+            attributes[name] = _text(f.attrs[name])
         if attributes.get("format") != "wam-separability gains":
             raise ValueError(f"{path}: /: attribute format is {attributes.get('format')!r}, not 'wam-separability gains': "
                              "not an output of `wam-separability lqr`")
-        if int(np.asarray(attributes.get("format_version", 0))) != 1:
+        version = attributes.get("format_version", 0)
+        if not (np.ndim(version) == 0 and np.asarray(version).dtype.kind in "iu" and int(version) == 1):
             raise ValueError(f"{path}: /: attribute format_version is {attributes.get('format_version')!r}, not 1")
         complete = attributes.get("complete")
         if not (isinstance(complete, (bool, np.bool_)) and complete):
             raise ValueError(f"{path}: /: attribute complete is {complete!r}; the file is not a complete gains output")
+        for name in ("model", "perturbation", "task", "setpoint", "control", "basis_file"):
+            if name in attributes and not isinstance(attributes[name], str):
+                raise ValueError(f"{path}: /: attribute {name} is {attributes[name]!r}; expected a string")
         values = {}
         for name in ("layers", "timesteps", "r", "K", "vz", "beta_target"):
-            if name not in f:
+            trace(f"/{name}")
+            if name not in f or not isinstance(f[name], h5py.Dataset):
                 raise ValueError(f"{path}: no dataset /{name}")
-            values[name] = np.asarray(f[name][()])
-        basis_path = [_text(p) for p in f["basis_path"][()]] if "basis_path" in f else None
-    layers = values["layers"].astype(np.int64)
-    timesteps = values["timesteps"].astype(np.float64)
+            values[name] = _numbers(path, name, f[name][()])
+        basis_path = None
+        if "basis_path" in f:
+            trace("/basis_path")
+            raw = np.asarray(f["basis_path"][()])
+            if raw.ndim != 1 or raw.dtype.kind not in "SUO":
+                raise ValueError(f"{path}: /basis_path is {raw.dtype} {list(raw.shape)}; expected a list of group paths")
+            basis_path = [_text(p) for p in raw]
+            if not all(isinstance(p, str) for p in basis_path):
+                raise ValueError(f"{path}: /basis_path: expected strings")
+    layers, timesteps = values["layers"], values["timesteps"]
+    if layers.ndim != 1 or layers.size < 2 or layers.dtype.kind not in "iu" or (layers < 0).any():
+        raise ValueError(f"{path}: /layers is {layers.dtype} {list(layers.shape)}; expected L + 1 >= 2 block indices")
+    if timesteps.ndim != 1 or timesteps.size < 1:
+        raise ValueError(f"{path}: /timesteps is {list(timesteps.shape)}; expected T >= 1 timesteps")
+    layers = layers.astype(np.int64)
+    timesteps = _finite(path, "timesteps", timesteps.astype(np.float64))
+    if np.unique(layers).size != layers.size or np.unique(timesteps).size != timesteps.size:
+        raise ValueError(f"{path}: /layers or /timesteps: a value appears twice")
     T, L1 = len(timesteps), len(layers)
+    r = _finite(path, "r", values["r"].astype(np.float64))
+    if r.ndim != 1 or r.size < 1 or not (r > 0).all():
+        raise ValueError(f"{path}: /r is {r.tolist() if r.size < 9 else list(r.shape)}; expected H >= 1 penalties > 0")
     K = values["K"].astype(np.float64)
-    if K.ndim != 5 or K.shape[0] != T or K.shape[2] != L1 - 1 or K.shape[1] != len(values["r"]):
-        raise ValueError(f"{path}: /K is {list(K.shape)}; expected [T, H, L, d_u, d_z] = [{T}, {len(values['r'])}, {L1 - 1}, d_u, d_z]")
+    if K.ndim != 5 or K.shape[0] != T or K.shape[2] != L1 - 1 or K.shape[1] != len(r) or K.shape[3] < 1 or K.shape[4] < 1:
+        raise ValueError(f"{path}: /K is {list(K.shape)}; expected [T, H, L, d_u, d_z] = [{T}, {len(r)}, {L1 - 1}, d_u, d_z]")
+    _finite(path, "K", K)
     dz = K.shape[4]
-    if values["vz"].shape != (T, L1, dz):
-        raise ValueError(f"{path}: /vz is {list(values['vz'].shape)}; expected [T, L + 1, d_z] = [{T}, {L1}, {dz}]")
-    if values["beta_target"].shape != (T, L1):
-        raise ValueError(f"{path}: /beta_target is {list(values['beta_target'].shape)}; expected [T, L + 1] = [{T}, {L1}]")
+    vz = values["vz"].astype(np.float64)
+    if vz.shape != (T, L1, dz):
+        raise ValueError(f"{path}: /vz is {list(vz.shape)}; expected [T, L + 1, d_z] = [{T}, {L1}, {dz}]")
+    _finite(path, "vz", vz)
+    beta_target = values["beta_target"].astype(np.float64)
+    if beta_target.shape != (T, L1):
+        raise ValueError(f"{path}: /beta_target is {list(beta_target.shape)}; expected [T, L + 1] = [{T}, {L1}]")
+    _finite(path, "beta_target", beta_target)
     if basis_path is not None:
         if len(basis_path) != T * L1:
             raise ValueError(f"{path}: /basis_path holds {len(basis_path)} paths; expected T x (L + 1) = {T * L1}")
@@ -80,6 +137,5 @@ def read_gains(path):
     return GainsFile(path=path, model=str(attributes.get("model", "")), perturbation=str(attributes.get("perturbation", "")),
                      task=str(attributes.get("task", "")), setpoint=str(attributes.get("setpoint", "")),
                      control=str(attributes.get("control", "subspace")), layers=layers, timesteps=timesteps,
-                     r=values["r"].astype(np.float64), K=K, vz=values["vz"].astype(np.float64),
-                     beta_target=values["beta_target"].astype(np.float64), basis_path=basis_path,
+                     r=r, K=K, vz=vz, beta_target=beta_target, basis_path=basis_path,
                      basis_file=str(attributes.get("basis_file", "")), attributes=attributes)

@@ -242,7 +242,12 @@ class WALQR(Controller):
             raise ValueError(f"{mismatch}: the gains' basis at {where} is {g.basis_path[t][l]}")
         if b.k != g.dz:
             raise ValueError(f"{mismatch}: d_z = {g.dz} in the gains, k = {b.k} in the basis at {where}")
-        if b.vz is None or np.abs(np.asarray(b.vz, dtype=np.float64) - g.vz[t, l]).max() > 1e-6:
+        if not np.isfinite(np.asarray(b.V, dtype=np.float64)).all():
+            raise ValueError(f"{bases.path}: {b.path}/V holds a value that is not finite")
+        if not np.isfinite(g.K).all() or not np.isfinite(g.vz).all() or not np.isfinite(g.beta_target).all():
+            raise ValueError(f"{g.path}: /K, /vz or /beta_target holds a value that is not finite")
+        # Written so that a NaN fails it (a comparison with NaN is false).
+        if b.vz is None or not np.abs(np.asarray(b.vz, dtype=np.float64) - g.vz[t, l]).max() <= 1e-6:
             raise ValueError(f"{mismatch}: v^z of the basis at {where} differs from the gains' /vz (another basis file?)")
         return b
 
