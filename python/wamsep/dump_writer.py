@@ -28,8 +28,10 @@ process leaves it behind). A capture does not resume inside a file: write one fi
 (perturbation, task), or per batch of them (the tool takes several files of one model together),
 and skip the names that exist, since only complete files ever get them.
 """
-import os
+import errno
 import itertools
+import os
+import re
 from pathlib import Path
 
 import h5py
@@ -40,6 +42,9 @@ DEFAULT_BUFFER_BYTES = 256 << 20
 SIDES = ("pos", "neg")
 _COMPACT_LIMIT = 60000  # bytes: HDF5's compact datasets hold at most 64 KiB in the object header
 _temporary_numbers = itertools.count()
+_RESERVE_BASE = 2 << 20          # bytes kept free ahead of HDF5 for its metadata and the close
+_CHUNK_CACHE_BYTES = 1 << 20     # HDF5's default chunk cache per open dataset: dirty chunks written later
+_RESERVE_STEP = 64 << 20         # at most this much reserved ahead of need
 
 
 def _check_name(kind, name):
@@ -92,6 +97,16 @@ def _discard(file):
         file.close()
     except Exception:
         pass
+
+
+def _raise_write_error(path, error):
+    """Re-raises what interrupted a write; h5py's RuntimeError for a failed write or flush (a full
+    disk: HDF5 says errno = 28) becomes the OSError every other write error is."""
+    if isinstance(error, RuntimeError):
+        match = re.search(r"errno = (\d+)", str(error))
+        code = int(match.group(1)) if match else None
+        raise OSError(code, f"{path}: writing the dump failed ({os.strerror(code) if code else ' '.join(str(error).split())[:200]})") from error
+    raise error
 
 
 def _fsync(path):
@@ -152,6 +167,7 @@ class DumpWriter:
         self._pairs = {}   # (perturbation, task) -> list of int64 arrays [P, 2]
         self._pending_bytes = 0
         self._file = None
+        self._fd, self._reserved = None, 0
         if self.path.is_dir():
             raise IsADirectoryError(f"{self.path}: is a folder; expected the dump's file name")
         if not self.path.parent.is_dir():
@@ -169,6 +185,8 @@ class DumpWriter:
             fcpl.set_obj_track_times(False)
             file_id = h5py.h5f.create(str(self.temporary_path).encode(), h5py.h5f.ACC_EXCL, fcpl=fcpl, fapl=fapl)
             self._file = h5py.File(file_id)
+            self._fd, self._reserved = self._file.id.get_vfd_handle(), 0
+            self._reserve(0)
             self._file.attrs["model"] = _fixed_string(self.model)
             self._file.attrs["module"] = _fixed_string(self.module)
             _create_compact(self._file, "layers", self.layers)
@@ -272,11 +290,11 @@ class DumpWriter:
             s.flagged += 0 if flags is None else B
             self._flush_full_chunks(s)
             self._keep_within_buffer()
-        except BaseException:
+        except BaseException as error:
             # A write that failed (a full disk, an interrupt inside HDF5) leaves the file unusable:
             # the capture is given up and the temporary removed; later appends are a ValueError.
             self.abort()
-            raise
+            _raise_write_error(self.temporary_path, error)
         return np.arange(first, first + B)
 
     def add_pairs(self, perturbation, task, pairs):
@@ -298,11 +316,37 @@ class DumpWriter:
 
     def _write_rows(self, s, rows, first):
         B, L, T, R, D = rows.shape
+        self._reserve(rows.nbytes)
         if s.rows is None:
             s.rows = self._file.create_dataset(f"{s.path}_rows", shape=(0, L, T, R, D), maxshape=(None, L, T, R, D),
                                                dtype=self.dtype, chunks=(1, 1, 1, R, D), fletcher32=True)
         s.rows.resize(first + B, axis=0)
         s.rows[first:first + B] = rows
+
+    # ------------------------------------------------------------------ room on the disk
+    def _reserve(self, extra):
+        """Makes sure the disk holds room for `extra` more bytes of values plus what HDF5 may write
+        on its own (metadata, the chunk cache's dirty chunks, the close), before HDF5 writes them:
+        HDF5 1.10 does not survive a failed write (its metadata cache is left half-flushed, and the
+        close that follows crashes), so a full disk must be met here, as an OSError before any
+        write. The room is allocated in the temporary (posix_fallocate), where no other process
+        can take it; the file is cut to its real end at close."""
+        if self._fd is None:
+            return
+        open_datasets = sum((s.dataset is not None) + (s.rows is not None) for s in self._sets.values())
+        need = self._file.id.get_filesize() + int(extra) + _RESERVE_BASE + _CHUNK_CACHE_BYTES * open_datasets
+        if need <= self._reserved:
+            return
+        want = need + min(_RESERVE_STEP, need // 8)  # a little ahead: one allocation per several writes
+        try:
+            os.posix_fallocate(self._fd, 0, want)
+        except OSError as error:
+            if error.errno in (errno.EOPNOTSUPP, errno.EINVAL, getattr(errno, "ENOSYS", -1)):
+                self._fd = None  # a file system without preallocation: writes meet the disk as they come
+                return
+            raise OSError(error.errno, f"{self.path}: no room for the dump on its disk: {os.strerror(error.errno)} "
+                                       f"(reserving {want} bytes for the temporary {self.temporary_path.name})") from None
+        self._reserved = want
 
     # ------------------------------------------------------------------ writing pending samples
     def _write_pending(self, s, n):
@@ -320,6 +364,7 @@ class DumpWriter:
                 taken = n
         block = pieces[0] if len(pieces) == 1 else np.concatenate(pieces)
         del pieces
+        self._reserve(block.nbytes)
         if s.dataset is None:
             L, T, D = block.shape[1:]
             s.dataset = self._file.create_dataset(s.path, shape=(0, L, T, D), maxshape=(None, L, T, D), dtype=self.dtype,
@@ -389,6 +434,7 @@ class DumpWriter:
                 if s.dataset is None:  # never streamed: one chunk per (layer, timestep) slab, as written in one go
                     block = np.concatenate(s.pending) if len(s.pending) > 1 else s.pending[0]
                     s.pending = []
+                    self._reserve(block.nbytes)
                     self._file.create_dataset(s.path, data=block, chunks=(block.shape[0], 1, 1, block.shape[3]),
                                               fletcher32=True)
                     s.written, s.pending_count = block.shape[0], 0
@@ -397,25 +443,37 @@ class DumpWriter:
                         self._write_pending(s, min(s.pending_count, self.chunk_samples - (s.written % self.chunk_samples)))
                 if s.flagged:
                     _create_compact(self._file[s.path].parent, f"{s.side}_success", np.frombuffer(bytes(s.success), np.uint8))
+            self._reserve(sum(16 * sum(len(x) for x in pieces) for pieces in self._pairs.values())
+                          + sum(len(x.success) for x in self._sets.values()))
             for (p, t), pieces in self._pairs.items():
                 _create_compact(self._file[f"/perturbations/{p}/{t}"], "pairs", np.concatenate(pieces))
             self._file.flush()
+            end = self._file.id.get_filesize()
             self._file.close()
             self._file = None
+            if self._fd is not None:
+                os.truncate(self.temporary_path, end)  # the room reserved past HDF5's end of file goes back
             _fsync(self.temporary_path)
             # The completeness marker, in a second, one-attribute step after every value and every
             # other object is on disk: no state of an interrupted close has it without them.
+            if self._fd is not None:  # room for the attribute (an object header may grow) before HDF5 opens it
+                size = os.stat(self.temporary_path).st_size
+                with open(self.temporary_path, "r+b") as f:
+                    os.posix_fallocate(f.fileno(), 0, size + _RESERVE_BASE)
             self._file = h5py.File(self.temporary_path, "r+", libver=("v110", "v110"))
             self._file.attrs["format_version"] = np.int64(FORMAT_VERSION)
             self._file.flush()
+            end = self._file.id.get_filesize()
             self._file.close()
             self._file = None
+            if self._fd is not None:
+                os.truncate(self.temporary_path, end)
             _fsync(self.temporary_path)
             os.replace(self.temporary_path, self.path)
             _fsync(self.path.parent)
-        except BaseException:
+        except BaseException as error:
             self.abort()
-            raise
+            _raise_write_error(self.temporary_path, error)
 
     def abort(self):
         """Gives the capture up: closes and removes the temporary file. Nothing is left under the name."""
