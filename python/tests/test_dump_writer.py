@@ -227,6 +227,40 @@ class Validity(unittest.TestCase):
         with h5py.File(path) as f:
             self.assertEqual(f["perturbations/shift/task_0/pos"].shape[0], 5)
 
+    def test_ctrl_c_inside_the_constructor_leaves_no_temporary(self):
+        # The r2 campaign's dw_sigint_in_init_leftover.h5: a KeyboardInterrupt between the file's
+        # creation and the rest of __init__ left the temporary behind. Interrupt each step in turn.
+        import types
+        import wamsep.dump_writer as dump_writer
+
+        folder = WORK / "init_interrupt"
+        folder.mkdir(exist_ok=True)
+        real_h5py, real_compact = dump_writer.h5py, dump_writer._create_compact
+
+        def interrupt(*args, **kwargs):
+            raise KeyboardInterrupt
+
+        file_calls = []
+
+        def file_once(*args, **kwargs):  # the first h5py.File (wrapping the new file id) is interrupted
+            if not file_calls:
+                file_calls.append(1)
+                raise KeyboardInterrupt
+            return real_h5py.File(*args, **kwargs)
+
+        fake_h5py = types.ModuleType("h5py")
+        fake_h5py.__dict__.update(real_h5py.__dict__)
+        fake_h5py.File = file_once
+        for step, patch in (("wrapping the file", lambda: setattr(dump_writer, "h5py", fake_h5py)),
+                            ("writing layers", lambda: setattr(dump_writer, "_create_compact", interrupt))):
+            patch()
+            try:
+                with self.assertRaises(KeyboardInterrupt, msg=step):
+                    writer(folder / "dump.h5")
+            finally:
+                dump_writer.h5py, dump_writer._create_compact = real_h5py, real_compact
+            self.assertEqual(sorted(p.name for p in folder.iterdir()), [], step)
+
     def test_an_invalid_capture_is_refused_at_close(self):
         cases = [
             ("a task without neg", lambda w: w.append("p", "t", "pos", sample("pos", 0, 0)), "/perturbations/p/t: no neg samples"),

@@ -21,12 +21,20 @@ Validity. The file is written under a hidden temporary name in the destination f
 (`.NAME.partial-PID-N`) without the root attribute format_version, which every reader of the
 format requires. close() writes the last samples, closes the file, fsyncs it, reopens it to add
 format_version = 1, closes and fsyncs it again, then renames it to NAME (os.replace, atomic). So a
-file under NAME is always complete, and an interrupted capture (an exception, Ctrl-C, SIGTERM,
-`kill -9`) leaves nothing under NAME or a temporary that the tool refuses ("missing integer
-attribute 'format_version'"; an exception or KeyboardInterrupt removes it, a signal that kills the
-process leaves it behind). A capture does not resume inside a file: write one file per
-(perturbation, task), or per batch of them (the tool takes several files of one model together),
-and skip the names that exist, since only complete files ever get them.
+file under NAME is always complete. An exception or Ctrl-C (KeyboardInterrupt), in __init__ too,
+removes the temporary; a signal that kills the process leaves it behind: killed before
+format_version, a temporary the tool refuses ("missing integer attribute 'format_version'");
+killed in close()'s last step, between format_version and the rename, the complete dump under the
+hidden name. A capture does not resume inside a file: write one file per (perturbation, task), or
+per batch of them (the tool takes several files of one model together), and skip the names that
+exist, since only complete files ever get them.
+
+Full disk. HDF5 1.10 does not survive a failed write (its metadata cache is left half-flushed and
+the close crashes the process later), so the writer reserves room in the temporary
+(posix_fallocate) before HDF5 writes: a full disk is an OSError raised before any write, the
+capture is given up (the temporary removed, later appends a ValueError) and the process goes on.
+A file given up is closed with its descriptor pointed at an anonymous memory file, so that its
+close writes nothing to the disk.
 """
 import errno
 import itertools
