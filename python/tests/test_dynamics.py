@@ -91,7 +91,7 @@ class LatentDynamics(unittest.TestCase):
             # lambda = 0 with a nominal setpoint: beta* is the nominal inputs' own feature strength.
             self.assertTrue(np.allclose(f["beta_target"][()], np.einsum("tlk,tlk->tl", f["vz"][()], z_mean)))
         with h5py.File(DYNAMICS, "r") as f:
-            self.assertEqual(f.attrs["format"], "wam-separability dynamics")
+            self.assertEqual(f.attrs["format"], b"wam-separability dynamics")  # fixed-length: in the checksummed header
             self.assertEqual(f["A"].shape, (T, L, K, K))
 
 

@@ -80,6 +80,7 @@ for line in sys.stdin:
 
 _lock = threading.Lock()
 _helper = None
+_helper_owner = None  # the process that started it: a forked caller starts its own
 
 
 def _start_helper():
@@ -91,10 +92,10 @@ def _start_helper():
 
 
 def _ask(request):
-    global _helper
+    global _helper, _helper_owner
     for attempt in (0, 1):  # a helper that died (killed from outside) is started again once
-        if _helper is None or _helper.poll() is not None:
-            _helper = _start_helper()
+        if _helper is None or _helper_owner != os.getpid() or _helper.poll() is not None:
+            _helper, _helper_owner = _start_helper(), os.getpid()
         try:
             _helper.stdin.write(json.dumps(request) + "\n")
             _helper.stdin.flush()
