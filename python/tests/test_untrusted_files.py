@@ -47,6 +47,9 @@ def copy_with(source, name, change):
 
 def set_value(dataset, index, value):
     def change(f):
+        if index == ():
+            f[dataset][()] = value
+            return
         data = f[dataset][()]
         data[index] = value
         f[dataset][...] = data
@@ -72,10 +75,11 @@ class DamagedFiles(unittest.TestCase):
     def test_hangs_are_stopped(self):
         start = time.perf_counter()
         for name in ("hang_lqr_overlap_wdyn.h5", "gheap_lqr_rc-11_0.h5"):
-            for read in (wamsep.read_gains, wamsep.read_bases):
-                with self.assertRaises(ValueError) as caught:
-                    read(FAULTS / name, timeout=1)
-                self.assertRegex(str(caught.exception), f"(hung|crashed) while reading .*{name}:/")
+            with self.assertRaises(ValueError) as caught:
+                wamsep.read_gains(FAULTS / name, timeout=1)  # reads the root's attributes: HDF5 loops or crashes
+            self.assertRegex(str(caught.exception), f"(hung|crashed) while reading .*{name}:/ attribute")
+            with self.assertRaises(ValueError):  # refused before those attributes: no /bases
+                wamsep.read_bases(FAULTS / name, timeout=1)
         self.assertLess(time.perf_counter() - start, 30)
 
     def test_h5py_errors_are_value_errors_in_process_too(self):

@@ -106,21 +106,22 @@ def _read_basis(file_path, f, path, trace):
     if path not in f or not isinstance(f[path], h5py.Group):
         raise ValueError(f"{file_path}: /index lists {path}, which the file does not hold as a group")
     g = f[path]
-    for name in ("V", "actadd"):
-        if name not in g or not isinstance(g[name], h5py.Dataset):
-            raise ValueError(f"{file_path}: {path}: no dataset {name}")
     attributes = {}
-    for name in g.attrs:
+    for name, value in g.attrs.items():
         trace(f"{path} attribute {name}")
-        attributes[name] = _text(g.attrs[name])
+        attributes[name] = _text(value)
     values = {}
     for name in ("V", "actadd", "ez", "vz", "ez_norm", "singular_values", "explained_variance_cumulative", "n_rows", "rank",
                  "layers"):
-        if name in g:
-            trace(f"{path}/{name}")
-            if not isinstance(g[name], h5py.Dataset):
-                raise ValueError(f"{file_path}: {path}/{name}: is not a dataset")
-            values[name] = _finite(file_path, path, name, g[name][()])
+        trace(f"{path}/{name}")
+        dataset = g.get(name)
+        if dataset is None:
+            if name in ("V", "actadd"):
+                raise ValueError(f"{file_path}: {path}: no dataset {name}")
+            continue
+        if not isinstance(dataset, h5py.Dataset):
+            raise ValueError(f"{file_path}: {path}/{name}: is not a dataset")
+        values[name] = _finite(file_path, path, name, dataset[()])
     V, actadd = values.pop("V"), values.pop("actadd")
     if V.ndim != 2 or V.shape[0] < 1:
         raise ValueError(f"{file_path}: {path}/V is {list(V.shape)}; expected [D, k]")
