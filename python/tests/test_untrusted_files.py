@@ -129,6 +129,23 @@ class Values(unittest.TestCase):
                 wamsep.read_gains(path)
             self.assertIn(str(path), str(caught.exception))
 
+    def test_a_bit_flipped_in_a_checksummed_K_is_a_value_error(self):
+        # With fletcher32 on K (the checksummed format the writers use, issue 26 item 5), a flipped
+        # bit in its values is HDF5's read error, which the reader turns into the documented one.
+        def checksummed(f):
+            K = f["K"][()]
+            del f["K"]
+            f.create_dataset("K", data=K, chunks=K.shape, fletcher32=True)
+        path = copy_with(GAINS, "gains_K_fletcher32.h5", checksummed)
+        wamsep.read_gains(path)
+        with h5py.File(path, "r") as f:
+            offset = f["K"].id.get_chunk_info(0).byte_offset
+        data = bytearray(path.read_bytes())
+        data[offset + 8] ^= 0x10
+        path.write_bytes(bytes(data))
+        with self.assertRaisesRegex(ValueError, "/K: cannot be read"):
+            wamsep.read_gains(path)
+
     def test_basis_values_are_checked(self):
         first = _bases.bases[0].path
         cases = {
