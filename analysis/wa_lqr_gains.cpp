@@ -276,7 +276,7 @@ InputError gains_error(const LatentDynamics& d, std::size_t t, std::optional<std
   if (stage) where += fmt::format(", stage {} (layer {})", *stage, d.layers[*stage]);
   return file_error(d.path, where,
                     what + ": the maps' growth over the stages with these weights leaves double's range; expected dynamics whose "
-                           "products over the horizon stay finite (smaller |A~|, fewer stages, smaller --q / --q-terminal, or a "
+                           "products over the horizon stay finite (smaller |A~|, fewer stages, smaller state weights q, or a "
                            "larger control penalty)");
 }
 
