@@ -70,7 +70,7 @@ int run_lqr(const std::vector<std::string>& args) {
       "r-init", number_value(&lqr.schedule.r_init), "control penalty R_init of chunk 0, 1e-12 to 1e12")(
       "r-final", number_value(&lqr.schedule.r_final), "saturation R_final of the control penalty, R_init to 1e12")(
       "tau-r", number_value(&lqr.schedule.tau_r), "chunks tau_R per e-fold of the control penalty, 1e-12 to 1e12")(
-      "chunks", po::value(&lqr.schedule.chunks)->default_value(lqr.schedule.chunks), "number of action chunks H_a")(
+      "chunks", po::value(&lqr.schedule.chunks)->default_value(lqr.schedule.chunks), "number of action chunks H_a, 1 to 100000")(
       "lambda", number_value(&lqr.lambda), "setpoint strength: beta* = lambda |e^z| (+ the nominal strength), -1e12 to 1e12")(
       "setpoint", po::value(&setpoint)->default_value(setpoint), "absolute or nominal (beta* relative to the nominal inputs' v^z' z)")(
       "control", po::value(&control)->default_value(control), "subspace (B~ = I) or dynamics (B~ from the dynamics file)")(
