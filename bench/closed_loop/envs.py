@@ -1,0 +1,175 @@
+"""MetaWorld tasks for the closed-loop benchmark: observations (an offscreen-rendered colour image from a
+free camera plus the proprio / state vector), the perturbations, the scripted experts, and rollouts of a
+batch of episodes in lockstep (one batched policy call per action chunk for every live episode).
+
+Rendering: MuJoCo's own renderer (mujoco.Renderer) through EGL on Mesa's llvmpipe (MUJOCO_GL=egl, set
+here unless the caller set it), shadows, reflections and the skybox off, multisampling off: ~30 ms a frame
+at 32 x 32 on these machines, resolution barely matters. An image is rendered only when the policy is
+called (once per action chunk), not every simulator step.
+"""
+import atexit
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+import mujoco  # noqa: E402
+from metaworld.env_dict import ALL_V3_ENVIRONMENTS_GOAL_OBSERVABLE  # noqa: E402
+from metaworld.policies import ENV_POLICY_MAP  # noqa: E402
+
+IMAGE = 32
+# The camera: a free camera looking down the table from the far side (the robot on the left of the image).
+CAMERA = dict(lookat=(0.0, 0.65, 0.1), distance=1.2, azimuth=180.0, elevation=-45.0)
+PROPRIO_DIM = 10  # hand xyz, gripper opening, object xyz, goal xyz (MetaWorld's observation 0:4, 4:7, 36:39)
+
+# name -> (kind, description). Strengths are fixed here; "consistent" moves every sample the same way,
+# "random" draws a fresh corruption per observation.
+PERTURBATIONS = {
+    "camera": ("consistent", "camera azimuth turned by 12 degrees and its look-at point moved 4 cm"),
+    "gripper": ("consistent", "initial hand position moved by (+8, -6, +5) cm"),
+    "proprio": ("consistent", "hand xyz in the proprio vector offset by (+6, +6, 0) cm"),
+    "lighting": ("consistent", "rendered image dimmed to 55% and tinted (colour change)"),
+    "noise": ("random", "Gaussian image noise, std 0.25 of the [0, 1] range"),
+    "occlusion": ("random", "a random 12 x 12 grey patch over the image"),
+    "dropout": ("random", "each observation's image replaced by zeros with probability 0.5"),
+}
+
+
+def proprio_of(obs):
+    return np.concatenate([obs[0:4], obs[4:7], obs[36:39]]).astype(np.float32)
+
+
+class Task:
+    """One MetaWorld task: a pool of simulator instances (one per episode of a lockstep batch; a MetaWorld
+    env keeps per-episode state in the env and its model, so episodes cannot share one) and one renderer
+    for all of them (the scene is drawn from each instance's data: checked identical to an own renderer).
+    The object and goal positions are randomised per episode seed, as MetaWorld does."""
+
+    def __init__(self, name, pool):
+        self.name = name
+        make = ALL_V3_ENVIRONMENTS_GOAL_OBSERVABLE[f"{name}-goal-observable"]
+        self.envs = [make(seed=0) for _ in range(pool)]
+        for env in self.envs:
+            env._freeze_rand_vec = False
+        self.hand_init = np.array(self.envs[0].hand_init_pos, dtype=np.float64)
+        self.expert = ENV_POLICY_MAP[name]()
+        model = self.envs[0].model
+        model.vis.quality.shadowsize = 0
+        model.vis.quality.offsamples = 0
+        self.renderer = mujoco.Renderer(model, IMAGE, IMAGE)
+        self.obs = [None] * pool
+        # Registered after the renderer's EGL context, whose eglTerminate mujoco registers at the first
+        # context: atexit runs in reverse, so the context is freed before the display goes (else noise at exit).
+        atexit.register(self.close)
+
+    def close(self):
+        if self.renderer is not None:
+            self.renderer.close()
+            self.renderer = None
+
+    def reset(self, i, seed, perturbation=None):
+        offset = np.array([0.08, -0.06, 0.05]) if perturbation == "gripper" else np.zeros(3)
+        self.envs[i].hand_init_pos = self.hand_init + offset
+        self.obs[i], _ = self.envs[i].reset(seed=int(seed))
+        return self.obs[i]
+
+    def step(self, i, action):
+        self.obs[i], _, _, _, info = self.envs[i].step(np.clip(action, -1, 1))
+        return bool(info["success"])
+
+    def render(self, i, camera_shift=False):
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        cam.lookat[:] = CAMERA["lookat"]
+        cam.distance, cam.azimuth, cam.elevation = CAMERA["distance"], CAMERA["azimuth"], CAMERA["elevation"]
+        if camera_shift:
+            cam.azimuth += 12.0
+            cam.lookat[:] = np.array(CAMERA["lookat"]) + np.array([0.0, 0.04, 0.0])
+        self.renderer.update_scene(self.envs[i].data, camera=cam)
+        for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION, mujoco.mjtRndFlag.mjRND_SKYBOX):
+            self.renderer.scene.flags[flag] = 0
+        return self.renderer.render().astype(np.float32) / 255.0  # [H, W, 3] in [0, 1]
+
+
+def observe(task, i, perturbation, rng):
+    """The policy's observation of episode i's current state: (image [3, H, W] in [0, 1], proprio [P])."""
+    image = task.render(i, camera_shift=perturbation == "camera")
+    proprio = proprio_of(task.obs[i])
+    if perturbation == "proprio":
+        proprio[0:3] += np.array([0.06, 0.06, 0.0], dtype=np.float32)
+    elif perturbation == "lighting":
+        image = image * np.array([0.55, 0.5, 0.4], dtype=np.float32)
+    elif perturbation == "noise":
+        image = image + 0.25 * rng.normal(size=image.shape).astype(np.float32)
+    elif perturbation == "occlusion":
+        y, x = rng.integers(0, IMAGE - 12, size=2)
+        image = image.copy()
+        image[y:y + 12, x:x + 12] = 0.5
+    elif perturbation == "dropout":
+        if rng.random() < 0.5:
+            image = np.zeros_like(image)
+    elif perturbation not in (None, "camera", "gripper"):
+        raise ValueError(f"perturbation: expected None or one of {sorted(PERTURBATIONS)}, got {perturbation!r}")
+    return image.transpose(2, 0, 1).copy(), proprio
+
+
+def expert_demos(task, seeds, horizon, chunk):
+    """Scripted expert episodes (on the pool's first instance): per policy call (every `chunk` steps) the
+    clean observation and the next `chunk` expert actions (the last one repeated past the episode's end).
+    Returns image [M, 3, H, W], proprio [M, P], actions [M, chunk, 4], and the expert's success rate."""
+    images, proprios, actions, successes = [], [], [], 0
+    for seed in seeds:
+        task.reset(0, seed)
+        steps, obs_at, done = [], [], False
+        for t in range(horizon):
+            if t % chunk == 0:
+                obs_at.append((len(steps),) + observe(task, 0, None, None))
+            a = np.clip(task.expert.get_action(task.obs[0]), -1, 1).astype(np.float32)
+            steps.append(a)
+            if task.step(0, a):
+                done = True
+                break
+        successes += done
+        steps = np.array(steps)
+        for start, image, proprio in obs_at:
+            idx = np.minimum(np.arange(start, start + chunk), len(steps) - 1)
+            images.append(image), proprios.append(proprio), actions.append(steps[idx])
+    return np.array(images), np.array(proprios), np.array(actions), successes / len(seeds)
+
+
+def rollouts(task, seeds, policy, *, perturbation=None, horizon, chunk, on_chunk=None, observations=None):
+    """Run the episodes of `seeds` in lockstep, len(task.envs) at a time: at every chunk boundary all live
+    episodes are observed and the policy is called once on them (policy(images [B,3,H,W], proprio [B,P],
+    noise_seeds [B]) -> actions [B, chunk, 4]); then each live episode executes its chunk. An episode ends
+    at success or after `horizon` steps. on_chunk(k) is called before the k-th policy call of a batch
+    (WA-LQR's chunk index). observations: a list that receives (seed, k, image, proprio) of every call.
+    Returns a bool array of successes, one per seed."""
+    seeds = np.asarray(seeds)
+    success = np.zeros(len(seeds), dtype=bool)
+    pool = len(task.envs)
+    for first in range(0, len(seeds), pool):
+        batch = seeds[first:first + pool]
+        rngs = [np.random.default_rng([int(s), 99]) for s in batch]
+        done = np.zeros(len(batch), dtype=bool)
+        for i, s in enumerate(batch):
+            task.reset(i, s, perturbation)
+        for k, start in enumerate(range(0, horizon, chunk)):
+            live = np.flatnonzero(~done)
+            if live.size == 0:
+                break
+            images, proprios = [], []
+            for i in live:
+                image, proprio = observe(task, i, perturbation, rngs[i])
+                images.append(image), proprios.append(proprio)
+                if observations is not None:
+                    observations.append((int(batch[i]), k, image, proprio))
+            if on_chunk is not None:
+                on_chunk(k)
+            actions = policy(np.array(images), np.array(proprios), batch[live] * 1000 + k)
+            for row, i in enumerate(live):
+                for a in actions[row][:min(chunk, horizon - start)]:
+                    if task.step(i, a):
+                        done[i] = True
+                        break
+        success[first:first + pool] = done
+    return success

@@ -1,0 +1,82 @@
+"""docs/closed-loop.md from run.py's results (written to a temporary name, then renamed)."""
+import pathlib
+
+
+def _cell(row):
+    return f"{row['success']:.2f} [{row['low']:.2f}, {row['high']:.2f}]"
+
+
+def write(path, args, results):
+    path = pathlib.Path(path)
+    lines = ["# The closed-loop benchmark: measured outcomes", "",
+             "Written by `bench/closed_loop/run.py` (do not edit by hand; rerun it). The command:", "", "```sh",
+             ".venv/bin/python bench/closed_loop/run.py", "```", "",
+             f"Tasks: {', '.join(args.tasks)} (MetaWorld v3, goal observable, object and goal positions randomised per "
+             f"seed). Perturbations: {', '.join(args.perturbations)}. Test episodes per cell: {args.episodes} "
+             f"(seeds 400000+), validation: {args.validation} per (layer, gamma) tried (seeds 300000+), dump: "
+             f"{args.capture} pairs per (task, perturbation) (seeds 200000+). ActAdd's layer is chosen from "
+             f"{args.layers} and gamma from {args.gammas} on validation seeds only; the source arm uses the target's "
+             "chosen layer and gamma with the source task's vector. Success: Wilson 95% intervals in brackets.", ""]
+    import envs
+    lines += ["| perturbation | kind | what |", "|---|---|---|"]
+    for name in args.perturbations:
+        kind, what = envs.PERTURBATIONS[name]
+        lines.append(f"| {name} | {kind} | {what} |")
+    lines.append("")
+    for model, info in results["models"].items():
+        cells = [c for c in results["cells"] if c["model"] == model]
+        arms = []
+        for c in cells:
+            if c["arm"] not in arms:
+                arms.append(c["arm"])
+        lines += [f"## {model}", "",
+                  f"Trained by behaviour cloning on {info['demos']} expert demos per task, {info['iterations']} "
+                  f"iterations, {info['seconds_train']:.0f} s on this machine's CPU.", "",
+                  "### Success per arm (test seeds)", "",
+                  "| task | perturbation | " + " | ".join(arms) + " |", "|---|---|" + "---|" * len(arms)]
+        for task in args.tasks:
+            for perturbation in ["clean", *args.perturbations]:
+                row = [task, perturbation]
+                for arm in arms:
+                    if perturbation == "clean" and arm != "unsteered":
+                        found = [c for c in cells if c["task"] == task and c["perturbation"] == "clean" and c["arm"] == arm]
+                        row.append("<br>".join(f"{_cell(c)} (γ, layer for {c['steered_for']})" for c in found) or "")
+                    else:
+                        found = [c for c in cells if c["task"] == task and c["perturbation"] == perturbation and c["arm"] == arm]
+                        row.append(_cell(found[0]) + (f" (layer {found[0]['layer']}, γ {found[0]['gamma']:g})"
+                                                      if "layer" in found[0] else "") if found else "")
+                lines.append("| " + " | ".join(row) + " |")
+        lines += ["", "### The tool's verdicts beside the measured gains", "",
+                  "`analyze` on the dump (its `predict.csv`); gain = success steered − unsteered on the test seeds.", "",
+                  "| perturbation | source → target | mean hinge loss | verdict | measured gain |", "|---|---|---|---|---|"]
+        gains = {(o["perturbation"], o["source_task"], o["target_task"]): o["success_steered"] - o["success_unsteered"]
+                 for o in results["outcomes"] if o["model"] == model}
+        verdict_of = {(v["perturbation"], v["source_task"], v["target_task"]): v for v in info["verdicts"]}
+        for (p, s, t), gain in gains.items():
+            v = verdict_of.get((p, s, t)) or verdict_of.get((p, t, t))
+            loss = v["mean_hinge_loss"] if v else "—"
+            verdict = (v["verdict"] if v else "no row") + ("" if v is None or (v["source_task"] == s) else
+                                                          f" (as target of {v['source_task']})")
+            lines.append(f"| {p} | {s} → {t} | {loss} | {verdict} | {gain:+.2f} |")
+        predicted = [(verdict_of.get((p, s, t)) or verdict_of.get((p, t, t)), g) for (p, s, t), g in gains.items()]
+        scored = [(v["verdict"] == "steerable", g >= 0.2) for v, g in predicted if v]
+        if scored:
+            agree = sum(a == b for a, b in scored) / len(scored)
+            lines += ["", f"Agreement of the verdict (steerable) with a measured gain ≥ 0.2: {100 * agree:.0f}% of "
+                      f"{len(scored)} outcomes."]
+        lines += ["", "### Calibration (`analyze DUMP --outcomes`, its predict_calibration.csv)", ""]
+        cal = info["calibration"]
+        if cal:
+            keys = [k for k in ("model", "n", "pearson_r", "pearson_p", "spearman_rho", "spearman_p", "loo_rmse", "caveat")
+                    if k in cal[0]] or list(cal[0])
+            lines += ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+            for row in cal:
+                lines.append("| " + " | ".join(str(row.get(k, "")) for k in keys) + " |")
+        lines.append("")
+    lines += ["## Time per stage (seconds, this machine, 2 cores shared)", "", "| stage | s |", "|---|---|"]
+    for stage, seconds in results["times"].items():
+        lines.append(f"| {stage} | {seconds:.0f} |")
+    lines.append("")
+    tmp = path.with_name(f".{path.name}.partial")
+    tmp.write_text("\n".join(lines))
+    tmp.rename(path)
