@@ -50,7 +50,11 @@ class Task:
         make = ALL_V3_ENVIRONMENTS_GOAL_OBSERVABLE[f"{name}-goal-observable"]
         self.envs = [make(seed=0) for _ in range(pool)]
         for env in self.envs:
+            # MetaWorld ignores reset(seed=): it draws the object / goal positions from the global np.random
+            # unless seeded_rand_vec is set, then from env.np_random, which env.seed(seed) reseeds (checked:
+            # the same seed gives the same episode in any instance, in any order).
             env._freeze_rand_vec = False
+            env.seeded_rand_vec = True
         self.hand_init = np.array(self.envs[0].hand_init_pos, dtype=np.float64)
         self.expert = ENV_POLICY_MAP[name]()
         model = self.envs[0].model
@@ -70,7 +74,8 @@ class Task:
     def reset(self, i, seed, perturbation=None):
         offset = np.array([0.08, -0.06, 0.05]) if perturbation == "gripper" else np.zeros(3)
         self.envs[i].hand_init_pos = self.hand_init + offset
-        self.obs[i], _ = self.envs[i].reset(seed=int(seed))
+        self.envs[i].seed(int(seed))
+        self.obs[i], _ = self.envs[i].reset()
         return self.obs[i]
 
     def step(self, i, action):

@@ -40,11 +40,13 @@ def write(path, args, results):
                 for arm in arms:
                     if perturbation == "clean" and arm != "unsteered":
                         found = [c for c in cells if c["task"] == task and c["perturbation"] == "clean" and c["arm"] == arm]
-                        row.append("<br>".join(f"{_cell(c)} (γ, layer for {c['steered_for']})" for c in found) or "")
+                        row.append("<br>".join(f"{c['steered_for']}'s: {_cell(c)}" + (f" (from {c['source']})" if c.get("source", task) != task else "")
+                                               for c in found))
                     else:
                         found = [c for c in cells if c["task"] == task and c["perturbation"] == perturbation and c["arm"] == arm]
-                        row.append(_cell(found[0]) + (f" (layer {found[0]['layer']}, γ {found[0]['gamma']:g})"
-                                                      if "layer" in found[0] else "") if found else "")
+                        row.append("<br>".join(_cell(c) + (f" (layer {c['layer']}, γ {c['gamma']:g}"
+                                                            + (f", from {c['source']}" if c.get("source", task) != task else "")
+                                                            + ")" if "layer" in c else "") for c in found))
                 lines.append("| " + " | ".join(row) + " |")
         lines += ["", "### The tool's verdicts beside the measured gains", "",
                   "`analyze` on the dump (its `predict.csv`); gain = success steered − unsteered on the test seeds.", "",
@@ -52,18 +54,18 @@ def write(path, args, results):
         gains = {(o["perturbation"], o["source_task"], o["target_task"]): o["success_steered"] - o["success_unsteered"]
                  for o in results["outcomes"] if o["model"] == model}
         verdict_of = {(v["perturbation"], v["source_task"], v["target_task"]): v for v in info["verdicts"]}
+        scored = []
         for (p, s, t), gain in gains.items():
-            v = verdict_of.get((p, s, t)) or verdict_of.get((p, t, t))
-            loss = v["mean_hinge_loss"] if v else "—"
-            verdict = (v["verdict"] if v else "no row") + ("" if v is None or (v["source_task"] == s) else
-                                                          f" (as target of {v['source_task']})")
-            lines.append(f"| {p} | {s} → {t} | {loss} | {verdict} | {gain:+.2f} |")
-        predicted = [(verdict_of.get((p, s, t)) or verdict_of.get((p, t, t)), g) for (p, s, t), g in gains.items()]
-        scored = [(v["verdict"] == "steerable", g >= 0.2) for v, g in predicted if v]
+            v = verdict_of.get((p, s, t))
+            if v is not None:
+                scored.append((v["verdict"] == "steerable", gain >= 0.2))
+                lines.append(f"| {p} | {s} → {t} | {float(v['mean_hinge_loss']):.3f} | {v['verdict']} | {gain:+.2f} |")
+            else:  # a source -> target pair the grouping did not put together: predict makes no claim on it
+                lines.append(f"| {p} | {s} → {t} | — | no group (no prediction) | {gain:+.2f} |")
         if scored:
             agree = sum(a == b for a, b in scored) / len(scored)
-            lines += ["", f"Agreement of the verdict (steerable) with a measured gain ≥ 0.2: {100 * agree:.0f}% of "
-                      f"{len(scored)} outcomes."]
+            lines += ["", f"Agreement of the verdict (steerable) with a measured gain ≥ 0.2, over the {len(scored)} "
+                      f"outcomes predict has a row for: {100 * agree:.0f}%."]
         lines += ["", "### Calibration (`analyze DUMP --outcomes`, its predict_calibration.csv)", ""]
         cal = info["calibration"]
         if cal:

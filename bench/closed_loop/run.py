@@ -204,13 +204,13 @@ class Bench:
                     for perturbation in args.perturbations:
                         _, layer, gamma = chosen[target, perturbation]
                         for source in args.tasks:
-                            arm = "actadd (own)" if source == target else f"actadd (source {source})"
+                            arm = "actadd (own)" if source == target else "actadd (other task's vector)"
                             controller = wamsep.ActAdd.from_bases(bases, perturbation=perturbation, task=source,
                                                                   layers=[layer], gamma=gamma)
                             s = self.episodes(model, saved, target, test, perturbation, steering=(controller, [layer]))
-                            self.cell(results, name, target, perturbation, arm, s, layer=layer, gamma=gamma)
+                            self.cell(results, name, target, perturbation, arm, s, layer=layer, gamma=gamma, source=source)
                             c = self.episodes(model, saved, target, test, None, steering=(controller, [layer]))
-                            self.cell(results, name, target, None, arm, c, layer=layer, gamma=gamma,
+                            self.cell(results, name, target, None, arm, c, layer=layer, gamma=gamma, source=source,
                                       steered_for=perturbation)
                             results["outcomes"].append({
                                 "model": name, "perturbation": perturbation, "source_task": source, "target_task": target,
@@ -241,6 +241,7 @@ class Bench:
                "episodes": n, "success": p, "low": lo, "high": hi, **extra}
         results["cells"].append(row)
         self.log(f"run: {model} {task} {row['perturbation']} {arm}"
+                 f"{' (source ' + extra['source'] + ')' if extra.get('source', task) != task else ''}"
                  f"{' (for ' + extra['steered_for'] + ')' if 'steered_for' in extra else ''}: {k}/{n} = {p:.2f} "
                  f"[{lo:.2f}, {hi:.2f}]")
 
