@@ -1,5 +1,10 @@
 """docs/closed-loop.md from run.py's results (written to a temporary name, then renamed)."""
 import pathlib
+import sys
+
+from envs import PERTURBATIONS as _PERTURBATIONS
+
+PERTURBATION_NAMES = sorted(_PERTURBATIONS)
 
 
 def _cell(row):
@@ -9,14 +14,23 @@ def _cell(row):
 def write(path, args, results):
     path = pathlib.Path(path)
     lines = ["# The closed-loop benchmark: measured outcomes", "",
-             "Written by `bench/closed_loop/run.py` (do not edit by hand; rerun it). The command:", "", "```sh",
-             ".venv/bin/python bench/closed_loop/run.py", "```", "",
+             "Written by `bench/closed_loop/run.py` (do not edit by hand; rerun it). This run's command, from the "
+             "repository root:", "", "```sh",
+             "PYTHONPATH=build/python .venv/bin/python bench/closed_loop/run.py " + " ".join(sys.argv[1:]), "```", "",
              f"Tasks: {', '.join(args.tasks)} (MetaWorld v3, goal observable, object and goal positions randomised per "
              f"seed). Perturbations: {', '.join(args.perturbations)}. Test episodes per cell: {args.episodes} "
              f"(seeds 400000+), validation: {args.validation} per (layer, gamma) tried (seeds 300000+), dump: "
              f"{args.capture} pairs per (task, perturbation) (seeds 200000+). ActAdd's layer is chosen from "
              f"{args.layers} and gamma from {args.gammas} on validation seeds only; the source arm uses the target's "
              "chosen layer and gamma with the source task's vector. Success: Wilson 95% intervals in brackets.", ""]
+    lines += ["**Scope of this run, against issue 27's full specification** (stated by the script from its "
+              f"arguments): {len(args.tasks)} tasks (the issue asks ≥ 6), {len(results['models'])} model(s) "
+              f"({', '.join(results['models'])}; the issue asks two architectures: `policy.CrossDiT` is in the code "
+              f"but {'was run' if 'cross-dit' in results['models'] else 'has no committed weights and was not run'}), "
+              f"{len(args.perturbations)} perturbations (≥ 6 asked; envs.py defines {len(PERTURBATION_NAMES)}), "
+              f"{args.episodes} test episodes per cell (≥ 100 asked), arms unsteered and ActAdd (own vector, other "
+              "task's vector); SubspaceActAdd and WA-LQR are not among the arms yet. The wide intervals below are "
+              "what that many episodes give.", ""]
     import envs
     lines += ["| perturbation | kind | what |", "|---|---|---|"]
     for name in args.perturbations:

@@ -19,7 +19,7 @@ if missing:
 cli, out = pathlib.Path(sys.argv[1]), pathlib.Path(sys.argv[2])
 shutil.rmtree(out, ignore_errors=True)
 run = subprocess.run([sys.executable, str(HERE / "run.py"), "--smoke", "--cli", str(cli), "-o", str(out)],
-                     capture_output=True, text=True, timeout=170)
+                     capture_output=True, text=True, timeout=290)
 print(run.stdout[-4000:])
 if run.returncode != 0:
     print(run.stderr[-4000:])

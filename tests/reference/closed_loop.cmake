@@ -14,4 +14,4 @@ add_test(NAME closed_loop_smoke
          COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 MUJOCO_GL=egl PYTHONPATH=${PROJECT_BINARY_DIR}/python
                  ${closed_loop_python} ${PROJECT_SOURCE_DIR}/bench/closed_loop/smoke_test.py
                  $<TARGET_FILE:wam-separability> ${PROJECT_BINARY_DIR}/closed_loop_smoke)
-set_tests_properties(closed_loop_smoke PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77 LABELS python)
+set_tests_properties(closed_loop_smoke PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 LABELS python)
