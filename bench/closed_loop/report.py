@@ -62,6 +62,15 @@ def write(path, args, results):
                                                             + (f", from {c['source']}" if c.get("source", task) != task else "")
                                                             + ")" if "layer" in c else "") for c in found))
                 lines.append("| " + " | ".join(row) + " |")
+        clean = {c["task"]: c for c in cells if c["perturbation"] == "clean" and c["arm"] == "unsteered"}
+        costs = {p: max(clean[c["task"]]["success"] - c["success"] for c in cells
+                        if c["perturbation"] == p and c["arm"] == "unsteered") for p in args.perturbations}
+        lines += ["", "Issue 27's bars, checked on these figures: clean success ≥ 0.90 on every task: "
+                  + ("yes" if all(c["success"] >= 0.9 for c in clean.values()) else "**no** ("
+                     + ", ".join(f"{t} {c['success']:.2f}" for t, c in clean.items()) + ")")
+                  + "; every perturbation costs ≥ 30 points on some task: "
+                  + ("yes" if all(v >= 0.3 for v in costs.values()) else "**no**") + " (largest cost per perturbation: "
+                  + ", ".join(f"{p} {100 * v:+.0f}" for p, v in costs.items()) + " points)."]
         lines += ["", "### The tool's verdicts beside the measured gains", "",
                   "`analyze` on the dump (its `predict.csv`); gain = success steered − unsteered on the test seeds.", "",
                   "| perturbation | source → target | mean hinge loss | verdict | measured gain |", "|---|---|---|---|---|"]

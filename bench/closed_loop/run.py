@@ -11,14 +11,21 @@ own-task and source -> target rows), calibrate (analyze DUMP --outcomes). Writes
 build/closed_loop) and, unless --smoke or --no-doc, docs/closed-loop.md.
 
 Reproducibility: seeds are fixed (demos 100000+, capture 200000+, validation 300000+, test 400000+; the
-sampler's initial noise per call from the episode seed and chunk index), torch runs one intra-op thread
+sampler's initial noise per call from the episode seed and chunk index), OMP / OpenBLAS / MKL and torch run one thread
 with torch.use_deterministic_algorithms(True), and MuJoCo is deterministic on one machine.
 """
-import argparse
+import os
+
+# Bit-identical reruns need one thread in every numeric library, set before numpy and torch load:
+# with OMP's default thread count the dump's activations differed in the last bits between two runs
+# (max 5e-6) though torch.set_num_threads(1) was called; with OMP_NUM_THREADS=1 they are identical.
+for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_name] = "1"
+
+import argparse  # noqa: E402
 import csv
 import json
 import math
-import os
 import pathlib
 import subprocess
 import sys

@@ -7,7 +7,15 @@ list, the training settings and the time it took). Demonstration seeds are 10000
 the evaluation seeds run.py uses. Deterministic for a given seed and thread count (torch.manual_seed,
 torch.use_deterministic_algorithms(True), one intra-op thread).
 """
-import argparse
+import os
+
+# Bit-identical reruns need one thread in every numeric library, set before numpy and torch load:
+# with OMP's default thread count the dump's activations differed in the last bits between two runs
+# (max 5e-6) though torch.set_num_threads(1) was called; with OMP_NUM_THREADS=1 they are identical.
+for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_name] = "1"
+
+import argparse  # noqa: E402
 import pathlib
 import sys
 import time
