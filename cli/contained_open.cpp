@@ -5,7 +5,9 @@
 #include <fmt/format.h>
 
 #include "cli/child_process.hpp"
+#include "cli/rank_inputs.hpp"
 #include "wamsep/error.hpp"
+#include "io/hdf5_walk.hpp"
 #include "io/read_trace.hpp"
 
 namespace wam::cli {
@@ -44,13 +46,15 @@ std::string child_problem(const ChildOutcome& outcome, const std::string& file, 
   return fmt::format("{}: {}: cannot be read in a child process ({})", file, object, outcome.failure);
 }
 
-ChildValidation validate_in_child(const std::string& path, double silence_limit_s) {
+namespace {
+
+// `read` in a child that traces its objects; the outcome as one line naming the last object.
+ChildValidation read_in_child(const std::string& path, double silence_limit_s, const std::function<void()>& read) {
   const ChildOutcome outcome = run_in_child(
       [&](const auto& send) {
         if (std::getenv("WAM_TEST_CRASH_IN_VALIDATION_CHILD")) std::raise(SIGSEGV);  // for the tests only
         trace_reads_to_parent(send);
-        std::vector<std::string> ignored;
-        io::DumpSet::open_collecting({path}, ignored);
+        read();
       },
       silence_limit_s);
   std::string object = "/";
@@ -60,6 +64,25 @@ ChildValidation validate_in_child(const std::string& path, double silence_limit_
   return {child_problem(outcome, path, object), outcome.crashed || outcome.hung, outcome.started};
 }
 
+}  // namespace
+
+ChildValidation validate_in_child(const std::string& path, double silence_limit_s) {
+  return read_in_child(path, silence_limit_s, [&] {
+    std::vector<std::string> ignored;
+    io::DumpSet::open_collecting({path}, ignored);
+  });
+}
+
+void validate_result_files(const std::vector<std::string>& paths, const std::string& expected,
+                           const ContainmentOptions& containment) {
+  if (containment.trusted) return;
+  for (const auto& path : paths) {
+    const auto validation = read_in_child(path, containment.timeout_s, [&] { io::read_every_object(path, expected); });
+    if (validation.crashed) throw ContainedCrash(validation.problem);
+    if (!validation.ran) throw InputError(validation.problem + "; --trusted opens it without a child");
+  }
+}
+
 io::DumpSet open_dumps(const std::vector<std::string>& paths, const ContainmentOptions& containment) {
   if (!containment.trusted)
     for (const auto& path : paths) {
@@ -67,7 +90,9 @@ io::DumpSet open_dumps(const std::vector<std::string>& paths, const ContainmentO
       if (validation.crashed) throw ContainedCrash(validation.problem);
       if (!validation.ran) throw InputError(validation.problem + "; --trusted opens it without a child");
     }
-  return io::DumpSet::open(paths);
+  auto dumps = io::DumpSet::open(paths);
+  check_inputs_agree_across_ranks(dumps);  // under MPI: every rank sees the same files
+  return dumps;
 }
 
 }  // namespace wam::cli

@@ -54,10 +54,20 @@ void trace_reads_to_parent(const std::function<void(const std::string&)>& send);
 // The one line for a child that did not finish reading `object` of `file`.
 std::string child_problem(const ChildOutcome& outcome, const std::string& file, const std::string& object);
 
-// DumpSet::open, after validating every file in a child unless `containment.trusted`. Throws
+// DumpSet::open, after validating every file in a child unless `containment.trusted`; under MPI
+// the ranks then check they opened the same files (cli/rank_inputs.hpp). Throws
 // ContainedCrash with the child's line when one crashed or hung, InputError when none could be
 // started. A child that ended with an error of ours (an exception) is not a crash: the open here
 // meets the same error and reports it as usual.
 io::DumpSet open_dumps(const std::vector<std::string>& paths, const ContainmentOptions& containment);
+
+// The result files a command reads (basis, dynamics: `expected` names them for messages), each
+// read whole in a child first (io/hdf5_walk.hpp) unless `containment.trusted`: a crash or a hang
+// there throws ContainedCrash naming the file and the object, as open_dumps does; an error of
+// ours in the child is left for the in-process reader to meet and report.
+void validate_result_files(const std::vector<std::string>& paths, const std::string& expected,
+                           const ContainmentOptions& containment);
+inline constexpr const char* kBasisFileKind = "a basis file (wam-separability basis)";
+inline constexpr const char* kDynamicsFileKind = "a dynamics file (docs/dynamics-format.md)";
 
 }  // namespace wam::cli

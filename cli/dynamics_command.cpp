@@ -113,6 +113,7 @@ int run_dynamics(const std::vector<std::string>& args) {
   io::refuse_output_over_input("-o", output, {""}, files);
 
   const auto dumps = input.open_dumps();
+  validate_result_files({basis_path}, kBasisFileKind, input.containment);
   const auto groups = analysis::select_task_groups(dumps, selection);
   if (groups.size() != 1) {
     std::string names;

@@ -5,6 +5,7 @@
 
 #include "analysis/wa_lqr_gains.hpp"
 #include "cli/command.hpp"
+#include "cli/contained_open.hpp"
 #include "cli/output_option.hpp"
 #include "cli/text_table.hpp"
 #include "io/atomic_output.hpp"
@@ -57,6 +58,7 @@ int run_lqr(const std::vector<std::string>& args) {
   std::string output, perturbation, task, setpoint = "absolute", control = "subspace";
   analysis::WaLqrOptions lqr;
   bool markdown = false;
+  ContainmentOptions containment;
   po::options_description options("lqr options");
   options.add_options()("files", po::value(&files)->multitoken(), "the basis file and the dynamics file")(
       "perturbation", po::value(&perturbation), "the bases' perturbation (default: the dynamics file's)")(
@@ -73,6 +75,7 @@ int run_lqr(const std::vector<std::string>& args) {
       "control", po::value(&control)->default_value(control), "subspace (B~ = I) or dynamics (B~ from the dynamics file)")(
       "output,o", po::value(&output), "write the gains to GAINS.h5")(
       "markdown", po::bool_switch(&markdown), "print the summary as Markdown tables");
+  containment.add_to(options);
   po::variables_map values;
   if (!parse_options("lqr", kLqrUsage, options, "files", args, values)) return kExitOk;
   analysis::check_penalty_schedule(lqr.schedule);  // ParameterError: --r-init, --r-final, --tau-r, --chunks
@@ -90,6 +93,9 @@ int run_lqr(const std::vector<std::string>& args) {
     throw UsageError(fmt::format("lqr: expected two files, BASIS.h5 and DYNAMICS.h5, not {} (see 'wam-separability lqr --help')", files.size()));
   if (values.count("output")) check_output_option(output, OutputKind::file);
   io::refuse_output_over_input("-o", output, {""}, files);
+  containment.check();
+  validate_result_files({files[1]}, kDynamicsFileKind, containment);
+  validate_result_files({files[0]}, kBasisFileKind, containment);
 
   const auto dynamics = analysis::read_latent_dynamics(files[1]);
   const auto bases = analysis::read_stage_bases(files[0], dynamics, perturbation, task);

@@ -3,6 +3,7 @@
 
 #include "analysis/dynamics_overlap.hpp"
 #include "cli/command.hpp"
+#include "cli/contained_open.hpp"
 #include "cli/output_option.hpp"
 #include "cli/text_table.hpp"
 #include "io/atomic_output.hpp"
@@ -30,6 +31,7 @@ int run_overlap(const std::vector<std::string>& args) {
   std::string output, bases, sources;
   int top = 16;
   bool markdown = false;
+  ContainmentOptions containment;
   po::options_description options("overlap options");
   options.add_options()("files", po::value(&files)->multitoken(), "the dynamics files")(
       "top", po::value(&top)->default_value(top), "r: the right singular vectors kept per map")(
@@ -38,6 +40,7 @@ int run_overlap(const std::vector<std::string>& args) {
       "bases", po::value(&bases), "the basis output of the files' tasks: compare in activation space (needed when their tasks differ)")(
       "output,o", po::value(&output), "write OUT.csv, OUT.h5 and OUT.json (the options and what each file holds)")(
       "markdown", po::bool_switch(&markdown), "print the summary as a Markdown table");
+  containment.add_to(options);
   po::variables_map values;
   if (!parse_options("overlap", kOverlapUsage, options, "files", args, values)) return kExitOk;
   if (files.empty()) throw UsageError("overlap: no dynamics file given (see 'wam-separability overlap --help')");
@@ -57,6 +60,9 @@ int run_overlap(const std::vector<std::string>& args) {
   std::vector<std::string> inputs = files;
   if (!bases.empty()) inputs.push_back(bases);
   io::refuse_output_over_input("-o", output, suffixes, inputs);
+  containment.check();
+  validate_result_files(files, kDynamicsFileKind, containment);
+  if (!bases.empty()) validate_result_files({bases}, kBasisFileKind, containment);
 
   std::vector<analysis::LatentDynamics> dynamics;
   for (const auto& file : files) {

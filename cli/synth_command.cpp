@@ -39,8 +39,11 @@ int run_synth(const std::vector<std::string>& args) {
   spec.perturbations.clear();
   std::stringstream names(perturbations);
   for (std::string name; std::getline(names, name, ',');) spec.perturbations.push_back(name);
-  analysis::check_synthetic_spec(spec);  // --n-tasks before --groups is parsed against it (ParameterError: exit 2)
+  // --n-tasks before --groups is parsed against it, --dim after, against the groups given (ParameterError: exit 2).
+  spec.groups.clear();
+  analysis::check_synthetic_spec(spec);
   spec.groups = groups == "none" ? std::vector<std::vector<int>>{} : analysis::parse_groups(groups, spec.tasks);
+  analysis::check_synthetic_spec(spec);
   spec.command = fmt::format("wam-separability synth {}", fmt::join(args, " "));
   Progress progress("synth", "cells");
   analysis::write_synthetic_dump(output, spec, [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });

@@ -5,9 +5,11 @@ wam_layer_library(wam_io LAYER io
     error.cpp file_validator.cpp fnv1a.cpp hdf5_document.cpp hdf5_reader.cpp hdf5_util.cpp hdf5_write.cpp input_file.cpp
     layout_advice.cpp output_set.cpp printable_text.cpp read_trace.cpp result_table.cpp value.cpp value_digest.cpp
     float16_read.cpp half_to_float.cpp  # float16 dumps' values
+    hdf5_walk.cpp  # result files read whole in a validating child
   EXPORTED_HEADERS
     atomic_output.hpp csv_reader.hpp dump_writer.hpp fnv1a.hpp hdf5_document.hpp hdf5_reader.hpp input_file.hpp json_writer.hpp
     output_set.hpp printable_text.hpp read_limits.hpp read_trace.hpp result_table.hpp value.hpp value_digest.hpp
     half_to_float.hpp
+    hdf5_walk.hpp
   PRIVATE_LIBRARIES wam_hdf5_headers fmt::fmt
   LINK_ONLY ${HDF5_C_LIBRARIES} fmt::fmt)

@@ -11,6 +11,8 @@
 #include <fcntl.h>
 #include <mutex>
 #include <pthread.h>
+#include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "wamsep/error.hpp"
@@ -151,6 +153,11 @@ void AtomicOutput::close_descriptor() {
   if (result != 0) throw_write_error(final_path_, errno);
 }
 
+void AtomicOutput::sync() {
+  if (descriptor_ < 0) throw std::logic_error(fmt::format("{}: temporary synced after its close", final_path_));
+  if (::fsync(descriptor_) != 0) throw_write_error(final_path_, errno);
+}
+
 void AtomicOutput::commit() { commit_all({this}); }
 
 void commit_all(const std::vector<AtomicOutput*>& outputs) {
@@ -171,6 +178,41 @@ void commit_all(const std::vector<AtomicOutput*>& outputs) {
     }
   }  // a signal held back is delivered here, the set whole
   if (failed) throw_write_error(failed->final_path_, error);
+}
+
+OutputLock::OutputLock(const std::string& folder) {
+  path_ = (std::filesystem::path(folder.empty() ? "." : folder) / kFileName).string();
+  install_handlers_once();
+  for (;;) {
+    const int fd = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+    if (fd < 0) throw InputError(fmt::format("{}: cannot create the lock file of the output folder: {}", path_, std::strerror(errno)));
+    int locked;
+    while ((locked = ::flock(fd, LOCK_EX)) != 0 && errno == EINTR) {
+    }
+    if (locked != 0) {
+      const int error = errno;
+      ::close(fd);
+      throw InputError(fmt::format("{}: cannot lock the output folder: {}", path_, std::strerror(error)));
+    }
+    // The holder before us removes the file on release: a lock on a removed (or replaced) file
+    // excludes no one, so it is dropped and taken again on the file now under the name.
+    struct stat held {}, named {};
+    if (::fstat(fd, &held) == 0 && ::stat(path_.c_str(), &named) == 0 && held.st_dev == named.st_dev && held.st_ino == named.st_ino) {
+      HeldSignals section;  // registered only once held: the handler never removes another run's lock file
+      descriptor_ = fd;
+      slot_ = register_temporary(path_);
+      return;
+    }
+    ::close(fd);
+  }
+}
+
+OutputLock::~OutputLock() {
+  // Unregistered, removed and released in one section: no handler removes a successor's file.
+  HeldSignals section;
+  unregister_temporary(slot_);
+  ::unlink(path_.c_str());
+  ::close(descriptor_);
 }
 
 void write_temporary(AtomicOutput& output, std::string_view bytes) {

@@ -28,6 +28,9 @@ class AtomicOutput {
   int descriptor() const { return descriptor_; }
   // Closes the descriptor. Throws InputError if that fails (a write-back error).
   void close_descriptor();
+  // fsync of the temporary through the descriptor, for writers that wrote it by name (HDF5).
+  // Throws InputError if that fails (a write-back error, a full disk).
+  void sync();
   // Renames the temporary into place. Throws InputError if that fails.
   void commit();
 
@@ -44,6 +47,26 @@ class AtomicOutput {
 // (blocked in this thread, deferred by the handler in any other) until the last rename is done,
 // then delivered. Throws InputError if a rename fails; the renames before it are not undone.
 void commit_all(const std::vector<AtomicOutput*>& outputs);
+
+// Writers of one folder take turns: an exclusive flock(2) on the hidden file FOLDER/.wam-separability.lock,
+// held from before a set's first temporary until after its last rename, so that runs writing to
+// one -o at once leave the set of one of them, whole (the second waits for the first's renames).
+// The file is removed on release (and by the signal handler while held); a waiter that finds its
+// lock file gone takes a new one. Not re-entrant: one lock per folder per process at a time.
+class OutputLock {
+ public:
+  // Blocks until held. Throws InputError naming the lock file if it cannot be created or locked.
+  explicit OutputLock(const std::string& folder);
+  OutputLock(const OutputLock&) = delete;
+  OutputLock& operator=(const OutputLock&) = delete;
+  ~OutputLock();
+  static constexpr const char* kFileName = ".wam-separability.lock";
+
+ private:
+  std::string path_;
+  int descriptor_ = -1;
+  int slot_ = -1;
+};
 
 // Writes bytes to the output's temporary through its descriptor, syncs and closes it. Throws
 // InputError naming the final path.

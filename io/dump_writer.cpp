@@ -13,6 +13,23 @@ namespace wam::io {
 struct TaskDatasets {
   Hdf5Handle group, pos, neg, pos_rows, neg_rows;
   std::int64_t n_pos = 0, n_neg = 0, dim = 0, rows = 0;
+  // The first close that failed, of any task: closing a dataset writes its cached chunks, and on a
+  // full disk it is that write which fails, told only by the close's result.
+  std::string* close_failure = nullptr;
+  std::string group_path;  // for the message
+
+  TaskDatasets() = default;
+  TaskDatasets(TaskDatasets&&) = default;
+  // Closed in the order the members' own destructors would close them (the reverse of their
+  // declaration), so that the chunks are allocated, and the dumps' bytes laid out, as always.
+  ~TaskDatasets() {
+    for (auto [handle, name] : {std::pair<Hdf5Handle*, const char*>{&neg_rows, "neg_rows"}, {&pos_rows, "pos_rows"}, {&neg, "neg"},
+                                {&pos, "pos"}, {&group, ""}}) {
+      if (!*handle) continue;
+      const hid_t id = handle->release();
+      if (H5Idec_ref(id) < 0 && close_failure && close_failure->empty()) *close_failure = group_path + (*name ? "/" : "") + name;
+    }
+  }
 };
 
 struct DumpWriter::State {
@@ -105,19 +122,16 @@ DumpWriter::DumpWriter(const std::string& path, const std::string& model, const 
   // damaged metadata is an error instead of changed names or numbers (data/FORMAT.md). With
   // fixed-length strings and compact small datasets, nothing lives outside a checksummed header
   // but the fletcher32-checked chunks.
-  Hdf5Handle fapl(H5Pcreate(H5P_FILE_ACCESS));
-  H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V110, H5F_LIBVER_V110);
-  Hdf5Handle fcpl(H5Pcreate(H5P_FILE_CREATE));
-  H5Pset_obj_track_times(fcpl.get(), 0);  // the root group's header would otherwise hold timestamps
-  state_->file = Hdf5Handle(H5Fcreate(state_->output.temporary_path().c_str(), H5F_ACC_TRUNC, fcpl.get(), fapl.get()));
+  state_->file = Hdf5Handle(H5Fcreate(state_->output.temporary_path().c_str(), H5F_ACC_TRUNC, make_untimed_file_create().get(),
+                                      make_checksummed_file_access().get()));
   check_hdf5(state_->file.get(), path, "/", "creating file");
   const Hdf5Target root{state_->file.get(), path};
   write_integer_attribute(root, names::format_version, kFormatVersion);
   write_fixed_string_attribute(root, names::model, model);
   write_fixed_string_attribute(root, names::module, module);
   std::vector<std::int64_t> layer_values(layers.begin(), layers.end());
-  write_dataset(root, names::layers, {layers.size()}, layer_values.data(), true);
-  write_dataset(root, names::timesteps, {timesteps.size()}, timesteps.data(), true);
+  write_dataset(root, names::layers, {layers.size()}, layer_values.data(), DatasetStorage::dump_metadata);
+  write_dataset(root, names::timesteps, {timesteps.size()}, timesteps.data(), DatasetStorage::dump_metadata);
   state_->layers = static_cast<std::int64_t>(layers.size());
   state_->timesteps = static_cast<std::int64_t>(timesteps.size());
 }
@@ -129,6 +143,7 @@ void DumpWriter::add_task(const std::string& perturbation, const std::string& ta
   auto& s = *state_;
   const std::string group_path = fmt::format("/perturbations/{}/{}", perturbation, task);
   TaskDatasets datasets;
+  datasets.group_path = group_path;
   datasets.group = create_group({s.file.get(), s.path}, group_path);
   datasets.n_pos = n_pos;
   datasets.n_neg = n_neg;
@@ -169,14 +184,14 @@ void DumpWriter::write_pairs(const std::string& perturbation, const std::string&
   std::vector<std::int64_t> flat;
   for (auto [p, n] : pairs) flat.push_back(p), flat.push_back(n);
   write_dataset({state_->task(perturbation, task).group.get(), state_->path}, names::pairs, {pairs.size(), 2}, flat.data(),
-                true);
+                DatasetStorage::dump_metadata);
 }
 
 void DumpWriter::write_success(const std::string& perturbation, const std::string& task, Side side,
                                const std::vector<std::uint8_t>& flags) {
   std::vector<std::int64_t> values(flags.begin(), flags.end());
   write_dataset({state_->task(perturbation, task).group.get(), state_->path},
-                side == Side::pos ? names::pos_success : names::neg_success, {flags.size()}, values.data(), true);
+                side == Side::pos ? names::pos_success : names::neg_success, {flags.size()}, values.data(), DatasetStorage::dump_metadata);
 }
 
 void DumpWriter::set_attribute(const std::string& object, const std::string& name, const std::string& value) {
@@ -193,11 +208,16 @@ void DumpWriter::set_attribute(const std::string& object, const std::string& nam
 void DumpWriter::commit() {
   auto& s = *state_;
   // The datasets are closed first (writing their cached chunks), as always: flushing first would
-  // change the order of allocation, and so the bytes of every dump. A close that fails leaves a
-  // freed dataset behind its ID; nothing touches it again (HDF5's exit handler is off).
+  // change the order of allocation, and so the bytes of every dump. Each close is checked
+  // (TaskDatasets::close_failure). A close that fails leaves a freed dataset behind its ID; nothing
+  // touches it again (HDF5's exit handler is off).
+  std::string failed;
+  for (auto& [key, datasets] : s.tasks) datasets.close_failure = &failed;
   s.tasks.clear();
+  if (!failed.empty()) check_hdf5(-1, s.path, failed, "writing the last chunks");
   check_hdf5(H5Fflush(s.file.get(), H5F_SCOPE_GLOBAL), s.path, "/", "flushing");
   check_hdf5(H5Fclose(s.file.release()), s.path, "/", "closing");
+  s.output.sync();  // HDF5 wrote through a descriptor of its own; the data reach the disk before the rename
   s.output.commit();
 }
 

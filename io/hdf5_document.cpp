@@ -4,6 +4,7 @@
 
 #include "io/atomic_output.hpp"
 #include "io/hdf5_write.hpp"
+#include "io/output_set.hpp"
 
 namespace wam::io {
 
@@ -140,7 +141,9 @@ std::vector<char> hdf5_image(const std::string& name, const Hdf5Document& docume
 
 void write_hdf5_file(const std::string& path, const Hdf5Document& document) {
   AtomicOutput output(path);
-  const auto image = hdf5_image(path, document);
+  Hdf5Document id;  // the file is a set of one (README, "Outputs"): the same contents give the same id
+  id.attribute("/", "run_id", RunId().add(document).text());
+  const auto image = hdf5_image(path, document, &id);
   write_temporary(output, std::string_view(image.data(), image.size()));
   output.commit();
 }

@@ -54,7 +54,8 @@ class Hdf5Document {
 // a description.
 std::vector<char> hdf5_image(const std::string& name, const Hdf5Document& document, const Hdf5Document* more = nullptr);
 
-// hdf5_image written to `path` atomically (AtomicOutput: a temporary renamed into place).
+// hdf5_image written to `path` atomically (AtomicOutput: a temporary renamed into place), with
+// the root attribute run_id (io::RunId of the document) before `complete`.
 void write_hdf5_file(const std::string& path, const Hdf5Document& document);
 
 }  // namespace wam::io

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <fmt/format.h>
+#include <stdexcept>
 
 #include "wamsep/error.hpp"
 #include "io/hdf5_util.hpp"
@@ -12,12 +13,25 @@ void check_hdf5(long long status, const std::string& file, const std::string& ob
   if (status < 0) throw InputError(fmt::format("{}: {}: {} failed (disk full or unwritable?)", file, object, what));
 }
 
+Hdf5Handle make_checksummed_file_access() {
+  Hdf5Handle fapl(H5Pcreate(H5P_FILE_ACCESS));
+  if (!fapl || H5Pset_libver_bounds(fapl.get(), H5F_LIBVER_V110, H5F_LIBVER_V110) < 0)
+    throw std::runtime_error("HDF5 cannot set up the 1.10 file format");
+  return fapl;
+}
+
+Hdf5Handle make_untimed_file_create() {
+  Hdf5Handle fcpl(H5Pcreate(H5P_FILE_CREATE));
+  if (!fcpl || H5Pset_obj_track_times(fcpl.get(), 0) < 0) throw std::runtime_error("HDF5 cannot set up a file-creation list");
+  return fcpl;
+}
+
 MemoryHdf5File::MemoryHdf5File(const std::string& name, std::size_t size_hint) : name_(name) {
   silence_hdf5_errors();
-  Hdf5Handle fapl(H5Pcreate(H5P_FILE_ACCESS));
+  Hdf5Handle fapl = make_checksummed_file_access();
   // One growth step for the whole file where the hint is right: no copies of a large image.
   check_hdf5(H5Pset_fapl_core(fapl.get(), std::max<std::size_t>(1 << 20, size_hint + size_hint / 8), 0), name_, "/", "setting up the in-memory file");
-  file_ = Hdf5Handle(H5Fcreate(name_.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()));
+  file_ = Hdf5Handle(H5Fcreate(name_.c_str(), H5F_ACC_TRUNC, make_untimed_file_create().get(), fapl.get()));
   check_hdf5(file_.get(), name_, "/", "creating file");
 }
 
@@ -35,6 +49,7 @@ std::vector<char> MemoryHdf5File::image() {
 namespace {
 
 constexpr hsize_t kMaxCompactBytes = 32 * 1024;  // HDF5's limit is 64 KiB per header message
+constexpr hsize_t kMaxChunkBytes = 1 << 20;       // HDF5's default chunk cache holds one such chunk
 
 // Strings as one fixed-length type, as long as the longest (HDF5 refuses a size of 0), NUL-padded.
 class FixedStrings {
@@ -75,15 +90,37 @@ void write_attribute(Hdf5Target target, const std::string& name, hid_t file_type
   check_hdf5(H5Awrite(attribute.get(), memory_type, data ? data : &nothing), target.file, name, "writing attribute");
 }
 
+// Chunk extents of at most kMaxChunkBytes: whole trailing dimensions, as many leading rows as fit.
+std::vector<hsize_t> chunk_extents(const std::vector<hsize_t>& dims, std::size_t element_bytes) {
+  std::vector<hsize_t> chunk(dims);
+  for (std::size_t i = 0; i < chunk.size(); ++i) {
+    hsize_t inner = element_bytes;
+    for (std::size_t j = i + 1; j < chunk.size(); ++j) inner *= chunk[j];
+    if (inner * chunk[i] <= kMaxChunkBytes) break;
+    chunk[i] = std::max<hsize_t>(1, kMaxChunkBytes / inner);
+    if (inner * chunk[i] <= kMaxChunkBytes) break;
+  }
+  return chunk;
+}
+
 void write_whole(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape, hid_t file_type,
-                 hid_t memory_type, const void* data, bool compact = false) {
+                 hid_t memory_type, const void* data, DatasetStorage storage) {
   const std::vector<hsize_t> dims(shape.begin(), shape.end());
   Hdf5Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr));
+  check_hdf5(space.get(), target.file, name, "creating dataspace");
   Hdf5Handle plist(H5Pcreate(H5P_DATASET_CREATE));
-  H5Pset_obj_track_times(plist.get(), 0);  // no timestamps: identical results give identical bytes
+  check_hdf5(plist.get(), target.file, name, "creating property list");
+  check_hdf5(H5Pset_obj_track_times(plist.get(), 0), target.file, name, "setting property");  // identical results, identical bytes
   hsize_t count = 1;
   for (auto d : dims) count *= d;
-  if (compact && count * H5Tget_size(file_type) <= kMaxCompactBytes) H5Pset_layout(plist.get(), H5D_COMPACT);
+  const std::size_t element_bytes = H5Tget_size(file_type);
+  if (count * element_bytes <= kMaxCompactBytes) {
+    check_hdf5(H5Pset_layout(plist.get(), H5D_COMPACT), target.file, name, "setting the compact layout");
+  } else if (storage == DatasetStorage::checksummed) {
+    const auto chunk = chunk_extents(dims, element_bytes);
+    check_hdf5(H5Pset_chunk(plist.get(), static_cast<int>(chunk.size()), chunk.data()), target.file, name, "setting the chunks");
+    check_hdf5(H5Pset_fletcher32(plist.get()), target.file, name, "setting the checksum filter");
+  }
   Hdf5Handle link_plist(H5Pcreate(H5P_LINK_CREATE));
   H5Pset_create_intermediate_group(link_plist.get(), 1);  // names may be paths: "camera/hinge"
   Hdf5Handle dataset(H5Dcreate2(target.location, name.c_str(), file_type, space.get(), link_plist.get(), plist.get(),
@@ -96,6 +133,7 @@ void write_whole(Hdf5Target target, const std::string& name, const std::vector<s
   if (count > 0)
     check_hdf5(H5Dwrite(dataset.get(), memory_type, H5S_ALL, H5S_ALL, transfer.get(), data), target.file, name,
                "writing dataset");
+  check_hdf5(H5Dclose(dataset.release()), target.file, name, "closing dataset");
 }
 
 void write_scalar(Hdf5Target target, const std::string& name, hid_t file_type, hid_t memory_type, const void* value) {
@@ -104,6 +142,7 @@ void write_scalar(Hdf5Target target, const std::string& name, hid_t file_type, h
   Hdf5Handle plist(H5Pcreate(H5P_DATASET_CREATE));
   check_hdf5(plist.get(), target.file, name, "creating property list");
   check_hdf5(H5Pset_obj_track_times(plist.get(), 0), target.file, name, "setting property");
+  check_hdf5(H5Pset_layout(plist.get(), H5D_COMPACT), target.file, name, "setting the compact layout");
   Hdf5Handle dataset(H5Dcreate2(target.location, name.c_str(), file_type, space.get(), H5P_DEFAULT, plist.get(), H5P_DEFAULT));
   check_hdf5(dataset.get(), target.file, name, "creating dataset");
   check_hdf5(H5Dwrite(dataset.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, value), target.file, name, "writing dataset");
@@ -163,28 +202,28 @@ void write_doubles_attribute(Hdf5Target target, const std::string& name, const s
 }
 
 void write_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
-                   const double* values, bool compact) {
-  write_whole(target, name, shape, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, values, compact);
+                   const double* values, DatasetStorage storage) {
+  write_whole(target, name, shape, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, values, storage);
 }
 void write_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
-                   const float* values, bool compact) {
-  write_whole(target, name, shape, H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, values, compact);
+                   const float* values, DatasetStorage storage) {
+  write_whole(target, name, shape, H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, values, storage);
 }
 void write_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
-                   const std::int64_t* values, bool compact) {
-  write_whole(target, name, shape, H5T_STD_I64LE, H5T_NATIVE_INT64, values, compact);
+                   const std::int64_t* values, DatasetStorage storage) {
+  write_whole(target, name, shape, H5T_STD_I64LE, H5T_NATIVE_INT64, values, storage);
 }
 
 void write_strings_dataset(Hdf5Target target, const std::string& name, const std::vector<std::string>& values) {
   const FixedStrings strings(values);
-  write_whole(target, name, {values.size()}, strings.type(), strings.type(), strings.data());
+  write_whole(target, name, {values.size()}, strings.type(), strings.type(), strings.data(), DatasetStorage::checksummed);
 }
 
 void write_booleans_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
                             const std::vector<bool>& values) {
   const Hdf5Handle type = boolean_type();
   const std::vector<std::int8_t> bytes(values.begin(), values.end());
-  write_whole(target, name, shape, type.get(), type.get(), bytes.data());
+  write_whole(target, name, shape, type.get(), type.get(), bytes.data(), DatasetStorage::checksummed);
 }
 
 Hdf5Handle create_group(Hdf5Target target, const std::string& name) {

@@ -26,6 +26,14 @@ class MemoryHdf5File {
   Hdf5Handle file_;
 };
 
+// The property lists of every HDF5 file the project writes (DumpWriter, MemoryHdf5File): HDF5
+// 1.10's file format, whose superblock, object headers, B-trees and heaps carry checksums, so that
+// damaged metadata is an error instead of changed names or numbers or a crash (data/FORMAT.md),
+// and a root group without timestamps (the same contents give the same bytes). With fixed-length
+// strings (below) nothing of a file lives in the global heap, which no checksum covers.
+Hdf5Handle make_checksummed_file_access();
+Hdf5Handle make_untimed_file_create();
+
 struct Hdf5Target {
   hid_t location;          // file or group
   const std::string& file; // for messages
@@ -45,21 +53,27 @@ void write_double_attribute(Hdf5Target target, const std::string& name, double v
 void write_doubles_attribute(Hdf5Target target, const std::string& name, const std::vector<double>& values,
                              const std::vector<std::uint64_t>& shape);
 
-// Whole datasets from contiguous row-major buffers. `compact`: values of up to 32 KiB are stored
-// in the object header, where checksummed metadata (DumpWriter) protects them; larger ones are not.
+// Where a dataset's values are stored. `checksummed` (every result file): in the object header
+// (compact) up to 32 KiB, where the header's checksum covers them, else in chunks of at most 1 MiB
+// with fletcher32 checksums, so that a flipped bit anywhere in the file is an error on read.
+// `dump_metadata` (DumpWriter's small datasets, as dumps have always had them): compact up to
+// 32 KiB, else contiguous.
+enum class DatasetStorage { checksummed, dump_metadata };
+
+// Whole datasets from contiguous row-major buffers.
 void write_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
-                   const double* values, bool compact = false);
+                   const double* values, DatasetStorage storage = DatasetStorage::checksummed);
 void write_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
-                   const float* values, bool compact = false);
+                   const float* values, DatasetStorage storage = DatasetStorage::checksummed);
 void write_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
-                   const std::int64_t* values, bool compact = false);
-// A scalar dataset (one value; default link creation, no intermediate groups).
+                   const std::int64_t* values, DatasetStorage storage = DatasetStorage::checksummed);
+// A scalar dataset (one value, compact; default link creation, no intermediate groups).
 void write_scalar_dataset(Hdf5Target target, const std::string& name, double value);
 void write_scalar_dataset(Hdf5Target target, const std::string& name, float value);
 void write_scalar_dataset(Hdf5Target target, const std::string& name, std::int64_t value);
-// Fixed-length UTF-8 strings, as long as the longest (at least 1 byte), NUL-padded.
+// Fixed-length UTF-8 strings, as long as the longest (at least 1 byte), NUL-padded; checksummed.
 void write_strings_dataset(Hdf5Target target, const std::string& name, const std::vector<std::string>& values);
-// The enum boolean of write_boolean_attribute.
+// The enum boolean of write_boolean_attribute; checksummed.
 void write_booleans_dataset(Hdf5Target target, const std::string& name, const std::vector<std::uint64_t>& shape,
                             const std::vector<bool>& values);
 

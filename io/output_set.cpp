@@ -6,6 +6,7 @@
 #include <deque>
 #include <exception>
 #include <filesystem>
+#include <optional>
 #include <stdexcept>
 #include <thread>
 #include <type_traits>
@@ -141,6 +142,9 @@ void OutputSet::write() {
   const std::string id = run_id();
   for (const auto& member : members_)
     if (member.format == Format::json) described_files(member);  // a bug in the set's declaration stops it here
+  // Runs writing to one folder take turns from the first temporary to the last rename (README, "Outputs").
+  std::optional<OutputLock> lock;
+  if (!members_.empty()) lock.emplace(std::filesystem::path(members_.front().path).parent_path().string());
   std::deque<AtomicOutput> outputs;  // in member order
   for (auto& member : members_) {
     outputs.emplace_back(member.path);

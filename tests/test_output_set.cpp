@@ -43,9 +43,26 @@ const std::string analyze_files[] = {"report.md", "separability.csv", "separabil
                                      "pairwise_mean.csv", "pairwise_best-cell.csv", "pairwise_pairs.csv",
                                      "pairwise.h5", "pairwise.json", "groups.csv", "groups.json", "predict.csv", "predict.json"};
 
+// The basis and dynamics files that dynamics, lqr and overlap read, made once from the example.
+struct ResultInputs {
+  std::string basis, dynamics;
+};
+
+const ResultInputs& result_inputs() {
+  static const ResultInputs inputs = [] {
+    const std::string dir = fresh_test_dir("output_set_inputs");
+    ResultInputs made{dir + "/basis.h5", dir + "/dynamics.h5"};
+    REQUIRE(run_cli("basis " + example + " -k 2 --perturbations camera --tasks task_0 -o " + made.basis).exit_code == 0);
+    REQUIRE(run_cli("dynamics " + example + " " + made.basis + " --perturbations camera --tasks task_0 -o " + made.dynamics).exit_code == 0);
+    return made;
+  }();
+  return inputs;
+}
+
 std::vector<WritingCommand> writing_commands() {
   // A few permutations: every null column is written, at a small fraction of the default's cost.
   const std::string metric = example + " --permutations 5 ";
+  const auto& inputs = result_inputs();
   std::vector<std::string> analyze(std::begin(analyze_files), std::end(analyze_files));
   for (auto& name : analyze) name = "/" + name;
   return {{"separability", "separability " + metric, "-C 1", "-C 2", {".csv", ".json", ".h5", "_summary.csv"}},
@@ -55,11 +72,16 @@ std::vector<WritingCommand> writing_commands() {
           {"predict", "predict " + metric, "-C 1", "-C 2", {".csv", ".json"}},
           {"analyze", "analyze " + metric, "-C 1", "-C 2", analyze},
           {"basis", "basis " + example + " -k 2 --layers 0-1 --perturbations camera", "--seed 1", "--seed 2", {""}},
-          {"synth", "synth --n-tasks 4 --n-layers 6 --n-timesteps 2 --pairs 64 --dim 256 --groups none", "--seed 1", "--seed 2", {""}}};
+          {"synth", "synth --n-tasks 4 --n-layers 6 --n-timesteps 2 --pairs 64 --dim 256 --groups none", "--seed 1", "--seed 2", {""}},
+          {"dynamics", "dynamics " + example + " " + inputs.basis + " --perturbations camera --tasks task_0", "--ridge 0.1", "--ridge 0.2", {""}},
+          {"lqr", "lqr " + inputs.basis + " " + inputs.dynamics, "--q 1", "--q 2", {""}},
+          {"overlap", "overlap " + inputs.dynamics + " " + inputs.dynamics + " --top 1", "--sources files", "--sources files --bases " + inputs.basis,
+           {".csv", ".h5", ".json"}}};
 }
 
 std::string output_of(const WritingCommand& command, const std::string& dir) {
-  return dir + (command.name == "analyze" ? "/report" : command.name == "basis" || command.name == "synth" ? "/out.h5" : "/out");
+  const bool one_file = command.suffixes.size() == 1 && command.suffixes.front().empty();  // basis, synth, dynamics, lqr
+  return dir + (command.name == "analyze" ? "/report" : one_file ? "/out.h5" : "/out");
 }
 
 std::string command_line(const WritingCommand& command, const std::string& dir, const std::string& variant) {
@@ -183,14 +205,16 @@ TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on predict", "[safe_ou
 TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on analyze", "[safe_outputs][output_set]") { check_file_size_limits("analyze"); }
 TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on basis", "[safe_outputs][output_set]") { check_file_size_limits("basis"); }
 TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on synth", "[safe_outputs][output_set]") { check_file_size_limits("synth"); }
+TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on dynamics", "[safe_outputs][output_set]") { check_file_size_limits("dynamics"); }
+TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on lqr", "[safe_outputs][output_set]") { check_file_size_limits("lqr"); }
+TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on overlap", "[safe_outputs][output_set]") { check_file_size_limits("overlap"); }
 
 TEST_CASE("output sets: a full disk leaves the earlier set whole, exit 1", "[safe_outputs][output_set]") {
   if (std::system("unshare -m true > /dev/null 2>&1") != 0) {
     WARN("skipped: cannot make a private mount here (unshare -m needs CAP_SYS_ADMIN); the file-size limits stand in for it");
     return;
   }
-  for (const auto& command : writing_commands()) {
-    if (command.name != "separability" && command.name != "analyze" && command.name != "synth") continue;
+  for (const auto& command : writing_commands()) {  // every command that writes
     SECTION(command.name) {
       const std::string dir = fresh_dir("disk_" + command.name);
       const auto [a, b] = baselines(command, dir);
@@ -229,6 +253,31 @@ TEST_CASE("output sets: a full disk leaves the earlier set whole, exit 1", "[saf
       }
     }
   }
+}
+
+// The second campaign's reproduction (issue 26, item 6): a dump fills a small disk, a little more is
+// taken, and synth writes a second dump over it. It exited 0 and replaced the dump with one that
+// stored none of its chunks (the chunks written at the datasets' close failed unchecked).
+TEST_CASE("output sets: synth on a full disk exits 1 and keeps the earlier dump", "[safe_outputs][output_set]") {
+  if (std::system("unshare -m true > /dev/null 2>&1") != 0) {
+    WARN("skipped: cannot make a private mount here (unshare -m needs CAP_SYS_ADMIN)");
+    return;
+  }
+  const std::string dir = fresh_dir("disk_synth_r2"), mount = dir + "/mnt", copy = dir + "/copy";
+  fs::create_directories(mount), fs::create_directories(copy);
+  const std::string synth = fmt::format("{} synth --n-tasks 3 --groups none --n-layers 4 --dim 256 -o {}/s.h5", WAM_CLI, mount);
+  const std::string script = fmt::format(
+      "mount -t tmpfs -o size=4500k tmpfs {m} && {s} > /dev/null 2>&1 && cp {m}/s.h5 {c}/a.h5 && "
+      "dd if=/dev/zero of={m}/fill bs=1k count=500 2> /dev/null; {s} --seed 9 > /dev/null 2> {c}/err.txt; echo $? > {c}/code.txt; "
+      "cp {m}/s.h5 {c}/now.h5; ls -a {m} > {c}/listing.txt",
+      fmt::arg("m", mount), fmt::arg("s", synth), fmt::arg("c", copy));
+  REQUIRE(std::system(("unshare -m sh -c '" + script + "'").c_str()) == 0);
+  const std::string err = read_whole_file(copy + "/err.txt");
+  INFO(err);
+  CHECK(std::stoi(read_whole_file(copy + "/code.txt")) == 1);
+  CHECK(count_lines(err) == 1);
+  CHECK(read_whole_file(copy + "/now.h5") == read_whole_file(copy + "/a.h5"));
+  CHECK(read_whole_file(copy + "/listing.txt").find(".tmp-") == std::string::npos);
 }
 
 TEST_CASE("output sets: SIGINT, SIGTERM and SIGHUP in the write phase never leave a mixed set (52 seeded trials)", "[safe_outputs][output_set]") {

@@ -5,7 +5,8 @@ if(NOT WAM_MPIRUN)
   return()
 endif()
 foreach(case separability pairwise groups predict analyze basis basis_per_layer rank_zero_alone
-             fault_throw fault_kill fault_last_rank_nan fault_last_rank_corrupt fault_basis_last_rank)
+             fault_throw fault_kill fault_last_rank_nan fault_last_rank_corrupt fault_basis_last_rank
+             fault_rank_inputs_differ)
   add_test(NAME mpi.${case}
            COMMAND ${WAM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/mpi_runs.py ${case} --plain $<TARGET_FILE:wam-separability>
                    --mpi $<TARGET_FILE:wam-separability-mpi> --mpirun ${WAM_MPIRUN} --work ${CMAKE_CURRENT_BINARY_DIR}/work)

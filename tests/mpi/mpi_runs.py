@@ -6,8 +6,8 @@ CASE is a command (separability, pairwise, groups, predict, analyze, basis): its
 must be byte-identical for R = 1, 2, 3, 4 and to the plain build's (basis: byte-identical for every
 R; against the plain build within singular values 1e-6 relative and subspace cos^2 1 - 1e-9, where
 a basis of several row chunks sums their Gram products in another order). Or a fault case
-(fault_throw, fault_kill, fault_last_rank_nan, fault_last_rank_corrupt, fault_basis_last_rank):
-the job ends with the failing rank's one line, a non-zero exit, no output file, and no hang.
+(fault_throw, fault_kill, fault_last_rank_nan, fault_last_rank_corrupt, fault_basis_last_rank,
+fault_rank_inputs_differ: ranks that see other files under one name): the job ends with the failing rank's one line, a non-zero exit, no output file, and no hang.
 """
 import argparse
 import filecmp
@@ -210,6 +210,26 @@ def fault(case):
         arguments = ["basis", dump, "--threads", "1", "-k", "8", "--pool-tasks", "--layer-groups", "0-2",
                      "-o", os.path.join(out_dir, "run.h5")]
         expect_last_rank_failure(arguments, (2, 4), dump, "task_2", "basis ")
+        return
+    if case == "fault_rank_inputs_differ":
+        # The same name, other files: each rank runs in a folder of its own, holding its own copy
+        # of run.h5 (rank 0's of seed 3, the others' of seed 4 or of other shapes).
+        for variant, options in (("values", ["--seed", "4"]), ("shape", ["--seed", "3", "--pairs", "9"])):
+            for rank in range(3):
+                folder = os.path.join(work, f"{variant}_rank{rank}")
+                os.makedirs(folder, exist_ok=True)
+                spec = ["--seed", "3"] if rank == 0 else options
+                run([args.plain, "synth", "-o", os.path.join(folder, "run.h5"), "--n-tasks", "2", "--n-layers", "2",
+                     "--n-timesteps", "1", "--pairs", "8", "--dim", "24", "--groups", "0;1"] + spec)
+            script = (f'cd {work}/{variant}_rank$OMPI_COMM_WORLD_RANK && exec {args.mpi} separability run.h5 --threads 1 '
+                      f'--permutations 3 -o {out_dir}/run')
+            result = run([args.mpirun, "--oversubscribe", "-n", "3", "sh", "-c", script], expect=None)
+            lines = our_lines(result.stderr)
+            check(result.returncode == 1, f"{variant}: exit {result.returncode}, expected 1: {result.stderr}")
+            check(len(lines) == 1 and "run.h5: differs between the ranks of the MPI job" in lines[0] and "rank 1 sees" in lines[0],
+                  f"{variant}: our lines {lines}")
+            no_outputs(f"{case} {variant}")
+            print(f"{case} {variant}: exit {result.returncode}: {lines}")
         return
     sys.exit(f"unknown case {case}")
 
