@@ -35,6 +35,47 @@ MemoryHdf5File::MemoryHdf5File(const std::string& name, std::size_t size_hint) :
   check_hdf5(file_.get(), name_, "/", "creating file");
 }
 
+namespace {
+
+// Bob Jenkins' lookup3 hashlittle(), the checksum of HDF5's metadata (H5_checksum_lookup3).
+std::uint32_t lookup3(const unsigned char* k, std::size_t length) {
+  auto rot = [](std::uint32_t x, int r) { return (x << r) | (x >> (32 - r)); };
+  std::uint32_t a, b, c;
+  a = b = c = 0xdeadbeef + static_cast<std::uint32_t>(length);
+  auto word = [&](std::size_t at) {
+    return std::uint32_t(k[at]) | std::uint32_t(k[at + 1]) << 8 | std::uint32_t(k[at + 2]) << 16 | std::uint32_t(k[at + 3]) << 24;
+  };
+  for (; length > 12; length -= 12, k += 12) {
+    a += word(0), b += word(4), c += word(8);
+    a -= c, a ^= rot(c, 4), c += b, b -= a, b ^= rot(a, 6), a += c, c -= b, c ^= rot(b, 8), b += a;
+    a -= c, a ^= rot(c, 16), c += b, b -= a, b ^= rot(a, 19), a += c, c -= b, c ^= rot(b, 4), b += a;
+  }
+  if (length == 0) return c;
+  unsigned char tail[12] = {};
+  std::copy(k, k + length, tail);
+  k = tail;
+  a += word(0), b += word(4), c += word(8);
+  c ^= b, c -= rot(b, 14), a ^= c, a -= rot(c, 11), b ^= a, b -= rot(a, 25);
+  c ^= b, c -= rot(b, 16), a ^= c, a -= rot(c, 4), b ^= a, b -= rot(a, 14);
+  c ^= b, c -= rot(b, 24);
+  return c;
+}
+
+// HDF5 1.10.8's H5Fget_file_image clears a version-3 superblock's "open for writing" flag in the
+// image but leaves the checksum computed with it set, so the image fails its own check on open
+// ("incorrect metadata checksum"). The checksum is made again over the superblock as it is.
+void repair_superblock_checksum(std::vector<char>& image) {
+  static constexpr unsigned char kSignature[8] = {0x89, 'H', 'D', 'F', '\r', '\n', 0x1a, '\n'};
+  constexpr std::size_t kChecked = 44;  // v3 with 8-byte addresses: 12 bytes, 4 addresses, then the checksum
+  if (image.size() < kChecked + 4 || !std::equal(kSignature, kSignature + 8, reinterpret_cast<const unsigned char*>(image.data())) ||
+      image[8] != 3 || image[9] != 8)
+    return;
+  const std::uint32_t sum = lookup3(reinterpret_cast<const unsigned char*>(image.data()), kChecked);
+  for (int i = 0; i < 4; ++i) image[kChecked + static_cast<std::size_t>(i)] = static_cast<char>((sum >> (8 * i)) & 0xff);
+}
+
+}  // namespace
+
 std::vector<char> MemoryHdf5File::image() {
   // H5Fget_file_image copies the driver's bytes: the metadata cache must be written to them first.
   check_hdf5(H5Fflush(file_.get(), H5F_SCOPE_GLOBAL), name_, "/", "flushing");
@@ -43,6 +84,7 @@ std::vector<char> MemoryHdf5File::image() {
   std::vector<char> bytes(static_cast<std::size_t>(size));
   check_hdf5(H5Fget_file_image(file_.get(), bytes.data(), bytes.size()), name_, "/", "flushing");
   check_hdf5(H5Fclose(file_.release()), name_, "/", "closing");
+  repair_superblock_checksum(bytes);
   return bytes;
 }
 

@@ -150,7 +150,7 @@ TEST_CASE("writer files: every HDF5 file a command writes is checksummed 1.10 wi
   const auto& inputs = result_files();
   const std::string dir = fresh_test_dir("writer_files_format");
   const std::string small = example + " --permutations 2 --tasks task_0,task_1 --layers 0-1";
-  for (const std::string args : {"synth --n-tasks 2 --n-layers 2 --n-timesteps 2 --pairs 8 --dim 32 --rows 2 -o " + dir + "/synth.h5",
+  for (const std::string args : {"synth --n-tasks 2 --n-layers 2 --n-timesteps 2 --pairs 8 --dim 32 --rows 2 --groups '0;1' -o " + dir + "/synth.h5",
                                  "separability " + small + " -o " + dir + "/sep", "pairwise " + small + " -o " + dir + "/pair",
                                  "analyze " + small + " -o " + dir + "/report", "overlap " + inputs.dynamics + " " + inputs.dynamics +
                                  " --top 1 -o " + dir + "/overlap"}) {
@@ -207,7 +207,7 @@ TEST_CASE("writer files: a bit flipped in a result file's values is an error, no
     refused += result.exit_code != 0;
   }
   CHECK(flips > 20);
-  CHECK(refused > flips / 2);
+  CHECK(refused > flips / 4);  // a flip in an object lqr does not read (/fit, free space) changes nothing it prints
 }
 
 TEST_CASE("writer files: lqr, overlap and dynamics contain HDF5's crashes and hangs on damaged result files", "[writer_files][containment]") {
@@ -312,14 +312,19 @@ TEST_CASE("writer files: three runs writing to one -o at once leave one run's se
 }
 
 TEST_CASE("writer files: synth checks --dim against the groups given (--groups none needs no room for groups)", "[writer_files]") {
+  // The generator's own floor is 16 latent directions + 2, plus one per group and perturbation; the
+  // default groups (two) were counted before --groups none replaced them.
   const std::string dir = fresh_test_dir("writer_files_synth");
-  const CliResult none = run_cli("synth -o " + dir + "/s.h5 --groups none --dim 8 --n-tasks 2");
+  const CliResult none = run_cli("synth -o " + dir + "/s.h5 --groups none --dim 18 --n-tasks 2");
   INFO(none.err);
   CHECK(none.exit_code == 0);
-  const CliResult planted = run_cli("synth -o " + dir + "/t.h5 --groups '0;1' --dim 8 --n-tasks 2");
+  const CliResult narrow = run_cli("synth -o " + dir + "/n.h5 --groups none --dim 8 --n-tasks 2");
+  CHECK(narrow.exit_code == 2);
+  CHECK(narrow.err == "wam-separability: error: --dim: expected at least 18 for 0 groups\n");
+  const CliResult planted = run_cli("synth -o " + dir + "/t.h5 --groups '0;1' --dim 19 --n-tasks 2");
   INFO(planted.err);
   CHECK(planted.exit_code == 2);
-  CHECK(planted.err.find("--dim") != std::string::npos);
+  CHECK(planted.err.find("--dim: expected at least 20 for 2 groups") != std::string::npos);
   CHECK_FALSE(fs::exists(dir + "/t.h5"));
   const CliResult tasks = run_cli("synth -o " + dir + "/u.h5 --groups 0,5 --n-tasks 0");  // --n-tasks before --groups
   CHECK(tasks.exit_code == 2);
