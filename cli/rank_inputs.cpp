@@ -66,10 +66,16 @@ void check_inputs_agree_across_ranks(const io::DumpSet& dumps) {
     for (std::size_t i = 0; i < files.size(); ++i) {
       const auto end0 = all[0].find('\n', at0), end = all[r].find('\n', at);
       const std::string zero = all[0].substr(at0, end0 - at0), theirs = at < all[r].size() ? all[r].substr(at, end - at) : "";
-      if (zero != theirs)
+      if (zero != theirs) {
+        // The first part that differs ("12035 bytes", "camera/task_0: 8 + 8 samples x 0 rows", "digest ...").
+        std::size_t from = 0;
+        while (from < zero.size() && from < theirs.size() && zero[from] == theirs[from]) ++from;
+        from = zero.rfind("; ", from) == std::string::npos ? 0 : zero.rfind("; ", from) + 2;
+        auto part = [&](const std::string& text) { return text.substr(from, text.find("; ", from) - from); };
         throw InputError(io::printable(fmt::format("{}: differs between the ranks of the MPI job: rank 0 sees {}, rank {} sees {}; "
                                                    "give every rank the same file",
-                                                   files[i].path, zero, r, theirs)));
+                                                   files[i].path, part(zero), r, part(theirs))));
+      }
       at0 = end0 + 1, at = end == std::string::npos ? all[r].size() : end + 1;
     }
     throw InputError(fmt::format("the input files differ between rank 0 and rank {} of the MPI job", r));

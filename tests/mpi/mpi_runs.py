@@ -214,13 +214,13 @@ def fault(case):
     if case == "fault_rank_inputs_differ":
         # The same name, other files: each rank runs in a folder of its own, holding its own copy
         # of run.h5 (rank 0's of seed 3, the others' of seed 4 or of other shapes).
-        for variant, options in (("values", ["--seed", "4"]), ("shape", ["--seed", "3", "--pairs", "9"])):
+        for variant, options in (("values", ["--seed", "4", "--pairs", "8"]), ("shape", ["--seed", "3", "--pairs", "9"])):
             for rank in range(3):
                 folder = os.path.join(work, f"{variant}_rank{rank}")
                 os.makedirs(folder, exist_ok=True)
-                spec = ["--seed", "3"] if rank == 0 else options
+                spec = ["--seed", "3", "--pairs", "8"] if rank == 0 else options
                 run([args.plain, "synth", "-o", os.path.join(folder, "run.h5"), "--n-tasks", "2", "--n-layers", "2",
-                     "--n-timesteps", "1", "--pairs", "8", "--dim", "24", "--groups", "0;1"] + spec)
+                     "--n-timesteps", "1", "--dim", "24", "--groups", "0;1"] + spec)
             script = (f'cd {work}/{variant}_rank$OMPI_COMM_WORLD_RANK && exec {args.mpi} separability run.h5 --threads 1 '
                       f'--permutations 3 -o {out_dir}/run')
             result = run([args.mpirun, "--oversubscribe", "-n", "3", "sh", "-c", script], expect=None)
