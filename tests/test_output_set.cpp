@@ -43,26 +43,29 @@ const std::string analyze_files[] = {"report.md", "separability.csv", "separabil
                                      "pairwise_mean.csv", "pairwise_best-cell.csv", "pairwise_pairs.csv",
                                      "pairwise.h5", "pairwise.json", "groups.csv", "groups.json", "predict.csv", "predict.json"};
 
-// The basis and dynamics files that dynamics, lqr and overlap read, made once from the example.
+// The basis and dynamics files that dynamics, lqr and overlap read, made from the example in a
+// folder of each command's own (CTest runs the test cases side by side), by make_result_inputs.
 struct ResultInputs {
   std::string basis, dynamics;
 };
 
-const ResultInputs& result_inputs() {
-  static const ResultInputs inputs = [] {
-    const std::string dir = fresh_test_dir("output_set_inputs");
-    ResultInputs made{dir + "/basis.h5", dir + "/dynamics.h5"};
-    REQUIRE(run_cli("basis " + example + " -k 2 --perturbations camera --tasks task_0 -o " + made.basis).exit_code == 0);
-    REQUIRE(run_cli("dynamics " + example + " " + made.basis + " --perturbations camera --tasks task_0 -o " + made.dynamics).exit_code == 0);
-    return made;
-  }();
-  return inputs;
+ResultInputs result_inputs(const std::string& command) {
+  const std::string dir = std::string(WAM_BINARY_DIR) + "/output_set_inputs_" + command;
+  return {dir + "/basis.h5", dir + "/dynamics.h5"};
+}
+
+void make_result_inputs(const std::string& command) {
+  if (command != "dynamics" && command != "lqr" && command != "overlap") return;
+  fresh_test_dir("output_set_inputs_" + command);
+  const ResultInputs made = result_inputs(command);
+  REQUIRE(run_cli("basis " + example + " -k 2 --perturbations camera --tasks task_0 -o " + made.basis).exit_code == 0);
+  REQUIRE(run_cli("dynamics " + example + " " + made.basis + " --perturbations camera --tasks task_0 -o " + made.dynamics).exit_code == 0);
 }
 
 std::vector<WritingCommand> writing_commands() {
   // A few permutations: every null column is written, at a small fraction of the default's cost.
   const std::string metric = example + " --permutations 5 ";
-  const auto& inputs = result_inputs();
+
   std::vector<std::string> analyze(std::begin(analyze_files), std::end(analyze_files));
   for (auto& name : analyze) name = "/" + name;
   return {{"separability", "separability " + metric, "-C 1", "-C 2", {".csv", ".json", ".h5", "_summary.csv"}},
@@ -73,10 +76,11 @@ std::vector<WritingCommand> writing_commands() {
           {"analyze", "analyze " + metric, "-C 1", "-C 2", analyze},
           {"basis", "basis " + example + " -k 2 --layers 0-1 --perturbations camera", "--seed 1", "--seed 2", {""}},
           {"synth", "synth --n-tasks 4 --n-layers 6 --n-timesteps 2 --pairs 64 --dim 256 --groups none", "--seed 1", "--seed 2", {""}},
-          {"dynamics", "dynamics " + example + " " + inputs.basis + " --perturbations camera --tasks task_0", "--ridge 0.1", "--ridge 0.2", {""}},
-          {"lqr", "lqr " + inputs.basis + " " + inputs.dynamics, "--q 1", "--q 2", {""}},
-          {"overlap", "overlap " + inputs.dynamics + " " + inputs.dynamics + " --top 1", "--sources files", "--sources files --bases " + inputs.basis,
-           {".csv", ".h5", ".json"}}};
+          {"dynamics", "dynamics " + example + " " + result_inputs("dynamics").basis + " --perturbations camera --tasks task_0", "--ridge 0.1",
+           "--ridge 0.2", {""}},
+          {"lqr", "lqr " + result_inputs("lqr").basis + " " + result_inputs("lqr").dynamics, "--q 1", "--q 2", {""}},
+          {"overlap", "overlap " + result_inputs("overlap").dynamics + " " + result_inputs("overlap").dynamics + " --top 1", "--sources files",
+           "--sources files --bases " + result_inputs("overlap").basis, {".csv", ".h5", ".json"}}};
 }
 
 std::string output_of(const WritingCommand& command, const std::string& dir) {
@@ -163,6 +167,7 @@ Run run_limited(const std::string& args, const std::string& dir, int limit_kib) 
 
 // Baselines A and B of a command in dir (A left in place), checked to differ in every file.
 std::pair<FileSet, FileSet> baselines(const WritingCommand& command, const std::string& dir) {
+  make_result_inputs(command.name);
   REQUIRE(run_cli(command_line(command, dir, command.variant_b)).exit_code == 0);
   const FileSet b = snapshot(command, dir);
   REQUIRE(run_cli(command_line(command, dir, command.variant_a)).exit_code == 0);

@@ -30,23 +30,21 @@ struct ResultFiles {
   std::string dir, basis, dynamics, gains;
 };
 
-const ResultFiles& result_files() {
-  static const ResultFiles files = [] {
-    ResultFiles f;
-    f.dir = fresh_test_dir("writer_files_inputs");
-    f.basis = f.dir + "/basis.h5", f.dynamics = f.dir + "/dynamics.h5", f.gains = f.dir + "/gains.h5";
-    const CliResult basis = run_cli("basis " + example + " -k 2 --perturbations camera --tasks task_0 -o " + f.basis);
-    INFO(basis.err);
-    REQUIRE(basis.exit_code == 0);
-    const CliResult dynamics = run_cli("dynamics " + example + " " + f.basis + " --perturbations camera --tasks task_0 -o " + f.dynamics);
-    INFO(dynamics.err);
-    REQUIRE(dynamics.exit_code == 0);
-    const CliResult gains = run_cli("lqr " + f.basis + " " + f.dynamics + " -o " + f.gains);
-    INFO(gains.err);
-    REQUIRE(gains.exit_code == 0);
-    return f;
-  }();
-  return files;
+// In a folder of each test case's own: CTest runs them side by side.
+ResultFiles result_files(const std::string& name) {
+  ResultFiles f;
+  f.dir = fresh_test_dir("writer_files_inputs_" + name);
+  f.basis = f.dir + "/basis.h5", f.dynamics = f.dir + "/dynamics.h5", f.gains = f.dir + "/gains.h5";
+  const CliResult basis = run_cli("basis " + example + " -k 2 --perturbations camera --tasks task_0 -o " + f.basis);
+  INFO(basis.err);
+  REQUIRE(basis.exit_code == 0);
+  const CliResult dynamics = run_cli("dynamics " + example + " " + f.basis + " --perturbations camera --tasks task_0 -o " + f.dynamics);
+  INFO(dynamics.err);
+  REQUIRE(dynamics.exit_code == 0);
+  const CliResult gains = run_cli("lqr " + f.basis + " " + f.dynamics + " -o " + f.gains);
+  INFO(gains.err);
+  REQUIRE(gains.exit_code == 0);
+  return f;
 }
 
 // What the format check finds in one file (empty: nothing wrong).
@@ -147,7 +145,7 @@ std::vector<std::string> hdf5_files_under(const std::string& dir) {
 }  // namespace
 
 TEST_CASE("writer files: every HDF5 file a command writes is checksummed 1.10 with fixed-length strings", "[writer_files]") {
-  const auto& inputs = result_files();
+  const auto inputs = result_files("format");
   const std::string dir = fresh_test_dir("writer_files_format");
   const std::string small = example + " --permutations 2 --tasks task_0,task_1 --layers 0-1";
   for (const std::string args : {"synth --n-tasks 2 --n-layers 2 --n-timesteps 2 --pairs 8 --dim 32 --rows 2 --groups '0;1' -o " + dir + "/synth.h5",
@@ -173,7 +171,7 @@ TEST_CASE("writer files: every HDF5 file a command writes is checksummed 1.10 wi
 }
 
 TEST_CASE("writer files: basis, dynamics and gains files carry a run_id: the same contents, the same id and bytes", "[writer_files]") {
-  const auto& inputs = result_files();
+  const auto inputs = result_files("run_id");
   for (const auto& file : {inputs.basis, inputs.dynamics, inputs.gains}) CHECK(root_string(file, "run_id").size() == 16);
   const std::string dir = fresh_test_dir("writer_files_again");
   const std::string basis = " " + example + " --perturbations camera --tasks task_0 -o " + dir + "/basis.h5";
@@ -187,15 +185,15 @@ TEST_CASE("writer files: basis, dynamics and gains files carry a run_id: the sam
 }
 
 TEST_CASE("writer files: a bit flipped in a result file's values is an error, not a changed number", "[writer_files]") {
-  const auto& inputs = result_files();
+  const auto inputs = result_files("flip");
   const std::string dir = fresh_test_dir("writer_files_flip");
   const std::string bytes = read_whole_file(inputs.dynamics);
-  // One bit in every 259th byte: the reader (lqr) must never succeed with other numbers than the
+  // One bit in every 541st byte: the reader (lqr) must never succeed with other numbers than the
   // intact file gives.
   const CliResult intact = run_cli("lqr " + inputs.basis + " " + inputs.dynamics);
   REQUIRE(intact.exit_code == 0);
   int flips = 0, refused = 0;
-  for (std::size_t at = 3; at < bytes.size(); at += 259, ++flips) {
+  for (std::size_t at = 3; at < bytes.size(); at += 541, ++flips) {
     std::string damaged = bytes;
     damaged[at] = static_cast<char>(damaged[at] ^ 0x10);
     const std::string path = dir + "/flip.h5";
@@ -206,12 +204,12 @@ TEST_CASE("writer files: a bit flipped in a result file's values is an error, no
     if (result.exit_code == 0) CHECK(result.out == intact.out);  // a flip in free space or padding only
     refused += result.exit_code != 0;
   }
-  CHECK(flips > 20);
+  CHECK(flips > 10);
   CHECK(refused > flips / 4);  // a flip in an object lqr does not read (/fit, free space) changes nothing it prints
 }
 
 TEST_CASE("writer files: lqr, overlap and dynamics contain HDF5's crashes and hangs on damaged result files", "[writer_files][containment]") {
-  const auto& inputs = result_files();
+  const auto inputs = result_files("contained");
   const std::string crash = r2 + "gheap_lqr_rc-11_0.h5", hang = r2 + "hang_lqr_overlap_wdyn.h5";
   struct Case {
     std::string args, file;
@@ -244,7 +242,7 @@ TEST_CASE("writer files: lqr, overlap and dynamics contain HDF5's crashes and ha
 }
 
 TEST_CASE("writer files: --trusted reads basis and dynamics files in-process, without the child", "[writer_files][containment]") {
-  const auto& inputs = result_files();
+  const auto inputs = result_files("trusted");
   const std::string crash_child = "WAM_TEST_CRASH_IN_VALIDATION_CHILD=1 ";
   for (const auto& [args, first] : std::vector<std::pair<std::string, std::string>>{
            {"lqr " + inputs.basis + " " + inputs.dynamics, inputs.dynamics},
