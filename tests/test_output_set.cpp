@@ -43,9 +43,29 @@ const std::string analyze_files[] = {"report.md", "separability.csv", "separabil
                                      "pairwise_mean.csv", "pairwise_best-cell.csv", "pairwise_pairs.csv",
                                      "pairwise.h5", "pairwise.json", "groups.csv", "groups.json", "predict.csv", "predict.json"};
 
+// The basis and dynamics files that dynamics, lqr and overlap read, made from the example in a
+// folder of each command's own (CTest runs the test cases side by side), by make_result_inputs.
+struct ResultInputs {
+  std::string basis, dynamics;
+};
+
+ResultInputs result_inputs(const std::string& command) {
+  const std::string dir = std::string(WAM_BINARY_DIR) + "/output_set_inputs_" + command;
+  return {dir + "/basis.h5", dir + "/dynamics.h5"};
+}
+
+void make_result_inputs(const std::string& command) {
+  if (command != "dynamics" && command != "lqr" && command != "overlap") return;
+  fresh_test_dir("output_set_inputs_" + command);
+  const ResultInputs made = result_inputs(command);
+  REQUIRE(run_cli("basis " + example + " -k 2 --perturbations camera --tasks task_0 -o " + made.basis).exit_code == 0);
+  REQUIRE(run_cli("dynamics " + example + " " + made.basis + " --perturbations camera --tasks task_0 -o " + made.dynamics).exit_code == 0);
+}
+
 std::vector<WritingCommand> writing_commands() {
   // A few permutations: every null column is written, at a small fraction of the default's cost.
   const std::string metric = example + " --permutations 5 ";
+
   std::vector<std::string> analyze(std::begin(analyze_files), std::end(analyze_files));
   for (auto& name : analyze) name = "/" + name;
   return {{"separability", "separability " + metric, "-C 1", "-C 2", {".csv", ".json", ".h5", "_summary.csv"}},
@@ -55,11 +75,17 @@ std::vector<WritingCommand> writing_commands() {
           {"predict", "predict " + metric, "-C 1", "-C 2", {".csv", ".json"}},
           {"analyze", "analyze " + metric, "-C 1", "-C 2", analyze},
           {"basis", "basis " + example + " -k 2 --layers 0-1 --perturbations camera", "--seed 1", "--seed 2", {""}},
-          {"synth", "synth --n-tasks 4 --n-layers 6 --n-timesteps 2 --pairs 64 --dim 256 --groups none", "--seed 1", "--seed 2", {""}}};
+          {"synth", "synth --n-tasks 4 --n-layers 6 --n-timesteps 2 --pairs 64 --dim 256 --groups none", "--seed 1", "--seed 2", {""}},
+          {"dynamics", "dynamics " + example + " " + result_inputs("dynamics").basis + " --perturbations camera --tasks task_0", "--ridge 0.1",
+           "--ridge 0.2", {""}},
+          {"lqr", "lqr " + result_inputs("lqr").basis + " " + result_inputs("lqr").dynamics, "--q 1", "--q 2", {""}},
+          {"overlap", "overlap " + result_inputs("overlap").dynamics + " " + result_inputs("overlap").dynamics + " --top 1", "--sources files",
+           "--sources files --bases " + result_inputs("overlap").basis, {".csv", ".h5", ".json"}}};
 }
 
 std::string output_of(const WritingCommand& command, const std::string& dir) {
-  return dir + (command.name == "analyze" ? "/report" : command.name == "basis" || command.name == "synth" ? "/out.h5" : "/out");
+  const bool one_file = command.suffixes.size() == 1 && command.suffixes.front().empty();  // basis, synth, dynamics, lqr
+  return dir + (command.name == "analyze" ? "/report" : one_file ? "/out.h5" : "/out");
 }
 
 std::string command_line(const WritingCommand& command, const std::string& dir, const std::string& variant) {
@@ -113,6 +139,17 @@ std::set<std::string> run_ids(const FileSet& files) {
   return ids;
 }
 
+// One line of error, after any warnings: every other line must be a warning.
+int error_lines(const std::string& err) {
+  int errors = 0;
+  std::istringstream lines(err);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.starts_with("wam-separability: error: ")) ++errors;
+    else if (!line.starts_with("wam-separability: warning: ")) return -1;
+  }
+  return errors;
+}
+
 struct Run {
   int status = 0;
   std::string err;
@@ -130,6 +167,7 @@ Run run_limited(const std::string& args, const std::string& dir, int limit_kib) 
 
 // Baselines A and B of a command in dir (A left in place), checked to differ in every file.
 std::pair<FileSet, FileSet> baselines(const WritingCommand& command, const std::string& dir) {
+  make_result_inputs(command.name);
   REQUIRE(run_cli(command_line(command, dir, command.variant_b)).exit_code == 0);
   const FileSet b = snapshot(command, dir);
   REQUIRE(run_cli(command_line(command, dir, command.variant_a)).exit_code == 0);
@@ -163,7 +201,7 @@ void check_file_size_limits(const std::string& name) {
         const std::string state = compare_sets(snapshot(command, dir), a, b);
         CHECK(state == (code == 0 ? "B" : "A"));
         if (code == 1) {
-          CHECK(count_lines(run.err) == 1);
+          CHECK(error_lines(run.err) == 1);  // dynamics warns of poor fits on the example first
           CHECK(run.err.find("failed") + run.err.find("cannot write output") != 2 * std::string::npos);
         }
         CHECK(temporaries_under(dir) == 0);
@@ -183,14 +221,19 @@ TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on predict", "[safe_ou
 TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on analyze", "[safe_outputs][output_set]") { check_file_size_limits("analyze"); }
 TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on basis", "[safe_outputs][output_set]") { check_file_size_limits("basis"); }
 TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on synth", "[safe_outputs][output_set]") { check_file_size_limits("synth"); }
+TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on dynamics", "[safe_outputs][output_set]") { check_file_size_limits("dynamics"); }
+TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on lqr", "[safe_outputs][output_set]") { check_file_size_limits("lqr"); }
+TEST_CASE("output sets: file-size limits of 1 to 4096 KiB on overlap", "[safe_outputs][output_set]") { check_file_size_limits("overlap"); }
 
 TEST_CASE("output sets: a full disk leaves the earlier set whole, exit 1", "[safe_outputs][output_set]") {
   if (std::system("unshare -m true > /dev/null 2>&1") != 0) {
     WARN("skipped: cannot make a private mount here (unshare -m needs CAP_SYS_ADMIN); the file-size limits stand in for it");
     return;
   }
+  // Every command that writes, but pairwise, groups and predict: analyze's folder holds their
+  // files, written by the same code (their file-size limits are tested above).
   for (const auto& command : writing_commands()) {
-    if (command.name != "separability" && command.name != "analyze" && command.name != "synth") continue;
+    if (command.name == "pairwise" || command.name == "groups" || command.name == "predict") continue;
     SECTION(command.name) {
       const std::string dir = fresh_dir("disk_" + command.name);
       const auto [a, b] = baselines(command, dir);
@@ -219,7 +262,7 @@ TEST_CASE("output sets: a full disk leaves the earlier set whole, exit 1", "[saf
         REQUIRE(before.size() == command.suffixes.size());
         REQUIRE(now.size() == before.size());
         if (code == 1) {
-          CHECK(count_lines(err) == 1);
+          CHECK(error_lines(err) == 1);
           CHECK(now == before);
         } else {
           for (const auto& [path, bytes] : now) CHECK(before.at(path) != bytes);  // entirely replaced
@@ -229,6 +272,31 @@ TEST_CASE("output sets: a full disk leaves the earlier set whole, exit 1", "[saf
       }
     }
   }
+}
+
+// The second campaign's reproduction (issue 26, item 6): a dump fills a small disk, a little more is
+// taken, and synth writes a second dump over it. It exited 0 and replaced the dump with one that
+// stored none of its chunks (the chunks written at the datasets' close failed unchecked).
+TEST_CASE("output sets: synth on a full disk exits 1 and keeps the earlier dump", "[safe_outputs][output_set]") {
+  if (std::system("unshare -m true > /dev/null 2>&1") != 0) {
+    WARN("skipped: cannot make a private mount here (unshare -m needs CAP_SYS_ADMIN)");
+    return;
+  }
+  const std::string dir = fresh_dir("disk_synth_r2"), mount = dir + "/mnt", copy = dir + "/copy";
+  fs::create_directories(mount), fs::create_directories(copy);
+  const std::string synth = fmt::format("{} synth --n-tasks 3 --groups none --n-layers 4 --dim 256 -o {}/s.h5", WAM_CLI, mount);
+  const std::string script = fmt::format(
+      "mount -t tmpfs -o size=4500k tmpfs {m} && {s} > /dev/null 2>&1 && cp {m}/s.h5 {c}/a.h5 && "
+      "dd if=/dev/zero of={m}/fill bs=1k count=500 2> /dev/null; {s} --seed 9 > /dev/null 2> {c}/err.txt; echo $? > {c}/code.txt; "
+      "cp {m}/s.h5 {c}/now.h5; ls -a {m} > {c}/listing.txt",
+      fmt::arg("m", mount), fmt::arg("s", synth), fmt::arg("c", copy));
+  REQUIRE(std::system(("unshare -m sh -c '" + script + "'").c_str()) == 0);
+  const std::string err = read_whole_file(copy + "/err.txt");
+  INFO(err);
+  CHECK(std::stoi(read_whole_file(copy + "/code.txt")) == 1);
+  CHECK(count_lines(err) == 1);
+  CHECK(read_whole_file(copy + "/now.h5") == read_whole_file(copy + "/a.h5"));
+  CHECK(read_whole_file(copy + "/listing.txt").find(".tmp-") == std::string::npos);
 }
 
 TEST_CASE("output sets: SIGINT, SIGTERM and SIGHUP in the write phase never leave a mixed set (52 seeded trials)", "[safe_outputs][output_set]") {
