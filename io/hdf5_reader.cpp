@@ -127,13 +127,31 @@ std::optional<std::string> Hdf5Reader::string_attribute(const std::string& objec
   return value;
 }
 
-std::optional<double> Hdf5Reader::number_attribute(const std::string& object, const std::string& name) const {
-  if (!exists(object)) throw object_error(path_, object, "no such object (is this the right file?)");
-  const Hdf5Handle handle = open_any(file_->id.get(), path_, object);
+namespace {
+
+// An attribute of `object` with its type and space (handles that may be invalid where HDF5 failed);
+// nothing where the object has no attribute of that name.
+struct OpenAttribute {
+  Hdf5Handle attribute, type, space;
+};
+
+std::optional<OpenAttribute> open_attribute(hid_t file, const std::string& path, const std::string& object,
+                                            const std::string& name) {
+  const Hdf5Handle handle = open_any(file, path, object);
   if (H5Aexists(handle.get(), name.c_str()) <= 0) return std::nullopt;
   Hdf5Handle attribute(H5Aopen(handle.get(), name.c_str(), H5P_DEFAULT));
   Hdf5Handle type(attribute ? H5Aget_type(attribute.get()) : H5I_INVALID_HID);
   Hdf5Handle space(attribute ? H5Aget_space(attribute.get()) : H5I_INVALID_HID);
+  return OpenAttribute{std::move(attribute), std::move(type), std::move(space)};
+}
+
+}  // namespace
+
+std::optional<double> Hdf5Reader::number_attribute(const std::string& object, const std::string& name) const {
+  if (!exists(object)) throw object_error(path_, object, "no such object (is this the right file?)");
+  const auto opened = open_attribute(file_->id.get(), path_, object, name);
+  if (!opened) return std::nullopt;
+  const auto& [attribute, type, space] = *opened;
   double value = 0;
   if (!type || !space || !(is_integer_type(type.get()) || is_float_type(type.get())) ||
       H5Sget_simple_extent_npoints(space.get()) != 1 || H5Aread(attribute.get(), H5T_NATIVE_DOUBLE, &value) < 0)
@@ -143,11 +161,9 @@ std::optional<double> Hdf5Reader::number_attribute(const std::string& object, co
 
 std::optional<bool> Hdf5Reader::boolean_attribute(const std::string& object, const std::string& name) const {
   if (!exists(object)) throw object_error(path_, object, "no such object (is this the right file?)");
-  const Hdf5Handle handle = open_any(file_->id.get(), path_, object);
-  if (H5Aexists(handle.get(), name.c_str()) <= 0) return std::nullopt;
-  Hdf5Handle attribute(H5Aopen(handle.get(), name.c_str(), H5P_DEFAULT));
-  Hdf5Handle type(attribute ? H5Aget_type(attribute.get()) : H5I_INVALID_HID);
-  Hdf5Handle space(attribute ? H5Aget_space(attribute.get()) : H5I_INVALID_HID);
+  const auto opened = open_attribute(file_->id.get(), path_, object, name);
+  if (!opened) return std::nullopt;
+  const auto& [attribute, type, space] = *opened;
   const auto failure = [&] { return object_error(path_, object, fmt::format("attribute '{}' is not one boolean (TRUE or FALSE)", name)); };
   if (!type || !space || H5Sget_simple_extent_npoints(space.get()) != 1) throw failure();
   if (is_integer_type(type.get())) {
