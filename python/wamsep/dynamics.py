@@ -141,12 +141,10 @@ def _write_new_file(path, image):
         except FileNotFoundError:
             pass
         raise
+    from .dump_writer import _fsync  # h5py is loaded by then (write_dynamics built the image with it)
+
     try:
-        folder_fd = os.open(folder, os.O_RDONLY)
-        try:
-            os.fsync(folder_fd)
-        finally:
-            os.close(folder_fd)
+        _fsync(folder)
     except OSError:
         pass
 
