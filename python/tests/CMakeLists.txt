@@ -1,10 +1,10 @@
-# The package's tests (README.md, "Python binding" and "From PyTorch"): Debian's python (WAM_PYTHON)
+# The package's tests (docs/python.md), and the manual's links (docs): Debian's python (WAM_PYTHON)
 # with build/python (WAM_PYTHON_PATH) on PYTHONPATH; each writes into its own folder of the build
 # tree. Those that need python3-torch exit 77 (CTest: skipped) with one line saying so where it is
 # missing; .ci/setup installs it. bit_identity and errors test the compiled extension. OMP_NUM_THREADS=1:
 # torch's intra-op threads spun against ctest -j2's other test (python_walqr_end_to_end took 77 s in the
 # full suite with two, 20 s with one).
-set(tests package dump_writer interrupted_capture full_disk untrusted_files capture steering dynamics walqr walqr_end_to_end dynamics_figures readme_pytorch install)
+set(tests package dump_writer interrupted_capture full_disk untrusted_files capture steering dynamics walqr walqr_end_to_end dynamics_figures readme_pytorch docs install)
 if(WAM_BUILD_PYTHON)
   list(PREPEND tests bit_identity errors)
 endif()

@@ -1,4 +1,4 @@
-"""README.md's "From PyTorch" section runs as written: its code blocks, in order, in a scratch folder
+"""docs/python.md's "From PyTorch" section (moved there from README.md) runs as written: its code blocks, in order, in a scratch folder
 (python blocks with this python and the package on PYTHONPATH, sh blocks with bash, build/cli/ there
 holding the CLI); and so does FORMAT.md's wamsep example."""
 import os
@@ -36,7 +36,7 @@ def run_blocks(test, found, folder):
 
 class Readme(unittest.TestCase):
     def test_from_pytorch_runs_as_written(self):
-        found = blocks(SOURCE / "README.md", "## From PyTorch")
+        found = blocks(SOURCE / "docs" / "python.md", "## From PyTorch")
         self.assertEqual([language for language, _ in found], ["python", "sh", "python", "sh", "python", "sh", "python"])
         outputs = list(run_blocks(self, found, WORK / "readme"))
         self.assertIn("valid: 1 file", outputs[1])
