@@ -2,8 +2,8 @@
 #include "svm/smoothed_cg.hpp"
 
 #include <algorithm>
-#include <cmath>
-#include <limits>
+
+#include "svm/line_search.hpp"
 
 namespace wam::svm::detail {
 
@@ -101,49 +101,12 @@ double SmoothedCg::derivative(double t, double tPp, double pPp, double& slope) {
   return tPp + t * pPp - pb_.c * sum;
 }
 
-// Exact line search, the root of phi': Newton (exact within one linear piece) while it stays
-// inside the bracket and halves it, else the Illinois variant of regula falsi.
+// The exact line search along p_ (line_search.hpp).
 double SmoothedCg::line_search() {
   s_.noalias() = pb_.Z * p_;
   s2_ = s_.array().square();
   const double pPp = p_.head(d_).squaredNorm(), tPp = theta_.head(d_).dot(p_.head(d_));
-  double slope = 0.0;
-  const double d0 = derivative(0.0, tPp, pPp, slope);
-  if (!(d0 < 0.0)) return 0.0;
-  constexpr double kInf = std::numeric_limits<double>::infinity();
-  double lo = 0.0, dlo = d0, hi = kInf, dhi = 0.0, width = kInf;
-  int side = 0;  // the end that moved last: -1 lo, +1 hi
-  bool newton_ok = true;
-  double t = slope > 0.0 ? -d0 / slope : 1.0;
-  for (int k = 0; k < 100; ++k) {
-    const double dt = derivative(t, tPp, pPp, slope);
-    if (std::abs(dt) <= 1e-13 * std::abs(d0)) return t;
-    if (dt < 0.0) {
-      lo = t, dlo = dt;
-      if (side < 0) dhi *= 0.5;
-      side = -1;
-    } else {
-      hi = t, dhi = dt;
-      if (side > 0) dlo *= 0.5;
-      side = 1;
-    }
-    const double newton = slope > 0.0 ? t - dt / slope : kInf;
-    if (hi == kInf) {  // not bracketed yet
-      t = newton > lo && newton < kInf ? newton : 4.0 * lo;
-      continue;
-    }
-    if (hi - lo <= 1e-15 * hi) break;
-    newton_ok = newton_ok && hi - lo <= 0.5 * width;
-    width = hi - lo;
-    if (newton_ok && newton > lo && newton < hi) {
-      t = newton;
-    } else {
-      t = lo - dlo * (hi - lo) / (dhi - dlo);
-      if (!(t > lo && t < hi)) t = 0.5 * (lo + hi);
-      newton_ok = true;
-    }
-  }
-  return lo > 0.0 ? lo : (hi < kInf ? hi : 0.0);
+  return exact_line_search([&](double t, double& slope) { return derivative(t, tPp, pPp, slope); });
 }
 
 }  // namespace wam::svm::detail
