@@ -14,8 +14,8 @@
 // numpy case of tests/test_randomized_svd) the top-64 singular values are within 4e-5 (relative) and
 // the mean squared cosine of the principal angles is 0.999995; q = 2 gives 9e-3, too far from the
 // 1e-3 target. Each pass costs 4 m D l flops (two GEMMs): 100 000 x 2048 at l = 74 is 6e10 flops
-// per pass; measured 2.4 s of CPU for the 4 passes on one thread (~100 GFLOP/s), so two cores
-// cannot go much below ~1.1 s.
+// per pass, so the passes' time is that count over the machine's GEMM rate (measured:
+// bench/basis_bench.py, docs/benchmarks.md).
 //
 // Deterministic: bitwise identical for any thread count (see GramOperatorPass); the block size of
 // the source changes only float32 rounding inside the per-block GEMMs (~1e-7 relative).

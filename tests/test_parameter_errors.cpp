@@ -1,5 +1,5 @@
-// The library's errors in its own terms (issue 14): every bad parameter value throws
-// ParameterError naming the library's parameter (io/error.hpp), never a CLI option; the
+// The library's errors in its own terms: every bad parameter value throws
+// ParameterError naming the library's parameter (wamsep/error.hpp), never a CLI option; the
 // liblinear-style checks (check_metric_options, check_basis_options, check_synthetic_spec) refuse
 // every field out of range and accept the defaults and the ends of each range.
 #include <catch2/catch.hpp>

@@ -7,10 +7,10 @@
 namespace wam::svm {
 
 // The largest C the CLI accepts: where the solver is exact on points of unit RMS (the metric's
-// default scaling). On data/example.h5 every row is certified (relative duality gap <= 1e-7) at
-// the speed of C = 10 up to C = 1e20; from about 1e22 the certificate fails on many rows and a row
-// costs seconds. Above the bound (or where C s^2 is large for points of RMS s) the result is still
-// finite, and converged only with a finite certificate.
+// default scaling). On data/example.h5 every row is certified (relative duality gap <= 1e-7) up
+// to C = 1e20; from about 1e22 the certificate fails on many rows (what that costs in time:
+// docs/method.md). Above the bound (or where C s^2 is large for points of RMS s) the result is
+// still finite, and converged only with a finite certificate.
 inline constexpr double kMaxExactC = 1e15;
 
 struct SvmOptions {
