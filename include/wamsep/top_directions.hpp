@@ -40,9 +40,8 @@ struct Directions {
 // Above this many rows top_directions tries the matrix-free route first (unless
 // DirectionsOptions::route says otherwise). Where PC2 and PC3 sit in a noise-dominated spectrum
 // (the synthetic dumps: relative gaps of ~0.3 %) its certificate takes ~200 products, and the two
-// routes cost about the same at 1000 rows and D = 2048 (bench/scaling.py measures both;
-// docs/scaling.md); where the spectrum has a gap after PC3 it takes far fewer, so the matrix-free
-// route starts lower.
+// routes cost about the same at 1000 rows, D = 2048 (bench/scaling.py, docs/scaling.md); where
+// the spectrum has a gap after PC3 it takes far fewer, so the matrix-free route starts lower.
 inline constexpr long kKrylovRows = 640;
 
 // Sign convention: PC1 points along the mean difference (positive dot product); every other PC has
