@@ -1,4 +1,4 @@
-"""WA-LQR end to end on the small DiT (issue 17's must-show), for each of the tinydit's perturbations
+"""WA-LQR end to end on the small DiT, for each of the tinydit's perturbations
 at its default strength (noise: Gaussian image noise of std 1; camera: the crop shifted by 2
 pixels; gripper: +1 on the proprio's gripper entry): capture (clean inputs as pos, the perturbed
 ones as neg, the same seeds; one dump for the three) -> `wam-separability basis` -> the blocks'
@@ -15,7 +15,7 @@ for every input. ActAdd's gamma is the one that gives it WA-LQR's tracking on th
 (bisection below its best gamma) where some gamma does; otherwise its best gamma (golden-section
 search), where its tracking has a floor above WA-LQR's.
 
-What it shows (figures printed; README.md quotes them):
+What it shows (figures printed; docs/python.md, "WA-LQR at run time", quotes them):
 * Fig. 6a on the small DiT (linearity: cosine and magnitude ratio per block at |eps| = 0.1 |x|).
 * (a), every perturbation: WA-LQR cuts the perturbed run's |alpha| at the last block by more than
   half, and the controller's own alpha equals the one measured from the recorded output; at later
@@ -25,9 +25,12 @@ What it shows (figures printed; README.md quotes them):
   perturbation's shift, while ActAdd removes the shift only, so the ratio follows the separation
   along v^z: the perturbed inputs' mean alpha against the clean inputs' std of alpha. At the
   default strengths the shift is within two clean stds (noise 0.86, camera 1.70, gripper 0.14),
-  and the ratio is above issue 17's quarter for each (1.66, 1.01; for gripper ActAdd's best gamma
-  is about 0, the ratio unbounded). The test pins each miss with its reason (MISS_REASON) so that
-  a change which makes the claim hold has to update README.md and this note.
+  and the ratio is above the quarter of ActAdd's that the paper's claim (b) expects, for each (1.66,
+  1.01; for gripper ActAdd's best gamma is about 0, the ratio unbounded). The claim itself is an
+  expected failure (test_claim_b_at_most_a_quarter_of_actadds, each miss with its reason in
+  MISS_REASON): a change which makes it hold shows as an unexpected success, which fails the run,
+  and has to update docs/python.md and this note.
+The pipeline runs once, in setUpClass; the tests only read its figures, in any order.
 """
 import math
 import time
@@ -47,7 +50,8 @@ from wamsep.tinydit import TinyDiT, episodes  # noqa: E402
 START = time.time()
 MODEL = TinyDiT(seed=0)
 PERTURBATIONS = ("noise", "camera", "gripper")
-# Why issue 17's intervention claim (b) misses, per perturbation (measured; README.md, "WA-LQR at run time").
+# Why the intervention claim (b) (WA-LQR's sum |u| on clean inputs at most a quarter of ActAdd's) misses,
+# per perturbation (measured; docs/python.md, "WA-LQR at run time").
 MISS_REASON = {
     "noise": "Gaussian image noise moves the last block along v^z by about one clean std of alpha",
     "camera": "the shifted crop moves the last block along v^z by 1.3 to 1.7 clean stds of alpha",
@@ -62,30 +66,33 @@ STEERED = LAYERS[1:]           # stage 0 (block 0) is measured only: its control
 TOKENS = MODEL.action_tokens
 T, L = len(MODEL.timesteps), len(LAYERS) - 1
 
-# capture -> basis (every perturbation of the dump)
-capture_dit(DUMP, MODEL, tasks=1, n=N, perturbations=PERTURBATIONS, seed=CAPTURE_SEED)
 BASIS_COMMAND = ["basis", DUMP, "-k", str(K), "-o", BASES]
-run_cli(*BASIS_COMMAND)
-BASIS_FILE = wamsep.read_bases(BASES)
 
 
-def basis(perturbation, layer, timestep):
-    return BASIS_FILE.get(perturbation=perturbation, task="task_0", layer=layer, timestep=timestep)
+class Experiment:
+    """What the perturbations share: capture -> basis (every perturbation of the dump), and the nominal
+    trajectory (clean inputs the basis did not see) for their Jacobians, and the held-out clean inputs."""
+
+    def __init__(self):
+        capture_dit(DUMP, MODEL, tasks=1, n=N, perturbations=PERTURBATIONS, seed=CAPTURE_SEED)
+        run_cli(*BASIS_COMMAND)
+        self.bases = wamsep.read_bases(BASES)
+        self.nominal = episodes(MODEL, 0, N, seed=NOMINAL_SEED)
+        self.trajectory = [(MODEL.stage_map(c, LAYERS), [hidden[l] for l in LAYERS])
+                           for c, hidden in MODEL.trajectory(self.nominal)]
+        self.clean = episodes(MODEL, 0, N, seed=HELD_OUT_SEED)
+
+    def basis(self, perturbation, layer, timestep):
+        return self.bases.get(perturbation=perturbation, task="task_0", layer=layer, timestep=timestep)
 
 
-# The nominal trajectory (clean inputs the basis did not see), shared by the perturbations' Jacobians.
-NOMINAL = episodes(MODEL, 0, N, seed=NOMINAL_SEED)
-TRAJECTORY = [(MODEL.stage_map(c, LAYERS), [hidden[l] for l in LAYERS]) for c, hidden in MODEL.trajectory(NOMINAL)]
-CLEAN = episodes(MODEL, 0, N, seed=HELD_OUT_SEED)
-
-
-def lqr_gains(perturbation):
+def lqr_gains(ex, perturbation):
     """Jacobians and Fig. 6a's check on the nominal trajectory in this perturbation's bases, the
     dynamics file, `lqr` (defaults: q = 1, q_terminal = 1, r(tau) = exp(tau)): (gains, cosine, ratio)."""
     A_mean, z_mean = np.zeros((T, L, K, K)), np.zeros((T, L + 1, K))
     cosine, ratio = np.zeros((T, L)), np.zeros((T, L))
-    for step, (stage_map, states) in enumerate(TRAJECTORY):
-        V = [basis(perturbation, l, MODEL.timesteps[step]).V.astype(np.float64) for l in LAYERS]
+    for step, (stage_map, states) in enumerate(ex.trajectory):
+        V = [ex.basis(perturbation, l, MODEL.timesteps[step]).V.astype(np.float64) for l in LAYERS]
         A, z = wamsep.latent_jacobians(stage_map, states, V, TOKENS)
         A_mean[step], z_mean[step] = A.mean(0), z.mean(0)
         cosine[step], ratio[step] = wamsep.linearity(stage_map, states, V, TOKENS, A, scale=SCALE, probes=4)
@@ -126,18 +133,18 @@ def crossing(f, target, low, high, iterations=20):
 class Perturbation:
     """The pipeline's figures for one perturbation (all |alpha| at the last block, means over samples and timesteps)."""
 
-    def __init__(self, name):
-        self.name = name
-        self.gains, self.cosine, self.ratio = lqr_gains(name)
-        self.inputs = {"clean": CLEAN, "perturbed": episodes(MODEL, 0, N, seed=HELD_OUT_SEED, perturbation=name),
-                       "nominal": NOMINAL}
-        self.last = [(basis(name, LAYERS[-1], t).V.astype(np.float64), self.gains.vz[s, -1], self.gains.beta_target[s, -1])
+    def __init__(self, ex, name):
+        self.ex, self.name = ex, name
+        self.gains, self.cosine, self.ratio = lqr_gains(ex, name)
+        self.inputs = {"clean": ex.clean, "perturbed": episodes(MODEL, 0, N, seed=HELD_OUT_SEED, perturbation=name),
+                       "nominal": ex.nominal}
+        self.last = [(ex.basis(name, LAYERS[-1], t).V.astype(np.float64), self.gains.vz[s, -1], self.gains.beta_target[s, -1])
                      for s, t in enumerate(MODEL.timesteps)]
         self.unsteered = {side: self.run([], side) for side in ("clean", "perturbed")}
         self.walqr = {side: self.run_walqr(side) for side in ("clean", "perturbed")}   # (alpha, sum |u|, controller)
         self.chunks = [self.walqr["perturbed"][:2]] + [self.run_walqr("perturbed", tau)[:2] for tau in range(1, CHUNKS)]
         self.target = float(np.abs(self.walqr["perturbed"][0]).mean())
-        self.actadd_unit = sum(np.linalg.norm(basis(name, l, t).actadd) for l in STEERED for t in MODEL.timesteps)
+        self.actadd_unit = sum(np.linalg.norm(ex.basis(name, l, t).actadd) for l in STEERED for t in MODEL.timesteps)
         self.best_gamma, self.floor = golden_minimum(self.actadd_tracking, 0.0, 0.5)
         self.matched = self.floor <= self.target
         self.gamma = crossing(self.actadd_tracking, self.target, 0.0, self.best_gamma) if self.matched else self.best_gamma
@@ -169,21 +176,23 @@ class Perturbation:
 
     def run_walqr(self, side, chunk=0):
         """(alpha [N, T] at the last block, mean intervention norm, the controller)."""
-        controller = wamsep.WALQR(BASIS_FILE, self.gains, chunk=chunk, record=True)
+        controller = wamsep.WALQR(self.ex.bases, self.gains, chunk=chunk, record=True)
         alpha = self.run(controller, side)
         return alpha, float(np.mean(sum(entry[4] for entry in controller.log))), controller
 
     def actadd_tracking(self, gamma):
-        controller = wamsep.ActAdd.from_bases(BASIS_FILE, perturbation=self.name, task="task_0", layers=STEERED, gamma=gamma)
+        controller = wamsep.ActAdd.from_bases(self.ex.bases, perturbation=self.name, task="task_0", layers=STEERED, gamma=gamma)
         return float(np.abs(self.run(controller, "perturbed")).mean())
 
 
-MEASURED = {name: Perturbation(name) for name in PERTURBATIONS}
-
-
 class EndToEnd(unittest.TestCase):
-    def test_1_linearity_fig_6a(self):
-        for name, m in MEASURED.items():
+    @classmethod
+    def setUpClass(cls):
+        experiment = Experiment()
+        cls.measured = {name: Perturbation(experiment, name) for name in PERTURBATIONS}
+
+    def test_linearity_fig_6a(self):
+        for name, m in self.measured.items():
             print(f"Fig. 6a on the small DiT, {name}'s bases ({N} clean nominal inputs x 4 probes, k = {K}, "
                   f"|eps| = {SCALE} |x|), mean over the 5 timesteps (min over them):")
             for l in range(L):
@@ -193,8 +202,8 @@ class EndToEnd(unittest.TestCase):
                 self.assertGreater(m.cosine.min(), 0.999)
                 self.assertLess(np.abs(m.ratio - 1).max(), 0.01)
 
-    def test_2_walqr_halves_the_tracking_error(self):
-        for name, m in MEASURED.items():
+    def test_walqr_halves_the_tracking_error(self):
+        for name, m in self.measured.items():
             alpha, norm, controller = m.walqr["perturbed"]
             before, after = m.error("perturbed"), m.error("perturbed", steered=True)
             print(f"(a) {name}: perturbed |alpha| at block {LAYERS[-1]}: unsteered {before:.4f} -> WA-LQR {after:.4f} "
@@ -213,15 +222,15 @@ class EndToEnd(unittest.TestCase):
                     self.assertLess(n1, n0)
                     self.assertGreater(np.abs(a1).mean(), np.abs(a0).mean())
 
-    def test_3_intervention_on_clean_inputs(self):
-        for name, m in MEASURED.items():
+    def test_intervention_on_clean_inputs(self):
+        for name, m in self.measured.items():
             how = (f"the gamma {m.gamma:.4f} that gives it WA-LQR's {m.target:.4f} (|alpha| {m.actadd_tracking_at_gamma:.4f})"
                    if m.matched else f"its best gamma {m.gamma:.4f}: a floor {m.floor:.4f} above WA-LQR's {m.target:.4f}")
             ratio = f"{m.intervention_ratio:.3f}" if m.actadd_norm > 1e-3 else "unbounded (ActAdd's best gamma is 0)"
             print(f"(b) {name}: ActAdd's best |alpha| on the perturbed inputs {m.floor:.4f} at gamma {m.best_gamma:.4f}; "
                   f"compared at {how}")
             print(f"    sum |u| on clean inputs: WA-LQR {m.walqr['clean'][1]:.3f} (clean |alpha| {m.error('clean'):.4f} -> "
-                  f"{m.error('clean', steered=True):.4f}) vs ActAdd {m.actadd_norm:.3f}: ratio {ratio} (issue 17 expects <= 0.25)")
+                  f"{m.error('clean', steered=True):.4f}) vs ActAdd {m.actadd_norm:.3f}: ratio {ratio} (claim (b) expects <= 0.25)")
             print(f"    clean |alpha| {m.error('clean'):.4f} = {m.error('clean') / m.error('perturbed'):.2f} x the perturbed "
                   f"{m.error('perturbed'):.4f}; along v^z: perturbed mean alpha {m.shift:.4f} vs clean std {m.clean_std:.4f} "
                   f"({m.shift / m.clean_std:.2f} clean stds; the pairs' shift {m.paired_shift:.4f}, the clean inputs' mean "
@@ -231,10 +240,9 @@ class EndToEnd(unittest.TestCase):
                 self.assertLess(m.best_gamma, 0.45)                   # not the search interval's upper end
                 self.assertLess(m.error("clean", steered=True), 0.5 * m.error("clean"))
                 self.assertGreater(m.floor, 1.5 * m.target)          # no gamma gives ActAdd WA-LQR's tracking
-                # The documented miss (no perturbation meets issue 17's 1/4 at the default strengths): the
-                # shift along v^z is within a few clean stds, so the clean spread is a large part of the
-                # perturbed error, ActAdd removes the shift only and WA-LQR regulates the spread as well.
-                self.assertGreater(m.intervention_ratio, 0.25, MISS_REASON[name])
+                # Why claim (b) misses (test_claim_b_at_most_a_quarter_of_actadds): the shift along v^z is
+                # within a few clean stds, so the clean spread is a large part of the perturbed error,
+                # ActAdd removes the shift only and WA-LQR regulates the spread as well.
                 self.assertLess(m.shift, 2.5 * m.clean_std)           # measured 0.86, 1.70, 0.14 clean stds
                 if name == "noise":
                     self.assertGreater(m.error("clean"), 0.5 * m.error("perturbed"))   # measured 0.71
@@ -244,6 +252,14 @@ class EndToEnd(unittest.TestCase):
                     self.assertGreater(m.best_gamma, 0.05)
                 # beta* is the nominal inputs' mean strength: their mean alpha is 0, their spread steered as much.
                 self.assertLess(nominal, 1e-4)
+
+    @unittest.expectedFailure
+    def test_claim_b_at_most_a_quarter_of_actadds(self):
+        """The paper's claim (b): on clean inputs WA-LQR's sum |u| is at most a quarter of ActAdd's. A known
+        miss at the default strengths (MISS_REASON); an unexpected success fails the run."""
+        misses = {name: f"ratio {m.intervention_ratio:.3f}: {MISS_REASON[name]}"
+                  for name, m in self.measured.items() if not m.intervention_ratio <= 0.25}
+        self.assertEqual(misses, {})
 
     @staticmethod
     def nominal(m):
