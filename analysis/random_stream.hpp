@@ -3,6 +3,7 @@
 // stream of one (seed, key, index) is the same on every thread and in every order of work, which
 // makes the results identical for any thread count.
 #include <cstdint>
+#include <string>
 #include <string_view>
 #include <utility>
 #include <vector>
@@ -44,6 +45,15 @@ inline std::uint64_t stream_key(std::string_view text) {
   std::uint64_t digest = io::kFnv1aOffset;
   for (unsigned char c : text) io::fnv1a_mix(digest, c);
   return digest;
+}
+
+// The key of a task set's streams: its names (model, perturbation, then each task) joined by
+// newlines. The sweeps (plan_metric_sweep) and the binding's separability(names=...) both use it,
+// so that a row of one equals the row of the other.
+inline std::uint64_t task_set_key(const std::vector<std::string>& names) {
+  std::string joined;
+  for (std::size_t i = 0; i < names.size(); ++i) (joined += i ? "\n" : "") += names[i];
+  return stream_key(joined);
 }
 
 }  // namespace wam::analysis

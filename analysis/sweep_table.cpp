@@ -21,11 +21,6 @@ std::size_t table_components(const SweepResults& results) {
   return k;
 }
 
-void append_padded(std::vector<double>& cells, const Eigen::VectorXd& values, std::size_t width) {
-  for (Eigen::Index i = 0; i < values.size(); ++i) cells.push_back(values[i]);
-  cells.insert(cells.end(), width - static_cast<std::size_t>(values.size()), 0.0);
-}
-
 }  // namespace
 
 std::string task_set_name(const io::DumpSet& dumps, const TaskSet& set) {
@@ -46,111 +41,130 @@ bool has_held_out_loss(const SweepResults& results) {
   return false;
 }
 
-io::ResultTable sweep_table(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
-                            const std::vector<TaskSet>& sets, const SweepResults& results, double alpha, TaskColumns columns) {
-  std::vector<std::string> model, perturbation, task_a, task_b, pairing;
-  std::vector<std::int64_t> layer, n_pos, n_neg, n_pairs, iterations, rank, components;
-  std::vector<bool> converged;
-  const std::size_t k = std::max<std::size_t>(table_components(results), 1);
-  std::vector<double> timestep, hinge, accuracy, objective, gap, explained, cosine, w, b, scale;
-  std::vector<std::string> null_kind, pca_method;
-  std::vector<double> null_median, null_q05, p_value, cv_hinge, cv_accuracy;
+namespace {
+
+using SweepColumn = ColumnSpec<SweepRow>;
+
+TableSchema<SweepRow> identity_schema(TaskColumns columns) {
+  TableSchema<SweepRow> schema{
+      {"model", "the model (the dump's model attribute)", +[](const SweepRow& r) { return *r.model; }},
+      {"perturbation", "the perturbation (/perturbations/<name> in the dump)", +[](const SweepRow& r) { return *r.perturbation; }}};
+  if (columns == TaskColumns::single) {
+    schema.push_back({"task", "the task", +[](const SweepRow& r) { return *r.task_a; }});
+  } else {
+    schema.push_back({"task_a", "the first task of the pooled set", +[](const SweepRow& r) { return *r.task_a; }});
+    schema.push_back({"task_b", "the second task of the pooled set (= task_a: the task alone)", +[](const SweepRow& r) { return *r.task_b; }});
+  }
+  schema.push_back({"layer", "the layer (a value of the dump's /layers)", +[](const SweepRow& r) { return r.layer; }});
+  schema.push_back({"timestep", "the timestep (a value of the dump's /timesteps)", +[](const SweepRow& r) { return r.timestep; }});
+  return schema;
+}
+
+Eigen::VectorXd svm_weights(const SweepRow& r) { return r.result->svm.w; }
+Eigen::VectorXd explained_variance(const SweepRow& r) { return r.result->explained_variance_ratio; }
+
+const TableSchema<SweepRow>& metric_schema() {
+  static const TableSchema<SweepRow> schema{
+      {"n_pos", "samples with the perturbation (D+)", +[](const SweepRow& r) { return r.result->n_pos; }},
+      {"n_neg", "samples without it (D-)", +[](const SweepRow& r) { return r.result->n_neg; }},
+      {"n_pairs", "contrastive pairs d_k = x+ - x-", +[](const SweepRow& r) { return r.result->n_pairs; }},
+      {"pairing", "how the pairs were formed: explicit, by-index or cyclic (a pooled set: one per task, '+'-joined)",
+       +[](const SweepRow& r) { return r.pairing; }},
+      {"hinge_loss", "mean hinge loss of the linear SVM on the projected points: 0 = separable, about 1 = not",
+       +[](const SweepRow& r) { return r.result->svm.mean_hinge; }},
+      {"accuracy", "training accuracy of the SVM", +[](const SweepRow& r) { return r.result->svm.accuracy; }},
+      {"svm_objective", "the SVM's primal objective at its solution", +[](const SweepRow& r) { return r.result->svm.objective; }},
+      {"svm_iterations", "iterations of the SVM solver", +[](const SweepRow& r) { return std::int64_t{r.result->svm.iterations}; }},
+      {"svm_converged", "true when the SVM's relative duality gap reached its tolerance",
+       +[](const SweepRow& r) { return bool{r.result->svm.converged}; }},
+      {"svm_duality_gap", "relative duality gap of the SVM's solution", +[](const SweepRow& r) { return r.result->svm.duality_gap; }},
+      {"explained_variance_ratio",
+       "fraction of the contrastive directions' energy along each principal direction (0 past the row's components)", &explained_variance},
+      {"cos_pc1_mean_difference", "cosine of the first principal direction with the mean contrastive direction",
+       +[](const SweepRow& r) { return r.result->cos_pc1_mean_difference; }},
+      {"w", "SVM weights on the principal coordinates of the scaled points (0 past the row's components)", &svm_weights},
+      {"b", "SVM bias", +[](const SweepRow& r) { return r.result->svm.b; }},
+      {"point_scale", "the factor the projected points were divided by (the point scaling)", +[](const SweepRow& r) { return r.result->scale; }},
+      {"pca_rank", "numerical rank of the contrastive directions", +[](const SweepRow& r) { return std::int64_t{r.result->pca_rank}; }},
+      {"components", "principal directions this row used: k, or fewer where D or the rank is smaller",
+       +[](const SweepRow& r) { return std::int64_t{r.result->components}; }},
+      {"pca_method",
+       "how the principal directions were computed (all exact): gram (P x P Gram matrix), covariance (D x D, more pairs "
+       "than D) or krylov (matrix-free block Krylov, certified by its residuals; large P)",
+       +[](const SweepRow& r) { return std::string(pca::pca_method_name(r.result->pca_method)); }}};
+  return schema;
+}
+
+const TableSchema<SweepRow>& null_schema() {
+  static const TableSchema<SweepRow> schema{
+      {"null", "the chance level's relabelling: sign-flip (pairs share no sample) or label-permutation",
+       +[](const SweepRow& r) { return std::string(null_kind_name(r.result->null_kind)); }},
+      {"null_hinge_median", "median hinge loss of the relabelled copies: the chance level", +[](const SweepRow& r) { return r.result->null_median; }},
+      {"null_hinge_q05", "5 % quantile of the relabelled copies' hinge loss", +[](const SweepRow& r) { return r.result->null_q05; }},
+      {"p_value", "permutation p-value of hinge_loss: (1 + #{relabelled <= observed}) / (permutations + 1)",
+       +[](const SweepRow& r) { return r.result->p_value; }},
+      {"q_value", "Benjamini-Hochberg q-value of p_value over every row of this table", +[](const SweepRow& r) { return r.q_value; }},
+      {"beats_chance", "true when q_value <= alpha (the options' significance level)", +[](const SweepRow& r) { return r.beats_chance; }}};
+  return schema;
+}
+
+const TableSchema<SweepRow>& held_out_schema() {
+  static const TableSchema<SweepRow> schema{
+      {"cv_hinge_loss", "held-out hinge loss over the cross-validation folds of the pairs", +[](const SweepRow& r) { return r.result->cv_hinge; }},
+      {"cv_accuracy", "held-out accuracy over the cross-validation folds of the pairs", +[](const SweepRow& r) { return r.result->cv_accuracy; }}};
+  return schema;
+}
+
+std::string pairing_rules(const io::DumpSet& dumps, const TaskSet& set) {
+  std::string rule;
+  for (std::size_t e : set.entries)
+    rule += (rule.empty() ? "" : "+") + std::string(pairing_name(contrast_pairs(dumps.entries()[e]).rule));
+  return rule;
+}
+
+// The rows of every set, in the table's order (set, then layer, then timestep), q-values not yet set.
+std::vector<SweepRow> sweep_rows(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups, const std::vector<TaskSet>& sets,
+                                 const SweepResults& results, TaskColumns columns) {
+  std::vector<SweepRow> rows;
   for (std::size_t s = 0; s < sets.size(); ++s) {
     const auto& group = groups[sets[s].group];
     const auto& file = dumps.file_of(dumps.entries()[group.entries.front()]);
-    std::string rule;
-    for (std::size_t e : sets[s].entries)
-      rule += (rule.empty() ? "" : "+") + std::string(pairing_name(contrast_pairs(dumps.entries()[e]).rule));
     if (sets[s].entries.size() > (columns == TaskColumns::single ? 1u : 2u))
       throw std::logic_error(fmt::format("sweep_table: a set of {} tasks in a table of {}", sets[s].entries.size(),
                                          columns == TaskColumns::single ? "single tasks" : "pairs"));
-    const std::string& first_task = dumps.entries()[sets[s].entries.front()].task;
-    const std::string& second_task = dumps.entries()[sets[s].entries.back()].task;
+    const std::string rule = pairing_rules(dumps, sets[s]);
     std::size_t slab = 0;
     for (int l : group.layer_positions)
-      for (int t : group.timestep_positions) {
-        const MetricResult& r = results.results[s][slab++];
-        model.push_back(group.model);
-        perturbation.push_back(group.perturbation);
-        task_a.push_back(first_task);
-        task_b.push_back(second_task);
-        layer.push_back(file.layers[l]);
-        timestep.push_back(file.timesteps[t]);
-        n_pos.push_back(r.n_pos);
-        n_neg.push_back(r.n_neg);
-        n_pairs.push_back(r.n_pairs);
-        pairing.push_back(rule);
-        hinge.push_back(r.svm.mean_hinge);
-        accuracy.push_back(r.svm.accuracy);
-        objective.push_back(r.svm.objective);
-        iterations.push_back(r.svm.iterations);
-        converged.push_back(r.svm.converged);
-        gap.push_back(r.svm.duality_gap);
-        append_padded(explained, r.explained_variance_ratio, k);
-        cosine.push_back(r.cos_pc1_mean_difference);
-        append_padded(w, r.svm.w, k);
-        b.push_back(r.svm.b);
-        scale.push_back(r.scale);
-        rank.push_back(r.pca_rank);
-        components.push_back(r.components);
-        pca_method.push_back(pca::pca_method_name(r.pca_method));
-        null_kind.push_back(null_kind_name(r.null_kind));
-        null_median.push_back(r.null_median);
-        null_q05.push_back(r.null_q05);
-        p_value.push_back(r.p_value);
-        cv_hinge.push_back(r.cv_hinge);
-        cv_accuracy.push_back(r.cv_accuracy);
-      }
+      for (int t : group.timestep_positions)
+        rows.push_back({&results.results[s][slab++], &group.model, &group.perturbation,
+                        &dumps.entries()[sets[s].entries.front()].task, &dumps.entries()[sets[s].entries.back()].task, rule,
+                        file.layers[l], file.timesteps[t]});
   }
-  io::ResultTable table;
-  table.add("model", "the model (the dump's model attribute)", model);
-  table.add("perturbation", "the perturbation (/perturbations/<name> in the dump)", perturbation);
-  if (columns == TaskColumns::single) {
-    table.add("task", "the task", task_a);
-  } else {
-    table.add("task_a", "the first task of the pooled set", task_a);
-    table.add("task_b", "the second task of the pooled set (= task_a: the task alone)", task_b);
+  return rows;
+}
+
+}  // namespace
+
+TableSchema<SweepRow> sweep_row_schema(TaskColumns columns, bool identity, bool null, bool held_out) {
+  TableSchema<SweepRow> schema = identity ? identity_schema(columns) : TableSchema<SweepRow>{};
+  schema.insert(schema.end(), metric_schema().begin(), metric_schema().end());
+  if (null) schema.insert(schema.end(), null_schema().begin(), null_schema().end());
+  if (held_out) schema.insert(schema.end(), held_out_schema().begin(), held_out_schema().end());
+  return schema;
+}
+
+io::ResultTable sweep_table(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
+                            const std::vector<TaskSet>& sets, const SweepResults& results, double alpha, TaskColumns columns) {
+  std::vector<SweepRow> rows = sweep_rows(dumps, groups, sets, results, columns);
+  const bool null = has_null(results);
+  if (null) {
+    std::vector<double> p_values;
+    for (const auto& row : rows) p_values.push_back(row.result->p_value);
+    const std::vector<double> q_values = benjamini_hochberg(p_values);
+    for (std::size_t r = 0; r < rows.size(); ++r) rows[r].q_value = q_values[r], rows[r].beats_chance = q_values[r] <= alpha;
   }
-  table.add("layer", "the layer (a value of the dump's /layers)", layer);
-  table.add("timestep", "the timestep (a value of the dump's /timesteps)", timestep);
-  table.add("n_pos", "samples with the perturbation (D+)", n_pos);
-  table.add("n_neg", "samples without it (D-)", n_neg);
-  table.add("n_pairs", "contrastive pairs d_k = x+ - x-", n_pairs);
-  table.add("pairing", "how the pairs were formed: explicit, by-index or cyclic (a pooled set: one per task, '+'-joined)", pairing);
-  table.add("hinge_loss", "mean hinge loss of the linear SVM on the projected points: 0 = separable, about 1 = not", hinge);
-  table.add("accuracy", "training accuracy of the SVM", accuracy);
-  table.add("svm_objective", "the SVM's primal objective at its solution", objective);
-  table.add("svm_iterations", "iterations of the SVM solver", iterations);
-  table.add("svm_converged", "true when the SVM's relative duality gap reached its tolerance", converged);
-  table.add("svm_duality_gap", "relative duality gap of the SVM's solution", gap);
-  table.add("explained_variance_ratio", "fraction of the contrastive directions' energy along each principal direction (0 past the row's components)",
-            explained, k);
-  table.add("cos_pc1_mean_difference", "cosine of the first principal direction with the mean contrastive direction", cosine);
-  table.add("w", "SVM weights on the principal coordinates of the scaled points (0 past the row's components)", w, k);
-  table.add("b", "SVM bias", b);
-  table.add("point_scale", "the factor the projected points were divided by (the point scaling)", scale);
-  table.add("pca_rank", "numerical rank of the contrastive directions", rank);
-  table.add("components", "principal directions this row used: k, or fewer where D or the rank is smaller", components);
-  table.add("pca_method",
-            "how the principal directions were computed (all exact): gram (P x P Gram matrix), covariance (D x D, more pairs "
-            "than D) or krylov (matrix-free block Krylov, certified by its residuals; large P)",
-            pca_method);
-  if (has_null(results)) {
-    const std::vector<double> q_value = benjamini_hochberg(p_value);
-    std::vector<bool> beats_chance;
-    for (double q : q_value) beats_chance.push_back(q <= alpha);
-    table.add("null", "the chance level's relabelling: sign-flip (pairs share no sample) or label-permutation", null_kind);
-    table.add("null_hinge_median", "median hinge loss of the relabelled copies: the chance level", null_median);
-    table.add("null_hinge_q05", "5 % quantile of the relabelled copies' hinge loss", null_q05);
-    table.add("p_value", "permutation p-value of hinge_loss: (1 + #{relabelled <= observed}) / (permutations + 1)", p_value);
-    table.add("q_value", "Benjamini-Hochberg q-value of p_value over every row of this table", q_value);
-    table.add("beats_chance", "true when q_value <= alpha (the options' significance level)", beats_chance);
-  }
-  if (has_held_out_loss(results)) {
-    table.add("cv_hinge_loss", "held-out hinge loss over the cross-validation folds of the pairs", cv_hinge);
-    table.add("cv_accuracy", "held-out accuracy over the cross-validation folds of the pairs", cv_accuracy);
-  }
-  return table;
+  const std::size_t k = std::max<std::size_t>(table_components(results), 1);
+  return build_table(sweep_row_schema(columns, true, null, has_held_out_loss(results)), rows, k);
 }
 
 std::vector<io::Array> sweep_point_arrays(const SweepResults& results, bool keep_folds) {
@@ -281,42 +295,45 @@ std::vector<SetSummary> summarize_sets(const io::DumpSet& dumps, const std::vect
   return summaries;
 }
 
+namespace {
+
+const TableSchema<SetSummary>& summary_schema() {
+  static const TableSchema<SetSummary> schema{
+      {"model", "the model", +[](const SetSummary& s) { return s.model; }},
+      {"perturbation", "the perturbation", +[](const SetSummary& s) { return s.perturbation; }},
+      {"task", "the task", +[](const SetSummary& s) { return s.task; }},
+      {"first_layer", "the first selected layer", +[](const SetSummary& s) { return std::int64_t{s.first_layer}; }},
+      {"first_block_hinge", "hinge loss at the first layer, mean over the selected timesteps", +[](const SetSummary& s) { return s.first; }},
+      {"best_block_layer", "the layer of the lowest mean-over-timesteps hinge loss",
+       +[](const SetSummary& s) { return std::int64_t{s.best_block_layer}; }},
+      {"best_block_hinge", "the lowest mean-over-timesteps hinge loss over the layers", +[](const SetSummary& s) { return s.best_block; }},
+      {"final_layer", "the last selected layer", +[](const SetSummary& s) { return std::int64_t{s.final_layer}; }},
+      {"final_block_hinge", "hinge loss at the last layer, mean over the selected timesteps", +[](const SetSummary& s) { return s.final; }},
+      {"best_layer", "the layer of the single best (layer, timestep) cell", +[](const SetSummary& s) { return std::int64_t{s.best_layer}; }},
+      {"best_timestep", "the timestep of the single best cell", +[](const SetSummary& s) { return s.best_timestep; }},
+      {"best_hinge", "the hinge loss of the single best cell", +[](const SetSummary& s) { return s.best; }},
+      {"converged_rows", "rows (cells) of the task whose SVM converged", +[](const SetSummary& s) { return s.converged; }},
+      {"rows", "rows (layers x timesteps) of the task", +[](const SetSummary& s) { return s.rows; }}};
+  return schema;
+}
+
+const TableSchema<SetSummary>& summary_null_schema() {
+  static const TableSchema<SetSummary> schema{
+      {"chance_hinge", "median over the cells of each cell's chance level (null_hinge_median)", +[](const SetSummary& s) { return s.chance_cell; }},
+      {"chance_best_hinge", "median of the best-of-cells null: what picking the best cell reaches by chance",
+       +[](const SetSummary& s) { return s.chance_best; }},
+      {"best_p_fwe", "family-wise p-value of the best cell against the best cell of the same relabellings",
+       +[](const SetSummary& s) { return s.best_p_fwe; }},
+      {"best_block_p_fwe", "family-wise p-value of the best block against the best block of the same relabellings",
+       +[](const SetSummary& s) { return s.best_block_p_fwe; }}};
+  return schema;
+}
+
+}  // namespace
+
 io::ResultTable summary_table(const std::vector<SetSummary>& summaries) {
-  io::ResultTable table;
-  std::vector<std::string> model, perturbation, task;
-  std::vector<double> first, best_block, final, best, best_timestep;
-  std::vector<std::int64_t> first_layer, best_block_layer, final_layer, best_layer, converged, rows;
-  std::vector<double> chance_cell, chance_best, best_p, best_block_p;
-  for (const auto& s : summaries) {
-    chance_cell.push_back(s.chance_cell), chance_best.push_back(s.chance_best);
-    best_p.push_back(s.best_p_fwe), best_block_p.push_back(s.best_block_p_fwe);
-    model.push_back(s.model), perturbation.push_back(s.perturbation), task.push_back(s.task);
-    first.push_back(s.first), first_layer.push_back(s.first_layer);
-    best_block.push_back(s.best_block), best_block_layer.push_back(s.best_block_layer);
-    final.push_back(s.final), final_layer.push_back(s.final_layer);
-    best.push_back(s.best), best_layer.push_back(s.best_layer), best_timestep.push_back(s.best_timestep);
-    converged.push_back(s.converged), rows.push_back(s.rows);
-  }
-  table.add("model", "the model", model);
-  table.add("perturbation", "the perturbation", perturbation);
-  table.add("task", "the task", task);
-  table.add("first_layer", "the first selected layer", first_layer);
-  table.add("first_block_hinge", "hinge loss at the first layer, mean over the selected timesteps", first);
-  table.add("best_block_layer", "the layer of the lowest mean-over-timesteps hinge loss", best_block_layer);
-  table.add("best_block_hinge", "the lowest mean-over-timesteps hinge loss over the layers", best_block);
-  table.add("final_layer", "the last selected layer", final_layer);
-  table.add("final_block_hinge", "hinge loss at the last layer, mean over the selected timesteps", final);
-  table.add("best_layer", "the layer of the single best (layer, timestep) cell", best_layer);
-  table.add("best_timestep", "the timestep of the single best cell", best_timestep);
-  table.add("best_hinge", "the hinge loss of the single best cell", best);
-  table.add("converged_rows", "rows (cells) of the task whose SVM converged", converged);
-  table.add("rows", "rows (layers x timesteps) of the task", rows);
-  if (!summaries.empty() && summaries.front().has_null) {
-    table.add("chance_hinge", "median over the cells of each cell's chance level (null_hinge_median)", chance_cell);
-    table.add("chance_best_hinge", "median of the best-of-cells null: what picking the best cell reaches by chance", chance_best);
-    table.add("best_p_fwe", "family-wise p-value of the best cell against the best cell of the same relabellings", best_p);
-    table.add("best_block_p_fwe", "family-wise p-value of the best block against the best block of the same relabellings", best_block_p);
-  }
+  io::ResultTable table = build_table(summary_schema(), summaries);
+  if (!summaries.empty() && summaries.front().has_null) table = build_table(summary_null_schema(), summaries, 1, std::move(table));
   return table;
 }
 

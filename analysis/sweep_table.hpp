@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "wamsep/metric_sweep.hpp"
+#include "analysis/column_table.hpp"
 #include "io/result_table.hpp"
 
 namespace wam::analysis {
@@ -15,6 +16,22 @@ std::string task_set_name(const io::DumpSet& dumps, const TaskSet& set);
 // The task columns of a table: `task` (separability: one task per set) or `task_a`, `task_b`
 // (pairwise: a pair pooled, or a task alone with task_b = task_a).
 enum class TaskColumns { single, pair };
+
+// One row of a sweep table: a (task set, layer, timestep) cell and its result. The binding's
+// separability() fills only result, pairing and the q-value (no cell: no identity columns).
+struct SweepRow {
+  const MetricResult* result = nullptr;
+  const std::string *model = nullptr, *perturbation = nullptr, *task_a = nullptr, *task_b = nullptr;
+  std::string pairing;  // the set's pairing rules, '+'-joined
+  std::int64_t layer = 0;
+  double timestep = 0;
+  double q_value = 0;  // Benjamini-Hochberg over the table's rows
+  bool beats_chance = false;
+};
+// The schema of a sweep table's rows (the columns of OUT.csv, OUT.h5 /rows and the binding's
+// dicts), in their order: with `identity`, the cell's model, perturbation, task(s), layer and
+// timestep first; then the metric's columns; with a null, its columns; with CV, the held-out loss.
+TableSchema<SweepRow> sweep_row_schema(TaskColumns columns, bool identity, bool null, bool held_out);
 
 // With a null: also null, null_hinge_median, null_hinge_q05, p_value, q_value (Benjamini-Hochberg
 // over every row of the table) and beats_chance (q_value <= alpha); with CV: cv_hinge_loss, cv_accuracy.

@@ -3,7 +3,6 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
-#include "analysis/sweep_table.hpp"
 #include "cli/text_table.hpp"
 #include "wamsep/error.hpp"
 #include "io/printable_text.hpp"
@@ -23,116 +22,6 @@ std::string matrix_text(const analysis::PairwiseMatrix& m, analysis::PairSummary
   }
   return fmt::format("{} / {}: pooled hinge loss, {} summary\n{}", io::printable(m.model), io::printable(m.perturbation),
                      analysis::pair_summary_name(summary), table.render(markdown));
-}
-
-namespace {
-
-const char* summary_meaning(analysis::PairSummary summary) {
-  switch (summary) {
-    case analysis::PairSummary::best_cell: return "the lowest over layers x timesteps";
-    case analysis::PairSummary::best_layer: return "the lowest over layers of the mean over timesteps";
-    case analysis::PairSummary::mean: return "the mean over layers x timesteps";
-  }
-  return "";
-}
-
-struct PairColumnNames {
-  const char* first;
-  const char* second;
-  const char* hinge;
-  const char* first_description;
-  const char* second_description;
-};
-
-// One row per (model, perturbation, task, task) of every matrix, in matrix order; with
-// best_layer, also the layer where the best-layer summary is reached.
-io::ResultTable pair_rows(const std::vector<analysis::PairwiseMatrix>& matrices, analysis::PairSummary summary,
-                          const PairColumnNames& names, bool cases) {
-  std::vector<std::string> model, perturbation, first, second;
-  std::vector<double> hinge, p, timestep;
-  std::vector<std::int64_t> layer, pairs;
-  const bool has_null = !matrices.empty() && matrices.front().has_null;
-  for (const auto& m : matrices)
-    for (std::size_t i = 0; i < m.tasks.size(); ++i)
-      for (std::size_t j = 0; j < m.tasks.size(); ++j) {
-        model.push_back(m.model), perturbation.push_back(m.perturbation);
-        first.push_back(m.tasks[i]), second.push_back(m.tasks[j]);
-        hinge.push_back(m.summary(summary)(i, j));
-        p.push_back(m.summary_p(summary)(i, j));
-        pairs.push_back(m.n_pairs(i, j));
-        const bool cell = summary == analysis::PairSummary::best_cell;
-        layer.push_back(cell ? m.best_cell_layer(i, j) : m.best_layer_index(i, j));
-        timestep.push_back(m.best_cell_timestep(i, j));
-      }
-  const std::string name = analysis::pair_summary_name(summary);
-  io::ResultTable table;
-  table.add("model", "the model", model);
-  table.add("perturbation", "the perturbation", perturbation);
-  table.add(names.first, names.first_description, first);
-  table.add(names.second, names.second_description, second);
-  table.add(names.hinge, fmt::format("pooled hinge loss of the two tasks' pairs ({} summary: {})", name, summary_meaning(summary)), hinge);
-  if (has_null) table.add("p_value", fmt::format("permutation p-value of that loss against its own chance level ({} summary)", name), p);
-  table.add("n_pairs", "contrastive pairs of the pooled set", pairs);
-  if (cases && summary != analysis::PairSummary::mean)
-    table.add("best_layer", summary == analysis::PairSummary::best_cell ? "the layer of the best cell" : "the best layer", layer);
-  if (cases && summary == analysis::PairSummary::best_cell) table.add("best_timestep", "the timestep of the best cell", timestep);
-  // What hinge_loss is, on every row: predict --cases groups by it.
-  if (cases) table.add("summary", "the summary hinge_loss is (predict --cases groups by it)", std::vector<std::string>(model.size(), name));
-  return table;
-}
-
-}  // namespace
-
-io::ResultTable pair_cases_table(const std::vector<analysis::PairwiseMatrix>& matrices, analysis::PairSummary summary) {
-  return pair_rows(matrices, summary,
-                   {"source_task", "target_task", "hinge_loss", "the task whose directions would steer",
-                    "the task steered (= source_task: the task alone)"},
-                   true);
-}
-
-PairwiseTables pairwise_tables(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups, double alpha,
-                               const analysis::PairwiseRun& run) {
-  PairwiseTables tables;
-  tables.rows = analysis::sweep_table(dumps, groups, run.sets, run.results, alpha, analysis::TaskColumns::pair);
-  const PairColumnNames names{"task_a", "task_b", "pooled_hinge_loss", "the first task", "the second task (= task_a: the task alone)"};
-  tables.best_layer = pair_rows(run.matrices, analysis::PairSummary::best_layer, names, false);
-  tables.mean = pair_rows(run.matrices, analysis::PairSummary::mean, names, false);
-  tables.best_cell = pair_rows(run.matrices, analysis::PairSummary::best_cell, names, false);
-  tables.pairs = pair_cases_table(run.matrices, analysis::PairSummary::best_cell);
-  auto& document = tables.matrices;
-  const std::vector<std::string> square{"tasks", "tasks"};
-  for (const auto& m : run.matrices) {
-    // Names as given: a model holding '/' nests deeper, so the group also names its model and perturbation.
-    const std::string base = "/pairwise/" + m.model + "/" + m.perturbation;
-    const auto K = static_cast<std::uint64_t>(m.tasks.size());
-    document.group(base);
-    document.attribute(base, "model", m.model);
-    document.attribute(base, "perturbation", m.perturbation);
-    document.dataset(base, "tasks", {K}, m.tasks, "the tasks: the labels of the task axes of this group's matrices");
-    document.dataset(base, "layers", {m.layers.size()}, std::vector<std::int64_t>(m.layers.begin(), m.layers.end()),
-                     "the layers: the labels of the layer axis of hinge");
-    document.dataset(base, "timesteps", {m.timesteps.size()}, m.timesteps, "the timesteps: the labels of the timestep axis of hinge");
-    document.dataset(base, "hinge", {K, K, m.layers.size(), m.timesteps.size()}, m.hinge,
-                     "pooled hinge loss of tasks[i] and tasks[j] (i = j: the task alone) at layers[l], timesteps[t]",
-                     {"tasks", "tasks", "layers", "timesteps"});
-    // Symmetric matrices: storage order does not matter.
-    const auto matrix = [&](const Eigen::MatrixXd& values) { return std::vector<double>(values.data(), values.data() + K * K); };
-    document.dataset(base, "best_layer_hinge", {K, K}, matrix(m.best_layer),
-                     "pooled hinge loss, best-layer summary: the lowest over layers of the mean over timesteps", square);
-    document.dataset(base, "best_layer_index", {K, K},
-                     std::vector<std::int64_t>(m.best_layer_index.data(), m.best_layer_index.data() + K * K),
-                     "the layer (a value of layers) where best_layer_hinge is reached", square);
-    document.dataset(base, "mean_hinge", {K, K}, matrix(m.mean), "pooled hinge loss, mean over layers x timesteps", square);
-    document.dataset(base, "best_cell_hinge", {K, K}, matrix(m.best_cell),
-                     "pooled hinge loss, best-cell summary: the lowest over layers x timesteps", square);
-    if (m.has_null)
-      for (const auto which : {analysis::PairSummary::best_cell, analysis::PairSummary::best_layer, analysis::PairSummary::mean}) {
-        const std::string name = analysis::pair_summary_name(which);
-        document.dataset(base, name + "_p", {K, K}, matrix(m.summary_p(which)),
-                         fmt::format("permutation p-value of the {} summary against its own chance level", name), square);
-      }
-  }
-  return tables;
 }
 
 void add_pairwise_outputs(io::OutputSet& set, const std::string& prefix, const PairwiseTables& tables,

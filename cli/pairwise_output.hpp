@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "analysis/pairwise_tables.hpp"
 #include "wamsep/pairwise.hpp"
 #include "wamsep/pairwise_grouping.hpp"
 #include "wamsep/steerability.hpp"
@@ -17,22 +18,13 @@ namespace wam::cli {
 
 std::string matrix_text(const analysis::PairwiseMatrix& matrix, analysis::PairSummary summary, bool markdown);
 
-// OUT.csv (every set x layer x timestep), OUT_best-layer.csv, OUT_mean.csv and OUT_best-cell.csv
-// (the matrices, with p-values), OUT_pairs.csv (model, perturbation, source_task, target_task,
-// hinge_loss (best cell), p_value, n_pairs, best_layer, best_timestep, summary: the input format of
-// `predict --cases`, which groups them as the run did), OUT.h5 (the rows, and per model x perturbation
-// the [task, task, layer, timestep] array and the summaries with their axes' labels), OUT.json (the
-// options and what every file holds).
-struct PairwiseTables {
-  io::ResultTable rows, best_layer, mean, best_cell, pairs;
-  io::Hdf5Document matrices;
-};
-PairwiseTables pairwise_tables(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups, double alpha,
-                               const analysis::PairwiseRun& run);
+// The tables and matrices of a pairwise run (analysis/pairwise_tables.hpp).
+using analysis::pair_cases_table;
+using analysis::pairwise_tables;
+using analysis::PairwiseTables;
 // The seven files as members of the set (the tables must outlive its write()).
 void add_pairwise_outputs(io::OutputSet& set, const std::string& prefix, const PairwiseTables& tables,
                           const io::Metadata& metadata);
-io::ResultTable pair_cases_table(const std::vector<analysis::PairwiseMatrix>& matrices, analysis::PairSummary summary);
 
 // The groups themselves: analysis::group_matrices (wamsep/pairwise_grouping.hpp).
 using analysis::GroupingRule;

@@ -7,6 +7,24 @@
 namespace wamsep {
 namespace {
 
+// One cell of a sweep row as Python gives it: a str, an int (booleans as 0 / 1), a float, or a
+// float64 array of `width` for a vector column.
+py::object row_cell(const analysis::ColumnSpec<analysis::SweepRow>::Getter& getter, const analysis::SweepRow& row, Eigen::Index width) {
+  return std::visit(
+      [&](auto get) -> py::object {
+        using T = std::decay_t<decltype(get(row))>;
+        if constexpr (std::is_same_v<T, std::string>) return text(get(row));
+        else if constexpr (std::is_same_v<T, bool>) return py::int_(std::int64_t{get(row) ? 1 : 0});
+        else if constexpr (std::is_same_v<T, Eigen::VectorXd>) {
+          Eigen::VectorXd padded = Eigen::VectorXd::Zero(width);
+          const Eigen::VectorXd values = get(row);
+          padded.head(values.size()) = values;
+          return numpy_vector(padded);
+        } else return py::cast(get(row));
+      },
+      getter);
+}
+
 // pos and neg must not alias the same memory that changes while the GIL is released: they are
 // read-only here, and a caller that writes them from another thread meanwhile gets what numpy's
 // own GIL-free functions give.
@@ -19,15 +37,8 @@ py::dict separability(py::object pos_object, py::object neg_object, py::object p
   if (args.metric.chance.cv_folds > 0 && pairing.pairs.size() < 2)
     throw py::value_error(fmt::format("cv: {} pair{} to use; the held-out loss needs at least 2 (use cv=0)", pairing.pairs.size(),
                                       pairing.pairs.size() == 1 ? "" : "s"));
-  // The sweeps seed a task set's permutations and folds by its names (analysis/metric_sweep.cpp):
-  // model, perturbation and each task, joined by newlines.
-  std::uint64_t key = 0;
-  if (!names_object.is_none()) {
-    const auto names = name_list(names_object, "names");
-    std::string joined;
-    for (std::size_t i = 0; i < names.size(); ++i) joined += (i ? "\n" : "") + names[i];
-    key = analysis::stream_key(joined);
-  }
+  // The sweeps' key of a task set's permutations and folds: its names (model, perturbation, task).
+  const std::uint64_t key = names_object.is_none() ? 0 : analysis::task_set_key(name_list(names_object, "names"));
 
   analysis::MetricResult r;
   bool non_finite = false;
@@ -48,46 +59,18 @@ py::dict separability(py::object pos_object, py::object neg_object, py::object p
     throw py::value_error("pos, neg: a contrastive direction pos - neg overflows float32; expected activations well below 1e38");
   }
 
-  // The columns of the CLI's row (analysis/sweep_table.cpp, sweep_table), for this one row: w is
-  // padded with zeros to min(k, D) directions like explained_variance_ratio, and q_value is the
-  // Benjamini-Hochberg value over this one row (= p_value).
+  // The columns of the CLI's row, from its schema (analysis/sweep_table.hpp, sweep_row_schema) without
+  // the cell's identity: w and explained_variance_ratio padded with zeros to min(k, D) directions,
+  // booleans as 0 / 1, q_value the Benjamini-Hochberg value over this one row (= p_value).
   const auto width = static_cast<Eigen::Index>(std::max<Eigen::Index>(r.explained_variance_ratio.size(), 1));
-  Eigen::VectorXd explained = Eigen::VectorXd::Zero(width), w = Eigen::VectorXd::Zero(width);
-  explained.head(r.explained_variance_ratio.size()) = r.explained_variance_ratio;
-  w.head(r.svm.w.size()) = r.svm.w;
-  py::dict out;
-  out["n_pos"] = r.n_pos;
-  out["n_neg"] = r.n_neg;
-  out["n_pairs"] = r.n_pairs;
-  out["pairing"] = analysis::pairing_name(pairing.rule);
-  out["hinge_loss"] = r.svm.mean_hinge;
-  out["accuracy"] = r.svm.accuracy;
-  out["svm_objective"] = r.svm.objective;
-  out["svm_iterations"] = static_cast<std::int64_t>(r.svm.iterations);
-  out["svm_converged"] = static_cast<std::int64_t>(r.svm.converged ? 1 : 0);
-  out["svm_duality_gap"] = r.svm.duality_gap;
-  out["explained_variance_ratio"] = numpy_vector(explained);
-  out["cos_pc1_mean_difference"] = r.cos_pc1_mean_difference;
-  out["w"] = numpy_vector(w);
-  out["b"] = r.svm.b;
-  out["point_scale"] = r.scale;
-  out["pca_rank"] = static_cast<std::int64_t>(r.pca_rank);
-  out["components"] = static_cast<std::int64_t>(r.components);
-  out["pca_method"] = wam::pca::pca_method_name(r.pca_method);
   const bool has_null = !r.null_hinge.empty();
-  if (has_null) {
-    const double q = analysis::benjamini_hochberg({r.p_value}).front();
-    out["null"] = analysis::null_kind_name(r.null_kind);
-    out["null_hinge_median"] = r.null_median;
-    out["null_hinge_q05"] = r.null_q05;
-    out["p_value"] = r.p_value;
-    out["q_value"] = q;
-    out["beats_chance"] = static_cast<std::int64_t>(q <= args.alpha ? 1 : 0);
-  }
-  if (!r.cv_fold.empty()) {
-    out["cv_hinge_loss"] = r.cv_hinge;
-    out["cv_accuracy"] = r.cv_accuracy;
-  }
+  analysis::SweepRow row;
+  row.result = &r;
+  row.pairing = analysis::pairing_name(pairing.rule);
+  if (has_null) row.q_value = analysis::benjamini_hochberg({r.p_value}).front(), row.beats_chance = row.q_value <= args.alpha;
+  py::dict out;
+  for (const auto& column : analysis::sweep_row_schema(analysis::TaskColumns::single, false, has_null, !r.cv_fold.empty()))
+    out[text(column.name)] = row_cell(column.get, row, width);
   // The arrays of the CLI's OUT.h5 for this row: points padded to the same width, labels, nulls.
   const auto n_points = static_cast<py::ssize_t>(r.points.rows());
   py::array_t<float> points({n_points, static_cast<py::ssize_t>(width)});

@@ -52,13 +52,6 @@ py::list text_list(const std::vector<std::string>& values) {
   return out;
 }
 
-py::array_t<std::int64_t> numpy_int_matrix(const Eigen::MatrixXi& values) {
-  py::array_t<std::int64_t> out({values.rows(), values.cols()});
-  Eigen::Map<Eigen::Matrix<std::int64_t, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(out.mutable_data(), values.rows(),
-                                                                                           values.cols()) = values.cast<std::int64_t>();
-  return out;
-}
-
 py::dict sweep(py::object paths, py::object perturbations, py::object tasks, py::object layers, py::object timesteps, int threads,
                bool drop_nonfinite, py::kwargs kwargs) {
   const MetricArgs args = take_metric_options(kwargs, "sweep");
@@ -113,25 +106,23 @@ py::dict pairwise(py::object paths, py::object perturbations, py::object tasks, 
   }
   py::list matrices;
   for (const auto& m : pairs.matrices) {
-    // Named as the arrays under /pairwise/<model>/<perturbation>/ of the CLI's OUT.h5.
+    // The arrays under /pairwise/<model>/<perturbation>/ of the CLI's OUT.h5, from the same schema
+    // (analysis/pairwise_tables.hpp), and the argmin cells and pair counts that the file leaves out.
     py::dict matrix;
-    const auto K = static_cast<py::ssize_t>(m.tasks.size());
     matrix["model"] = text(m.model);
     matrix["perturbation"] = text(m.perturbation);
-    matrix["tasks"] = numpy_strings(m.tasks);
-    matrix["layers"] = numpy_array(std::vector<std::int64_t>(m.layers.begin(), m.layers.end()), {static_cast<py::ssize_t>(m.layers.size())});
-    matrix["timesteps"] = numpy_array(m.timesteps, {static_cast<py::ssize_t>(m.timesteps.size())});
-    matrix["hinge"] = numpy_array(m.hinge, {K, K, static_cast<py::ssize_t>(m.layers.size()), static_cast<py::ssize_t>(m.timesteps.size())});
-    matrix["best_layer_hinge"] = numpy_matrix(m.best_layer);
-    matrix["best_layer_index"] = numpy_int_matrix(m.best_layer_index);
-    matrix["mean_hinge"] = numpy_matrix(m.mean);
-    matrix["best_cell_hinge"] = numpy_matrix(m.best_cell);
-    matrix["best_cell_layer"] = numpy_int_matrix(m.best_cell_layer);
-    matrix["best_cell_timestep"] = numpy_matrix(m.best_cell_timestep);
-    matrix["n_pairs"] = numpy_int_matrix(m.n_pairs);
-    if (m.has_null)
-      for (const auto which : {analysis::PairSummary::best_cell, analysis::PairSummary::best_layer, analysis::PairSummary::mean})
-        matrix[text(std::string(analysis::pair_summary_name(which)) + "_p")] = numpy_matrix(m.summary_p(which));
+    for (const auto& array : analysis::pairwise_matrix_arrays(m)) {
+      const auto& dataset = array.dataset;
+      const std::vector<py::ssize_t> shape(dataset.shape.begin(), dataset.shape.end());
+      std::visit(
+          [&](const auto& values) {
+            using T = typename std::decay_t<decltype(values)>::value_type;
+            if constexpr (std::is_same_v<T, std::string>) matrix[text(dataset.name)] = numpy_strings(values);
+            else if constexpr (std::is_same_v<T, double> || std::is_same_v<T, std::int64_t>) matrix[text(dataset.name)] = numpy_array(values, shape);
+            else throw std::logic_error("pairwise: an array of an unexpected type: " + dataset.name);
+          },
+          dataset.values);
+    }
     matrices.append(matrix);
   }
   py::dict out;
