@@ -1,6 +1,6 @@
 #pragma once
-// The one table from the library's parameters (io/error.hpp, Parameter) to the CLI options that
-// set them, and the line the CLI prints for a ParameterError: a usage error, exit 2.
+// The CLI option of each of the library's parameters (Parameter: the list in
+// wamsep/parameter_list.hpp), and the line the CLI prints for a ParameterError: a usage error, exit 2.
 #include <string>
 
 #include "wamsep/error.hpp"

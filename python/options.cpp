@@ -142,29 +142,9 @@ void check_threads(int threads) {
 }
 
 const char* keyword_of(Parameter parameter) {
-  switch (parameter) {
-    case Parameter::selection_perturbations: return "perturbations";
-    case Parameter::selection_tasks: return "tasks";
-    case Parameter::selection_layers: return "layers";
-    case Parameter::selection_timesteps: return "timesteps";
-    case Parameter::metric_scaling: return "scale";
-    case Parameter::metric_components: return "components";
-    case Parameter::metric_C: return "C";
-    case Parameter::metric_tolerance: return "svm_tolerance";
-    case Parameter::metric_max_iterations: return "max_iterations";
-    case Parameter::metric_permutations: return "permutations";
-    case Parameter::metric_cv_folds: return "cv";
-    case Parameter::metric_memory_bytes: return "memory";
-    case Parameter::pair_summary: return "summary";
-    case Parameter::link_rule: return "rule";
-    case Parameter::basis_k: return "k";
-    case Parameter::basis_oversampling: return "oversampling";
-    case Parameter::basis_power_iterations: return "power_iterations";
-    case Parameter::basis_threads: return "threads";
-    case Parameter::basis_memory_bytes: return "memory";
-    case Parameter::basis_layer_groups: return "layer_groups";
-    default: return parameter_name(parameter);  // no keyword of the binding: the library's name
-  }
+  const ParameterSpelling* spelling = parameter_spelling(parameter);
+  // No keyword of the binding: the library's name.
+  return spelling != nullptr && spelling->keyword != nullptr ? spelling->keyword : parameter_name(parameter);
 }
 
 }  // namespace wamsep

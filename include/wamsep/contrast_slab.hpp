@@ -10,7 +10,7 @@ struct ContrastSlab {
   int layer_position = 0;
   int timestep_position = 0;
   // The pairs used: [first_pair, first_pair + pair_count) of the slab's pairing; pair_count < 0: all
-  // (a distributed basis splits a slab's rows into chunks: analysis/distributed_basis.cpp).
+  // (run_basis_sweep on the ranks of a distributed job splits a slab's rows into chunks).
   std::int64_t first_pair = 0, pair_count = -1;
 };
 

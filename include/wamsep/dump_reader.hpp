@@ -16,7 +16,7 @@ class DumpSet {
   static DumpSet open(const std::vector<std::string>& paths);
   // Opens what it can and records every problem found in `problems` instead of throwing.
   static DumpSet open_collecting(const std::vector<std::string>& paths, std::vector<std::string>& problems);
-  // The same for one dump held in memory (HDF5's core driver; io/dump_image.cpp): `name` stands
+  // The same for one dump held in memory (HDF5's core driver): `name` stands
   // for the file's path in messages. For the fuzzer and for readers that already hold the bytes.
   static DumpSet open_image(const std::string& name, const void* data, std::size_t size,
                             std::vector<std::string>& problems);
@@ -49,7 +49,7 @@ class DumpSet {
   std::vector<std::string> scan_values(std::size_t entry) const;
   // Layouts data/FORMAT.md advises against (chunks that split a slab read, gzip on a large dump,
   // variable-length string attributes): one printable line each, naming the file and the object.
-  // Metadata only (io/layout_advice.cpp).
+  // Reads metadata only.
   std::vector<std::string> layout_warnings() const;
 
   struct State;  // defined in io/dump_state.hpp, internal to io/

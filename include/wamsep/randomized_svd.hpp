@@ -10,7 +10,7 @@ namespace wam::pca {
 struct RandomizedSvdOptions {
   int k = 64;
   int oversampling = 10;        // p
-  int power_iterations = -1;    // q; -1 = documented default (see .cpp)
+  int power_iterations = -1;    // q; -1: the library's default, q = 3
   std::uint64_t seed = 20260101;
   int threads = 1;              // result identical for any value
 };

@@ -58,7 +58,7 @@ inline constexpr double kMaxSvmTolerance = 0.1;   // svm.tolerance: (0, 0.1]
 inline constexpr int kMaxPermutations = 100000;   // chance.permutations: 0 to 100000
 inline constexpr int kMaxCvFolds = 100;           // chance.cv_folds: 0 (none) or 2 to 100
 
-// liblinear's check_parameter for the metric: throws ParameterError (io/error.hpp) naming the
+// liblinear's check_parameter for the metric: throws ParameterError (wamsep/error.hpp) naming the
 // first field of `options` out of range: svm.C, pca.k, svm.tolerance, svm.max_iterations (>= 1),
 // chance.permutations, chance.cv_folds, scaling (a PointScaling value). NaN and inf are out of
 // every range. measure_separability and run_metric_sweep call it first; a caller may call it to

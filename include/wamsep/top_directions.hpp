@@ -21,14 +21,14 @@ struct DirectionsOptions {
 
 // How the directions were computed: the P x P Gram matrix X X' (cost ~ P^2 D / 2), the D x D
 // covariance X' X (more rows than columns: ~ P D^2 / 2), or the matrix-free block Krylov method on
-// the covariance (~ 2 P D per product, pca/block_krylov.cpp), which top_directions tries first
+// the covariance (~ 2 P D per product), which top_directions tries first
 // above kKrylovRows rows and keeps where its residual certificate holds within a product budget
 // smaller than the explicit route's cost. All three are exact to the same tolerance.
 enum class PcaMethod { gram, covariance, krylov };
 const char* pca_method_name(PcaMethod method);
 
 struct Directions {
-  Eigen::MatrixXd V;                         // D x k orthonormal columns (fewer if rank < k: padded, see .cpp)
+  Eigen::MatrixXd V;                         // D x k; the columns past `rank` hold no direction of the data
   Eigen::VectorXd singular_values;           // k
   Eigen::VectorXd explained_variance_ratio;  // k: sigma_i^2 / total squared norm (of centred data if center)
   Eigen::VectorXd mean_difference;           // D: mean of the d_k
