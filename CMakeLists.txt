@@ -1,5 +1,14 @@
 cmake_minimum_required(VERSION 3.20)
-project(wam_separability VERSION 0.1.0 LANGUAGES C CXX)
+# The version is written once, in the Python package's python/wamsep/_version.py (which
+# `pip install ./python` reads too: pyproject.toml); the project takes it from there and generates
+# wamsep/version.hpp (the CLI's `--version` and the outputs' "tool", the extension's __version__).
+file(STRINGS python/wamsep/_version.py wam_version_line REGEX "^__version__ = \"[0-9]+\\.[0-9]+\\.[0-9]+\"$")
+string(REGEX REPLACE "^__version__ = \"([0-9.]+)\"$" "\\1" WAM_VERSION "${wam_version_line}")
+if(NOT WAM_VERSION MATCHES "^[0-9]+\\.[0-9]+\\.[0-9]+$")
+  message(FATAL_ERROR "python/wamsep/_version.py: expected a line __version__ = \"X.Y.Z\"")
+endif()
+project(wam_separability VERSION ${WAM_VERSION} LANGUAGES C CXX)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS python/wamsep/_version.py)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -69,7 +78,9 @@ endif()
 
 # The public API (include/wamsep/, installed) and the HDF5 headers, which only io/ may see.
 add_library(wam_api INTERFACE)
+configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/wamsep/version.hpp @ONLY)
 target_include_directories(wam_api INTERFACE $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                             $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(wam_api INTERFACE Eigen3::Eigen)
 # The public types hold Eigen matrices made inside the library (built with -march=native: 64-byte

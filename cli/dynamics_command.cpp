@@ -3,6 +3,7 @@
 #include <cmath>
 #include <fmt/format.h>
 
+#include "wamsep/version.hpp"
 #include "analysis/dump_dynamics.hpp"
 #include "cli/command.hpp"
 #include "cli/option_groups.hpp"
@@ -133,7 +134,7 @@ int run_dynamics(const std::vector<std::string>& args) {
   for (const auto& warning : warnings) fmt::print(stderr, "wam-separability: warning: {}\n", io::printable(warning));
 
   if (!output.empty()) {
-    io::Metadata metadata = {{"tool", "wam-separability 0.1.0"}, {"command", "dynamics"}};
+    io::Metadata metadata = {{"tool", kToolVersion}, {"command", "dynamics"}};
     input.add_metadata(metadata);
     metadata.emplace_back("basis_file", basis_path);
     selected.add_metadata(metadata, SelectionOptions::selected_axes(dumps, groups));

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <fmt/format.h>
 
+#include "wamsep/version.hpp"
 #include "analysis/wa_lqr_gains.hpp"
 #include "cli/command.hpp"
 #include "cli/contained_open.hpp"
@@ -107,7 +108,7 @@ int run_lqr(const std::vector<std::string>& args) {
   const auto gains = analysis::compute_wa_lqr_gains(dynamics, bases, lqr);
   if (!output.empty()) {
     io::Metadata metadata = {
-        {"tool", "wam-separability 0.1.0"}, {"command", "lqr"}, {"basis_file", files[0]}, {"dynamics_file", files[1]},
+        {"tool", kToolVersion}, {"command", "lqr"}, {"basis_file", files[0]}, {"dynamics_file", files[1]},
         {"model", dynamics.model}, {"perturbation", perturbation.empty() ? dynamics.perturbation : perturbation},
         {"task", task.empty() ? dynamics.task : task}, {"dynamics_source", dynamics.source},
         {"q", lqr.q}, {"q_feature", lqr.q_feature},

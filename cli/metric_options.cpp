@@ -1,3 +1,4 @@
+#include "wamsep/version.hpp"
 #include "cli/metric_options.hpp"
 
 #include <algorithm>
@@ -63,7 +64,7 @@ std::vector<std::string> MetricCliOptions::note_warnings(const io::DumpSet& dump
 }
 
 io::Metadata MetricCliOptions::metadata(const std::string& command, const RunRecord& run) const {
-  io::Metadata metadata{{"tool", "wam-separability 0.1.0"}, {"command", command}};
+  io::Metadata metadata{{"tool", kToolVersion}, {"command", command}};
   InputOptions::add_metadata(metadata);
   SelectionOptions::add_metadata(metadata, run.axes);
   MetricModelOptions::add_metadata(metadata);

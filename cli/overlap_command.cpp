@@ -1,6 +1,7 @@
 // wam-separability overlap DYNAMICS.h5... -o OUT : Fig. 6b, the overlap of the maps' top right singular subspaces.
 #include <fmt/format.h>
 
+#include "wamsep/version.hpp"
 #include "analysis/dynamics_overlap.hpp"
 #include "cli/command.hpp"
 #include "cli/contained_open.hpp"
@@ -88,7 +89,7 @@ int run_overlap(const std::vector<std::string>& args) {
   if (!warning.empty()) fmt::print(stderr, "wam-separability: warning: {}\n", warning);
 
   if (!output.empty()) {
-    io::Metadata metadata = {{"tool", "wam-separability 0.1.0"}, {"command", "overlap"}, {"files", files},
+    io::Metadata metadata = {{"tool", kToolVersion}, {"command", "overlap"}, {"files", files},
                              {"top", std::int64_t{top}}, {"sources", sources}, {"bases", bases.empty() ? std::string("none") : bases},
                              {"compared_in", overlap.lifted ? std::string("activation space (V_l W)") : std::string("latent coordinates")},
                              {"space_dim", std::int64_t{overlap.space_dim}}, {"chance", overlap.chance},

@@ -14,6 +14,7 @@ install(TARGETS wam_separability wam_api wam_io wam_pca wam_svm wam_analysis
         EXPORT wam_separability_targets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/wamsep DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(FILES ${PROJECT_BINARY_DIR}/include/wamsep/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/wamsep)
 
 set(WAM_PACKAGE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/wam_separability)
 install(EXPORT wam_separability_targets NAMESPACE wam_separability:: DESTINATION ${WAM_PACKAGE_DIR}

@@ -45,7 +45,6 @@ if(WAM_BUILD_PYTHON)
     sweep_bindings.cpp
     basis_bindings.cpp)
   target_link_libraries(wamsep PRIVATE wam_analysis fmt::fmt wam_warnings)
-  target_compile_definitions(wamsep PRIVATE WAMSEP_VERSION="${PROJECT_VERSION}")
   # The libraries' symbols stay inside the module (nothing else in the process can bind to them).
   target_link_options(wamsep PRIVATE -Wl,--exclude-libs,ALL)
   set_target_properties(wamsep PROPERTIES

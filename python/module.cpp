@@ -5,9 +5,7 @@
 
 #include <fmt/format.h>
 
-#ifndef WAMSEP_VERSION
-#define WAMSEP_VERSION "0"
-#endif
+#include "wamsep/version.hpp"
 
 PYBIND11_MODULE(_core, m) {
   namespace py = pybind11;
@@ -22,7 +20,7 @@ PYBIND11_MODULE(_core, m) {
       "benjamini_hochberg(p)                           q-values\n\n"
       "Errors: ValueError for a bad argument or option value (the CLI's exit 2), wamsep.InputError (an OSError)\n"
       "for a bad input file (exit 1), each with the library's one-line message.";
-  m.attr("__version__") = WAMSEP_VERSION;
+  m.attr("__version__") = wam::kVersion;
 
   // wam::InputError: a problem with an input file (the CLI's exit 1). wam::ParameterError: a bad
   // option value (the CLI's exit 2), a ValueError here, named by the binding's keyword.
