@@ -5,7 +5,7 @@ wam_layer_library(wam_analysis LAYER analysis
     dynamics_overlap.cpp linear_map_fit.cpp metric_sweep.cpp pairing.cpp pairwise.cpp pairwise_grouping.cpp point_scaling.cpp
     result_bytes.cpp separability_metric.cpp significance.cpp slab_buffer.cpp slab_pipeline.cpp steerability.cpp subspace_basis.cpp sweep_memory.cpp
     subspace_overlap.cpp sweep_table.cpp sweep_warnings.cpp synthetic_dump.cpp task_grouping.cpp wa_lqr.cpp wa_lqr_gains.cpp work_split.cpp
-    pairwise_tables.cpp
+    pairwise_tables.cpp basis_sweep.cpp
   EXPORTED_HEADERS
     basis_file.hpp column_table.hpp contrast_rows.hpp distributed_basis.hpp dump_dynamics.hpp dynamics_overlap.hpp linear_map_fit.hpp pairing.hpp
     random_stream.hpp significance.hpp subspace_overlap.hpp sweep_table.hpp sweep_warnings.hpp synthetic_dump.hpp wa_lqr_gains.hpp

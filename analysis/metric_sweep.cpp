@@ -57,6 +57,13 @@ std::vector<TaskGroup> select_task_groups(const io::DumpSet& dumps, const SweepS
   return groups;
 }
 
+std::vector<TaskSet> single_task_sets(const std::vector<TaskGroup>& groups) {
+  std::vector<TaskSet> sets;
+  for (std::size_t g = 0; g < groups.size(); ++g)
+    for (std::size_t e : groups[g].entries) sets.push_back({g, {e}});
+  return sets;
+}
+
 namespace {
 
 // New index of every sample once the dropped ones are removed (-1 for a dropped one).
@@ -148,6 +155,45 @@ void read_slab(const io::DumpSet& dumps, const std::vector<std::size_t>& entries
   throw std::logic_error(fmt::format("separability: {} although every input value is finite", detected.what()));
 }
 
+// The samples and pairs of every entry of the groups that the sweep uses (what drop_non_finite_samples left).
+std::vector<UsedSamples> used_samples_of(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups) {
+  static const std::vector<std::int64_t> none;
+  std::vector<UsedSamples> used(dumps.entries().size());
+  for (const auto& group : groups)
+    for (std::size_t i = 0; i < group.entries.size(); ++i) {
+      const std::size_t e = group.entries[i];
+      used[e] = used_samples(dumps.entries()[e], i < group.dropped_pos.size() ? group.dropped_pos[i] : none,
+                             i < group.dropped_neg.size() ? group.dropped_neg[i] : none);
+    }
+  return used;
+}
+
+// A held-out loss needs two pairs in every set (after drop_non_finite_samples): says so before any read.
+void require_held_out_pairs(const io::DumpSet& dumps, const std::vector<TaskSet>& sets, const std::vector<UsedSamples>& used,
+                            int cv_folds) {
+  for (const auto& set : sets) {
+    std::size_t pairs = 0;
+    for (std::size_t e : set.entries) pairs += used[e].pairs.size();
+    if (pairs < 2) {
+      const auto& entry = dumps.entries()[set.entries.front()];
+      throw InputError(fmt::format("{}: {}: {} pair{} to use; the held-out loss ({} = {}) needs at least 2",
+                                   dumps.file_of(entry).path, entry.group_path, pairs, pairs == 1 ? "" : "s",
+                                   parameter_name(Parameter::metric_cv_folds), cv_folds));
+    }
+  }
+}
+
+// The random streams of a set's null and folds are named by the set (task_set_key), not by its position.
+std::vector<std::uint64_t> stream_keys(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups, const std::vector<TaskSet>& sets) {
+  std::vector<std::uint64_t> keys;
+  for (const auto& set : sets) {
+    std::vector<std::string> names{groups[set.group].model, groups[set.group].perturbation};
+    for (std::size_t e : set.entries) names.push_back(dumps.entries()[e].task);
+    keys.push_back(task_set_key(names));
+  }
+  return keys;
+}
+
 }  // namespace
 
 std::int64_t drop_non_finite_samples(const io::DumpSet& dumps, std::vector<TaskGroup>& groups) {
@@ -176,29 +222,10 @@ std::int64_t drop_non_finite_samples(const io::DumpSet& dumps, std::vector<TaskG
 SweepPlan plan_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups, const std::vector<TaskSet>& sets,
                             const MetricOptions& options) {
   check_metric_options(options);
-  static const std::vector<std::int64_t> none;
   SweepPlan plan;
-  auto& used = plan.used;
-  used.resize(dumps.entries().size());
-  for (const auto& group : groups)
-    for (std::size_t i = 0; i < group.entries.size(); ++i) {
-      const std::size_t e = group.entries[i];
-      used[e] = used_samples(dumps.entries()[e], i < group.dropped_pos.size() ? group.dropped_pos[i] : none,
-                             i < group.dropped_neg.size() ? group.dropped_neg[i] : none);
-    }
-
-  // A held-out loss needs two pairs in every set (after drop_non_finite_samples): say so before any read.
-  if (options.chance.cv_folds > 0)
-    for (const auto& set : sets) {
-      std::size_t pairs = 0;
-      for (std::size_t e : set.entries) pairs += used[e].pairs.size();
-      if (pairs < 2) {
-        const auto& entry = dumps.entries()[set.entries.front()];
-        throw InputError(fmt::format("{}: {}: {} pair{} to use; the held-out loss ({} = {}) needs at least 2",
-                                     dumps.file_of(entry).path, entry.group_path, pairs, pairs == 1 ? "" : "s",
-                                     parameter_name(Parameter::metric_cv_folds), options.chance.cv_folds));
-      }
-    }
+  plan.used = used_samples_of(dumps, groups);
+  const auto& used = plan.used;
+  if (options.chance.cv_folds > 0) require_held_out_pairs(dumps, sets, used, options.chance.cv_folds);
 
   plan.cells.assign(sets.size(), 0);
   plan.groups.resize(groups.size());
@@ -243,12 +270,7 @@ SweepPlan plan_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGrou
       }
   }
 
-  // The random streams of a set's null and folds are named by the set, not by its position.
-  for (const auto& set : sets) {
-    std::string name = groups[set.group].model + '\n' + groups[set.group].perturbation;
-    for (std::size_t e : set.entries) name += '\n' + dumps.entries()[e].task;
-    plan.keys.push_back(stream_key(name));
-  }
+  plan.keys = stream_keys(dumps, groups, sets);
   return plan;
 }
 
@@ -293,12 +315,18 @@ SweepResults execute_metric_sweep(const SweepPlan& plan, const io::DumpSet& dump
   return out;
 }
 
+SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups, const std::vector<TaskSet>& sets,
+                              const MetricOptions& options, const RunContext& context) {
+  const auto plan = plan_metric_sweep(dumps, groups, sets, options);
+  if (context.split != nullptr)
+    return execute_metric_sweep_distributed(plan, dumps, sets, options, context.threads, context.progress, *context.split);
+  return execute_metric_sweep(plan, dumps, sets, options, context.threads, context.progress);
+}
+
 SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
                               const std::vector<TaskSet>& sets, const MetricOptions& options, int threads,
                               const std::function<void(std::int64_t, std::int64_t)>& progress) {
-  const auto plan = plan_metric_sweep(dumps, groups, sets, options);
-  if (const WorkSplit* split = work_split()) return execute_metric_sweep_distributed(plan, dumps, sets, options, threads, progress, *split);
-  return execute_metric_sweep(plan, dumps, sets, options, threads, progress);
+  return run_metric_sweep(dumps, groups, sets, options, RunContext{threads, progress, nullptr});
 }
 
 }  // namespace wam::analysis

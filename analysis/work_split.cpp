@@ -3,13 +3,6 @@
 #include <algorithm>
 
 namespace wam::analysis {
-namespace {
-const WorkSplit* installed = nullptr;
-}
-
-const WorkSplit* work_split() { return installed; }
-void set_work_split(const WorkSplit* split) { installed = split; }
-
 std::pair<std::size_t, std::size_t> share_of(std::size_t count, int rank, int ranks) {
   const auto r = static_cast<std::size_t>(std::max(rank, 0)), n = static_cast<std::size_t>(std::max(ranks, 1));
   const std::size_t base = count / n, extra = count % n;  // ranks n - extra .. n - 1 take base + 1

@@ -1,7 +1,8 @@
 #pragma once
 // How the work of one run is split between the processes of a distributed job (the ranks of an MPI
-// job, README "MPI"). The analysis layer knows only this interface: the plain build installs none
-// (one process does everything) and never sees MPI; the MPI build's cli installs parallel/'s.
+// job, README "MPI"). The analysis layer knows only this interface, given to each run in its
+// RunContext (wamsep/run_context.hpp): the plain build passes none (one process does everything)
+// and never sees MPI; the MPI build's cli passes parallel/'s.
 //
 // What a rank computes is fixed by the work's own indices (slab s, row chunk c), never by timing,
 // and the results are put together in that index order on every rank: the outputs do not depend on
@@ -24,10 +25,6 @@ class WorkSplit {
   // this rank's alone, so it is reported at once, naming the rank, and ends the job.
   virtual void own_share_failed() const {}
 };
-
-// The process-wide split; null (the default): this process is the whole job.
-const WorkSplit* work_split();
-void set_work_split(const WorkSplit* split);
 
 // Items [first, last) of `count` for `rank` of `ranks`: contiguous, in index order, sizes differing
 // by at most one (the last ranks get the larger ones), so the last items belong to the last rank.

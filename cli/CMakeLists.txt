@@ -5,7 +5,7 @@ add_library(wam_cli_objects OBJECT
   analyze_command.cpp basis_command.cpp calibration.cpp child_process.cpp command.cpp contained_open.cpp deprecated_options.cpp dynamics_command.cpp
   figure_renderer.cpp inspect_command.cpp lqr_command.cpp metric_options.cpp name_suggestion.cpp option_groups.cpp option_lists.cpp output_option.cpp
   overlap_command.cpp
-  rank_inputs.cpp
+  rank_inputs.cpp rank_output.cpp
   pairwise_command.cpp parameter_flags.cpp
   pairwise_output.cpp predict_command.cpp report_markdown.cpp report_parts.cpp separability_command.cpp synth_command.cpp
   text_table.cpp)

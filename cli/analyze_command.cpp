@@ -72,7 +72,7 @@ int run_analyze(const std::vector<std::string>& args) {
     if (const auto problem = figure_stack_problem()) throw FigureError(*problem);
   if (!outcomes_path.empty())
     if (auto refusal = io::refuse_input_file(outcomes_path, "a CSV file")) throw InputError(*refusal);
-  metric.metric();
+  const auto metric_options = metric.metric();
   const auto dumps = metric.open_dumps();
   auto inputs = metric.files;
   if (!outcomes_path.empty()) inputs.push_back(outcomes_path);
@@ -83,7 +83,7 @@ int run_analyze(const std::vector<std::string>& args) {
     throw InputError(fmt::format("{}: cannot create the report folder: {}", output, error ? error.message() : "not a folder"));
   const std::string dir = (std::filesystem::path(output) / "").string();
 
-  const auto sweep = run_pairwise_sweep(metric, dumps);
+  const auto sweep = run_pairwise_sweep(metric, metric_options, dumps);
   const auto& groups = sweep.groups;
   const auto& run = sweep.run;
   std::vector<analysis::TaskSet> singles;

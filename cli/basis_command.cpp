@@ -5,9 +5,8 @@
 #include <fmt/ranges.h>
 #include <set>
 
-#include "analysis/pairing.hpp"
+#include "wamsep/version.hpp"
 #include "analysis/basis_file.hpp"
-#include "analysis/distributed_basis.hpp"
 #include "wamsep/subspace_basis.hpp"
 #include "cli/command.hpp"
 #include "cli/contained_open.hpp"
@@ -136,116 +135,105 @@ std::string rank_warning(const std::vector<analysis::BasisJob>& jobs, const std:
       io::format_number(job.timestep), bases[first].rank, bases[first].n_rows));
 }
 
-std::int64_t job_rows(const io::DumpSet& dumps, const analysis::BasisJob& job) {
-  std::int64_t rows = 0;
-  for (const auto& slab : job.slabs()) {
-    const auto& entry = dumps.entries()[slab.entry];
-    rows += static_cast<std::int64_t>(analysis::contrast_pairs(entry).pairs.size()) * std::max<std::int64_t>(1, entry.rows_per_sample);
-  }
-  return rows;
-}
-
-}  // namespace
-
-int run_basis(const std::vector<std::string>& args) {
+// The basis command's options.
+struct BasisCli {
   InputOptions input;
   SelectionOptions selected;
   ThreadsOption threads;
   std::string layer_groups_text, memory_text = "512M", output;
   analysis::BasisOptions basis;
   bool pool_tasks = false, markdown = false;
+
+  void add_to(po::options_description& options) {
+    input.add_files_to(options, true);
+    selected.add_to(options, "layer indices and ranges, e.g. 0-9,27 (a range selects the stored layers inside it): one basis per "
+                             "layer (default: all stored)");
+    options.add_options()("layer-groups", po::value(&layer_groups_text),
+        "pool the rows of several layers, real indices, e.g. 0-9,10-19,20-29 (',' between groups, '+' joins parts); a range "
+        "pools the stored layers inside it")(
+        "pool-tasks", po::bool_switch(&pool_tasks), "one basis per perturbation from all selected tasks' rows")(
+        ",k", po::value(&basis.svd.k)->default_value(basis.svd.k), "rank k of each basis")(
+        "oversampling", po::value(&basis.svd.oversampling)->default_value(basis.svd.oversampling), "oversampling p")(
+        "power-iterations", po::value(&basis.svd.power_iterations)->default_value(basis.svd.power_iterations),
+        fmt::format("power iterations q: at most q + 1 passes over the rows, fewer once the Krylov basis spans all D columns (-1: the library default, q = {})", kLibraryPowerIterations).c_str())(
+        "seed", seed_value(basis.svd.seed, "--seed"), "random seed of the test matrix");
+    threads.add_to(options);
+    options.add_options()(
+        "memory", po::value(&memory_text)->default_value(memory_text), "budget for the row-block buffers, e.g. 512M, 2G (K/M/G = 1024^n bytes)")(
+        "output,o", po::value(&output), "write the bases to OUT.h5")(
+        "markdown", po::bool_switch(&markdown), "print the summary as a Markdown table");
+    input.add_containment_to(options);
+  }
+};
+
+// OUT.h5's root attributes: the inputs, the selection and the options that determine the bases.
+io::Metadata basis_metadata(const BasisCli& cli, const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups,
+                            const std::vector<analysis::BasisJob>& jobs, const std::vector<analysis::SubspaceBasis>& bases,
+                            bool grouped, const std::string& warning) {
+  const auto& svd = cli.basis.svd;
+  io::Metadata metadata = {{"tool", kToolVersion}, {"command", "basis"}};
+  cli.input.add_metadata(metadata);
+  auto axes = SelectionOptions::selected_axes(dumps, groups);
+  if (grouped) axes.layers = layers_in_groups(jobs);
+  cli.selected.add_metadata(metadata, axes);
+  const std::int64_t power_iterations = svd.power_iterations >= 0 ? svd.power_iterations : kLibraryPowerIterations;
+  metadata.insert(metadata.end(), {
+      {"layer_groups", cli.layer_groups_text.empty() ? std::string("none") : cli.layer_groups_text},
+      {"layer_groups_selected", grouped ? io::Value(selected_layer_groups(jobs)) : io::Value("none")},
+      {"pool_tasks", cli.pool_tasks},
+      {"k", std::int64_t{svd.k}},
+      {"oversampling", std::int64_t{svd.oversampling}},
+      {"power_iterations", power_iterations},
+      {"passes", std::int64_t{bases.empty() ? 0 : bases.front().passes}},
+      {"seed", svd.seed},
+      {"memory", cli.memory_text},
+      {"memory_bytes", cli.basis.memory_bytes},
+      {"rows", "d = x+ - x-: unpooled row tau of pos sample i minus row tau of neg sample j per pair (i, j); pooled sets where a dump has no rows"},
+      {"pairing", "explicit pairs if present; by index if N+ = N-; else cyclic (k mod N+, k mod N-)"},
+      {"explained_variance", "cumulative sigma_i^2 / ||A||_F^2, uncentred"},
+      {"rank_tolerance", analysis::kRankTolerance},
+      {"rank", "numerical rank of each basis' rows, at most k: singular values above rank_tolerance x sigma_1; V's columns past it are arbitrary"},
+      {"warnings", warning.empty() ? std::vector<std::string>{} : std::vector<std::string>{warning}}});
+  return metadata;
+}
+
+}  // namespace
+
+int run_basis(const std::vector<std::string>& args) {
+  BasisCli cli;
   po::options_description options("basis options");
-  input.add_files_to(options, true);
-  selected.add_to(options, "layer indices and ranges, e.g. 0-9,27 (a range selects the stored layers inside it): one basis per "
-                          "layer (default: all stored)");
-  options.add_options()("layer-groups", po::value(&layer_groups_text),
-      "pool the rows of several layers, real indices, e.g. 0-9,10-19,20-29 (',' between groups, '+' joins parts); a range "
-      "pools the stored layers inside it")(
-      "pool-tasks", po::bool_switch(&pool_tasks), "one basis per perturbation from all selected tasks' rows")(
-      ",k", po::value(&basis.svd.k)->default_value(basis.svd.k), "rank k of each basis")(
-      "oversampling", po::value(&basis.svd.oversampling)->default_value(basis.svd.oversampling), "oversampling p")(
-      "power-iterations", po::value(&basis.svd.power_iterations)->default_value(basis.svd.power_iterations),
-      fmt::format("power iterations q: at most q + 1 passes over the rows, fewer once the Krylov basis spans all D columns (-1: the library default, q = {})", kLibraryPowerIterations).c_str())(
-      "seed", seed_value(basis.svd.seed, "--seed"), "random seed of the test matrix");
-  threads.add_to(options);
-  options.add_options()(
-      "memory", po::value(&memory_text)->default_value(memory_text), "budget for the row-block buffers, e.g. 512M, 2G (K/M/G = 1024^n bytes)")(
-      "output,o", po::value(&output), "write the bases to OUT.h5")(
-      "markdown", po::bool_switch(&markdown), "print the summary as a Markdown table");
-  input.add_containment_to(options);
+  cli.add_to(options);
   po::variables_map values;
   if (!parse_options("basis", kBasisUsage, options, "files", args, values)) return kExitOk;
-  basis.svd.threads = threads.threads;
+  auto& basis = cli.basis;
+  basis.svd.threads = cli.threads.threads;
   const auto& svd = basis.svd;
-  basis.memory_bytes = parse_memory_size(memory_text);
+  basis.memory_bytes = parse_memory_size(cli.memory_text);
   analysis::check_basis_options(basis);  // ParameterError: -k, --oversampling, --power-iterations, --threads
-  input.containment.check();
+  cli.input.containment.check();
   const bool grouped = values.count("layer-groups") > 0;  // given, even as "": parse_layer_groups refuses an empty list
   if (grouped && values.count("layers")) throw UsageError("--layer-groups: give either --layers or --layer-groups, not both");
-  const auto layer_groups = grouped ? parse_layer_groups(layer_groups_text) : std::vector<std::vector<analysis::IndexRange>>{};
-  const auto selection = selected.selection();
+  const auto layer_groups = grouped ? parse_layer_groups(cli.layer_groups_text) : std::vector<std::vector<analysis::IndexRange>>{};
+  const auto selection = cli.selected.selection();
 
-  if (values.count("output")) check_output_option(output, OutputKind::file);
-  io::refuse_output_over_input("-o", output, {""}, input.files);
-  const auto dumps = input.open_dumps();
+  if (values.count("output")) check_output_option(cli.output, OutputKind::file);
+  io::refuse_output_over_input("-o", cli.output, {""}, cli.input.files);
+  const auto dumps = cli.input.open_dumps();
   for (const auto& file : dumps.files())
     if (svd.k > file.dim) throw UsageError(fmt::format("-k: {} is more than the width D = {} of {}", svd.k, file.dim, file.path));
   const auto groups = analysis::select_task_groups(dumps, selection);
-  const auto jobs = analysis::plan_basis_jobs(dumps, groups, layer_groups, pool_tasks);
-
-  // Progress in rows streamed; the passes per basis are known after the first one.
-  std::int64_t total_rows = 0, streamed = 0, passes = 4;
-  for (const auto& job : jobs) total_rows += job_rows(dumps, job);
+  const auto jobs = analysis::plan_basis_jobs(dumps, groups, layer_groups, cli.pool_tasks);
   Progress progress("basis", "rows", "all passes");
-  std::vector<analysis::SubspaceBasis> bases;
-  std::int64_t rows_before = 0;
-  if (const auto* split = analysis::work_split())  // an MPI job: every rank gets every basis
-    bases = analysis::compute_subspace_bases_distributed(dumps, jobs, basis, *split, [&](std::int64_t done, std::int64_t total) {
-      progress.update(done, total);
-    });
-  else for (const auto& job : jobs) {
-    bases.push_back(analysis::compute_subspace_basis(dumps, job, basis, [&](Eigen::Index rows) {
-      streamed += rows;
-      progress.update(std::min(streamed, total_rows * passes - 1), total_rows * passes);
-    }));
-    passes = std::max(1, bases.back().passes);
-    rows_before += bases.back().n_rows;
-    streamed = rows_before * passes;
-  }
-  if (!analysis::work_split()) progress.update(total_rows * passes, total_rows * passes);
+  const auto bases = analysis::run_basis_sweep(
+      dumps, jobs, basis, run_context(cli.threads.threads, [&](std::int64_t done, std::int64_t total) { progress.update(done, total); }));
   progress.finish();
   if (!this_rank_writes()) return kExitOk;  // rank 0 of an MPI job writes and prints
 
   const std::string warning = rank_warning(jobs, bases, svd.k);
   if (!warning.empty()) fmt::print(stderr, "wam-separability: warning: {}\n", warning);
-
-  if (!output.empty()) {
-    io::Metadata metadata = {{"tool", "wam-separability 0.1.0"}, {"command", "basis"}};
-    input.add_metadata(metadata);
-    auto axes = SelectionOptions::selected_axes(dumps, groups);
-    if (!layer_groups.empty()) axes.layers = layers_in_groups(jobs);
-    selected.add_metadata(metadata, axes);
-    const std::int64_t power_iterations = svd.power_iterations >= 0 ? svd.power_iterations : kLibraryPowerIterations;
-    metadata.insert(metadata.end(), {
-        {"layer_groups", layer_groups_text.empty() ? std::string("none") : layer_groups_text},
-        {"layer_groups_selected", layer_groups.empty() ? io::Value("none") : io::Value(selected_layer_groups(jobs))},
-        {"pool_tasks", pool_tasks},
-        {"k", std::int64_t{svd.k}},
-        {"oversampling", std::int64_t{svd.oversampling}},
-        {"power_iterations", power_iterations},
-        {"passes", std::int64_t{bases.empty() ? 0 : bases.front().passes}},
-        {"seed", svd.seed},
-        {"memory", memory_text},
-        {"memory_bytes", basis.memory_bytes},
-        {"rows", "d = x+ - x-: unpooled row tau of pos sample i minus row tau of neg sample j per pair (i, j); pooled sets where a dump has no rows"},
-        {"pairing", "explicit pairs if present; by index if N+ = N-; else cyclic (k mod N+, k mod N-)"},
-        {"explained_variance", "cumulative sigma_i^2 / ||A||_F^2, uncentred"},
-        {"rank_tolerance", analysis::kRankTolerance},
-        {"rank", "numerical rank of each basis' rows, at most k: singular values above rank_tolerance x sigma_1; V's columns past it are arbitrary"},
-        {"warnings", warning.empty() ? std::vector<std::string>{} : std::vector<std::string>{warning}}});
-    io::write_hdf5_file(output, analysis::basis_document(jobs, bases, metadata));
-  }
-  fmt::print("{}", summary_text(jobs, bases, svd.k, markdown));
+  if (!cli.output.empty())
+    io::write_hdf5_file(cli.output, analysis::basis_document(jobs, bases, basis_metadata(cli, dumps, groups, jobs, bases, !layer_groups.empty(), warning)));
+  fmt::print("{}", summary_text(jobs, bases, svd.k, cli.markdown));
   fmt::print("\nvariance captured by the top {} directions: cumulative sigma_i^2 / ||A||_F^2 of the rows d "
              "(uncentred). k = {}, p = {}, q = {}, {} passes over the rows per basis.\n",
              fmt::join(summary_tops(svd.k), " / "), svd.k, svd.oversampling, svd.power_iterations >= 0 ? svd.power_iterations : kLibraryPowerIterations,

@@ -5,10 +5,12 @@
 #include <string>
 #include <vector>
 
+#include "wamsep/version.hpp"
 #include "cli/command.hpp"
 #include "cli/contained_open.hpp"
 #include "cli/name_suggestion.hpp"
 #include "cli/parameter_flags.hpp"
+#include "cli/rank_output.hpp"
 #include "wamsep/error.hpp"
 #ifdef WAM_MPI
 #include "parallel/mpi_job.hpp"
@@ -46,7 +48,7 @@ int main(int argc, char** argv) {
 #ifdef WAM_MPI
   wam::parallel::MpiJob job(&argc, &argv);
   mpi_job = &job;
-  wam::analysis::set_work_split(&job);
+  wam::cli::set_job_split(&job);
 #endif
   const std::vector<std::string> all(argv + 1, argv + argc);
   if (all.empty() || all[0] == "-h" || all[0] == "--help" || all[0] == "help") {
@@ -55,7 +57,7 @@ int main(int argc, char** argv) {
     return all.empty() ? wam::cli::kExitUsage : wam::cli::kExitOk;
   }
   if (all[0] == "--version") {
-    fmt::print("wam-separability 0.1.0\n");
+    fmt::print("{}\n", wam::kToolVersion);
     return wam::cli::kExitOk;
   }
   for (const auto& command : wam::cli::commands()) {

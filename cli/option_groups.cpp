@@ -2,7 +2,7 @@
 
 #include <cstdlib>
 
-#include "analysis/work_split.hpp"
+#include "cli/rank_output.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -168,7 +168,7 @@ int ThreadsOption::default_threads() {
   unsigned cores = std::clamp(std::thread::hardware_concurrency(), 1u, 256u);
   // Ranks of an MPI job share their node's cores: each takes its part (the launchers say how many
   // ranks run on this node).
-  if (const auto* split = analysis::work_split(); split && split->ranks() > 1)
+  if (const auto* split = job_split(); split && split->ranks() > 1)
     for (const char* name : {"OMPI_COMM_WORLD_LOCAL_SIZE", "MPI_LOCALNRANKS", "SLURM_NTASKS_PER_NODE"})
       if (const char* value = std::getenv(name); value && std::atoi(value) > 0) {
         cores = std::max(1u, cores / static_cast<unsigned>(std::atoi(value)));

@@ -31,9 +31,9 @@ int run_pairwise_command(const std::vector<std::string>& args) {
   output = output_prefix(output, suffixes);
   if (values.count("output")) check_output_option(output, OutputKind::prefix, suffixes);
   io::refuse_output_over_input("-o", output, suffixes, metric.files);
-  metric.metric();
+  const auto metric_options = metric.metric();
   const auto dumps = metric.open_dumps();
-  const auto sweep = run_pairwise_sweep(metric, dumps);
+  const auto sweep = run_pairwise_sweep(metric, metric_options, dumps);
   const auto& run = sweep.run;
   if (!this_rank_writes()) return kExitOk;  // rank 0 of an MPI job writes and prints
   if (!output.empty()) {
@@ -63,9 +63,9 @@ int run_groups(const std::vector<std::string>& args) {
   output = output_prefix(output, suffixes);
   if (values.count("output")) check_output_option(output, OutputKind::prefix, suffixes);
   io::refuse_output_over_input("-o", output, suffixes, metric.files);
-  metric.metric();
+  const auto metric_options = metric.metric();
   const auto dumps = metric.open_dumps();
-  const auto sweep = run_pairwise_sweep(metric, dumps);
+  const auto sweep = run_pairwise_sweep(metric, metric_options, dumps);
   const auto groupings = analysis::group_matrices(dumps, sweep.groups, sweep.run.matrices, rule);
   if (!this_rank_writes()) return kExitOk;  // rank 0 of an MPI job writes and prints
   if (!output.empty()) {

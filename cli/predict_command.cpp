@@ -6,6 +6,7 @@
 #include <limits>
 #include <optional>
 
+#include "wamsep/version.hpp"
 #include "wamsep/pairwise_grouping.hpp"
 #include "wamsep/steerability.hpp"
 #include "analysis/sweep_warnings.hpp"
@@ -122,9 +123,9 @@ int run_predict(const std::vector<std::string>& args) {
     partial_cases = split.partial.size();
     cases.insert(cases.end(), split.partial.begin(), split.partial.end());
   } else {
-    metric.metric();
+    const auto metric_options = metric.metric();
     const auto dumps = metric.open_dumps();
-    const auto sweep = run_pairwise_sweep(metric, dumps);
+    const auto sweep = run_pairwise_sweep(metric, metric_options, dumps);
     record = sweep.record;
     const auto groupings = analysis::group_matrices(dumps, sweep.groups, sweep.run.matrices, rule);
     cases = group_cases(groupings, rule.summary);
@@ -135,7 +136,7 @@ int run_predict(const std::vector<std::string>& args) {
   if (!this_rank_writes()) return kExitOk;  // rank 0 of an MPI job writes and prints
   if (!output.empty()) {
     auto metadata = cases_path.empty() ? metric.metadata("predict", record)
-                                       : io::Metadata{{"tool", "wam-separability 0.1.0"},
+                                       : io::Metadata{{"tool", kToolVersion},
                                                       {"command", "predict"},
                                                       {"cases", cases_path},
                                                       {"summary", analysis::pair_summary_name(rule.summary)},

@@ -4,7 +4,7 @@
 #include <fmt/ranges.h>
 #include <fstream>
 
-#include "analysis/work_split.hpp"
+#include "cli/rank_output.hpp"
 #include "io/fnv1a.hpp"
 #include "io/printable_text.hpp"
 #include "wamsep/error.hpp"
@@ -50,7 +50,7 @@ std::string input_fingerprint(const io::DumpSet& dumps, std::size_t index) {
 }
 
 void check_inputs_agree_across_ranks(const io::DumpSet& dumps) {
-  const auto* split = analysis::work_split();
+  const auto* split = job_split();
   if (!split || split->ranks() < 2) return;
   const auto& files = dumps.files();
   std::vector<std::string> mine;

@@ -9,6 +9,7 @@
 
 #include "analysis/sweep_warnings.hpp"
 #include "cli/progress.hpp"
+#include "cli/rank_output.hpp"
 #include "cli/text_table.hpp"
 
 namespace wam::cli {
@@ -134,13 +135,12 @@ std::string prediction_text(const std::vector<analysis::GroupPrediction>& predic
   return fmt::format("rule: {}\n{}", prediction_rule(threshold, alpha), table.render(markdown));
 }
 
-PairwiseSweep run_pairwise_sweep(const MetricCliOptions& metric, const io::DumpSet& dumps) {
-  const auto options = metric.metric();
+PairwiseSweep run_pairwise_sweep(const MetricCliOptions& metric, const analysis::MetricOptions& options, const io::DumpSet& dumps) {
   auto selected = metric.task_groups(dumps);
   PairwiseSweep sweep{std::move(selected.groups), {}, {selected.dropped_samples, {}, selected.axes}};
   Progress progress("pairwise", "cells");
-  sweep.run = analysis::run_pairwise(dumps, sweep.groups, options, metric.threads,
-                                     [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });
+  sweep.run = analysis::run_pairwise(dumps, sweep.groups, options,
+                                     run_context(metric.threads, [&](std::int64_t done, std::int64_t total) { progress.update(done, total); }));
   progress.finish();
   sweep.record.warnings = metric.note_warnings(dumps, sweep.groups, sweep.run.sets, sweep.run.results);
   return sweep;

@@ -22,13 +22,14 @@ std::string chance_explanation(int permutations, double alpha);
 // must outlive its write()).
 void add_sweep_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& rows,
                        const io::ResultTable& summary, const io::Metadata& metadata, const io::Hdf5Document& arrays);
-// The pairwise sweep of pairwise, groups, predict and analyze, with its progress and warnings.
+// The pairwise sweep of pairwise, groups, predict and analyze, with its progress and warnings;
+// `options`: metric.metric(), built (and checked) once by the command before it opens the dumps.
 struct PairwiseSweep {
   std::vector<analysis::TaskGroup> groups;
   analysis::PairwiseRun run;
   RunRecord record;  // for MetricCliOptions::metadata
 };
-PairwiseSweep run_pairwise_sweep(const MetricCliOptions& metric, const io::DumpSet& dumps);
+PairwiseSweep run_pairwise_sweep(const MetricCliOptions& metric, const analysis::MetricOptions& options, const io::DumpSet& dumps);
 io::ResultTable prediction_table(const std::vector<analysis::GroupPrediction>& predictions);
 // The options with the threshold, alpha and the rule.
 io::Metadata prediction_metadata(io::Metadata metadata, double threshold, double alpha);

@@ -36,12 +36,10 @@ int run_separability(const std::vector<std::string>& args) {
   const auto dumps = metric.open_dumps();
   const auto selected = metric.task_groups(dumps);
   const auto& groups = selected.groups;
-  std::vector<analysis::TaskSet> sets;
-  for (std::size_t g = 0; g < groups.size(); ++g)
-    for (std::size_t e : groups[g].entries) sets.push_back({g, {e}});
+  const auto sets = analysis::single_task_sets(groups);
   Progress progress("separability", "cells");
-  const auto results = analysis::run_metric_sweep(dumps, groups, sets, metric_options, metric.threads,
-                                                  [&](std::int64_t done, std::int64_t total) { progress.update(done, total); });
+  const auto results = analysis::run_metric_sweep(
+      dumps, groups, sets, metric_options, run_context(metric.threads, [&](std::int64_t done, std::int64_t total) { progress.update(done, total); }));
   progress.finish();
   const auto summaries = analysis::summarize_sets(dumps, groups, sets, results);
   const RunRecord record{selected.dropped_samples, metric.note_warnings(dumps, groups, sets, results), selected.axes};

@@ -139,7 +139,7 @@ py::list basis_sweep(py::object paths_object, py::object perturbations, py::obje
     const auto dumps = io::DumpSet::open(paths);
     for (const auto& file : dumps.files()) require_k_within(k, file.dim, file.path);  // a C++ exception: no GIL needed
     jobs = analysis::plan_basis_jobs(dumps, analysis::select_task_groups(dumps, selection), layer_groups, pool_tasks);
-    for (const auto& job : jobs) bases.push_back(analysis::compute_subspace_basis(dumps, job, options));
+    bases = analysis::run_basis_sweep(dumps, jobs, options);
   }
   py::list out;
   for (std::size_t i = 0; i < jobs.size(); ++i) {

@@ -64,10 +64,7 @@ py::dict sweep(py::object paths, py::object perturbations, py::object tasks, py:
     py::gil_scoped_release release;
     DefaultFloatingPoint floating_point;
     OpenRun run = open_run(s, args.metric.pca.k);
-    // One set per task, as `wam-separability separability` (cli/separability_command.cpp).
-    std::vector<analysis::TaskSet> sets;
-    for (std::size_t g = 0; g < run.groups.size(); ++g)
-      for (std::size_t e : run.groups[g].entries) sets.push_back({g, {e}});
+    const auto sets = analysis::single_task_sets(run.groups);  // as `wam-separability separability`
     const auto results = analysis::run_metric_sweep(run.dumps, run.groups, sets, args.metric, s.threads);
     rows = analysis::sweep_table(run.dumps, run.groups, sets, results, args.alpha, analysis::TaskColumns::single);
     summary = analysis::summary_table(analysis::summarize_sets(run.dumps, run.groups, sets, results));

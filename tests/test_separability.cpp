@@ -11,6 +11,7 @@
 #include "wamsep/metric_sweep.hpp"
 #include "analysis/metric_sweep_plan.hpp"
 #include "analysis/pairing.hpp"
+#include "analysis/random_stream.hpp"
 #include "analysis/synthetic_dump.hpp"
 #include "analysis/sweep_table.hpp"
 #include "cli_runner.hpp"
@@ -56,8 +57,7 @@ struct Sweep {
 Sweep run_singletons(const std::string& path, const analysis::MetricOptions& options, int threads) {
   Sweep sweep{io::DumpSet::open({path}), {}, {}, {}};
   sweep.groups = analysis::select_task_groups(sweep.dumps, {});
-  for (std::size_t g = 0; g < sweep.groups.size(); ++g)
-    for (std::size_t e : sweep.groups[g].entries) sweep.sets.push_back({g, {e}});
+  sweep.sets = analysis::single_task_sets(sweep.groups);
   sweep.results = analysis::run_metric_sweep(sweep.dumps, sweep.groups, sweep.sets, options, threads);
   return sweep;
 }
@@ -353,4 +353,33 @@ TEST_CASE("separability and pairwise: a sweep larger than --memory stops before 
     INFO(ok.err);
     CHECK(ok.exit_code == 0);
   }
+}
+
+TEST_CASE("sweep tables are built from their schema; single_task_sets is one set per task; the stream key names the set",
+          "[separability]") {
+  analysis::MetricOptions options;
+  options.chance.permutations = 5;
+  options.chance.cv_folds = 2;
+  const auto sweep = run_singletons(planted_dump(), options, 2);
+  REQUIRE(sweep.sets.size() == 4);  // one per task of the one group, in entry order
+  for (std::size_t s = 0; s < sweep.sets.size(); ++s) {
+    CHECK(sweep.sets[s].group == 0);
+    CHECK(sweep.sets[s].entries == std::vector<std::size_t>{sweep.groups[0].entries[s]});
+  }
+  for (const auto columns : {analysis::TaskColumns::single, analysis::TaskColumns::pair}) {
+    const auto table = analysis::sweep_table(sweep.dumps, sweep.groups, sweep.sets, sweep.results, 0.05, columns);
+    const auto schema = analysis::sweep_row_schema(columns, true, true, true);
+    REQUIRE(table.columns().size() == schema.size());
+    for (std::size_t c = 0; c < schema.size(); ++c) {
+      CHECK(table.columns()[c].name == schema[c].name);
+      CHECK(table.columns()[c].description == schema[c].description);
+    }
+  }
+  // Without identity, null and CV: the metric's own columns, starting at n_pos.
+  const auto bare = analysis::sweep_row_schema(analysis::TaskColumns::single, false, false, false);
+  CHECK(bare.front().name == "n_pos");
+  CHECK(bare.back().name == "pca_method");
+  // The key of a set: its names joined by newlines.
+  CHECK(analysis::task_set_key({"m", "p", "a", "b"}) == analysis::stream_key("m\np\na\nb"));
+  CHECK(analysis::task_set_key({"m", "p", "a"}) != analysis::task_set_key({"m", "pa"}));
 }

@@ -9,6 +9,7 @@
 
 #include "wamsep/separability_metric.hpp"
 #include "wamsep/dump_reader.hpp"
+#include "wamsep/run_context.hpp"
 
 namespace wam::analysis {
 
@@ -72,6 +73,9 @@ struct TaskSet {
   std::vector<std::size_t> entries;
 };
 
+// One set per task of every group, in the groups' order: what `separability` measures.
+std::vector<TaskSet> single_task_sets(const std::vector<TaskGroup>& groups);
+
 // results[set][layer_position_index * T_selected + timestep_position_index]
 struct SweepResults {
   std::vector<std::vector<MetricResult>> results;
@@ -79,7 +83,10 @@ struct SweepResults {
 
 // Throws ParameterError when check_metric_options refuses `options`, and InputError naming the
 // task when a held-out loss is asked for (options.chance.cv_folds > 0) and a set has fewer than 2
-// pairs to use.
+// pairs to use. `context`: the threads, the progress in cells, and the ranks of a distributed job.
+SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups, const std::vector<TaskSet>& sets,
+                              const MetricOptions& options, const RunContext& context);
+// The same in this process alone: RunContext{threads, progress}.
 SweepResults run_metric_sweep(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
                               const std::vector<TaskSet>& sets, const MetricOptions& options, int threads,
                               const std::function<void(std::int64_t, std::int64_t)>& progress = {});

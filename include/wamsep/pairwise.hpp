@@ -50,6 +50,10 @@ struct PairwiseRun {
   std::vector<PairwiseMatrix> matrices;  // one per task group (model, perturbation)
 };
 
+// `context`: as run_metric_sweep's (progress in cells of every set).
+PairwiseRun run_pairwise(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups, const MetricOptions& options,
+                         const RunContext& context);
+// The same in this process alone: RunContext{threads, progress}.
 PairwiseRun run_pairwise(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups, const MetricOptions& options,
                          int threads, const std::function<void(std::int64_t, std::int64_t)>& progress = {});
 

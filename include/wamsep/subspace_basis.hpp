@@ -26,7 +26,7 @@ inline constexpr int kMaxOversampling = 4096;        // svd.oversampling: 0 to 4
 inline constexpr int kMaxPowerIterations = 100;      // svd.power_iterations: 0 to 100, or -1 (the default)
 inline constexpr int kMaxThreads = 256;              // svd.threads: 1 to 256
 
-// liblinear's check_parameter for the bases: throws ParameterError (io/error.hpp) naming the first
+// liblinear's check_parameter for the bases: throws ParameterError (wamsep/error.hpp) naming the first
 // field of `options` out of range (memory_bytes: at least 1). compute_subspace_basis calls it first.
 void check_basis_options(const BasisOptions& options);
 
@@ -82,5 +82,13 @@ SubspaceBasis describe_basis(const pca::RandomizedSvdResult& svd, const Eigen::V
 // Streams the job's contrast rows through the randomized SVD. progress(rows visited) per block.
 SubspaceBasis compute_subspace_basis(const io::DumpSet& dumps, const BasisJob& job, const BasisOptions& options,
                                      const std::function<void(Eigen::Index)>& progress = {});
+
+// Every job's basis, in the jobs' order: `basis` and the CLI's basis command. In this process each
+// job by compute_subspace_basis; with context.split, on the ranks of the job together (every rank
+// gets every basis). context.progress(done, total): rows streamed over all passes (the passes of a
+// basis are known after the first one). The threads are options.svd.threads (checked with the
+// options); context.threads is not used.
+std::vector<SubspaceBasis> run_basis_sweep(const io::DumpSet& dumps, const std::vector<BasisJob>& jobs, const BasisOptions& options,
+                                           const RunContext& context = {});
 
 }  // namespace wam::analysis

@@ -34,9 +34,7 @@ int main(int argc, char** argv) {
     analysis::SweepSelection selection;
     selection.layers = {dumps.files().front().layers.front()};
     const auto groups = analysis::select_task_groups(dumps, selection);
-    std::vector<analysis::TaskSet> sets;
-    for (std::size_t g = 0; g < groups.size(); ++g)
-      for (std::size_t entry : groups[g].entries) sets.push_back({g, {entry}});
+    const auto sets = analysis::single_task_sets(groups);
     options.chance.permutations = 0;
     const auto sweep = analysis::run_metric_sweep(dumps, groups, sets, options, 2);
     std::size_t rows = 0;
