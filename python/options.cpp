@@ -142,7 +142,7 @@ void check_threads(int threads) {
 }
 
 const char* keyword_of(Parameter parameter) {
-  const ParameterSpelling* spelling = parameter_spelling(parameter);
+  const wam::ParameterSpelling* spelling = wam::parameter_spelling(parameter);
   // No keyword of the binding: the library's name.
   return spelling != nullptr && spelling->keyword != nullptr ? spelling->keyword : parameter_name(parameter);
 }
