@@ -11,8 +11,9 @@
 #include <string>
 #include <vector>
 
+#include "analysis/basis_file.hpp"
+#include "analysis/dynamics_file.hpp"
 #include "analysis/linear_map_fit.hpp"
-#include "analysis/wa_lqr_gains.hpp"
 #include "io/hdf5_document.hpp"
 #include "io/result_table.hpp"
 #include "wamsep/metric_sweep.hpp"
@@ -47,9 +48,6 @@ std::string pooled_task_label(const io::DumpSet& dumps, const TaskGroup& group);
 DumpDynamics fit_dump_dynamics(const io::DumpSet& dumps, const TaskGroup& group, const std::string& basis_path,
                                const DumpDynamicsOptions& options);
 
-// The dynamics file (docs/dynamics-format.md): root attributes from metadata, then format,
-// model, perturbation, task, source = "least-squares"; /layers, /timesteps, /A, /z_nominal and
-// /fit/{r2, r2_loo, residual, rank, samples} [T, L] with their axes' labels /fit/timesteps, /fit/maps.
-io::Hdf5Document dynamics_document(const DumpDynamics& fit, const io::Metadata& metadata);
+// Its file: dynamics_document (analysis/dynamics_file.hpp).
 
 }  // namespace wam::analysis

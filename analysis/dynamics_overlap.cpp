@@ -8,6 +8,7 @@
 #include <set>
 #include <stdexcept>
 
+#include "analysis/result_file_checks.hpp"
 #include "analysis/subspace_overlap.hpp"
 #include "io/printable_text.hpp"
 #include "wamsep/error.hpp"
@@ -16,13 +17,6 @@ namespace wam::analysis {
 
 namespace {
 
-InputError file_error(const std::string& path, const std::string& object, const std::string& what) {
-  return InputError(io::printable(fmt::format("{}: {}: {}", path, object, what)));
-}
-
-bool same_timestep(double a, double b) { return std::abs(a - b) <= 1e-6 * std::max({1.0, std::abs(a), std::abs(b)}); }
-
-std::string map_label(const std::vector<int>& layers, std::size_t l) { return fmt::format("{}->{}", layers[l], layers[l + 1]); }
 
 void check_same_axes(const LatentDynamics& first, const LatentDynamics& other) {
   const auto differ = [&](const std::string& object, const std::string& mine, const std::string& theirs) {
@@ -54,6 +48,82 @@ std::vector<std::string> file_labels(const std::vector<LatentDynamics>& files) {
   return labels;
 }
 
+// The files' tasks and d_z (alike unless lifted), top within each d_z, per-input maps where asked.
+void check_sources(const std::vector<LatentDynamics>& files, const OverlapOptions& options, bool lifted) {
+  const LatentDynamics& first = files.front();
+  for (const auto& f : files) {
+    if (!lifted && f.task != first.task)
+      throw file_error(f.path, "/ attribute 'task'",
+                       fmt::format("is '{}' but {}'s is '{}': their maps are in different bases' coordinates; give the basis output of "
+                                   "both to compare them in activation space",
+                                   f.task, first.path, first.task));
+    if (!lifted && f.dz != first.dz)
+      throw file_error(f.path, "/A", fmt::format("has d_z = {} but {}'s has {}", f.dz, first.path, first.dz));
+    if (options.top < 1 || options.top > f.dz) throw std::invalid_argument("compute_dynamics_overlap: top must be 1 to d_z");
+    if (options.sources == OverlapSources::inputs && f.A_inputs.empty())
+      throw file_error(f.path, "/A_inputs", "missing: the per-input sources need per-input maps (docs/dynamics-format.md)");
+  }
+}
+
+using StageBases = std::vector<std::vector<StageBasis>>;  // [t][stage]
+
+// Lifted: each file's bases, per (perturbation, task), read once, all of one D (result.space_dim).
+std::map<std::string, StageBases> lifting_bases(const std::vector<LatentDynamics>& files, const std::string& bases_path,
+                                                DynamicsOverlap& result) {
+  std::map<std::string, StageBases> bases;
+  for (const auto& f : files) {
+    if (bases.count(f.task)) continue;
+    StageQuery query = stage_query(f);
+    query.with_V = true;
+    bases[f.task] = read_stage_bases(bases_path, query);
+    const Eigen::Index D = bases[f.task].front().front().V.rows();
+    if (result.space_dim != 0 && D != result.space_dim)
+      throw file_error(bases_path, bases[f.task].front().front().path + "/V", "has another D than the other bases");
+    result.space_dim = D;
+  }
+  return bases;
+}
+
+struct SourceMaps {
+  std::size_t file;
+  const std::vector<std::vector<Eigen::MatrixXd>>* A;  // [t][l]
+};
+
+// The sources (appended to result.sources) and their maps: each file's /A, or each of its per-input maps.
+std::vector<SourceMaps> source_maps(const std::vector<LatentDynamics>& files, OverlapSources sources, DynamicsOverlap& result) {
+  const auto labels = file_labels(files);
+  std::vector<SourceMaps> maps;
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    if (sources == OverlapSources::files) {
+      result.sources.push_back({labels[i], files[i].path, -1});
+      maps.push_back({i, &files[i].A});
+      continue;
+    }
+    for (std::size_t n = 0; n < files[i].A_inputs.size(); ++n) {
+      result.sources.push_back({files.size() == 1 ? fmt::format("input_{}", n) : fmt::format("{}:{}", labels[i], n), files[i].path,
+                                static_cast<std::int64_t>(n)});
+      maps.push_back({i, &files[i].A_inputs[n]});
+    }
+  }
+  if (maps.size() < 2) throw std::invalid_argument("compute_dynamics_overlap: two sources needed");
+  return maps;
+}
+
+// The N x N overlaps of the spans (1 on the diagonal) and their mean off the diagonal.
+Eigen::MatrixXd overlap_matrix(const std::vector<Eigen::MatrixXd>& spans, double& mean_off_diagonal) {
+  const auto N = static_cast<Eigen::Index>(spans.size());
+  Eigen::MatrixXd matrix = Eigen::MatrixXd::Identity(N, N);
+  double sum = 0.0;
+  for (Eigen::Index a = 0; a < N; ++a)
+    for (Eigen::Index b = a + 1; b < N; ++b) {
+      const double value = subspace_overlap(spans[static_cast<std::size_t>(a)], spans[static_cast<std::size_t>(b)]);
+      matrix(a, b) = matrix(b, a) = value;
+      sum += 2 * value;
+    }
+  mean_off_diagonal = sum / static_cast<double>(N * (N - 1));
+  return matrix;
+}
+
 }  // namespace
 
 DynamicsOverlap compute_dynamics_overlap(const std::vector<LatentDynamics>& files, const OverlapOptions& options) {
@@ -68,86 +138,23 @@ DynamicsOverlap compute_dynamics_overlap(const std::vector<LatentDynamics>& file
   result.top = options.top;
   result.lifted = !options.bases_path.empty();
   result.dz = first.dz;
-  for (const auto& f : files) {
-    if (!result.lifted && f.task != first.task)
-      throw file_error(f.path, "/ attribute 'task'",
-                       fmt::format("is '{}' but {}'s is '{}': their maps are in different bases' coordinates; give the basis output of "
-                                   "both to compare them in activation space",
-                                   f.task, first.path, first.task));
-    if (!result.lifted && f.dz != first.dz)
-      throw file_error(f.path, "/A", fmt::format("has d_z = {} but {}'s has {}", f.dz, first.path, first.dz));
-    if (options.top < 1 || options.top > f.dz) throw std::invalid_argument("compute_dynamics_overlap: top must be 1 to d_z");
-    if (options.sources == OverlapSources::inputs && f.A_inputs.empty())
-      throw file_error(f.path, "/A_inputs", "missing: the per-input sources need per-input maps (docs/dynamics-format.md)");
-  }
-
-  // Each file's bases (lifted: per (perturbation, task), read once).
-  std::map<std::string, std::vector<std::vector<StageBasis>>> bases;
-  if (result.lifted) {
-    for (const auto& f : files) {
-      if (bases.count(f.task)) continue;
-      StageQuery query;
-      query.model = f.model;
-      query.perturbation = f.perturbation;
-      query.task = f.task;
-      query.layers = f.layers;
-      query.timesteps = f.timesteps;
-      query.k = f.dz;
-      query.k_source = fmt::format("the d_z of {}", f.path);
-      query.with_V = true;
-      query.stage_source = fmt::format("a stage of {}", f.path);
-      bases[f.task] = read_stage_bases(options.bases_path, query);
-      const Eigen::Index D = bases[f.task].front().front().V.rows();
-      if (result.space_dim != 0 && D != result.space_dim)
-        throw file_error(options.bases_path, bases[f.task].front().front().path + "/V", "has another D than the other bases");
-      result.space_dim = D;
-    }
-  } else {
-    result.space_dim = first.dz;
-  }
+  check_sources(files, options, result.lifted);
+  std::map<std::string, StageBases> bases;
+  if (result.lifted) bases = lifting_bases(files, options.bases_path, result);
+  else result.space_dim = first.dz;
   result.chance = static_cast<double>(options.top) / static_cast<double>(result.space_dim);
-
-  const auto labels = file_labels(files);
-  struct Map {
-    std::size_t file;
-    const std::vector<std::vector<Eigen::MatrixXd>>* A;  // [t][l]
-  };
-  std::vector<Map> maps;
-  for (std::size_t i = 0; i < files.size(); ++i) {
-    if (options.sources == OverlapSources::files) {
-      result.sources.push_back({labels[i], files[i].path, -1});
-      maps.push_back({i, &files[i].A});
-      continue;
-    }
-    for (std::size_t n = 0; n < files[i].A_inputs.size(); ++n) {
-      result.sources.push_back({files.size() == 1 ? fmt::format("input_{}", n) : fmt::format("{}:{}", labels[i], n), files[i].path,
-                                static_cast<std::int64_t>(n)});
-      maps.push_back({i, &files[i].A_inputs[n]});
-    }
-  }
-  if (maps.size() < 2) throw std::invalid_argument("compute_dynamics_overlap: two sources needed");
-
-  const std::size_t T = result.timesteps.size(), L = result.layers.size() - 1, N = maps.size();
-  for (std::size_t t = 0; t < T; ++t) {
+  const std::vector<SourceMaps> maps = source_maps(files, options.sources, result);
+  for (std::size_t t = 0; t < result.timesteps.size(); ++t) {
     result.overlap.emplace_back();
     result.mean_off_diagonal.emplace_back();
-    for (std::size_t l = 0; l < L; ++l) {
+    for (std::size_t l = 0; l + 1 < result.layers.size(); ++l) {
       std::vector<Eigen::MatrixXd> spans;
       for (const auto& m : maps) {
         Eigen::MatrixXd W = top_right_singular_vectors((*m.A)[t][l], options.top);
         if (result.lifted) W = bases.at(files[m.file].task)[t][l].V * W;  // orthonormal: V has orthonormal columns
         spans.push_back(std::move(W));
       }
-      Eigen::MatrixXd matrix = Eigen::MatrixXd::Identity(static_cast<Eigen::Index>(N), static_cast<Eigen::Index>(N));
-      double sum = 0.0;
-      for (std::size_t a = 0; a < N; ++a)
-        for (std::size_t b = a + 1; b < N; ++b) {
-          const double value = subspace_overlap(spans[a], spans[b]);
-          matrix(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(b)) = matrix(static_cast<Eigen::Index>(b), static_cast<Eigen::Index>(a)) = value;
-          sum += 2 * value;
-        }
-      result.overlap[t].push_back(std::move(matrix));
-      result.mean_off_diagonal[t].push_back(sum / static_cast<double>(N * (N - 1)));
+      result.overlap[t].push_back(overlap_matrix(spans, result.mean_off_diagonal[t].emplace_back()));
     }
   }
   return result;
@@ -193,7 +200,7 @@ io::Hdf5Document overlap_document(const DynamicsOverlap& o) {
   const std::uint64_t T = o.timesteps.size(), L = o.layers.size() - 1, N = o.sources.size();
   std::vector<std::string> maps, labels, source_files;
   std::vector<std::int64_t> inputs;
-  for (std::size_t l = 0; l < L; ++l) maps.push_back(map_label(o.layers, l));
+  for (std::size_t l = 0; l < L; ++l) maps.push_back(map_label(o.layers[l], o.layers[l + 1]));
   for (const auto& s : o.sources) {
     labels.push_back(s.label);
     source_files.push_back(s.file);

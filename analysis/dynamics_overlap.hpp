@@ -11,7 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "analysis/wa_lqr_gains.hpp"
+#include "analysis/basis_file.hpp"
+#include "analysis/dynamics_file.hpp"
 #include "io/hdf5_document.hpp"
 #include "io/result_table.hpp"
 

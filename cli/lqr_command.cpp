@@ -3,6 +3,7 @@
 #include <cmath>
 #include <fmt/format.h>
 
+#include "analysis/gains_file.hpp"
 #include "analysis/wa_lqr_gains.hpp"
 #include "cli/command.hpp"
 #include "cli/contained_open.hpp"
@@ -26,12 +27,6 @@ const char* const kLqrUsage =
     "v^z' z_nominal + lambda |e^z| (--setpoint nominal: relative to the nominal inputs' feature strength).\n"
     "B~ = I_{d_z} (--control subspace: additive control restricted to span V) or the file's B (--control dynamics).";
 
-void check_weight(const char* option, double value) {
-  if (!(value >= 0 && value <= analysis::kMaxStateWeight))  // NaN fails it
-    throw UsageError(fmt::format("{}: {} is not a number in [0, {:g}] (where the Riccati arithmetic is exact)", option, value,
-                                 analysis::kMaxStateWeight));
-}
-
 // Every value printed is finite (compute_wa_lqr_gains refuses others); "nan" rather than "-nan" all the same.
 std::string number(double value) { return std::isnan(value) ? std::string("nan") : fmt::format("{:.4g}", value); }
 
@@ -40,15 +35,16 @@ std::string summary_text(const analysis::LatentDynamics& dynamics, const analysi
   TextTable chunks({"t", "tau", "r", "cost v'P_0 v", "max |K|", "max rho(A~ - B~K)"}, {true, true, true, true, true, true});
   for (std::size_t t = 0; t < dynamics.timesteps.size(); ++t) {
     const std::string timestep = io::format_number(dynamics.timesteps[t]);
-    for (std::size_t tau = 0; tau < gains.penalties.size(); ++tau) {
-      const auto& norms = gains.gain_norm[t][tau];
-      const auto& radii = gains.radius[t][tau];
-      for (std::size_t l = 0; l < norms.size(); ++l)
+    for (std::size_t tau = 0; tau < gains.H; ++tau) {
+      const auto norms = gains.gain_norm.begin() + static_cast<std::ptrdiff_t>(gains.map_at(t, tau, 0));
+      const auto radii = gains.radius.begin() + static_cast<std::ptrdiff_t>(gains.map_at(t, tau, 0));
+      const auto L = static_cast<std::ptrdiff_t>(gains.L);
+      for (std::size_t l = 0; l < gains.L; ++l)
         blocks.add_row({timestep, std::to_string(tau), number(gains.penalties[tau]), std::to_string(l),
-                        fmt::format("{}->{}", dynamics.layers[l], dynamics.layers[l + 1]), number(norms[l]),
-                        number(gains.open_radius[t][l]), number(radii[l])});
-      chunks.add_row({timestep, std::to_string(tau), number(gains.penalties[tau]), number(gains.feature_cost[t][tau]),
-                      number(*std::max_element(norms.begin(), norms.end())), number(*std::max_element(radii.begin(), radii.end()))});
+                        analysis::map_label(dynamics.layers[l], dynamics.layers[l + 1]), number(gains.gain_norm[gains.map_at(t, tau, l)]),
+                        number(gains.open_radius[gains.open_at(t, l)]), number(gains.radius[gains.map_at(t, tau, l)])});
+      chunks.add_row({timestep, std::to_string(tau), number(gains.penalties[tau]), number(gains.feature_cost[gains.chunk_at(t, tau)]),
+                      number(*std::max_element(norms, norms + L)), number(*std::max_element(radii, radii + L))});
     }
   }
   return blocks.render(markdown) + "\n" + chunks.render(markdown);
@@ -81,19 +77,10 @@ int run_lqr(const std::vector<std::string>& args) {
   containment.add_to(options);
   po::variables_map values;
   if (!parse_options("lqr", kLqrUsage, options, "files", args, values)) return kExitOk;
-  analysis::check_penalty_schedule(lqr.schedule);  // ParameterError: --r-init, --r-final, --tau-r, --chunks
-  check_weight("--q", lqr.q);
-  check_weight("--q-feature", lqr.q_feature);
-  check_weight("--q-terminal", lqr.q_terminal);
-  if (!(std::abs(lqr.lambda) <= analysis::kMaxSetpointStrength))
-    throw UsageError(fmt::format("--lambda: {} is not a number in [-{:g}, {:g}] (where the setpoint's arithmetic is exact)", lqr.lambda,
-                                 analysis::kMaxSetpointStrength, analysis::kMaxSetpointStrength));
-  if (setpoint == "absolute") lqr.setpoint = analysis::Setpoint::absolute;
-  else if (setpoint == "nominal") lqr.setpoint = analysis::Setpoint::nominal;
-  else throw UsageError(fmt::format("--setpoint: '{}' is not absolute or nominal", setpoint));
-  if (control == "subspace") lqr.control = analysis::ControlMap::subspace;
-  else if (control == "dynamics") lqr.control = analysis::ControlMap::dynamics;
-  else throw UsageError(fmt::format("--control: '{}' is not subspace or dynamics", control));
+  // ParameterError: --r-init, --r-final, --tau-r, --chunks, --q, --q-feature, --q-terminal, --lambda, then --setpoint, --control.
+  analysis::check_wa_lqr_options(lqr);
+  lqr.setpoint = analysis::parse_setpoint(setpoint);
+  lqr.control = analysis::parse_control_map(control);
   if (files.size() != 2)
     throw UsageError(fmt::format("lqr: expected two files, BASIS.h5 and DYNAMICS.h5, not {} (see 'wam-separability lqr --help')", files.size()));
   if (values.count("output")) check_output_option(output, OutputKind::file);
@@ -103,27 +90,20 @@ int run_lqr(const std::vector<std::string>& args) {
   validate_result_files({files[0]}, kBasisFileKind, containment);
 
   const auto dynamics = analysis::read_latent_dynamics(files[1]);
-  const auto bases = analysis::read_stage_bases(files[0], dynamics, perturbation, task);
+  analysis::StageQuery query = analysis::stage_query(dynamics);
+  if (!perturbation.empty()) query.perturbation = perturbation;
+  if (!task.empty()) query.task = task;
+  const auto bases = analysis::read_stage_bases(files[0], query);
   const auto gains = analysis::compute_wa_lqr_gains(dynamics, bases, lqr);
   if (!output.empty()) {
-    io::Metadata metadata = {
-        {"tool", "wam-separability 0.1.0"}, {"command", "lqr"}, {"basis_file", files[0]}, {"dynamics_file", files[1]},
-        {"model", dynamics.model}, {"perturbation", perturbation.empty() ? dynamics.perturbation : perturbation},
-        {"task", task.empty() ? dynamics.task : task}, {"dynamics_source", dynamics.source},
-        {"q", lqr.q}, {"q_feature", lqr.q_feature},
-        {"q_terminal", lqr.q_terminal}, {"r_init", lqr.schedule.r_init},
-        {"r_final", lqr.schedule.r_final}, {"tau_r", lqr.schedule.tau_r},
-        {"chunks", std::int64_t{lqr.schedule.chunks}}, {"lambda", lqr.lambda},
-        {"setpoint", setpoint}, {"control", control},
-        {"stage_cost", "dz_l' Q_l dz_l + du_l' r(tau) I du_l, Q_l = q I + q_feature vz_l vz_l', Q_L = q_terminal Q"},
-        {"penalty", "r(tau) = min(r_final, r_init exp(tau / tau_r))"},
-        {"controller", "u_l = K_l alpha_l vz_l, alpha_l = beta_target_l - vz_l' z_l, added at stage l + 1 as V_{l+1} u_l"}};
-    io::write_hdf5_file(output, analysis::gains_document(dynamics, bases, lqr, gains, metadata));
+    io::Metadata metadata = {{"tool", "wam-separability 0.1.0"}, {"command", "lqr"}};
+    for (auto& entry : analysis::gains_metadata(files[0], dynamics, query, lqr)) metadata.push_back(std::move(entry));
+    io::write_hdf5_file(output, analysis::gains_document(dynamics, bases, gains, metadata));
   }
   fmt::print("{}", summary_text(dynamics, gains, markdown));
   fmt::print("\n{} timesteps x {} chunks x {} blocks, d_z = {}; |K|: spectral norm; cost v'P_0 v: the optimal cost of a unit "
              "deviation along v^z at stage 0 (times alpha^2); rho: spectral radius.\n",
-             dynamics.timesteps.size(), gains.penalties.size(), dynamics.layers.size() - 1, dynamics.dz);
+             gains.T, gains.H, gains.L, dynamics.dz);
   return kExitOk;
 }
 

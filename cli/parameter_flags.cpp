@@ -42,6 +42,12 @@ const char* parameter_flag(Parameter parameter) {
     case Parameter::lqr_r_final: return "--r-final";
     case Parameter::lqr_tau_r: return "--tau-r";
     case Parameter::lqr_chunks: return "--chunks";
+    case Parameter::lqr_q: return "--q";
+    case Parameter::lqr_q_feature: return "--q-feature";
+    case Parameter::lqr_q_terminal: return "--q-terminal";
+    case Parameter::lqr_lambda: return "--lambda";
+    case Parameter::lqr_setpoint: return "--setpoint";
+    case Parameter::lqr_control: return "--control";
   }
   return nullptr;
 }

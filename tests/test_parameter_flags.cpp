@@ -85,6 +85,12 @@ const std::multimap<Parameter, BadValue>& bad_values() {
       {Parameter::lqr_r_final, {"lqr basis.h5 dynamics.h5 --r-init 2 --r-final 1", "--r-final"}},
       {Parameter::lqr_tau_r, {"lqr basis.h5 dynamics.h5 --tau-r -1", "--tau-r"}},
       {Parameter::lqr_chunks, {"lqr basis.h5 dynamics.h5 --chunks 0", "--chunks"}},
+      {Parameter::lqr_q, {"lqr basis.h5 dynamics.h5 --q -1", "--q"}},
+      {Parameter::lqr_q_feature, {"lqr basis.h5 dynamics.h5 --q-feature nan", "--q-feature"}},
+      {Parameter::lqr_q_terminal, {"lqr basis.h5 dynamics.h5 --q-terminal 1e13", "--q-terminal"}},
+      {Parameter::lqr_lambda, {"lqr basis.h5 dynamics.h5 --lambda -1e13", "--lambda"}},
+      {Parameter::lqr_setpoint, {"lqr basis.h5 dynamics.h5 --setpoint relative", "--setpoint"}},
+      {Parameter::lqr_control, {"lqr basis.h5 dynamics.h5 --control full", "--control"}},
   };
   return table;
 }

@@ -13,6 +13,7 @@
 #include <string>
 
 #include "wamsep/error.hpp"
+#include "analysis/wa_lqr_gains.hpp"
 #include "wamsep/wa_lqr.hpp"
 
 using wam::analysis::ControlPenaltySchedule;
@@ -239,4 +240,68 @@ TEST_CASE("wa_lqr: bad schedules and problems are refused naming the field", "[w
   problem = random_problem(3, 3, 2, 0.5, true, random);
   problem.B[1] = MatrixXd::Identity(3, 2);
   CHECK_THROWS_AS(wam::analysis::solve_lqr(problem), std::invalid_argument);
+}
+
+TEST_CASE("wa_lqr: a library caller's bad WA-LQR options are a ParameterError naming the field", "[wa_lqr][walqr_options]") {
+  using wam::Parameter;
+  using wam::analysis::WaLqrOptions;
+  // Two stages, one timestep, d_z = 2, in memory (no file): what compute_wa_lqr_gains needs.
+  wam::analysis::LatentDynamics dynamics;
+  dynamics.path = "memory";
+  dynamics.layers = {0, 1};
+  dynamics.timesteps = {0.5};
+  dynamics.dz = dynamics.du = 2;
+  dynamics.A = {{0.5 * MatrixXd::Identity(2, 2)}};
+  std::vector<std::vector<wam::analysis::StageBasis>> bases(1, std::vector<wam::analysis::StageBasis>(2));
+  for (auto& basis : bases[0]) {
+    basis.vz = VectorXd::Unit(2, 0);
+    basis.ez_norm = 1.0;
+  }
+  // The options with one change from the defaults.
+  const auto with = [](auto change) {
+    WaLqrOptions options;
+    change(options);
+    return options;
+  };
+  const auto refuses = [&](const WaLqrOptions& options, Parameter parameter, const std::string& what) {
+    for (int call = 0; call < 2; ++call) {
+      try {
+        if (call == 0) wam::analysis::check_wa_lqr_options(options);
+        else wam::analysis::compute_wa_lqr_gains(dynamics, bases, options);
+        FAIL("accepted");
+      } catch (const wam::ParameterError& error) {
+        CHECK(error.parameter() == parameter);
+        CHECK(std::string(error.what()) == what);
+      }
+    }
+  };
+  refuses(with([](WaLqrOptions& o) { o.q = -1.0; }), Parameter::lqr_q,
+          "WaLqrOptions::q: -1 is not a number in [0, 1e+12] (where the Riccati arithmetic is exact)");
+  refuses(with([](WaLqrOptions& o) { o.q_feature = std::nan(""); }), Parameter::lqr_q_feature,
+          "WaLqrOptions::q_feature: nan is not a number in [0, 1e+12] (where the Riccati arithmetic is exact)");
+  refuses(with([](WaLqrOptions& o) { o.q_terminal = 1e13; }), Parameter::lqr_q_terminal,
+          "WaLqrOptions::q_terminal: 1e+13 is not a number in [0, 1e+12] (where the Riccati arithmetic is exact)");
+  refuses(with([](WaLqrOptions& o) { o.lambda = -INFINITY; }), Parameter::lqr_lambda,
+          "WaLqrOptions::lambda: -inf is not a number in [-1e+12, 1e+12] (where the setpoint's arithmetic is exact)");
+  refuses(with([](WaLqrOptions& o) { o.schedule.chunks = 0; }), Parameter::lqr_chunks,
+          "ControlPenaltySchedule::chunks: 0 is not a number of action chunks from 1 to 100000");
+  refuses(with([](WaLqrOptions& o) { o.setpoint = static_cast<wam::analysis::Setpoint>(7); }), Parameter::lqr_setpoint,
+          "WaLqrOptions::setpoint: 7 is not Setpoint::absolute or Setpoint::nominal");
+  refuses(with([](WaLqrOptions& o) { o.control = static_cast<wam::analysis::ControlMap>(-1); }), Parameter::lqr_control,
+          "WaLqrOptions::control: -1 is not ControlMap::subspace or ControlMap::dynamics");
+  CHECK_THROWS_AS(wam::analysis::parse_setpoint("relative"), wam::ParameterError);
+  CHECK(wam::analysis::parse_control_map("dynamics") == wam::analysis::ControlMap::dynamics);
+
+  // The bounds themselves are accepted, and the gains come back flat with their dimensions.
+  CHECK_NOTHROW(wam::analysis::check_wa_lqr_options(with([](WaLqrOptions& o) {
+    o.q = 0.0;
+    o.q_feature = o.q_terminal = 1e12;
+    o.lambda = -1e12;
+  })));
+  const auto gains = wam::analysis::compute_wa_lqr_gains(dynamics, bases, with([](WaLqrOptions& o) { o.schedule.chunks = 3; }));
+  CHECK((gains.T == 1 && gains.H == 3 && gains.L == 1 && gains.du == 2 && gains.dz == 2));
+  CHECK(gains.K.size() == 1 * 3 * 1 * 2 * 2);
+  CHECK(gains.gain_norm.size() == 3);
+  CHECK(gains.beta_target == std::vector<double>{1.0, 1.0});
+  for (double k : gains.K) CHECK(std::isfinite(k));
 }

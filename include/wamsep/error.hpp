@@ -64,6 +64,13 @@ enum class Parameter {
   lqr_r_final,
   lqr_tau_r,
   lqr_chunks,
+  // WaLqrOptions (analysis/wa_lqr_gains.hpp): check_wa_lqr_options, parse_setpoint, parse_control_map.
+  lqr_q,
+  lqr_q_feature,
+  lqr_q_terminal,
+  lqr_lambda,
+  lqr_setpoint,
+  lqr_control,
 };
 
 // Every enumerator of Parameter, in declaration order.
@@ -81,7 +88,9 @@ inline constexpr Parameter kParameters[] = {
     Parameter::synth_dim,                    Parameter::synth_rows,                   Parameter::synth_groups,
     Parameter::synth_strength,               Parameter::synth_dtype,                  Parameter::dump_dtype,
     Parameter::lqr_r_init,                   Parameter::lqr_r_final,                  Parameter::lqr_tau_r,
-    Parameter::lqr_chunks,
+    Parameter::lqr_chunks,                   Parameter::lqr_q,                        Parameter::lqr_q_feature,
+    Parameter::lqr_q_terminal,               Parameter::lqr_lambda,                   Parameter::lqr_setpoint,
+    Parameter::lqr_control,
 };
 
 // The parameter as the library's API spells it: "SweepSelection::tasks", "MetricOptions::svm.C".
@@ -126,6 +135,12 @@ inline const char* parameter_name(Parameter parameter) {
     case Parameter::lqr_r_final: return "ControlPenaltySchedule::r_final";
     case Parameter::lqr_tau_r: return "ControlPenaltySchedule::tau_r";
     case Parameter::lqr_chunks: return "ControlPenaltySchedule::chunks";
+    case Parameter::lqr_q: return "WaLqrOptions::q";
+    case Parameter::lqr_q_feature: return "WaLqrOptions::q_feature";
+    case Parameter::lqr_q_terminal: return "WaLqrOptions::q_terminal";
+    case Parameter::lqr_lambda: return "WaLqrOptions::lambda";
+    case Parameter::lqr_setpoint: return "WaLqrOptions::setpoint";
+    case Parameter::lqr_control: return "WaLqrOptions::control";
   }
   return nullptr;
 }
