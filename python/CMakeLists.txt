@@ -13,6 +13,7 @@ set(WAM_PYTHON_MODULES
   _extension.py
   _version.py
   _contained.py
+  _formats.py
   timesteps.py
   tokens.py
   hooks.py

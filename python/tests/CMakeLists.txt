@@ -17,3 +17,9 @@ foreach(name IN LISTS tests)
                    ${WAM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_${name}.py)
   set_tests_properties(python_${name} PROPERTIES TIMEOUT 120 LABELS python SKIP_RETURN_CODE 77)
 endforeach()
+
+# The committed wamsep/_formats.py (the result files' names for the Python writer and readers) is what
+# python/format_names.cmake makes of the C++ headers io/{basis,dynamics,gains}_format.hpp.
+add_test(NAME python_format_names
+         COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -DOUTPUT=${PROJECT_BINARY_DIR}/python_format_names/_formats.py
+                 -DCOMPARE=${PROJECT_SOURCE_DIR}/python/wamsep/_formats.py -P ${PROJECT_SOURCE_DIR}/python/format_names.cmake)

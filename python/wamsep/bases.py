@@ -14,7 +14,10 @@ from dataclasses import dataclass, field
 import h5py
 import numpy as np
 
+from . import _formats
 from .timesteps import find_timestep
+
+F = _formats.basis  # the file's names (io/basis_format.hpp)
 
 
 def _text(value):
@@ -76,28 +79,28 @@ def _read_bases(path, trace):
     path = str(path)
     trace("/")
     with h5py.File(path, "r") as f:
-        trace("/ attribute complete")
-        complete = f.attrs.get("complete")
+        trace(f"/ attribute {F.complete}")
+        complete = f.attrs.get(F.complete)
         # TRUE (the enum boolean h5py reads as numpy.bool_) since the outputs are typed; "yes" before.
         if complete is not None and not (isinstance(complete, (bool, np.bool_)) and complete) and _text(complete) != "yes":
             raise ValueError(f"{path}: /: attribute complete = {_text(complete)!r}; the file is not a complete basis output")
-        trace("/bases")
-        if "bases" not in f or not isinstance(f["bases"], h5py.Group):
+        trace(f"/{F.bases}")
+        if F.bases not in f or not isinstance(f[F.bases], h5py.Group):
             raise ValueError(f"{path}: no group /bases: not an output of `wam-separability basis`")
         attributes = {}
         for name in f.attrs:
             trace(f"/ attribute {name}")
             attributes[name] = _text(f.attrs[name])
-        trace("/index/path")
-        if "index" in f and "path" in f["index"]:
-            raw = np.asarray(f["index/path"][()])
+        trace(f"/{F.index}/{F.index_path}")
+        if F.index in f and F.index_path in f[F.index]:
+            raw = np.asarray(f[F.index][F.index_path][()])
             if raw.ndim != 1:
                 raise ValueError(f"{path}: /index/path is {list(raw.shape)}; expected a list of group paths")
             paths = [_text(p) for p in raw]
             if not all(isinstance(p, str) for p in paths):
                 raise ValueError(f"{path}: /index/path: expected strings")
         else:
-            paths = [f"/bases/{name}" for name in sorted(f["bases"])]
+            paths = [f"/{F.bases}/{name}" for name in sorted(f[F.bases])]
         return attributes, [_read_basis(path, f, p, trace) for p in paths]
 
 
@@ -111,51 +114,51 @@ def _read_basis(file_path, f, path, trace):
         trace(f"{path} attribute {name}")
         attributes[name] = _text(value)
     values = {}
-    for name in ("V", "actadd", "ez", "vz", "ez_norm", "singular_values", "explained_variance_cumulative", "n_rows", "rank",
-                 "layers"):
+    for name in (F.V, F.actadd, F.ez, F.vz, F.ez_norm, F.singular_values, F.explained_variance_cumulative, F.n_rows, F.rank,
+                 F.layers):
         trace(f"{path}/{name}")
         dataset = g.get(name)
         if dataset is None:
-            if name in ("V", "actadd"):
+            if name in (F.V, F.actadd):
                 raise ValueError(f"{file_path}: {path}: no dataset {name}")
             continue
         if not isinstance(dataset, h5py.Dataset):
             raise ValueError(f"{file_path}: {path}/{name}: is not a dataset")
         values[name] = _finite(file_path, path, name, dataset[()])
-    V, actadd = values.pop("V"), values.pop("actadd")
+    V, actadd = values.pop(F.V), values.pop(F.actadd)
     if V.ndim != 2 or V.shape[0] < 1:
         raise ValueError(f"{file_path}: {path}/V is {list(V.shape)}; expected [D, k]")
     D, k = V.shape
     if actadd.shape != (D,):
         raise ValueError(f"{file_path}: {path}/actadd is {list(actadd.shape)}; expected [D] = [{D}]")
-    for name in ("ez", "vz", "singular_values", "explained_variance_cumulative"):
+    for name in (F.ez, F.vz, F.singular_values, F.explained_variance_cumulative):
         if name in values and values[name].shape != (k,):
             raise ValueError(f"{file_path}: {path}/{name} is {list(values[name].shape)}; expected [k] = [{k}]")
-    for name in ("ez_norm", "n_rows", "rank"):
+    for name in (F.ez_norm, F.n_rows, F.rank):
         if name in values and values[name].size != 1:
             raise ValueError(f"{file_path}: {path}/{name} is {list(values[name].shape)}; expected one number")
-    if "vz" in values:  # ez / |ez|: a unit vector, or 0 where |ez| = 0
-        norm = float(np.linalg.norm(values["vz"].astype(np.float64)))
+    if F.vz in values:  # ez / |ez|: a unit vector, or 0 where |ez| = 0
+        norm = float(np.linalg.norm(values[F.vz].astype(np.float64)))
         if norm != 0 and abs(norm - 1) > 1e-3:
             raise ValueError(f"{file_path}: {path}/vz has norm {norm:g}; expected a unit vector (ez / |ez|) or 0")
-    if "ez_norm" in values and not float(values["ez_norm"].reshape(-1)[0]) >= 0:
-        raise ValueError(f"{file_path}: {path}/ez_norm is {values['ez_norm'].reshape(-1)[0]}; expected |ez| >= 0")
-    layers = values.pop("layers", np.array([], np.int64))
+    if F.ez_norm in values and not float(values[F.ez_norm].reshape(-1)[0]) >= 0:
+        raise ValueError(f"{file_path}: {path}/ez_norm is {values[F.ez_norm].reshape(-1)[0]}; expected |ez| >= 0")
+    layers = values.pop(F.layers, np.array([], np.int64))
     if layers.dtype.kind not in "iu" and layers.size:
         raise ValueError(f"{file_path}: {path}/layers holds {layers.dtype} values; expected block indices")
     layers = np.asarray(layers, dtype=np.int64).reshape(-1)
     optional = {name: _scalar(value) for name, value in values.items()}
-    timestep = attributes.get("timestep", np.nan)
+    timestep = attributes.get(F.timestep, np.nan)
     try:
         timestep = float(timestep)
     except (TypeError, ValueError):
         raise ValueError(f"{file_path}: {path}: attribute timestep is {timestep!r}; expected a number") from None
-    for name in ("model", "perturbation", "task", "layer_group"):
+    for name in (F.model, F.perturbation, F.task, F.layer_group):
         if name in attributes and not isinstance(attributes[name], str):
             raise ValueError(f"{file_path}: {path}: attribute {name} is {attributes[name]!r}; expected a string")
-    layer_group = attributes.get("layer_group", ",".join(map(str, layers)))
-    return Basis(path=path, model=str(attributes.get("model", "")), perturbation=str(attributes.get("perturbation", "")),
-                 task=str(attributes.get("task", "")), layer_group=str(layer_group), layers=layers,
+    layer_group = attributes.get(F.layer_group, ",".join(map(str, layers)))
+    return Basis(path=path, model=str(attributes.get(F.model, "")), perturbation=str(attributes.get(F.perturbation, "")),
+                 task=str(attributes.get(F.task, "")), layer_group=str(layer_group), layers=layers,
                  timestep=timestep, V=V, actadd=actadd, attributes=attributes, **optional)
 
 

@@ -22,6 +22,8 @@ import os
 
 import numpy as np
 
+from . import _formats
+
 _temporary_numbers = itertools.count()
 
 
@@ -151,7 +153,7 @@ def _write_new_file(path, image):
 
 def write_dynamics(path, *, layers, timesteps, A, z_nominal=None, B=None, model="", perturbation="", task="",
                    source="jvp", inputs=None, linearity=None, A_inputs=None):
-    """The dynamics file (docs/dynamics-format.md): A [T, L, k, k], z_nominal [T, L + 1, k], B
+    """The dynamics file (docs/dynamics-format.md; the names: wamsep._formats.dynamics): A [T, L, k, k], z_nominal [T, L + 1, k], B
     [T, L, k, d_u] optional; linearity: optional (cosine [T, L], ratio [T, L], scale) stored under
     /linearity; A_inputs: optional per-input maps [N, T, L, k, k] (latent_jacobians' per-sample A,
     stacked over timesteps: `wam-separability overlap` compares them, Fig. 6b). Every value must be
@@ -193,29 +195,30 @@ def write_dynamics(path, *, layers, timesteps, A, z_nominal=None, B=None, model=
         for name, value in (("cosine", cosine), ("ratio", ratio)):
             if value.shape != (T, L):
                 raise ValueError(f"linearity {name}: expected [T, L] = [{T}, {L}], got {list(value.shape)}")
-    text = {name: str(value) for name, value in (("model", model), ("perturbation", perturbation), ("task", task), ("source", source))}
+    F = _formats.dynamics
+    text = {name: str(value) for name, value in ((F.model, model), (F.perturbation, perturbation), (F.task, task), (F.source, source))}
     buffer = io.BytesIO()  # the file is built in memory: HDF5 never meets the disk (nor a full one)
     with h5py.File(buffer, "w", libver=("v110", "v110")) as f:
-        f.attrs["format"] = np.bytes_(b"wam-separability dynamics")
-        f.attrs["format_version"] = np.int64(1)
+        f.attrs[F.format] = np.bytes_(F.kind.encode("utf-8"))
+        f.attrs[F.format_version] = np.int64(F.version)
         for name, value in text.items():
             f.attrs[name] = np.bytes_(value.encode("utf-8"))
         if inputs is not None:
-            f.attrs["inputs"] = np.int64(int(inputs))
-        _dataset(f, "layers", layers.astype(np.int64))
-        _dataset(f, "timesteps", timesteps)
-        _dataset(f, "A", A)
+            f.attrs[F.inputs] = np.int64(int(inputs))
+        _dataset(f, F.layers, layers.astype(np.int64))
+        _dataset(f, F.timesteps, timesteps)
+        _dataset(f, F.A, A)
         if z_nominal is not None:
-            _dataset(f, "z_nominal", z_nominal)
+            _dataset(f, F.z_nominal, z_nominal)
         if B is not None:
-            _dataset(f, "B", B)
+            _dataset(f, F.B, B)
         if A_inputs is not None:
-            _dataset(f, "A_inputs", A_inputs)
-            f["A_inputs"].attrs["description"] = np.bytes_(b"per-input maps A~[n, t, l] of the nominal inputs (their mean is /A)")
+            _dataset(f, F.A_inputs, A_inputs)
+            f[F.A_inputs].attrs[F.description] = np.bytes_(b"per-input maps A~[n, t, l] of the nominal inputs (their mean is /A)")
         if linearity is not None:
-            g = f.create_group("linearity")
-            _dataset(g, "cosine", cosine)
-            _dataset(g, "magnitude_ratio", ratio)
-            g.attrs["scale"] = np.float64(scale)
-        f.attrs["complete"] = np.bool_(True)  # last, as the C++ writers do
+            g = f.create_group(F.linearity)
+            _dataset(g, F.linearity_cosine, cosine)
+            _dataset(g, F.linearity_ratio, ratio)
+            g.attrs[F.linearity_scale] = np.float64(scale)
+        f.attrs[F.complete] = np.bool_(True)  # last, as the C++ writers do
     _write_new_file(path, buffer.getbuffer())

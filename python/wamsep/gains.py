@@ -12,7 +12,10 @@ from dataclasses import dataclass, field
 import h5py
 import numpy as np
 
+from . import _formats
 from .bases import _text
+
+F = _formats.gains  # the file's names (io/gains_format.hpp)
 
 
 @dataclass
@@ -77,65 +80,65 @@ def _read_gains(path, trace):
         for name in f.attrs:
             trace(f"/ attribute {name}")
             attributes[name] = _text(f.attrs[name])
-        if attributes.get("format") != "wam-separability gains":
-            raise ValueError(f"{path}: /: attribute format is {attributes.get('format')!r}, not 'wam-separability gains': "
+        if attributes.get(F.format) != F.kind:
+            raise ValueError(f"{path}: /: attribute {F.format} is {attributes.get(F.format)!r}, not {F.kind!r}: "
                              "not an output of `wam-separability lqr`")
-        version = attributes.get("format_version", 0)
-        if not (np.ndim(version) == 0 and np.asarray(version).dtype.kind in "iu" and int(version) == 1):
-            raise ValueError(f"{path}: /: attribute format_version is {attributes.get('format_version')!r}, not 1")
-        complete = attributes.get("complete")
+        version = attributes.get(F.format_version, 0)
+        if not (np.ndim(version) == 0 and np.asarray(version).dtype.kind in "iu" and int(version) == F.version):
+            raise ValueError(f"{path}: /: attribute {F.format_version} is {attributes.get(F.format_version)!r}, not {F.version}")
+        complete = attributes.get(F.complete)
         if not (isinstance(complete, (bool, np.bool_)) and complete):
             raise ValueError(f"{path}: /: attribute complete is {complete!r}; the file is not a complete gains output")
-        for name in ("model", "perturbation", "task", "setpoint", "control", "basis_file"):
+        for name in (F.model, F.perturbation, F.task, F.setpoint, F.control, F.basis_file):
             if name in attributes and not isinstance(attributes[name], str):
                 raise ValueError(f"{path}: /: attribute {name} is {attributes[name]!r}; expected a string")
         values = {}
-        for name in ("layers", "timesteps", "r", "K", "vz", "beta_target"):
+        for name in (F.layers, F.timesteps, F.r, F.K, F.vz, F.beta_target):
             trace(f"/{name}")
             if name not in f or not isinstance(f[name], h5py.Dataset):
                 raise ValueError(f"{path}: no dataset /{name}")
             values[name] = _numbers(path, name, f[name][()])
         basis_path = None
-        if "basis_path" in f:
-            trace("/basis_path")
-            raw = np.asarray(f["basis_path"][()])
+        if F.basis_path in f:
+            trace(f"/{F.basis_path}")
+            raw = np.asarray(f[F.basis_path][()])
             if raw.ndim != 1 or raw.dtype.kind not in "SUO":
                 raise ValueError(f"{path}: /basis_path is {raw.dtype} {list(raw.shape)}; expected a list of group paths")
             basis_path = [_text(p) for p in raw]
             if not all(isinstance(p, str) for p in basis_path):
                 raise ValueError(f"{path}: /basis_path: expected strings")
-    layers, timesteps = values["layers"], values["timesteps"]
+    layers, timesteps = values[F.layers], values[F.timesteps]
     if layers.ndim != 1 or layers.size < 2 or layers.dtype.kind not in "iu" or (layers < 0).any():
         raise ValueError(f"{path}: /layers is {layers.dtype} {list(layers.shape)}; expected L + 1 >= 2 block indices")
     if timesteps.ndim != 1 or timesteps.size < 1:
         raise ValueError(f"{path}: /timesteps is {list(timesteps.shape)}; expected T >= 1 timesteps")
     layers = layers.astype(np.int64)
-    timesteps = _finite(path, "timesteps", timesteps.astype(np.float64))
+    timesteps = _finite(path, F.timesteps, timesteps.astype(np.float64))
     if np.unique(layers).size != layers.size or np.unique(timesteps).size != timesteps.size:
         raise ValueError(f"{path}: /layers or /timesteps: a value appears twice")
     T, L1 = len(timesteps), len(layers)
-    r = _finite(path, "r", values["r"].astype(np.float64))
+    r = _finite(path, F.r, values[F.r].astype(np.float64))
     if r.ndim != 1 or r.size < 1 or not (r > 0).all():
         raise ValueError(f"{path}: /r is {r.tolist() if r.size < 9 else list(r.shape)}; expected H >= 1 penalties > 0")
-    K = values["K"].astype(np.float64)
+    K = values[F.K].astype(np.float64)
     if K.ndim != 5 or K.shape[0] != T or K.shape[2] != L1 - 1 or K.shape[1] != len(r) or K.shape[3] < 1 or K.shape[4] < 1:
         raise ValueError(f"{path}: /K is {list(K.shape)}; expected [T, H, L, d_u, d_z] = [{T}, {len(r)}, {L1 - 1}, d_u, d_z]")
-    _finite(path, "K", K)
+    _finite(path, F.K, K)
     dz = K.shape[4]
-    vz = values["vz"].astype(np.float64)
+    vz = values[F.vz].astype(np.float64)
     if vz.shape != (T, L1, dz):
         raise ValueError(f"{path}: /vz is {list(vz.shape)}; expected [T, L + 1, d_z] = [{T}, {L1}, {dz}]")
-    _finite(path, "vz", vz)
-    beta_target = values["beta_target"].astype(np.float64)
+    _finite(path, F.vz, vz)
+    beta_target = values[F.beta_target].astype(np.float64)
     if beta_target.shape != (T, L1):
         raise ValueError(f"{path}: /beta_target is {list(beta_target.shape)}; expected [T, L + 1] = [{T}, {L1}]")
-    _finite(path, "beta_target", beta_target)
+    _finite(path, F.beta_target, beta_target)
     if basis_path is not None:
         if len(basis_path) != T * L1:
             raise ValueError(f"{path}: /basis_path holds {len(basis_path)} paths; expected T x (L + 1) = {T * L1}")
         basis_path = [basis_path[t * L1:(t + 1) * L1] for t in range(T)]
-    return GainsFile(path=path, model=str(attributes.get("model", "")), perturbation=str(attributes.get("perturbation", "")),
-                     task=str(attributes.get("task", "")), setpoint=str(attributes.get("setpoint", "")),
-                     control=str(attributes.get("control", "subspace")), layers=layers, timesteps=timesteps,
+    return GainsFile(path=path, model=str(attributes.get(F.model, "")), perturbation=str(attributes.get(F.perturbation, "")),
+                     task=str(attributes.get(F.task, "")), setpoint=str(attributes.get(F.setpoint, "")),
+                     control=str(attributes.get(F.control, "subspace")), layers=layers, timesteps=timesteps,
                      r=r, K=K, vz=vz, beta_target=beta_target, basis_path=basis_path,
-                     basis_file=str(attributes.get("basis_file", "")), attributes=attributes)
+                     basis_file=str(attributes.get(F.basis_file, "")), attributes=attributes)
