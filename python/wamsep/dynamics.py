@@ -151,32 +151,10 @@ def _write_new_file(path, image):
         pass
 
 
-def write_dynamics(path, *, layers, timesteps, A, z_nominal=None, B=None, model="", perturbation="", task="",
-                   source="jvp", inputs=None, linearity=None, A_inputs=None):
-    """The dynamics file (docs/dynamics-format.md; the names: wamsep._formats.dynamics): A [T, L, k, k], z_nominal [T, L + 1, k], B
-    [T, L, k, d_u] optional; linearity: optional (cosine [T, L], ratio [T, L], scale) stored under
-    /linearity; A_inputs: optional per-input maps [N, T, L, k, k] (latent_jacobians' per-sample A,
-    stacked over timesteps: `wam-separability overlap` compares them, Fig. 6b). Every value must be
-    finite (a ValueError naming the argument otherwise).
-
-    The file is in the HDF5 1.10 format (checksummed metadata), with fixed-length string
-    attributes, a fletcher32 checksum on every dataset and the root attribute complete = TRUE; it
-    is built in memory, then written to a temporary in the same folder (with the umask's mode) and
-    renamed: a file under `path` is complete, and a full disk is an OSError that leaves the
-    earlier file as it was."""
-    import h5py
-
-    A = _checked("A", A, 4)
-    layers = np.asarray(layers)
-    timesteps = _checked("timesteps", timesteps, 1)
-    if layers.ndim != 1 or layers.size < 2 or not np.issubdtype(layers.dtype, np.integer) or (layers < 0).any():
-        raise ValueError(f"layers: expected L + 1 >= 2 block indices (integers >= 0), got {layers.tolist()}")
-    if np.unique(layers).size != layers.size or np.unique(timesteps).size != timesteps.size:
-        raise ValueError("layers / timesteps: a value appears twice")
-    T, L = len(timesteps), len(layers) - 1
-    if A.shape[:2] != (T, L) or A.shape[2] != A.shape[3] or A.shape[2] < 1:
-        raise ValueError(f"A: expected [T, L, k, k] = [{T}, {L}, k, k], got {list(A.shape)}")
-    k = A.shape[2]
+def _checked_optional(A, z_nominal, B, A_inputs, linearity):
+    """write_dynamics' optional arguments as float64 of the shapes A [T, L, k, k] fixes, finite
+    (a ValueError naming the argument otherwise); linearity as (cosine, ratio, scale)."""
+    T, L, k = A.shape[0], A.shape[1], A.shape[2]
     if z_nominal is not None:
         z_nominal = _checked("z_nominal", z_nominal)
         if z_nominal.shape != (T, L + 1, k):
@@ -195,8 +173,16 @@ def write_dynamics(path, *, layers, timesteps, A, z_nominal=None, B=None, model=
         for name, value in (("cosine", cosine), ("ratio", ratio)):
             if value.shape != (T, L):
                 raise ValueError(f"linearity {name}: expected [T, L] = [{T}, {L}], got {list(value.shape)}")
+        linearity = (cosine, ratio, scale)
+    return z_nominal, B, A_inputs, linearity
+
+
+def _dynamics_image(text, inputs, layers, timesteps, A, z_nominal, B, A_inputs, linearity):
+    """The dynamics file in memory (io.BytesIO), from write_dynamics' checked arguments; the names
+    are the C++ headers' (wamsep._formats.dynamics)."""
+    import h5py
+
     F = _formats.dynamics
-    text = {name: str(value) for name, value in ((F.model, model), (F.perturbation, perturbation), (F.task, task), (F.source, source))}
     buffer = io.BytesIO()  # the file is built in memory: HDF5 never meets the disk (nor a full one)
     with h5py.File(buffer, "w", libver=("v110", "v110")) as f:
         f.attrs[F.format] = np.bytes_(F.kind.encode("utf-8"))
@@ -216,9 +202,40 @@ def write_dynamics(path, *, layers, timesteps, A, z_nominal=None, B=None, model=
             _dataset(f, F.A_inputs, A_inputs)
             f[F.A_inputs].attrs[F.description] = np.bytes_(b"per-input maps A~[n, t, l] of the nominal inputs (their mean is /A)")
         if linearity is not None:
+            cosine, ratio, scale = linearity
             g = f.create_group(F.linearity)
             _dataset(g, F.linearity_cosine, cosine)
             _dataset(g, F.linearity_ratio, ratio)
             g.attrs[F.linearity_scale] = np.float64(scale)
         f.attrs[F.complete] = np.bool_(True)  # last, as the C++ writers do
+    return buffer
+
+
+def write_dynamics(path, *, layers, timesteps, A, z_nominal=None, B=None, model="", perturbation="", task="",
+                   source="jvp", inputs=None, linearity=None, A_inputs=None):
+    """The dynamics file (docs/dynamics-format.md; the names: wamsep._formats.dynamics): A [T, L, k, k], z_nominal [T, L + 1, k], B
+    [T, L, k, d_u] optional; linearity: optional (cosine [T, L], ratio [T, L], scale) stored under
+    /linearity; A_inputs: optional per-input maps [N, T, L, k, k] (latent_jacobians' per-sample A,
+    stacked over timesteps: `wam-separability overlap` compares them, Fig. 6b). Every value must be
+    finite (a ValueError naming the argument otherwise).
+
+    The file is in the HDF5 1.10 format (checksummed metadata), with fixed-length string
+    attributes, a fletcher32 checksum on every dataset and the root attribute complete = TRUE; it
+    is built in memory, then written to a temporary in the same folder (with the umask's mode) and
+    renamed: a file under `path` is complete, and a full disk is an OSError that leaves the
+    earlier file as it was."""
+    A = _checked("A", A, 4)
+    layers = np.asarray(layers)
+    timesteps = _checked("timesteps", timesteps, 1)
+    if layers.ndim != 1 or layers.size < 2 or not np.issubdtype(layers.dtype, np.integer) or (layers < 0).any():
+        raise ValueError(f"layers: expected L + 1 >= 2 block indices (integers >= 0), got {layers.tolist()}")
+    if np.unique(layers).size != layers.size or np.unique(timesteps).size != timesteps.size:
+        raise ValueError("layers / timesteps: a value appears twice")
+    T, L = len(timesteps), len(layers) - 1
+    if A.shape[:2] != (T, L) or A.shape[2] != A.shape[3] or A.shape[2] < 1:
+        raise ValueError(f"A: expected [T, L, k, k] = [{T}, {L}, k, k], got {list(A.shape)}")
+    z_nominal, B, A_inputs, linearity = _checked_optional(A, z_nominal, B, A_inputs, linearity)
+    text = {name: str(value) for name, value in ((_formats.dynamics.model, model), (_formats.dynamics.perturbation, perturbation),
+                                                 (_formats.dynamics.task, task), (_formats.dynamics.source, source))}
+    buffer = _dynamics_image(text, inputs, layers, timesteps, A, z_nominal, B, A_inputs, linearity)
     _write_new_file(path, buffer.getbuffer())

@@ -71,9 +71,9 @@ def read_gains(path, *, trusted=False, timeout=5.0):
     return read_file("gains", _read_gains, path, trusted=trusted, timeout=timeout)
 
 
-def _read_gains(path, trace):
-    """read_gains without the child: trace(object) before each object it touches."""
-    path = str(path)
+def _read_objects(path, trace):
+    """The gains file's root attributes, its required datasets' values and its basis paths (or
+    None), with the checks of the attributes and the value types."""
     trace("/")
     with h5py.File(path, "r") as f:
         attributes = {}
@@ -107,6 +107,13 @@ def _read_gains(path, trace):
             basis_path = [_text(p) for p in raw]
             if not all(isinstance(p, str) for p in basis_path):
                 raise ValueError(f"{path}: /basis_path: expected strings")
+    return attributes, values, basis_path
+
+
+def _read_gains(path, trace):
+    """read_gains without the child: trace(object) before each object it touches."""
+    path = str(path)
+    attributes, values, basis_path = _read_objects(path, trace)
     layers, timesteps = values[F.layers], values[F.timesteps]
     if layers.ndim != 1 or layers.size < 2 or layers.dtype.kind not in "iu" or (layers < 0).any():
         raise ValueError(f"{path}: /layers is {layers.dtype} {list(layers.shape)}; expected L + 1 >= 2 block indices")
