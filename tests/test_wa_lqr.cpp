@@ -280,7 +280,7 @@ TEST_CASE("wa_lqr: a library caller's bad WA-LQR options are a ParameterError na
   refuses(with([](WaLqrOptions& o) { o.q_feature = std::nan(""); }), Parameter::lqr_q_feature,
           "WaLqrOptions::q_feature: nan is not a number in [0, 1e+12] (where the Riccati arithmetic is exact)");
   refuses(with([](WaLqrOptions& o) { o.q_terminal = 1e13; }), Parameter::lqr_q_terminal,
-          "WaLqrOptions::q_terminal: 1e+13 is not a number in [0, 1e+12] (where the Riccati arithmetic is exact)");
+          "WaLqrOptions::q_terminal: 10000000000000 is not a number in [0, 1e+12] (where the Riccati arithmetic is exact)");
   refuses(with([](WaLqrOptions& o) { o.lambda = -INFINITY; }), Parameter::lqr_lambda,
           "WaLqrOptions::lambda: -inf is not a number in [-1e+12, 1e+12] (where the setpoint's arithmetic is exact)");
   refuses(with([](WaLqrOptions& o) { o.schedule.chunks = 0; }), Parameter::lqr_chunks,
