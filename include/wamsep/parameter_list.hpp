@@ -50,4 +50,11 @@
   X(lqr_r_init, "ControlPenaltySchedule::r_init", "--r-init", nullptr)                                       \
   X(lqr_r_final, "ControlPenaltySchedule::r_final", "--r-final", nullptr)                                    \
   X(lqr_tau_r, "ControlPenaltySchedule::tau_r", "--tau-r", nullptr)                                          \
-  X(lqr_chunks, "ControlPenaltySchedule::chunks", "--chunks", nullptr)
+  X(lqr_chunks, "ControlPenaltySchedule::chunks", "--chunks", nullptr)                                       \
+  /* WaLqrOptions (analysis/wa_lqr_gains.hpp): check_wa_lqr_options, parse_setpoint, parse_control_map. */    \
+  X(lqr_q, "WaLqrOptions::q", "--q", nullptr)                                                                 \
+  X(lqr_q_feature, "WaLqrOptions::q_feature", "--q-feature", nullptr)                                         \
+  X(lqr_q_terminal, "WaLqrOptions::q_terminal", "--q-terminal", nullptr)                                      \
+  X(lqr_lambda, "WaLqrOptions::lambda", "--lambda", nullptr)                                                  \
+  X(lqr_setpoint, "WaLqrOptions::setpoint", "--setpoint", nullptr)                                            \
+  X(lqr_control, "WaLqrOptions::control", "--control", nullptr)
