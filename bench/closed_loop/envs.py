@@ -3,9 +3,10 @@ free camera plus the proprio / state vector), the perturbations, the scripted ex
 batch of episodes in lockstep (one batched policy call per action chunk for every live episode).
 
 Rendering: MuJoCo's own renderer (mujoco.Renderer) through EGL on Mesa's llvmpipe (MUJOCO_GL=egl, set
-here unless the caller set it), shadows, reflections and the skybox off, multisampling off: ~30 ms a frame
-at 32 x 32 on these machines, resolution barely matters. An image is rendered only when the policy is
-called (once per action chunk), not every simulator step.
+here unless the caller set it), shadows, reflections and the skybox off, multisampling off. The Sawyer
+arm's visual meshes (67 000 triangles, 80% of llvmpipe's time) are hidden: the image shows the table,
+the objects, the goal and the hand's collision box, ~3.5 ms a frame at 32 x 32 instead of ~19 ms with
+the meshes. An image is rendered only when the policy is called (once per action chunk).
 """
 import atexit
 import os
@@ -39,6 +40,25 @@ def proprio_of(obs):
     return np.concatenate([obs[0:4], obs[4:7], obs[36:39]]).astype(np.float32)
 
 
+ROBOT_ROOTS = ("pedestal", "torso", "right_arm_base_link")
+
+
+def robot_meshes(model):
+    """The mesh geoms of the Sawyer (on a body in the subtree of one of ROBOT_ROOTS): the task's own objects
+    (drawer, door, window: meshes of a few hundred triangles) stay visible."""
+    roots = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name) for name in ROBOT_ROOTS}
+
+    def on_robot(body):
+        while body > 0:
+            if body in roots:
+                return True
+            body = model.body_parentid[body]
+        return False
+
+    return [g for g in range(model.ngeom) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH
+            and on_robot(model.geom_bodyid[g])]
+
+
 class Task:
     """One MetaWorld task: a pool of simulator instances (one per episode of a lockstep batch; a MetaWorld
     env keeps per-episode state in the env and its model, so episodes cannot share one) and one renderer
@@ -60,6 +80,7 @@ class Task:
         model = self.envs[0].model
         model.vis.quality.shadowsize = 0
         model.vis.quality.offsamples = 0
+        model.geom_rgba[robot_meshes(model), 3] = 0.0  # alpha 0: mjv_addGeoms skips it; physics ignores rgba
         self.renderer = mujoco.Renderer(model, IMAGE, IMAGE)
         self.obs = [None] * pool
         # Registered after the renderer's EGL context, whose eglTerminate mujoco registers at the first
@@ -118,20 +139,24 @@ def observe(task, i, perturbation, rng):
     return image.transpose(2, 0, 1).copy(), proprio
 
 
-def expert_demos(task, seeds, horizon, chunk):
-    """Scripted expert episodes (on the pool's first instance): per policy call (every `chunk` steps) the
-    clean observation and the next `chunk` expert actions (the last one repeated past the episode's end).
+def expert_demos(task, seeds, horizon, chunk, *, every=1, action_noise=0.0):
+    """Scripted expert episodes (on the pool's first instance). Every `every` steps: the clean observation
+    and the expert's next `chunk` actions (the last one repeated past the episode's end). With action_noise
+    > 0 the executed action is the expert's plus Gaussian noise of that std (DART: the states a policy's
+    errors lead to get labels), the recorded labels stay the expert's own actions.
     Returns image [M, 3, H, W], proprio [M, P], actions [M, chunk, 4], and the expert's success rate."""
     images, proprios, actions, successes = [], [], [], 0
     for seed in seeds:
         task.reset(0, seed)
+        rng = np.random.default_rng([int(seed), 5])
         steps, obs_at, done = [], [], False
         for t in range(horizon):
-            if t % chunk == 0:
+            if t % every == 0:
                 obs_at.append((len(steps),) + observe(task, 0, None, None))
             a = np.clip(task.expert.get_action(task.obs[0]), -1, 1).astype(np.float32)
             steps.append(a)
-            if task.step(0, a):
+            executed = a + action_noise * rng.normal(size=a.shape) if action_noise > 0 else a
+            if task.step(0, executed):
                 done = True
                 break
         successes += done

@@ -77,23 +77,55 @@ class CrossDiT(nn.Module):
         tokens = torch.cat([patches, self.proprio_embed(proprio)[:, None], self.task_embed(task)[:, None]], dim=1)
         return self.encoder(tokens + self.obs_position)
 
-    def forward(self, image, proprio, actions, t, task, memory=None):
-        batch = image.shape[0]
-        memory = self.encode(image, proprio, task) if memory is None else memory
+    def conditioning(self, t, task, batch):
         t = torch.as_tensor(t, dtype=torch.float32).reshape(-1).expand(batch)
-        c = self.time_mlp(timestep_embedding(t, self.dim)) + self.task_embed(task)
+        return self.time_mlp(timestep_embedding(t, self.dim)) + self.task_embed(torch.as_tensor(task).reshape(-1).expand(batch))
+
+    def forward(self, image, proprio, actions, t, task, memory=None, return_hidden=False):
+        memory = self.encode(image, proprio, task) if memory is None else memory
+        c = self.conditioning(t, task, image.shape[0])
         x = self.action_embed(actions) + self.action_position
+        hidden = []
         for block in self.blocks:
             block.memory = memory
             x = block(x, c)
+            hidden.append(x)
         shift, scale = self.final_modulation(c)[:, None, :].chunk(2, dim=2)
-        return self.head(self.final_norm(x) * (1 + scale) + shift)
+        eps = self.head(self.final_norm(x) * (1 + scale) + shift)
+        return (eps, hidden) if return_hidden else eps
 
     @torch.no_grad()
     def sample(self, episode, steps=None):
         memory = self.encode(episode["image"], episode["proprio"], episode["task"])
         return ddim(self, episode, steps, lambda x, t: self(episode["image"], episode["proprio"], x, t, episode["task"],
                                                             memory=memory))
+
+    @torch.no_grad()
+    def trajectory(self, episode):
+        """As TinyDiT.trajectory: per timestep ((c, memory), every block's output [B, chunk, D]); the
+        conditioning carries the observation encoding the blocks cross-attend to."""
+        memory = self.encode(episode["image"], episode["proprio"], episode["task"])
+        batch, states = episode["image"].shape[0], []
+
+        def eps_of(x, t):
+            eps, hidden = self(episode["image"], episode["proprio"], x, t, episode["task"], memory=memory,
+                               return_hidden=True)
+            states.append(((self.conditioning(t, episode["task"], batch), memory), hidden))
+            return eps
+
+        ddim(self, episode, None, eps_of)
+        return states
+
+    def stage_map(self, conditioning, layers):
+        """As TinyDiT.stage_map, for a conditioning of trajectory()."""
+        c, memory = conditioning
+
+        def apply(l, x):
+            for block in self.blocks[layers[l] + 1:layers[l + 1] + 1]:
+                block.memory = memory
+                x = block(x, c)
+            return x
+        return apply
 
 
 def ddim(model, episode, steps, eps_of):

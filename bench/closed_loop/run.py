@@ -1,24 +1,25 @@
 """The closed-loop benchmark in one command: trained DiT diffusion policies on MetaWorld tasks, their success
 under perturbations, unsteered and steered, and the tool's predictions checked against those outcomes.
 
-    .venv/bin/python bench/closed_loop/run.py [--smoke] [--cli build/cli/wam-separability] [-o DIR]
+    .venv/bin/python bench/closed_loop/run.py [--smoke] [--cli build/cli/wam-separability] [-o DIR] [--workers 2]
 
-Stages (each timed): train (only if bench/closed_loop/weights/<model>.pt is missing), evaluate (clean and
-perturbed success, unsteered), capture (a dump of paired clean / perturbed inputs with wamsep.Recorder),
-analyze (the tool's verdicts), basis (ActAdd vectors), select (each arm's layer and gamma on validation
-seeds only), steer (test seeds: each arm on perturbed and on clean inputs), outcomes (the --outcomes CSV:
-own-task and source -> target rows), calibrate (analyze DUMP --outcomes). Writes DIR (default
-build/closed_loop) and, unless --smoke or --no-doc, docs/closed-loop.md.
+Stages per model (each timed): train (only if bench/closed_loop/weights/<model>.pt is missing: train.py),
+evaluate (clean and perturbed success, unsteered), capture (a dump of paired clean / perturbed first
+observations with wamsep.Recorder), analyze (the tool's verdicts and groups), basis (the steering
+vectors), dynamics (latent Jacobians on nominal inputs, wamsep.write_dynamics), lqr (WA-LQR gains, one
+file per lqr setting tried), select (each arm's free parameters on validation seeds only), steer (test
+seeds: each arm on perturbed and on clean inputs), outcomes (the --outcomes CSV: own-task and source ->
+target rows), calibrate (analyze DUMP --outcomes). Writes DIR (default build/closed_loop) and, unless
+--smoke or --no-doc, docs/closed-loop.md.
 
-Reproducibility: seeds are fixed (demos 100000+, capture 200000+, validation 300000+, test 400000+; the
-sampler's initial noise per call from the episode seed and chunk index), OMP / OpenBLAS / MKL and torch run one thread
-with torch.use_deterministic_algorithms(True), and MuJoCo is deterministic on one machine.
+Reproducibility: seeds are fixed (demos 100000+, capture 200000+, nominal 250000+, validation 300000+,
+test 400000+; the sampler's initial noise per call from the episode seed and chunk index; random
+corruptions from the episode seed), OMP / OpenBLAS / MKL and torch run one thread with
+torch.use_deterministic_algorithms(True), MuJoCo is deterministic on one machine, and every cell's
+episodes are a function of the cell alone (cells.py), whichever worker runs them.
 """
 import os
 
-# Bit-identical reruns need one thread in every numeric library, set before numpy and torch load:
-# with OMP's default thread count the dump's activations differed in the last bits between two runs
-# (max 5e-6) though torch.set_num_threads(1) was called; with OMP_NUM_THREADS=1 they are identical.
 for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_name] = "1"
 
@@ -38,12 +39,15 @@ sys.path.insert(0, str(HERE))
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
+import cells  # noqa: E402
 import envs  # noqa: E402
 import policy as policies  # noqa: E402
 import train as training  # noqa: E402
 import wamsep  # noqa: E402
 
-CAPTURE, VALIDATION, TEST = 200000, 300000, 400000
+CAPTURE, NOMINAL, VALIDATION, TEST = 200000, 250000, 300000, 400000
+STEERED_ARMS = ("actadd", "subspace", "walqr")
+ARM_NAMES = {"actadd": "ActAdd (own)", "subspace": "SubspaceActAdd", "walqr": "WA-LQR", "source": "ActAdd (source's)"}
 
 
 def wilson(k, n, z=1.96):
@@ -61,8 +65,8 @@ class Bench:
         self.out = args.output
         self.out.mkdir(parents=True, exist_ok=True)
         self.times = {}
-        self.tasks = {}
         self.log_lines = []
+        self.workers = cells.Workers(args.workers)
 
     def log(self, text):
         print(text, flush=True)
@@ -82,11 +86,6 @@ class Bench:
 
         return Timer()
 
-    def task(self, name):
-        if name not in self.tasks:
-            self.tasks[name] = envs.Task(name, self.args.pool)
-        return self.tasks[name]
-
     def cli(self, *args, check=True):
         command = [str(self.args.cli), *map(str, args)]
         result = subprocess.run(command, capture_output=True, text=True)
@@ -95,151 +94,206 @@ class Bench:
         return result
 
     # --- policies -------------------------------------------------------------------------------
-    def model(self, architecture):
+    def weights(self, architecture):
         path = self.args.weights / f"{architecture}.pt"
         if not path.exists():
             with self.stage("train"):
-                saved = training.train(architecture, self.args.tasks, pool={n: self.task(n) for n in self.args.tasks},
-                                       log=self.log)
-                path.parent.mkdir(parents=True, exist_ok=True)
-                tmp = path.with_name(f".{path.name}.partial")
-                torch.save(saved, tmp)
-                tmp.rename(path)
-        model, saved = training.load(path)
-        if saved["tasks"][:len(self.args.tasks)] != self.args.tasks[:len(saved["tasks"])] or \
-                not set(self.args.tasks) <= set(saved["tasks"]):
+                subprocess.run([sys.executable, str(HERE / "train.py"), "--architecture", architecture,
+                                "--tasks", *self.args.tasks, "-o", str(self.args.weights)], check=True)
+        net, saved = training.load(path)
+        if not set(self.args.tasks) <= set(saved["tasks"]):
             raise SystemExit(f"run: {path} was trained on {saved['tasks']}, not on {self.args.tasks}")
-        return model, saved
+        return path, net, saved
 
-    def horizon(self, saved):
-        return self.args.horizon or saved["horizon"]
+    # --- jobs -----------------------------------------------------------------------------------
+    def job(self, task, seeds, perturbation, arm=None):
+        return {"weights": str(self.path), "task": task, "seeds": [int(s) for s in seeds], "perturbation": perturbation,
+                "arm": arm, "bases": str(self.basis_path), "horizon": self.args.horizon or self.saved["horizon"],
+                "pool": self.args.pool}
 
-    def policy(self, model, saved, task_name):
-        return policies.Policy(model, saved["proprio_mean"], saved["proprio_std"], saved["tasks"].index(task_name))
+    def episodes(self, jobs):
+        return self.workers.map("episodes", jobs)
 
-    def episodes(self, model, saved, task_name, seeds, perturbation, steering=None):
-        policy = self.policy(model, saved, task_name)
-        task = self.task(task_name)
-        if steering is None:
-            return envs.rollouts(task, seeds, policy, perturbation=perturbation, horizon=self.horizon(saved),
-                                 chunk=saved["chunk"])
-        controller, layers = steering
-        with wamsep.Steering(model.blocks, controller, tokens=model.action_tokens) as hooks:
-            policy.steps = lambda: hooks.steps(model.timesteps)
-            return envs.rollouts(task, seeds, policy, perturbation=perturbation, horizon=self.horizon(saved),
-                                 chunk=saved["chunk"], on_chunk=lambda k: hooks.rollout())
+    # --- capture and dynamics -------------------------------------------------------------------
+    def policy(self, task_name):
+        return policies.Policy(self.net, self.saved["proprio_mean"], self.saved["proprio_std"],
+                               self.saved["tasks"].index(task_name))
 
-    # --- capture --------------------------------------------------------------------------------
-    def capture(self, name, model, saved, path):
+    def capture(self, name, path):
         """Paired inputs: for each capture seed, the clean and the perturbed observation of the episode's
         first state (for "gripper" the perturbed start itself), the same sampler noise for both."""
+        args, net = self.args, self.net
+        seeds = np.arange(CAPTURE, CAPTURE + args.capture)
+        keys = [(t, p, side) for t in args.tasks for p in args.perturbations for side in ("pos", "neg")]
+        observed = self.workers.map("first_observations", [self.job(t, seeds, None if side == "pos" else p)
+                                                           for t, p, side in keys])
+        with wamsep.DumpWriter(path, model=name, module="blocks (action tokens)", layers=range(len(net.blocks)),
+                               timesteps=net.timesteps) as dump, \
+                wamsep.Recorder(net.blocks, dump, tokens=net.action_tokens) as recorder:
+            for (task_name, perturbation, side), (images, proprios) in zip(keys, observed):
+                policy = self.policy(task_name)
+                policy.steps = lambda: recorder.steps(net.timesteps)
+                with recorder.sample(side, task_name, perturbation):
+                    policy(images, proprios, seeds * 1000)
+
+    def dynamics(self, name):
+        """Per (task, perturbation): the latent Jacobians of the blocks in that basis, averaged over clean
+        nominal first observations the basis did not see, and the dynamics file (paper Sec. 4.2)."""
+        args, net = self.args, self.net
+        layers = list(range(len(net.blocks)))
+        seeds = np.arange(NOMINAL, NOMINAL + args.nominal)
+        observed = self.workers.map("first_observations", [self.job(t, seeds, None) for t in args.tasks])
+        paths = {}
+        for task_name, (images, proprios) in zip(args.tasks, observed):
+            episode = self.policy(task_name).episode(images, proprios, seeds * 1000)
+            trajectory = [(net.stage_map(c, layers), hidden) for c, hidden in net.trajectory(episode)]
+            for perturbation in args.perturbations:
+                k = self.bases.get(perturbation=perturbation, task=task_name, layer=0, timestep=net.timesteps[0]).V.shape[1]
+                A = np.zeros((len(net.timesteps), len(layers) - 1, k, k))
+                z = np.zeros((len(net.timesteps), len(layers), k))
+                for step, (stage_map, states) in enumerate(trajectory):
+                    V = [self.bases.get(perturbation=perturbation, task=task_name, layer=l, timestep=net.timesteps[step])
+                         .V.astype(np.float64) for l in layers]
+                    a, zz = wamsep.latent_jacobians(stage_map, states, V, net.action_tokens)
+                    A[step], z[step] = a.mean(0), zz.mean(0)
+                path = self.out / f"{name}-dynamics-{task_name}-{perturbation}.h5"
+                wamsep.write_dynamics(path, layers=layers, timesteps=net.timesteps, A=A, z_nominal=z, model=name,
+                                      perturbation=perturbation, task=task_name, source="jvp", inputs=len(seeds))
+                paths[task_name, perturbation] = path
+        return paths
+
+    def lqr(self, name, dynamics):
+        """Gains per (task, perturbation, lqr setting of --lqr-grid)."""
+        chunks = math.ceil((self.args.horizon or self.saved["horizon"]) / self.saved["chunk"])
+        gains = {}
+        for (task_name, perturbation), path in dynamics.items():
+            for index, (q, tau_r) in enumerate(self.args.lqr_grid):
+                out = self.out / f"{name}-gains-{task_name}-{perturbation}-{index}.h5"
+                self.cli("lqr", self.basis_path, path, "--setpoint", "nominal", "--lambda", "0", "--q", q,
+                         "--tau-r", tau_r, "--chunks", chunks, "-o", out, "--trusted")
+                gains[task_name, perturbation, index] = str(out)
+        return gains
+
+    # --- arms -----------------------------------------------------------------------------------
+    def candidates(self, task_name, perturbation, gains):
+        """Every arm's settings tried on validation seeds, in order (the first of equal rates wins)."""
         args = self.args
-        with wamsep.DumpWriter(path, model=name, module="blocks (action tokens)", layers=range(len(model.blocks)),
-                               timesteps=model.timesteps) as dump, \
-                wamsep.Recorder(model.blocks, dump, tokens=model.action_tokens) as recorder:
-            for task_name in args.tasks:
-                task = self.task(task_name)
-                policy = self.policy(model, saved, task_name)
-                policy.steps = lambda: recorder.steps(model.timesteps)
-                seeds = np.arange(CAPTURE, CAPTURE + args.capture)
-                for perturbation in args.perturbations:
-                    for side, p in (("pos", None), ("neg", perturbation)):
-                        images, proprios = [], []
-                        for first in range(0, len(seeds), len(task.envs)):
-                            for i, s in enumerate(seeds[first:first + len(task.envs)]):
-                                task.reset(i, s, p)
-                                image, proprio = envs.observe(task, i, p, np.random.default_rng([int(s), 99]))
-                                images.append(image), proprios.append(proprio)
-                        with recorder.sample(side, task_name, perturbation):
-                            policy(np.array(images), np.array(proprios), seeds * 1000)
+        tried = {"actadd": [], "subspace": [], "walqr": []}
+        for kind in ("actadd", "subspace"):
+            tried[kind] = [{"kind": kind, "perturbation": perturbation, "source": task_name, "layer": layer, "gamma": gamma}
+                           for layer in args.layers for gamma in args.gammas]
+        tried["walqr"] = [{"kind": "walqr", "perturbation": perturbation, "gains": gains[task_name, perturbation, index],
+                           "q": q, "tau_r": tau_r}
+                          for index, (q, tau_r) in enumerate(args.lqr_grid)]
+        return tried
+
+    def select(self, gains):
+        args = self.args
+        val = np.arange(VALIDATION, VALIDATION + args.validation)
+        tried = {(t, p): self.candidates(t, p, gains) for t in args.tasks for p in args.perturbations}
+        flat = [((t, p), kind, arm) for (t, p), by_kind in tried.items() for kind, arms in by_kind.items() for arm in arms]
+        rates = self.episodes([self.job(t, val, p, arm) for (t, p), _, arm in flat])
+        chosen = {}
+        for (key, kind, arm), success in zip(flat, rates):
+            best = chosen.get((key, kind))
+            if best is None or success.mean() > best[0]:
+                chosen[key, kind] = (success.mean(), arm)
+        return {key: arm for key, (_, arm) in chosen.items()}, {key: rate for key, (rate, _) in chosen.items()}
+
+    @staticmethod
+    def sources(groups, perturbation, target, tasks):
+        """Every other member of the target's predicted group, and the first task outside it (a cross-group pair)."""
+        group_of = {row["task"]: row["group"] for row in groups if row["perturbation"] == perturbation}
+        inside = [t for t in tasks if t != target and target in group_of and group_of.get(t) == group_of[target]]
+        outside = [t for t in tasks if t != target and t not in inside]
+        return inside + outside[:1]
 
     # --- the chain ------------------------------------------------------------------------------
     def run(self):
         args = self.args
-        torch.set_num_threads(1)
-        torch.use_deterministic_algorithms(True)
-        results = {"cells": [], "outcomes": [], "models": {}}
+        cells.deterministic()
+        results = {"cells": [], "outcomes": [], "models": {}, "horizon": args.horizon}
         test = np.arange(TEST, TEST + args.episodes)
-        val = np.arange(VALIDATION, VALIDATION + args.validation)
         for architecture in args.models:
-            model, saved = self.model(architecture)
+            self.path, self.net, self.saved = self.weights(architecture)
+            results["horizon"] = args.horizon or self.saved["horizon"]
             name = f"{architecture}-dit"
-            info = {"seconds_train": saved["seconds_total"], "iterations": saved["iterations"], "demos": saved["demos"]}
+            self.basis_path = self.out / f"{name}-basis.h5"
+            info = {"seconds_train": self.saved["seconds_total"], "seconds_collect": self.saved.get("seconds_collect"),
+                    "iterations": self.saved["iterations"], "demos": self.saved["demos"]}
             results["models"][name] = info
-            unsteered = {}
+            conditions = [None, *args.perturbations]
             with self.stage("evaluate"):
-                for task_name in args.tasks:
-                    for perturbation in [None, *args.perturbations]:
-                        s = self.episodes(model, saved, task_name, test, perturbation)
-                        unsteered[task_name, perturbation] = s
-                        self.cell(results, name, task_name, perturbation, "unsteered", s)
+                keys = [(t, p) for t in args.tasks for p in conditions]
+                unsteered = dict(zip(keys, self.episodes([self.job(t, test, p) for t, p in keys])))
+                for (t, p), s in unsteered.items():
+                    self.cell(results, name, t, p, "unsteered", s)
             dump = self.out / f"{name}.h5"
             with self.stage("capture"):
                 if dump.exists():
                     dump.unlink()
-                self.capture(name, model, saved, dump)
+                self.capture(name, dump)
             with self.stage("analyze"):
                 self.cli("inspect", dump)
                 report = self.out / f"{name}-analyze"
                 self.cli("analyze", dump, "-o", report)
-                verdicts = read_verdicts(report / "predict.csv")
-                info["verdicts"] = verdicts
+                info["verdicts"] = read_verdicts(report / "predict.csv")
+                groups = read_csv(report / "groups.csv")
             with self.stage("basis"):
-                basis = self.out / f"{name}-basis.h5"
-                self.cli("basis", dump, "-k", args.k, "-o", basis)
-                bases = wamsep.read_bases(basis)
-            chosen = {}
+                self.cli("basis", dump, "-k", args.k, "-o", self.basis_path)
+                self.bases = wamsep.read_bases(self.basis_path)
+            with self.stage("dynamics"):
+                dynamics = self.dynamics(name)
+            with self.stage("lqr"):
+                gains = self.lqr(name, dynamics)
             with self.stage("select"):
-                for task_name in args.tasks:
-                    for perturbation in args.perturbations:
-                        best = None
-                        for layer in args.layers:
-                            for gamma in args.gammas:
-                                controller = wamsep.ActAdd.from_bases(bases, perturbation=perturbation, task=task_name,
-                                                                      layers=[layer], gamma=gamma)
-                                rate = self.episodes(model, saved, task_name, val, perturbation,
-                                                     steering=(controller, [layer])).mean()
-                                if best is None or rate > best[0]:
-                                    best = (rate, layer, gamma)
-                        chosen[task_name, perturbation] = best
-                        self.log(f"run: {name} {task_name} {perturbation}: ActAdd layer {best[1]} gamma {best[2]} "
-                                 f"(validation success {best[0]:.2f} on {len(val)} seeds)")
-            info["chosen"] = {f"{t}|{p}": {"layer": c[1], "gamma": c[2], "validation_success": c[0]}
-                              for (t, p), c in chosen.items()}
+                chosen, validation = self.select(gains)
+            info["chosen"] = {f"{t}|{p}|{kind}": {**{k: v for k, v in arm.items() if k not in ("gains", "perturbation")},
+                                                  "validation_success": validation[(t, p), kind]}
+                              for ((t, p), kind), arm in chosen.items()}
             with self.stage("steer"):
-                for target in args.tasks:
-                    for perturbation in args.perturbations:
-                        _, layer, gamma = chosen[target, perturbation]
-                        for source in args.tasks:
-                            arm = "actadd (own)" if source == target else "actadd (other task's vector)"
-                            controller = wamsep.ActAdd.from_bases(bases, perturbation=perturbation, task=source,
-                                                                  layers=[layer], gamma=gamma)
-                            s = self.episodes(model, saved, target, test, perturbation, steering=(controller, [layer]))
-                            self.cell(results, name, target, perturbation, arm, s, layer=layer, gamma=gamma, source=source)
-                            c = self.episodes(model, saved, target, test, None, steering=(controller, [layer]))
-                            self.cell(results, name, target, None, arm, c, layer=layer, gamma=gamma, source=source,
-                                      steered_for=perturbation)
-                            results["outcomes"].append({
-                                "model": name, "perturbation": perturbation, "source_task": source, "target_task": target,
-                                "success_unsteered": unsteered[target, perturbation].mean(),
-                                "success_steered": s.mean(), "n_trials": len(s)})
+                self.steer(results, name, test, chosen, unsteered, groups)
             with self.stage("outcomes"):
                 outcomes = self.out / f"{name}-outcomes.csv"
                 write_outcomes(outcomes, [o for o in results["outcomes"] if o["model"] == name])
             with self.stage("calibrate"):
-                calibrated = self.out / f"{name}-calibrated"
-                result = self.cli("analyze", dump, "--outcomes", outcomes, "-o", calibrated, check=False)
-                if result.returncode == 0:
-                    info["calibration"] = read_csv(calibrated / "predict_calibration.csv")
-                    info["outcome_rows"] = read_csv(calibrated / "predict_outcomes.csv")
-                elif "are all equal" in result.stderr:  # e.g. every gain 0 (the smoke test's few episodes)
-                    info["calibration"], info["calibration_error"] = [], result.stderr.strip()
-                    self.log(f"run: {name}: no calibration: {result.stderr.strip()}")
-                else:
-                    raise RuntimeError(f"analyze --outcomes exited {result.returncode}: {result.stderr.strip()}")
+                self.calibrate(info, dump, outcomes, name)
         results["times"] = self.times
+        self.workers.close()
         (self.out / "results.json").write_text(json.dumps(results, indent=1, default=float))
         return results
+
+    def steer(self, results, name, test, chosen, unsteered, groups):
+        args = self.args
+        plan = []  # (target, perturbation, arm name, arm, condition)
+        for t in args.tasks:
+            for p in args.perturbations:
+                for kind in STEERED_ARMS:
+                    arm = chosen[(t, p), kind]
+                    plan += [(t, p, kind, arm, p), (t, p, kind, arm, None)]
+                own = chosen[(t, p), "actadd"]
+                for s in self.sources(groups, p, t, args.tasks):
+                    plan.append((t, p, "source", {**own, "source": s}, p))
+        outcomes = self.episodes([self.job(t, test, condition, arm) for t, p, _, arm, condition in plan])
+        for (t, p, kind, arm, condition), s in zip(plan, outcomes):
+            extra = {k: v for k, v in arm.items() if k not in ("kind", "gains", "perturbation")}
+            self.cell(results, name, t, condition, ARM_NAMES[kind], s, steered_for=p, **extra)
+            if condition is not None and kind in ("actadd", "source"):
+                results["outcomes"].append({
+                    "model": name, "perturbation": p, "source_task": arm["source"], "target_task": t,
+                    "success_unsteered": unsteered[t, p].mean(), "success_steered": s.mean(), "n_trials": len(s)})
+
+    def calibrate(self, info, dump, outcomes, name):
+        calibrated = self.out / f"{name}-calibrated"
+        result = self.cli("analyze", dump, "--outcomes", outcomes, "-o", calibrated, check=False)
+        if result.returncode == 0:
+            info["calibration"] = read_csv(calibrated / "predict_calibration.csv")
+            info["outcome_rows"] = read_csv(calibrated / "predict_outcomes.csv")
+        elif "are all equal" in result.stderr:  # e.g. every gain 0 (the smoke test's few episodes)
+            info["calibration"], info["calibration_error"] = [], result.stderr.strip()
+            self.log(f"run: {name}: no calibration: {result.stderr.strip()}")
+        else:
+            raise RuntimeError(f"analyze --outcomes exited {result.returncode}: {result.stderr.strip()}")
 
     def cell(self, results, model, task, perturbation, arm, successes, **extra):
         k, n = int(successes.sum()), len(successes)
@@ -249,8 +303,8 @@ class Bench:
         results["cells"].append(row)
         self.log(f"run: {model} {task} {row['perturbation']} {arm}"
                  f"{' (source ' + extra['source'] + ')' if extra.get('source', task) != task else ''}"
-                 f"{' (for ' + extra['steered_for'] + ')' if 'steered_for' in extra else ''}: {k}/{n} = {p:.2f} "
-                 f"[{lo:.2f}, {hi:.2f}]")
+                 f"{' (for ' + extra['steered_for'] + ')' if extra.get('steered_for') not in (None, perturbation) else ''}"
+                 f": {k}/{n} = {p:.2f} [{lo:.2f}, {hi:.2f}]")
 
 
 def read_csv(path):
@@ -275,29 +329,40 @@ def write_outcomes(path, rows):
     tmp.rename(path)
 
 
+def lqr_setting(text):
+    q, tau_r = text.split(":")
+    return float(q), float(tau_r)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--smoke", action="store_true", help="the CTest smoke test: 2 tasks, 2 perturbations, 3 episodes a cell")
+    parser.add_argument("--smoke", action="store_true",
+                        help="the CTest smoke test: one model, 2 tasks, 2 perturbations, 3 episodes a cell")
     parser.add_argument("--cli", type=pathlib.Path, default=ROOT / "build" / "cli" / "wam-separability")
     parser.add_argument("-o", "--output", type=pathlib.Path, default=ROOT / "build" / "closed_loop")
     parser.add_argument("--weights", type=pathlib.Path, default=HERE / "weights")
-    parser.add_argument("--models", nargs="+", default=["joint"])
+    parser.add_argument("--models", nargs="+", default=list(policies.ARCHITECTURES))
     parser.add_argument("--tasks", nargs="+", default=training.TASKS)
-    parser.add_argument("--perturbations", nargs="+", default=["camera", "gripper", "proprio", "noise"])
-    parser.add_argument("--episodes", type=int, default=50, help="test episodes per cell")
-    parser.add_argument("--validation", type=int, default=10, help="validation episodes per (layer, gamma) tried")
-    parser.add_argument("--capture", type=int, default=24, help="pairs per (task, perturbation) in the dump")
-    parser.add_argument("--layers", type=int, nargs="+", default=[1, 3])
-    parser.add_argument("--gammas", type=float, nargs="+", default=[0.5, 1.0])
+    parser.add_argument("--perturbations", nargs="+", default=list(envs.PERTURBATIONS))
+    parser.add_argument("--episodes", type=int, default=100, help="test episodes per cell")
+    parser.add_argument("--validation", type=int, default=10, help="validation episodes per arm setting tried")
+    parser.add_argument("--capture", type=int, default=32, help="pairs per (task, perturbation) in the dump")
+    parser.add_argument("--nominal", type=int, default=16, help="clean inputs the latent Jacobians are averaged over")
+    parser.add_argument("--layers", type=int, nargs="+", default=[1, 2], help="ActAdd / SubspaceActAdd layers tried")
+    parser.add_argument("--gammas", type=float, nargs="+", default=[0.5, 1.0, 2.0], help="their strengths tried")
+    parser.add_argument("--lqr-grid", type=lqr_setting, nargs="+", default=[(1.0, 1.0), (10.0, 1.0), (10.0, 100.0)],
+                        metavar="Q:TAU_R", help="WA-LQR's settings tried (lqr --q, --tau-r)")
     parser.add_argument("-k", type=int, default=4)
     parser.add_argument("--horizon", type=int, help="steps per episode (default: the one the model was trained for)")
-    parser.add_argument("--pool", type=int, default=10, help="simulator instances per task (episodes run in lockstep)")
+    parser.add_argument("--pool", type=int, default=25, help="simulator instances per task (episodes run in lockstep)")
+    parser.add_argument("--workers", type=int, default=2, help="processes running episodes")
     parser.add_argument("--doc", type=pathlib.Path, default=ROOT / "docs" / "closed-loop.md")
     parser.add_argument("--no-doc", action="store_true")
     args = parser.parse_args()
     if args.smoke:
-        args.perturbations, args.episodes, args.validation, args.capture = ["camera", "proprio"], 3, 2, 10
-        args.layers, args.gammas, args.pool, args.no_doc = [1], [1.0], 3, True
+        args.models, args.tasks, args.perturbations = ["joint"], training.TASKS[:2], ["camera", "proprio"]
+        args.episodes, args.validation, args.capture, args.nominal = 3, 2, 10, 4
+        args.layers, args.gammas, args.lqr_grid, args.pool, args.no_doc = [1], [1.0], [(1.0, 1.0)], 3, True
         args.horizon = 40
     started = time.time()
     bench = Bench(args)

@@ -26,7 +26,7 @@ if run.returncode != 0:
     sys.exit(f"closed_loop_smoke: run.py --smoke exited {run.returncode}")
 results = json.loads((out / "results.json").read_text())
 failures = []
-for stage in ("evaluate", "capture", "analyze", "basis", "select", "steer", "outcomes", "calibrate"):
+for stage in ("evaluate", "capture", "analyze", "basis", "dynamics", "lqr", "select", "steer", "outcomes", "calibrate"):
     if stage not in results["times"]:
         failures.append(f"stage {stage} did not run")
 tasks, perturbations = ["reach-v3", "button-press-topdown-v3"], ["camera", "proprio"]

@@ -29,8 +29,11 @@ sys.path.insert(0, str(HERE))
 import envs  # noqa: E402
 import policy as policies  # noqa: E402
 
-TASKS = ["reach-v3", "button-press-topdown-v3"]
-HORIZON, CHUNK = 120, 8
+# Six of MetaWorld's MT10 tasks (its scripted experts succeed on all of them; the other four need grasping).
+TASKS = ["reach-v3", "button-press-topdown-v3", "drawer-close-v3", "door-open-v3", "window-open-v3", "window-close-v3"]
+HORIZON, CHUNK = 150, 8
+EVERY, ACTION_NOISE = 2, 0.3
+DEMOS, ITERATIONS, BATCH = 40, 3000, 64  # a training sample every 2 steps; DART noise on the executed expert actions
 
 
 def deterministic():
@@ -42,16 +45,19 @@ def collect(tasks, demos, pool):
     data = []
     for index, name in enumerate(tasks):
         task = pool.get(name) or envs.Task(name, 1)
-        image, proprio, actions, rate = envs.expert_demos(task, range(100000, 100000 + demos), HORIZON, CHUNK)
+        image, proprio, actions, rate = envs.expert_demos(task, range(100000, 100000 + demos), HORIZON, CHUNK,
+                                                          every=EVERY, action_noise=ACTION_NOISE)
         print(f"train: {name}: {demos} expert demos, expert success {rate:.2f}, {len(image)} chunks", flush=True)
         data.append((image, proprio, actions, np.full(len(image), index)))
     return [np.concatenate(parts) for parts in zip(*data)]
 
 
-def train(architecture, tasks, *, seed=0, demos=30, iterations=1500, batch=128, pool=None, log=lambda text: print(text, flush=True)):
+def train(architecture, tasks, *, seed=0, demos=DEMOS, iterations=ITERATIONS, batch=BATCH, pool=None, data=None,
+          log=lambda text: print(text, flush=True)):
+    """data: collect(tasks, demos, pool)'s arrays, when several architectures are trained on the same demos."""
     deterministic()
     started = time.time()
-    image, proprio, actions, task = collect(tasks, demos, pool or {})
+    image, proprio, actions, task = data if data is not None else collect(tasks, demos, pool or {})
     collected = time.time() - started
     mean, std = proprio.mean(0), proprio.std(0) + 1e-3
     model = policies.make_model(architecture, len(tasks), seed)
@@ -73,7 +79,8 @@ def train(architecture, tasks, *, seed=0, demos=30, iterations=1500, batch=128, 
     model.eval()
     return {"architecture": architecture, "tasks": tasks, "seed": seed, "demos": demos, "iterations": iterations,
             "batch": batch, "proprio_mean": mean, "proprio_std": std, "state_dict": model.state_dict(),
-            "seconds_collect": collected, "seconds_total": time.time() - started, "horizon": HORIZON, "chunk": CHUNK}
+            "seconds_collect": collected, "seconds_total": time.time() - started, "horizon": HORIZON, "chunk": CHUNK,
+            "every": EVERY, "action_noise": ACTION_NOISE}
 
 
 def load(path):
@@ -86,20 +93,31 @@ def load(path):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--architecture", choices=policies.ARCHITECTURES, default="joint")
+    parser.add_argument("--architecture", nargs="+", choices=policies.ARCHITECTURES, default=["joint"])
     parser.add_argument("--tasks", nargs="+", default=TASKS)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--demos", type=int, default=30)
-    parser.add_argument("--iterations", type=int, default=1500)
-    parser.add_argument("-o", "--output", type=pathlib.Path)
+    parser.add_argument("--demos", type=int, default=DEMOS)
+    parser.add_argument("--iterations", type=int, default=ITERATIONS)
+    parser.add_argument("-o", "--output", type=pathlib.Path, help="the folder for <architecture>.pt (default: weights/)")
     args = parser.parse_args()
-    saved = train(args.architecture, args.tasks, seed=args.seed, demos=args.demos, iterations=args.iterations)
-    out = args.output or HERE / "weights" / f"{args.architecture}.pt"
+    deterministic()
+    started = time.time()
+    data = collect(args.tasks, args.demos, {})
+    collect_seconds = time.time() - started
+    log = f"collecting demos {collect_seconds:.0f} s"
+    for architecture in args.architecture:
+        saved = train(architecture, args.tasks, seed=args.seed, demos=args.demos, iterations=args.iterations, data=data)
+        saved["seconds_collect"] = collect_seconds
+        out = (args.output or HERE / "weights") / f"{architecture}.pt"
+        save(saved, out)
+        print(f"train: wrote {out} (training {saved['seconds_total']:.0f} s; {log})", flush=True)
+
+
+def save(saved, out):
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.partial")
     torch.save(saved, tmp)
     tmp.rename(out)
-    print(f"train: wrote {out} ({saved['seconds_total']:.0f} s, of which collecting demos {saved['seconds_collect']:.0f} s)")
 
 
 if __name__ == "__main__":
