@@ -75,7 +75,7 @@ def episodes(job):
     net, saved = model(job["weights"])
     sim = task(job["task"], job["pool"])
     policy = policies.Policy(net, saved["proprio_mean"], saved["proprio_std"], saved["tasks"].index(job["task"]))
-    run = dict(perturbation=job["perturbation"], horizon=job["horizon"], chunk=saved["chunk"])
+    run = dict(perturbation=job["perturbation"], horizon=job["horizon"], chunk=job.get("execute") or saved["chunk"])
     if job["arm"] is None:
         return envs.rollouts(sim, job["seeds"], policy, **run)
     c, on_chunk = controller(job["arm"], job)

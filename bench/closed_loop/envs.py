@@ -23,17 +23,38 @@ IMAGE = 32
 CAMERA = dict(lookat=(0.0, 0.65, 0.1), distance=1.2, azimuth=180.0, elevation=-45.0)
 PROPRIO_DIM = 10  # hand xyz, gripper opening, object xyz, goal xyz (MetaWorld's observation 0:4, 4:7, 36:39)
 
-# name -> (kind, description). Strengths are fixed here; "consistent" moves every sample the same way,
-# "random" draws a fresh corruption per observation.
-PERTURBATIONS = {
-    "camera": ("consistent", "camera azimuth turned by 12 degrees and its look-at point moved 4 cm"),
-    "gripper": ("consistent", "initial hand position moved by (+8, -6, +5) cm"),
-    "proprio": ("consistent", "hand xyz in the proprio vector offset by (+6, +6, 0) cm"),
-    "lighting": ("consistent", "rendered image dimmed to 55% and tinted (colour change)"),
-    "noise": ("random", "Gaussian image noise, std 0.25 of the [0, 1] range"),
-    "occlusion": ("random", "a random 12 x 12 grey patch over the image"),
-    "dropout": ("random", "each observation's image replaced by zeros with probability 0.5"),
+# The perturbations' strengths (STRENGTH) and name -> (kind, description). "consistent" moves every sample
+# the same way, "random" draws a fresh corruption per observation (from the episode's seed).
+STRENGTH = {
+    "camera": dict(azimuth=40.0, elevation=15.0, lookat=(0.0, 0.1, 0.0)),  # degrees, degrees, metres
+    "gripper": (0.08, -0.06, 0.05),  # the initial hand position's offset, metres
+    "proprio": (0.06, 0.06, 0.0),  # the offset of the hand xyz the proprio vector reports, metres
+    "lighting": (0.55, 0.5, 0.4),  # per-channel gain of the rendered image
+    "noise": 2.0,  # std of Gaussian pixel noise, of the [0, 1] range
+    "occlusion": 26,  # side of a grey square at a random place, pixels
+    "dropout": 0.5,  # probability that an observation's image is all zeros
 }
+
+
+def describe(name):
+    """(kind, what) of a perturbation at its STRENGTH."""
+    s = STRENGTH[name]
+    if name == "camera":
+        return "consistent", (f"camera azimuth turned by {s['azimuth']:g} degrees, elevation by {s['elevation']:g}, "
+                              f"its look-at point moved by {tuple(s['lookat'])} m")
+    if name in ("gripper", "proprio"):
+        what = "initial hand position moved" if name == "gripper" else "hand xyz in the proprio vector offset"
+        return "consistent", f"{what} by ({', '.join(f'{100 * v:+g}' for v in s)}) cm"
+    if name == "lighting":
+        return "consistent", f"rendered image scaled per channel by {s} (dimmed and tinted)"
+    if name == "noise":
+        return "random", f"Gaussian image noise, std {s:g} of the [0, 1] range"
+    if name == "occlusion":
+        return "random", f"a {s} x {s} grey patch at a random place over the image"
+    return "random", f"each observation's image replaced by zeros with probability {s:g}"
+
+
+PERTURBATIONS = {name: describe(name) for name in STRENGTH}
 
 
 def proprio_of(obs):
@@ -93,7 +114,7 @@ class Task:
             self.renderer = None
 
     def reset(self, i, seed, perturbation=None):
-        offset = np.array([0.08, -0.06, 0.05]) if perturbation == "gripper" else np.zeros(3)
+        offset = np.array(STRENGTH["gripper"]) if perturbation == "gripper" else np.zeros(3)
         self.envs[i].hand_init_pos = self.hand_init + offset
         self.envs[i].seed(int(seed))
         self.obs[i], _ = self.envs[i].reset()
@@ -109,8 +130,10 @@ class Task:
         cam.lookat[:] = CAMERA["lookat"]
         cam.distance, cam.azimuth, cam.elevation = CAMERA["distance"], CAMERA["azimuth"], CAMERA["elevation"]
         if camera_shift:
-            cam.azimuth += 12.0
-            cam.lookat[:] = np.array(CAMERA["lookat"]) + np.array([0.0, 0.04, 0.0])
+            shift = STRENGTH["camera"]
+            cam.azimuth += shift["azimuth"]
+            cam.elevation += shift["elevation"]
+            cam.lookat[:] = np.array(CAMERA["lookat"]) + np.array(shift["lookat"])
         self.renderer.update_scene(self.envs[i].data, camera=cam)
         for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION, mujoco.mjtRndFlag.mjRND_SKYBOX):
             self.renderer.scene.flags[flag] = 0
@@ -122,17 +145,18 @@ def observe(task, i, perturbation, rng):
     image = task.render(i, camera_shift=perturbation == "camera")
     proprio = proprio_of(task.obs[i])
     if perturbation == "proprio":
-        proprio[0:3] += np.array([0.06, 0.06, 0.0], dtype=np.float32)
+        proprio[0:3] += np.array(STRENGTH["proprio"], dtype=np.float32)
     elif perturbation == "lighting":
-        image = image * np.array([0.55, 0.5, 0.4], dtype=np.float32)
+        image = image * np.array(STRENGTH["lighting"], dtype=np.float32)
     elif perturbation == "noise":
-        image = image + 0.25 * rng.normal(size=image.shape).astype(np.float32)
+        image = image + STRENGTH["noise"] * rng.normal(size=image.shape).astype(np.float32)
     elif perturbation == "occlusion":
-        y, x = rng.integers(0, IMAGE - 12, size=2)
+        side = STRENGTH["occlusion"]
+        y, x = rng.integers(0, IMAGE - side, size=2)
         image = image.copy()
-        image[y:y + 12, x:x + 12] = 0.5
+        image[y:y + side, x:x + side] = 0.5
     elif perturbation == "dropout":
-        if rng.random() < 0.5:
+        if rng.random() < STRENGTH["dropout"]:
             image = np.zeros_like(image)
     elif perturbation not in (None, "camera", "gripper"):
         raise ValueError(f"perturbation: expected None or one of {sorted(PERTURBATIONS)}, got {perturbation!r}")

@@ -1,13 +1,13 @@
 """The benchmark's two diffusion policies, their behaviour-cloning loss and the batched policy call.
 
-- "joint": wamsep.tinydit.TinyDiT, one DiT over image-patch + proprio + action-chunk tokens together
-  (adaLN-Zero blocks conditioned on the denoising timestep + a task embedding), as the package ships it.
+- "joint": JointDiT, wamsep.tinydit.TinyDiT's network, one DiT over image-patch + proprio + action-chunk
+  tokens together (adaLN-Zero blocks conditioned on the denoising timestep + a task embedding).
 - "cross": CrossDiT, whose action tokens cross-attend at every block to an observation encoding (image
   patches + proprio, encoded once per sampler call by two plain transformer layers that steering never
   touches); the blocks carry only the action tokens, so a shift at one block may be re-read away by the
   next one's cross-attention.
-Both predict the noise of the action chunk and sample with the same deterministic DDIM over 5 of a
-1000-step linear beta schedule (x0 clipped to [-1, 1]); sample(episode, steps=) is TinyDiT's interface
+Both predict the clean action chunk x0 from the noisy one and sample with the same deterministic DDIM over
+5 of a 1000-step linear beta schedule (see ddim); sample(episode, steps=) is TinyDiT's interface
 (episode: image, proprio, noise, task), so wamsep.Recorder / wamsep.Steering hook `model.blocks` alike.
 """
 import math
@@ -107,13 +107,13 @@ class CrossDiT(nn.Module):
         memory = self.encode(episode["image"], episode["proprio"], episode["task"])
         batch, states = episode["image"].shape[0], []
 
-        def eps_of(x, t):
-            eps, hidden = self(episode["image"], episode["proprio"], x, t, episode["task"], memory=memory,
-                               return_hidden=True)
+        def x0_of(x, t):
+            x0, hidden = self(episode["image"], episode["proprio"], x, t, episode["task"], memory=memory,
+                              return_hidden=True)
             states.append(((self.conditioning(t, episode["task"], batch), memory), hidden))
-            return eps
+            return x0
 
-        ddim(self, episode, None, eps_of)
+        ddim(self, episode, None, x0_of)
         return states
 
     def stage_map(self, conditioning, layers):
@@ -128,39 +128,74 @@ class CrossDiT(nn.Module):
         return apply
 
 
-def ddim(model, episode, steps, eps_of):
+def ddim(model, episode, steps, x0_of):
+    """Deterministic DDIM over the model's schedule (or `steps`, e.g. a Recorder's clock over it) for a model that
+    predicts the clean action chunk x0 (clipped to [-1, 1], where actions live); the noise it implies drives the
+    update. x0- rather than noise-prediction: at t = 999 a noise estimate is divided by sqrt(alpha_bar) = 0.006, so
+    a 5-step sampler of a small noise-predicting model shrinks its actions towards 0 (measured: mean |error|
+    0.30 against expert actions of mean |a| 0.78 on door-open); an x0 estimate is a regression onto the expert."""
     x = episode["noise"].clone()
     schedule = model.timesteps
     for t in (schedule if steps is None else steps):
         i = schedule.index(float(t))
-        a_t = model.alphas_cumprod[int(t)]
-        a_prev = model.alphas_cumprod[int(schedule[i + 1])] if i + 1 < len(schedule) else torch.tensor(1.0, dtype=torch.float64)
-        eps = eps_of(x, t)
-        x0 = ((x - math.sqrt(1 - a_t) * eps) / math.sqrt(a_t)).clamp(-1, 1)
-        x = (math.sqrt(a_prev) * x0 + math.sqrt(1 - a_prev) * eps).to(eps.dtype)
+        a_t = float(model.alphas_cumprod[int(t)])
+        a_prev = float(model.alphas_cumprod[int(schedule[i + 1])]) if i + 1 < len(schedule) else 1.0
+        x0 = x0_of(x, t).clamp(-1, 1)
+        eps = (x - math.sqrt(a_t) * x0) / math.sqrt(1 - a_t)
+        x = (math.sqrt(a_prev) * x0 + math.sqrt(1 - a_prev) * eps).to(x0.dtype)
     return x
 
 
+class JointDiT(TinyDiT):
+    """wamsep.tinydit.TinyDiT (image patches + proprio + action tokens in one sequence, adaLN-Zero
+    conditioning on the timestep and the task) with its head read as the clean action chunk (see ddim)."""
+
+    @torch.no_grad()
+    def sample(self, episode, steps=None, return_hidden=False):
+        hidden = []
+
+        def x0_of(x, t):
+            out = self(episode["image"], episode["proprio"], x, t, episode["task"], return_hidden=return_hidden)
+            if return_hidden:
+                hidden.append(out[1])
+                return out[0]
+            return out
+
+        x = ddim(self, episode, steps, x0_of)
+        return (x, hidden) if return_hidden else x
+
+
 ARCHITECTURES = ("joint", "cross")
+FEATURES = 16
+
+
+def features(proprio):
+    """The policies' proprio input [B, 16]: the proprio vector [B, 10] (hand xyz, gripper, object xyz, goal xyz)
+    and the goal and the object relative to the hand, as the hand sensor reports it (a proprio offset moves
+    them too). Without the differences the 5-step sampler stopped 5-12 cm short of reach-v3's goals
+    (clean success 0.20 on 20 episodes; the other five tasks 0.95-1.00)."""
+    proprio = np.asarray(proprio, dtype=np.float32)
+    hand = proprio[:, 0:3]
+    return np.concatenate([proprio, proprio[:, 7:10] - hand, proprio[:, 4:7] - hand], axis=1)
 
 
 def make_model(architecture, tasks, seed):
     if architecture == "joint":
-        return TinyDiT(image_size=32, patch=8, dim=32, depth=4, heads=2, action_dim=4, chunk=8, proprio_dim=10,
+        return JointDiT(image_size=32, patch=8, dim=32, depth=4, heads=2, action_dim=4, chunk=8, proprio_dim=FEATURES,
                        tasks=tasks, steps=5, seed=seed)
     if architecture == "cross":
-        return CrossDiT(dim=32, heads=2, tasks=tasks, seed=seed)
+        return CrossDiT(dim=32, heads=2, tasks=tasks, seed=seed, proprio_dim=FEATURES)
     raise ValueError(f"architecture: expected one of {ARCHITECTURES}, got {architecture!r}")
 
 
 def denoising_loss(model, image, proprio, actions, task, generator):
-    """DDPM noise-prediction loss at uniformly drawn timesteps."""
+    """The x0-prediction loss at uniformly drawn timesteps of the 1000-step schedule."""
     b = actions.shape[0]
     t = torch.randint(0, 1000, (b,), generator=generator)
     a = model.alphas_cumprod[t].float()[:, None, None]
     noise = torch.randn(actions.shape, generator=generator)
     noisy = a.sqrt() * actions + (1 - a).sqrt() * noise
-    return ((model(image, proprio, noisy, t.float(), task) - noise) ** 2).mean()
+    return ((model(image, proprio, noisy, t.float(), task) - actions) ** 2).mean()
 
 
 class Policy:
@@ -175,7 +210,7 @@ class Policy:
         noise = np.stack([np.random.default_rng([int(s), 7]).normal(size=(self.model.chunk, self.model.action_dim))
                           for s in noise_seeds])
         return {"image": torch.tensor(images, dtype=torch.float32),
-                "proprio": torch.tensor((proprio - self.mean) / self.std, dtype=torch.float32),
+                "proprio": torch.tensor((features(proprio) - self.mean) / self.std, dtype=torch.float32),
                 "noise": torch.tensor(noise, dtype=torch.float32),
                 "task": torch.full((len(images),), self.task, dtype=torch.long)}
 

@@ -16,6 +16,7 @@ for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_name] = "1"
 
 import argparse  # noqa: E402
+import hashlib
 import pathlib
 import sys
 import time
@@ -32,8 +33,9 @@ import policy as policies  # noqa: E402
 # Six of MetaWorld's MT10 tasks (its scripted experts succeed on all of them; the other four need grasping).
 TASKS = ["reach-v3", "button-press-topdown-v3", "drawer-close-v3", "door-open-v3", "window-open-v3", "window-close-v3"]
 HORIZON, CHUNK = 150, 8
-EVERY, ACTION_NOISE = 2, 0.3
-DEMOS, ITERATIONS, BATCH = 40, 3000, 64  # a training sample every 2 steps; DART noise on the executed expert actions
+EVERY, ACTION_NOISE = 2, 0.3  # a training sample every 2 steps; DART noise on the executed expert actions
+DEMOS, ITERATIONS, BATCH = 40, 6000, 64
+LEARNING_RATE = 2e-3  # AdamW under a one-cycle schedule peaking here
 
 
 def deterministic():
@@ -58,6 +60,7 @@ def train(architecture, tasks, *, seed=0, demos=DEMOS, iterations=ITERATIONS, ba
     deterministic()
     started = time.time()
     image, proprio, actions, task = data if data is not None else collect(tasks, demos, pool or {})
+    proprio = policies.features(proprio)
     collected = time.time() - started
     mean, std = proprio.mean(0), proprio.std(0) + 1e-3
     model = policies.make_model(architecture, len(tasks), seed)
@@ -65,8 +68,8 @@ def train(architecture, tasks, *, seed=0, demos=DEMOS, iterations=ITERATIONS, ba
     generator = torch.Generator().manual_seed(seed)
     X = (torch.tensor(image), torch.tensor((proprio - mean) / std, dtype=torch.float32), torch.tensor(actions),
          torch.tensor(task))
-    optimiser = torch.optim.AdamW(model.parameters(), lr=1e-3, weight_decay=1e-4)
-    schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, max_lr=1e-3, total_steps=iterations, pct_start=0.05)
+    optimiser = torch.optim.AdamW(model.parameters(), lr=LEARNING_RATE, weight_decay=1e-4)
+    schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, max_lr=LEARNING_RATE, total_steps=iterations, pct_start=0.05)
     for step in range(iterations):
         idx = torch.randint(0, len(X[0]), (batch,), generator=generator)
         loss = policies.denoising_loss(model, X[0][idx], X[1][idx], X[2][idx], X[3][idx], generator)
@@ -78,7 +81,7 @@ def train(architecture, tasks, *, seed=0, demos=DEMOS, iterations=ITERATIONS, ba
             log(f"train: {architecture} step {step} loss {loss.item():.4f} ({time.time() - started:.0f} s)")
     model.eval()
     return {"architecture": architecture, "tasks": tasks, "seed": seed, "demos": demos, "iterations": iterations,
-            "batch": batch, "proprio_mean": mean, "proprio_std": std, "state_dict": model.state_dict(),
+            "batch": batch, "learning_rate": LEARNING_RATE, "proprio_mean": mean, "proprio_std": std, "state_dict": model.state_dict(),
             "seconds_collect": collected, "seconds_total": time.time() - started, "horizon": HORIZON, "chunk": CHUNK,
             "every": EVERY, "action_noise": ACTION_NOISE}
 
@@ -102,7 +105,7 @@ def main():
     args = parser.parse_args()
     deterministic()
     started = time.time()
-    data = collect(args.tasks, args.demos, {})
+    data = cached_demos(args.tasks, args.demos)
     collect_seconds = time.time() - started
     log = f"collecting demos {collect_seconds:.0f} s"
     for architecture in args.architecture:
@@ -111,6 +114,22 @@ def main():
         out = (args.output or HERE / "weights") / f"{architecture}.pt"
         save(saved, out)
         print(f"train: wrote {out} (training {saved['seconds_total']:.0f} s; {log})", flush=True)
+
+
+def cached_demos(tasks, demos):
+    """collect()'s arrays, kept in build/closed_loop-demos/ per setting so that a second architecture (or a
+    regeneration check) trains on the same demos without rendering them again."""
+    key = f"{'+'.join(tasks)}-{demos}-{HORIZON}-{CHUNK}-{EVERY}-{ACTION_NOISE}"
+    path = HERE.parent.parent / "build" / "closed_loop-demos" / f"{hashlib.sha1(key.encode()).hexdigest()[:16]}.npz"
+    if path.exists():
+        with np.load(path) as f:
+            return [f[name] for name in ("image", "proprio", "actions", "task")]
+    data = collect(tasks, demos, {})
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.partial.npz")
+    np.savez(tmp, **dict(zip(("image", "proprio", "actions", "task"), data)))
+    tmp.rename(path)
+    return data
 
 
 def save(saved, out):
