@@ -25,6 +25,7 @@ for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import csv
+import hashlib
 import json
 import math
 import pathlib
@@ -112,7 +113,21 @@ class Bench:
                 "pool": self.args.pool}
 
     def episodes(self, jobs):
-        return self.workers.map("episodes", jobs)
+        """The jobs' successes; with --cache, each job's result is kept under DIR/cells/ by the hash of the job
+        and the weights' bytes (a job's result is a function of both), so that a long run can be resumed."""
+        if not self.args.cache:
+            return self.workers.map("episodes", jobs)
+        folder = self.out / "cells"
+        folder.mkdir(exist_ok=True)
+        # the bases and gains of steered jobs are functions of the weights and these settings
+        made_from = f"{self.weights_digest} capture={self.args.capture} k={self.args.k} nominal={self.args.nominal}"
+        paths = [folder / f"{job_key(job, made_from)}.npy" for job in jobs]
+        todo = [i for i, path in enumerate(paths) if not path.exists()]
+        for i, result in zip(todo, self.workers.map("episodes", [jobs[i] for i in todo])):
+            tmp = paths[i].with_name(f".{paths[i].stem}.partial.npy")
+            np.save(tmp, result)
+            tmp.rename(paths[i])
+        return [np.load(path) for path in paths]
 
     # --- capture and dynamics -------------------------------------------------------------------
     def policy(self, task_name):
@@ -216,6 +231,7 @@ class Bench:
         test = np.arange(TEST, TEST + args.episodes)
         for architecture in args.models:
             self.path, self.net, self.saved = self.weights(architecture)
+            self.weights_digest = hashlib.sha256(self.path.read_bytes()).hexdigest()
             results["horizon"] = args.horizon or self.saved["horizon"]
             name = f"{architecture}-dit"
             self.basis_path = self.out / f"{name}-basis.h5"
@@ -329,6 +345,16 @@ def write_outcomes(path, rows):
     tmp.rename(path)
 
 
+def job_key(job, made_from):
+    """The cache key of a job: its settings (paths by name only, so that the cache survives a moved folder) and
+    what its model, bases and gains were made from."""
+    settings = {k: (pathlib.Path(v).name if k in ("weights", "bases") else v) for k, v in job.items()}
+    if settings["arm"] and "gains" in settings["arm"]:
+        settings["arm"] = {**settings["arm"], "gains": pathlib.Path(settings["arm"]["gains"]).name}
+    text = json.dumps(settings, sort_keys=True) + made_from
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
 def lqr_setting(text):
     q, tau_r = text.split(":")
     return float(q), float(tau_r)
@@ -356,6 +382,8 @@ def main():
     parser.add_argument("--horizon", type=int, help="steps per episode (default: the one the model was trained for)")
     parser.add_argument("--pool", type=int, default=25, help="simulator instances per task (episodes run in lockstep)")
     parser.add_argument("--workers", type=int, default=2, help="processes running episodes")
+    parser.add_argument("--cache", action="store_true",
+                        help="keep each cell's successes under DIR/cells/ and reuse them (resumes an interrupted run)")
     parser.add_argument("--doc", type=pathlib.Path, default=ROOT / "docs" / "closed-loop.md")
     parser.add_argument("--no-doc", action="store_true")
     args = parser.parse_args()
