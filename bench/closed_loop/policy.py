@@ -16,7 +16,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from wamsep.tinydit import TinyDiT, timestep_embedding
+from wamsep.tinydit import TinyDiT, register_ddim_schedule, timestep_embedding
 
 
 class CrossBlock(nn.Module):
@@ -63,9 +63,7 @@ class CrossDiT(nn.Module):
         self.final_norm = nn.LayerNorm(dim, elementwise_affine=False, eps=1e-6)
         self.final_modulation = nn.Sequential(nn.SiLU(), nn.Linear(dim, 2 * dim))
         self.head = nn.Linear(dim, action_dim)
-        betas = torch.linspace(1e-4, 0.02, 1000, dtype=torch.float64)
-        self.register_buffer("alphas_cumprod", torch.cumprod(1 - betas, 0), persistent=False)
-        self.timesteps = [float(t) for t in np.linspace(999, 0, steps).round()]
+        register_ddim_schedule(self, steps)
         self.eval()
 
     @property

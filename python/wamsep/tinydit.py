@@ -54,6 +54,14 @@ class Block(nn.Module):
         return x + gate2 * self.mlp(self.norm2(x) * (1 + scale2) + shift2)
 
 
+def register_ddim_schedule(module, steps):
+    """DDIM over `steps` of a 1000-step linear beta schedule on `module`: the buffer alphas_cumprod and the
+    list timesteps (the stored timesteps are these values)."""
+    betas = torch.linspace(1e-4, 0.02, 1000, dtype=torch.float64)
+    module.register_buffer("alphas_cumprod", torch.cumprod(1 - betas, 0), persistent=False)
+    module.timesteps = [float(t) for t in np.linspace(999, 0, steps).round()]
+
+
 class TinyDiT(nn.Module):
     """image [B, 3, H, W] -> patches; proprio [B, P]; actions [B, A, action_dim]; t [B]; task [B] (ints)."""
 
@@ -81,10 +89,7 @@ class TinyDiT(nn.Module):
                     fan_in = p.shape[1] * p.shape[2] * p.shape[3]
                 scale = 0.02 if name == "position" else 0.3 if "modulation" in name else 1.0 / math.sqrt(fan_in)
                 p.copy_(torch.randn(p.shape, generator=generator) * scale)
-        # DDIM over `steps` of a 1000-step linear beta schedule: the stored timesteps are these values.
-        betas = torch.linspace(1e-4, 0.02, 1000, dtype=torch.float64)
-        self.register_buffer("alphas_cumprod", torch.cumprod(1 - betas, 0), persistent=False)
-        self.timesteps = [float(t) for t in np.linspace(999, 0, steps).round()]
+        register_ddim_schedule(self, steps)
         self.eval()
 
     @property
