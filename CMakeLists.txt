@@ -70,7 +70,7 @@ include(python/configure.cmake)
 
 add_library(wam_warnings INTERFACE)
 # -W(maybe-)uninitialized: GCC 12 false positives in its own AVX-512 intrinsics headers, inlined from Eigen.
-target_compile_options(wam_warnings INTERFACE -Wall -Wextra -Wpedantic $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>
+target_compile_options(wam_warnings INTERFACE -Wall -Wextra -Wpedantic -Werror=switch $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>
                        -Wno-uninitialized)
 if(WAM_NATIVE)
   target_compile_options(wam_warnings INTERFACE -march=native)

@@ -92,6 +92,9 @@ int run_lqr(const std::vector<std::string>& args) {
 
   const auto dynamics = analysis::read_latent_dynamics(files[1]);
   analysis::StageQuery query = analysis::stage_query(dynamics);
+  // lqr matches bases by perturbation and task only: a dynamics file fitted from one model's
+  // trajectories may be paired with the bases of a dump of another name (a renamed export).
+  query.model.clear();
   if (!perturbation.empty()) query.perturbation = perturbation;
   if (!task.empty()) query.task = task;
   const auto bases = analysis::read_stage_bases(files[0], query);

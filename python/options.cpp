@@ -142,9 +142,54 @@ void check_threads(int threads) {
 }
 
 const char* keyword_of(Parameter parameter) {
-  const wam::ParameterSpelling* spelling = wam::parameter_spelling(parameter);
-  // No keyword of the binding: the library's name.
-  return spelling != nullptr && spelling->keyword != nullptr ? spelling->keyword : parameter_name(parameter);
+  // parameter_name where the binding has no keyword of its own.
+  switch (parameter) {
+    case Parameter::selection_perturbations: return "perturbations";
+    case Parameter::selection_tasks: return "tasks";
+    case Parameter::selection_layers: return "layers";
+    case Parameter::selection_timesteps: return "timesteps";
+    case Parameter::selection_timestep_indices: return parameter_name(parameter);
+    case Parameter::metric_scaling: return "scale";
+    case Parameter::metric_components: return "components";
+    case Parameter::metric_C: return "C";
+    case Parameter::metric_tolerance: return "svm_tolerance";
+    case Parameter::metric_max_iterations: return "max_iterations";
+    case Parameter::metric_permutations: return "permutations";
+    case Parameter::metric_cv_folds: return "cv";
+    case Parameter::metric_memory_bytes: return "memory";
+    case Parameter::pair_summary: return "summary";
+    case Parameter::link_rule: return "rule";
+    case Parameter::basis_k: return "k";
+    case Parameter::basis_oversampling: return "oversampling";
+    case Parameter::basis_power_iterations: return "power_iterations";
+    case Parameter::basis_threads: return "threads";
+    case Parameter::basis_memory_bytes: return "memory";
+    case Parameter::basis_layer_groups: return "layer_groups";
+    case Parameter::synth_model: return parameter_name(parameter);
+    case Parameter::synth_module: return parameter_name(parameter);
+    case Parameter::synth_perturbations: return parameter_name(parameter);
+    case Parameter::synth_tasks: return parameter_name(parameter);
+    case Parameter::synth_layers: return parameter_name(parameter);
+    case Parameter::synth_timesteps: return parameter_name(parameter);
+    case Parameter::synth_pairs: return parameter_name(parameter);
+    case Parameter::synth_dim: return parameter_name(parameter);
+    case Parameter::synth_rows: return parameter_name(parameter);
+    case Parameter::synth_groups: return parameter_name(parameter);
+    case Parameter::synth_strength: return parameter_name(parameter);
+    case Parameter::synth_dtype: return parameter_name(parameter);
+    case Parameter::dump_dtype: return parameter_name(parameter);
+    case Parameter::lqr_r_init: return parameter_name(parameter);
+    case Parameter::lqr_r_final: return parameter_name(parameter);
+    case Parameter::lqr_tau_r: return parameter_name(parameter);
+    case Parameter::lqr_chunks: return parameter_name(parameter);
+    case Parameter::lqr_q: return parameter_name(parameter);
+    case Parameter::lqr_q_feature: return parameter_name(parameter);
+    case Parameter::lqr_q_terminal: return parameter_name(parameter);
+    case Parameter::lqr_lambda: return parameter_name(parameter);
+    case Parameter::lqr_setpoint: return parameter_name(parameter);
+    case Parameter::lqr_control: return parameter_name(parameter);
+  }
+  return parameter_name(parameter);
 }
 
 }  // namespace wamsep

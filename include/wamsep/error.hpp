@@ -20,44 +20,30 @@ class InputError : public std::runtime_error {
 
 // Every parameter of the library that a caller can give a bad value (liblinear's
 // check_parameter): a field of an options struct, or what a parse_* function reads. Listed once,
-// with the CLI option and the binding keyword of each, in wamsep/parameter_list.hpp.
+// in wamsep/parameter_list.hpp.
 enum class Parameter {
-#define WAM_PARAMETER_ENUMERATOR(enumerator, name, flag, keyword) enumerator,
+#define WAM_PARAMETER_ENUMERATOR(enumerator, name) enumerator,
   WAM_PARAMETERS(WAM_PARAMETER_ENUMERATOR)
 #undef WAM_PARAMETER_ENUMERATOR
 };
 
 // Every enumerator of Parameter, in declaration order.
 inline constexpr Parameter kParameters[] = {
-#define WAM_PARAMETER_VALUE(enumerator, name, flag, keyword) Parameter::enumerator,
+#define WAM_PARAMETER_VALUE(enumerator, name) Parameter::enumerator,
     WAM_PARAMETERS(WAM_PARAMETER_VALUE)
 #undef WAM_PARAMETER_VALUE
 };
 
-// How each parameter is spelt, in the order of kParameters: in the library's API, as the CLI's
-// option and as the Python binding's keyword (nullptr where that front end has none).
-struct ParameterSpelling {
-  const char* name;
-  const char* flag;
-  const char* keyword;
-};
-inline constexpr ParameterSpelling kParameterSpellings[] = {
-#define WAM_PARAMETER_SPELLING(enumerator, name, flag, keyword) {name, flag, keyword},
-    WAM_PARAMETERS(WAM_PARAMETER_SPELLING)
-#undef WAM_PARAMETER_SPELLING
-};
-
-// The spelling of `parameter`; nullptr for a value that is no enumerator.
-inline const ParameterSpelling* parameter_spelling(Parameter parameter) {
-  const auto index = static_cast<std::size_t>(parameter);
-  return index < std::size(kParameterSpellings) ? &kParameterSpellings[index] : nullptr;
-}
-
 // The parameter as the library's API spells it: "SweepSelection::tasks", "MetricOptions::svm.C".
 // nullptr for a value that is no enumerator.
 inline const char* parameter_name(Parameter parameter) {
-  const ParameterSpelling* spelling = parameter_spelling(parameter);
-  return spelling != nullptr ? spelling->name : nullptr;
+  constexpr const char* kNames[] = {
+#define WAM_PARAMETER_NAME(enumerator, name) name,
+      WAM_PARAMETERS(WAM_PARAMETER_NAME)
+#undef WAM_PARAMETER_NAME
+  };
+  const auto index = static_cast<std::size_t>(parameter);
+  return index < std::size(kNames) ? kNames[index] : nullptr;
 }
 
 // A bad parameter value, unusable on its own (scaling "foo", tasks 0) or for the dumps given
