@@ -8,6 +8,7 @@ include(CMakePackageConfigHelpers)
 # The one target a consumer links: the whole library.
 add_library(wam_separability INTERFACE)
 target_link_libraries(wam_separability INTERFACE wam_analysis)
+target_compile_features(wam_separability INTERFACE cxx_std_20)  # the public headers are C++20
 
 install(TARGETS wam-separability RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(TARGETS wam_separability wam_api wam_io wam_pca wam_svm wam_analysis

@@ -1,4 +1,10 @@
-# io: reads and writes files, nothing else. HDF5 is private to it.
+# io: reads and writes files, nothing else. HDF5 is private to it: linked by the libraries this build
+# found, and in the installed package by the consumer's own find_package(HDF5)
+# (cmake/wam_separabilityConfig.cmake.in), never by this machine's paths.
+set(WAM_IO_HDF5 "$<INSTALL_INTERFACE:HDF5::HDF5>")
+foreach(library IN LISTS HDF5_C_LIBRARIES)
+  list(APPEND WAM_IO_HDF5 "$<BUILD_INTERFACE:${library}>")
+endforeach()
 wam_layer_library(wam_io LAYER io
   SOURCES
     atomic_output.cpp csv_reader.cpp dump_image.cpp dump_reader.cpp dump_validation.cpp dump_writer.cpp
@@ -12,4 +18,4 @@ wam_layer_library(wam_io LAYER io
     half_to_float.hpp
     hdf5_walk.hpp
   PRIVATE_LIBRARIES wam_hdf5_headers fmt::fmt
-  LINK_ONLY ${HDF5_C_LIBRARIES} fmt::fmt)
+  LINK_ONLY ${WAM_IO_HDF5} fmt::fmt)

@@ -2,8 +2,8 @@
 # installs the build into a scratch prefix, then configures, builds and runs this against it).
 cmake_minimum_required(VERSION 3.20)
 project(wam_separability_consumer LANGUAGES CXX)
-set(CMAKE_CXX_STANDARD 20)
-set(CMAKE_CXX_STANDARD_REQUIRED ON)
+# No CMAKE_CXX_STANDARD here: the package's target asks for C++20 itself (a compile feature), and
+# finds HDF5 on this machine.
 find_package(wam_separability 0.1 REQUIRED)
 add_executable(consumer consumer.cpp)
 target_link_libraries(consumer PRIVATE wam_separability::wam_separability)
