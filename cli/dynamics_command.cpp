@@ -80,6 +80,40 @@ std::vector<std::string> fit_warnings(const analysis::DumpDynamics& fit) {
   return warnings;
 }
 
+// The dynamics are of one (model, perturbation) and two or more stages.
+void check_one_group_of_stages(const std::vector<analysis::TaskGroup>& groups) {
+  if (groups.size() != 1) {
+    std::string names;
+    for (const auto& g : groups) names += (names.empty() ? "" : ", ") + g.model + "/" + g.perturbation;
+    throw UsageError(io::printable(fmt::format("--perturbations: the selection holds {} (model, perturbation)s ({}); a dynamics file is "
+                                               "of one: choose one with --perturbations",
+                                               groups.size(), names)));
+  }
+  if (groups.front().layer_positions.size() < 2)
+    throw UsageError("--layers: the dynamics need two or more layers (the stages); the selection holds one");
+}
+
+void write_dynamics_file(const std::string& output, const InputOptions& input, const SelectionOptions& selected,
+                         const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups,
+                         const std::string& basis_path, const std::string& samples, const analysis::DumpDynamicsOptions& fit_options,
+                         const analysis::DumpDynamics& fit, const std::vector<std::string>& warnings) {
+  io::Metadata metadata = {{"tool", kToolVersion}, {"command", "dynamics"}};
+  input.add_metadata(metadata);
+  metadata.emplace_back("basis_file", basis_path);
+  selected.add_metadata(metadata, SelectionOptions::selected_axes(dumps, groups));
+  metadata.insert(metadata.end(), {
+      {"samples_kind", samples},
+      {"samples_meaning", fit_options.samples == analysis::DynamicsSamples::pairs
+                              ? "dz_l = V_l'(x+_i - x-_j): each contrast pair's pooled activations, the same pair at both stages"
+                              : "dz_l = V_l'(x_l - mean of the clean (pos) samples): every pos and neg sample"},
+      {"ridge", fit_options.ridge},
+      {"ridge_meaning", "A~ minimises sum |dz_{l+1} - A~ dz_l|^2 + lambda |A~|_F^2, lambda = ridge tr(X'X) / d_z"},
+      {"solver", "column-pivoting Householder QR of [X; sqrt(lambda) I] (Eigen ColPivHouseholderQR)"},
+      {"tasks_used", fit.tasks},
+      {"warnings", warnings}});
+  io::write_hdf5_file(output, analysis::dynamics_document(fit, metadata));
+}
+
 }  // namespace
 
 int run_dynamics(const std::vector<std::string>& args) {
@@ -120,36 +154,12 @@ int run_dynamics(const std::vector<std::string>& args) {
   const auto dumps = input.open_dumps();
   validate_result_files({basis_path}, kBasisFileKind, input.containment);
   const auto groups = analysis::select_task_groups(dumps, selection);
-  if (groups.size() != 1) {
-    std::string names;
-    for (const auto& g : groups) names += (names.empty() ? "" : ", ") + g.model + "/" + g.perturbation;
-    throw UsageError(io::printable(fmt::format("--perturbations: the selection holds {} (model, perturbation)s ({}); a dynamics file is "
-                                               "of one: choose one with --perturbations",
-                                               groups.size(), names)));
-  }
-  if (groups.front().layer_positions.size() < 2)
-    throw UsageError("--layers: the dynamics need two or more layers (the stages); the selection holds one");
+  check_one_group_of_stages(groups);
   const auto fit = analysis::fit_dump_dynamics(dumps, groups.front(), basis_path, fit_options);
   const auto warnings = fit_warnings(fit);
   for (const auto& warning : warnings) fmt::print(stderr, "wam-separability: warning: {}\n", io::printable(warning));
 
-  if (!output.empty()) {
-    io::Metadata metadata = {{"tool", kToolVersion}, {"command", "dynamics"}};
-    input.add_metadata(metadata);
-    metadata.emplace_back("basis_file", basis_path);
-    selected.add_metadata(metadata, SelectionOptions::selected_axes(dumps, groups));
-    metadata.insert(metadata.end(), {
-        {"samples_kind", samples},
-        {"samples_meaning", fit_options.samples == analysis::DynamicsSamples::pairs
-                                ? "dz_l = V_l'(x+_i - x-_j): each contrast pair's pooled activations, the same pair at both stages"
-                                : "dz_l = V_l'(x_l - mean of the clean (pos) samples): every pos and neg sample"},
-        {"ridge", ridge},
-        {"ridge_meaning", "A~ minimises sum |dz_{l+1} - A~ dz_l|^2 + lambda |A~|_F^2, lambda = ridge tr(X'X) / d_z"},
-        {"solver", "column-pivoting Householder QR of [X; sqrt(lambda) I] (Eigen ColPivHouseholderQR)"},
-        {"tasks_used", fit.tasks},
-        {"warnings", warnings}});
-    io::write_hdf5_file(output, analysis::dynamics_document(fit, metadata));
-  }
+  if (!output.empty()) write_dynamics_file(output, input, selected, dumps, groups, basis_path, samples, fit_options, fit, warnings);
   fmt::print("{}", summary_text(fit, markdown));
   fmt::print("\n{} / {} / task {}: {} timesteps x {} maps, d_z = {}, {} samples ({}) per map ({} unknowns per row of A~, d_z^2 = {} in all), ridge {}.\n"
              "R^2: centred, in sample; LOO R^2: leave-one-out (what the map predicts for a sample it did not see); residual: "

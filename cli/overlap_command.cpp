@@ -25,6 +25,67 @@ const char* const kOverlapUsage =
     "V_l W and compares there; without it they are refused. The files' model, perturbation, layers and timesteps must\n"
     "match. -o OUT writes OUT.csv (a row per timestep, map and pair of sources), OUT.h5 and OUT.json.";
 
+// The dynamics files, read and checked against the options: --top within every d_z, two or more
+// sources, and one task's coordinates unless --bases lifts them.
+std::vector<analysis::LatentDynamics> read_overlap_inputs(const std::vector<std::string>& files, const analysis::OverlapOptions& options,
+                                                          const std::string& bases) {
+  std::vector<analysis::LatentDynamics> dynamics;
+  for (const auto& file : files) {
+    dynamics.push_back(analysis::read_latent_dynamics(file));
+    if (options.top > dynamics.back().dz)
+      throw UsageError(io::printable(fmt::format("--top: {} is more than d_z = {} of {}", options.top, dynamics.back().dz, file)));
+    if (options.sources == analysis::OverlapSources::inputs && !dynamics.back().A_inputs.empty() && files.size() == 1 &&
+        dynamics.back().A_inputs.size() < 2)
+      throw InputError(io::printable(fmt::format("{}: /A_inputs: holds one input; the overlap needs two or more", file)));
+  }
+  for (const auto& d : dynamics)
+    if (bases.empty() && d.task != dynamics.front().task)
+      throw InputError(io::printable(fmt::format(
+          "{}: / attribute 'task': is '{}' but {}'s is '{}': their maps are in different bases' coordinates; give --bases BASIS.h5 "
+          "(the basis output of both tasks) to compare them in activation space",
+          d.path, d.task, dynamics.front().path, dynamics.front().task)));
+  return dynamics;
+}
+
+void write_overlap_outputs(const std::string& output, const analysis::DynamicsOverlap& overlap, const std::vector<std::string>& files,
+                           int top, const std::string& sources, const std::string& bases, const std::string& warning) {
+  io::Metadata metadata = {{"tool", kToolVersion}, {"command", "overlap"}, {"files", files},
+                           {"top", std::int64_t{top}}, {"sources", sources}, {"bases", bases.empty() ? std::string("none") : bases},
+                           {"compared_in", overlap.lifted ? std::string("activation space (V_l W)") : std::string("latent coordinates")},
+                           {"space_dim", std::int64_t{overlap.space_dim}}, {"chance", overlap.chance},
+                           {"dynamics_model", overlap.model}, {"dynamics_perturbation", overlap.perturbation},
+                           {"overlap", "mean squared cosine of the principal angles between the top-r right singular subspaces of two maps A~"},
+                           {"warnings", warning.empty() ? std::vector<std::string>{} : std::vector<std::string>{warning}}};
+  const auto table = analysis::overlap_table(overlap);
+  const auto document = analysis::overlap_document(overlap);
+  io::OutputSet set;
+  set.csv(output + ".csv", table);
+  set.hdf5(output + ".h5", table, metadata, &document);
+  set.json(output + ".json", nullptr, metadata, {output + ".csv", output + ".h5"});
+  set.write();
+}
+
+void print_overlap_summary(const analysis::DynamicsOverlap& overlap, int top, const std::string& sources, bool markdown) {
+  TextTable summary({"t", "map", "sources", "mean overlap", "min", "max", "chance r/n"}, {true, false, true, true, true, true, true});
+  const auto N = static_cast<Eigen::Index>(overlap.sources.size());
+  for (std::size_t t = 0; t < overlap.timesteps.size(); ++t)
+    for (std::size_t l = 0; l + 1 < overlap.layers.size(); ++l) {
+      const Eigen::MatrixXd& m = overlap.overlap[t][l];
+      double low = 1.0, high = 0.0;
+      for (Eigen::Index a = 0; a < N; ++a)
+        for (Eigen::Index b = 0; b < N; ++b)
+          if (a != b) low = std::min(low, m(a, b)), high = std::max(high, m(a, b));
+      summary.add_row({io::format_number(overlap.timesteps[t]), fmt::format("{}->{}", overlap.layers[l], overlap.layers[l + 1]),
+                       std::to_string(N), fmt::format("{:.4f}", overlap.mean_off_diagonal[t][l]), fmt::format("{:.4f}", low),
+                       fmt::format("{:.4f}", high), fmt::format("{:.4f}", overlap.chance)});
+    }
+  fmt::print("{}", summary.render(markdown));
+  fmt::print("\noverlap: mean squared cosine of the principal angles between the top-{} right singular subspaces of A~, over the {} "
+             "pair{} of different sources ({}); compared in {} (n = {}): chance r/n = {:.4f}.\n",
+             top, N * (N - 1) / 2, N == 2 ? "" : "s", sources, overlap.lifted ? "activation space, lifted by the bases' V" : "the latent coordinates",
+             overlap.space_dim, overlap.chance);
+}
+
 }  // namespace
 
 int run_overlap(const std::vector<std::string>& args) {
@@ -65,64 +126,15 @@ int run_overlap(const std::vector<std::string>& args) {
   validate_result_files(files, kDynamicsFileKind, containment);
   if (!bases.empty()) validate_result_files({bases}, kBasisFileKind, containment);
 
-  std::vector<analysis::LatentDynamics> dynamics;
-  for (const auto& file : files) {
-    dynamics.push_back(analysis::read_latent_dynamics(file));
-    if (top > dynamics.back().dz)
-      throw UsageError(io::printable(fmt::format("--top: {} is more than d_z = {} of {}", top, dynamics.back().dz, file)));
-    if (overlap_options.sources == analysis::OverlapSources::inputs && !dynamics.back().A_inputs.empty() && files.size() == 1 &&
-        dynamics.back().A_inputs.size() < 2)
-      throw InputError(io::printable(fmt::format("{}: /A_inputs: holds one input; the overlap needs two or more", file)));
-  }
-  for (const auto& d : dynamics)
-    if (bases.empty() && d.task != dynamics.front().task)
-      throw InputError(io::printable(fmt::format(
-          "{}: / attribute 'task': is '{}' but {}'s is '{}': their maps are in different bases' coordinates; give --bases BASIS.h5 "
-          "(the basis output of both tasks) to compare them in activation space",
-          d.path, d.task, dynamics.front().path, dynamics.front().task)));
-  const auto overlap = analysis::compute_dynamics_overlap(dynamics, overlap_options);
+  const auto overlap = analysis::compute_dynamics_overlap(read_overlap_inputs(files, overlap_options, bases), overlap_options);
   std::string warning;
   if (!overlap.lifted && top >= overlap.dz)
     warning = fmt::format("overlap: --top {} >= d_z = {}: every map's top-{} right singular subspace is the whole latent space, so every "
                           "overlap is 1 whatever the maps; choose --top below d_z",
                           top, overlap.dz, top);
   if (!warning.empty()) fmt::print(stderr, "wam-separability: warning: {}\n", warning);
-
-  if (!output.empty()) {
-    io::Metadata metadata = {{"tool", kToolVersion}, {"command", "overlap"}, {"files", files},
-                             {"top", std::int64_t{top}}, {"sources", sources}, {"bases", bases.empty() ? std::string("none") : bases},
-                             {"compared_in", overlap.lifted ? std::string("activation space (V_l W)") : std::string("latent coordinates")},
-                             {"space_dim", std::int64_t{overlap.space_dim}}, {"chance", overlap.chance},
-                             {"dynamics_model", overlap.model}, {"dynamics_perturbation", overlap.perturbation},
-                             {"overlap", "mean squared cosine of the principal angles between the top-r right singular subspaces of two maps A~"},
-                             {"warnings", warning.empty() ? std::vector<std::string>{} : std::vector<std::string>{warning}}};
-    const auto table = analysis::overlap_table(overlap);
-    const auto document = analysis::overlap_document(overlap);
-    io::OutputSet set;
-    set.csv(output + ".csv", table);
-    set.hdf5(output + ".h5", table, metadata, &document);
-    set.json(output + ".json", nullptr, metadata, {output + ".csv", output + ".h5"});
-    set.write();
-  }
-
-  TextTable summary({"t", "map", "sources", "mean overlap", "min", "max", "chance r/n"}, {true, false, true, true, true, true, true});
-  const auto N = static_cast<Eigen::Index>(overlap.sources.size());
-  for (std::size_t t = 0; t < overlap.timesteps.size(); ++t)
-    for (std::size_t l = 0; l + 1 < overlap.layers.size(); ++l) {
-      const Eigen::MatrixXd& m = overlap.overlap[t][l];
-      double low = 1.0, high = 0.0;
-      for (Eigen::Index a = 0; a < N; ++a)
-        for (Eigen::Index b = 0; b < N; ++b)
-          if (a != b) low = std::min(low, m(a, b)), high = std::max(high, m(a, b));
-      summary.add_row({io::format_number(overlap.timesteps[t]), fmt::format("{}->{}", overlap.layers[l], overlap.layers[l + 1]),
-                       std::to_string(N), fmt::format("{:.4f}", overlap.mean_off_diagonal[t][l]), fmt::format("{:.4f}", low),
-                       fmt::format("{:.4f}", high), fmt::format("{:.4f}", overlap.chance)});
-    }
-  fmt::print("{}", summary.render(markdown));
-  fmt::print("\noverlap: mean squared cosine of the principal angles between the top-{} right singular subspaces of A~, over the {} "
-             "pair{} of different sources ({}); compared in {} (n = {}): chance r/n = {:.4f}.\n",
-             top, N * (N - 1) / 2, N == 2 ? "" : "s", sources, overlap.lifted ? "activation space, lifted by the bases' V" : "the latent coordinates",
-             overlap.space_dim, overlap.chance);
+  if (!output.empty()) write_overlap_outputs(output, overlap, files, top, sources, bases, warning);
+  print_overlap_summary(overlap, top, sources, markdown);
   return kExitOk;
 }
 
