@@ -2,11 +2,13 @@
 // (scaled_problem.hpp): the same algorithm as smoothed_cg.cpp + solve_scaled.cpp (continuation
 // in mu from 0.03, preconditioned Polak-Ribiere+ CG with exact line searches on F_mu, a KKT
 // polish on the band's partition after every stage, the same stopping rules), written for
-// these sizes: fixed-size n-vectors and n x n matrices (the preconditioner's LDLT), one buffer
-// allocated per call, and the passes over the points as '#pragma omp simd' loops over one
-// column at a time (compiled with -fopenmp-simd; no OpenMP runtime). The line search
-// (line_search.hpp) and the partition polish (partition_polish.hpp) are the general path's
-// own templates, instantiated here for these sizes.
+// these sizes: fixed-size n-vectors and n x n matrices (the preconditioner's LDLT, the
+// polish's Cholesky factor where Z_M'Z_M is well conditioned, else its eigen-decompositions),
+// one buffer allocated per call, and the passes over the points as '#pragma omp simd' loops over one
+// column at a time (compiled with -fopenmp-simd; no OpenMP runtime). The line search is the
+// general path's own template (line_search.hpp). The partition polish stays written out for these
+// sizes: the same statements as kkt_polish.cpp's, but one template for both changed where GCC
+// contracts a*b+c into FMAs (-march=native), and with it the last bits of w and b.
 // The certificate is computed the same way: the best primal point and the best feasible dual
 // point, gap (P - D) / max(P, 1e-12). Where it is not within tolerance the caller runs the
 // general path from the start, so the fast path can cost time but never the contract.
@@ -16,7 +18,6 @@
 #include <vector>
 
 #include "svm/line_search.hpp"
-#include "svm/partition_polish.hpp"
 #include "svm/scaled_problem.hpp"
 
 namespace wam::svm::detail {
@@ -32,7 +33,7 @@ class SmallSolver {
 
  public:
   SmallSolver(const ScaledProblem& pb, double tolerance)
-      : Z_(pb.Z), N_(pb.N()), np_(pb.positives), c_(pb.c), tol_(tolerance),
+      : N_(pb.N()), np_(pb.positives), c_(pb.c), tol_(tolerance),
         buf_(6 * static_cast<std::size_t>(N_)), zone_(N_), last_(N_, -1) {
     for (int j = 0; j < n; ++j) z_[j] = pb.Z.data() + static_cast<std::ptrdiff_t>(j) * N_;
     m_ = buf_.data();
@@ -238,9 +239,8 @@ class SmallSolver {
     return exact_line_search([&](double t, double& slope) { return derivative(t, tPp, pPp, slope); });
   }
 
-  // After a stage at theta (margins m_): the polish on the band's partition
-  // (partition_polish.hpp; its multipliers to alpha_), as solve_scaled.cpp's polish with zones
-  // given and c <= kDirectC.
+  // After a stage at theta (margins m_): the polish on the band's partition, as
+  // solve_scaled.cpp's polish with zones given and c <= kDirectC.
   void polish_stage(Vec& theta) {
     for (int i = 0; i < N_; ++i) {
       const double r = (1.0 - m_[i]) * inv_mu_;
@@ -249,12 +249,96 @@ class SmallSolver {
     if (zone_ == last_) return;
     last_ = zone_;
     Vec polished;
-    if (!polish_partition<n>(Z_, c_, theta, m_, zone_, polished, alpha_)) return;
+    if (!polish_on_partition(theta, polished)) return;
     margins(polished, pm_);
     const double p = inflate_margins(polished, pm_);
     offer_primal(polished, p);
     offer_dual(alpha_, project_and_dual(alpha_));
     if (p < primal_) theta = polished;
+  }
+
+  // kkt_polish.cpp's polish_on_partition in fixed sizes; writes the multipliers to alpha_.
+  bool polish_on_partition(const Vec& theta, Vec& theta_out) {
+    const double c = c_;
+    Vec g_inside = Vec::Zero(), q = Vec::Zero();
+    Mat G = Mat::Zero();
+    int on_margin = 0;
+    for (int i = 0; i < N_; ++i) {
+      if (zone_[i] == kInside) {
+        g_inside += row(i);
+      } else if (zone_[i] == kOnMargin) {
+        ++on_margin;
+        const Vec z = row(i);
+        G.template selfadjointView<Eigen::Lower>().rankUpdate(z);
+        q += z * (1.0 - m_[i]);
+      }
+    }
+    G = G.template selfadjointView<Eigen::Lower>();
+    if (on_margin >= n) {
+      // Usually G is well conditioned: then its pseudo-inverse is its inverse and a Cholesky
+      // factor does what the eigen-decomposition below does, at a fraction of the cost.
+      const Eigen::LLT<Mat> llt(G);
+      if (llt.info() == Eigen::Success && llt.rcond() > 1e-8) {
+        theta_out = theta + llt.solve(q);
+        Vec residual = theta_out;
+        residual[d] = 0.0;
+        residual -= c * g_inside;
+        const Vec u = llt.solve(residual);
+        return finish_polish(theta_out, u);
+      }
+    }
+    const Eigen::SelfAdjointEigenSolver<Mat> eig(G);
+    const Vec& lambda = eig.eigenvalues();
+    const Mat& V = eig.eigenvectors();
+    const double threshold = 1e-11 * std::max(lambda.maxCoeff(), 0.0);
+    Vec inv_lambda = Vec::Zero();  // 1 / lambda on the range of Z_M', 0 on the free directions
+    Mat free = V;
+    int rank = 0;
+    for (int k = 0; k < n; ++k) {
+      if (lambda[k] > threshold && lambda[k] > 0.0) {
+        inv_lambda[k] = 1.0 / lambda[k];
+        free.col(k).setZero();
+        ++rank;
+      }
+    }
+    auto pinv_G = [&](const Vec& r) -> Vec {
+      return V * (inv_lambda.array() * (V.transpose() * r).array()).matrix();
+    };
+    theta_out = theta + pinv_G(q);
+    if (rank < n) {
+      Vec Ptheta = theta_out;
+      Ptheta[d] = 0.0;
+      Mat PF = free;
+      PF.row(d).setZero();
+      const Mat A = PF.transpose() * PF;
+      const Vec r = free.transpose() * (c * g_inside - Ptheta);
+      const Eigen::SelfAdjointEigenSolver<Mat> eigA(A);
+      const double thrA = 1e-11 * std::max(eigA.eigenvalues().maxCoeff(), 0.0);
+      Vec beta = Vec::Zero();
+      for (int k = 0; k < n; ++k) {
+        const double l = eigA.eigenvalues()[k];
+        if (l > thrA && l > 0.0) {
+          beta += eigA.eigenvectors().col(k) * (eigA.eigenvectors().col(k).dot(r) / l);
+        }
+      }
+      theta_out += free * beta;
+    }
+    Vec residual = theta_out;
+    residual[d] = 0.0;
+    residual -= c * g_inside;
+    return finish_polish(theta_out, pinv_G(residual));
+  }
+
+  // The multipliers alpha = c inside, z'u on the margin, 0 outside, clipped to [0, c].
+  bool finish_polish(const Vec& theta_out, const Vec& u) {
+    const double c = c_;
+    bool finite = theta_out.allFinite();
+    for (int i = 0; i < N_; ++i) {
+      const double a = zone_[i] == kInside ? c : zone_[i] == kOnMargin ? row(i).dot(u) : 0.0;
+      alpha_[i] = std::clamp(a, 0.0, c);
+      finite = finite && std::isfinite(alpha_[i]);
+    }
+    return finite;
   }
 
   // kkt_polish.cpp's project_and_dual on alpha (positives first).
@@ -293,7 +377,6 @@ class SmallSolver {
     return best;
   }
 
-  const Eigen::MatrixXd& Z_;
   const int N_, np_;
   const double c_, tol_;
   const double* z_[n];
