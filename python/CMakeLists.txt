@@ -23,7 +23,8 @@ set(WAM_PYTHON_MODULES
   gains.py
   steering.py
   dynamics.py
-  tinydit.py)
+  tinydit.py
+  reach.py)
 set(copied)
 foreach(file IN LISTS WAM_PYTHON_MODULES)
   add_custom_command(OUTPUT ${WAM_PYTHON_PATH}/wamsep/${file}
