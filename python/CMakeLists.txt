@@ -24,7 +24,8 @@ set(WAM_PYTHON_MODULES
   steering.py
   dynamics.py
   tinydit.py
-  reach.py)
+  reach.py
+  gating.py)
 set(copied)
 foreach(file IN LISTS WAM_PYTHON_MODULES)
   add_custom_command(OUTPUT ${WAM_PYTHON_PATH}/wamsep/${file}

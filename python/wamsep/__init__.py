@@ -11,6 +11,8 @@ From PyTorch to a dump and back (pure Python: numpy, h5py; torch for the hooks):
   WALQR(bases, gains) / read_gains  WA-LQR: the `lqr` command's gains per block, timestep and action chunk
   latent_jacobians, linearity, write_dynamics   WA-LQR's latent maps A~ by JVPs, Fig. 6a, the dynamics file
   action_reach(model, clean, perturbed, steering)  the share of a perturbation's action error a steer removes
+  Gated(controller, gates) / Gate   a correction applied only to samples whose contrast coordinate says perturbed
+  sequential_vectors(model, clean, perturbed, layers)  ActAdd vectors for several layers, each measured with the earlier applied
 
 The analysis (the compiled extension wamsep._core, the C++ library's numbers bit for bit):
 """
@@ -53,6 +55,9 @@ _LAZY = {
     "action_reach": "reach",
     "reach_from_actions": "reach",
     "ActionReach": "reach",
+    "Gated": "gating",
+    "Gate": "gating",
+    "sequential_vectors": "sequential",
 }
 
 __all__ = ["separability", "sweep", "pairwise", "basis", "basis_sweep", "benjamini_hochberg", "InputError",
