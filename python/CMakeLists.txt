@@ -25,7 +25,8 @@ set(WAM_PYTHON_MODULES
   dynamics.py
   tinydit.py
   reach.py
-  gating.py)
+  gating.py
+  sequential.py)
 set(copied)
 foreach(file IN LISTS WAM_PYTHON_MODULES)
   add_custom_command(OUTPUT ${WAM_PYTHON_PATH}/wamsep/${file}
