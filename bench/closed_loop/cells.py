@@ -8,7 +8,8 @@ gains, made on first use: MuJoCo's EGL context is created in the process that re
 
 An arm is None (unsteered) or {"kind": "actadd" | "subspace", "perturbation": p, "source": task, "layer": l,
 "gamma": g} (the vectors of the job's "bases" file for perturbation p and the source task; the episodes
-may run under another perturbation, or clean) or {"kind": "walqr", "perturbation": p, "gains": path}.
+may run under another perturbation, or clean) or {"kind": "walqr", "perturbation": p, "gains": path} or
+{"kind": "gated", ...} (gated.py: ActAdd applied only to samples detected as perturbed).
 """
 import os
 
@@ -21,6 +22,7 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 import envs  # noqa: E402
+import gated  # noqa: E402
 import policy as policies  # noqa: E402
 import train as training  # noqa: E402
 import wamsep  # noqa: E402
@@ -66,6 +68,8 @@ def controller(arm, job):
             c.chunk = min(k, c.gains.chunks - 1)
             hooks.rollout()
         return c, next_chunk
+    if kind == "gated":
+        return gated.controller(arm, bases(job["bases"]))
     raise ValueError(f"arm: unknown kind {kind!r}")
 
 

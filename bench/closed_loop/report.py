@@ -4,7 +4,7 @@ import sys
 
 import envs
 
-ARMS = ("ActAdd (own)", "SubspaceActAdd", "WA-LQR")
+ARMS = ("ActAdd (own)", "SubspaceActAdd", "WA-LQR", "ActAdd (gated)")
 
 
 def _rate(row):
@@ -34,7 +34,9 @@ def _header(args, results):
              f"of equal rates wins): ActAdd and SubspaceActAdd layer from {args.layers} × γ from {args.gammas}; "
              f"WA-LQR `lqr --setpoint nominal --lambda 0` with (q, τ_R) from "
              f"{[(q, t) for q, t in args.lqr_grid]}, the chunk τ advanced per sampler call. The source arm "
-             "(ActAdd with another task's vector) uses the target's chosen layer and γ.", "",
+             "(ActAdd with another task's vector) uses the target's chosen layer and γ; so does the gated arm (ActAdd applied "
+             "only to the samples whose contrast coordinate at that layer says perturbed, `wamsep.Gated`, per sample and "
+             f"step, the threshold at false-positive rate {args.gate_fpr:g} on the dump's clean samples).", "",
              "| perturbation | kind | what |", "|---|---|---|"]
     for name in args.perturbations:
         kind, what = envs.PERTURBATIONS[name]

@@ -48,7 +48,8 @@ import wamsep  # noqa: E402
 
 CAPTURE, NOMINAL, VALIDATION, TEST = 200000, 250000, 300000, 400000
 STEERED_ARMS = ("actadd", "subspace", "walqr")
-ARM_NAMES = {"actadd": "ActAdd (own)", "subspace": "SubspaceActAdd", "walqr": "WA-LQR", "source": "ActAdd (source's)"}
+ARM_NAMES = {"actadd": "ActAdd (own)", "subspace": "SubspaceActAdd", "walqr": "WA-LQR", "source": "ActAdd (source's)",
+             "gated": "ActAdd (gated)"}
 
 
 def wilson(k, n, z=1.96):
@@ -288,11 +289,13 @@ class Bench:
                     arm = chosen[(t, p), kind]
                     plan += [(t, p, kind, arm, p), (t, p, kind, arm, None)]
                 own = chosen[(t, p), "actadd"]
+                gate = {**own, "kind": "gated", "dump": str(self.out / f"{name}.h5"), "fpr": args.gate_fpr}
+                plan += [(t, p, "gated", gate, p), (t, p, "gated", gate, None)]
                 for s in self.sources(groups, p, t, args.tasks):
                     plan.append((t, p, "source", {**own, "source": s}, p))
         outcomes = self.episodes([self.job(t, test, condition, arm) for t, p, _, arm, condition in plan])
         for (t, p, kind, arm, condition), s in zip(plan, outcomes):
-            extra = {k: v for k, v in arm.items() if k not in ("kind", "gains", "perturbation")}
+            extra = {k: v for k, v in arm.items() if k not in ("kind", "gains", "perturbation", "dump")}
             self.cell(results, name, t, condition, ARM_NAMES[kind], s, steered_for=p, **extra)
             if condition is not None and kind in ("actadd", "source"):
                 results["outcomes"].append({
@@ -349,8 +352,9 @@ def job_key(job, made_from):
     """The cache key of a job: its settings (paths by name only, so that the cache survives a moved folder) and
     what its model, bases and gains were made from."""
     settings = {k: (pathlib.Path(v).name if k in ("weights", "bases") else v) for k, v in job.items()}
-    if settings["arm"] and "gains" in settings["arm"]:
-        settings["arm"] = {**settings["arm"], "gains": pathlib.Path(settings["arm"]["gains"]).name}
+    for key in ("gains", "dump"):
+        if settings["arm"] and key in settings["arm"]:
+            settings["arm"] = {**settings["arm"], key: pathlib.Path(settings["arm"][key]).name}
     text = json.dumps(settings, sort_keys=True) + made_from
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
@@ -379,6 +383,8 @@ def main():
     parser.add_argument("--lqr-grid", type=lqr_setting, nargs="+", default=[(1.0, 1.0), (10.0, 1.0), (10.0, 100.0)],
                         metavar="Q:TAU_R", help="WA-LQR's settings tried (lqr --q, --tau-r)")
     parser.add_argument("-k", type=int, default=4)
+    parser.add_argument("--gate-fpr", type=float, default=0.05,
+                        help="the gated arm's false-positive rate on the dump's clean samples (it needs >= 1/fpr - 1)")
     parser.add_argument("--horizon", type=int, help="steps per episode (default: the one the model was trained for)")
     parser.add_argument("--pool", type=int, default=25, help="simulator instances per task (episodes run in lockstep)")
     parser.add_argument("--workers", type=int, default=2, help="processes running episodes")
@@ -391,7 +397,7 @@ def main():
         args.models, args.tasks, args.perturbations = ["joint"], training.TASKS[:2], ["camera", "proprio"]
         args.episodes, args.validation, args.capture, args.nominal = 3, 2, 10, 4
         args.layers, args.gammas, args.lqr_grid, args.pool, args.no_doc = [1], [1.0], [(1.0, 1.0)], 3, True
-        args.horizon = 40
+        args.horizon, args.gate_fpr = 40, 0.1  # 10 clean samples set a threshold at fpr >= 1/11
     started = time.time()
     bench = Bench(args)
     results = bench.run()
