@@ -24,8 +24,8 @@ inside the step's timestep context, as Recorder.steps / Steering.steps give). De
 `model.sample(inputs, steps=steps)`, the interface of wamsep.tinydit.TinyDiT and of the benchmark's
 models (bench/closed_loop/policy.py). The same sampler noise: inputs that carry it (TinyDiT's
 episodes: "noise") replay it as given; a sampler that draws noise from torch's global generator
-gets torch.manual_seed(seed) before each of the four runs (inside torch.random.fork_rng, so the
-caller's generator state is left as it was).
+gets torch.manual_seed(seed) before each of the four runs (inside torch.random.fork_rng over the CPU
+and every CUDA device, so the caller's generator states are left as they were).
 """
 import dataclasses
 
@@ -60,7 +60,8 @@ class ActionReach:
 def _actions(sample, inputs, steps, seed):
     import torch
 
-    with torch.random.fork_rng(devices=[]):
+    devices = list(range(torch.cuda.device_count())) if torch.cuda.is_available() else []
+    with torch.random.fork_rng(devices=devices):
         torch.manual_seed(seed)
         with torch.no_grad():
             out = sample(inputs, steps)
