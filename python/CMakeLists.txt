@@ -23,7 +23,10 @@ set(WAM_PYTHON_MODULES
   gains.py
   steering.py
   dynamics.py
-  tinydit.py)
+  tinydit.py
+  reach.py
+  gating.py
+  sequential.py)
 set(copied)
 foreach(file IN LISTS WAM_PYTHON_MODULES)
   add_custom_command(OUTPUT ${WAM_PYTHON_PATH}/wamsep/${file}
