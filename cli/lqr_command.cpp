@@ -26,7 +26,11 @@ const char* const kLqrUsage =
     "Riccati recursion: gains K_{l,t,tau}. At run time u_l = K_l alpha_l v^z_l (alpha = beta* - v^z' z), added\n"
     "at stage l + 1 in activation space as V_{l+1} u_l; beta* = lambda |e^z| (--setpoint absolute) or\n"
     "v^z' z_nominal + lambda |e^z| (--setpoint nominal: relative to the nominal inputs' feature strength).\n"
-    "B~ = I_{d_z} (--control subspace: additive control restricted to span V) or the file's B (--control dynamics).";
+    "B~ = I_{d_z} (--control subspace: additive control restricted to span V) or the file's B (--control dynamics).\n"
+    "Action chunks: tau counts the sampler calls of an episode (one call per action chunk; wamsep's\n"
+    "steering.episode() sets tau = 0, 1, ... per call), so --chunks must be at least the sampler calls per\n"
+    "episode and --tau-r is in sampler calls: with the default tau_R = 1 the fifth call's penalty is e^4 ~ 55 x\n"
+    "R_init (and its gains that much weaker); raise --tau-r, or --r-final to cap r, to steer the later calls.";
 
 // Every value printed is finite (compute_wa_lqr_gains refuses others); "nan" rather than "-nan" all the same.
 std::string number(double value) { return std::isnan(value) ? std::string("nan") : fmt::format("{:.4g}", value); }

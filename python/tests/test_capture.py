@@ -109,11 +109,12 @@ class Hooks(unittest.TestCase):
                 with recorder.sample("pos", "task_0", "noise"):
                     for t in recorder.steps([999.0, 500.0, 250.0, 0.0]):
                         forward(t)
-            with self.assertRaisesRegex(RuntimeError, "ran twice at timestep 999"):
+            # Two passes in one step (classifier-free guidance) are passes 0 and 1: pass 0 is recorded, no
+            # error (python/tests/test_clients.py); the same value in two steps of one block is an error.
+            with self.assertRaisesRegex(RuntimeError, "ran twice at timestep 999.0 in one sample block, in two steps of that value"):
                 with recorder.sample("pos", "task_0", "noise"):
-                    with recorder.timestep(999.0):
-                        forward(999.0)
-                        forward(999.0)
+                    for t in recorder.steps([999.0, 749.0, 999.0]):
+                        forward(t)
             with self.assertRaisesRegex(ValueError, "4 values for a batch of 2"):
                 with recorder.sample(["pos"] * 4, "task_0", "noise"):
                     for t in recorder.steps(MODEL.timesteps):

@@ -139,6 +139,30 @@ class WALQR(unittest.TestCase):
                 MODEL.sample(INPUTS)
         self.assertEqual(sum(len(m._forward_hooks) for m in MODEL.blocks), 0)
 
+    def test_an_episode_of_sampler_calls_advances_tau(self):
+        # Three sampler calls of the model's own loop (TinyDiT.sample, not edited), the clock driven by its
+        # timestep argument: the episode sets tau = 0, 1, 2 per call, and resets the per-pass state.
+        controller = wamsep.WALQR.from_files(BASES, ALL, record=True)
+        controller.chunk = 2  # left from an earlier episode: the episode starts at 0
+        with wamsep.ForwardTimesteps(MODEL, "t"), wamsep.Steering(MODEL.blocks, controller, tokens=TOKENS) as steering:
+            with steering.episode() as episode:
+                outputs = [MODEL.sample(INPUTS) for _ in range(3)]
+            self.assertEqual(episode.calls, 3)
+        passes = len(MODEL.timesteps) * 6  # log entries per sampler call: 5 timesteps x 6 stages
+        self.assertEqual([entry[0] for entry in controller.log], [0] * passes + [1] * passes + [2] * passes)
+        self.assertEqual([entry[1] for entry in controller.log[:passes:6]], MODEL.timesteps)
+        # Each call steered with its chunk's gains: the same as setting controller.chunk by hand.
+        for tau in range(3):
+            by_hand = wamsep.WALQR.from_files(BASES, ALL, chunk=tau)
+            with wamsep.Steering(MODEL.blocks, by_hand, tokens=TOKENS) as s:
+                self.assertTrue(torch.equal(MODEL.sample(INPUTS, steps=s.steps(MODEL.timesteps)), outputs[tau]))
+        # A fourth call past lqr --chunks 3: a KeyError saying so.
+        with wamsep.ForwardTimesteps(MODEL, "t"), wamsep.Steering(MODEL.blocks, controller, tokens=TOKENS) as steering:
+            with self.assertRaisesRegex(KeyError, r"sampler call 4 needs chunk 3: make the gains with `lqr --chunks`"):
+                with steering.episode():
+                    for _ in range(4):
+                        MODEL.sample(INPUTS)
+
     def test_gains_that_do_not_match_the_basis(self):
         with self.assertRaisesRegex(ValueError, r"does not match .*noise_basis_k3\.h5: d_z = 4 in the gains, k = 3"):
             wamsep.WALQR.from_files(BASES3, ALL)

@@ -5,6 +5,8 @@ From PyTorch to a dump and back (pure Python: numpy, h5py; torch for the hooks):
   DumpWriter(path, ...)            writes the dump format (data/FORMAT.md) as samples come, N unknown
   MemorySink()                     keeps captured samples in memory instead
   Clock()                          the denoising step hooks are in: clock.timestep(t), clock.steps(ts)
+  ForwardTimesteps(denoiser, "t")  drives the (shared) clock from the denoiser's timestep argument
+  SchedulerTimesteps(scheduler)    drives it from a scheduler's set_timesteps / step
   read_bases(path) / BasisFile     the `basis` command's output by perturbation, task, layer, timestep
   Steering(modules, controller)    forward hooks that add a controller's correction to block outputs
   Controller, ActAdd, SubspaceActAdd, SubspaceFeedback, SteeringContext   what steering adds, and why
@@ -30,6 +32,9 @@ __doc__ += _extension.doc
 # The pure-Python parts load on first use, so that `import wamsep` needs neither torch nor h5py.
 _LAZY = {
     "Clock": "timesteps",
+    "shared_clock": "timesteps",
+    "ForwardTimesteps": "timesteps",
+    "SchedulerTimesteps": "timesteps",
     "TokenSelection": "tokens",
     "Recorder": "capture",
     "MemorySink": "capture",

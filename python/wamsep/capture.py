@@ -13,14 +13,22 @@ sample block the batch goes to the sink (a DumpWriter, or a MemorySink) in one p
 passes outside a sample block, and steps not in the stored timesteps, are not recorded. The hooks
 are removed when the with-block ends, also on an exception; a sample block that raises records
 nothing.
+
+Several forward passes per step (classifier-free guidance: a conditional and an unconditional
+call of the model in one step) are numbered 0, 1, ... in the order the model runs them; `passes`
+says which are recorded: pass 0 by default (the others are run, not recorded), or a dict
+{pass: sink} that records each into its own sink.
 """
+from __future__ import annotations
+
 import contextlib
+from typing import Any, Dict, Iterable, Iterator, List, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
 from .hooks import ForwardHooks
-from .timesteps import Clock, find_timestep
-from .tokens import TokenSelection
+from .timesteps import Clock, find_timestep, shared_clock
+from .tokens import TokenSelection, TokenSpec
 
 
 def _as_per_sample(name, value, B):
@@ -79,8 +87,10 @@ class MemorySink:
 class _Sample:
     """One sample block: the batch's labels and its [B, L, T, D] buffer while the hooks fill it."""
 
-    def __init__(self, recorder, side, task, perturbation, success, tokens, rows):
+    def __init__(self, recorder, side, task, perturbation, success, tokens, rows, sink):
         self.recorder = recorder
+        self.sink = sink
+        self.passes: Dict[int, "_Sample"] = {}  # the block's samples by pass (set on the first pass' block)
         self.labels = (side, task, perturbation)
         self.success = success
         self.tokens = tokens
@@ -95,8 +105,9 @@ class _Sample:
 
         if self.filled[position, slot]:
             raise RuntimeError(f"the hook of layer {self.recorder.layers[position]} ran twice at timestep "
-                               f"{self.recorder.timesteps[slot]} in one sample block (two forward passes per step, "
-                               "e.g. classifier-free guidance? give them one batch, or record one of them)")
+                               f"{self.recorder.timesteps[slot]} in one sample block, in two steps of that value (a "
+                               "schedule that repeats a timestep? the passes of one step are told apart only when "
+                               "they are consecutive)")
         hidden = hidden.detach()
         if hidden.dtype != torch.float32:
             hidden = hidden.float()
@@ -138,7 +149,7 @@ class _Sample:
         for b in range(B):
             groups.setdefault((perturbation[b], task[b], side[b]), []).append(b)
         self.indices = np.empty(B, dtype=np.int64)
-        sink = self.recorder.sink
+        sink = self.sink
         for (p, t, s), members in groups.items():
             flags = [success[b] for b in members]
             flags = None if all(f is None for f in flags) else np.asarray(flags, dtype=np.int64)
@@ -148,74 +159,111 @@ class _Sample:
 
 
 class Recorder(ForwardHooks):
-    """Forward hooks on `modules` (the DiT blocks, in the order of `layers`) that record pooled
-    outputs into `sink` (a DumpWriter, or by default a MemorySink).
+    """Forward hooks on `modules` that record pooled block outputs into a sink.
 
-    layers: the real block index of each module (default: the sink's layers, else 0 .. len - 1).
-    timesteps: the stored timestep values (default: the sink's); other steps are not recorded.
-    tokens: the token selection pooled (TokenSelection or its spec: None = all, a slice, positions,
-    a boolean mask). rows: None, True (the pooled tokens unpooled) or a selection: unpooled rows
-    [B, L, T, R, D] kept with each sample (FORMAT.md's pos_rows / neg_rows).
-    clock: a Clock shared with a Steering, say (default: a new one).
+    Args:
+        modules: the DiT blocks, in the order of `layers`.
+        sink: a DumpWriter, or by default a MemorySink.
+        layers: the real block index of each module (default: the sink's layers, else 0 .. len - 1).
+        timesteps: the stored timestep values (default: the sink's); other steps are not recorded.
+        tokens: the token selection pooled (TokenSelection or its spec: None = all, a slice,
+            positions, a boolean mask).
+        rows: None, True (the pooled tokens unpooled) or a selection: unpooled rows [B, L, T, R, D]
+            kept with each sample (FORMAT.md's pos_rows / neg_rows).
+        clock: the Clock of the steps (default: the shared one, `wamsep.shared_clock()`).
+        passes: which forward passes of a step are recorded: a pass index (default 0, the first
+            call of the model in the step), or a dict {pass index: sink} recording each of those
+            passes into its own sink (then `sink` is None). Passes not named run unrecorded.
+        steered: None: the hooks run in entry order among the package's (enter a Steering first to
+            record its steered outputs); True: the outputs after every Steering on the modules,
+            whatever the entry order; False: the outputs before any Steering.
+
+    Example:
+        >>> with wamsep.Recorder(model.blocks, timesteps=model.timesteps, tokens=model.action_tokens) as recorder:
+        ...     with recorder.sample("pos", "task_0", "clean"):
+        ...         model.sample(batch, steps=recorder.steps(model.timesteps))
+        >>> recorder.sink.arrays("clean", "task_0", "pos").shape   # [N, L, T, D]
     """
 
     _what = "recorder's hooks"
 
-    def __init__(self, modules, sink=None, *, layers=None, timesteps=None, tokens=None, rows=None, clock=None):
+    def __init__(self, modules: Iterable[Any], sink: Any = None, *, layers: Optional[Iterable[int]] = None,
+                 timesteps: Optional[Iterable[float]] = None, tokens: Union[TokenSelection, TokenSpec] = None,
+                 rows: Union[None, bool, TokenSelection, TokenSpec] = None, clock: Optional[Clock] = None,
+                 passes: Union[int, Mapping[int, Any]] = 0, steered: Optional[bool] = None) -> None:
         import torch
 
         self.modules = list(modules)
         if not self.modules or not all(isinstance(m, torch.nn.Module) for m in self.modules):
             raise TypeError("modules: expected a non-empty list of torch.nn.Module")
-        self.sink = MemorySink() if sink is None else sink
+        if isinstance(passes, Mapping):
+            if sink is not None:
+                raise ValueError("passes: a dict of sinks per pass, and a sink: give one or the other")
+            if not passes or not all(isinstance(p, int) and not isinstance(p, bool) and p >= 0 for p in passes):
+                raise ValueError(f"passes: expected a dict {{pass index >= 0: sink}}, got {dict(passes)!r}")
+            self.sinks: Dict[int, Any] = {int(p): s for p, s in passes.items()}
+        elif isinstance(passes, int) and not isinstance(passes, bool) and passes >= 0:
+            self.sinks = {passes: MemorySink() if sink is None else sink}
+        else:
+            raise ValueError(f"passes: expected a pass index >= 0 or a dict {{pass: sink}}, got {passes!r}")
+        if steered not in (None, True, False):
+            raise ValueError(f"steered: expected None, True or False, got {steered!r}")
+        self._rank = {None: 1, True: 2, False: 0}[steered]
+        self.sink = self.sinks[min(self.sinks)]
         sink_layers = getattr(self.sink, "layers", None)
         sink_timesteps = getattr(self.sink, "timesteps", None)
         self.layers = [int(x) for x in (layers if layers is not None else sink_layers if sink_layers is not None
                                         else range(len(self.modules)))]
         if len(self.layers) != len(self.modules):
             raise ValueError(f"layers: {len(self.layers)} layer indices for {len(self.modules)} modules")
-        if sink_layers is not None and list(map(int, sink_layers)) != self.layers:
-            raise ValueError(f"layers: {self.layers} differ from the sink's {list(map(int, sink_layers))}")
         if timesteps is None:
             timesteps = sink_timesteps
         if timesteps is None:
             raise ValueError("timesteps: give the stored timestep values (here or through the sink)")
         self.timesteps = [float(t) for t in timesteps]
-        if sink_timesteps is not None and [float(t) for t in sink_timesteps] != self.timesteps:
-            raise ValueError(f"timesteps: {self.timesteps} differ from the sink's {list(map(float, sink_timesteps))}")
+        for s in self.sinks.values():
+            s_layers, s_timesteps = getattr(s, "layers", None), getattr(s, "timesteps", None)
+            if s_layers is not None and list(map(int, s_layers)) != self.layers:
+                raise ValueError(f"layers: {self.layers} differ from the sink's {list(map(int, s_layers))}")
+            if s_timesteps is not None and [float(t) for t in s_timesteps] != self.timesteps:
+                raise ValueError(f"timesteps: {self.timesteps} differ from the sink's {list(map(float, s_timesteps))}")
         self.tokens = tokens if isinstance(tokens, TokenSelection) else TokenSelection(tokens)
         if rows is True:
             rows = self.tokens
         self.rows = None if rows is None or rows is False else rows if isinstance(rows, TokenSelection) else TokenSelection(rows)
-        self.clock = clock if clock is not None else Clock()
-        self._handles = []
-        self._sample = None
-        self._slots = {}  # timestep value -> slot (or None), memoized per value
+        self.clock = clock if clock is not None else shared_clock()
+        self._handles: List[Any] = []
+        self._samples: Optional[Dict[int, _Sample]] = None
+        self._slots: Dict[float, Optional[int]] = {}  # timestep value -> slot (or None), memoized per value
 
     # -- the denoising step
-    def timestep(self, t):
+    def timestep(self, t: Any) -> "contextlib.AbstractContextManager[float]":
         """Context: forward passes inside it belong to timestep t (see Clock.timestep)."""
         return self.clock.timestep(t)
 
-    def steps(self, timesteps):
+    def steps(self, timesteps: Iterable[Any]) -> Iterator[Any]:
         """Wraps a sampler loop: each loop body runs inside timestep(t) (see Clock.steps)."""
         return self.clock.steps(timesteps)
 
     # -- hooks (attach, detach, with: ForwardHooks)
-    def _slot(self, t):
+    def _slot(self, t: float) -> Optional[int]:
         if t not in self._slots:
             self._slots[t] = find_timestep(self.timesteps, t)
         return self._slots[t]
 
-    def _hook(self, position):
-        def hook(module, inputs, output):
-            sample = self._sample
-            if sample is None:
+    def _hook(self, position: int) -> Any:
+        def hook(module: Any, inputs: Any, output: Any) -> None:
+            samples = self._samples
+            if samples is None:
                 return None
             t = self.clock.current
             if t is None:
                 raise RuntimeError(f"layer {self.layers[position]} ran in a sample block outside any timestep: run each "
-                                   "sampler step inside recorder.timestep(t) (or iterate recorder.steps(schedule))")
+                                   "sampler step inside recorder.timestep(t) (or iterate recorder.steps(schedule), or "
+                                   "drive the clock with wamsep.ForwardTimesteps / wamsep.SchedulerTimesteps)")
+            sample = samples.get(self._pass(position))
+            if sample is None:
+                return None
             slot = self._slot(t)
             if slot is not None:
                 sample.record(position, slot, block_output(output))
@@ -225,20 +273,35 @@ class Recorder(ForwardHooks):
 
     # -- samples
     @contextlib.contextmanager
-    def sample(self, side, task, perturbation, *, success=None, tokens=None):
+    def sample(self, side: Any, task: Any, perturbation: Any, *, success: Any = None,
+               tokens: Union[TokenSelection, TokenSpec] = None) -> Iterator[_Sample]:
         """One batch of samples: every forward pass inside the block (one sampler run) belongs to it.
-        side ("pos" / "neg"), task, perturbation and success (0 / 1 or None) are one value for the
-        batch or one per sample. tokens overrides the recorder's selection for this block (a [B, S]
-        mask, say). Yields the block; after it, `.indices` holds each sample's index in its set."""
+
+        Args:
+            side: "pos" / "neg", one value for the batch or one per sample (so are task,
+                perturbation and success).
+            task: the task label.
+            perturbation: the perturbation label.
+            success: 0 / 1 or None.
+            tokens: overrides the recorder's selection for this block (a [B, S] mask, say).
+
+        Yields:
+            The block (of the first recorded pass); after it, `.indices` holds each sample's index
+            in its set, and `.passes` the block of each recorded pass.
+        """
         if not self._handles:
             raise RuntimeError("recorder.sample(...) outside `with recorder:` (the hooks are not attached)")
-        if self._sample is not None:
+        if self._samples is not None:
             raise RuntimeError("sample blocks do not nest")
         selection = self.tokens if tokens is None else tokens if isinstance(tokens, TokenSelection) else TokenSelection(tokens)
-        block = _Sample(self, side, task, perturbation, success, selection, self.rows)
-        self._sample = block
+        blocks = {p: _Sample(self, side, task, perturbation, success, selection, self.rows, s) for p, s in sorted(self.sinks.items())}
+        first = blocks[min(blocks)]
+        first.passes = blocks
+        self._samples = blocks
+        self._calls.clear()
         try:
-            yield block
+            yield first
         finally:
-            self._sample = None
-        block.finish()
+            self._samples = None
+        for block in blocks.values():
+            block.finish()

@@ -25,22 +25,29 @@ reset() starts a rollout (Steering.rollout() calls it). Several controllers: Ste
 [c1, c2]) adds their corrections.
 
 Hooks run in the order they were registered: enter Steering before a Recorder on the same modules
-and the recorder sees the steered outputs.
+and the recorder sees the steered outputs (or make the Recorder with steered=True: then the order
+does not matter). Without `clock=` every Steering and Recorder share one clock.
+`steering.episode()`: one episode of several sampler calls (action chunks), tau advanced per call.
 """
+from __future__ import annotations
+
 import contextlib
+from typing import Any, Iterable, Iterator, Optional, Union
 
 import numpy as np
 
 from .capture import block_output
-from .hooks import ForwardHooks
-from .timesteps import Clock, find_timestep
-from .tokens import TokenSelection
+from .hooks import ForwardHooks, passes_spec
+from .timesteps import Clock, find_timestep, shared_clock
+from .tokens import TokenSelection, TokenSpec
 
 
 class SteeringContext:
     """What a controller sees at one hooked module in one forward pass."""
 
-    def __init__(self, layer, position, timestep, output, tokens):
+    def __init__(self, layer: int, position: int, timestep: Optional[float], output: Any, tokens: TokenSelection,
+                 pass_index: int = 0) -> None:
+        self.pass_index = pass_index  # the forward pass of the step (0, 1, ...: CFG's calls in their order)
         self.layer = layer          # the real block index (as in the dump's /layers)
         self.position = position    # the module's position in the hooked list
         self.timestep = timestep    # the clock's timestep value, None outside any step
@@ -323,14 +330,30 @@ class WALQR(Controller):
 
 
 class Steering(ForwardHooks):
-    """Forward hooks on `modules` (in the order of `layers`, default 0 .. len - 1) that add the
-    controller's correction to the selected tokens (tokens: as for Recorder; default all).
-    controller: a Controller, or a list of them (their corrections add up). clock: a Clock shared
-    with a Recorder (default: a new one); steps outside any timestep see context.timestep = None."""
+    """Forward hooks on `modules` that add the controller's correction to the selected tokens.
+
+    Args:
+        modules: the blocks, in the order of `layers`.
+        controller: a Controller (any object with correction(context)), or a list of them (their
+            corrections add up).
+        layers: the real block index of each module (default 0 .. len - 1).
+        tokens: the tokens the correction is added to (as for Recorder; default all).
+        clock: the Clock of the steps (default: the shared one, as every Recorder's); forward
+            passes outside any step see context.timestep = None.
+        passes: which forward passes of a step are steered: "all" (default) or a pass index / list
+            of them (classifier-free guidance: 0 is the model's first call in the step).
+
+    Example:
+        >>> actadd = wamsep.ActAdd.from_bases(bases, perturbation="noise", task="task_0", layers=[3])
+        >>> with wamsep.Steering(model.blocks, actadd, tokens=model.action_tokens) as steering:
+        ...     model.sample(batch, steps=steering.steps(model.timesteps))
+    """
 
     _what = "steering hooks"
 
-    def __init__(self, modules, controller, *, layers=None, tokens=None, clock=None):
+    def __init__(self, modules: Iterable[Any], controller: Any, *, layers: Optional[Iterable[int]] = None,
+                 tokens: Union[TokenSelection, TokenSpec] = None, clock: Optional[Clock] = None,
+                 passes: Any = "all") -> None:
         import torch
 
         self.modules = list(modules)
@@ -344,21 +367,40 @@ class Steering(ForwardHooks):
             if not callable(getattr(c, "correction", None)):
                 raise TypeError(f"controller: {type(c).__name__} has no correction(context) method")
         self.tokens = tokens if isinstance(tokens, TokenSelection) else TokenSelection(tokens)
-        self.clock = clock if clock is not None else Clock()
-        self._handles = []
-        self._tensors = {}  # id of a numpy correction -> {(device, dtype): tensor}
+        self.clock = clock if clock is not None else shared_clock()
+        self.passes = passes_spec("passes", passes)
+        self._handles: list = []
+        self._tensors: dict = {}  # id of a numpy correction -> {(device, dtype): tensor}
 
-    def timestep(self, t):
+    def timestep(self, t: Any) -> "contextlib.AbstractContextManager[float]":
+        """Context: forward passes inside it belong to timestep t (see Clock.timestep)."""
         return self.clock.timestep(t)
 
-    def steps(self, timesteps):
+    def steps(self, timesteps: Iterable[Any]) -> Iterator[Any]:
+        """Wraps a sampler loop: each loop body runs inside timestep(t) (see Clock.steps)."""
         return self.clock.steps(timesteps)
 
-    def rollout(self):
+    def rollout(self) -> None:
         """Starts a rollout: resets every controller (their state across denoising steps)."""
         for c in self.controllers:
             if hasattr(c, "reset"):
                 c.reset()
+
+    def episode(self, *, first_timestep: Optional[float] = None) -> Any:
+        """Context for one episode of several sampler calls (action chunks): see wamsep.episodes.Episode.
+
+        At its start every controller is reset and a WALQR's chunk set to 0; each later sampler
+        call sets the chunk to tau = 1, 2, ... and resets the controllers' state.
+
+        Example:
+            >>> with wamsep.SchedulerTimesteps(policy.scheduler), wamsep.Steering(policy.blocks, walqr) as steering:
+            ...     with steering.episode() as episode:
+            ...         for _ in range(3):
+            ...             policy.select_action(observation)       # tau = 0, 1, 2
+        """
+        from .episodes import Episode
+
+        return Episode(self.controllers, self.clock, first_timestep=first_timestep)
 
 
     def _as_tensor(self, correction, like):
@@ -379,8 +421,11 @@ class Steering(ForwardHooks):
 
     def _hook(self, position):
         def hook(module, inputs, output):
+            index = self._pass(position)
+            if self.passes is not None and index not in self.passes:
+                return None
             hidden = block_output(output)
-            context = SteeringContext(self.layers[position], position, self.clock.current, hidden, self.tokens)
+            context = SteeringContext(self.layers[position], position, self.clock.current, hidden, self.tokens, index)
             total = None
             for controller in self.controllers:
                 c = controller.correction(context)

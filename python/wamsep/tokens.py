@@ -1,6 +1,13 @@
 """TokenSelection: which token positions of a block output [B, S, D] a hook pools, keeps as rows or
 steers: all of them, a slice, integer positions, or a boolean mask ([S], or [B, S] per sample)."""
+from __future__ import annotations
+
+from typing import Any, Sequence, Union
+
 import numpy as np
+
+#: What a token selection is made from: None or "all", a slice, integer positions, or a boolean mask.
+TokenSpec = Union[None, str, slice, Sequence[int], Sequence[bool], Any]
 
 
 class TokenSelection:
