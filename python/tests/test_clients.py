@@ -129,6 +129,38 @@ class Clients(unittest.TestCase):
         self.assertEqual(np.abs(unsteered[:, 2, 0] - before[:, 2, 0]).max(), 0)
         self.assertEqual(np.abs(unsteered[:, 3, 0] - after[:, 3, 0]).max(), 0)  # the next block saw the steered input
 
+    def test_jacobians_of_the_generic_stage_map(self):
+        # float64, so that central differences resolve 1e-6; the trajectory of the policy's own sampler run.
+        policy = UserPolicy().double()
+        observation, task, noise = (x.double() if x.is_floating_point() else x for x in inputs())
+        layers, k = [0, 1, 3], 3
+        with wamsep.ForwardTimesteps(policy, "timestep"), wamsep.Trajectory(policy.blocks) as trajectory:
+            policy.select_action(observation, task, noise)
+        self.assertEqual(len(trajectory.timesteps), policy.steps)
+        self.assertNotIn("forward", vars(policy.blocks[0]))
+        rng = np.random.default_rng(0)
+        V = [np.linalg.qr(rng.standard_normal((policy.dim, k)))[0] for _ in layers]
+        for step in (0, 3):
+            states, stage_map = trajectory.states(step, layers), trajectory.stage_map(step, layers)
+            for l in range(len(layers) - 1):  # the map reproduces the run: the arguments are the run's
+                with torch.no_grad():  # as the run was (MultiheadAttention's inference path rounds otherwise)
+                    self.assertTrue(torch.equal(stage_map(l, states[l]), states[l + 1]))
+            for spec in (TOKENS, np.array([1, 2, 3]), wamsep.TokenSelection(np.array([False, True, True, True, False]))):
+                tokens = spec if isinstance(spec, wamsep.TokenSelection) else wamsep.TokenSelection(spec)
+                A, z = wamsep.latent_jacobians(stage_map, states, V, tokens)
+                h = 1e-5
+                for l in range(len(layers) - 1):
+                    for i in range(k):
+                        shift = torch.as_tensor(V[l][:, i])
+                        with torch.no_grad():
+                            up = tokens.pool(stage_map(l, tokens.add(states[l], h * shift))).numpy() @ V[l + 1]
+                            down = tokens.pool(stage_map(l, tokens.add(states[l], -h * shift))).numpy() @ V[l + 1]
+                        delta = np.abs(A[:, l, :, i] - (up - down) / (2 * h)).max()
+                        self.assertLessEqual(delta, 1e-6, (step, l, i))
+                self.assertGreater(np.abs(A).max(), 0.05)
+                cosine, ratio = wamsep.linearity(stage_map, states, V, tokens, A, scale=0.01, probes=2)
+                self.assertGreater(cosine.min(), 0.99)
+
     def test_misuse(self):
         policy = UserPolicy()
         with self.assertRaisesRegex(ValueError, "passes: a dict of sinks per pass, and a sink"):

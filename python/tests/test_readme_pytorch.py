@@ -53,6 +53,13 @@ class Readme(unittest.TestCase):
         self.assertLess(error["WA-LQR"], 0.5 * error["unsteered"])
         self.assertLess(error["WA-LQR"], error["ActAdd"])
 
+    def test_samplers_you_do_not_edit_runs_as_written(self):
+        found = blocks(SOURCE / "docs" / "python.md", "## Samplers you do not edit, guidance and episodes")
+        self.assertEqual([language for language, _ in found], ["python", "python"])
+        outputs = list(run_blocks(self, found, WORK / "samplers"))
+        self.assertIn("(4, 6, 5, 32)", outputs[0])
+        self.assertIn("[999.0, 749.0, 500.0, 250.0, 0.0] (4, 2, 3, 3)", outputs[1])
+
     def test_format_md_example_runs_as_written(self):
         found = [(language, code) for language, code in blocks(SOURCE / "data" / "FORMAT.md", "## Writing a dump from a PyTorch hook")
                  if "wamsep" in code]

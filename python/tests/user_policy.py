@@ -66,13 +66,13 @@ class UserPolicy(nn.Module):
 
     def time_embedding(self, t):
         half = self.dim // 2
-        frequencies = torch.exp(-math.log(1000.0) * torch.arange(half, dtype=torch.float32) / half)
+        frequencies = torch.exp(-math.log(1000.0) * torch.arange(half, dtype=t.dtype) / half)
         angles = 100.0 * t[:, None] * frequencies[None, :]
         return torch.cat([torch.cos(angles), torch.sin(angles)], dim=1)
 
     def forward(self, noisy_actions, timestep, memory, task=None):
         B = noisy_actions.shape[0]
-        t = torch.as_tensor(timestep, dtype=torch.float32).reshape(-1).expand(B)
+        t = torch.as_tensor(timestep, dtype=self.position.dtype).reshape(-1).expand(B)  # float64 after .double()
         task_index = torch.full((B,), self.tasks) if task is None else torch.as_tensor(task).reshape(-1).expand(B)
         cond = self.time_mlp(self.time_embedding(t)) + self.task_embed(task_index)
         x = self.action_in(noisy_actions) + self.position

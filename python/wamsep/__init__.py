@@ -12,6 +12,7 @@ From PyTorch to a dump and back (pure Python: numpy, h5py; torch for the hooks):
   Controller, ActAdd, SubspaceActAdd, SubspaceFeedback, SteeringContext   what steering adds, and why
   WALQR(bases, gains) / read_gains  WA-LQR: the `lqr` command's gains per block, timestep and action chunk
   latent_jacobians, linearity, write_dynamics   WA-LQR's latent maps A~ by JVPs, Fig. 6a, the dynamics file
+  Trajectory(blocks)               a sampler run's block outputs and arguments: states and stage maps
 
 The analysis (the compiled extension wamsep._core, the C++ library's numbers bit for bit):
 """
@@ -54,6 +55,7 @@ _LAZY = {
     "latent_jacobians": "dynamics",
     "linearity": "dynamics",
     "write_dynamics": "dynamics",
+    "Trajectory": "trajectory",
 }
 
 __all__ = ["separability", "sweep", "pairwise", "basis", "basis_sweep", "benjamini_hochberg", "InputError",

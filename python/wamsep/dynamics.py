@@ -16,13 +16,20 @@ are exact per sample (the samples of a batch do not interact), so one JVP gives 
   write_dynamics(path, ...)                        the dynamics file, atomically (optionally with the
                                                    per-input maps /A_inputs that `overlap` compares)
 """
+from __future__ import annotations
+
 import io
 import itertools
 import os
+from typing import Any, Callable, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from . import _formats
+from .tokens import TokenSelection, TokenSpec
+
+#: stage_map(l, x): the blocks from stage l to stage l + 1 applied to x [B, S, D].
+StageMap = Callable[[int, Any], Any]
 
 _temporary_numbers = itertools.count()
 
@@ -33,22 +40,39 @@ def _torch():
     return torch
 
 
-def _spread(x, vector, tokens):
-    """A tangent of x's shape that adds `vector` [D] (or [B, D]) to each selected token."""
-    tangent = _torch().zeros_like(x)
-    tangent[:, tokens, :] = vector.reshape(-1, 1, x.shape[-1]).to(x.dtype) if vector.dim() > 1 else vector.to(x.dtype)
-    return tangent
+def _selection(tokens: Any) -> TokenSelection:
+    return tokens if isinstance(tokens, TokenSelection) else TokenSelection(tokens)
 
 
-def _pool(x, tokens):
-    return x[:, tokens, :].mean(dim=1)
+def _spread(x: Any, vector: Any, tokens: TokenSelection) -> Any:
+    """A tangent of x's shape that adds `vector` [D] (or [B, D]) to each selected token (as steering does)."""
+    return tokens.add(_torch().zeros_like(x), vector.to(x.dtype))
 
 
-def latent_jacobians(stage_map, states, V, tokens):
-    """stage_map(l, x): the blocks from stage l to stage l + 1 applied to x [B, S, D] (l = 0 .. L - 1).
-    states: the L + 1 nominal stage outputs [B, S, D]; V: the L + 1 bases [D, k] (numpy or torch).
-    Returns (A [B, L, k, k] float64 per sample, z [B, L + 1, k] float64: the nominal latent states)."""
+def _pool(x: Any, tokens: TokenSelection) -> Any:
+    """The mean over the selected tokens [B, D] (as capture pools)."""
+    return tokens.pool(x)
+
+
+def latent_jacobians(stage_map: StageMap, states: Sequence[Any], V: Sequence[Any],
+                     tokens: Union[TokenSelection, TokenSpec]) -> Tuple[np.ndarray, np.ndarray]:
+    """Every sample's latent maps A~_l = V_{l+1}' pool(J_l spread(V_l)), by JVPs.
+
+    Args:
+        stage_map: stage_map(l, x), the blocks from stage l to stage l + 1 applied to x [B, S, D]
+            (l = 0 .. L - 1); wamsep.Trajectory.stage_map makes one for any block sequence.
+        states: the L + 1 nominal stage outputs [B, S, D].
+        V: the L + 1 bases [D, k] (numpy or torch).
+        tokens: the tokens pooled and spread: a TokenSelection or its spec (as Recorder's).
+
+    Returns:
+        (A [B, L, k, k] float64 per sample, z [B, L + 1, k] float64: the nominal latent states).
+
+    Example:
+        >>> A, z = wamsep.latent_jacobians(trajectory.stage_map(0, layers), trajectory.states(0, layers), V, tokens)
+    """
     torch = _torch()
+    tokens = _selection(tokens)
     L = len(states) - 1
     bases = [torch.as_tensor(np.asarray(v), dtype=states[0].dtype) for v in V]
     k = bases[0].shape[1]
@@ -64,12 +88,14 @@ def latent_jacobians(stage_map, states, V, tokens):
     return A, z
 
 
-def linearity(stage_map, states, V, tokens, A, *, scale=0.1, probes=4, seed=0):
+def linearity(stage_map: StageMap, states: Sequence[Any], V: Sequence[Any], tokens: Union[TokenSelection, TokenSpec],
+              A: np.ndarray, *, scale: float = 0.1, probes: int = 4, seed: int = 0) -> Tuple[np.ndarray, np.ndarray]:
     """Fig. 6a's check per block: for `probes` random eps per sample with |eps| = scale |pool(x_l)|,
     the true latent response d = V_{l+1}'(pool(phi(x + spread(V_l eps))) - pool(phi(x))) against the
     linear prediction A~ eps (A: latent_jacobians' per-sample maps). Returns (cosine [L], ratio [L]):
-    the means over samples and probes of cos(d, A~ eps) and |d| / |A~ eps|."""
+    the means over samples and probes of cos(d, A~ eps) and |d| / |A~ eps|. tokens: as latent_jacobians'."""
     torch = _torch()
+    tokens = _selection(tokens)
     L = len(states) - 1
     bases = [torch.as_tensor(np.asarray(v), dtype=states[0].dtype) for v in V]
     rng = np.random.default_rng(seed)
