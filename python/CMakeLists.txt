@@ -23,7 +23,11 @@ set(WAM_PYTHON_MODULES
   gains.py
   steering.py
   dynamics.py
-  tinydit.py)
+  tinydit.py
+  analysis.py
+  episodes.py
+  trajectory.py
+  py.typed)
 set(copied)
 foreach(file IN LISTS WAM_PYTHON_MODULES)
   add_custom_command(OUTPUT ${WAM_PYTHON_PATH}/wamsep/${file}

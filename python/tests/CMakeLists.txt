@@ -4,7 +4,7 @@
 # missing; .ci/setup installs it. bit_identity and errors test the compiled extension. OMP_NUM_THREADS=1:
 # torch's intra-op threads spun against ctest -j2's other test (python_walqr_end_to_end took 77 s in the
 # full suite with two, 20 s with one).
-set(tests package dump_writer interrupted_capture full_disk untrusted_files capture clients steering dynamics walqr walqr_end_to_end dynamics_figures readme_pytorch docs install)
+set(tests package api dump_writer interrupted_capture full_disk untrusted_files capture clients steering dynamics walqr walqr_end_to_end dynamics_figures readme_pytorch docs install)
 if(WAM_BUILD_PYTHON)
   list(PREPEND tests bit_identity errors)
 endif()
@@ -23,3 +23,17 @@ endforeach()
 add_test(NAME python_format_names
          COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -DOUTPUT=${PROJECT_BINARY_DIR}/python_format_names/_formats.py
                  -DCOMPARE=${PROJECT_SOURCE_DIR}/python/wamsep/_formats.py -P ${PROJECT_SOURCE_DIR}/python/format_names.cmake)
+
+# The torch 2.x clients and mypy, in .venv-torch2 (.ci/setup; torch2_runner.py: skipped only under
+# WAM_NO_VENV=1, a failure when the environment is missing otherwise). The package comes from the build
+# tree as for the tests above; the environment's torch 2.x shadows Debian's 1.13.
+set(torch2_tests mypy test_torch2_diffusers.py)
+foreach(what IN LISTS torch2_tests)
+  string(REGEX REPLACE "^test_|\\.py$" "" name "${what}")
+  add_test(NAME python_${name}
+           COMMAND ${CMAKE_COMMAND} -E env OMP_NUM_THREADS=1 PYTHONPATH=${WAM_PYTHON_PATH} WAM_CLI=$<TARGET_FILE:wam-separability>
+                   WAM_SOURCE_DIR=${PROJECT_SOURCE_DIR} WAM_BUILD_DIR=${PROJECT_BINARY_DIR}
+                   WAM_TEST_DIR=${PROJECT_BINARY_DIR}/python_${name} WAM_EXTENSION=$<BOOL:${WAM_BUILD_PYTHON}>
+                   ${WAM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/torch2_runner.py ${what})
+  set_tests_properties(python_${name} PROPERTIES TIMEOUT 180 LABELS "python;torch2" SKIP_RETURN_CODE 77)
+endforeach()

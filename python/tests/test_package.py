@@ -41,7 +41,7 @@ class Package(unittest.TestCase):
             from wamsep import _core
 
             self.assertEqual(wamsep.__version__, _core.__version__)
-            self.assertIs(wamsep.separability, _core.separability)
+            self.assertIs(wamsep.separability._compiled, _core.separability)  # behind its Python signature
             self.assertIn("sweep(paths, ...)", wamsep.__doc__)
 
     def test_without_the_extension(self):

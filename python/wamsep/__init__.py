@@ -20,12 +20,9 @@ from . import _extension
 from ._extension import InputError
 from ._version import __version__
 
-separability = _extension.functions["separability"]
-sweep = _extension.functions["sweep"]
-pairwise = _extension.functions["pairwise"]
-basis = _extension.functions["basis"]
-basis_sweep = _extension.functions["basis_sweep"]
-benjamini_hochberg = _extension.functions["benjamini_hochberg"]
+# The compiled functions behind Python signatures (named, typed keywords: inspect.signature, help, mypy).
+from .analysis import basis, basis_sweep, benjamini_hochberg, pairwise, separability, sweep
+
 extension_available = _extension.available
 
 __doc__ += _extension.doc

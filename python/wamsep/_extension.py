@@ -3,8 +3,11 @@ bases. Where it is not built or not installed, the same names exist and raise an
 says how to get it, so that the pure-Python parts (capture, dump writer, basis reader, steering)
 work without it."""
 from pathlib import Path
+from typing import Any, Callable, Dict
 
 ANALYSIS_FUNCTIONS = ("separability", "sweep", "pairwise", "basis", "basis_sweep", "benjamini_hochberg")
+
+functions: Dict[str, Callable[..., Any]]  # the compiled functions, or stand-ins that raise ImportError
 
 try:
     from . import _core
@@ -19,7 +22,7 @@ if _core is not None:
     doc = _core.__doc__
 else:
 
-    class InputError(OSError):
+    class InputError(OSError):  # type: ignore[no-redef]
         """A bad or unreadable input file (the CLI's exit 1); raised by the compiled extension."""
 
     InputError.__module__ = "wamsep"

@@ -9,6 +9,7 @@ Every basis group /bases/NNNN is read whole (V is D x k float32; the file is sma
 closed. Only what a basis is made of is required (V and actadd); every other dataset and attribute
 is read when present, so files with more (or fewer) of them read all the same.
 """
+from typing import Optional
 from dataclasses import dataclass, field
 
 import h5py
@@ -46,13 +47,13 @@ class Basis:
     timestep: float
     V: np.ndarray               # [D, k] float32, orthonormal columns
     actadd: np.ndarray          # [D] a = mean of x+ - x- (the ActAdd vector, paper Eq. 4)
-    ez: np.ndarray = None       # [k] V'a
-    vz: np.ndarray = None       # [k] ez / |ez|
-    ez_norm: float = None
-    singular_values: np.ndarray = None
-    explained_variance_cumulative: np.ndarray = None
-    n_rows: int = None
-    rank: int = None
+    ez: Optional[np.ndarray] = None       # [k] V'a
+    vz: Optional[np.ndarray] = None       # [k] ez / |ez|
+    ez_norm: Optional[float] = None
+    singular_values: Optional[np.ndarray] = None
+    explained_variance_cumulative: Optional[np.ndarray] = None
+    n_rows: Optional[int] = None
+    rank: Optional[int] = None
     attributes: dict = field(default_factory=dict)  # every attribute of the group, as read
 
     @property

@@ -81,8 +81,7 @@ class Episode:
         self._stop = self.clock.listen(self._event)
         return self
 
-    def __exit__(self, *exc: Any) -> bool:
+    def __exit__(self, *exc: Any) -> None:
         if self._stop is not None:
             self._stop()
             self._stop = None
-        return False

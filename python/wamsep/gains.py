@@ -7,6 +7,7 @@
 The file is read whole (it is small) and closed. What the runtime needs is required (K, vz,
 beta_target, layers, timesteps, r); the rest is read when present.
 """
+from typing import Optional
 from dataclasses import dataclass, field
 
 import h5py
@@ -32,7 +33,7 @@ class GainsFile:
     K: np.ndarray               # [T, H, L, d_u, d_z]
     vz: np.ndarray              # [T, L + 1, d_z]
     beta_target: np.ndarray     # [T, L + 1] the setpoint beta* of v' z
-    basis_path: list = None     # [T][L + 1] the basis file's group of each stage
+    basis_path: Optional[list] = None     # [T][L + 1] the basis file's group of each stage
     basis_file: str = ""
     attributes: dict = field(default_factory=dict)
 

@@ -41,9 +41,8 @@ class ForwardHooks:
     def __enter__(self) -> "ForwardHooks":
         return self.attach()
 
-    def __exit__(self, *exc: Any) -> bool:
+    def __exit__(self, *exc: Any) -> None:
         self.detach()
-        return False
 
     def _pass(self, position: int) -> int:
         """The forward pass of the current step this call of module `position` is (0, 1, ...): its

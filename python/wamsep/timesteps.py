@@ -251,9 +251,8 @@ class ForwardTimesteps:
     def __enter__(self) -> "ForwardTimesteps":
         return self.attach()
 
-    def __exit__(self, *exc: Any) -> bool:
+    def __exit__(self, *exc: Any) -> None:
         self.detach()
-        return False
 
 
 class SchedulerTimesteps:
@@ -328,6 +327,5 @@ class SchedulerTimesteps:
     def __enter__(self) -> "SchedulerTimesteps":
         return self.attach()
 
-    def __exit__(self, *exc: Any) -> bool:
+    def __exit__(self, *exc: Any) -> None:
         self.detach()
-        return False

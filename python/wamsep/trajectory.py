@@ -108,9 +108,8 @@ class Trajectory:
     def __enter__(self) -> "Trajectory":
         return self.attach()
 
-    def __exit__(self, *exc: Any) -> bool:
+    def __exit__(self, *exc: Any) -> None:
         self.detach()
-        return False
 
     def _step(self, step: int) -> Dict[int, Tuple[tuple, dict, Any]]:
         if not 0 <= step < len(self._steps):
