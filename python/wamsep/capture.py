@@ -177,6 +177,8 @@ class Recorder(ForwardHooks):
         steered: None: the hooks run in entry order among the package's (enter a Steering first to
             record its steered outputs); True: the outputs after every Steering on the modules,
             whatever the entry order; False: the outputs before any Steering.
+        channels_first: the block outputs are [B, D, S] (channels first: a 1-D U-Net's [B, C, T],
+            as LeRobot's diffusion policy has), not [B, S, D]; tokens select along the last axis.
 
     Example:
         >>> with wamsep.Recorder(model.blocks, timesteps=model.timesteps, tokens=model.action_tokens) as recorder:
@@ -190,7 +192,8 @@ class Recorder(ForwardHooks):
     def __init__(self, modules: Iterable[Any], sink: Any = None, *, layers: Optional[Iterable[int]] = None,
                  timesteps: Optional[Iterable[float]] = None, tokens: Union[TokenSelection, TokenSpec] = None,
                  rows: Union[None, bool, TokenSelection, TokenSpec] = None, clock: Optional[Clock] = None,
-                 passes: Union[int, Mapping[int, Any]] = 0, steered: Optional[bool] = None) -> None:
+                 passes: Union[int, Mapping[int, Any]] = 0, steered: Optional[bool] = None,
+                 channels_first: bool = False) -> None:
         import torch
 
         self.modules = list(modules)
@@ -232,6 +235,7 @@ class Recorder(ForwardHooks):
             rows = self.tokens
         self.rows = None if rows is None or rows is False else rows if isinstance(rows, TokenSelection) else TokenSelection(rows)
         self.clock = clock if clock is not None else shared_clock()
+        self.channels_first = bool(channels_first)
         self._handles: List[Any] = []
         self._samples: Optional[Dict[int, _Sample]] = None
         self._slots: Dict[float, Optional[int]] = {}  # timestep value -> slot (or None), memoized per value
@@ -266,7 +270,8 @@ class Recorder(ForwardHooks):
                 return None
             slot = self._slot(t)
             if slot is not None:
-                sample.record(position, slot, block_output(output))
+                hidden = block_output(output)
+                sample.record(position, slot, hidden.transpose(1, 2) if self.channels_first else hidden)
             return None
 
         return hook

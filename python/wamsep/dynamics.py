@@ -54,6 +54,25 @@ def _pool(x: Any, tokens: TokenSelection) -> Any:
     return tokens.pool(x)
 
 
+def _jvp(function: Callable[[Any], Any], x: Any, tangent: Any) -> Any:
+    """The Jacobian-vector product J(x) tangent: forward mode (torch.func.jvp, torch 2.x) where it
+    exists, with PyTorch's math attention kernel (its fused CPU kernels have no derivative of their
+    backward, and some no forward-mode rule); torch 1.13: torch.autograd.functional.jvp (double backward)."""
+    torch = _torch()
+    func = getattr(torch, "func", None)
+    if func is None or not hasattr(func, "jvp"):
+        return torch.autograd.functional.jvp(function, (x,), (tangent,))[1]
+    try:
+        from torch.nn.attention import SDPBackend, sdpa_kernel
+        kernel: Any = sdpa_kernel(SDPBackend.MATH)
+    except ImportError:  # torch 2.0 - 2.2
+        import contextlib
+
+        kernel = contextlib.nullcontext()
+    with kernel:
+        return func.jvp(function, (x,), (tangent,))[1]
+
+
 def latent_jacobians(stage_map: StageMap, states: Sequence[Any], V: Sequence[Any],
                      tokens: Union[TokenSelection, TokenSpec]) -> Tuple[np.ndarray, np.ndarray]:
     """Every sample's latent maps A~_l = V_{l+1}' pool(J_l spread(V_l)), by JVPs.
@@ -83,7 +102,7 @@ def latent_jacobians(stage_map: StageMap, states: Sequence[Any], V: Sequence[Any
         x = states[l].detach()
         for i in range(k):
             tangent = _spread(x, bases[l][:, i], tokens)
-            _, out = torch.autograd.functional.jvp(lambda h: stage_map(l, h), (x,), (tangent,))
+            out = _jvp(lambda h: stage_map(l, h), x, tangent)
             A[:, l, :, i] = (_pool(out, tokens).double() @ bases[l + 1].double()).detach().numpy()
     return A, z
 

@@ -342,6 +342,7 @@ class Steering(ForwardHooks):
             passes outside any step see context.timestep = None.
         passes: which forward passes of a step are steered: "all" (default) or a pass index / list
             of them (classifier-free guidance: 0 is the model's first call in the step).
+        channels_first: the block outputs are [B, D, S] (a 1-D U-Net's [B, C, T]), as for Recorder.
 
     Example:
         >>> actadd = wamsep.ActAdd.from_bases(bases, perturbation="noise", task="task_0", layers=[3])
@@ -353,7 +354,7 @@ class Steering(ForwardHooks):
 
     def __init__(self, modules: Iterable[Any], controller: Any, *, layers: Optional[Iterable[int]] = None,
                  tokens: Union[TokenSelection, TokenSpec] = None, clock: Optional[Clock] = None,
-                 passes: Any = "all") -> None:
+                 passes: Any = "all", channels_first: bool = False) -> None:
         import torch
 
         self.modules = list(modules)
@@ -369,6 +370,7 @@ class Steering(ForwardHooks):
         self.tokens = tokens if isinstance(tokens, TokenSelection) else TokenSelection(tokens)
         self.clock = clock if clock is not None else shared_clock()
         self.passes = passes_spec("passes", passes)
+        self.channels_first = bool(channels_first)
         self._handles: list = []
         self._tensors: dict = {}  # id of a numpy correction -> {(device, dtype): tensor}
 
@@ -425,6 +427,8 @@ class Steering(ForwardHooks):
             if self.passes is not None and index not in self.passes:
                 return None
             hidden = block_output(output)
+            if self.channels_first:
+                hidden = hidden.transpose(1, 2)
             context = SteeringContext(self.layers[position], position, self.clock.current, hidden, self.tokens, index)
             total = None
             for controller in self.controllers:
@@ -439,6 +443,8 @@ class Steering(ForwardHooks):
             if total is None:
                 return None
             steered = self.tokens.add(hidden, total)
+            if self.channels_first:
+                steered = steered.transpose(1, 2)
             if isinstance(output, tuple):
                 return (steered,) + tuple(output[1:])
             if isinstance(output, list):
