@@ -3,6 +3,7 @@ or the mypy check there. Where that environment is missing: skipped (exit 77, on
 when WAM_NO_VENV=1 asked .ci/setup not to make it; otherwise a failure that says to run .ci/setup.
 
     torch2_runner.py mypy                 mypy over python/ (its pyproject.toml's [tool.mypy])
+    torch2_runner.py peers                bench/peers_bench.py --require, short: wamsep = nnsight = pyvene
     torch2_runner.py test_torch2_x.py     that test with the environment's python"""
 import os
 import subprocess
@@ -25,4 +26,7 @@ if sys.argv[1] == "mypy":
     command = [str(python), "-m", "mypy", "--cache-dir", str(work / "mypy-cache"), "--config-file",
                str(SOURCE / "python" / "pyproject.toml")]
     sys.exit(subprocess.run(command, cwd=SOURCE / "python").returncode)
+if sys.argv[1] == "peers":  # bench/peers_bench.py's check: the three captures agree (a short run)
+    bench = SOURCE / "bench" / "peers_bench.py"
+    sys.exit(subprocess.run([str(python), str(bench), "--require", "--repeats", "3", "--batch", "4"]).returncode)
 sys.exit(subprocess.run([str(python), str(Path(__file__).parent / sys.argv[1]), *sys.argv[2:]]).returncode)
