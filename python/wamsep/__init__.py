@@ -55,8 +55,12 @@ _LAZY = {
     "Trajectory": "trajectory",
 }
 
+# The entry points. The rest of _LAZY (file records, the controller's context, the shared clock) lives in
+# its submodule (wamsep.bases.Basis, wamsep.gains.GainsFile, wamsep.steering.SteeringContext,
+# wamsep.timesteps.shared_clock) and stays importable from here as before, outside __all__ and dir().
+_SUBMODULE_ONLY = {"Basis", "GainsFile", "SteeringContext", "shared_clock"}
 __all__ = ["separability", "sweep", "pairwise", "basis", "basis_sweep", "benjamini_hochberg", "InputError",
-           "extension_available", "__version__", *_LAZY]
+           "extension_available", "__version__", *(name for name in _LAZY if name not in _SUBMODULE_ONLY)]
 
 
 def __getattr__(name):
@@ -70,4 +74,4 @@ def __getattr__(name):
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+    return sorted((set(globals()) | set(_LAZY)) - _SUBMODULE_ONLY)
