@@ -26,7 +26,11 @@ set(WAM_PYTHON_MODULES
   tinydit.py
   reach.py
   gating.py
-  sequential.py)
+  sequential.py
+  analysis.py
+  episodes.py
+  trajectory.py
+  py.typed)
 set(copied)
 foreach(file IN LISTS WAM_PYTHON_MODULES)
   add_custom_command(OUTPUT ${WAM_PYTHON_PATH}/wamsep/${file}

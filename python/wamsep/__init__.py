@@ -5,6 +5,8 @@ From PyTorch to a dump and back (pure Python: numpy, h5py; torch for the hooks):
   DumpWriter(path, ...)            writes the dump format (data/FORMAT.md) as samples come, N unknown
   MemorySink()                     keeps captured samples in memory instead
   Clock()                          the denoising step hooks are in: clock.timestep(t), clock.steps(ts)
+  ForwardTimesteps(denoiser, "t")  drives the (shared) clock from the denoiser's timestep argument
+  SchedulerTimesteps(scheduler)    drives it from a scheduler's set_timesteps / step
   read_bases(path) / BasisFile     the `basis` command's output by perturbation, task, layer, timestep
   Steering(modules, controller)    forward hooks that add a controller's correction to block outputs
   Controller, ActAdd, SubspaceActAdd, SubspaceFeedback, SteeringContext   what steering adds, and why
@@ -13,6 +15,7 @@ From PyTorch to a dump and back (pure Python: numpy, h5py; torch for the hooks):
   action_reach(model, clean, perturbed, steering)  the share of a perturbation's action error a steer removes
   Gated(controller, gates) / Gate   a correction applied only to samples whose contrast coordinate says perturbed
   sequential_vectors(model, clean, perturbed, layers)  ActAdd vectors for several layers, each measured with the earlier applied
+  Trajectory(blocks)               a sampler run's block outputs and arguments: states and stage maps
 
 The analysis (the compiled extension wamsep._core, the C++ library's numbers bit for bit):
 """
@@ -20,12 +23,9 @@ from . import _extension
 from ._extension import InputError
 from ._version import __version__
 
-separability = _extension.functions["separability"]
-sweep = _extension.functions["sweep"]
-pairwise = _extension.functions["pairwise"]
-basis = _extension.functions["basis"]
-basis_sweep = _extension.functions["basis_sweep"]
-benjamini_hochberg = _extension.functions["benjamini_hochberg"]
+# The compiled functions behind Python signatures (named, typed keywords: inspect.signature, help, mypy).
+from .analysis import basis, basis_sweep, benjamini_hochberg, pairwise, separability, sweep
+
 extension_available = _extension.available
 
 __doc__ += _extension.doc
@@ -33,6 +33,9 @@ __doc__ += _extension.doc
 # The pure-Python parts load on first use, so that `import wamsep` needs neither torch nor h5py.
 _LAZY = {
     "Clock": "timesteps",
+    "shared_clock": "timesteps",
+    "ForwardTimesteps": "timesteps",
+    "SchedulerTimesteps": "timesteps",
     "TokenSelection": "tokens",
     "Recorder": "capture",
     "MemorySink": "capture",
@@ -58,10 +61,15 @@ _LAZY = {
     "Gated": "gating",
     "Gate": "gating",
     "sequential_vectors": "sequential",
+    "Trajectory": "trajectory",
 }
 
+# The entry points. The rest of _LAZY (file records, the controller's context, the shared clock) lives in
+# its submodule (wamsep.bases.Basis, wamsep.gains.GainsFile, wamsep.steering.SteeringContext,
+# wamsep.timesteps.shared_clock) and stays importable from here as before, outside __all__ and dir().
+_SUBMODULE_ONLY = {"Basis", "GainsFile", "SteeringContext", "shared_clock"}
 __all__ = ["separability", "sweep", "pairwise", "basis", "basis_sweep", "benjamini_hochberg", "InputError",
-           "extension_available", "__version__", *_LAZY]
+           "extension_available", "__version__", *(name for name in _LAZY if name not in _SUBMODULE_ONLY)]
 
 
 def __getattr__(name):
@@ -75,4 +83,4 @@ def __getattr__(name):
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_LAZY))
+    return sorted((set(globals()) | set(_LAZY)) - _SUBMODULE_ONLY)
