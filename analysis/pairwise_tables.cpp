@@ -4,6 +4,7 @@
 
 #include "analysis/column_table.hpp"
 #include "analysis/sweep_table.hpp"
+#include "analysis/transfer_tables.hpp"
 
 namespace wam::analysis {
 namespace {
@@ -126,6 +127,12 @@ PairwiseTables pairwise_tables(const io::DumpSet& dumps, const std::vector<TaskG
   tables.mean = pair_rows(run.matrices, PairSummary::mean, names, false);
   tables.best_cell = pair_rows(run.matrices, PairSummary::best_cell, names, false);
   tables.pairs = pair_cases_table(run.matrices, PairSummary::best_cell);
+  const auto transfer = transfer_rows(dumps, groups, run);
+  const auto links = transfer_links(transfer, alpha, kDefaultTransferResidual);
+  const auto transfer_sets = transfer_groups(links);
+  tables.transfer = transfer_table(transfer);
+  tables.transfer_groups = transfer_group_table(transfer_sets, links);
+  tables.transfer_text = transfer_group_text(transfer_sets, links, alpha, kDefaultTransferResidual);
   auto& document = tables.matrices;
   for (const auto& m : run.matrices) {
     // Names as given: a model holding '/' nests deeper, so the group also names its model and perturbation.

@@ -26,9 +26,13 @@ std::vector<MatrixArray> pairwise_matrix_arrays(const PairwiseMatrix& matrix);
 // hinge_loss (best cell), p_value, n_pairs, best_layer, best_timestep, summary: the input format of
 // `predict --cases`, which groups them as the run did) and OUT.h5's matrices (per model x
 // perturbation the [task, task, layer, timestep] array and the summaries with their axes' labels).
+// OUT_transfer.csv (every source -> target x layer x timestep: analysis/transfer_tables.hpp) and
+// OUT_transfer-groups.csv (the vector-transfer groups, one row per member) with their text.
 struct PairwiseTables {
   io::ResultTable rows, best_layer, mean, best_cell, pairs;
   io::Hdf5Document matrices;
+  io::ResultTable transfer, transfer_groups;
+  std::string transfer_text;
 };
 PairwiseTables pairwise_tables(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups, double alpha, const PairwiseRun& run);
 // One row per (model, perturbation, source task, target task) of every matrix, with the summary's

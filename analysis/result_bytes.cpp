@@ -31,6 +31,30 @@ void write_metric_result(ByteWriter& out, const MetricResult& r) {
   out.value(r.cv_hinge);
   out.value(r.cv_accuracy);
   out.vector(r.cv_fold);
+  const auto& c = r.contrast;
+  out.value(c.mean_norm);
+  out.value(c.observed.consistency);
+  out.value(c.observed.effect_size);
+  out.value(c.observed.shift_to_spread);
+  out.value(c.p_consistency);
+  out.value(c.p_effect_size);
+  out.value(c.p_shift_to_spread);
+  out.value(c.scheme);
+  out.value(c.flips);
+  out.matrix(c.mean);
+  out.text(c.note);
+  out.value(static_cast<std::int64_t>(r.transfers.size()));
+  for (const auto& t : r.transfers) {
+    out.value(t.cosine);
+    out.value(t.norm_ratio);
+    out.value(t.gamma);
+    out.value(t.residual);
+    out.value(t.residual_unit);
+    out.value(t.p_cosine);
+    out.value(t.scheme);
+    out.value(t.flips);
+    out.text(t.note);
+  }
 }
 
 MetricResult read_metric_result(ByteReader& in) {
@@ -63,6 +87,30 @@ MetricResult read_metric_result(ByteReader& in) {
   r.cv_hinge = in.value<double>();
   r.cv_accuracy = in.value<double>();
   r.cv_fold = in.vector<std::int8_t>();
+  auto& c = r.contrast;
+  c.mean_norm = in.value<double>();
+  c.observed.consistency = in.value<double>();
+  c.observed.effect_size = in.value<double>();
+  c.observed.shift_to_spread = in.value<double>();
+  c.p_consistency = in.value<double>();
+  c.p_effect_size = in.value<double>();
+  c.p_shift_to_spread = in.value<double>();
+  c.scheme = in.value<FlipScheme>();
+  c.flips = in.value<std::int64_t>();
+  c.mean = in.matrix<Eigen::VectorXf>();
+  c.note = in.text();
+  r.transfers.resize(static_cast<std::size_t>(in.value<std::int64_t>()));
+  for (auto& t : r.transfers) {
+    t.cosine = in.value<double>();
+    t.norm_ratio = in.value<double>();
+    t.gamma = in.value<double>();
+    t.residual = in.value<double>();
+    t.residual_unit = in.value<double>();
+    t.p_cosine = in.value<double>();
+    t.scheme = in.value<FlipScheme>();
+    t.flips = in.value<std::int64_t>();
+    t.note = in.text();
+  }
   return r;
 }
 

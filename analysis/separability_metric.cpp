@@ -164,6 +164,25 @@ MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int6
   result.svm = svm::train_linear_svm(projected, y, options.svm);
   fill_chance_level(row, projected, options, set_key, result);
   fill_held_out_loss(row, differences, options, set_key, result);
+  // The clean samples (every x-), each with its pair where every sample serves in at most one (the
+  // flips then swap it with its x+, as the hinge's sign-flip null does).
+  std::vector<const float*> clean;
+  std::vector<int> clean_pair;
+  std::vector<int> pair_of_point(row.rows.size(), -1);
+  if (row.paired())
+    for (std::size_t k = 0; k < row.pairs.size(); ++k) pair_of_point[static_cast<std::size_t>(row.pairs[k].second)] = static_cast<int>(k);
+  for (std::size_t i = 0; i < row.rows.size(); ++i)
+    if (row.labels[i] < 0) clean.push_back(row.rows[i]), clean_pair.push_back(pair_of_point[i]);
+  result.contrast =
+      paired_contrast(differences.rows, clean, clean_pair, dim, options.chance.seed, set_key, options.chance.contrast_flips);
+  if (sets.size() == 2) {
+    const auto first = static_cast<std::ptrdiff_t>(sets[0].pairs->size());
+    const std::vector<const float*> a(differences.rows.begin(), differences.rows.begin() + first),
+        b(differences.rows.begin() + first, differences.rows.end());
+    result.transfers.push_back(contrast_transfer(a, b, dim, options.chance.seed, set_key, kTransferStreamBase, options.chance.contrast_flips));
+    result.transfers.push_back(
+        contrast_transfer(b, a, dim, options.chance.seed, set_key, kTransferStreamBase + (std::uint64_t{1} << 39), options.chance.contrast_flips));
+  }
   result.points = projected.cast<float>();
   return result;
 }

@@ -115,6 +115,38 @@ const TableSchema<SweepRow>& held_out_schema() {
   return schema;
 }
 
+// paired-contrast statistics (steerability): wamsep/paired_contrast.hpp, docs/method.md
+// ("Paired-contrast statistics"). In every row, after every other column.
+const TableSchema<SweepRow>& contrast_schema() {
+  static const TableSchema<SweepRow> schema{
+      {"contrast_norm", "|m|, m = mean_k d_k over the row's pairs in all D dimensions (the ActAdd vector at gamma = 1)",
+       +[](const SweepRow& r) { return r.result->contrast.mean_norm; }},
+      {"contrast_consistency",
+       "|m|^2 / mean_k |d_k|^2 in [0, 1]: 1 when every pair moved by the same vector, about 1/N for random signs",
+       +[](const SweepRow& r) { return r.result->contrast.observed.consistency; }},
+      {"contrast_effect_size",
+       "cross-fitted paired effect size along m: each of min(5, N) folds (pair k in fold k mod 5) projected on the other "
+       "folds' mean contrast; mean / s.d. of the N held-out projections",
+       +[](const SweepRow& r) { return r.result->contrast.observed.effect_size; }},
+      {"contrast_shift_to_spread", "|m| / s.d. of the clean samples along m / |m|",
+       +[](const SweepRow& r) { return r.result->contrast.observed.shift_to_spread; }},
+      {"contrast_p_consistency", "sign-flip p-value of contrast_consistency (and of contrast_norm)",
+       +[](const SweepRow& r) { return r.result->contrast.p_consistency; }},
+      {"contrast_p_effect_size", "sign-flip p-value of contrast_effect_size",
+       +[](const SweepRow& r) { return r.result->contrast.p_effect_size; }},
+      {"contrast_p_shift_to_spread", "sign-flip p-value of contrast_shift_to_spread (the clean samples held fixed)",
+       +[](const SweepRow& r) { return r.result->contrast.p_shift_to_spread; }},
+      {"contrast_null",
+       "the scheme of the contrast p-values: exact (all 2^(N-1) sign vectors, N <= 13) or sequential (Besag-Clifford: "
+       "stop at the 10th flip reaching the observed value, at most the maximum flips)",
+       +[](const SweepRow& r) { return std::string(flip_scheme_name(r.result->contrast.scheme)); }},
+      {"contrast_flips", "sign vectors evaluated for the contrast p-values",
+       +[](const SweepRow& r) { return r.result->contrast.flips; }},
+      {"contrast_note", "empty, or why the contrast statistics hold stated values (fewer than 2 pairs, zero contrast)",
+       +[](const SweepRow& r) { return r.result->contrast.note; }}};
+  return schema;
+}
+
 std::string pairing_rules(const io::DumpSet& dumps, const TaskSet& set) {
   std::string rule;
   for (std::size_t e : set.entries)
@@ -150,6 +182,7 @@ TableSchema<SweepRow> sweep_row_schema(TaskColumns columns, bool identity, bool 
   schema.insert(schema.end(), metric_schema().begin(), metric_schema().end());
   if (null) schema.insert(schema.end(), null_schema().begin(), null_schema().end());
   if (held_out) schema.insert(schema.end(), held_out_schema().begin(), held_out_schema().end());
+  schema.insert(schema.end(), contrast_schema().begin(), contrast_schema().end());
   return schema;
 }
 

@@ -31,6 +31,7 @@ struct SweepRow {
 // The schema of a sweep table's rows (the columns of OUT.csv, OUT.h5 /rows and the binding's
 // dicts), in their order: with `identity`, the cell's model, perturbation, task(s), layer and
 // timestep first; then the metric's columns; with a null, its columns; with CV, the held-out loss.
+// Last, in every row, the paired-contrast statistics (contrast_norm .. contrast_note).
 TableSchema<SweepRow> sweep_row_schema(TaskColumns columns, bool identity, bool null, bool held_out);
 
 // With a null: also null, null_hinge_median, null_hinge_q05, p_value, q_value (Benjamini-Hochberg

@@ -22,12 +22,14 @@ int run_pairwise_command(const std::vector<std::string>& args) {
   options.add_options()("summary", po::value(&summary)->default_value(summary),
                         "matrix printed: best-cell (min over layer x timestep), best-layer (min over layers of the mean "
                         "over timesteps) or mean (over all)")(
-      "output,o", po::value(&output), "write OUT.csv, OUT_best-layer.csv, OUT_mean.csv, OUT_best-cell.csv, OUT_pairs.csv, OUT.h5 and OUT.json (the options and what each file holds)")(
+      "output,o", po::value(&output), "write OUT.csv, OUT_best-layer.csv, OUT_mean.csv, OUT_best-cell.csv, OUT_pairs.csv, OUT.h5 and OUT.json (the options and what each file holds); "
+      "with two tasks or more also OUT_transfer.csv and OUT_transfer-groups.csv (how one task's mean contrast serves another)")(
       "markdown", po::bool_switch(&markdown), "print Markdown tables");
   po::variables_map values;
   if (!parse_options("pairwise", "FILE... [options]", options, "files", args, values)) return kExitOk;
   const auto which = analysis::parse_pair_summary(summary);
-  const std::vector<std::string> suffixes = {".csv", "_best-layer.csv", "_mean.csv", "_best-cell.csv", "_pairs.csv", ".h5", ".json"};
+  const std::vector<std::string> suffixes = {".csv", "_best-layer.csv", "_mean.csv", "_best-cell.csv", "_pairs.csv", ".h5", ".json",
+                                             "_transfer.csv", "_transfer-groups.csv"};
   output = output_prefix(output, suffixes);
   if (values.count("output")) check_output_option(output, OutputKind::prefix, suffixes);
   io::refuse_output_over_input("-o", output, suffixes, metric.files);

@@ -27,13 +27,20 @@ std::string matrix_text(const analysis::PairwiseMatrix& m, analysis::PairSummary
 void add_pairwise_outputs(io::OutputSet& set, const std::string& prefix, const PairwiseTables& tables,
                           const io::Metadata& metadata) {
   const auto summary_csv = [&](analysis::PairSummary which) { return fmt::format("{}_{}.csv", prefix, analysis::pair_summary_name(which)); };
-  const std::vector<std::string> csvs{prefix + ".csv", summary_csv(analysis::PairSummary::best_layer), summary_csv(analysis::PairSummary::mean),
+  std::vector<std::string> csvs{prefix + ".csv", summary_csv(analysis::PairSummary::best_layer), summary_csv(analysis::PairSummary::mean),
                                       summary_csv(analysis::PairSummary::best_cell), prefix + "_pairs.csv"};
   set.csv(csvs[0], tables.rows);
   set.csv(csvs[1], tables.best_layer);
   set.csv(csvs[2], tables.mean);
   set.csv(csvs[3], tables.best_cell);
   set.csv(csvs[4], tables.pairs);
+  // The transfer tables exist where some pair was pooled (two tasks or more).
+  if (tables.transfer.rows() > 0) {
+    csvs.push_back(prefix + "_transfer.csv");
+    csvs.push_back(prefix + "_transfer-groups.csv");
+    set.csv(csvs[5], tables.transfer);
+    set.csv(csvs[6], tables.transfer_groups);
+  }
   set.hdf5(prefix + ".h5", tables.rows, metadata, &tables.matrices);
   auto described = csvs;
   described.push_back(prefix + ".h5");

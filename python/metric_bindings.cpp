@@ -85,6 +85,9 @@ py::dict separability(py::object pos_object, py::object neg_object, py::object p
       out["null_labels"] = numpy_array(std::vector<std::int64_t>(r.null_labels.begin(), r.null_labels.end()),
                                        {static_cast<py::ssize_t>(r.null_hinge.size()), n_points});
   }
+  // m = mean_k d_k in all D dimensions (the paired-contrast statistics' vector, float32).
+  out["contrast_mean"] = numpy_array(std::vector<float>(r.contrast.mean.data(), r.contrast.mean.data() + r.contrast.mean.size()),
+                                     {static_cast<py::ssize_t>(r.contrast.mean.size())});
   if (!r.cv_fold.empty())
     out["cv_fold"] = numpy_array(std::vector<std::int64_t>(r.cv_fold.begin(), r.cv_fold.end()), {n_points});
   return out;

@@ -378,7 +378,7 @@ TEST_CASE("sweep tables are built from their schema; single_task_sets is one set
   // Without identity, null and CV: the metric's own columns, starting at n_pos.
   const auto bare = analysis::sweep_row_schema(analysis::TaskColumns::single, false, false, false);
   CHECK(bare.front().name == "n_pos");
-  CHECK(bare.back().name == "pca_method");
+  CHECK(bare.back().name == "contrast_note");  // the paired-contrast block closes every row
   // The key of a set: its names joined by newlines.
   CHECK(analysis::task_set_key({"m", "p", "a", "b"}) == analysis::stream_key("m\np\na\nb"));
   CHECK(analysis::task_set_key({"m", "p", "a"}) != analysis::task_set_key({"m", "pa"}));

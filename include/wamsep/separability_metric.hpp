@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "wamsep/paired_contrast.hpp"
 #include "wamsep/top_directions.hpp"
 #include "wamsep/linear_svm.hpp"
 
@@ -40,6 +41,8 @@ struct ChanceOptions {
   int cv_folds = 0;                         // F-fold held-out loss over pairs; 0: none
   std::uint64_t seed = kDefaultSeed;
   bool keep_null_labels = false;            // keep every permutation's labels (MetricResult::null_labels)
+  // The most sign flips of the paired-contrast p-values' sequential scheme (wamsep/paired_contrast.hpp).
+  int contrast_flips = kDefaultContrastFlips;
 };
 
 struct MetricOptions {
@@ -103,6 +106,10 @@ struct MetricResult {
   double cv_hinge = std::numeric_limits<double>::quiet_NaN();
   double cv_accuracy = std::numeric_limits<double>::quiet_NaN();
   std::vector<std::int8_t> cv_fold;          // per point, in the order of `points`
+  // The paired-contrast statistics of the row's pairs (always computed; wamsep/paired_contrast.hpp).
+  PairedContrast contrast;
+  // A row of two tasks pooled (a, b): how a's mean contrast serves b ([0]) and b's serves a ([1]).
+  std::vector<ContrastTransfer> transfers;
 };
 
 // Reusable buffers, so that repeated calls touch no freshly allocated memory.

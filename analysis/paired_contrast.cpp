@@ -1,0 +1,277 @@
+#include "wamsep/paired_contrast.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <fmt/format.h>
+#include <limits>
+#include <stdexcept>
+#include <functional>
+
+#include "analysis/random_stream.hpp"
+
+namespace wam::analysis {
+
+const char* flip_scheme_name(FlipScheme scheme) {
+  switch (scheme) {
+    case FlipScheme::exact: return "exact";
+    case FlipScheme::sequential: return "sequential";
+    case FlipScheme::none: return "none";
+  }
+  return "?";
+}
+
+namespace {
+
+// A ratio whose denominator (an s.d.) is 0 is capped at 2^23, the float32 resolution of the inputs:
+// the s.d. is floored at 2^-23 of the numerator.
+constexpr double kRatioCap = 0x1p23;
+
+double capped_ratio(double numerator, double sd) {
+  if (numerator == 0.0) return 0.0;
+  return numerator / std::max(sd, std::abs(numerator) / kRatioCap);
+}
+
+// Sample standard deviation (n - 1) of a column; 0 for fewer than 2 values.
+double column_sd(const Eigen::Ref<const Eigen::VectorXd>& values) {
+  const auto n = values.size();
+  if (n < 2) return 0.0;
+  const double mean = values.mean();
+  return std::sqrt((values.array() - mean).square().sum() / static_cast<double>(n - 1));
+}
+
+Eigen::MatrixXd rows_of(const std::vector<const float*>& rows, std::int64_t dim) {
+  Eigen::MatrixXd out(static_cast<Eigen::Index>(rows.size()), dim);
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    out.row(static_cast<Eigen::Index>(i)) = Eigen::Map<const Eigen::RowVectorXf>(rows[i], dim).cast<double>();
+  return out;
+}
+
+bool reaches(double flipped, double observed) {
+  return flipped >= observed - kContrastTieTolerance * std::max(1.0, std::abs(observed));
+}
+
+// Sign vectors v = first .. first + count - 1 of the exact enumeration: s_k = -1 where bit k of v
+// is set (k < free_signs), s_k = +1 for the others.
+Eigen::MatrixXd exact_signs(Eigen::Index n, Eigen::Index free_signs, std::uint64_t first, Eigen::Index count) {
+  Eigen::MatrixXd S(n, count);
+  for (Eigen::Index b = 0; b < count; ++b) {
+    const std::uint64_t v = first + static_cast<std::uint64_t>(b);
+    for (Eigen::Index k = 0; k < n; ++k) S(k, b) = (k < free_signs && ((v >> k) & 1u)) ? -1.0 : 1.0;
+  }
+  return S;
+}
+
+Eigen::MatrixXd random_signs(Eigen::Index n, Eigen::Index count, std::uint64_t seed, std::uint64_t key, std::uint64_t index) {
+  RandomStream random(seed, key, index);
+  const Eigen::Index words = (n + 63) / 64;
+  Eigen::MatrixXd S(n, count);
+  std::vector<std::uint64_t> word(static_cast<std::size_t>(words));
+  for (Eigen::Index b = 0; b < count; ++b) {
+    for (auto& w : word) w = random.next();
+    for (Eigen::Index k = 0; k < n; ++k) S(k, b) = ((word[static_cast<std::size_t>(k / 64)] >> (k % 64)) & 1u) ? -1.0 : 1.0;
+  }
+  return S;
+}
+
+}  // namespace
+
+double consistency_bound(std::int64_t n, double consistency) {
+  const double ratio = std::sqrt(static_cast<double>(n) * consistency);  // |sum_k d_k| / sqrt(sum_k |d_k|^2)
+  return ratio > 1 ? std::exp(-0.5 * (ratio - 1) * (ratio - 1)) : 1.0;
+}
+
+FlipTest flip_test(Eigen::Index n, bool even, const std::vector<double>& observed,
+                   const std::function<Eigen::MatrixXd(const Eigen::MatrixXd&)>& evaluate, std::uint64_t seed, std::uint64_t key,
+                   std::uint64_t stream_base, int max_flips, const std::vector<double>& bounds) {
+  if (max_flips < 1) throw std::invalid_argument(fmt::format("flip_test: max_flips {} < 1", max_flips));
+  const std::size_t K = observed.size();
+  std::vector<std::int64_t> reached(K, 0), stopped_at(K, 0);  // stopped_at 0: not stopped
+  auto count = [&](const Eigen::MatrixXd& values, std::int64_t first_flip, bool sequential) {
+    for (Eigen::Index b = 0; b < values.cols(); ++b)
+      for (std::size_t i = 0; i < K; ++i) {
+        if (stopped_at[i] != 0 || !reaches(values(static_cast<Eigen::Index>(i), b), observed[i])) continue;
+        if (++reached[i] == kStopExceedances && sequential) stopped_at[i] = first_flip + b + 1;
+      }
+  };
+  FlipTest test;
+  test.p.assign(K, 1.0);
+  const Eigen::Index free_signs = even ? n - 1 : n;
+  if (free_signs <= kExactFlipPairs - 1) {
+    test.scheme = FlipScheme::exact;
+    const std::int64_t total = std::int64_t{1} << free_signs;
+    for (std::int64_t first = 0; first < total; first += kFlipBatch) {
+      const auto count_here = static_cast<Eigen::Index>(std::min<std::int64_t>(kFlipBatch, total - first));
+      count(evaluate(exact_signs(n, free_signs, static_cast<std::uint64_t>(first), count_here)), first, false);
+    }
+    test.flips = total;
+    for (std::size_t i = 0; i < K; ++i) test.p[i] = static_cast<double>(reached[i]) / static_cast<double>(total);
+    return test;
+  }
+  test.scheme = FlipScheme::sequential;
+  std::int64_t drawn = 0;
+  auto all_stopped = [&] { return std::all_of(stopped_at.begin(), stopped_at.end(), [](std::int64_t v) { return v != 0; }); };
+  for (std::uint64_t batch = 0; drawn < max_flips && !all_stopped(); ++batch) {
+    const auto count_here = static_cast<Eigen::Index>(std::min<std::int64_t>(kFlipBatch, max_flips - drawn));
+    count(evaluate(random_signs(n, count_here, seed, key, stream_base + batch)), drawn, true);
+    drawn += count_here;
+  }
+  for (std::size_t i = 0; i < K; ++i) {
+    test.p[i] = stopped_at[i] ? static_cast<double>(kStopExceedances) / static_cast<double>(stopped_at[i])
+                              : static_cast<double>(reached[i] + 1) / static_cast<double>(max_flips + 1);
+    // With an analytic bound: Bonferroni over the two valid p-values.
+    if (i < bounds.size() && bounds[i] < 1) test.p[i] = std::min(1.0, 2.0 * std::min(test.p[i], bounds[i]));
+    test.flips = std::max(test.flips, stopped_at[i] ? stopped_at[i] : std::int64_t{max_flips});
+  }
+  return test;
+}
+
+std::vector<ContrastStatistics> flipped_statistics(const Eigen::MatrixXd& G, const Eigen::MatrixXd& C,
+                                                   const std::vector<int>& clean_pair, const Eigen::MatrixXd& S) {
+  const Eigen::Index P = G.rows(), B = S.cols();
+  const double trace = G.trace();
+  const Eigen::MatrixXd GS = G * S;
+  const Eigen::VectorXd q = (S.array() * GS.array()).colwise().sum().transpose();
+  const Eigen::Index F = std::min<Eigen::Index>(kContrastFolds, P);
+  const double zero_norm = 8.0 * static_cast<double>(P) * std::numeric_limits<double>::epsilon() * trace;
+  Eigen::MatrixXd Z = Eigen::MatrixXd::Zero(P, B);
+  if (P >= 2)
+    for (Eigen::Index f = 0; f < F; ++f) {
+      std::vector<Eigen::Index> in;
+      for (Eigen::Index k = f; k < P; k += F) in.push_back(k);
+      const auto n = static_cast<Eigen::Index>(in.size());
+      Eigen::MatrixXd Gff(n, n), Sf(n, B), GSf(n, B);
+      for (Eigen::Index i = 0; i < n; ++i) {
+        Sf.row(i) = S.row(in[static_cast<std::size_t>(i)]);
+        GSf.row(i) = GS.row(in[static_cast<std::size_t>(i)]);
+        for (Eigen::Index j = 0; j < n; ++j) Gff(i, j) = G(in[static_cast<std::size_t>(i)], in[static_cast<std::size_t>(j)]);
+      }
+      const Eigen::MatrixXd A = Gff * Sf;  // the fold's own part of G s
+      const Eigen::MatrixXd out = GSf - A;  // (G s_{-f})_k for k in the fold
+      // |sum_{j not in f} s_j d_j|^2 = s'Gs - 2 s_f'(Gs)_f + s_f' G_ff s_f
+      const Eigen::RowVectorXd norm2 = q.transpose() - 2.0 * (Sf.array() * GSf.array()).colwise().sum().matrix() +
+                                       (Sf.array() * A.array()).colwise().sum().matrix();
+      for (Eigen::Index b = 0; b < B; ++b) {
+        if (!(norm2[b] > zero_norm)) continue;
+        const double inv = 1.0 / std::sqrt(norm2[b]);
+        for (Eigen::Index i = 0; i < n; ++i) Z(in[static_cast<std::size_t>(i)], b) = Sf(i, b) * out(i, b) * inv;
+      }
+    }
+  // Clean sample i of pair k is x-_k + (1 - s_k) / 2 d_k under the flip s; its projection on
+  // sum_j s_j d_j gains (1 - s_k) / 2 (G s)_k.
+  Eigen::MatrixXd CS = C * S;
+  for (std::size_t i = 0; i < clean_pair.size(); ++i) {
+    const int k = clean_pair[i];
+    if (k < 0) continue;
+    const auto row = static_cast<Eigen::Index>(i);
+    CS.row(row).array() += 0.5 * (1.0 - S.row(k).array()) * GS.row(k).array();
+  }
+  std::vector<ContrastStatistics> stats(static_cast<std::size_t>(B));
+  for (Eigen::Index b = 0; b < B; ++b) {
+    auto& s = stats[static_cast<std::size_t>(b)];
+    s.consistency = trace > 0 ? q[b] / (static_cast<double>(P) * trace) : 0.0;
+    if (P >= 2) s.effect_size = capped_ratio(Z.col(b).mean(), column_sd(Z.col(b)));
+    s.shift_to_spread = capped_ratio(q[b] / static_cast<double>(P), column_sd(CS.col(b)));
+  }
+  return stats;
+}
+
+PairedContrast paired_contrast(const std::vector<const float*>& contrasts, const std::vector<const float*>& clean,
+                               const std::vector<int>& given_pairs, std::int64_t dim, std::uint64_t seed, std::uint64_t key,
+                               int max_flips) {
+  if (max_flips < 1) throw std::invalid_argument(fmt::format("paired_contrast: max_flips {} < 1", max_flips));
+  const std::vector<int> clean_pair = given_pairs.empty() ? std::vector<int>(clean.size(), -1) : given_pairs;
+  if (clean_pair.size() != clean.size())
+    throw std::invalid_argument(fmt::format("paired_contrast: {} clean pairs for {} clean samples", clean_pair.size(), clean.size()));
+  PairedContrast result;
+  const auto P = static_cast<Eigen::Index>(contrasts.size());
+  const Eigen::MatrixXd D = rows_of(contrasts, dim);
+  result.mean = P > 0 ? Eigen::VectorXf(D.colwise().mean().transpose().cast<float>()) : Eigen::VectorXf::Zero(dim);
+  if (P == 0) {
+    result.note = "no pairs: every statistic is 0 and every p-value 1";
+    return result;
+  }
+  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(P, P);
+  G.selfadjointView<Eigen::Lower>().rankUpdate(D);
+  G = G.selfadjointView<Eigen::Lower>();
+  const Eigen::MatrixXd C = rows_of(clean, dim) * D.transpose();
+  const ContrastStatistics observed = flipped_statistics(G, C, clean_pair, Eigen::MatrixXd::Ones(P, 1)).front();
+  result.observed = observed;
+  const double q = Eigen::VectorXd::Ones(P).dot(G * Eigen::VectorXd::Ones(P));
+  result.mean_norm = std::sqrt(std::max(q, 0.0)) / static_cast<double>(P);
+  if (P < 2) {
+    result.note = "fewer than 2 pairs: effect_size 0 and every p-value 1 (no null to compare with)";
+    result.observed.effect_size = 0;
+    return result;
+  }
+  if (!(G.trace() > 0)) {
+    result.note = "zero contrast (every d_k = 0): every statistic is 0 and every p-value 1";
+    return result;
+  }
+  const FlipTest test = flip_test(
+      P, true, {observed.consistency, observed.effect_size, observed.shift_to_spread},
+      [&](const Eigen::MatrixXd& S) {
+        const auto batch = flipped_statistics(G, C, clean_pair, S);
+        Eigen::MatrixXd values(3, S.cols());
+        for (Eigen::Index b = 0; b < S.cols(); ++b)
+          values.col(b) << batch[static_cast<std::size_t>(b)].consistency, batch[static_cast<std::size_t>(b)].effect_size,
+              batch[static_cast<std::size_t>(b)].shift_to_spread;
+        return values;
+      },
+      seed, key, kContrastStreamBase, max_flips, {consistency_bound(P, observed.consistency)});
+  result.scheme = test.scheme;
+  result.flips = test.flips;
+  result.p_consistency = test.p[0];
+  result.p_effect_size = test.p[1];
+  result.p_shift_to_spread = test.p[2];
+  return result;
+}
+
+}  // namespace wam::analysis
+
+namespace wam::analysis {
+
+ContrastTransfer contrast_transfer(const std::vector<const float*>& source, const std::vector<const float*>& target,
+                                   std::int64_t dim, std::uint64_t seed, std::uint64_t key, std::uint64_t stream_base, int max_flips) {
+  ContrastTransfer out;
+  if (source.empty() || target.empty()) {
+    out.note = "a task without pairs: cosine 0, residuals 1, p-value 1";
+    return out;
+  }
+  const Eigen::MatrixXd A = rows_of(source, dim), B = rows_of(target, dim);
+  const Eigen::VectorXd ma = A.colwise().mean().transpose(), mb = B.colwise().mean().transpose();
+  const double na = ma.norm(), nb = mb.norm();
+  if (!(na > 0) || !(nb > 0)) {
+    out.note = "a zero mean contrast: cosine 0, residuals 1, p-value 1";
+    out.norm_ratio = na > 0 ? 0.0 : 0.0;
+    return out;
+  }
+  out.cosine = ma.dot(mb) / (na * nb);
+  out.norm_ratio = nb / na;
+  out.gamma = ma.dot(mb) / (na * na);
+  out.residual = (mb - out.gamma * ma).norm() / nb;
+  out.residual_unit = (mb - ma).norm() / nb;
+  const auto P = B.rows();
+  if (P < 2) {
+    out.note = "fewer than 2 target pairs: p-value 1 (no null to compare with)";
+    return out;
+  }
+  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(P, P);
+  G.selfadjointView<Eigen::Lower>().rankUpdate(B);
+  G = G.selfadjointView<Eigen::Lower>();
+  const Eigen::VectorXd u = B * ma / na;  // d_bk . m_a / |m_a|
+  // The statistic of the test: the target's contrasts along m_a, sum_k s_k u_k (a cosine would not
+  // do: a consistent target's flipped mean keeps |cos| near 1 whatever the signs). Hoeffding's bound
+  // exp(-(sum u)^2 / (2 sum u^2)) on its tail joins the sequential p-value (Bonferroni).
+  auto along = [&](const Eigen::MatrixXd& S) { return Eigen::MatrixXd(u.transpose() * S); };
+  const double observed = u.sum(), energy = u.squaredNorm();
+  const double bound = observed > 0 && energy > 0 ? std::exp(-observed * observed / (2 * energy)) : 1.0;
+  const FlipTest test = flip_test(P, false, {observed}, along, seed, key, stream_base, max_flips, {bound});
+  out.p_cosine = test.p[0];
+  out.scheme = test.scheme;
+  out.flips = test.flips;
+  return out;
+}
+
+}  // namespace wam::analysis

@@ -1,0 +1,262 @@
+// The paired-contrast statistics (wamsep/paired_contrast.hpp): each statistic against a direct
+// computation from the d_k, the exact and sequential sign-flip p-values, the stated values of
+// degenerate rows, calibration on null rows, and the steering cases of issue 29 (a consistent
+// offset hidden in a large spread; a per-pair random-sign shift; added noise).
+#include <Eigen/Dense>
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "analysis/random_stream.hpp"
+#include "wamsep/paired_contrast.hpp"
+
+using namespace wam;
+using Catch::Matchers::WithinAbs;
+using Catch::Matchers::WithinRel;
+using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+namespace {
+
+struct Row {
+  RowMatrix pos, neg, d;
+  std::vector<const float*> contrasts() const {
+    std::vector<const float*> rows;
+    for (Eigen::Index k = 0; k < d.rows(); ++k) rows.push_back(d.data() + k * d.cols());
+    return rows;
+  }
+  std::vector<const float*> clean() const {
+    std::vector<const float*> rows;
+    for (Eigen::Index k = 0; k < neg.rows(); ++k) rows.push_back(neg.data() + k * neg.cols());
+    return rows;
+  }
+  std::vector<int> clean_pair() const {  // neg k is pair k's
+    std::vector<int> pairs;
+    for (int k = 0; k < static_cast<int>(neg.rows()); ++k) pairs.push_back(k);
+    return pairs;
+  }
+  analysis::PairedContrast contrast(std::uint64_t seed, std::uint64_t key, int max_flips = analysis::kDefaultContrastFlips) const {
+    return analysis::paired_contrast(contrasts(), clean(), clean_pair(), d.cols(), seed, key, max_flips);
+  }
+};
+
+// neg: N states of spread `spread`; pos = neg + sign_k offset + noise (independent: pos another
+// state of the same spread, plus the offset and noise).
+Row make_row(int n, int dim, double spread, double offset, double noise, bool random_signs, unsigned seed, bool independent = false) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> normal;
+  Row row;
+  row.neg.resize(n, dim);
+  row.pos.resize(n, dim);
+  Eigen::RowVectorXf direction = Eigen::RowVectorXf::Zero(dim);
+  direction[0] = 1;
+  std::bernoulli_distribution coin;
+  for (int k = 0; k < n; ++k) {
+    for (int j = 0; j < dim; ++j) row.neg(k, j) = static_cast<float>(spread) * normal(rng);
+    const float sign = random_signs && coin(rng) ? -1.0f : 1.0f;
+    for (int j = 0; j < dim; ++j)
+      row.pos(k, j) = (independent ? static_cast<float>(spread) * normal(rng) : row.neg(k, j)) + sign * static_cast<float>(offset) * direction[j] + static_cast<float>(noise) * normal(rng);
+  }
+  row.d = row.pos - row.neg;
+  return row;
+}
+
+// The statistics computed directly from the d_k (no Gram matrix), for the sign vector s.
+analysis::ContrastStatistics direct(const Row& row, const Eigen::VectorXd& s) {
+  const Eigen::Index P = row.d.rows();
+  Eigen::MatrixXd d = row.d.cast<double>();
+  for (Eigen::Index k = 0; k < P; ++k) d.row(k) *= s[k];
+  const Eigen::RowVectorXd m = d.colwise().mean();
+  analysis::ContrastStatistics out;
+  out.consistency = m.squaredNorm() / (d.rowwise().squaredNorm().mean());
+  const Eigen::Index F = std::min<Eigen::Index>(analysis::kContrastFolds, P);
+  Eigen::VectorXd z(P);
+  for (Eigen::Index f = 0; f < F; ++f) {
+    Eigen::RowVectorXd rest = Eigen::RowVectorXd::Zero(d.cols());
+    for (Eigen::Index k = 0; k < P; ++k)
+      if (k % F != f) rest += d.row(k);
+    for (Eigen::Index k = f; k < P; k += F) z[k] = d.row(k).dot(rest) / rest.norm();
+  }
+  const double sd = std::sqrt((z.array() - z.mean()).square().sum() / static_cast<double>(P - 1));
+  out.effect_size = z.mean() / sd;
+  Eigen::MatrixXd clean = row.neg.cast<double>();  // pair k's clean sample is pos_k where s_k = -1
+  for (Eigen::Index k = 0; k < P; ++k)
+    if (s[k] < 0) clean.row(k) = row.pos.row(k).cast<double>();
+  const Eigen::VectorXd y = clean * (m.transpose() / m.norm());
+  const double sd_clean = std::sqrt((y.array() - y.mean()).square().sum() / static_cast<double>(y.size() - 1));
+  out.shift_to_spread = m.norm() / sd_clean;
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("paired_contrast: each statistic equals its direct computation, for any sign vector") {
+  const Row row = make_row(17, 6, 2.0, 1.0, 0.7, false, 3);
+  const Eigen::MatrixXd D = row.d.cast<double>();
+  const Eigen::MatrixXd G = D * D.transpose(), C = row.neg.cast<double>() * D.transpose();
+  std::mt19937 rng(5);
+  std::bernoulli_distribution coin;
+  Eigen::MatrixXd S(17, 4);
+  for (Eigen::Index b = 0; b < S.cols(); ++b)
+    for (Eigen::Index k = 0; k < 17; ++k) S(k, b) = b == 0 || coin(rng) ? 1.0 : -1.0;
+  const auto flipped = analysis::flipped_statistics(G, C, row.clean_pair(), S);
+  for (Eigen::Index b = 0; b < S.cols(); ++b) {
+    const auto want = direct(row, S.col(b));
+    CHECK_THAT(flipped[b].consistency, WithinRel(want.consistency, 1e-9));
+    CHECK_THAT(flipped[b].effect_size, WithinRel(want.effect_size, 1e-8));
+    CHECK_THAT(flipped[b].shift_to_spread, WithinRel(want.shift_to_spread, 1e-8));
+  }
+  const auto result = row.contrast(1, 2);
+  const auto want = direct(row, Eigen::VectorXd::Ones(17));
+  CHECK_THAT(result.observed.consistency, WithinRel(want.consistency, 1e-9));
+  CHECK_THAT(result.observed.effect_size, WithinRel(want.effect_size, 1e-8));
+  CHECK_THAT(result.observed.shift_to_spread, WithinRel(want.shift_to_spread, 1e-8));
+  CHECK_THAT(result.mean_norm, WithinRel(D.colwise().mean().norm(), 1e-9));
+  CHECK_THAT(static_cast<double>(result.mean[0]), WithinRel(D.col(0).mean(), 1e-6));
+  CHECK(result.note.empty());
+}
+
+TEST_CASE("paired_contrast: exact p-values enumerate every sign vector at N <= 13") {
+  const Row row = make_row(9, 4, 1.0, 0.6, 1.0, false, 11);
+  const auto result = row.contrast(1, 2);
+  REQUIRE(result.scheme == analysis::FlipScheme::exact);
+  CHECK(result.flips == 256);
+  const auto observed = direct(row, Eigen::VectorXd::Ones(9));
+  int at_least[3] = {0, 0, 0};
+  for (int v = 0; v < 256; ++v) {
+    Eigen::VectorXd s = Eigen::VectorXd::Ones(9);
+    for (int k = 0; k < 8; ++k)
+      if ((v >> k) & 1) s[k] = -1;
+    const auto t = direct(row, s);
+    at_least[0] += t.consistency >= observed.consistency * (1 - 1e-9);
+    at_least[1] += t.effect_size >= observed.effect_size - 1e-9 * std::max(1.0, std::abs(observed.effect_size));
+    at_least[2] += t.shift_to_spread >= observed.shift_to_spread * (1 - 1e-9);
+  }
+  CHECK(result.p_consistency == at_least[0] / 256.0);
+  CHECK(result.p_effect_size == at_least[1] / 256.0);
+  CHECK(result.p_shift_to_spread == at_least[2] / 256.0);
+}
+
+TEST_CASE("paired_contrast: sequential p-values stop at the 10th exceedance or at the maximum") {
+  // A strong offset: no flip reaches it, p = 1 / (max + 1) after max flips.
+  const Row strong = make_row(24, 5, 1.0, 3.0, 0.3, false, 7);
+  const auto s = strong.contrast(1, 2, 1000);
+  REQUIRE(s.scheme == analysis::FlipScheme::sequential);
+  CHECK(s.flips == 1000);
+  // consistency: Bonferroni with McDiarmid's bound, 2 min(1 / 1001, bound)
+  CHECK(s.p_consistency == std::min(1.0, 2 * std::min(1.0 / 1001.0, analysis::consistency_bound(24, s.observed.consistency))));
+  CHECK(analysis::consistency_bound(24, s.observed.consistency) == std::exp(-0.5 * std::pow(std::sqrt(24 * s.observed.consistency) - 1, 2)));
+  CHECK(analysis::consistency_bound(24, 1.0 / 24) == 1.0);
+  CHECK(s.p_effect_size == 1.0 / 1001.0);
+  // Random signs: p = 10 / l, l the flip of the 10th exceedance, well before the maximum.
+  const Row random = make_row(24, 5, 1.0, 3.0, 0.3, true, 8);
+  const auto r = random.contrast(1, 2, 100000);
+  CHECK(r.flips < 100000);
+  CHECK(r.p_consistency > 0.01);
+  // Deterministic: the same seed and key give the same flips; another key other flips.
+  const auto again = random.contrast(1, 2, 100000);
+  CHECK(again.p_consistency == r.p_consistency);
+  CHECK(again.p_effect_size == r.p_effect_size);
+  // Flip j of batch 0 flips pair k where bit k of the j-th word of RandomStream(seed, key, 2^63) is set:
+  // reproduce the first flip's statistics directly.
+  analysis::RandomStream stream(1, 2, analysis::kContrastStreamBase);
+  const std::uint64_t word = stream.next();
+  Eigen::VectorXd signs(24);
+  for (int k = 0; k < 24; ++k) signs[k] = ((word >> k) & 1u) ? -1.0 : 1.0;
+  const Eigen::MatrixXd D = random.d.cast<double>();
+  const auto first = analysis::flipped_statistics(D * D.transpose(), random.neg.cast<double>() * D.transpose(), random.clean_pair(), signs);
+  CHECK_THAT(first.front().consistency, WithinRel(direct(random, signs).consistency, 1e-9));
+}
+
+TEST_CASE("paired_contrast: a consistent offset hidden in a large spread is consistent and significant; random signs and noise are not") {
+  // Offset 1 against a state spread of 10 (shift_to_spread ~ 0.1: the hinge loss of such a row is high).
+  const Row hidden = make_row(30, 16, 10.0, 1.0, 0.05, false, 21);
+  const auto h = hidden.contrast(1, 2);
+  CHECK(h.observed.consistency > 0.9);
+  CHECK(h.observed.shift_to_spread < 0.3);
+  CHECK(h.observed.effect_size > 5);
+  CHECK(h.p_consistency < 1e-3);
+  CHECK(h.p_effect_size < 1e-3);
+  const Row signs = make_row(30, 16, 10.0, 1.0, 0.05, true, 22);
+  const auto s = signs.contrast(1, 2);
+  CHECK(s.observed.consistency < 0.3);
+  CHECK(s.p_effect_size > 0.01);
+  const Row noise = make_row(30, 16, 1.0, 0.0, 3.0, false, 23);
+  const auto n = noise.contrast(1, 2);
+  CHECK(n.observed.consistency < 0.2);
+}
+
+TEST_CASE("paired_contrast: fewer than 2 pairs and zero contrast hold stated values, never NaN") {
+  const Row one = make_row(1, 3, 1.0, 1.0, 0.1, false, 1);
+  const auto a = one.contrast(1, 2);
+  CHECK(a.observed.effect_size == 0);
+  CHECK(a.p_consistency == 1);
+  CHECK(a.scheme == analysis::FlipScheme::none);
+  CHECK(!a.note.empty());
+  CHECK(std::isfinite(a.observed.shift_to_spread));
+  Row zero = make_row(6, 3, 1.0, 0.0, 0.0, false, 2);
+  zero.d.setZero();
+  const auto z = zero.contrast(1, 2);
+  CHECK(z.observed.consistency == 0);
+  CHECK(z.observed.effect_size == 0);
+  CHECK(z.observed.shift_to_spread == 0);
+  CHECK(z.p_effect_size == 1);
+  CHECK(!z.note.empty());
+}
+
+TEST_CASE("paired_contrast: on null rows each p-value is at most 0.05 in a binomial share of them") {
+  // 200 rows whose pos and neg samples are independent draws of one distribution (exchangeable in
+  // each pair), N = 20 (sequential): under the null each p-value
+  // is super-uniform; Binomial(200, 0.05) exceeds 21 with probability < 1e-3.
+  int small[3] = {0, 0, 0};
+  for (unsigned r = 0; r < 200; ++r) {
+    const Row row = make_row(20, 8, 1.0, 0.0, 0.0, false, 1000 + r, true);  // pos, neg independent states
+    const auto c = row.contrast(7, r);
+    small[0] += c.p_consistency <= 0.05;
+    small[1] += c.p_effect_size <= 0.05;
+    small[2] += c.p_shift_to_spread <= 0.05;
+  }
+  for (int i = 0; i < 3; ++i) {
+    INFO("statistic " << i << ": " << small[i] << " of 200 rows at p <= 0.05");
+    CHECK(small[i] <= 21);
+    CHECK(small[i] >= 1);  // and not degenerate (Binomial(200, 0.05) = 0 with probability 3.5e-5)
+  }
+}
+
+TEST_CASE("contrast_transfer: a shared offset direction transfers with residual near 0, an orthogonal one does not") {
+  const Row a = make_row(20, 8, 10.0, 1.0, 0.05, false, 31);
+  Row b = make_row(20, 8, 10.0, 1.0, 0.05, false, 32);
+  b.d *= 1.5f;  // the same direction, 1.5 x the norm
+  const auto shared = analysis::contrast_transfer(a.contrasts(), b.contrasts(), 8, 1, 2, analysis::kTransferStreamBase, 2000);
+  CHECK(shared.cosine > 0.99);
+  CHECK(shared.residual < 0.1);
+  CHECK_THAT(shared.norm_ratio, WithinRel(b.d.cast<double>().colwise().mean().norm() / a.d.cast<double>().colwise().mean().norm(), 1e-9));
+  CHECK_THAT(shared.gamma, WithinRel(shared.cosine * shared.norm_ratio, 1e-9));
+  CHECK_THAT(shared.residual, WithinAbs(std::sqrt(std::max(0.0, 1 - shared.cosine * shared.cosine)), 1e-6));
+  // No flip reaches the observed sum along m_a; Hoeffding's bound is below the flips' floor.
+  double sum = 0, energy = 0;
+  const Eigen::VectorXd ma = a.d.cast<double>().colwise().mean().transpose();
+  for (Eigen::Index k = 0; k < b.d.rows(); ++k) {
+    const double u = b.d.row(k).cast<double>().dot(ma) / ma.norm();
+    sum += u, energy += u * u;
+  }
+  CHECK_THAT(shared.p_cosine, WithinRel(2 * std::min(1.0 / 2001.0, std::exp(-sum * sum / (2 * energy))), 1e-9));
+  CHECK(shared.p_cosine < 1e-3);
+  Row c = make_row(20, 8, 10.0, 0.0, 0.05, false, 33);
+  for (Eigen::Index k = 0; k < c.d.rows(); ++k) c.d(k, 1) += 1.0f;  // offset along another axis
+  const auto orthogonal = analysis::contrast_transfer(a.contrasts(), c.contrasts(), 8, 1, 2, analysis::kTransferStreamBase);
+  CHECK(std::abs(orthogonal.cosine) < 0.2);
+  CHECK(orthogonal.residual > 0.95);
+  CHECK(orthogonal.p_cosine > 0.01);
+}
+
+TEST_CASE("contrast_transfer: on null targets p_cosine is at most 0.05 in a binomial share of them") {
+  const Row source = make_row(20, 8, 1.0, 1.0, 0.1, false, 40);
+  int small = 0;
+  for (unsigned r = 0; r < 200; ++r) {
+    const Row target = make_row(20, 8, 1.0, 0.0, 0.0, false, 2000 + r, true);
+    small += analysis::contrast_transfer(source.contrasts(), target.contrasts(), 8, 7, r, analysis::kTransferStreamBase).p_cosine <= 0.05;
+  }
+  INFO(small << " of 200 null targets at p <= 0.05");
+  CHECK(small <= 21);  // Binomial(200, 0.05) exceeds 21 with probability < 1e-3
+}
