@@ -13,6 +13,7 @@
 #include "cli/figure_renderer.hpp"
 #include "cli/pairwise_output.hpp"
 #include "cli/report_markdown.hpp"
+#include "cli/verdict_output.hpp"
 #include "cli/report_parts.hpp"
 #include "io/atomic_output.hpp"
 #include "io/input_file.hpp"
@@ -53,8 +54,10 @@ int run_analyze(const std::vector<std::string>& args) {
   double threshold = analysis::kDefaultGroupThreshold;
   bool figures = false;
   po::options_description options("analyze options");
+  VerdictCli verdict;
   metric.add_to(options);
   add_grouping_options(options, summary_name, threshold, link);
+  verdict.add_to(options);
   options.add_options()("output,o", po::value(&output)->required(), "report folder (created if missing)")(
       "outcomes", po::value(&outcomes_path),
       "CSV of measured steering outcomes (model, perturbation, source_task, target_task, success_unsteered, "
@@ -66,6 +69,8 @@ int run_analyze(const std::vector<std::string>& args) {
   po::variables_map values;
   if (!parse_options("analyze", "FILE... -o DIR [options]", options, "files", args, values)) return kExitOk;
   const auto rule = grouping_rule(summary_name, threshold, link, metric);
+  verdict.check();
+  verdict.options.alpha = metric.alpha;
   check_output_option(output, OutputKind::folder);
   // Before any work: a run asked for figures that cannot have them stops here.
   if (figures)
@@ -76,7 +81,7 @@ int run_analyze(const std::vector<std::string>& args) {
   const auto dumps = metric.open_dumps();
   auto inputs = metric.files;
   if (!outcomes_path.empty()) inputs.push_back(outcomes_path);
-  io::refuse_output_over_input("-o", (std::filesystem::path(output) / "").string(), {"report.md", "separability.csv", "separability.json", "separability.h5", "separability_summary.csv", "pairwise.csv", "pairwise_best-layer.csv", "pairwise_mean.csv", "pairwise_best-cell.csv", "pairwise_pairs.csv", "pairwise.h5", "pairwise.json", "groups.csv", "groups.json", "predict.csv", "predict.json", "predict_calibration.csv", "predict_outcomes.csv"}, inputs);
+  io::refuse_output_over_input("-o", (std::filesystem::path(output) / "").string(), {"report.md", "separability.csv", "separability.json", "separability.h5", "separability_summary.csv", "pairwise.csv", "pairwise_best-layer.csv", "pairwise_mean.csv", "pairwise_best-cell.csv", "pairwise_pairs.csv", "pairwise_transfer.csv", "pairwise_transfer-groups.csv", "pairwise.h5", "pairwise.json", "groups.csv", "groups.json", "predict.csv", "predict.json", "predict_calibration.csv", "predict_outcomes.csv", "predict_predictors.csv", "predict_verdicts.csv"}, inputs);
   std::error_code error;
   std::filesystem::create_directories(output, error);
   if (error || !std::filesystem::is_directory(output))
@@ -98,8 +103,11 @@ int run_analyze(const std::vector<std::string>& args) {
   const auto cases = group_cases(groupings, rule.summary);
   const auto predictions = analysis::predict_groups(cases, threshold, metric.alpha);
   const auto prediction_rows = prediction_table(predictions);
+  const auto steering = steering_verdicts(dumps, groups, run, predictions, verdict, true);
+  const auto all_pairs = matrix_cases(run.matrices, rule.summary);
   const auto calibration = outcomes_path.empty() ? std::optional<Calibration>{}
-                                                 : calibrate(matrix_cases(run.matrices, rule.summary), outcomes_path, metric.alpha);
+                                                 : calibrate(all_pairs, outcomes_path, metric.alpha,
+                                                             outcome_predictors(all_pairs, threshold, &steering), verdict.gain_threshold);
   // The folder's files are one set: all new, or all as before (README, "Outputs").
   const auto add_tables = [&](io::OutputSet& set, const std::string& prefix) {
     add_sweep_outputs(set, prefix + "separability", separability_rows, separability_summary,
@@ -109,6 +117,7 @@ int run_analyze(const std::vector<std::string>& args) {
     add_prediction_outputs(set, prefix + "predict", prediction_rows,
                            prediction_metadata(metric.metadata("predict", sweep.record), threshold, metric.alpha),
                            calibration ? &*calibration : nullptr);
+    set.csv(prefix + "predict_verdicts.csv", steering.table);
   };
 
   if (!this_rank_writes()) return kExitOk;  // rank 0 of an MPI job writes and prints
@@ -139,7 +148,8 @@ int run_analyze(const std::vector<std::string>& args) {
   }
   const std::string report = report_markdown({dumps, metric.files, summaries, run.matrices, groupings, rule, predictions,
                                               threshold, metric.permutations, calibration ? &*calibration : nullptr,
-                                              figure_names, metric.metadata("analyze", sweep.record), set.run_id()});
+                                              figure_names, metric.metadata("analyze", sweep.record), set.run_id(),
+                                              steering.text});
   set.text(dir + "report.md", report);
   set.write();
   fmt::print("{}", report);

@@ -64,7 +64,53 @@ io::ResultTable statistics_table(const std::vector<CalibrationRow>& rows) {
 
 }  // namespace
 
-Calibration calibrate(const std::vector<analysis::SteeringCase>& pairs, const std::string& outcomes_path, double alpha) {
+namespace {
+
+void calibrate_predictors(const std::vector<analysis::Outcome>& outcomes, const std::vector<Predictor>& predictors, Calibration& c) {
+  std::vector<std::string> name, meaning, caveat;
+  std::vector<std::int64_t> n, agree;
+  std::vector<double> r, rho, rmse, share;
+  for (const auto& p : predictors) {
+    PredictorCalibration row{p.name, p.meaning};
+    std::vector<double> values, gains;
+    for (const auto& o : outcomes) {
+      const auto it = p.cases.find({o.model, o.perturbation, o.source_task, o.target_task});
+      if (it == p.cases.end()) continue;
+      const double gain = o.success_steered - o.success_unsteered;
+      values.push_back(it->second.value), gains.push_back(gain);
+      row.agree += it->second.steerable == (gain >= c.gain_threshold);
+    }
+    row.n = values.size();
+    try {
+      row.report = analysis::correlate(values, gains);
+      row.correlated = true;
+      row.caveat = analysis::correlation_caveat(row.report, c.alpha);
+    } catch (const InputError& error) {
+      row.caveat = error.what();
+    }
+    name.push_back(row.name), meaning.push_back(row.meaning), caveat.push_back(row.caveat);
+    n.push_back(static_cast<std::int64_t>(row.n)), agree.push_back(static_cast<std::int64_t>(row.agree));
+    r.push_back(row.correlated ? row.report.pearson_r : 0.0), rho.push_back(row.correlated ? row.report.spearman_rho : 0.0);
+    rmse.push_back(row.correlated ? row.report.loo_rmse : 0.0);
+    share.push_back(row.n ? static_cast<double>(row.agree) / static_cast<double>(row.n) : 0.0);
+    c.predictors.push_back(std::move(row));
+  }
+  auto& t = c.predictor_statistics;
+  t.add("predictor", "the predictor", name);
+  t.add("meaning", "its value and its verdict", meaning);
+  t.add("n", "outcomes it has a value for", n);
+  t.add("pearson_r", "Pearson r of its value with the gain (0 where undefined: see caveat)", r);
+  t.add("spearman_rho", "Spearman rho of its value with the gain", rho);
+  t.add("loo_rmse", "leave-one-out RMSE of the least-squares line gain = a + b * value", rmse);
+  t.add("agree", "outcomes where its verdict (steerable or not) matches gain >= gain_threshold", agree);
+  t.add("agreement", "agree / n", share);
+  t.add("caveat", "why chance could give the correlation, or why there is none; else empty", caveat);
+}
+
+}  // namespace
+
+Calibration calibrate(const std::vector<analysis::SteeringCase>& pairs, const std::string& outcomes_path, double alpha,
+                      const std::vector<Predictor>& predictors, double gain_threshold) {
   std::map<CaseKey, double> hinge_of;
   for (const auto& c : pairs) hinge_of[{c.model, c.perturbation, c.source_task, c.target_task}] = c.hinge_loss;
   Calibration calibration;
@@ -75,7 +121,10 @@ Calibration calibrate(const std::vector<analysis::SteeringCase>& pairs, const st
   std::vector<std::string> model_order;
   std::map<std::string, std::pair<std::vector<double>, std::vector<double>>> by_model;
   bool has_trials = false;
-  for (const auto& o : read_outcomes(outcomes_path)) {
+  calibration.gain_threshold = gain_threshold;
+  const auto outcomes = read_outcomes(outcomes_path);
+  if (!predictors.empty()) calibrate_predictors(outcomes, predictors, calibration);
+  for (const auto& o : outcomes) {
     const auto it = hinge_of.find({o.model, o.perturbation, o.source_task, o.target_task});
     if (it == hinge_of.end())
       throw InputError(fmt::format("{}: no hinge loss for model '{}', perturbation '{}', {} -> {}", outcomes_path, o.model,
@@ -123,6 +172,20 @@ std::string calibration_text(const Calibration& calibration, bool markdown) {
                      calibration.points.rows(), analysis::kFewOutcomes, calibration.alpha, table.render(markdown));
 }
 
+std::string predictor_calibration_text(const Calibration& calibration, bool markdown) {
+  if (calibration.predictors.empty()) return "";
+  TextTable table({"predictor", "n", "pearson r", "spearman rho", "LOO RMSE", "verdict agrees", "meaning", "caveat"},
+                  {false, true, true, true, true, true, false, false});
+  for (const auto& p : calibration.predictors)
+    table.add_row({p.name, std::to_string(p.n), p.correlated ? fmt::format("{:.3f}", p.report.pearson_r) : "-",
+                   p.correlated ? fmt::format("{:.3f}", p.report.spearman_rho) : "-",
+                   p.correlated ? fmt::format("{:.4f}", p.report.loo_rmse) : "-",
+                   fmt::format("{}/{} ({:.0f} %)", p.agree, p.n, p.n ? 100.0 * static_cast<double>(p.agree) / static_cast<double>(p.n) : 0.0),
+                   p.meaning, p.caveat.empty() ? "-" : p.caveat});
+  return fmt::format("every predictor on the same outcomes (a verdict agrees where steerable <=> gain >= {}):\n{}",
+                     calibration.gain_threshold, table.render(markdown));
+}
+
 void add_prediction_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& predictions,
                             const io::Metadata& metadata, const Calibration* calibration) {
   if (!calibration) {
@@ -140,8 +203,13 @@ void add_prediction_outputs(io::OutputSet& set, const std::string& prefix, const
   set.csv(prefix + ".csv", predictions);
   set.csv(prefix + "_calibration.csv", calibration->statistics);
   set.csv(prefix + "_outcomes.csv", calibration->points);
-  set.json(prefix + ".json", &predictions, with, {prefix + ".csv", prefix + "_calibration.csv", prefix + "_outcomes.csv"},
-           {{"calibration", &calibration->statistics}});
+  std::vector<std::string> files{prefix + ".csv", prefix + "_calibration.csv", prefix + "_outcomes.csv"};
+  if (!calibration->predictors.empty()) {
+    with.emplace_back("gain_threshold", calibration->gain_threshold);
+    set.csv(prefix + "_predictors.csv", calibration->predictor_statistics);
+    files.push_back(prefix + "_predictors.csv");
+  }
+  set.json(prefix + ".json", &predictions, with, files, {{"calibration", &calibration->statistics}});
 }
 
 }  // namespace wam::cli

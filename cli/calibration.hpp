@@ -3,7 +3,9 @@
 // analyze --outcomes: every outcome matched to the pooled loss of its source and target, and per
 // model (when there are several) and pooled, Pearson r and Spearman rho with their p-values, the
 // least-squares line and its leave-one-out error, with a caveat where chance could give them.
+#include <map>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "wamsep/steerability.hpp"
@@ -19,17 +21,44 @@ struct CalibrationRow {
   std::string caveat;  // analysis::correlation_caveat
 };
 
+// One predictor of the steering gain for the side-by-side calibration: a value and a verdict per
+// (model, perturbation, source_task, target_task); a case it has no value for is left out of its row.
+struct CasePrediction {
+  double value = 0;
+  bool steerable = false;
+};
+struct Predictor {
+  std::string name, meaning;
+  std::map<std::tuple<std::string, std::string, std::string, std::string>, CasePrediction> cases;
+};
+// Steerable by the outcome: gain >= this (issue 29's "gain >= 0.2").
+inline constexpr double kDefaultGainThreshold = 0.2;
+struct PredictorCalibration {
+  std::string name, meaning;
+  analysis::CorrelationReport report;  // value against gain
+  std::size_t agree = 0, n = 0;        // verdict == (gain >= gain_threshold)
+  std::string caveat;                  // correlation_caveat, or why no correlation
+  bool correlated = false;
+};
+
 struct Calibration {
   std::string outcomes_path;
   double alpha = 0.05;
   std::vector<CalibrationRow> rows;  // per model (several models, >= 3 cases each), then pooled
   io::ResultTable points;            // model, perturbation, source_task, target_task, hinge_loss, success_*, gain[, n_trials]
   io::ResultTable statistics;        // one row per CalibrationRow
+  // Every predictor side by side on the same outcomes (empty without predictors).
+  double gain_threshold = kDefaultGainThreshold;
+  std::vector<PredictorCalibration> predictors;
+  io::ResultTable predictor_statistics;
 };
 
 // `pairs`: the hinge loss of every (model, perturbation, source, target) of the run. Throws
 // InputError naming the outcomes file for an outcome without a hinge loss, or too few outcomes.
-Calibration calibrate(const std::vector<analysis::SteeringCase>& pairs, const std::string& outcomes_path, double alpha);
+Calibration calibrate(const std::vector<analysis::SteeringCase>& pairs, const std::string& outcomes_path, double alpha,
+                      const std::vector<Predictor>& predictors = {}, double gain_threshold = kDefaultGainThreshold);
+// The predictors' table as text (empty without predictors).
+std::string predictor_calibration_text(const Calibration& calibration, bool markdown);
 
 // The statistics as an aligned (or Markdown) table under a line saying what was correlated.
 std::string calibration_text(const Calibration& calibration, bool markdown);

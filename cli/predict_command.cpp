@@ -4,6 +4,7 @@
 #include <fmt/ranges.h>
 #include <cmath>
 #include <limits>
+#include <functional>
 #include <optional>
 
 #include "wamsep/version.hpp"
@@ -18,6 +19,7 @@
 #include "cli/metric_options.hpp"
 #include "cli/pairwise_output.hpp"
 #include "cli/report_parts.hpp"
+#include "cli/verdict_output.hpp"
 #include "io/csv_reader.hpp"
 #include "io/input_file.hpp"
 #include "wamsep/error.hpp"
@@ -64,8 +66,10 @@ int run_predict(const std::vector<std::string>& args) {
   double threshold = analysis::kDefaultSteerableThreshold;
   std::string summary_name = "best-cell", link = "significant";
   bool markdown = false;
+  VerdictCli verdict;
   po::options_description options("predict options");
   metric.add_to(options);
+  verdict.add_to(options);
   options.add_options()("summary", po::value(&summary_name)->default_value(summary_name),
                         "pair summary of the groups: best-cell, best-layer or mean (with --cases: the file's, its column 'summary')")(
       "rule", po::value(&link)->default_value(link), "grouping rule: significant or threshold (see groups --help)");
@@ -76,14 +80,17 @@ int run_predict(const std::vector<std::string>& args) {
       "CSV with model, perturbation, source_task, target_task, success_unsteered, success_steered[, n_trials]")(
       "threshold", number_value(&threshold), "largest mean pooled hinge loss predicted steerable (and inside a group)")(
       "output,o", po::value(&output),
-      "write OUT.csv and OUT.json (the predictions and the options); with --outcomes also OUT_calibration.csv and OUT_outcomes.csv")(
+      "write OUT.csv and OUT.json (the predictions and the options); with --outcomes also OUT_calibration.csv, OUT_outcomes.csv "
+      "and OUT_predictors.csv; from dumps also OUT_verdicts.csv (verdicts per controller)")(
       "markdown", po::bool_switch(&markdown), "print Markdown tables");
   po::variables_map values;
   if (!parse_options("predict", "[FILE...] [--cases CSV] [--outcomes CSV] [options]", options, "files", args, values))
     return kExitOk;
   auto rule = grouping_rule(summary_name, threshold, link, metric);
+  verdict.check();
+  verdict.options.alpha = metric.alpha;
 
-  const std::vector<std::string> suffixes = {".csv", ".json", "_calibration.csv", "_outcomes.csv"};
+  const std::vector<std::string> suffixes = {".csv", ".json", "_calibration.csv", "_outcomes.csv", "_predictors.csv", "_verdicts.csv"};
   output = output_prefix(output, suffixes);
   if (values.count("output")) check_output_option(output, OutputKind::prefix, suffixes);
   io::refuse_output_over_input("-o", output, suffixes, [&] { auto in = metric.files; in.push_back(cases_path); in.push_back(outcomes_path); return in; }());
@@ -94,6 +101,40 @@ int run_predict(const std::vector<std::string>& args) {
   std::vector<analysis::SteeringCase> cases, all_pairs;
   std::size_t partial_cases = 0;
   RunRecord record;  // of the sweep, without --cases
+  // What follows the cases: the predictions, the calibration, the files and the text; `steering`:
+  // the verdicts per controller (from dumps only).
+  auto finish = [&](const std::function<const SteeringVerdicts*(const std::vector<analysis::GroupPrediction>&)>& verdicts_of) {
+    const auto predictions = analysis::predict_groups(cases, threshold, metric.alpha);
+    const SteeringVerdicts* steering = verdicts_of(predictions);
+    const auto calibration =
+        outcomes_path.empty() ? std::optional<Calibration>{}
+                              : calibrate(all_pairs, outcomes_path, metric.alpha, outcome_predictors(all_pairs, threshold, steering),
+                                          verdict.gain_threshold);
+    if (!this_rank_writes()) return;  // rank 0 of an MPI job writes and prints
+    if (!output.empty()) {
+      auto metadata = cases_path.empty() ? metric.metadata("predict", record)
+                                         : io::Metadata{{"tool", kToolVersion},
+                                                        {"command", "predict"},
+                                                        {"cases", cases_path},
+                                                        {"summary", analysis::pair_summary_name(rule.summary)},
+                                                        {"grouping_rule", analysis::link_rule_name(rule.link)},
+                                                        {"explicit_group_cases", static_cast<std::int64_t>(partial_cases)}};
+      const auto table = prediction_table(predictions);
+      io::OutputSet set;
+      add_prediction_outputs(set, output, table, prediction_metadata(metadata, threshold, metric.alpha),
+                             calibration ? &*calibration : nullptr);
+      if (steering) set.csv(output + "_verdicts.csv", steering->table);
+      set.write();
+    }
+    if (partial_cases > 0)
+      fmt::print("{} of the cases do not make a whole task x task matrix for their model and perturbation: taken as given, "
+                 "each source task with its targets as one group\n",
+                 partial_cases);
+    fmt::print("{}", prediction_text(predictions, threshold, metric.alpha, markdown));
+    if (steering) fmt::print("\n{}", steering->text);
+    if (calibration) fmt::print("\n{}", calibration_text(*calibration, markdown));
+    if (calibration && !calibration->predictors.empty()) fmt::print("\n{}", predictor_calibration_text(*calibration, markdown));
+  };
   if (!cases_path.empty()) {
     auto file = read_cases(cases_path);
     if (!file.summary.empty()) {
@@ -122,6 +163,8 @@ int run_predict(const std::vector<std::string>& args) {
     cases = group_cases(groupings, rule.summary);
     partial_cases = split.partial.size();
     cases.insert(cases.end(), split.partial.begin(), split.partial.end());
+    // The paired-contrast verdicts need the dumps' contrasts, which --cases does not hold.
+    finish([](const std::vector<analysis::GroupPrediction>&) -> const SteeringVerdicts* { return nullptr; });
   } else {
     const auto metric_options = metric.metric();
     const auto dumps = metric.open_dumps();
@@ -130,30 +173,12 @@ int run_predict(const std::vector<std::string>& args) {
     const auto groupings = analysis::group_matrices(dumps, sweep.groups, sweep.run.matrices, rule);
     cases = group_cases(groupings, rule.summary);
     all_pairs = matrix_cases(sweep.run.matrices, rule.summary);
+    std::optional<SteeringVerdicts> steering;
+    finish([&](const std::vector<analysis::GroupPrediction>& predictions) {
+      steering = steering_verdicts(dumps, sweep.groups, sweep.run, predictions, verdict, markdown);
+      return &*steering;
+    });
   }
-  const auto predictions = analysis::predict_groups(cases, threshold, metric.alpha);
-  const auto calibration = outcomes_path.empty() ? std::optional<Calibration>{} : calibrate(all_pairs, outcomes_path, metric.alpha);
-  if (!this_rank_writes()) return kExitOk;  // rank 0 of an MPI job writes and prints
-  if (!output.empty()) {
-    auto metadata = cases_path.empty() ? metric.metadata("predict", record)
-                                       : io::Metadata{{"tool", kToolVersion},
-                                                      {"command", "predict"},
-                                                      {"cases", cases_path},
-                                                      {"summary", analysis::pair_summary_name(rule.summary)},
-                                                      {"grouping_rule", analysis::link_rule_name(rule.link)},
-                                                      {"explicit_group_cases", static_cast<std::int64_t>(partial_cases)}};
-    const auto table = prediction_table(predictions);
-    io::OutputSet set;
-    add_prediction_outputs(set, output, table, prediction_metadata(metadata, threshold, metric.alpha),
-                           calibration ? &*calibration : nullptr);
-    set.write();
-  }
-  if (partial_cases > 0)
-    fmt::print("{} of the cases do not make a whole task x task matrix for their model and perturbation: taken as given, "
-               "each source task with its targets as one group\n",
-               partial_cases);
-  fmt::print("{}", prediction_text(predictions, threshold, metric.alpha, markdown));
-  if (calibration) fmt::print("\n{}", calibration_text(*calibration, markdown));
   return kExitOk;
 }
 

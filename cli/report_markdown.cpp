@@ -166,10 +166,12 @@ std::string report_markdown(const ReportContent& c) {
   report += embed(c.figures, "figures/pairwise_", "pairwise pooled hinge loss, groups outlined");
   report += "## Task groups\n\n" + grouping_text(c.groupings, c.rule, true);
   report += "## Steerability prediction\n\n" + prediction_text(c.predictions, c.threshold, c.rule.alpha, true);
+  if (!c.verdicts.empty()) report += "\n## Verdicts per controller (what steering needs)\n\n" + c.verdicts;
 
   report += "\n## Hinge loss against measured steering gain (paper Fig. 7)\n\n";
   if (c.calibration) {
     report += calibration_text(*c.calibration, true) + "\n";
+    if (!c.calibration->predictors.empty()) report += predictor_calibration_text(*c.calibration, true) + "\n";
     report += embed(c.figures, "figures/steerability.png", "hinge loss against steering gain");
   } else {
     report += "No measured outcomes: `analyze ... --outcomes FILE` (columns model, perturbation, source_task, target_task, "
@@ -179,7 +181,9 @@ std::string report_markdown(const ReportContent& c) {
 
   report += "## Files\n\nseparability.{csv,json,h5}, separability_summary.csv, pairwise.{csv,h5}, pairwise_best-layer.csv, "
             "pairwise_mean.csv, pairwise_best-cell.csv, pairwise_pairs.csv, groups.{csv,json}, predict.{csv,json}";
+  if (!c.verdicts.empty()) report += ", pairwise_transfer.csv, pairwise_transfer-groups.csv (with two tasks or more), predict_verdicts.csv";
   if (c.calibration) report += ", predict_calibration.csv, predict_outcomes.csv";
+  if (c.calibration && !c.calibration->predictors.empty()) report += ", predict_predictors.csv";
   if (!c.figures.empty()) report += ", figures/ (the PNGs above), notebooks/ (the executed notebooks that drew them)";
   report += ".\n\n## Options\n\n";
   for (const auto& [key, value] : c.options) report += fmt::format("- `{}` = {}\n", key, io::printable(io::value_text(value)));

@@ -29,6 +29,7 @@ struct ReportContent {
   std::vector<std::string> figures;                        // rendered files, relative to the report folder ("figures/x.png"); empty without --figures
   io::Metadata options;
   std::string run_id;
+  std::string verdicts = {};  // verdicts per controller, their reasons and the advice (cli/verdict_output.hpp), Markdown
 };
 
 std::string report_markdown(const ReportContent& content);

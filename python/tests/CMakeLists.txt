@@ -6,7 +6,7 @@
 # full suite with two, 20 s with one).
 set(tests package dump_writer interrupted_capture full_disk untrusted_files capture steering dynamics walqr walqr_end_to_end dynamics_figures readme_pytorch docs install)
 if(WAM_BUILD_PYTHON)
-  list(PREPEND tests bit_identity errors)
+  list(PREPEND tests bit_identity errors paired_contrast)
 endif()
 foreach(name IN LISTS tests)
   add_test(NAME python_${name}

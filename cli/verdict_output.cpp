@@ -1,0 +1,132 @@
+#include "cli/verdict_output.hpp"
+
+#include <algorithm>
+#include <fmt/format.h>
+
+#include "cli/text_table.hpp"
+#include "io/printable_text.hpp"
+#include "wamsep/error.hpp"
+
+namespace wam::cli {
+
+void VerdictCli::add_to(po::options_description& o) {
+  o.add_options()("predictor", po::value(&predictor)->default_value(predictor),
+                  "what the headline verdict rests on: contrast (paired-contrast statistics: ActAdd needs a consistent, significant "
+                  "mean contrast or a source's vector that transfers) or hinge (the paper's rule: pooled hinge loss <= --threshold)")(
+      "min-consistency", number_value(&options.min_consistency),
+      "smallest contrast_consistency called ActAdd-steerable (default 0.5; noise gives about 1/N)")(
+      "max-residual", number_value(&options.max_residual),
+      "largest transfer residual |m_b - gamma* m_a| / |m_b| for which a's vector serves b (default 0.5)")(
+      "min-explained", number_value(&options.min_explained),
+      "share of the contrasts' energy a basis of k directions must hold (subspace / WA-LQR verdict and advice; default 0.9)")(
+      "gain-threshold", number_value(&gain_threshold),
+      "with --outcomes: an outcome counts as steerable where its gain is >= this (default 0.2)");
+}
+
+PredictorChoice VerdictCli::choice() const {
+  if (predictor == "contrast") return PredictorChoice::contrast;
+  if (predictor == "hinge") return PredictorChoice::hinge;
+  throw UsageError(fmt::format("--predictor: '{}' is not a predictor; expected contrast or hinge", predictor));
+}
+
+void VerdictCli::check() const {
+  choice();
+  const auto& o = options;
+  if (!(o.min_consistency >= 0 && o.min_consistency <= 1))
+    throw UsageError(fmt::format("--min-consistency: expected a number in [0, 1], got {}", o.min_consistency));
+  if (!(o.max_residual >= 0 && o.max_residual <= 1))
+    throw UsageError(fmt::format("--max-residual: expected a number in [0, 1], got {}", o.max_residual));
+  if (!(o.min_explained > 0 && o.min_explained <= 1))
+    throw UsageError(fmt::format("--min-explained: expected a number in (0, 1], got {}", o.min_explained));
+  if (!(gain_threshold >= -1 && gain_threshold <= 1))
+    throw UsageError(fmt::format("--gain-threshold: expected a number in [-1, 1], got {}", gain_threshold));
+}
+
+namespace {
+
+bool hinge_steerable(const std::vector<analysis::GroupPrediction>& hinge, const analysis::ControllerVerdict& v) {
+  for (const auto& g : hinge)
+    if (g.model == v.model && g.perturbation == v.perturbation && g.steerable &&
+        std::find(g.targets.begin(), g.targets.end(), v.task) != g.targets.end())
+      return true;
+  return false;
+}
+
+}  // namespace
+
+SteeringVerdicts steering_verdicts(const io::DumpSet& dumps, const std::vector<analysis::TaskGroup>& groups,
+                                   const analysis::PairwiseRun& run, const std::vector<analysis::GroupPrediction>& hinge,
+                                   const VerdictCli& cli, bool markdown) {
+  SteeringVerdicts out;
+  out.transfer_rows = analysis::transfer_rows(dumps, groups, run);
+  out.links = analysis::transfer_links(out.transfer_rows, cli.options.alpha, cli.options.max_residual);
+  out.groups = analysis::transfer_groups(out.links);
+  out.verdicts = analysis::controller_verdicts(dumps, groups, run, out.links, cli.options);
+  out.table = analysis::verdict_table(out.verdicts);
+  const PredictorChoice choice = cli.choice();
+  std::vector<std::string> hinge_verdict, verdict;
+  std::vector<std::string> predictor(out.verdicts.size(), cli.predictor);
+  for (const auto& v : out.verdicts) {
+    const bool h = hinge_steerable(hinge, v);
+    hinge_verdict.push_back(h ? "steerable" : "not steerable");
+    const bool steer = choice == PredictorChoice::hinge ? h : v.actadd || v.transfer;
+    verdict.push_back(steer ? "steerable" : "not steerable");
+  }
+  out.table.add("hinge_rule_verdict", "the paper's rule: steerable where the task is a target of a steerable hinge group (predict's OUT.csv)",
+                hinge_verdict);
+  out.table.add("predictor", "what `verdict` rests on (--predictor)", predictor);
+  out.table.add("verdict", "the headline verdict: ActAdd (own or by transfer) for --predictor contrast, the hinge rule for hinge", verdict);
+
+  TextTable table({"task", "verdict", "ActAdd (own)", "by transfer", "subspace / WA-LQR", "hinge rule"},
+                  {false, false, false, false, false, false});
+  std::string last;
+  for (std::size_t i = 0; i < out.verdicts.size(); ++i) {
+    const auto& v = out.verdicts[i];
+    table.add_row({io::printable(v.model + " / " + v.perturbation + " / " + v.task), verdict[i],
+                   fmt::format("{} (c = {:.2f}, layer {})", v.actadd_verdict, v.actadd_cell.consistency, v.actadd_cell.layer),
+                   v.transfer ? fmt::format("from {} (residual {:.2f})", v.transfer_source, v.transfer_residual) : std::string("-"),
+                   v.subspace ? fmt::format("steerable (k = {}, layer {})", v.subspace_cell.k, v.subspace_cell.layer) : v.subspace_verdict,
+                   hinge_verdict[i]});
+  }
+  out.text = fmt::format("verdicts per controller (headline: --predictor {}; activation-only: a consistent contrast is necessary, "
+                         "not sufficient, so check that the steer reaches the actions with the model before deploying it):\n{}",
+                         cli.predictor, table.render(markdown));
+  out.text += "\nreasons:\n";
+  for (const auto& v : out.verdicts)
+    out.text += fmt::format("- {} / {} / {}: ActAdd: {}; transfer: {}; subspace: {}\n", io::printable(v.model), io::printable(v.perturbation),
+                            io::printable(v.task), v.actadd_reason, v.transfer_reason, v.subspace_reason);
+  out.text += "\nadvice:\n" + analysis::advice_text(out.verdicts, out.groups, out.links, cli.options);
+  out.text += "\n" + analysis::transfer_group_text(out.groups, out.links, cli.options.alpha, cli.options.max_residual);
+  return out;
+}
+
+std::vector<Predictor> outcome_predictors(const std::vector<analysis::SteeringCase>& pairs, double hinge_threshold,
+                                          const SteeringVerdicts* verdicts) {
+  std::vector<Predictor> predictors;
+  Predictor hinge{"hinge", fmt::format("the pooled hinge loss of source and target; steerable where <= {} (the paper's rule)", hinge_threshold),
+                  {}};
+  for (const auto& c : pairs)
+    hinge.cases[{c.model, c.perturbation, c.source_task, c.target_task}] = {c.hinge_loss, c.hinge_loss <= hinge_threshold};
+  predictors.push_back(std::move(hinge));
+  if (!verdicts) return predictors;
+  Predictor contrast{"contrast",
+                     "own: contrast_consistency at the ActAdd cell; from a source: its consistency x cos^2 with the target's mean "
+                     "contrast; steerable as the ActAdd / transfer verdicts say",
+                     {}};
+  auto find = [&](const std::string& model, const std::string& perturbation, const std::string& task) -> const analysis::ControllerVerdict* {
+    for (const auto& v : verdicts->verdicts)
+      if (v.model == model && v.perturbation == perturbation && v.task == task) return &v;
+    return nullptr;
+  };
+  for (const auto& v : verdicts->verdicts) contrast.cases[{v.model, v.perturbation, v.task, v.task}] = {v.actadd_cell.consistency, v.actadd};
+  for (const auto& l : verdicts->links) {
+    const auto* source = find(l.model, l.perturbation, l.source);
+    if (!source) continue;
+    const double cos = std::max(l.cosine, 0.0);
+    contrast.cases[{l.model, l.perturbation, l.source, l.target}] = {source->actadd_cell.consistency * cos * cos, source->actadd && l.links};
+  }
+  predictors.push_back(std::move(contrast));
+  return predictors;
+}
+
+}  // namespace wam::cli
