@@ -41,7 +41,8 @@ struct WritingCommand {
 const std::string analyze_files[] = {"report.md", "separability.csv", "separability.json", "separability.h5",
                                      "separability_summary.csv", "pairwise.csv", "pairwise_best-layer.csv",
                                      "pairwise_mean.csv", "pairwise_best-cell.csv", "pairwise_pairs.csv",
-                                     "pairwise.h5", "pairwise.json", "groups.csv", "groups.json", "predict.csv", "predict.json"};
+                                     "pairwise.h5", "pairwise.json", "pairwise_transfer.csv", "pairwise_transfer-groups.csv",
+                                     "groups.csv", "groups.json", "predict.csv", "predict.json", "predict_verdicts.csv"};
 
 // The basis and dynamics files that dynamics, lqr and overlap read, made from the example in a
 // folder of each command's own (CTest runs the test cases side by side), by make_result_inputs.
@@ -70,9 +71,9 @@ std::vector<WritingCommand> writing_commands() {
   for (auto& name : analyze) name = "/" + name;
   return {{"separability", "separability " + metric, "-C 1", "-C 2", {".csv", ".json", ".h5", "_summary.csv"}},
           {"pairwise", "pairwise " + metric, "-C 1", "-C 2",
-           {".csv", "_best-layer.csv", "_mean.csv", "_best-cell.csv", "_pairs.csv", ".h5", ".json"}},
+           {".csv", "_best-layer.csv", "_mean.csv", "_best-cell.csv", "_pairs.csv", ".h5", ".json", "_transfer.csv", "_transfer-groups.csv"}},
           {"groups", "groups " + metric, "-C 1", "-C 2", {".csv", ".json"}},
-          {"predict", "predict " + metric, "-C 1", "-C 2", {".csv", ".json"}},
+          {"predict", "predict " + metric, "-C 1", "-C 2", {".csv", ".json", "_verdicts.csv"}},
           {"analyze", "analyze " + metric, "-C 1", "-C 2", analyze},
           {"basis", "basis " + example + " -k 2 --layers 0-1 --perturbations camera", "--seed 1", "--seed 2", {""}},
           {"synth", "synth --n-tasks 4 --n-layers 6 --n-timesteps 2 --pairs 64 --dim 256 --groups none", "--seed 1", "--seed 2", {""}},

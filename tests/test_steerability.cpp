@@ -131,8 +131,13 @@ void check_cases_agree(const std::string& dir, const std::string& dump, const st
   REQUIRE(from_cases.exit_code == 0);
   const std::string rows = csv_rows(dir + "/direct.csv");
   CHECK(rows == csv_rows(dir + "/cases.csv"));
-  // The stdout tables too, below the rule line.
-  CHECK(direct.out.substr(direct.out.find('\n')) == from_cases.out.substr(from_cases.out.find('\n')));
+  // The stdout tables too, below the rule line and above the verdicts per controller, which only a
+  // dump gives (they need its paired contrasts).
+  const std::size_t verdicts = direct.out.find("\nverdicts per controller");
+  REQUIRE(verdicts != std::string::npos);
+  CHECK(from_cases.out.find("verdicts per controller") == std::string::npos);
+  const std::size_t rule_end = direct.out.find('\n');
+  CHECK(direct.out.substr(rule_end, verdicts - rule_end + 1) == from_cases.out.substr(from_cases.out.find('\n')));
 }
 
 }  // namespace
