@@ -207,8 +207,11 @@ io::ResultTable verdict_table(const std::vector<ControllerVerdict>& verdicts) {
   integer("actadd_layer", "the layer of the best cell (largest consistency among those passing; else overall)",
           [](const V& v) { return std::int64_t{v.actadd_cell.layer}; });
   number("actadd_timestep", "the timestep of that cell", [](const V& v) { return v.actadd_cell.timestep; });
-  text("actadd_timesteps", "every timestep at that layer whose cell passes, ';'-joined",
-       [](const V& v) { return timesteps_at_layer(v.actadd_cells, v.actadd_cell.layer); });
+  text("actadd_timesteps", "every timestep at that layer whose cell passes, ';'-joined (none: no cell passes)",
+       [](const V& v) {
+         const std::string steps = timesteps_at_layer(v.actadd_cells, v.actadd_cell.layer);
+         return steps.empty() ? std::string("none") : steps;
+       });
   number("contrast_consistency", "contrast_consistency at that cell", [](const V& v) { return v.actadd_cell.consistency; });
   number("contrast_effect_size", "contrast_effect_size at that cell", [](const V& v) { return v.actadd_cell.effect_size; });
   number("contrast_consistency_q", "Benjamini-Hochberg q-value of contrast_p_consistency over every single-task row",
@@ -217,7 +220,8 @@ io::ResultTable verdict_table(const std::vector<ControllerVerdict>& verdicts) {
          [](const V& v) { return v.actadd_cell.shift_to_spread; });
   number("contrast_norm", "|m| at that cell (the ActAdd vector's norm at gamma = 1)", [](const V& v) { return v.actadd_cell.norm; });
   text("actadd_reason", "why", [](const V& v) { return v.actadd_reason; });
-  text("transfer_source", "the task whose vector serves this one best (empty: none)", [](const V& v) { return v.transfer_source; });
+  text("transfer_source", "the task whose vector serves this one best (none: no source serves it)",
+       [](const V& v) { return v.transfer_source.empty() ? std::string("none") : v.transfer_source; });
   flag("transfer_steerable", "true where a source's vector serves this task", [](const V& v) { return v.transfer; });
   integer("transfer_layer", "the layer of that link (0 without one)", [](const V& v) { return std::int64_t{v.transfer_layer}; });
   number("transfer_timestep", "the timestep of that link", [](const V& v) { return v.transfer_timestep; });
@@ -285,7 +289,7 @@ std::string advice_text(const std::vector<ControllerVerdict>& verdicts, const st
         for (const auto& [layer, steps] : by_layer) parts.push_back(fmt::format("layer {} (t {})", layer, fmt::join(steps, ", ")));
         text += fmt::format("- {}: nothing predicted steerable, but the perturbation is carried at {} (hinge or contrast beats "
                             "chance). {} What would settle it: a steer replayed on the model (does it remove the action error?) "
-                            "or closed-loop outcomes (--outcomes).\n",
+                            "or measured closed-loop outcomes (an outcomes file).\n",
                             name, fmt::join(parts, ", "), v.actadd_reason);
       }
     }

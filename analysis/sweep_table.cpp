@@ -142,8 +142,8 @@ const TableSchema<SweepRow>& contrast_schema() {
        +[](const SweepRow& r) { return std::string(flip_scheme_name(r.result->contrast.scheme)); }},
       {"contrast_flips", "sign vectors evaluated for the contrast p-values",
        +[](const SweepRow& r) { return r.result->contrast.flips; }},
-      {"contrast_note", "empty, or why the contrast statistics hold stated values (fewer than 2 pairs, zero contrast)",
-       +[](const SweepRow& r) { return r.result->contrast.note; }}};
+      {"contrast_note", "none, or why the contrast statistics hold stated values (fewer than 2 pairs, zero contrast)",
+       +[](const SweepRow& r) { return r.result->contrast.note.empty() ? std::string("none") : r.result->contrast.note; }}};
   return schema;
 }
 

@@ -144,7 +144,8 @@ const TableSchema<TransferRow>& transfer_schema() {
       {"contrast_null", "the scheme of p_cosine: exact (2^N sign vectors, N <= 12) or sequential (Besag-Clifford)",
        +[](const TransferRow& r) { return std::string(flip_scheme_name(r.transfer->scheme)); }},
       {"contrast_flips", "sign vectors evaluated for p_cosine", +[](const TransferRow& r) { return r.transfer->flips; }},
-      {"contrast_note", "empty, or why the values are stated ones", +[](const TransferRow& r) { return r.transfer->note; }}};
+      {"contrast_note", "none, or why the values are stated ones",
+       +[](const TransferRow& r) { return r.transfer->note.empty() ? std::string("none") : r.transfer->note; }}};
   return schema;
 }
 

@@ -116,8 +116,7 @@ int run_analyze(const std::vector<std::string>& args) {
     set.csv_and_json(prefix + "groups", grouping_rows, grouping_metadata(metric.metadata("groups", sweep.record), rule));
     add_prediction_outputs(set, prefix + "predict", prediction_rows,
                            prediction_metadata(metric.metadata("predict", sweep.record), threshold, metric.alpha),
-                           calibration ? &*calibration : nullptr);
-    set.csv(prefix + "predict_verdicts.csv", steering.table);
+                           calibration ? &*calibration : nullptr, &steering.table);
   };
 
   if (!this_rank_writes()) return kExitOk;  // rank 0 of an MPI job writes and prints

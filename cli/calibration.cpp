@@ -187,9 +187,15 @@ std::string predictor_calibration_text(const Calibration& calibration, bool mark
 }
 
 void add_prediction_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& predictions,
-                            const io::Metadata& metadata, const Calibration* calibration) {
-  if (!calibration) {
+                            const io::Metadata& metadata, const Calibration* calibration, const io::ResultTable* verdicts) {
+  if (!calibration && !verdicts) {
     set.csv_and_json(prefix, predictions, metadata);
+    return;
+  }
+  if (!calibration) {
+    set.csv(prefix + ".csv", predictions);
+    set.csv(prefix + "_verdicts.csv", *verdicts);
+    set.json(prefix + ".json", &predictions, metadata, {prefix + ".csv", prefix + "_verdicts.csv"});
     return;
   }
   auto with = metadata;
@@ -208,6 +214,10 @@ void add_prediction_outputs(io::OutputSet& set, const std::string& prefix, const
     with.emplace_back("gain_threshold", calibration->gain_threshold);
     set.csv(prefix + "_predictors.csv", calibration->predictor_statistics);
     files.push_back(prefix + "_predictors.csv");
+  }
+  if (verdicts) {
+    set.csv(prefix + "_verdicts.csv", *verdicts);
+    files.push_back(prefix + "_verdicts.csv");
   }
   set.json(prefix + ".json", &predictions, with, files, {{"calibration", &calibration->statistics}});
 }

@@ -65,8 +65,10 @@ std::string calibration_text(const Calibration& calibration, bool markdown);
 
 // PREFIX.csv and PREFIX.json (the predictions; with a calibration, the JSON also holds its
 // statistics under "calibration"), and with one PREFIX_calibration.csv (statistics) and
-// PREFIX_outcomes.csv (the matched points). The tables must outlive the set's write().
+// PREFIX_outcomes.csv (the matched points); with `verdicts`, PREFIX_verdicts.csv (the verdicts per
+// controller), which the JSON describes too. The tables must outlive the set's write().
 void add_prediction_outputs(io::OutputSet& set, const std::string& prefix, const io::ResultTable& predictions,
-                            const io::Metadata& metadata, const Calibration* calibration);
+                            const io::Metadata& metadata, const Calibration* calibration,
+                            const io::ResultTable* verdicts = nullptr);
 
 }  // namespace wam::cli

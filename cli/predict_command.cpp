@@ -122,8 +122,7 @@ int run_predict(const std::vector<std::string>& args) {
       const auto table = prediction_table(predictions);
       io::OutputSet set;
       add_prediction_outputs(set, output, table, prediction_metadata(metadata, threshold, metric.alpha),
-                             calibration ? &*calibration : nullptr);
-      if (steering) set.csv(output + "_verdicts.csv", steering->table);
+                             calibration ? &*calibration : nullptr, steering ? &steering->table : nullptr);
       set.write();
     }
     if (partial_cases > 0)

@@ -84,7 +84,7 @@ SteeringVerdicts steering_verdicts(const io::DumpSet& dumps, const std::vector<a
     const auto& v = out.verdicts[i];
     table.add_row({io::printable(v.model + " / " + v.perturbation + " / " + v.task), verdict[i],
                    fmt::format("{} (c = {:.2f}, layer {})", v.actadd_verdict, v.actadd_cell.consistency, v.actadd_cell.layer),
-                   v.transfer ? fmt::format("from {} (residual {:.2f})", v.transfer_source, v.transfer_residual) : std::string("-"),
+                   v.transfer ? fmt::format("from {} (residual {:.2f})", io::printable(v.transfer_source), v.transfer_residual) : std::string("-"),
                    v.subspace ? fmt::format("steerable (k = {}, layer {})", v.subspace_cell.k, v.subspace_cell.layer) : v.subspace_verdict,
                    hinge_verdict[i]});
   }
@@ -97,6 +97,16 @@ SteeringVerdicts steering_verdicts(const io::DumpSet& dumps, const std::vector<a
                             io::printable(v.task), v.actadd_reason, v.transfer_reason, v.subspace_reason);
   out.text += "\nadvice:\n" + analysis::advice_text(out.verdicts, out.groups, out.links, cli.options);
   out.text += "\n" + analysis::transfer_group_text(out.groups, out.links, cli.options.alpha, cli.options.max_residual);
+  // The reasons and the advice name tasks as the dump spells them: one printable line each
+  // (printable is idempotent, so the lines already escaped stay as they are).
+  std::string escaped;
+  for (std::size_t start = 0; start < out.text.size();) {
+    const std::size_t end = std::min(out.text.find('\n', start), out.text.size());
+    escaped += io::printable(std::string_view(out.text).substr(start, end - start));
+    if (end < out.text.size()) escaped += '\n';
+    start = end + 1;
+  }
+  out.text = std::move(escaped);
   return out;
 }
 

@@ -137,7 +137,7 @@ void check_cases_agree(const std::string& dir, const std::string& dump, const st
   REQUIRE(verdicts != std::string::npos);
   CHECK(from_cases.out.find("verdicts per controller") == std::string::npos);
   const std::size_t rule_end = direct.out.find('\n');
-  CHECK(direct.out.substr(rule_end, verdicts - rule_end + 1) == from_cases.out.substr(from_cases.out.find('\n')));
+  CHECK(direct.out.substr(rule_end, verdicts - rule_end) == from_cases.out.substr(from_cases.out.find('\n')));
 }
 
 }  // namespace

@@ -149,7 +149,7 @@ class RowStatistics(unittest.TestCase):
             np.testing.assert_allclose(row[f"contrast_p_{name}"], p[i], rtol=1e-9, err_msg=f"{name}: p-value")
         self.assertEqual(row["contrast_null"], scheme)
         self.assertEqual(row["contrast_flips"], flips)
-        self.assertEqual(row["contrast_note"], "")
+        self.assertEqual(row["contrast_note"], "none")
         return row
 
     def test_exact_sequential_and_stop(self):

@@ -20,6 +20,9 @@ ALLOWED = {
     ("io/layout_advice.cpp", "-f NONE -f FLET"): "h5repack's options, in the command it advises",
     ("analysis/steerability.cpp", "no p-value (run with --permutations > 0, or give p_value in --cases)"):
         "a result (predict's reason column), not an error; rewording it changes predict's outputs",
+    ("analysis/controller_verdicts.cpp",
+     "pooled contrasts' energy): `wam-separability basis DUMP --perturbations {} --tasks {} --layers {} -k {}`, "):
+        "advice: the basis command the report tells the user to run, as io/layout_advice.cpp's h5repack command",
     ("analysis/pairwise_tables.cpp", "the summary hinge_loss is (predict --cases groups by it)"):
         "a column's description in pairwise's outputs, not an error; rewording it changes those outputs",
 }
