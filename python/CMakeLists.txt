@@ -25,6 +25,7 @@ set(WAM_PYTHON_MODULES
   dynamics.py
   tinydit.py
   reach.py
+  reach_table.py
   gating.py
   sequential.py
   analysis.py

@@ -24,15 +24,17 @@ CAMERA = dict(lookat=(0.0, 0.65, 0.1), distance=1.2, azimuth=180.0, elevation=-4
 PROPRIO_DIM = 10  # hand xyz, gripper opening, object xyz, goal xyz (MetaWorld's observation 0:4, 4:7, 36:39)
 
 # The perturbations' strengths (STRENGTH) and name -> (kind, description). "consistent" moves every sample
-# the same way, "random" draws a fresh corruption per observation (from the episode's seed).
+# the same way, "random" draws a fresh corruption per observation (from the episode's seed). The strengths
+# were set on probe seeds (600000+, disjoint from every seed run.py uses) so that each perturbation costs
+# at least 30 points of unsteered success on some task of some model (issue 27).
 STRENGTH = {
-    "camera": dict(azimuth=40.0, elevation=15.0, lookat=(0.0, 0.1, 0.0)),  # degrees, degrees, metres
+    "camera": dict(azimuth=60.0, elevation=20.0, lookat=(0.0, 0.1, 0.0)),  # degrees, degrees, metres
     "gripper": (0.08, -0.06, 0.05),  # the initial hand position's offset, metres
     "proprio": (0.06, 0.06, 0.0),  # the offset of the hand xyz the proprio vector reports, metres
-    "lighting": (0.55, 0.5, 0.4),  # per-channel gain of the rendered image
+    "lighting": (0.2, 0.15, 0.1),  # per-channel gain of the rendered image
     "noise": 2.0,  # std of Gaussian pixel noise, of the [0, 1] range
-    "occlusion": 26,  # side of a grey square at a random place, pixels
-    "dropout": 0.5,  # probability that an observation's image is all zeros
+    "occlusion": 30,  # side of a grey square at a random place, pixels
+    "dropout": 0.7,  # probability that an observation's image is all zeros
 }
 
 

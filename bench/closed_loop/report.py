@@ -26,7 +26,10 @@ def _header(args, results):
              "repository root:", "", "```sh", command.strip(), "```", "",
              f"Tasks: {', '.join(args.tasks)} (MetaWorld v3, goal observable, object and goal positions randomised per "
              f"seed; horizon {results.get('horizon', '?')} steps, an episode ends at MetaWorld's success flag). "
-             f"Test episodes per cell: {args.episodes} (seeds 400000+); validation: {args.validation} episodes per "
+             f"Test episodes per cell: {args.episodes} (seeds 400000+)"
+             + (f", {args.arm_episodes} per steered cell (the first {args.arm_episodes} of those seeds; a measured gain "
+                "compares the unsteered episodes of the same seeds)" if args.arm_episodes and args.arm_episodes < args.episodes else "")
+             + f"; validation: {args.validation} episodes per "
              f"setting tried (seeds 300000+); dump: {args.capture} pairs per (task, perturbation) (seeds 200000+); "
              f"latent Jacobians on {args.nominal} nominal clean inputs (seeds 250000+). Success with Wilson 95% "
              "intervals in brackets.", "",
@@ -74,30 +77,48 @@ def _bars(args, cells):
             + " points).", ""]
 
 
-def _verdicts(model, info, outcomes):
+def _verdicts(info):
+    """Today's `predict` (through `analyze DUMP --outcomes`) on the measured outcomes: each predictor's verdict
+    beside the gain, then every predictor's agreement and calibration side by side."""
     lines = ["### The tool's verdicts beside the measured gains", "",
-             "`analyze` on the dump (its `predict.csv`, steerable = the source's vector is predicted to serve the "
-             "target); gain = ActAdd success − unsteered success on the perturbed test seeds.", "",
-             "| perturbation | source → target | mean hinge loss | verdict | measured gain |", "|---|---|---|---|---|"]
-    verdict_of = {(v["perturbation"], v["source_task"], v["target_task"]): v for v in info["verdicts"]}
-    scored = []
-    for o in outcomes:
-        key = (o["perturbation"], o["source_task"], o["target_task"])
-        gain = o["success_steered"] - o["success_unsteered"]
-        v = verdict_of.get(key)
-        if v is None:  # a pair the grouping did not put together: predict makes no claim on it
-            lines.append(f"| {key[0]} | {key[1]} → {key[2]} | — | no group (no prediction) | {gain:+.2f} |")
-            continue
-        scored.append((v["verdict"] == "steerable", gain >= 0.2))
-        lines.append(f"| {key[0]} | {key[1]} → {key[2]} | {float(v['mean_hinge_loss']):.3f} | {v['verdict']} | "
-                     f"{gain:+.2f} |")
-    if scored:
-        agree = sum(a == b for a, b in scored) / len(scored)
-        steerable = sum(a for a, _ in scored)
-        lines += ["", f"Agreement of the verdict (steerable) with a measured gain ≥ 0.20, over the {len(scored)} "
-                  f"outcomes predict has a row for: **{100 * agree:.0f}%** ({steerable} predicted steerable, "
-                  f"{sum(b for _, b in scored)} measured gains ≥ 0.20)."]
-    lines += ["", "### Calibration (`analyze DUMP --outcomes`, its predict_calibration.csv)", ""]
+             "`analyze DUMP --outcomes` (its `predict_outcomes.csv`): per outcome, the verdict of each predictor "
+             "(`contrast` is the default, `hinge` the paper's rule) on whether the source's vector serves the target, "
+             "and the measured gain = ActAdd success − unsteered success on the same test seeds, with its 95% "
+             "interval (Newcombe). Measured steerable = gain ≥ 0.20 with the interval above 0.", ""]
+    rows = info.get("outcome_rows_reach") or info.get("outcome_rows") or []
+    predictors = [c[:-len("_verdict")] for c in (rows[0] if rows else {}) if c.endswith("_verdict")]
+    if rows:
+        head = ["perturbation", "source → target", *[f"{p} verdict" for p in predictors], "measured gain", "measured"]
+        lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for o in rows:
+            gain = float(o["gain"])
+            interval = f" [{float(o['gain_low']):+.2f}, {float(o['gain_high']):+.2f}]" if "gain_low" in o else ""
+            measured = "steerable" if o["measured_steerable"] == "true" else "not steerable"
+            lines.append(f"| {o['perturbation']} | {o['source_task']} → {o['target_task']} | "
+                         + " | ".join(o[f"{p}_verdict"] for p in predictors)
+                         + f" | {gain:+.2f}{interval} | {measured} |")
+    else:
+        lines.append(f"No outcomes were scored: {info.get('calibration_error', 'analyze --outcomes wrote none')}")
+    lines += ["", "### Every predictor on the same outcomes (`predict_predictors.csv`)", ""]
+    table = info.get("predictors_reach") or info.get("predictors") or []
+    if table:
+        lines += ["| predictor | n | verdict agrees | Pearson r | Spearman ρ | LOO RMSE | caveat |", "|---|---|---|---|---|---|---|"]
+        for p in table:
+            lines.append(f"| {p['predictor']} | {p['n']} | {int(p['agree'])}/{p['n']} ({100 * float(p['agreement']):.0f}%) | "
+                         f"{float(p['pearson_r']):+.3f} | {float(p['spearman_rho']):+.3f} | {float(p['loo_rmse']):.3f} | "
+                         f"{p['caveat'] or '—'} |")
+    reach = info.get("reach") or []
+    if reach:
+        lines += ["", "### Open-loop reach of the advised steer (`wamsep.action_reach`, no environment)", "",
+                  "ActAdd at the verdict's layer and timesteps, γ = 1, on paired clean / perturbed first observations of "
+                  "held-out seeds: reach = the share of the perturbation's action error the steer removes, clean change = "
+                  "how far it moves clean actions (in units of that error); 95% bootstrap intervals.", "",
+                  "| perturbation | source → target | layer | reach | clean change |", "|---|---|---|---|---|"]
+        for r in reach:
+            lines.append(f"| {r['perturbation']} | {r['source_task']} → {r['task']} | {r['layer']} | "
+                         f"{float(r['reach']):+.2f} [{float(r['reach_low']):+.2f}, {float(r['reach_high']):+.2f}] | "
+                         f"{float(r['clean_change']):.2f} [{float(r['clean_change_low']):.2f}, {float(r['clean_change_high']):.2f}] |")
+    lines += ["", "### The hinge loss's calibration (paper Fig. 7; `predict_calibration.csv`)", ""]
     cal = info.get("calibration") or []
     if cal:
         keys = [k for k in ("model", "n", "pearson_r", "pearson_p", "spearman_rho", "spearman_p", "loo_rmse", "caveat")
@@ -116,7 +137,9 @@ def write(path, args, results):
     for model, info in results["models"].items():
         cells = [c for c in results["cells"] if c["model"] == model]
         lines += [f"## {model}", "",
-                  f"Behaviour-cloned on {info['demos']} expert demos per task ({info['iterations']} iterations): "
+                  f"Behaviour-cloned on {info['demos']} expert demos per task"
+                  + "".join(f" ({info['demos'] * k} for {t})" for t, k in info.get("demo_factor", {}).items())
+                  + f" ({info['iterations']} iterations): "
                   f"{info['seconds_train']:.0f} s of training on this machine's CPU"
                   + (f", after {info['seconds_collect']:.0f} s collecting the demos" if info.get("seconds_collect") else "")
                   + ".", "", "### Success per arm (test seeds)", "",
@@ -125,7 +148,7 @@ def write(path, args, results):
         for task in args.tasks:
             lines += _success_table(args, cells, task)
         lines += _bars(args, cells)
-        lines += _verdicts(model, info, [o for o in results["outcomes"] if o["model"] == model])
+        lines += _verdicts(info)
     lines += ["## Time per stage (seconds, this machine, 2 cores shared)", "", "| stage | s |", "|---|---|"]
     for stage, seconds in results["times"].items():
         lines.append(f"| {stage} | {seconds:.0f} |")

@@ -46,7 +46,7 @@ import policy as policies  # noqa: E402
 import train as training  # noqa: E402
 import wamsep  # noqa: E402
 
-CAPTURE, NOMINAL, VALIDATION, TEST = 200000, 250000, 300000, 400000
+CAPTURE, NOMINAL, REACH, VALIDATION, TEST = 200000, 250000, 260000, 300000, 400000
 STEERED_ARMS = ("actadd", "subspace", "walqr")
 ARM_NAMES = {"actadd": "ActAdd (own)", "subspace": "SubspaceActAdd", "walqr": "WA-LQR", "source": "ActAdd (source's)",
              "gated": "ActAdd (gated)"}
@@ -121,12 +121,14 @@ class Bench:
         folder = self.out / "cells"
         folder.mkdir(exist_ok=True)
         # the bases and gains of steered jobs are functions of the weights and these settings
-        made_from = f"{self.weights_digest} capture={self.args.capture} k={self.args.k} nominal={self.args.nominal}"
+        made_from = (f"{self.weights_digest} capture={self.args.capture} k={self.args.k} nominal={self.args.nominal} "
+                     f"strengths={json.dumps(envs.STRENGTH, sort_keys=True)}")
         paths = [folder / f"{job_key(job, made_from)}.npy" for job in jobs]
         todo = [i for i, path in enumerate(paths) if not path.exists()]
         for i, result in zip(todo, self.workers.map("episodes", [jobs[i] for i in todo])):
             tmp = paths[i].with_name(f".{paths[i].stem}.partial.npy")
             np.save(tmp, result)
+            paths[i].with_suffix(".json").write_text(json.dumps(jobs[i]))  # for recheck.py
             tmp.rename(paths[i])
         return [np.load(path) for path in paths]
 
@@ -237,7 +239,8 @@ class Bench:
             name = f"{architecture}-dit"
             self.basis_path = self.out / f"{name}-basis.h5"
             info = {"seconds_train": self.saved["seconds_total"], "seconds_collect": self.saved.get("seconds_collect"),
-                    "iterations": self.saved["iterations"], "demos": self.saved["demos"]}
+                    "iterations": self.saved["iterations"], "demos": self.saved["demos"],
+                    "demo_factor": self.saved.get("demo_factor", {})}
             results["models"][name] = info
             conditions = [None, *args.perturbations]
             with self.stage("evaluate"):
@@ -254,11 +257,15 @@ class Bench:
                 self.cli("inspect", dump)
                 report = self.out / f"{name}-analyze"
                 self.cli("analyze", dump, "-o", report)
-                info["verdicts"] = read_verdicts(report / "predict.csv")
+                info["verdicts"] = read_csv(report / "predict_verdicts.csv")
                 groups = read_csv(report / "groups.csv")
             with self.stage("basis"):
                 self.cli("basis", dump, "-k", args.k, "-o", self.basis_path)
                 self.bases = wamsep.read_bases(self.basis_path)
+            with self.stage("reach"):
+                reach = self.out / f"{name}-reach.csv"
+                self.reach(name, info["verdicts"], groups, reach)
+                info["reach"] = read_csv(reach)
             with self.stage("dynamics"):
                 dynamics = self.dynamics(name)
             with self.stage("lqr"):
@@ -269,12 +276,12 @@ class Bench:
                                                   "validation_success": validation[(t, p), kind]}
                               for ((t, p), kind), arm in chosen.items()}
             with self.stage("steer"):
-                self.steer(results, name, test, chosen, unsteered, groups)
+                self.steer(results, name, test[:args.arm_episodes or args.episodes], chosen, unsteered, groups)
             with self.stage("outcomes"):
                 outcomes = self.out / f"{name}-outcomes.csv"
                 write_outcomes(outcomes, [o for o in results["outcomes"] if o["model"] == name])
             with self.stage("calibrate"):
-                self.calibrate(info, dump, outcomes, name)
+                self.calibrate(info, dump, outcomes, name, reach)
         results["times"] = self.times
         self.workers.close()
         (self.out / "results.json").write_text(json.dumps(results, indent=1, default=float))
@@ -300,19 +307,50 @@ class Bench:
             if condition is not None and kind in ("actadd", "source"):
                 results["outcomes"].append({
                     "model": name, "perturbation": p, "source_task": arm["source"], "target_task": t,
-                    "success_unsteered": unsteered[t, p].mean(), "success_steered": s.mean(), "n_trials": len(s)})
+                    # the unsteered rate on the same seeds (the first len(s) test seeds): a paired gain
+                    "success_unsteered": unsteered[t, p][:len(s)].mean(), "success_steered": s.mean(), "n_trials": len(s)})
 
-    def calibrate(self, info, dump, outcomes, name):
-        calibrated = self.out / f"{name}-calibrated"
-        result = self.cli("analyze", dump, "--outcomes", outcomes, "-o", calibrated, check=False)
-        if result.returncode == 0:
-            info["calibration"] = read_csv(calibrated / "predict_calibration.csv")
-            info["outcome_rows"] = read_csv(calibrated / "predict_outcomes.csv")
-        elif "are all equal" in result.stderr:  # e.g. every gain 0 (the smoke test's few episodes)
-            info["calibration"], info["calibration_error"] = [], result.stderr.strip()
-            self.log(f"run: {name}: no calibration: {result.stderr.strip()}")
-        else:
-            raise RuntimeError(f"analyze --outcomes exited {result.returncode}: {result.stderr.strip()}")
+    def calibrate(self, info, dump, outcomes, name, reach):
+        """analyze --outcomes on the activations alone, and (where the CLI has --reach) with the reach file too."""
+        runs = [("", [])]
+        if "--reach" in self.cli("analyze", "--help").stdout:
+            runs.append(("_reach", ["--reach", reach]))
+        for suffix, extra in runs:
+            calibrated = self.out / f"{name}-calibrated{suffix.replace('_', '-')}"
+            result = self.cli("analyze", dump, "--outcomes", outcomes, *extra, "-o", calibrated, check=False)
+            if result.returncode == 0:
+                info["calibration" + suffix] = read_csv(calibrated / "predict_calibration.csv")
+                info["outcome_rows" + suffix] = read_csv(calibrated / "predict_outcomes.csv")
+                info["predictors" + suffix] = read_csv(calibrated / "predict_predictors.csv")
+            elif "are all equal" in result.stderr:  # e.g. every gain 0 (the smoke test's few episodes)
+                info["calibration" + suffix], info["calibration_error" + suffix] = [], result.stderr.strip()
+                self.log(f"run: {name}: no calibration: {result.stderr.strip()}")
+            else:
+                raise RuntimeError(f"analyze --outcomes exited {result.returncode}: {result.stderr.strip()}")
+
+    def reach(self, name, verdicts, groups, path):
+        """Open-loop reach (wamsep.action_reach, no environment) of the steer the tool advises: ActAdd at the
+        verdict's layer and timesteps, gamma 1, with the task's own vector and with each source's the bench tries,
+        on paired clean / perturbed first observations of held-out seeds (REACH+, the same sampler noise)."""
+        args, net = self.args, self.net
+        seeds = np.arange(REACH, REACH + args.reach_pairs)
+        keys = [(t, p) for t in args.tasks for p in [None, *args.perturbations]]
+        observed = dict(zip(keys, self.workers.map("first_observations", [self.job(t, seeds, p) for t, p in keys])))
+        advice = {(v["perturbation"], v["task"]): v for v in verdicts}
+        rows = []
+        for t in args.tasks:
+            policy = self.policy(t)
+            clean = policy.episode(*observed[t, None], seeds * 1000)
+            for p in args.perturbations:
+                perturbed = policy.episode(*observed[t, p], seeds * 1000)
+                for source in [t, *self.sources(groups, p, t, args.tasks)]:
+                    v = advice[p, source]
+                    layer = int(v["actadd_layer"])
+                    times = None if v["actadd_timesteps"] == "none" else [float(x) for x in v["actadd_timesteps"].split(";")]
+                    actadd = wamsep.ActAdd.from_bases(self.bases, perturbation=p, task=source, layers=[layer], timesteps=times)
+                    result = wamsep.action_reach(net, clean, perturbed, wamsep.Steering(net.blocks, actadd, tokens=net.action_tokens))
+                    rows.append(wamsep.ReachRow(name, p, source, t, layer, times, 1.0, result))
+        wamsep.write_reach_table(path, rows)
 
     def cell(self, results, model, task, perturbation, arm, successes, **extra):
         k, n = int(successes.sum()), len(successes)
@@ -329,11 +367,6 @@ class Bench:
 def read_csv(path):
     with open(path, newline="") as f:
         return list(csv.DictReader(f))
-
-
-def read_verdicts(path):
-    return [{k: row.get(k) for k in ("model", "perturbation", "source_task", "target_task", "mean_hinge_loss", "verdict",
-                                     "reason")} for row in read_csv(path)]
 
 
 def write_outcomes(path, rows):
@@ -375,9 +408,12 @@ def main():
     parser.add_argument("--tasks", nargs="+", default=training.TASKS)
     parser.add_argument("--perturbations", nargs="+", default=list(envs.PERTURBATIONS))
     parser.add_argument("--episodes", type=int, default=100, help="test episodes per cell")
+    parser.add_argument("--arm-episodes", type=int,
+                        help="test episodes per steered cell, the first of the test seeds (default: --episodes)")
     parser.add_argument("--validation", type=int, default=10, help="validation episodes per arm setting tried")
     parser.add_argument("--capture", type=int, default=32, help="pairs per (task, perturbation) in the dump")
     parser.add_argument("--nominal", type=int, default=16, help="clean inputs the latent Jacobians are averaged over")
+    parser.add_argument("--reach-pairs", type=int, default=32, help="paired first observations of the open-loop reach check")
     parser.add_argument("--layers", type=int, nargs="+", default=[1, 2], help="ActAdd / SubspaceActAdd layers tried")
     parser.add_argument("--gammas", type=float, nargs="+", default=[0.5, 1.0, 2.0], help="their strengths tried")
     parser.add_argument("--lqr-grid", type=lqr_setting, nargs="+", default=[(1.0, 1.0), (10.0, 1.0), (10.0, 100.0)],
@@ -395,7 +431,7 @@ def main():
     args = parser.parse_args()
     if args.smoke:
         args.models, args.tasks, args.perturbations = ["joint"], training.TASKS[:2], ["camera", "proprio"]
-        args.episodes, args.validation, args.capture, args.nominal = 3, 2, 10, 4
+        args.episodes, args.validation, args.capture, args.nominal, args.reach_pairs = 3, 2, 10, 4, 8
         args.layers, args.gammas, args.lqr_grid, args.pool, args.no_doc = [1], [1.0], [(1.0, 1.0)], 3, True
         args.horizon, args.gate_fpr = 40, 0.1  # 10 clean samples set a threshold at fpr >= 1/11
     started = time.time()

@@ -26,7 +26,7 @@ if run.returncode != 0:
     sys.exit(f"closed_loop_smoke: run.py --smoke exited {run.returncode}")
 results = json.loads((out / "results.json").read_text())
 failures = []
-for stage in ("evaluate", "capture", "analyze", "basis", "dynamics", "lqr", "select", "steer", "outcomes", "calibrate"):
+for stage in ("evaluate", "capture", "analyze", "basis", "reach", "dynamics", "lqr", "select", "steer", "outcomes", "calibrate"):
     if stage not in results["times"]:
         failures.append(f"stage {stage} did not run")
 tasks, perturbations = ["reach-v3", "button-press-topdown-v3"], ["camera", "proprio"]
@@ -37,6 +37,20 @@ if inspect.returncode != 0:
 for name in tasks + perturbations:
     if name not in inspect.stdout:
         failures.append(f"inspect {dump} does not list {name}")
+arms = {(c["task"], c["perturbation"], c["arm"]) for c in results["cells"]}
+for t in tasks:
+    for p in perturbations:
+        for arm in ("unsteered", "ActAdd (own)", "SubspaceActAdd", "WA-LQR", "ActAdd (gated)", "ActAdd (source's)"):
+            if (t, p, arm) not in arms:
+                failures.append(f"no {arm} cell for {t} / {p}")
+with open(out / "joint-dit-reach.csv", newline="") as f:
+    reach = list(csv.DictReader(f))
+own = {(r["perturbation"], r["task"]) for r in reach if r["source_task"] == r["task"]}
+if own != {(p, t) for p in perturbations for t in tasks}:
+    failures.append(f"reach: own-vector rows for {sorted(own)}")
+for r in reach:
+    if not float(r["reach_low"]) <= float(r["reach"]) <= float(r["reach_high"]) or int(r["pairs"]) != 8:
+        failures.append(f"reach: row {r} is not a value inside its interval over 8 pairs")
 with open(out / "joint-dit-outcomes.csv", newline="") as f:
     outcomes = list(csv.DictReader(f))
 expected = {(p, s, t) for p in perturbations for s in tasks for t in tasks}

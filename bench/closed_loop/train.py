@@ -34,7 +34,14 @@ import policy as policies  # noqa: E402
 TASKS = ["reach-v3", "button-press-topdown-v3", "drawer-close-v3", "door-open-v3", "window-open-v3", "window-close-v3"]
 HORIZON, CHUNK = 150, 8
 EVERY, ACTION_NOISE = 2, 0.3  # a training sample every 2 steps; DART noise on the executed expert actions
-DEMOS, ITERATIONS, BATCH = 40, 6000, 64
+DEMOS, ITERATIONS, BATCH = 40, 10000, 64
+# reach-v3 needs its goal within 5 cm from the proprio's goal xyz alone: at 40 demos both models reached
+# 0.79-0.84 clean (100 probe episodes), below the 0.90 the benchmark asks, so it gets 4x the demos.
+DEMO_FACTOR = {"reach-v3": 4}
+
+
+def demos_of(name, demos):
+    return demos * DEMO_FACTOR.get(name, 1)
 LEARNING_RATE = 2e-3  # AdamW under a one-cycle schedule peaking here
 
 
@@ -47,9 +54,10 @@ def collect(tasks, demos, pool):
     data = []
     for index, name in enumerate(tasks):
         task = pool.get(name) or envs.Task(name, 1)
-        image, proprio, actions, rate = envs.expert_demos(task, range(100000, 100000 + demos), HORIZON, CHUNK,
+        count = demos_of(name, demos)
+        image, proprio, actions, rate = envs.expert_demos(task, range(100000, 100000 + count), HORIZON, CHUNK,
                                                           every=EVERY, action_noise=ACTION_NOISE)
-        print(f"train: {name}: {demos} expert demos, expert success {rate:.2f}, {len(image)} chunks", flush=True)
+        print(f"train: {name}: {count} expert demos, expert success {rate:.2f}, {len(image)} chunks", flush=True)
         data.append((image, proprio, actions, np.full(len(image), index)))
     return [np.concatenate(parts) for parts in zip(*data)]
 
@@ -80,7 +88,7 @@ def train(architecture, tasks, *, seed=0, demos=DEMOS, iterations=ITERATIONS, ba
         if step % 500 == 0 or step == iterations - 1:
             log(f"train: {architecture} step {step} loss {loss.item():.4f} ({time.time() - started:.0f} s)")
     model.eval()
-    return {"architecture": architecture, "tasks": tasks, "seed": seed, "demos": demos, "iterations": iterations,
+    return {"architecture": architecture, "tasks": tasks, "seed": seed, "demos": demos, "demo_factor": dict(DEMO_FACTOR), "iterations": iterations,
             "batch": batch, "learning_rate": LEARNING_RATE, "proprio_mean": mean, "proprio_std": std, "state_dict": model.state_dict(),
             "seconds_collect": collected, "seconds_total": time.time() - started, "horizon": HORIZON, "chunk": CHUNK,
             "every": EVERY, "action_noise": ACTION_NOISE}
@@ -119,7 +127,7 @@ def main():
 def cached_demos(tasks, demos):
     """collect()'s arrays, kept in build/closed_loop-demos/ per setting so that a second architecture (or a
     regeneration check) trains on the same demos without rendering them again."""
-    key = f"{'+'.join(tasks)}-{demos}-{HORIZON}-{CHUNK}-{EVERY}-{ACTION_NOISE}"
+    key = f"{'+'.join(f'{t}x{demos_of(t, demos)}' for t in tasks)}-{HORIZON}-{CHUNK}-{EVERY}-{ACTION_NOISE}"
     path = HERE.parent.parent / "build" / "closed_loop-demos" / f"{hashlib.sha1(key.encode()).hexdigest()[:16]}.npz"
     if path.exists():
         with np.load(path) as f:

@@ -13,6 +13,7 @@ From PyTorch to a dump and back (pure Python: numpy, h5py; torch for the hooks):
   WALQR(bases, gains) / read_gains  WA-LQR: the `lqr` command's gains per block, timestep and action chunk
   latent_jacobians, linearity, write_dynamics   WA-LQR's latent maps A~ by JVPs, Fig. 6a, the dynamics file
   action_reach(model, clean, perturbed, steering)  the share of a perturbation's action error a steer removes
+  write_reach_table(path, rows) / ReachRow  those shares as the CSV predict --reach reads
   Gated(controller, gates) / Gate   a correction applied only to samples whose contrast coordinate says perturbed
   sequential_vectors(model, clean, perturbed, layers)  ActAdd vectors for several layers, each measured with the earlier applied
   Trajectory(blocks)               a sampler run's block outputs and arguments: states and stage maps
@@ -58,6 +59,8 @@ _LAZY = {
     "action_reach": "reach",
     "reach_from_actions": "reach",
     "ActionReach": "reach",
+    "ReachRow": "reach_table",
+    "write_reach_table": "reach_table",
     "Gated": "gating",
     "Gate": "gating",
     "sequential_vectors": "sequential",
