@@ -1,4 +1,5 @@
 """docs/closed-loop.md from run.py's results (written to a temporary name, then renamed)."""
+import math
 import pathlib
 import sys
 
@@ -9,6 +10,62 @@ ARMS = ("ActAdd (own)", "SubspaceActAdd", "WA-LQR", "ActAdd (gated)")
 
 def _rate(row):
     return f"{row['success']:.2f} [{row['low']:.2f}, {row['high']:.2f}]"
+
+
+def _gain(on, base):
+    """(gain, Newcombe's 95% interval low end) of an arm's cell over the unsteered cell of the same seeds."""
+    d = on["success"] - base["success"]
+    return d, d - math.hypot(on["success"] - on["low"], base["high"] - base["success"])
+
+
+def _measured(on, base):
+    gain, low = _gain(on, base)
+    return gain >= 0.2 and low > 0
+
+
+def _controllers(args, info, cells):
+    """Each controller's verdict beside its measured gain and its clean cost, per (task, perturbation)."""
+    verdicts = {(v["perturbation"], v["task"]): v for v in (info.get("verdicts_reach") or info.get("verdicts") or [])}
+    if not verdicts:
+        return []
+    seeds = "unsteered (arm seeds)" if any(c["arm"] == "unsteered (arm seeds)" for c in cells) else "unsteered"
+
+    def cell(task, p, arm, steered_for=None):
+        return next((c for c in cells if c["task"] == task and c["perturbation"] == p and c["arm"] == arm
+                     and c.get("steered_for") == steered_for), None)
+
+    lines = ["### Verdicts per controller beside each arm's gain", "",
+             "Verdicts from `predict_verdicts.csv` (with `--reach` where it ran); gain = arm − unsteered on the same "
+             "test seeds, with Newcombe's 95% interval low end; clean cost = unsteered clean − the arm on clean "
+             "episodes. An arm counts as measured steerable where its gain is ≥ 0.20 with the interval above 0.", "",
+             "| perturbation | task | ActAdd verdict | ActAdd gain | clean cost | subspace verdict | SubspaceActAdd gain | "
+             "WA-LQR gain | WA-LQR clean cost | gated gain | gated clean cost |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    scores = {"ActAdd": [], "subspace (WA-LQR)": [], "subspace (SubspaceActAdd)": []}
+    for task in args.tasks:
+        clean = cell(task, "clean", seeds)
+        for p in args.perturbations:
+            v, base = verdicts.get((p, task)), cell(task, p, seeds)
+            arms = {a: (cell(task, p, a, p), cell(task, "clean", a, p)) for a in ARMS}
+            if v is None or base is None or any(on is None or off is None for on, off in arms.values()):
+                continue
+
+            def gain(arm):
+                g, low = _gain(arms[arm][0], base)
+                return f"{g:+.2f} ({low:+.2f})"
+
+            def cost(arm):
+                return f"{clean['success'] - arms[arm][1]['success']:+.2f}"
+
+            actadd, subspace = v["actadd_verdict"], v["subspace_verdict"]
+            scores["ActAdd"].append((actadd == "steerable") == _measured(arms["ActAdd (own)"][0], base))
+            scores["subspace (WA-LQR)"].append((subspace == "steerable") == _measured(arms["WA-LQR"][0], base))
+            scores["subspace (SubspaceActAdd)"].append((subspace == "steerable") == _measured(arms["SubspaceActAdd"][0], base))
+            lines.append(f"| {p} | {task} | {actadd} | {gain('ActAdd (own)')} | {cost('ActAdd (own)')} | {subspace} | "
+                         f"{gain('SubspaceActAdd')} | {gain('WA-LQR')} | {cost('WA-LQR')} | {gain('ActAdd (gated)')} | "
+                         f"{cost('ActAdd (gated)')} |")
+    lines += [""] + [f"Agreement of the {name} verdict with its arm measured steerable: {sum(s)}/{len(s)} cells "
+                     f"({100 * sum(s) / len(s):.0f}%)." for name, s in scores.items() if s]
+    return lines + [""]
 
 
 def _settings(row):
@@ -51,10 +108,14 @@ def _success_table(args, cells, task):
     lines = [f"#### {task}", "",
              "| perturbation | unsteered | " + " | ".join(f"{a}: perturbed | {a}: clean" for a in ARMS) + " |",
              "|---|---|" + "---|---|" * len(ARMS)]
-    clean = [c for c in cells if c["task"] == task and c["perturbation"] == "clean" and c["arm"] == "unsteered"]
-    lines.append(f"| clean | {_rate(clean[0])} |" + " |" * (2 * len(ARMS)))
+    def unsteered(p):
+        rates = [_rate(c) for c in cells if c["task"] == task and c["perturbation"] == p and c["arm"] == "unsteered"]
+        paired = [_rate(c) for c in cells if c["task"] == task and c["perturbation"] == p and c["arm"] == "unsteered (arm seeds)"]
+        return rates[0] + (f"; {paired[0]} on the arms' seeds" if paired else "")
+
+    lines.append(f"| clean | {unsteered('clean')} |" + " |" * (2 * len(ARMS)))
     for p in args.perturbations:
-        row = [p, _rate(next(c for c in cells if c["task"] == task and c["perturbation"] == p and c["arm"] == "unsteered"))]
+        row = [p, unsteered(p)]
         for arm in ARMS:
             steered = [c for c in cells if c["task"] == task and c["arm"] == arm and c.get("steered_for") == p]
             on = next(c for c in steered if c["perturbation"] == p)
@@ -93,7 +154,7 @@ def _verdicts(info):
         for o in rows:
             gain = float(o["gain"])
             interval = f" [{float(o['gain_low']):+.2f}, {float(o['gain_high']):+.2f}]" if "gain_low" in o else ""
-            measured = "steerable" if o["measured_steerable"] == "true" else "not steerable"
+            measured = {"true": "steerable", "false": "not steerable"}.get(o.get("measured_steerable", ""), "—")
             lines.append(f"| {o['perturbation']} | {o['source_task']} → {o['target_task']} | "
                          + " | ".join(o[f"{p}_verdict"] for p in predictors)
                          + f" | {gain:+.2f}{interval} | {measured} |")
@@ -148,6 +209,7 @@ def write(path, args, results):
         for task in args.tasks:
             lines += _success_table(args, cells, task)
         lines += _bars(args, cells)
+        lines += _controllers(args, info, cells)
         lines += _verdicts(info)
     lines += ["## Time per stage (seconds, this machine, 2 cores shared)", "", "| stage | s |", "|---|---|"]
     for stage, seconds in results["times"].items():

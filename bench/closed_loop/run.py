@@ -48,6 +48,7 @@ import wamsep  # noqa: E402
 
 CAPTURE, NOMINAL, REACH, VALIDATION, TEST = 200000, 250000, 260000, 300000, 400000
 STEERED_ARMS = ("actadd", "subspace", "walqr")
+ARM_SEEDS = "unsteered (arm seeds)"
 ARM_NAMES = {"actadd": "ActAdd (own)", "subspace": "SubspaceActAdd", "walqr": "WA-LQR", "source": "ActAdd (source's)",
              "gated": "ActAdd (gated)"}
 
@@ -301,6 +302,10 @@ class Bench:
                 for s in self.sources(groups, p, t, args.tasks):
                     plan.append((t, p, "source", {**own, "source": s}, p))
         outcomes = self.episodes([self.job(t, test, condition, arm) for t, p, _, arm, condition in plan])
+        if len(test) < args.episodes:  # the unsteered rate on the seeds the arms ran on, beside the full one
+            for t in args.tasks:
+                for p in [None, *args.perturbations]:
+                    self.cell(results, name, t, p, ARM_SEEDS, unsteered[t, p][:len(test)])
         for (t, p, kind, arm, condition), s in zip(plan, outcomes):
             extra = {k: v for k, v in arm.items() if k not in ("kind", "gains", "perturbation", "dump")}
             self.cell(results, name, t, condition, ARM_NAMES[kind], s, steered_for=p, **extra)
@@ -322,6 +327,7 @@ class Bench:
                 info["calibration" + suffix] = read_csv(calibrated / "predict_calibration.csv")
                 info["outcome_rows" + suffix] = read_csv(calibrated / "predict_outcomes.csv")
                 info["predictors" + suffix] = read_csv(calibrated / "predict_predictors.csv")
+                info["verdicts" + suffix] = read_csv(calibrated / "predict_verdicts.csv")
             elif "are all equal" in result.stderr:  # e.g. every gain 0 (the smoke test's few episodes)
                 info["calibration" + suffix], info["calibration_error" + suffix] = [], result.stderr.strip()
                 self.log(f"run: {name}: no calibration: {result.stderr.strip()}")

@@ -4,7 +4,7 @@
 # missing; .ci/setup installs it. bit_identity and errors test the compiled extension. OMP_NUM_THREADS=1:
 # torch's intra-op threads spun against ctest -j2's other test (python_walqr_end_to_end took 77 s in the
 # full suite with two, 20 s with one).
-set(tests package api dump_writer interrupted_capture full_disk untrusted_files capture clients steering dynamics walqr walqr_end_to_end reach gating sequential steering_checks dynamics_figures readme_pytorch docs install)
+set(tests package api dump_writer interrupted_capture full_disk untrusted_files capture clients steering dynamics walqr walqr_end_to_end reach reach_verdicts gating sequential steering_checks dynamics_figures readme_pytorch docs install)
 if(WAM_BUILD_PYTHON)
   list(PREPEND tests bit_identity errors paired_contrast)
 endif()
