@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "analysis/reach_verdicts.hpp"
 #include "analysis/transfer_tables.hpp"
 #include "wamsep/pairwise.hpp"
 #include "io/result_table.hpp"
@@ -54,11 +55,21 @@ struct ControllerVerdict {
   VerdictCell subspace_cell;
   // Cells where the hinge or the contrast beats chance (what carries the perturbation).
   std::vector<VerdictCell> significant_cells;
+  // The activation-only ActAdd verdicts (own, by transfer): actadd and transfer before join_reach.
+  bool actadd_activation = false, transfer_activation = false;
+  // The steers replayed on the model that join_reach used (own vector; the transfer source's).
+  bool actadd_reach_known = false, transfer_reach_known = false;
+  ReachMeasure actadd_reach, transfer_reach;
 };
 
 std::vector<ControllerVerdict> controller_verdicts(const io::DumpSet& dumps, const std::vector<TaskGroup>& groups,
                                                    const PairwiseRun& run, const std::vector<TransferLink>& links,
                                                    const VerdictOptions& options);
+
+// Joins measured reach to the verdicts (analysis/reach_verdicts.hpp): where the task's own steer (at
+// the ActAdd cell's layer when measured there) or its transfer source's was replayed, that ActAdd
+// verdict also needs test_reach to pass, and its reason says what the replay found.
+void join_reach(std::vector<ControllerVerdict>& verdicts, const std::vector<ReachMeasure>& measures, const ReachOptions& options);
 
 // One row per target task: both verdicts, their reasons and cells (OUT_verdicts.csv).
 io::ResultTable verdict_table(const std::vector<ControllerVerdict>& verdicts);

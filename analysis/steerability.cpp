@@ -156,4 +156,30 @@ std::vector<GroupPrediction> predict_groups(const std::vector<SteeringCase>& cas
   return predictions;
 }
 
+namespace {
+
+// Wilson's score interval of a success rate over n trials.
+std::pair<double, double> wilson(double rate, double n, double z) {
+  const double z2 = z * z, centre = (rate + z2 / (2 * n)) / (1 + z2 / n);
+  const double half = z / (1 + z2 / n) * std::sqrt(rate * (1 - rate) / n + z2 / (4 * n * n));
+  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+}
+
+}  // namespace
+
+GainInterval gain_interval(double success_steered, double n_steered, double success_unsteered, double n_unsteered, double z) {
+  const double gain = success_steered - success_unsteered;
+  if (!(n_steered > 0) || !(n_unsteered > 0)) return {gain, gain};
+  const auto [ls, us] = wilson(success_steered, n_steered, z);
+  const auto [lu, uu] = wilson(success_unsteered, n_unsteered, z);
+  return {gain - std::hypot(success_steered - ls, uu - success_unsteered),
+          gain + std::hypot(us - success_steered, success_unsteered - lu)};
+}
+
+bool measured_steerable(const Outcome& outcome, double threshold) {
+  const double gain = outcome.success_steered - outcome.success_unsteered;
+  if (!(gain >= threshold)) return false;
+  return !(outcome.n_trials > 0) || gain_interval(outcome.success_steered, outcome.n_trials, outcome.success_unsteered, outcome.n_trials).low > 0;
+}
+
 }  // namespace wam::analysis

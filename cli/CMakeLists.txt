@@ -2,7 +2,7 @@
 # MPI CLI (tests/wam-separability-mpi, or wam-separability itself with -DWAM_MPI=ON) shares them.
 wam_own_view(wam_cli cli root)
 add_library(wam_cli_objects OBJECT
-  analyze_command.cpp basis_command.cpp calibration.cpp verdict_output.cpp child_process.cpp command.cpp contained_open.cpp deprecated_options.cpp dynamics_command.cpp
+  analyze_command.cpp basis_command.cpp calibration.cpp verdict_output.cpp reach_input.cpp child_process.cpp command.cpp contained_open.cpp deprecated_options.cpp dynamics_command.cpp
   figure_renderer.cpp inspect_command.cpp lqr_command.cpp metric_options.cpp name_suggestion.cpp option_groups.cpp option_lists.cpp output_option.cpp
   overlap_command.cpp
   rank_inputs.cpp rank_output.cpp

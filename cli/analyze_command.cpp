@@ -69,7 +69,7 @@ int run_analyze(const std::vector<std::string>& args) {
   po::variables_map values;
   if (!parse_options("analyze", "FILE... -o DIR [options]", options, "files", args, values)) return kExitOk;
   const auto rule = grouping_rule(summary_name, threshold, link, metric);
-  verdict.check();
+  verdict.prepare();
   verdict.options.alpha = metric.alpha;
   check_output_option(output, OutputKind::folder);
   // Before any work: a run asked for figures that cannot have them stops here.
@@ -115,7 +115,7 @@ int run_analyze(const std::vector<std::string>& args) {
     add_pairwise_outputs(set, prefix + "pairwise", pairwise, metric.metadata("pairwise", sweep.record));
     set.csv_and_json(prefix + "groups", grouping_rows, grouping_metadata(metric.metadata("groups", sweep.record), rule));
     add_prediction_outputs(set, prefix + "predict", prediction_rows,
-                           prediction_metadata(metric.metadata("predict", sweep.record), threshold, metric.alpha),
+                           verdict.with_options(prediction_metadata(metric.metadata("predict", sweep.record), threshold, metric.alpha)),
                            calibration ? &*calibration : nullptr, &steering.table);
   };
 

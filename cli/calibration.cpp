@@ -76,9 +76,8 @@ void calibrate_predictors(const std::vector<analysis::Outcome>& outcomes, const 
     for (const auto& o : outcomes) {
       const auto it = p.cases.find({o.model, o.perturbation, o.source_task, o.target_task});
       if (it == p.cases.end()) continue;
-      const double gain = o.success_steered - o.success_unsteered;
-      values.push_back(it->second.value), gains.push_back(gain);
-      row.agree += it->second.steerable == (gain >= c.gain_threshold);
+      values.push_back(it->second.value), gains.push_back(o.success_steered - o.success_unsteered);
+      row.agree += it->second.steerable == analysis::measured_steerable(o, c.gain_threshold);
     }
     row.n = values.size();
     try {
@@ -102,9 +101,25 @@ void calibrate_predictors(const std::vector<analysis::Outcome>& outcomes, const 
   t.add("pearson_r", "Pearson r of its value with the gain (0 where undefined: see caveat)", r);
   t.add("spearman_rho", "Spearman rho of its value with the gain", rho);
   t.add("loo_rmse", "leave-one-out RMSE of the least-squares line gain = a + b * value", rmse);
-  t.add("agree", "outcomes where its verdict (steerable or not) matches gain >= gain_threshold", agree);
+  t.add("agree", "outcomes where its verdict (steerable or not) matches the measured one (measured_steerable)", agree);
   t.add("agreement", "agree / n", share);
   t.add("caveat", "why chance could give the correlation, or why there is none; else empty", caveat);
+}
+
+// Each predictor's value and verdict beside every outcome ("no value": a case it makes no claim on).
+void add_predictor_columns(const std::vector<analysis::Outcome>& outcomes, const std::vector<Predictor>& predictors,
+                           io::ResultTable& points) {
+  for (const auto& p : predictors) {
+    std::vector<double> value;
+    std::vector<std::string> verdict;
+    for (const auto& o : outcomes) {
+      const auto it = p.cases.find({o.model, o.perturbation, o.source_task, o.target_task});
+      value.push_back(it == p.cases.end() ? 0.0 : it->second.value);
+      verdict.push_back(it == p.cases.end() ? "no value" : it->second.steerable ? "steerable" : "not steerable");
+    }
+    points.add(p.name + "_value", "the " + p.name + " predictor's value (0 where its verdict is 'no value')", value);
+    points.add(p.name + "_verdict", "the " + p.name + " predictor's verdict", verdict);
+  }
 }
 
 }  // namespace
@@ -117,7 +132,8 @@ Calibration calibrate(const std::vector<analysis::SteeringCase>& pairs, const st
   calibration.outcomes_path = outcomes_path;
   calibration.alpha = alpha;
   std::vector<std::string> model, perturbation, source, target;
-  std::vector<double> hinge, unsteered, steered, gain, trials;
+  std::vector<double> hinge, unsteered, steered, gain, trials, gain_low, gain_high;
+  std::vector<bool> measured;
   std::vector<std::string> model_order;
   std::map<std::string, std::pair<std::vector<double>, std::vector<double>>> by_model;
   bool has_trials = false;
@@ -133,6 +149,9 @@ Calibration calibrate(const std::vector<analysis::SteeringCase>& pairs, const st
     model.push_back(o.model), perturbation.push_back(o.perturbation), source.push_back(o.source_task), target.push_back(o.target_task);
     hinge.push_back(it->second), unsteered.push_back(o.success_unsteered), steered.push_back(o.success_steered), gain.push_back(g);
     trials.push_back(o.n_trials), has_trials = has_trials || o.n_trials > 0;
+    const auto interval = analysis::gain_interval(o.success_steered, o.n_trials, o.success_unsteered, o.n_trials);
+    gain_low.push_back(interval.low), gain_high.push_back(interval.high);
+    measured.push_back(analysis::measured_steerable(o, gain_threshold));
     if (!by_model.count(o.model)) model_order.push_back(o.model);
     by_model[o.model].first.push_back(it->second);
     by_model[o.model].second.push_back(g);
@@ -152,7 +171,16 @@ Calibration calibrate(const std::vector<analysis::SteeringCase>& pairs, const st
   points.add("success_unsteered", "success rate without steering (from the outcomes file)", unsteered);
   points.add("success_steered", "success rate with steering (from the outcomes file)", steered);
   points.add("gain", "success_steered - success_unsteered", gain);
-  if (has_trials) points.add("n_trials", "trials behind each success rate (from the outcomes file)", trials);
+  if (has_trials) {
+    points.add("n_trials", "trials behind each success rate (from the outcomes file)", trials);
+    points.add("gain_low", "the gain's 95 % interval, low end (Newcombe's hybrid score interval; gain where n_trials is 0)", gain_low);
+    points.add("gain_high", "the gain's 95 % interval, high end", gain_high);
+  }
+  points.add("measured_steerable",
+             has_trials ? "gain >= gain_threshold and its 95 % interval above 0: what each verdict is scored against"
+                        : "gain >= gain_threshold (no n_trials: no interval): what each verdict is scored against",
+             measured);
+  add_predictor_columns(outcomes, predictors, points);
   calibration.statistics = statistics_table(calibration.rows);
   return calibration;
 }
@@ -182,7 +210,8 @@ std::string predictor_calibration_text(const Calibration& calibration, bool mark
                    p.correlated ? fmt::format("{:.4f}", p.report.loo_rmse) : "-",
                    fmt::format("{}/{} ({:.0f} %)", p.agree, p.n, p.n ? 100.0 * static_cast<double>(p.agree) / static_cast<double>(p.n) : 0.0),
                    p.meaning, p.caveat.empty() ? "-" : p.caveat});
-  return fmt::format("every predictor on the same outcomes (a verdict agrees where steerable <=> gain >= {}):\n{}",
+  return fmt::format("every predictor on the same outcomes (a verdict agrees where steerable <=> gain >= {} and, where the "
+                     "outcomes give n_trials, the gain's 95 % interval lies above 0):\n{}",
                      calibration.gain_threshold, table.render(markdown));
 }
 

@@ -36,7 +36,7 @@ inline constexpr double kDefaultGainThreshold = 0.2;
 struct PredictorCalibration {
   std::string name, meaning;
   analysis::CorrelationReport report;  // value against gain
-  std::size_t agree = 0, n = 0;        // verdict == (gain >= gain_threshold)
+  std::size_t agree = 0, n = 0;        // verdict == analysis::measured_steerable
   std::string caveat;                  // correlation_caveat, or why no correlation
   bool correlated = false;
 };
@@ -45,7 +45,9 @@ struct Calibration {
   std::string outcomes_path;
   double alpha = 0.05;
   std::vector<CalibrationRow> rows;  // per model (several models, >= 3 cases each), then pooled
-  io::ResultTable points;            // model, perturbation, source_task, target_task, hinge_loss, success_*, gain[, n_trials]
+  // model, perturbation, source_task, target_task, hinge_loss, success_*, gain[, n_trials, gain_low, gain_high],
+  // measured_steerable, and each predictor's <name>_value and <name>_verdict
+  io::ResultTable points;
   io::ResultTable statistics;        // one row per CalibrationRow
   // Every predictor side by side on the same outcomes (empty without predictors).
   double gain_threshold = kDefaultGainThreshold;

@@ -87,7 +87,7 @@ int run_predict(const std::vector<std::string>& args) {
   if (!parse_options("predict", "[FILE...] [--cases CSV] [--outcomes CSV] [options]", options, "files", args, values))
     return kExitOk;
   auto rule = grouping_rule(summary_name, threshold, link, metric);
-  verdict.check();
+  verdict.prepare();
   verdict.options.alpha = metric.alpha;
 
   const std::vector<std::string> suffixes = {".csv", ".json", "_calibration.csv", "_outcomes.csv", "_predictors.csv", "_verdicts.csv"};
@@ -121,7 +121,7 @@ int run_predict(const std::vector<std::string>& args) {
                                                         {"explicit_group_cases", static_cast<std::int64_t>(partial_cases)}};
       const auto table = prediction_table(predictions);
       io::OutputSet set;
-      add_prediction_outputs(set, output, table, prediction_metadata(metadata, threshold, metric.alpha),
+      add_prediction_outputs(set, output, table, verdict.with_options(prediction_metadata(metadata, threshold, metric.alpha)),
                              calibration ? &*calibration : nullptr, steering ? &steering->table : nullptr);
       set.write();
     }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <fmt/format.h>
 
+#include "cli/reach_input.hpp"
 #include "cli/text_table.hpp"
 #include "io/printable_text.hpp"
 #include "wamsep/error.hpp"
@@ -20,7 +21,16 @@ void VerdictCli::add_to(po::options_description& o) {
       "min-explained", number_value(&options.min_explained),
       "share of the contrasts' energy a basis of k directions must hold (subspace / WA-LQR verdict and advice; default 0.9)")(
       "gain-threshold", number_value(&gain_threshold),
-      "with --outcomes: an outcome counts as steerable where its gain is >= this (default 0.2)");
+      "with --outcomes: an outcome counts as steerable where its gain is >= this and, with n_trials, its 95 % interval lies "
+      "above 0 (default 0.2)")(
+      "reach", po::value(&reach_path),
+      "a CSV of steers replayed on the model (wamsep.write_reach_table: the share of the action error each removes); where "
+      "a task's steer was replayed, its ActAdd verdict also needs the replay to pass --min-reach and --max-clean-change")(
+      "min-reach", number_value(&reach_options.min_reach),
+      "with --reach: the smallest low end of the reach interval called steerable (default 0.5)")(
+      "max-clean-change", number_value(&reach_options.max_clean_change),
+      "with --reach: the largest high end of the clean change interval (clean actions moved, in units of the action error; "
+      "default 0.5)");
 }
 
 PredictorChoice VerdictCli::choice() const {
@@ -40,6 +50,28 @@ void VerdictCli::check() const {
     throw UsageError(fmt::format("--min-explained: expected a number in (0, 1], got {}", o.min_explained));
   if (!(gain_threshold >= -1 && gain_threshold <= 1))
     throw UsageError(fmt::format("--gain-threshold: expected a number in [-1, 1], got {}", gain_threshold));
+  if (!(reach_options.min_reach >= -1 && reach_options.min_reach <= 1))
+    throw UsageError(fmt::format("--min-reach: expected a number in [-1, 1], got {}", reach_options.min_reach));
+  if (!(reach_options.max_clean_change >= 0))
+    throw UsageError(fmt::format("--max-clean-change: expected a number >= 0, got {}", reach_options.max_clean_change));
+}
+
+void VerdictCli::prepare() {
+  check();
+  if (!reach_path.empty()) reach = read_reach(reach_path);
+}
+
+io::Metadata VerdictCli::with_options(io::Metadata metadata) const {
+  metadata.emplace_back("predictor", predictor);
+  metadata.emplace_back("min_consistency", options.min_consistency);
+  metadata.emplace_back("max_residual", options.max_residual);
+  metadata.emplace_back("min_explained", options.min_explained);
+  metadata.emplace_back("reach", reach_path.empty() ? std::string("none") : reach_path);
+  if (!reach_path.empty()) {
+    metadata.emplace_back("min_reach", reach_options.min_reach);
+    metadata.emplace_back("max_clean_change", reach_options.max_clean_change);
+  }
+  return metadata;
 }
 
 namespace {
@@ -62,6 +94,11 @@ SteeringVerdicts steering_verdicts(const io::DumpSet& dumps, const std::vector<a
   out.links = analysis::transfer_links(out.transfer_rows, cli.options.alpha, cli.options.max_residual);
   out.groups = analysis::transfer_groups(out.links);
   out.verdicts = analysis::controller_verdicts(dumps, groups, run, out.links, cli.options);
+  if (!cli.reach_path.empty()) {
+    out.reach = cli.reach;
+    out.reach_options = cli.reach_options;
+    analysis::join_reach(out.verdicts, out.reach, cli.reach_options);
+  }
   out.table = analysis::verdict_table(out.verdicts);
   const PredictorChoice choice = cli.choice();
   std::vector<std::string> hinge_verdict, verdict;
@@ -88,9 +125,11 @@ SteeringVerdicts steering_verdicts(const io::DumpSet& dumps, const std::vector<a
                    v.subspace ? fmt::format("steerable (k = {}, layer {})", v.subspace_cell.k, v.subspace_cell.layer) : v.subspace_verdict,
                    hinge_verdict[i]});
   }
-  out.text = fmt::format("verdicts per controller (headline: --predictor {}; activation-only: a consistent contrast is necessary, "
-                         "not sufficient, so check that the steer reaches the actions with the model before deploying it):\n{}",
-                         cli.predictor, table.render(markdown));
+  out.text = fmt::format("verdicts per controller (headline: --predictor {}; {}):\n{}", cli.predictor,
+                         cli.reach_path.empty() ? "activation-only: a consistent contrast is necessary, not sufficient, so check that "
+                                                  "the steer reaches the actions with the model before deploying it"
+                                                : "with --reach " + cli.reach_path + ": ActAdd also needs the replayed steer to reach the actions",
+                         table.render(markdown));
   out.text += "\nreasons:\n";
   for (const auto& v : out.verdicts)
     out.text += fmt::format("- {} / {} / {}: ActAdd: {}; transfer: {}; subspace: {}\n", io::printable(v.model), io::printable(v.perturbation),
@@ -128,14 +167,31 @@ std::vector<Predictor> outcome_predictors(const std::vector<analysis::SteeringCa
       if (v.model == model && v.perturbation == perturbation && v.task == task) return &v;
     return nullptr;
   };
-  for (const auto& v : verdicts->verdicts) contrast.cases[{v.model, v.perturbation, v.task, v.task}] = {v.actadd_cell.consistency, v.actadd};
+  for (const auto& v : verdicts->verdicts)
+    contrast.cases[{v.model, v.perturbation, v.task, v.task}] = {v.actadd_cell.consistency, v.actadd_activation};
   for (const auto& l : verdicts->links) {
     const auto* source = find(l.model, l.perturbation, l.source);
     if (!source) continue;
     const double cos = std::max(l.cosine, 0.0);
-    contrast.cases[{l.model, l.perturbation, l.source, l.target}] = {source->actadd_cell.consistency * cos * cos, source->actadd && l.links};
+    contrast.cases[{l.model, l.perturbation, l.source, l.target}] = {source->actadd_cell.consistency * cos * cos,
+                                                                    source->actadd_activation && l.links};
   }
   predictors.push_back(std::move(contrast));
+  if (verdicts->reach.empty()) return predictors;
+  Predictor reach{"reach",
+                  "the replayed steer's reach (--reach) where it was measured; steerable where the activation verdict holds and the "
+                  "replay passes --min-reach and --max-clean-change",
+                  {}};
+  for (const auto& v : verdicts->verdicts)
+    if (v.actadd_reach_known) reach.cases[{v.model, v.perturbation, v.task, v.task}] = {v.actadd_reach.reach, v.actadd};
+  for (const auto& l : verdicts->links) {
+    const auto* source = find(l.model, l.perturbation, l.source);
+    const auto* m = analysis::find_reach(verdicts->reach, l.model, l.perturbation, l.source, l.target, l.layer);
+    if (!source || !m || l.source == l.target) continue;
+    const bool steer = source->actadd_activation && l.links && analysis::test_reach(*m, verdicts->reach_options).passes;
+    reach.cases[{l.model, l.perturbation, l.source, l.target}] = {m->reach, steer};
+  }
+  predictors.push_back(std::move(reach));
   return predictors;
 }
 

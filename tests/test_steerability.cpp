@@ -1,5 +1,6 @@
 // Steerability statistics against scipy, the prediction rule, and the predict command's inputs.
 #include <catch2/catch.hpp>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -225,4 +226,23 @@ TEST_CASE("predict --outcomes writes its calibration per model and pooled to OUT
   CHECK(unmatched.exit_code == 1);
   CHECK(unmatched.err.find("no hinge loss") != std::string::npos);
   CHECK_FALSE(std::filesystem::exists(dir + "/pred.csv"));
+}
+
+TEST_CASE("a measured gain's interval is Newcombe's hybrid score interval, and steerable needs it above 0", "[steerability]") {
+  // Newcombe (1998), Statistics in Medicine 17:873, Table II: 56/70 - 48/80 by method 10 is [0.0524, 0.3339];
+  // 9/10 - 3/10 is [0.1705, 0.8090].
+  const auto a = analysis::gain_interval(56.0 / 70.0, 70, 48.0 / 80.0, 80);
+  CHECK(a.low == Approx(0.0524).margin(5e-5));
+  CHECK(a.high == Approx(0.3339).margin(5e-5));
+  const auto b = analysis::gain_interval(0.9, 10, 0.3, 10);
+  CHECK(b.low == Approx(0.1705).margin(5e-5));
+  CHECK(b.high == Approx(0.8090).margin(5e-5));
+  const auto none = analysis::gain_interval(0.8, 0, 0.6, 0);  // no trials given: no interval
+  CHECK(none.low == Approx(0.2));
+  CHECK(none.high == Approx(0.2));
+  // Steerable: gain >= threshold and, with trials, the interval above 0.
+  CHECK(analysis::measured_steerable({"m", "p", "a", "a", 0.4, 0.8, 30}, 0.2));
+  CHECK_FALSE(analysis::measured_steerable({"m", "p", "a", "a", 0.4, 0.65, 5}, 0.2));  // +0.25 on 5 episodes: spans 0
+  CHECK(analysis::measured_steerable({"m", "p", "a", "a", 0.4, 0.65, 0}, 0.2));        // no trials: the gain alone
+  CHECK_FALSE(analysis::measured_steerable({"m", "p", "a", "a", 0.4, 0.55, 1000}, 0.2));
 }

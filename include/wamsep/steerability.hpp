@@ -27,6 +27,21 @@ struct Outcome {
   double n_trials = 0;  // 0 when not given
 };
 
+// The 95 % interval of a measured gain p_s - p_u (steered and unsteered success rates over n_s and
+// n_u episodes): Newcombe's (1998) hybrid score interval (his method 10), from the Wilson score
+// intervals of the two rates; for independent samples, so conservative for the paired seeds of a
+// benchmark. n_s or n_u <= 0: [gain, gain] (no interval known).
+struct GainInterval {
+  double low = 0, high = 0;
+};
+inline constexpr double kNormalQuantile975 = 1.959963984540054;
+GainInterval gain_interval(double success_steered, double n_steered, double success_unsteered, double n_unsteered,
+                           double z = kNormalQuantile975);
+
+// The outcome's own verdict: steerable when the gain is >= threshold and, with n_trials, its
+// interval (n_trials episodes each) lies above 0 (issue 29's "gain >= 0.2 with its interval above 0").
+bool measured_steerable(const Outcome& outcome, double threshold);
+
 // Below this many matched (hinge loss, gain) cases a correlation is reported with a warning beside
 // it: one case moves r a lot, and its p-value rests on the t-test's normality assumption.
 inline constexpr std::size_t kFewOutcomes = 10;

@@ -1,0 +1,49 @@
+#include "cli/reach_input.hpp"
+
+#include <fmt/format.h>
+#include <set>
+#include <tuple>
+
+#include "io/csv_reader.hpp"
+#include "io/printable_text.hpp"
+#include "wamsep/error.hpp"
+
+namespace wam::cli {
+
+std::vector<analysis::ReachMeasure> read_reach(const std::string& path) {
+  const auto csv = io::CsvTable::read(path);
+  csv.require({"model", "perturbation", "source_task", "task", "layer", "timesteps", "gamma", "pairs", "reach", "reach_low", "reach_high",
+               "clean_change", "clean_change_low", "clean_change_high"},
+              "--reach (wamsep.write_reach_table's columns)");
+  std::vector<analysis::ReachMeasure> measures;
+  std::set<std::tuple<std::string, std::string, std::string, std::string, int>> seen;
+  for (std::size_t r = 0; r < csv.rows(); ++r) {
+    analysis::ReachMeasure m;
+    m.model = csv.text(r, "model"), m.perturbation = csv.text(r, "perturbation");
+    m.source_task = csv.text(r, "source_task"), m.task = csv.text(r, "task");
+    m.layer = static_cast<int>(csv.number_in(r, "layer", 0, 1e9, "a block index", true));
+    m.timesteps = csv.text(r, "timesteps");
+    m.gamma = csv.number(r, "gamma");
+    m.pairs = static_cast<std::int64_t>(csv.number_in(r, "pairs", 1, 1e12, "a count of pairs >= 1", true));
+    // reach = 1 - residual / error can be below -1 when the steer makes the actions much worse
+    m.reach = csv.number_in(r, "reach", -1e12, 1, "a reach <= 1");
+    m.reach_low = csv.number_in(r, "reach_low", -1e12, 1, "a reach <= 1");
+    m.reach_high = csv.number_in(r, "reach_high", -1e12, 1, "a reach <= 1");
+    m.clean_change = csv.number_in(r, "clean_change", 0, 1e12, "a clean change >= 0");
+    m.clean_change_low = csv.number_in(r, "clean_change_low", 0, 1e12, "a clean change >= 0");
+    m.clean_change_high = csv.number_in(r, "clean_change_high", 0, 1e12, "a clean change >= 0");
+    if (!(m.reach_low <= m.reach && m.reach <= m.reach_high) || !(m.clean_change_low <= m.clean_change && m.clean_change <= m.clean_change_high))
+      throw InputError(fmt::format("{}: line {}: expected reach_low <= reach <= reach_high and the same for clean_change, got {} <= {} <= {} "
+                                   "and {} <= {} <= {}",
+                                   path, csv.line(r), m.reach_low, m.reach, m.reach_high, m.clean_change_low, m.clean_change,
+                                   m.clean_change_high));
+    if (!seen.insert({m.model, m.perturbation, m.source_task, m.task, m.layer}).second)
+      throw InputError(fmt::format("{}: line {}: the steer of model '{}', perturbation '{}', {} -> {} at layer {} is measured twice", path,
+                                   csv.line(r), io::printable(m.model), io::printable(m.perturbation), io::printable(m.source_task),
+                                   io::printable(m.task), m.layer));
+    measures.push_back(std::move(m));
+  }
+  return measures;
+}
+
+}  // namespace wam::cli
