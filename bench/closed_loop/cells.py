@@ -7,7 +7,7 @@ sampler's noise and the random corruptions). Each worker keeps its own simulator
 gains, made on first use: MuJoCo's EGL context is created in the process that renders, never forked.
 
 An arm is None (unsteered) or {"kind": "actadd" | "subspace", "perturbation": p, "source": task, "layer": l,
-"gamma": g} (the vectors of the job's "bases" file for perturbation p and the source task; the episodes
+"gamma": g[, "timesteps": [t, ...] (default: every timestep)]} (the vectors of the job's "bases" file for perturbation p and the source task; the episodes
 may run under another perturbation, or clean) or {"kind": "walqr", "perturbation": p, "gains": path} or
 {"kind": "gated", ...} (gated.py: ActAdd applied only to samples detected as perturbed).
 """
@@ -59,7 +59,7 @@ def controller(arm, job):
     if kind in ("actadd", "subspace"):
         make = wamsep.ActAdd if kind == "actadd" else wamsep.SubspaceActAdd
         c = make.from_bases(bases(job["bases"]), perturbation=arm["perturbation"], task=arm["source"],
-                            layers=[arm["layer"]], gamma=arm["gamma"])
+                            layers=[arm["layer"]], timesteps=arm.get("timesteps"), gamma=arm["gamma"])
         return c, lambda hooks, k: hooks.rollout()
     if kind == "walqr":
         c = wamsep.WALQR(bases(job["bases"]), arm["gains"])

@@ -5,7 +5,7 @@ import sys
 
 import envs
 
-ARMS = ("ActAdd (own)", "SubspaceActAdd", "WA-LQR", "ActAdd (gated)")
+ARMS = ("ActAdd (own)", "SubspaceActAdd", "WA-LQR", "ActAdd (gated)", "ActAdd (as advised)")
 
 
 def _rate(row):
@@ -38,8 +38,10 @@ def _controllers(args, info, cells):
              "Verdicts from `predict_verdicts.csv` (with `--reach` where it ran); gain = arm − unsteered on the same "
              "test seeds, with Newcombe's 95% interval low end; clean cost = unsteered clean − the arm on clean "
              "episodes. An arm counts as measured steerable where its gain is ≥ 0.20 with the interval above 0.", "",
-             "| perturbation | task | ActAdd verdict | ActAdd gain | clean cost | subspace verdict | SubspaceActAdd gain | "
-             "WA-LQR gain | WA-LQR clean cost | gated gain | gated clean cost |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| perturbation | task | ActAdd verdict | ActAdd gain | clean cost | as advised: gain | clean cost | subspace verdict | "
+             "SubspaceActAdd gain | WA-LQR gain | WA-LQR clean cost | gated gain | gated clean cost |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    advice = []  # where validated ActAdd is measured steerable: (advised gain >= 90% of it, its clean cost or the gate's <= 5 points)
     scores = {"ActAdd": [], "subspace (WA-LQR)": [], "subspace (SubspaceActAdd)": []}
     for task in args.tasks:
         clean = cell(task, "clean", seeds)
@@ -60,11 +62,21 @@ def _controllers(args, info, cells):
             scores["ActAdd"].append((actadd == "steerable") == _measured(arms["ActAdd (own)"][0], base))
             scores["subspace (WA-LQR)"].append((subspace == "steerable") == _measured(arms["WA-LQR"][0], base))
             scores["subspace (SubspaceActAdd)"].append((subspace == "steerable") == _measured(arms["SubspaceActAdd"][0], base))
-            lines.append(f"| {p} | {task} | {actadd} | {gain('ActAdd (own)')} | {cost('ActAdd (own)')} | {subspace} | "
+            if _measured(arms["ActAdd (own)"][0], base):
+                best = arms["ActAdd (own)"][0]["success"] - base["success"]
+                advised = arms["ActAdd (as advised)"][0]["success"] - base["success"]
+                costs = [clean["success"] - arms[a][1]["success"] for a in ("ActAdd (as advised)", "ActAdd (gated)")]
+                advice.append((advised >= 0.9 * best, min(costs) <= 0.05))
+            lines.append(f"| {p} | {task} | {actadd} | {gain('ActAdd (own)')} | {cost('ActAdd (own)')} | "
+                         f"{gain('ActAdd (as advised)')} | {cost('ActAdd (as advised)')} | {subspace} | "
                          f"{gain('SubspaceActAdd')} | {gain('WA-LQR')} | {cost('WA-LQR')} | {gain('ActAdd (gated)')} | "
                          f"{cost('ActAdd (gated)')} |")
     lines += [""] + [f"Agreement of the {name} verdict with its arm measured steerable: {sum(s)}/{len(s)} cells "
                      f"({100 * sum(s) / len(s):.0f}%)." for name, s in scores.items() if s]
+    if advice:
+        lines += ["", f"The advised steer as printed (verdict's layer and timesteps, γ = 1) where validated ActAdd is measured "
+                      f"steerable ({len(advice)} cells): ≥ 90% of the validated gain in {sum(a for a, _ in advice)}, clean cost ≤ 5 "
+                      f"points (as advised, or gated) in {sum(c for _, c in advice)}, both in {sum(a and c for a, c in advice)}."]
     return lines + [""]
 
 

@@ -50,7 +50,7 @@ CAPTURE, NOMINAL, REACH, VALIDATION, TEST = 200000, 250000, 260000, 300000, 4000
 STEERED_ARMS = ("actadd", "subspace", "walqr")
 ARM_SEEDS = "unsteered (arm seeds)"
 ARM_NAMES = {"actadd": "ActAdd (own)", "subspace": "SubspaceActAdd", "walqr": "WA-LQR", "source": "ActAdd (source's)",
-             "gated": "ActAdd (gated)"}
+             "gated": "ActAdd (gated)", "advised": "ActAdd (as advised)"}
 
 
 def wilson(k, n, z=1.96):
@@ -277,7 +277,8 @@ class Bench:
                                                   "validation_success": validation[(t, p), kind]}
                               for ((t, p), kind), arm in chosen.items()}
             with self.stage("steer"):
-                self.steer(results, name, test[:args.arm_episodes or args.episodes], chosen, unsteered, groups)
+                self.steer(results, name, test[:args.arm_episodes or args.episodes], chosen, unsteered, groups,
+                           {(v["perturbation"], v["task"]): v for v in info["verdicts"]})
             with self.stage("outcomes"):
                 outcomes = self.out / f"{name}-outcomes.csv"
                 write_outcomes(outcomes, [o for o in results["outcomes"] if o["model"] == name])
@@ -288,7 +289,15 @@ class Bench:
         (self.out / "results.json").write_text(json.dumps(results, indent=1, default=float))
         return results
 
-    def steer(self, results, name, test, chosen, unsteered, groups):
+    @staticmethod
+    def advised(verdict, perturbation, task):
+        """The steer the tool's advice prints, as printed: ActAdd with the task's own vector at the verdict's
+        layer and its timesteps there, gamma 1 (every timestep where no cell passes)."""
+        times = verdict["actadd_timesteps"]
+        return {"kind": "actadd", "perturbation": perturbation, "source": task, "layer": int(verdict["actadd_layer"]),
+                "gamma": 1.0, "timesteps": None if times == "none" else [float(x) for x in times.split(";")]}
+
+    def steer(self, results, name, test, chosen, unsteered, groups, verdicts):
         args = self.args
         plan = []  # (target, perturbation, arm name, arm, condition)
         for t in args.tasks:
@@ -299,6 +308,8 @@ class Bench:
                 own = chosen[(t, p), "actadd"]
                 gate = {**own, "kind": "gated", "dump": str(self.out / f"{name}.h5"), "fpr": args.gate_fpr}
                 plan += [(t, p, "gated", gate, p), (t, p, "gated", gate, None)]
+                advised = self.advised(verdicts[p, t], p, t)
+                plan += [(t, p, "advised", advised, p), (t, p, "advised", advised, None)]
                 for s in self.sources(groups, p, t, args.tasks):
                     plan.append((t, p, "source", {**own, "source": s}, p))
         outcomes = self.episodes([self.job(t, test, condition, arm) for t, p, _, arm, condition in plan])
