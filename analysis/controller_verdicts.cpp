@@ -241,16 +241,16 @@ io::ResultTable verdict_table(const std::vector<ControllerVerdict>& verdicts) {
   number("explained_variance_at_k", "the contrasts' energy share the first subspace_k directions hold (all the row's where 0)",
          [](const V& v) { return v.subspace_cell.explained_at_k; });
   text("subspace_reason", "why", [](const V& v) { return v.subspace_reason; });
-  flag("actadd_activation_steerable", "the ActAdd (own) verdict from the activations alone, before any --reach measure",
+  flag("actadd_activation_steerable", "the ActAdd (own) verdict from the activations alone, before a replay on the model joined it",
        [](const V& v) { return v.actadd_activation; });
-  flag("actadd_reach_measured", "true where --reach gave the own steer's replay on the model", [](const V& v) { return v.actadd_reach_known; });
+  flag("actadd_reach_measured", "true where a replay of the own steer on the model was given", [](const V& v) { return v.actadd_reach_known; });
   number("actadd_reach", "that replay's reach: the share of the action error the steer removes (0 where not measured)",
          [](const V& v) { return v.actadd_reach_known ? v.actadd_reach.reach : 0.0; });
   number("actadd_reach_low", "its interval's low end", [](const V& v) { return v.actadd_reach_known ? v.actadd_reach.reach_low : 0.0; });
   number("actadd_clean_change_high", "the clean change interval's high end (clean actions moved, in units of the action error)",
          [](const V& v) { return v.actadd_reach_known ? v.actadd_reach.clean_change_high : 0.0; });
   flag("transfer_activation_steerable", "the transfer verdict from the activations alone", [](const V& v) { return v.transfer_activation; });
-  flag("transfer_reach_measured", "true where --reach gave the transfer source's steer on this task",
+  flag("transfer_reach_measured", "true where a replay of the transfer source's steer on this task was given",
        [](const V& v) { return v.transfer_reach_known; });
   number("transfer_reach_low", "that replay's reach interval, low end (0 where not measured)",
          [](const V& v) { return v.transfer_reach_known ? v.transfer_reach.reach_low : 0.0; });
