@@ -1,5 +1,6 @@
 #include "cli/calibration.hpp"
 
+#include <algorithm>
 #include <fmt/format.h>
 #include <map>
 #include <tuple>
@@ -69,7 +70,8 @@ namespace {
 void calibrate_predictors(const std::vector<analysis::Outcome>& outcomes, const std::vector<Predictor>& predictors, Calibration& c) {
   std::vector<std::string> name, meaning, caveat;
   std::vector<std::int64_t> n, agree;
-  std::vector<double> r, rho, rmse, share;
+  std::vector<double> r, rho, rmse, share, constant;
+  std::vector<std::int64_t> measured_count;
   for (const auto& p : predictors) {
     PredictorCalibration row{p.name, p.meaning};
     std::vector<double> values, gains;
@@ -77,7 +79,9 @@ void calibrate_predictors(const std::vector<analysis::Outcome>& outcomes, const 
       const auto it = p.cases.find({o.model, o.perturbation, o.source_task, o.target_task});
       if (it == p.cases.end()) continue;
       values.push_back(it->second.value), gains.push_back(o.success_steered - o.success_unsteered);
-      row.agree += it->second.steerable == analysis::measured_steerable(o, c.gain_threshold);
+      const bool measured = analysis::measured_steerable(o, c.gain_threshold);
+      row.agree += it->second.steerable == measured;
+      row.measured += measured;
     }
     row.n = values.size();
     try {
@@ -87,11 +91,21 @@ void calibrate_predictors(const std::vector<analysis::Outcome>& outcomes, const 
     } catch (const InputError& error) {
       row.caveat = error.what();
     }
+    if (row.n > 0) {
+      const std::size_t majority = std::max(row.measured, row.n - row.measured);
+      row.constant_agreement = static_cast<double>(majority) / static_cast<double>(row.n);
+      if (row.agree <= majority) {
+        const std::string constant = fmt::format("the constant verdict '{}' agrees as often or more ({}/{})",
+                                                 row.measured * 2 > row.n ? "steerable" : "not steerable", majority, row.n);
+        row.caveat = row.caveat.empty() ? constant : row.caveat + "; " + constant;
+      }
+    }
     name.push_back(row.name), meaning.push_back(row.meaning), caveat.push_back(row.caveat);
     n.push_back(static_cast<std::int64_t>(row.n)), agree.push_back(static_cast<std::int64_t>(row.agree));
     r.push_back(row.correlated ? row.report.pearson_r : 0.0), rho.push_back(row.correlated ? row.report.spearman_rho : 0.0);
     rmse.push_back(row.correlated ? row.report.loo_rmse : 0.0);
     share.push_back(row.n ? static_cast<double>(row.agree) / static_cast<double>(row.n) : 0.0);
+    constant.push_back(row.constant_agreement), measured_count.push_back(static_cast<std::int64_t>(row.measured));
     c.predictors.push_back(std::move(row));
   }
   auto& t = c.predictor_statistics;
@@ -103,6 +117,9 @@ void calibrate_predictors(const std::vector<analysis::Outcome>& outcomes, const 
   t.add("loo_rmse", "leave-one-out RMSE of the least-squares line gain = a + b * value", rmse);
   t.add("agree", "outcomes where its verdict (steerable or not) matches the measured one (measured_steerable)", agree);
   t.add("agreement", "agree / n", share);
+  t.add("measured_steerable", "outcomes measured steerable among the n", measured_count);
+  t.add("constant_agreement", "the agreement of the constant verdict matching most outcomes: the chance level agreement must beat",
+        constant);
   t.add("caveat", "why chance could give the correlation, or why there is none; else empty", caveat);
 }
 
@@ -202,14 +219,14 @@ std::string calibration_text(const Calibration& calibration, bool markdown) {
 
 std::string predictor_calibration_text(const Calibration& calibration, bool markdown) {
   if (calibration.predictors.empty()) return "";
-  TextTable table({"predictor", "n", "pearson r", "spearman rho", "LOO RMSE", "verdict agrees", "meaning", "caveat"},
-                  {false, true, true, true, true, true, false, false});
+  TextTable table({"predictor", "n", "pearson r", "spearman rho", "LOO RMSE", "verdict agrees", "constant verdict", "meaning", "caveat"},
+                  {false, true, true, true, true, true, true, false, false});
   for (const auto& p : calibration.predictors)
     table.add_row({p.name, std::to_string(p.n), p.correlated ? fmt::format("{:.3f}", p.report.pearson_r) : "-",
                    p.correlated ? fmt::format("{:.3f}", p.report.spearman_rho) : "-",
                    p.correlated ? fmt::format("{:.4f}", p.report.loo_rmse) : "-",
                    fmt::format("{}/{} ({:.0f} %)", p.agree, p.n, p.n ? 100.0 * static_cast<double>(p.agree) / static_cast<double>(p.n) : 0.0),
-                   p.meaning, p.caveat.empty() ? "-" : p.caveat});
+                   fmt::format("{:.0f} %", 100.0 * p.constant_agreement), p.meaning, p.caveat.empty() ? "-" : p.caveat});
   return fmt::format("every predictor on the same outcomes (a verdict agrees where steerable <=> gain >= {} and, where the "
                      "outcomes give n_trials, the gain's 95 % interval lies above 0):\n{}",
                      calibration.gain_threshold, table.render(markdown));

@@ -37,7 +37,11 @@ struct PredictorCalibration {
   std::string name, meaning;
   analysis::CorrelationReport report;  // value against gain
   std::size_t agree = 0, n = 0;        // verdict == analysis::measured_steerable
-  std::string caveat;                  // correlation_caveat, or why no correlation
+  std::size_t measured = 0;            // outcomes measured steerable among the n
+  // The agreement of the constant verdict that matches most of the n outcomes (all "not steerable"
+  // where few are steerable): the chance level an agreement must beat.
+  double constant_agreement = 0;
+  std::string caveat;                  // correlation_caveat, or why no correlation; and the constant's
   bool correlated = false;
 };
 

@@ -89,10 +89,14 @@ def _settings(row):
 
 
 def _header(args, results):
-    command = "PYTHONPATH=build/python .venv/bin/python bench/closed_loop/run.py " + " ".join(sys.argv[1:])
+    command = "PYTHONPATH=build/python .venv/bin/python bench/closed_loop/run.py " + " ".join(
+        a for a in sys.argv[1:] if a != "--report-only")
     lines = ["# The closed-loop benchmark: measured outcomes", "",
              "Written by `bench/closed_loop/run.py` (do not edit by hand; rerun it). This run's command, from the "
              "repository root:", "", "```sh", command.strip(), "```", "",
+             *(["The calibration (`analyze --outcomes`, with and without `--reach`) was then rerun on the same outcomes by "
+                "the same command with `--report-only` and a newer CLI (no episode rerun).", ""]
+               if getattr(args, "report_only", False) else []),
              f"Tasks: {', '.join(args.tasks)} (MetaWorld v3, goal observable, object and goal positions randomised per "
              f"seed; horizon {results.get('horizon', '?')} steps, an episode ends at MetaWorld's success flag). "
              f"Test episodes per cell: {args.episodes} (seeds 400000+)"
@@ -175,9 +179,11 @@ def _verdicts(info):
     lines += ["", "### Every predictor on the same outcomes (`predict_predictors.csv`)", ""]
     table = info.get("predictors_reach") or info.get("predictors") or []
     if table:
-        lines += ["| predictor | n | verdict agrees | Pearson r | Spearman ρ | LOO RMSE | caveat |", "|---|---|---|---|---|---|---|"]
+        lines += ["| predictor | n | verdict agrees | constant verdict agrees | Pearson r | Spearman ρ | LOO RMSE | caveat |",
+                  "|---|---|---|---|---|---|---|---|"]
         for p in table:
-            lines.append(f"| {p['predictor']} | {p['n']} | {int(p['agree'])}/{p['n']} ({100 * float(p['agreement']):.0f}%) | "
+            constant = f"{100 * float(p['constant_agreement']):.0f}%" if "constant_agreement" in p else "—"
+            lines.append(f"| {p['predictor']} | {p['n']} | {int(p['agree'])}/{p['n']} ({100 * float(p['agreement']):.0f}%) | {constant} | "
                          f"{float(p['pearson_r']):+.3f} | {float(p['spearman_rho']):+.3f} | {float(p['loo_rmse']):.3f} | "
                          f"{p['caveat'] or '—'} |")
     reach = info.get("reach") or []

@@ -445,6 +445,9 @@ def main():
                         help="keep each cell's successes under DIR/cells/ and reuse them (resumes an interrupted run)")
     parser.add_argument("--doc", type=pathlib.Path, default=ROOT / "docs" / "closed-loop.md")
     parser.add_argument("--no-doc", action="store_true")
+    parser.add_argument("--report-only", action="store_true",
+                        help="from DIR/results.json of a finished run (give its options again): rerun the calibration "
+                             "with this --cli and rewrite the doc, without running any episode")
     args = parser.parse_args()
     if args.smoke:
         args.models, args.tasks, args.perturbations = ["joint"], training.TASKS[:2], ["camera", "proprio"]
@@ -452,6 +455,9 @@ def main():
         args.layers, args.gammas, args.lqr_grid, args.pool, args.no_doc = [1], [1.0], [(1.0, 1.0)], 3, True
         args.horizon, args.gate_fpr = 40, 0.1  # 10 clean samples set a threshold at fpr >= 1/11
     started = time.time()
+    if args.report_only:
+        main_report_only(args)
+        return
     bench = Bench(args)
     results = bench.run()
     results["times"]["total"] = time.time() - started
@@ -460,6 +466,19 @@ def main():
         import report
         report.write(args.doc, args, results)
         bench.log(f"run: wrote {args.doc}")
+
+
+def main_report_only(args):
+    results = json.loads((args.output / "results.json").read_text())
+    args.workers = 1  # no episodes run
+    bench = Bench(args)
+    for name, info in results["models"].items():
+        out = args.output
+        bench.calibrate(info, out / f"{name}.h5", out / f"{name}-outcomes.csv", name, out / f"{name}-reach.csv")
+    results["times"].setdefault("total", sum(results["times"].values()))
+    import report
+    report.write(args.doc, args, results)
+    bench.log(f"run: recalibrated with {args.cli} and wrote {args.doc}")
 
 
 if __name__ == "__main__":
