@@ -120,6 +120,16 @@ def _header(args, results):
     return lines + [""]
 
 
+def _unsteered_table(args, cells):
+    conditions = ["clean", *args.perturbations]
+    lines = ["| task | " + " | ".join(conditions) + " |", "|---|" + "---|" * len(conditions)]
+    for task in args.tasks:
+        rates = [next(_rate(c) for c in cells if c["task"] == task and c["perturbation"] == p and c["arm"] == "unsteered")
+                 for p in conditions]
+        lines.append(f"| {task} | " + " | ".join(rates) + " |")
+    return lines + [""]
+
+
 def _success_table(args, cells, task):
     lines = [f"#### {task}", "",
              "| perturbation | unsteered | " + " | ".join(f"{a}: perturbed | {a}: clean" for a in ARMS) + " |",
@@ -224,6 +234,12 @@ def write(path, args, results):
                   + ".", "", "### Success per arm (test seeds)", "",
                   "Each steered arm on the perturbed episodes and, with the same controller, on clean ones (what "
                   "steering costs where nothing is wrong).", ""]
+        if info.get("arms") is False:
+            lines += _unsteered_table(args, cells)
+            lines += _bars(args, cells)
+            lines += ["This model was evaluated unsteered only in this run (`--arms-for` named the others): no arm, "
+                      "dump, verdict or calibration for it here.", ""]
+            continue
         for task in args.tasks:
             lines += _success_table(args, cells, task)
         lines += _bars(args, cells)

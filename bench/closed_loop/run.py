@@ -249,6 +249,9 @@ class Bench:
                 unsteered = dict(zip(keys, self.episodes([self.job(t, test, p) for t, p in keys])))
                 for (t, p), s in unsteered.items():
                     self.cell(results, name, t, p, "unsteered", s)
+            info["arms"] = architecture in (args.arms_for or args.models)
+            if not info["arms"]:
+                continue
             dump = self.out / f"{name}.h5"
             with self.stage("capture"):
                 if dump.exists():
@@ -445,6 +448,9 @@ def main():
                         help="keep each cell's successes under DIR/cells/ and reuse them (resumes an interrupted run)")
     parser.add_argument("--doc", type=pathlib.Path, default=ROOT / "docs" / "closed-loop.md")
     parser.add_argument("--no-doc", action="store_true")
+    parser.add_argument("--arms-for", nargs="+", metavar="MODEL",
+                        help="the models whose steered arms (and dump, verdicts, calibration) run; the others are "
+                             "evaluated unsteered only (default: every model)")
     parser.add_argument("--report-only", action="store_true",
                         help="from DIR/results.json of a finished run (give its options again): rerun the calibration "
                              "with this --cli and rewrite the doc, without running any episode")
@@ -474,6 +480,8 @@ def main_report_only(args):
     bench = Bench(args)
     for name, info in results["models"].items():
         out = args.output
+        if info.get("arms") is False:
+            continue
         bench.calibrate(info, out / f"{name}.h5", out / f"{name}-outcomes.csv", name, out / f"{name}-reach.csv")
     results["times"].setdefault("total", sum(results["times"].values()))
     import report
