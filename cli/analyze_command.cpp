@@ -1,6 +1,6 @@
 // wam-separability analyze FILE... -o DIR : separability, pairwise, groups and predict in one
 // run, with a report folder (report.md and every CSV / JSON / HDF5 behind it, and with --figures
-// the notebooks' figures).
+// the figures of the notebooks, drawn by notebooks/report_figures.py).
 #include <filesystem>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -36,10 +36,9 @@ analysis::SweepResults singleton_results(const analysis::PairwiseRun& run, std::
   return results;
 }
 
-// The notebook's log in the report folder, the one file a failed rendering writes there.
+// The figure script's log in the report folder (DIR/figures.log), the one file a failed rendering writes there.
 std::string keep_failure_log(const std::string& dir, const FigureFailure& failure) {
-  const auto path = std::filesystem::path(dir) / "notebooks" / (std::filesystem::path(failure.notebook).stem().string() + ".log");
-  std::filesystem::create_directories(path.parent_path());
+  const auto path = std::filesystem::path(dir) / "figures.log";
   io::AtomicOutput log(path.string());
   io::write_temporary(log, failure.log);
   log.commit();
@@ -64,8 +63,8 @@ int run_analyze(const std::vector<std::string>& args) {
       "success_steered[, n_trials]): their agreement with the hinge losses (paper Fig. 7) in the report, "
       "predict_calibration.csv, predict_outcomes.csv and predict.json")(
       "figures", po::bool_switch(&figures),
-      "also render the notebooks' figures into DIR/figures and embed them in report.md (needs Python; if it is missing "
-      "or a notebook fails: exit 4, nothing written)");
+      "also draw the notebooks' figures into DIR/figures and embed them in report.md (needs Python with matplotlib "
+      "and h5py; if it is missing or a figure fails: exit 4, nothing written)");
   po::variables_map values;
   if (!parse_options("analyze", "FILE... -o DIR [options]", options, "files", args, values)) return kExitOk;
   const auto rule = grouping_rule(summary_name, threshold, link, metric);
@@ -121,8 +120,8 @@ int run_analyze(const std::vector<std::string>& args) {
 
   if (!this_rank_writes()) return kExitOk;  // rank 0 of an MPI job writes and prints
 
-  // The figures are drawn from a copy of the tables in a staging folder; only when every notebook
-  // ran do they join the folder's set.
+  // The figures are drawn from a copy of the tables in a staging folder; only when every figure
+  // rendered do they join the folder's set.
   std::vector<RenderedFile> rendered;
   if (figures) {
     FigureStaging staging;
@@ -131,9 +130,8 @@ int run_analyze(const std::vector<std::string>& args) {
     staged.write();
     auto drawn = render_report_figures(staging);
     if (drawn.failure)
-      throw FigureError(fmt::format("--figures: notebook {} failed ({}); its log: {}; nothing else was written",
-                                    drawn.failure->notebook, io::printable(drawn.failure->last_line),
-                                    keep_failure_log(dir, *drawn.failure)));
+      throw FigureError(fmt::format("--figures: drawing the figures failed ({}); its log: {}; nothing else was written",
+                                    io::printable(drawn.failure->last_line), keep_failure_log(dir, *drawn.failure)));
     rendered = std::move(drawn.files);
   }
 

@@ -31,7 +31,7 @@ class UsageError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// analyze --figures: the Python stack is missing or a notebook failed (one line naming it and its
+// analyze --figures: the Python stack is missing or a figure failed (one line naming its part and its
 // log); the report folder is left as it was. Exit 4.
 class FigureError : public std::runtime_error {
  public:

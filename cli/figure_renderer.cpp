@@ -43,7 +43,7 @@ std::string last_line(const std::string& text) {
 }
 
 // Runs a shell command and returns its wait status. Unlike std::system this leaves SIGINT and
-// SIGQUIT as they are here, so Ctrl-C stops analyze (nbconvert itself carries on past one).
+// SIGQUIT as they are here, so Ctrl-C stops analyze.
 int run_shell(const std::string& command) {
   const pid_t child = ::fork();
   if (child < 0) return -1;
@@ -67,22 +67,20 @@ std::vector<fs::path> files_in(const fs::path& dir) {
   return files;
 }
 
+fs::path figure_script() { return notebook_dir() / kFigureScript; }
+
 }  // namespace
 
-const std::vector<std::string>& report_notebooks() {
-  static const std::vector<std::string> names = {"separability.ipynb", "pairwise.ipynb", "steerability.ipynb"};
-  return names;
-}
-
 std::optional<std::string> figure_stack_problem() {
-  const std::string probe = io::shell_word(python()) + " -c 'import nbconvert, matplotlib, h5py, pandas' > /dev/null 2>&1";
+  const std::string probe = io::shell_word(python()) +
+                            " -c 'import importlib.util as u, sys; sys.exit(any(u.find_spec(m) is None for m in "
+                            "(\"matplotlib\", \"h5py\", \"numpy\")))' > /dev/null 2>&1";
   if (std::system(probe.c_str()) != 0)
-    return fmt::format("--figures: {} with nbconvert, matplotlib, h5py and pandas is not available (set WAM_PYTHON, or "
-                       "install python3-matplotlib python3-h5py python3-pandas jupyter-nbconvert; or run without --figures)",
+    return fmt::format("--figures: {} with matplotlib, h5py and numpy is not available (set WAM_PYTHON, or "
+                       "install python3-matplotlib python3-h5py; or run without --figures)",
                        python());
-  for (const auto& name : report_notebooks())
-    if (!fs::is_regular_file(notebook_dir() / name))
-      return fmt::format("--figures: {} is missing (set WAM_NOTEBOOK_DIR to the notebooks/ folder)", (notebook_dir() / name).string());
+  if (!fs::is_regular_file(figure_script()))
+    return fmt::format("--figures: {} is missing (set WAM_NOTEBOOK_DIR to the notebooks/ folder)", figure_script().string());
   return std::nullopt;
 }
 
@@ -92,9 +90,8 @@ FigureStaging::FigureStaging() {
     throw InputError(fmt::format("{}: cannot create a staging folder for the figures", pattern));
   root_ = pattern;
   data_dir_ = (fs::path(root_) / "report" / "").string();
-  executed_dir_ = (fs::path(root_) / "executed").string();
+  log_path_ = (fs::path(root_) / "figures.log").string();
   fs::create_directories(fs::path(root_) / "report" / "figures");
-  fs::create_directories(executed_dir_);
 }
 
 FigureStaging::~FigureStaging() {
@@ -104,27 +101,19 @@ FigureStaging::~FigureStaging() {
 
 FigureRun render_report_figures(const FigureStaging& staging) {
   const fs::path report = staging.data_dir(), figures = report / "figures";
-  const fs::path executed = staging.executed_dir();
   FigureRun run;
-  for (const auto& name : report_notebooks()) {
-    const fs::path log = executed / (fs::path(name).stem().string() + ".log");
-    // Every path absolute and quoted: the command runs from any working directory, on any names.
-    const std::string command = fmt::format(
-        "WAM_REPORT_DIR={} WAM_FIGURE_DIR={} MPLBACKEND=Agg {} -m jupyter nbconvert --to notebook --execute "
-        "--ExecutePreprocessor.timeout=1800 --output-dir {} {} > {} 2>&1",
-        io::shell_word(report.string()), io::shell_word(figures.string()), io::shell_word(python()), io::shell_word(executed.string()),
-        io::shell_word((notebook_dir() / name).string()), io::shell_word(log.string()));
-    const int status = run_shell(command);
-    if (status != 0) {
-      const std::string text = read_file(log);
-      const std::string line = last_line(text);
-      run.failure = FigureFailure{name, text, line.empty() ? fmt::format("no output, status {}", status) : line};
-      return run;
-    }
+  // Every path absolute and quoted: the command runs from any working directory, on any names.
+  const std::string command = fmt::format("MPLBACKEND=Agg {} {} {} {} > {} 2>&1", io::shell_word(python()),
+                                          io::shell_word(figure_script().string()), io::shell_word(report.string()),
+                                          io::shell_word(figures.string()), io::shell_word(staging.log_path()));
+  const int status = run_shell(command);
+  if (status != 0) {
+    const std::string text = read_file(staging.log_path());
+    const std::string line = last_line(text);
+    run.failure = FigureFailure{text, line.empty() ? fmt::format("no output, status {}", status) : line};
+    return run;
   }
   for (const auto& path : files_in(figures)) run.files.push_back({"figures/" + path.filename().string(), read_file(path)});
-  for (const auto& path : files_in(executed))
-    if (path.extension() == ".ipynb") run.files.push_back({"notebooks/" + path.filename().string(), read_file(path)});
   return run;
 }
 

@@ -1,19 +1,20 @@
 #pragma once
-// `analyze --figures`: runs the notebooks in notebooks/ headless, one at a time, on a copy of a
-// report's files in a staging folder, so that a failing notebook is named and nothing of the
-// report is written unless every figure rendered (README.md, "Notebooks").
+// `analyze --figures`: draws the report's figures with notebooks/report_figures.py (the drawing code
+// of the notebooks) in one Python process, matplotlib Agg and no notebook kernel, from a copy of a
+// report's files in a staging folder, so that nothing of the report is written unless every figure
+// rendered (notebooks/README.md).
 #include <optional>
 #include <string>
 #include <vector>
 
 namespace wam::cli {
 
-// The notebooks analyze runs, in order (basis.ipynb needs a `basis` output, which analyze does not make).
-const std::vector<std::string>& report_notebooks();
+// The script analyze runs, in WAM_NOTEBOOK_DIR (default the source tree's notebooks/).
+inline constexpr const char* kFigureScript = "report_figures.py";
 
 // Why figures cannot be rendered here: one line naming the Python (WAM_PYTHON) that lacks
-// nbconvert, matplotlib, h5py or pandas, or the notebook missing from WAM_NOTEBOOK_DIR; nullopt
-// when they can. Cheap enough to ask before a sweep.
+// matplotlib, h5py or numpy, or the script missing from WAM_NOTEBOOK_DIR; nullopt when they can.
+// Cheap enough to ask before a sweep (the modules are looked up, not imported).
 std::optional<std::string> figure_stack_problem();
 
 // A staging folder for one rendering (under TMPDIR), removed with the object.
@@ -24,25 +25,23 @@ class FigureStaging {
   FigureStaging& operator=(const FigureStaging&) = delete;
   ~FigureStaging();
   const std::string& data_dir() const { return data_dir_; }  // where the report's files go first (ends in '/')
-  const std::string& executed_dir() const { return executed_dir_; }  // executed notebooks and their logs
+  const std::string& log_path() const { return log_path_; }  // the script's output
 
  private:
-  std::string root_, data_dir_, executed_dir_;
+  std::string root_, data_dir_, log_path_;
 };
 
 struct RenderedFile {
-  std::string name;   // relative to the report folder: figures/x.png, notebooks/x.ipynb
+  std::string name;   // relative to the report folder: figures/x.png
   std::string bytes;
 };
 struct FigureFailure {
-  std::string notebook;  // e.g. pairwise.ipynb
-  std::string log;       // its nbconvert output
-  std::string last_line; // the log's last non-empty line (the exception, usually)
+  std::string log;        // the script's output
+  std::string last_line;  // its last non-empty line: "PART: ExceptionType: message" (e.g. "pairwise: RuntimeError: ...")
 };
 
-// Runs every notebook of report_notebooks() on staging.data_dir(); on success returns the figures
-// (figures/*, sorted by name) and the executed notebooks (notebooks/*.ipynb); on the first
-// notebook that fails, returns its failure and runs no further one.
+// Runs the script on staging.data_dir(); on success returns the figures (figures/*, sorted by
+// name); when it fails, returns its failure and no file.
 struct FigureRun {
   std::vector<RenderedFile> files;
   std::optional<FigureFailure> failure;

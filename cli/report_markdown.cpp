@@ -184,7 +184,7 @@ std::string report_markdown(const ReportContent& c) {
   if (!c.verdicts.empty()) report += ", pairwise_transfer.csv, pairwise_transfer-groups.csv (with two tasks or more), predict_verdicts.csv";
   if (c.calibration) report += ", predict_calibration.csv, predict_outcomes.csv";
   if (c.calibration && !c.calibration->predictors.empty()) report += ", predict_predictors.csv";
-  if (!c.figures.empty()) report += ", figures/ (the PNGs above), notebooks/ (the executed notebooks that drew them)";
+  if (!c.figures.empty()) report += ", figures/ (the PNGs above, drawn by notebooks/report_figures.py)";
   report += ".\n\n## Options\n\n";
   for (const auto& [key, value] : c.options) report += fmt::format("- `{}` = {}\n", key, io::printable(io::value_text(value)));
   report += fmt::format("- `run_id` = {} (shared by every file of this folder)\n", c.run_id);

@@ -71,13 +71,13 @@ TEST_CASE("analyze equals separability, pairwise, groups and predict run separat
 namespace {
 
 // A 4-task dump whose tasks have names with spaces and a model name with one, the outcomes of
-// every pair (tests/reference/named_dump.py), and with `broken`, notebooks with a failing one.
+// every pair (tests/reference/named_dump.py), and with `broken`, a figure script whose pairwise part fails.
 void make_named_dump(const std::string& dir, bool broken = false) {
   REQUIRE(run_cli("synth -o " + dir + "/named.h5 --model 'tiny dit' --n-tasks 4 --n-layers 3 --n-timesteps 2 --pairs 12 --dim 32 "
                   "--groups '0,1;2,3'").exit_code == 0);
   std::string command = std::string(WAM_PYTHON) + " " + WAM_SOURCE_DIR + "/tests/reference/named_dump.py " + dir + "/named.h5 " +
                         dir + "/outcomes.csv";
-  if (broken) command += " " + dir + "/broken_notebooks " + WAM_SOURCE_DIR + "/notebooks";
+  if (broken) command += " " + dir + "/broken_figures " + WAM_SOURCE_DIR + "/notebooks";
   REQUIRE(std::system(command.c_str()) == 0);
 }
 
@@ -174,7 +174,7 @@ TEST_CASE("analyze --figures works from another folder with a relative -o, on ta
   CHECK(std::filesystem::exists(dir + "/elsewhere/basis_tiny-dit_camera_pick-up-cup.h5"));
 }
 
-TEST_CASE("analyze --figures: a failing notebook or a missing Python exits 4 with one line and writes no report", "[analyze]") {
+TEST_CASE("analyze --figures: a failing figure or a missing Python exits 4 with one line and writes no report", "[analyze]") {
   const std::string dir = fresh_test_dir("test_analyze_figures_fail");
   make_named_dump(dir, true);
   const std::string dump = dir + "/named.h5";
@@ -182,11 +182,11 @@ TEST_CASE("analyze --figures: a failing notebook or a missing Python exits 4 wit
   REQUIRE(run_cli("analyze " + dump + " -o " + dir + "/report").exit_code == 0);
   const std::string before = read_whole_file(dir + "/report/report.md");
   const CliResult failed = run_cli("analyze " + dump + " -o " + dir + "/report --figures",
-                                   python_state(dir) + "WAM_NOTEBOOK_DIR=" + dir + "/broken_notebooks ");
+                                   python_state(dir) + "WAM_NOTEBOOK_DIR=" + dir + "/broken_figures ");
   CHECK(failed.exit_code == 4);
   CHECK(count_lines(failed.err) == 1);
-  CHECK(failed.err.find("notebook pairwise.ipynb failed (RuntimeError: a planted failure)") != std::string::npos);
-  const std::string log = dir + "/report/notebooks/pairwise.log";
+  CHECK(failed.err.find("drawing the figures failed (pairwise: RuntimeError: a planted failure)") != std::string::npos);
+  const std::string log = dir + "/report/figures.log";
   CHECK(failed.err.find("its log: " + log) != std::string::npos);
   CHECK(read_whole_file(log).find("a planted failure") != std::string::npos);
   CHECK(read_whole_file(dir + "/report/report.md") == before);
@@ -195,6 +195,6 @@ TEST_CASE("analyze --figures: a failing notebook or a missing Python exits 4 wit
   const CliResult no_python = run_cli("analyze " + dump + " -o " + dir + "/no_python --figures", "WAM_PYTHON=/nonexistent/python3 ");
   CHECK(no_python.exit_code == 4);
   CHECK(count_lines(no_python.err) == 1);
-  CHECK(no_python.err.find("--figures: /nonexistent/python3 with nbconvert") != std::string::npos);
+  CHECK(no_python.err.find("--figures: /nonexistent/python3 with matplotlib") != std::string::npos);
   CHECK_FALSE(std::filesystem::exists(dir + "/no_python"));
 }

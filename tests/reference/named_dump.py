@@ -1,13 +1,11 @@
 """Gives the tasks of a 4-task synth dump names with spaces (FORMAT.md: task names are free) and
 writes a measured-outcomes table for every pair of them (tests/test_analyze.cpp).
 
-usage: named_dump.py DUMP OUTCOMES.csv [BROKEN_NOTEBOOK_DIR NOTEBOOK_DIR]
-With the last two: copies the notebooks of NOTEBOOK_DIR into BROKEN_NOTEBOOK_DIR, pairwise.ipynb
-with a cell that raises, for the test of a failing notebook.
+usage: named_dump.py DUMP OUTCOMES.csv [BROKEN_DIR NOTEBOOK_DIR]
+With the last two: copies NOTEBOOK_DIR's report_figures.py (analyze --figures' drawing code) into
+BROKEN_DIR with its pairwise figure replaced by one that raises, for the test of a failing figure.
 """
 import csv
-import json
-import shutil
 import sys
 from pathlib import Path
 
@@ -34,10 +32,9 @@ with open(outcomes, "w", newline="") as out:
 if len(sys.argv) > 3:
     broken, notebooks = Path(sys.argv[3]), Path(sys.argv[4])
     broken.mkdir(parents=True, exist_ok=True)
-    for notebook in notebooks.glob("*.ipynb"):
-        shutil.copy(notebook, broken / notebook.name)
-    path = broken / "pairwise.ipynb"
-    document = json.loads(path.read_text())
-    document["cells"].insert(2, {"cell_type": "code", "execution_count": None, "metadata": {}, "outputs": [],
-                                 "source": ["raise RuntimeError('a planted failure')"]})
-    path.write_text(json.dumps(document))
+    script = (notebooks / "report_figures.py").read_text()
+    planted = ("def planted_failure(*args, **kwargs):\n    raise RuntimeError('a planted failure')\n\n\n"
+               "pairwise_figure = planted_failure\n\n\n")
+    main = 'if __name__ == "__main__":'
+    assert main in script, "report_figures.py has no main block"
+    (broken / "report_figures.py").write_text(script.replace(main, planted + main))
