@@ -27,7 +27,7 @@ add_test(NAME python_format_names
 # The torch 2.x clients and mypy, in .venv-torch2 (.ci/setup; torch2_runner.py: skipped only under
 # WAM_NO_VENV=1, a failure when the environment is missing otherwise). The package comes from the build
 # tree as for the tests above; the environment's torch 2.x shadows Debian's 1.13.
-set(torch2_tests mypy test_torch2_diffusers.py test_torch2_lerobot.py peers)
+set(torch2_tests mypy test_torch2_diffusers.py test_torch2_lerobot.py test_torch2_readme.py peers)
 foreach(what IN LISTS torch2_tests)
   string(REGEX REPLACE "^test_|\\.py$" "" name "${what}")
   add_test(NAME python_${name}

@@ -145,25 +145,6 @@ class Diffusers(unittest.TestCase):
         self.assertGreater(np.abs(A).max(), 0.05)
 
 
-class Docs(unittest.TestCase):
-    def test_the_real_clients_section_runs_as_written(self):
-        import os
-        import re
-        import subprocess
-        from pathlib import Path
-
-        text = (Path(os.environ["WAM_SOURCE_DIR"]) / "docs" / "python.md").read_text()
-        start = text.index("\n## Real clients (torch 2.x)\n")
-        end = text.find("\n## ", start + 10)
-        found = re.findall(r"```python\n(.*?)```", text[start:end if end >= 0 else len(text)], flags=re.S)
-        self.assertEqual(len(found), 1)
-        work = Path(os.environ["WAM_TEST_DIR"])
-        work.mkdir(parents=True, exist_ok=True)
-        result = subprocess.run([sys.executable, "-c", found[0]], cwd=work, capture_output=True, text=True)
-        self.assertEqual(result.returncode, 0, result.stderr)
-        self.assertIn("(2, 3, 4, 16)", result.stdout)
-
-
 if __name__ == "__main__":
     print(f"torch {torch.__version__}, python {sys.version.split()[0]}")
     unittest.main(verbosity=2)
