@@ -19,6 +19,8 @@ From PyTorch to a dump and back (pure Python: numpy, h5py; torch for the hooks):
 
 The analysis (the compiled extension wamsep._core, the C++ library's numbers bit for bit):
 """
+import typing as _typing
+
 from . import _extension
 from ._extension import InputError
 from ._version import __version__
@@ -72,7 +74,7 @@ __all__ = ["separability", "sweep", "pairwise", "basis", "basis_sweep", "benjami
            "extension_available", "__version__", *(name for name in _LAZY if name not in _SUBMODULE_ONLY)]
 
 
-def __getattr__(name):
+def __getattr__(name: str) -> _typing.Any:
     if name in _LAZY:
         import importlib
 
@@ -82,5 +84,5 @@ def __getattr__(name):
     raise AttributeError(f"module 'wamsep' has no attribute '{name}'")
 
 
-def __dir__():
+def __dir__() -> _typing.List[str]:
     return sorted((set(globals()) | set(_LAZY)) - _SUBMODULE_ONLY)

@@ -17,6 +17,9 @@ import subprocess
 import sys
 import threading
 from pathlib import Path
+from typing import Any, Callable, Dict, Optional, TypeVar, Union, cast
+
+T = TypeVar("T")
 
 _PACKAGE_PARENT = str(Path(__file__).resolve().parent.parent)
 
@@ -79,11 +82,11 @@ for line in sys.stdin:
 """
 
 _lock = threading.Lock()
-_helper = None
-_helper_owner = None  # the process that started it: a forked caller starts its own
+_helper: Optional["subprocess.Popen[str]"] = None
+_helper_owner: Optional[int] = None  # the process that started it: a forked caller starts its own
 
 
-def _start_helper():
+def _start_helper() -> "subprocess.Popen[str]":
     if not sys.executable:
         raise OSError("no Python interpreter to run the validating child (sys.executable is empty); "
                       "trusted=True reads the file in-process")
@@ -91,25 +94,26 @@ def _start_helper():
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, close_fds=True)
 
 
-def _ask(request):
+def _ask(request: Dict[str, Any]) -> Dict[str, Any]:
     global _helper, _helper_owner
     for attempt in (0, 1):  # a helper that died (killed from outside) is started again once
         if _helper is None or _helper_owner != os.getpid() or _helper.poll() is not None:
             _helper, _helper_owner = _start_helper(), os.getpid()
         try:
+            assert _helper.stdin is not None and _helper.stdout is not None  # Popen(stdin=PIPE, stdout=PIPE)
             _helper.stdin.write(json.dumps(request) + "\n")
             _helper.stdin.flush()
             reply = _helper.stdout.readline()
         except (BrokenPipeError, OSError):
             reply = ""
         if reply:
-            return json.loads(reply)
+            return cast(Dict[str, Any], json.loads(reply))
         _helper = None
     raise OSError(f"{request['path']}: the process that validates files in a child did not answer; "
                   "trusted=True reads the file in-process")
 
 
-def validate_in_child(kind, path, timeout):
+def validate_in_child(kind: str, path: Union[str, "os.PathLike[str]"], timeout: float) -> None:
     """Reads `path` with the reader `kind` ("gains" or "basis") in a child process. Returns when the
     child read it whole without an error; a ValueError when it crashed, hung or met an error (its
     message: the in-process read is not tried)."""
@@ -136,10 +140,10 @@ def validate_in_child(kind, path, timeout):
 class Reading:
     """What an in-process read is on (the object it touches), to name it when h5py fails."""
 
-    def __init__(self, path, trace=None):
+    def __init__(self, path: Union[str, "os.PathLike[str]"], trace: Optional[Callable[[str], None]] = None) -> None:
         self.path, self.object, self._trace = str(path), "/", trace
 
-    def __call__(self, name):
+    def __call__(self, name: str) -> None:
         self.object = name
         if self._trace is not None:
             self._trace(name)
@@ -151,7 +155,8 @@ _H5PY_ERRORS = (OSError, RuntimeError, KeyError, TypeError, IndexError, UnicodeE
                 MemoryError)
 
 
-def read_converting(kind, reader, path, trace=None):
+def read_converting(kind: str, reader: Callable[[str, Reading], T], path: Union[str, "os.PathLike[str]"],
+                    trace: Optional[Callable[[str], None]] = None) -> T:
     """reader(path, trace), h5py's errors turned into a ValueError naming the file and object (a
     missing or unreadable file stays the OSError it is)."""
     path = str(path)
@@ -171,7 +176,8 @@ def read_converting(kind, reader, path, trace=None):
         raise ValueError(f"{path}: {reading.object}: cannot be read ({text[:300]}): not a readable {kind} file") from None
 
 
-def read_file(kind, reader, path, *, trusted, timeout):
+def read_file(kind: str, reader: Callable[[str, Reading], T], path: Union[str, "os.PathLike[str]"], *, trusted: bool,
+              timeout: float) -> T:
     """read_converting in-process, after a read in a child (validate_in_child) unless trusted."""
     path = str(path)
     if not trusted and os.path.isfile(path):

@@ -8,6 +8,7 @@ from typing import Any, Callable, Dict
 ANALYSIS_FUNCTIONS = ("separability", "sweep", "pairwise", "basis", "basis_sweep", "benjamini_hochberg")
 
 functions: Dict[str, Callable[..., Any]]  # the compiled functions, or stand-ins that raise ImportError
+InputError: Any  # the extension's exception class, or a stand-in of the same name
 
 try:
     from . import _core
@@ -27,8 +28,8 @@ else:
 
     InputError.__module__ = "wamsep"
 
-    def _unavailable(name):
-        def function(*args, **kwargs):
+    def _unavailable(name: str) -> Callable[..., Any]:
+        def function(*args: Any, **kwargs: Any) -> Any:
             raise ImportError(
                 f"wamsep.{name} needs the compiled extension wamsep._core, which is not in {Path(__file__).parent} "
                 f"({_missing}): build it with `cmake -S . -B build && cmake --build build` (WAM_BUILD_PYTHON, "
@@ -43,6 +44,6 @@ else:
     doc = "The compiled extension wamsep._core is missing: the analysis functions raise ImportError."
 
 
-def available():
+def available() -> bool:
     """True where the compiled extension (the analysis functions) is importable."""
     return _core is not None

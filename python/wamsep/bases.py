@@ -9,7 +9,8 @@ Every basis group /bases/NNNN is read whole (V is D x k float32; the file is sma
 closed. Only what a basis is made of is required (V and actadd); every other dataset and attribute
 is read when present, so files with more (or fewer) of them read all the same.
 """
-from typing import Optional
+import os
+from typing import Any, Callable, Dict, Iterator, List, Optional, Tuple, Union
 from dataclasses import dataclass, field
 
 import h5py
@@ -21,7 +22,7 @@ from .timesteps import find_timestep
 F = _formats.basis  # the file's names (io/basis_format.hpp)
 
 
-def _text(value):
+def _text(value: Any) -> Any:
     if isinstance(value, np.ndarray) and value.shape == ():
         value = value[()]
     if isinstance(value, (bytes, np.bytes_)):
@@ -29,7 +30,7 @@ def _text(value):
     return value if isinstance(value, str) else value
 
 
-def _scalar(value):
+def _scalar(value: Any) -> Any:
     value = np.asarray(value)
     return value.item() if value.shape == () else value
 
@@ -54,18 +55,20 @@ class Basis:
     explained_variance_cumulative: Optional[np.ndarray] = None
     n_rows: Optional[int] = None
     rank: Optional[int] = None
-    attributes: dict = field(default_factory=dict)  # every attribute of the group, as read
+    attributes: Dict[str, Any] = field(default_factory=dict)  # every attribute of the group, as read
 
     @property
-    def k(self):
-        return self.V.shape[1]
+    def k(self) -> int:
+        """The rank k: V's column count."""
+        return int(self.V.shape[1])
 
     @property
-    def dim(self):
-        return self.V.shape[0]
+    def dim(self) -> int:
+        """D: V's row count, the block output's width."""
+        return int(self.V.shape[0])
 
 
-def _finite(path, where, name, array):
+def _finite(path: str, where: str, name: str, array: Any) -> np.ndarray:
     array = np.asarray(array)
     if array.dtype.kind not in "fiub":
         raise ValueError(f"{path}: {where}/{name}: holds {array.dtype} values; expected numbers")
@@ -74,7 +77,7 @@ def _finite(path, where, name, array):
     return array
 
 
-def _read_bases(path, trace):
+def _read_bases(path: str, trace: Callable[[str], None]) -> Tuple[Dict[str, Any], List["Basis"]]:
     """The bases of a `basis` output (BasisFile's reading, without the child): (file attributes, the
     bases); trace(object) before each object it touches."""
     path = str(path)
@@ -88,7 +91,7 @@ def _read_bases(path, trace):
         trace(f"/{F.bases}")
         if F.bases not in f or not isinstance(f[F.bases], h5py.Group):
             raise ValueError(f"{path}: no group /bases: not an output of `wam-separability basis`")
-        attributes = {}
+        attributes: Dict[str, Any] = {}
         for name in f.attrs:
             trace(f"/ attribute {name}")
             attributes[name] = _text(f.attrs[name])
@@ -105,16 +108,16 @@ def _read_bases(path, trace):
         return attributes, [_read_basis(path, f, p, trace) for p in paths]
 
 
-def _read_basis(file_path, f, path, trace):
+def _read_basis(file_path: str, f: Any, path: str, trace: Callable[[str], None]) -> Basis:
     trace(path)
     if path not in f or not isinstance(f[path], h5py.Group):
         raise ValueError(f"{file_path}: /index lists {path}, which the file does not hold as a group")
     g = f[path]
-    attributes = {}
+    attributes: Dict[str, Any] = {}
     for name, value in g.attrs.items():
         trace(f"{path} attribute {name}")
         attributes[name] = _text(value)
-    values = {}
+    values: Dict[str, np.ndarray] = {}
     for name in (F.V, F.actadd, F.ez, F.vz, F.ez_norm, F.singular_values, F.explained_variance_cumulative, F.n_rows, F.rank,
                  F.layers):
         trace(f"{path}/{name}")
@@ -167,22 +170,23 @@ class BasisFile:
     """The bases of one `basis` output file, in the file's order. The file is first read in a child
     process (see read_bases); trusted=True skips it."""
 
-    def __init__(self, path, *, trusted=False, timeout=5.0):
+    def __init__(self, path: Union[str, "os.PathLike[str]"], *, trusted: bool = False, timeout: float = 5.0) -> None:
         from ._contained import read_file
 
         self.path = str(path)
         self.attributes, self.bases = read_file("basis", _read_bases, self.path, trusted=trusted, timeout=timeout)
 
-    def __len__(self):
+    def __len__(self) -> int:
         return len(self.bases)
 
-    def __iter__(self):
+    def __iter__(self) -> Iterator[Basis]:
         return iter(self.bases)
 
-    def select(self, *, model=None, perturbation=None, task=None, layer=None, timestep=None):
+    def select(self, *, model: Optional[str] = None, perturbation: Optional[str] = None, task: Optional[str] = None,
+               layer: Optional[int] = None, timestep: Optional[float] = None) -> List[Basis]:
         """The bases that match every criterion given: layer is a real block index (a basis of a
         layer group matches each of its layers), timestep a value (matched within 1e-6)."""
-        found = []
+        found: List[Basis] = []
         for b in self.bases:
             if model is not None and b.model != model:
                 continue
@@ -197,7 +201,7 @@ class BasisFile:
             found.append(b)
         return found
 
-    def get(self, **criteria):
+    def get(self, **criteria: Any) -> Basis:
         """The one basis that matches (see select); a KeyError naming what the file holds otherwise."""
         found = self.select(**criteria)
         if len(found) == 1:
@@ -211,7 +215,7 @@ class BasisFile:
                        "name the model, task or layer too")
 
 
-def read_bases(path, *, trusted=False, timeout=5.0):
+def read_bases(path: Union[str, "os.PathLike[str]"], *, trusted: bool = False, timeout: float = 5.0) -> BasisFile:
     """The bases of a `wam-separability basis` output file (BasisFile); a ValueError naming the file
     and object when it is not one, incomplete, its shapes disagree, a value is not finite or HDF5
     cannot read it. The file is first read in a child process (wamsep._contained: a damaged file

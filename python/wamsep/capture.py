@@ -22,7 +22,7 @@ says which are recorded: pass 0 by default (the others are run, not recorded), o
 from __future__ import annotations
 
 import contextlib
-from typing import Any, Dict, Iterable, Iterator, List, Mapping, Optional, Sequence, Union
+from typing import Any, Dict, Iterable, Iterator, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -31,7 +31,7 @@ from .timesteps import Clock, find_timestep, shared_clock
 from .tokens import TokenSelection, TokenSpec
 
 
-def _as_per_sample(name, value, B):
+def _as_per_sample(name: str, value: Any, B: int) -> List[Any]:
     if isinstance(value, (str, bytes)) or value is None or np.ndim(value) == 0:
         return [value] * B
     values = list(value)
@@ -40,7 +40,7 @@ def _as_per_sample(name, value, B):
     return values
 
 
-def block_output(output):
+def block_output(output: Any) -> Any:
     """The hidden states of a module's output: the tensor itself, or the first element of a tuple / list."""
     hidden = output[0] if isinstance(output, (tuple, list)) else output
     if not hasattr(hidden, "dim"):
@@ -52,10 +52,15 @@ def block_output(output):
 class MemorySink:
     """Keeps captured samples in memory: arrays(perturbation, task, side) -> [N, L, T, D] float32."""
 
-    def __init__(self):
-        self._values, self._rows, self._success, self._pairs = {}, {}, {}, {}
+    def __init__(self) -> None:
+        self._values: Dict[Tuple[str, str, str], List[np.ndarray]] = {}
+        self._rows: Dict[Tuple[str, str, str], List[np.ndarray]] = {}
+        self._success: Dict[Tuple[str, str, str], List[int]] = {}
+        self._pairs: Dict[Tuple[str, str], List[List[int]]] = {}
 
-    def append(self, perturbation, task, side, values, *, rows=None, success=None):
+    def append(self, perturbation: str, task: str, side: str, values: Any, *, rows: Any = None,
+               success: Any = None) -> np.ndarray:
+        """Adds a batch [B, L, T, D] of one set; returns each sample's index in it (as DumpWriter.append)."""
         key = (perturbation, task, side)
         first = sum(v.shape[0] for v in self._values.get(key, []))
         self._values.setdefault(key, []).append(np.asarray(values))
@@ -65,29 +70,36 @@ class MemorySink:
             self._success.setdefault(key, []).extend(np.broadcast_to(success, (len(values),)).tolist())
         return np.arange(first, first + len(values))
 
-    def add_pairs(self, perturbation, task, pairs):
+    def add_pairs(self, perturbation: str, task: str, pairs: Any) -> None:
+        """Adds (pos index, neg index) pairs of one (perturbation, task)."""
         self._pairs.setdefault((perturbation, task), []).extend(np.asarray(pairs).reshape(-1, 2).tolist())
 
-    def keys(self):
+    def keys(self) -> List[Tuple[str, str, str]]:
+        """The (perturbation, task, side) sets held, sorted."""
         return sorted(self._values)
 
-    def arrays(self, perturbation, task, side):
+    def arrays(self, perturbation: str, task: str, side: str) -> np.ndarray:
+        """The set's pooled values [N, L, T, D] (float32), in the order appended."""
         return np.concatenate(self._values[(perturbation, task, side)])
 
-    def rows(self, perturbation, task, side):
+    def rows(self, perturbation: str, task: str, side: str) -> np.ndarray:
+        """The set's unpooled rows [N, L, T, R, D]."""
         return np.concatenate(self._rows[(perturbation, task, side)])
 
-    def success(self, perturbation, task, side):
+    def success(self, perturbation: str, task: str, side: str) -> np.ndarray:
+        """The set's success flags [N]."""
         return np.asarray(self._success[(perturbation, task, side)])
 
-    def pairs(self, perturbation, task):
+    def pairs(self, perturbation: str, task: str) -> np.ndarray:
+        """The (perturbation, task)'s pairs [P, 2] (int64)."""
         return np.asarray(self._pairs.get((perturbation, task), []), dtype=np.int64).reshape(-1, 2)
 
 
 class _Sample:
     """One sample block: the batch's labels and its [B, L, T, D] buffer while the hooks fill it."""
 
-    def __init__(self, recorder, side, task, perturbation, success, tokens, rows, sink):
+    def __init__(self, recorder: "Recorder", side: Any, task: Any, perturbation: Any, success: Any,
+                 tokens: TokenSelection, rows: Optional[TokenSelection], sink: Any) -> None:
         self.recorder = recorder
         self.sink = sink
         self.passes: Dict[int, "_Sample"] = {}  # the block's samples by pass (set on the first pass' block)
@@ -95,12 +107,12 @@ class _Sample:
         self.success = success
         self.tokens = tokens
         self.rows_tokens = rows
-        self.pooled = None
-        self.rows = None
+        self.pooled: Any = None
+        self.rows: Any = None
         self.filled = np.zeros((len(recorder.modules), len(recorder.timesteps)), dtype=bool)
-        self.indices = None  # after the block: each sample's index in its (perturbation, task, side) set
+        self.indices: Optional[np.ndarray] = None  # after the block: each sample's index in its (perturbation, task, side) set
 
-    def record(self, position, slot, hidden):
+    def record(self, position: int, slot: int, hidden: Any) -> None:
         import torch
 
         if self.filled[position, slot]:
@@ -111,6 +123,7 @@ class _Sample:
         hidden = hidden.detach()
         if hidden.dtype != torch.float32:
             hidden = hidden.float()
+        selected: Any
         if self.tokens.kind == "mask":
             selected, pooled = None, self.tokens.pool(hidden)
         else:
@@ -134,7 +147,7 @@ class _Sample:
             self.rows[:, position, slot] = rows
         self.filled[position, slot] = True
 
-    def finish(self):
+    def finish(self) -> None:
         if not self.filled.all():
             position, slot = np.argwhere(~self.filled)[0]
             raise RuntimeError(f"sample block ended without activations of layer {self.recorder.layers[position]} at "
@@ -145,17 +158,17 @@ class _Sample:
         B = values.shape[0]
         side, task, perturbation = (_as_per_sample(name, v, B) for name, v in zip(("side", "task", "perturbation"), self.labels))
         success = _as_per_sample("success", self.success, B)
-        groups = {}
+        groups: Dict[Tuple[Any, Any, Any], List[int]] = {}
         for b in range(B):
             groups.setdefault((perturbation[b], task[b], side[b]), []).append(b)
-        self.indices = np.empty(B, dtype=np.int64)
+        indices = self.indices = np.empty(B, dtype=np.int64)
         sink = self.sink
         for (p, t, s), members in groups.items():
-            flags = [success[b] for b in members]
-            flags = None if all(f is None for f in flags) else np.asarray(flags, dtype=np.int64)
-            members = np.asarray(members)
-            self.indices[members] = sink.append(p, t, s, values[members], rows=None if rows is None else rows[members],
-                                                success=flags)
+            given = [success[b] for b in members]
+            flags = None if all(f is None for f in given) else np.asarray(given, dtype=np.int64)
+            chosen = np.asarray(members)
+            indices[chosen] = sink.append(p, t, s, values[chosen], rows=None if rows is None else rows[chosen],
+                                          success=flags)
 
 
 class Recorder(ForwardHooks):

@@ -41,6 +41,8 @@ import itertools
 import os
 import re
 from pathlib import Path
+from types import TracebackType
+from typing import Any, Dict, Iterable, List, Literal, NoReturn, Optional, Tuple, Type, Union, cast
 
 import h5py
 import numpy as np
@@ -55,17 +57,17 @@ _CHUNK_CACHE_BYTES = 1 << 20     # HDF5's default chunk cache per open dataset: 
 _RESERVE_STEP = 64 << 20         # at most this much reserved ahead of need
 
 
-def _check_name(kind, name):
+def _check_name(kind: str, name: Any) -> str:
     if not isinstance(name, str) or not name or name in (".", "..") or "/" in name or "\0" in name:
         raise ValueError(f"{kind}: expected a non-empty name without '/' or NUL, got {name!r}")
     return name
 
 
-def _fixed_string(text):
+def _fixed_string(text: str) -> np.bytes_:
     return np.bytes_(text.encode("utf-8"))
 
 
-def _create_compact(group, name, data):
+def _create_compact(group: Any, name: str, data: Any) -> None:
     """A small dataset stored inside its (checksummed) object header, as `synth` writes them."""
     data = np.ascontiguousarray(data)
     if data.nbytes > _COMPACT_LIMIT:
@@ -80,7 +82,7 @@ def _create_compact(group, name, data):
     dataset.close()
 
 
-def _discard(file):
+def _discard(file: Any) -> None:
     """Closes an h5py File that is given up, without letting HDF5 write to its disk again.
 
     After a failed write (a full disk: ENOSPC) HDF5 1.10's metadata cache is left half-flushed, and
@@ -107,7 +109,7 @@ def _discard(file):
         pass
 
 
-def _raise_write_error(path, error):
+def _raise_write_error(path: Union[str, Path], error: BaseException) -> NoReturn:
     """Re-raises what interrupted a write; h5py's RuntimeError for a failed write or flush (a full
     disk: HDF5 says errno = 28) becomes the OSError every other write error is."""
     if isinstance(error, RuntimeError):
@@ -117,7 +119,7 @@ def _raise_write_error(path, error):
     raise error
 
 
-def _fsync(path):
+def _fsync(path: Union[str, Path]) -> None:
     fd = os.open(path, os.O_RDONLY)
     try:
         os.fsync(fd)
@@ -128,16 +130,16 @@ def _fsync(path):
 class _SampleSet:
     """The pos or neg samples of one (perturbation, task): pending samples, the dataset once created."""
 
-    def __init__(self, group_path, side):
+    def __init__(self, group_path: str, side: str) -> None:
         self.path = f"{group_path}/{side}"
         self.side = side
         self.count = 0          # samples appended
         self.written = 0        # samples in the dataset
-        self.pending = []       # arrays [b, L, T, D] not yet written, in order
+        self.pending: List[np.ndarray] = []       # arrays [b, L, T, D] not yet written, in order
         self.pending_count = 0
-        self.dataset = None
-        self.rows = None        # the [N, L, T, R, D] dataset, created at the first append with rows
-        self.row_count = None   # R, or 0 when the samples came without rows
+        self.dataset: Any = None
+        self.rows: Any = None        # the [N, L, T, R, D] dataset, created at the first append with rows
+        self.row_count: Optional[int] = None   # R, or 0 when the samples came without rows
         self.success = bytearray()
         self.flagged = 0        # samples that came with a success flag
 
@@ -153,8 +155,9 @@ class DumpWriter:
     sample count c of a streamed set's chunks (default: buffer_bytes / (4 x one sample's bytes)).
     """
 
-    def __init__(self, path, *, model, module, layers, timesteps, dtype="float32", buffer_bytes=DEFAULT_BUFFER_BYTES,
-                 chunk_samples=None):
+    def __init__(self, path: Union[str, "os.PathLike[str]"], *, model: str, module: str, layers: Iterable[int],
+                 timesteps: Iterable[float], dtype: str = "float32", buffer_bytes: int = DEFAULT_BUFFER_BYTES,
+                 chunk_samples: Optional[int] = None) -> None:
         self.path = Path(path)
         self.model, self.module = str(model), str(module)
         self.layers = np.asarray(list(layers), dtype=np.int64)
@@ -170,12 +173,13 @@ class DumpWriter:
         self.dtype = np.dtype(dtype)
         self.buffer_bytes = int(buffer_bytes)
         self._chunk_samples = chunk_samples
-        self.dim = None
-        self._sets = {}    # (perturbation, task, side) -> _SampleSet
-        self._pairs = {}   # (perturbation, task) -> list of int64 arrays [P, 2]
+        self.dim: Optional[int] = None
+        self._sets: Dict[Tuple[str, str, str], _SampleSet] = {}    # (perturbation, task, side) -> _SampleSet
+        self._pairs: Dict[Tuple[str, str], List[np.ndarray]] = {}   # (perturbation, task) -> list of int64 arrays [P, 2]
         self._pending_bytes = 0
-        self._file = None
-        self._fd, self._reserved = None, 0
+        self._file: Any = None
+        self._fd: Optional[int] = None
+        self._reserved = 0
         if self.path.is_dir():
             raise IsADirectoryError(f"{self.path}: is a folder; expected the dump's file name")
         if not self.path.parent.is_dir():
@@ -208,14 +212,15 @@ class DumpWriter:
 
     # ------------------------------------------------------------------ the sample sets
     @property
-    def closed(self):
+    def closed(self) -> bool:
+        """Whether close() or abort() has run (the file is complete under its name, or given up)."""
         return self._file is None
 
-    def _sample_bytes(self):
-        return self.layers.size * self.timesteps.size * self.dim * self.dtype.itemsize
+    def _sample_bytes(self) -> int:
+        return int(self.layers.size * self.timesteps.size * cast(int, self.dim) * self.dtype.itemsize)
 
     @property
-    def chunk_samples(self):
+    def chunk_samples(self) -> Optional[int]:
         """c, the sample count of a streamed set's chunks (known once D is, at the first append)."""
         if self.dim is None:
             return None
@@ -223,16 +228,20 @@ class DumpWriter:
             return int(self._chunk_samples)
         return max(1, self.buffer_bytes // (4 * self._sample_bytes()))
 
-    def _check_buffer(self):
-        c, sample = self.chunk_samples, self._sample_bytes()
+    @property
+    def _chunk(self) -> int:  # chunk_samples once D is known (every caller runs after the first append)
+        return cast(int, self.chunk_samples)
+
+    def _check_buffer(self) -> None:
+        c, sample = self._chunk, self._sample_bytes()
         if c < 1 or 2 * c * sample > self.buffer_bytes:
             raise ValueError(f"buffer_bytes: {self.buffer_bytes} bytes cannot hold two chunks of {c} samples of "
                              f"{sample} bytes (L = {self.layers.size}, T = {self.timesteps.size}, D = {self.dim}, "
                              f"{self.dtype.name}); give at least {4 * sample} bytes or a smaller chunk_samples")
-        if c * self.dim * self.dtype.itemsize >= 1 << 32:
+        if c * cast(int, self.dim) * self.dtype.itemsize >= 1 << 32:
             raise ValueError(f"chunk_samples: {c} samples of D = {self.dim} make chunks over HDF5's 4 GiB limit")
 
-    def _set(self, perturbation, task, side):
+    def _set(self, perturbation: str, task: str, side: str) -> _SampleSet:
         key = (_check_name("perturbation", perturbation), _check_name("task", task), side)
         if side not in SIDES:
             raise ValueError(f"side: expected 'pos' or 'neg', got {side!r}")
@@ -240,12 +249,13 @@ class DumpWriter:
             self._sets[key] = _SampleSet(f"/perturbations/{perturbation}/{task}", side)
         return self._sets[key]
 
-    def count(self, perturbation, task, side):
+    def count(self, perturbation: str, task: str, side: str) -> int:
         """How many samples of this set were appended so far."""
         s = self._sets.get((perturbation, task, side))
         return 0 if s is None else s.count
 
-    def append(self, perturbation, task, side, values, *, rows=None, success=None):
+    def append(self, perturbation: str, task: str, side: str, values: Any, *, rows: Any = None,
+               success: Any = None) -> np.ndarray:
         """Appends samples to /perturbations/<perturbation>/<task>/<side>: values [B, L, T, D] (or one
         sample [L, T, D]) of pooled activations; rows [B, L, T, R, D] of unpooled rows (the same R for
         every sample of the task, on both sides or neither); success: one flag or B flags (0 / 1),
@@ -305,7 +315,7 @@ class DumpWriter:
             _raise_write_error(self.temporary_path, error)
         return np.arange(first, first + B)
 
-    def add_pairs(self, perturbation, task, pairs):
+    def add_pairs(self, perturbation: str, task: str, pairs: Any) -> None:
         """Adds explicit (pos index, neg index) pairs to /perturbations/<perturbation>/<task>/pairs
         (FORMAT.md's pairing rule 1; without any, samples pair by index or cyclically). Indices are
         those append() returned; they are checked against N+ and N- at close."""
@@ -316,13 +326,13 @@ class DumpWriter:
         key = (_check_name("perturbation", perturbation), _check_name("task", task))
         self._pairs.setdefault(key, []).append(pairs.copy())
 
-    def _check_finite(self, array, s, what):
+    def _check_finite(self, array: np.ndarray, s: _SampleSet, what: str) -> None:
         if not np.isfinite(array).all():
             where = np.argwhere(~np.isfinite(array))[0]
             raise ValueError(f"{what}: {s.path}: sample {s.count + where[0]} is not finite at layer {self.layers[where[1]]}, "
                              f"timestep {self.timesteps[where[2]]}{' (beyond float16?)' if self.dtype.itemsize == 2 else ''}")
 
-    def _write_rows(self, s, rows, first):
+    def _write_rows(self, s: _SampleSet, rows: np.ndarray, first: int) -> None:
         B, L, T, R, D = rows.shape
         self._reserve(rows.nbytes)
         if s.rows is None:
@@ -332,7 +342,7 @@ class DumpWriter:
         s.rows[first:first + B] = rows
 
     # ------------------------------------------------------------------ room on the disk
-    def _reserve(self, extra):
+    def _reserve(self, extra: int) -> None:
         """Makes sure the disk holds room for `extra` more bytes of values plus what HDF5 may write
         on its own (metadata, the chunk cache's dirty chunks, the close), before HDF5 writes them:
         HDF5 1.10 does not survive a failed write (its metadata cache is left half-flushed, and the
@@ -352,12 +362,12 @@ class DumpWriter:
             if error.errno in (errno.EOPNOTSUPP, errno.EINVAL, getattr(errno, "ENOSYS", -1)):
                 self._fd = None  # a file system without preallocation: writes meet the disk as they come
                 return
-            raise OSError(error.errno, f"{self.path}: no room for the dump on its disk: {os.strerror(error.errno)} "
+            raise OSError(error.errno, f"{self.path}: no room for the dump on its disk: {os.strerror(cast(int, error.errno))} "
                                        f"(reserving {want} bytes for the temporary {self.temporary_path.name})") from None
         self._reserved = want
 
     # ------------------------------------------------------------------ writing pending samples
-    def _write_pending(self, s, n):
+    def _write_pending(self, s: _SampleSet, n: int) -> None:
         """Writes the first n pending samples of s in one block (the one copy a flush makes)."""
         pieces, taken = [], 0
         while taken < n:
@@ -376,38 +386,38 @@ class DumpWriter:
         if s.dataset is None:
             L, T, D = block.shape[1:]
             s.dataset = self._file.create_dataset(s.path, shape=(0, L, T, D), maxshape=(None, L, T, D), dtype=self.dtype,
-                                                  chunks=(self.chunk_samples, 1, 1, D), fletcher32=True)
+                                                  chunks=(self._chunk, 1, 1, D), fletcher32=True)
         s.dataset.resize(s.written + n, axis=0)
         s.dataset[s.written:s.written + n] = block
         s.written += n
         s.pending_count -= n
         self._pending_bytes -= block.nbytes
 
-    def _flush_full_chunks(self, s):
-        c = self.chunk_samples
+    def _flush_full_chunks(self, s: _SampleSet) -> None:
+        c = self._chunk
         while s.pending_count >= c:
             self._write_pending(s, c - (s.written % c))
 
-    def _keep_within_buffer(self):
+    def _keep_within_buffer(self) -> None:
         # Pending samples plus the block a flush copies stay within buffer_bytes: pending at most
         # buffer - one chunk. Over it, the set with the most pending samples is written (a partial chunk).
-        limit = self.buffer_bytes - self.chunk_samples * self._sample_bytes()
+        limit = self.buffer_bytes - self._chunk * self._sample_bytes()
         while self._pending_bytes > limit:
             s = max(self._sets.values(), key=lambda x: x.pending_count)
-            self._write_pending(s, min(s.pending_count, self.chunk_samples - (s.written % self.chunk_samples)))
+            self._write_pending(s, min(s.pending_count, self._chunk - (s.written % self._chunk)))
 
     # ------------------------------------------------------------------ closing
-    def _require_open(self):
+    def _require_open(self) -> None:
         if self._file is None:
             raise ValueError(f"{self.path}: the writer is closed")
 
-    def _problems(self):
-        problems = []
+    def _problems(self) -> List[str]:
+        problems: List[str] = []
         tasks = sorted({(p, t) for p, t, _ in self._sets} | set(self._pairs))
         if not tasks:
             problems.append("no samples were appended")
         for p, t in tasks:
-            sets = {side: self._sets.get((p, t, side)) for side in SIDES}
+            sets: Dict[str, Any] = {side: self._sets.get((p, t, side)) for side in SIDES}  # _SampleSet or None
             where = f"/perturbations/{p}/{t}"
             for side, s in sets.items():
                 if s is None or s.count == 0:
@@ -427,7 +437,7 @@ class DumpWriter:
                         break
         return problems
 
-    def close(self):
+    def close(self) -> None:
         """Writes what is pending and makes the file a complete dump under its name. A dump that
         would be invalid (a task without one of its sides, flags for some samples only, a pair out
         of range) is a ValueError, and no file is left."""
@@ -448,7 +458,7 @@ class DumpWriter:
                     s.written, s.pending_count = block.shape[0], 0
                 else:
                     while s.pending_count:
-                        self._write_pending(s, min(s.pending_count, self.chunk_samples - (s.written % self.chunk_samples)))
+                        self._write_pending(s, min(s.pending_count, self._chunk - (s.written % self._chunk)))
                 if s.flagged:
                     _create_compact(self._file[s.path].parent, f"{s.side}_success", np.frombuffer(bytes(s.success), np.uint8))
             self._reserve(sum(16 * sum(len(x) for x in pieces) for pieces in self._pairs.values())
@@ -483,7 +493,7 @@ class DumpWriter:
             self.abort()
             _raise_write_error(self.temporary_path, error)
 
-    def abort(self):
+    def abort(self) -> None:
         """Gives the capture up: closes and removes the temporary file. Nothing is left under the name."""
         if self._file is not None:
             _discard(self._file)
@@ -496,17 +506,18 @@ class DumpWriter:
         self._pairs.clear()
         self._pending_bytes = 0
 
-    def __enter__(self):
+    def __enter__(self) -> "DumpWriter":
         return self
 
-    def __exit__(self, kind, value, traceback):
+    def __exit__(self, kind: Optional[Type[BaseException]], value: Optional[BaseException],
+                 traceback: Optional[TracebackType]) -> Literal[False]:
         if kind is None:
             self.close()
         else:
             self.abort()
         return False
 
-    def __del__(self):
+    def __del__(self) -> None:
         # Dropped without close(): the samples are not a dump.
         if getattr(self, "_file", None) is not None:
             try:

@@ -21,7 +21,7 @@ from __future__ import annotations
 import io
 import itertools
 import os
-from typing import Any, Callable, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -34,7 +34,7 @@ StageMap = Callable[[int, Any], Any]
 _temporary_numbers = itertools.count()
 
 
-def _torch():
+def _torch() -> Any:
     import torch
 
     return torch
@@ -138,7 +138,7 @@ def linearity(stage_map: StageMap, states: Sequence[Any], V: Sequence[Any], toke
     return cosine, ratio
 
 
-def _checked(name, value, dims=None):
+def _checked(name: str, value: Any, dims: Optional[int] = None) -> np.ndarray:
     """value as float64, refused (ValueError naming it) when it holds a value that is not finite."""
     array = np.asarray(value, dtype=np.float64)
     if dims is not None and array.ndim != dims:
@@ -149,7 +149,7 @@ def _checked(name, value, dims=None):
     return array
 
 
-def _dataset(f, name, data):
+def _dataset(f: Any, name: str, data: Any) -> None:
     """A dataset with its values checksummed (fletcher32, one chunk: the files are small), as the dump
     writer stores its samples: a flipped bit in a value is a read error, not a different number."""
     data = np.ascontiguousarray(data)
@@ -159,7 +159,7 @@ def _dataset(f, name, data):
         f.create_dataset(name, data=data, chunks=data.shape, fletcher32=True)
 
 
-def _write_new_file(path, image):
+def _write_new_file(path: Union[str, "os.PathLike[str]"], image: Any) -> None:
     """Writes bytes to a temporary in path's folder (created with the umask's mode, as open() does),
     fsyncs it and renames it to path: path is either its earlier file or the whole new one. A full
     disk or any other write error is an OSError, and the temporary is removed."""
@@ -196,7 +196,8 @@ def _write_new_file(path, image):
         pass
 
 
-def _checked_optional(A, z_nominal, B, A_inputs, linearity):
+def _checked_optional(A: np.ndarray, z_nominal: Any, B: Any, A_inputs: Any,
+                      linearity: Any) -> Tuple[Optional[np.ndarray], Optional[np.ndarray], Optional[np.ndarray], Any]:
     """write_dynamics' optional arguments as float64 of the shapes A [T, L, k, k] fixes, finite
     (a ValueError naming the argument otherwise); linearity as (cosine, ratio, scale)."""
     T, L, k = A.shape[0], A.shape[1], A.shape[2]
@@ -222,7 +223,9 @@ def _checked_optional(A, z_nominal, B, A_inputs, linearity):
     return z_nominal, B, A_inputs, linearity
 
 
-def _dynamics_image(text, inputs, layers, timesteps, A, z_nominal, B, A_inputs, linearity):
+def _dynamics_image(text: Dict[str, str], inputs: Optional[int], layers: np.ndarray, timesteps: np.ndarray, A: np.ndarray,
+                    z_nominal: Optional[np.ndarray], B: Optional[np.ndarray], A_inputs: Optional[np.ndarray],
+                    linearity: Any) -> io.BytesIO:
     """The dynamics file in memory (io.BytesIO), from write_dynamics' checked arguments; the names
     are the C++ headers' (wamsep._formats.dynamics)."""
     import h5py
@@ -256,8 +259,9 @@ def _dynamics_image(text, inputs, layers, timesteps, A, z_nominal, B, A_inputs, 
     return buffer
 
 
-def write_dynamics(path, *, layers, timesteps, A, z_nominal=None, B=None, model="", perturbation="", task="",
-                   source="jvp", inputs=None, linearity=None, A_inputs=None):
+def write_dynamics(path: Union[str, "os.PathLike[str]"], *, layers: Any, timesteps: Any, A: Any, z_nominal: Any = None, B: Any = None,
+                   model: str = "", perturbation: str = "", task: str = "", source: str = "jvp", inputs: Optional[int] = None,
+                   linearity: Optional[Tuple[Any, Any, float]] = None, A_inputs: Any = None) -> None:
     """The dynamics file (docs/dynamics-format.md; the names: wamsep._formats.dynamics): A [T, L, k, k], z_nominal [T, L + 1, k], B
     [T, L, k, d_u] optional; linearity: optional (cosine [T, L], ratio [T, L], scale) stored under
     /linearity; A_inputs: optional per-input maps [N, T, L, k, k] (latent_jacobians' per-sample A,

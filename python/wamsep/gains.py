@@ -7,7 +7,8 @@
 The file is read whole (it is small) and closed. What the runtime needs is required (K, vz,
 beta_target, layers, timesteps, r); the rest is read when present.
 """
-from typing import Optional
+import os
+from typing import Any, Callable, Dict, List, Optional, Tuple, Union
 from dataclasses import dataclass, field
 
 import h5py
@@ -21,6 +22,8 @@ F = _formats.gains  # the file's names (io/gains_format.hpp)
 
 @dataclass
 class GainsFile:
+    """The gains of one `lqr` output (read_gains): per timestep, action chunk and stage, K and the setpoints."""
+
     path: str
     model: str
     perturbation: str
@@ -33,20 +36,22 @@ class GainsFile:
     K: np.ndarray               # [T, H, L, d_u, d_z]
     vz: np.ndarray              # [T, L + 1, d_z]
     beta_target: np.ndarray     # [T, L + 1] the setpoint beta* of v' z
-    basis_path: Optional[list] = None     # [T][L + 1] the basis file's group of each stage
+    basis_path: Optional[List[List[str]]] = None     # [T][L + 1] the basis file's group of each stage
     basis_file: str = ""
-    attributes: dict = field(default_factory=dict)
+    attributes: Dict[str, Any] = field(default_factory=dict)
 
     @property
-    def chunks(self):
-        return self.K.shape[1]
+    def chunks(self) -> int:
+        """H: the action chunks the file holds gains for (lqr --chunks)."""
+        return int(self.K.shape[1])
 
     @property
-    def dz(self):
-        return self.K.shape[4]
+    def dz(self) -> int:
+        """d_z: the subspace dimension of the gains' state."""
+        return int(self.K.shape[4])
 
 
-def _finite(path, name, array):
+def _finite(path: str, name: str, array: np.ndarray) -> np.ndarray:
     if not np.isfinite(array).all():
         where = [int(i) for i in np.argwhere(~np.isfinite(array))[0]]
         raise ValueError(f"{path}: /{name}: the value at {where} is {array[tuple(where)]}; the gains must be finite "
@@ -54,14 +59,14 @@ def _finite(path, name, array):
     return array
 
 
-def _numbers(path, name, value):
+def _numbers(path: str, name: str, value: Any) -> np.ndarray:
     value = np.asarray(value)
     if value.dtype.kind not in "fiub":
         raise ValueError(f"{path}: /{name}: holds {value.dtype} values; expected numbers")
     return value
 
 
-def read_gains(path, *, trusted=False, timeout=5.0):
+def read_gains(path: Union[str, "os.PathLike[str]"], *, trusted: bool = False, timeout: float = 5.0) -> GainsFile:
     """The gains of a `wam-separability lqr -o GAINS.h5` output (GainsFile); a ValueError naming the
     file and object when it is not one, or incomplete, or its shapes disagree, or a value is not
     finite, or HDF5 cannot read it. The file is first read in a child process (wamsep._contained:
@@ -72,12 +77,12 @@ def read_gains(path, *, trusted=False, timeout=5.0):
     return read_file("gains", _read_gains, path, trusted=trusted, timeout=timeout)
 
 
-def _read_objects(path, trace):
+def _read_objects(path: str, trace: Callable[[str], None]) -> Tuple[Dict[str, Any], Dict[str, np.ndarray], Optional[List[Any]]]:
     """The gains file's root attributes, its required datasets' values and its basis paths (or
     None), with the checks of the attributes and the value types."""
     trace("/")
     with h5py.File(path, "r") as f:
-        attributes = {}
+        attributes: Dict[str, Any] = {}
         for name in f.attrs:
             trace(f"/ attribute {name}")
             attributes[name] = _text(f.attrs[name])
@@ -93,13 +98,13 @@ def _read_objects(path, trace):
         for name in (F.model, F.perturbation, F.task, F.setpoint, F.control, F.basis_file):
             if name in attributes and not isinstance(attributes[name], str):
                 raise ValueError(f"{path}: /: attribute {name} is {attributes[name]!r}; expected a string")
-        values = {}
+        values: Dict[str, np.ndarray] = {}
         for name in (F.layers, F.timesteps, F.r, F.K, F.vz, F.beta_target):
             trace(f"/{name}")
             if name not in f or not isinstance(f[name], h5py.Dataset):
                 raise ValueError(f"{path}: no dataset /{name}")
             values[name] = _numbers(path, name, f[name][()])
-        basis_path = None
+        basis_path: Optional[List[Any]] = None
         if F.basis_path in f:
             trace(f"/{F.basis_path}")
             raw = np.asarray(f[F.basis_path][()])
@@ -111,7 +116,7 @@ def _read_objects(path, trace):
     return attributes, values, basis_path
 
 
-def _read_gains(path, trace):
+def _read_gains(path: str, trace: Callable[[str], None]) -> GainsFile:
     """read_gains without the child: trace(object) before each object it touches."""
     path = str(path)
     attributes, values, basis_path = _read_objects(path, trace)
@@ -144,9 +149,10 @@ def _read_gains(path, trace):
     if basis_path is not None:
         if len(basis_path) != T * L1:
             raise ValueError(f"{path}: /basis_path holds {len(basis_path)} paths; expected T x (L + 1) = {T * L1}")
-        basis_path = [basis_path[t * L1:(t + 1) * L1] for t in range(T)]
+        by_step = [basis_path[t * L1:(t + 1) * L1] for t in range(T)]
     return GainsFile(path=path, model=str(attributes.get(F.model, "")), perturbation=str(attributes.get(F.perturbation, "")),
                      task=str(attributes.get(F.task, "")), setpoint=str(attributes.get(F.setpoint, "")),
                      control=str(attributes.get(F.control, "subspace")), layers=layers, timesteps=timesteps,
-                     r=r, K=K, vz=vz, beta_target=beta_target, basis_path=basis_path,
+                     r=r, K=K, vz=vz, beta_target=beta_target,
+                     basis_path=None if basis_path is None else by_step,
                      basis_file=str(attributes.get(F.basis_file, "")), attributes=attributes)

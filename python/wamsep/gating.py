@@ -23,10 +23,12 @@ captured with (the same tokens).
 """
 import dataclasses
 import math
+import os
+from typing import Any, Dict, Iterable, List, Mapping, Optional, Tuple, Union
 
 import numpy as np
 
-from .steering import Controller, _Keyed
+from .steering import Controller, Correction, Key, SteeringContext, _Keyed
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,12 +41,12 @@ class Gate:
     fpr: float = float("nan")       # the false-positive rate it was set at (nan: given, not fitted)
     clean_samples: int = 0          # how many clean samples set it
 
-    def coordinates(self, pooled):
+    def coordinates(self, pooled: Any) -> np.ndarray:
         """The contrast coordinate of each row of pooled ([N, D]), as numpy float64."""
         return (np.asarray(pooled, dtype=np.float64) - self.centre) @ self.direction
 
     @classmethod
-    def fit(cls, clean, direction, fpr=0.05):
+    def fit(cls, clean: Any, direction: Any, fpr: float = 0.05) -> "Gate":
         """The gate at false-positive rate fpr from clean samples [N, D] and a direction [D] (any norm)."""
         clean = np.asarray(clean, dtype=np.float64)
         direction = np.asarray(direction, dtype=np.float64).reshape(-1)
@@ -77,33 +79,36 @@ class Gated(Controller):
     keeps `log`: per corrected hook call, (timestep, layer, gated on [B] bool, coordinates [B]).
     `applied` counts (samples gated on, samples seen) over all calls since the last reset_counts()."""
 
-    def __init__(self, controller, gates, *, record=False):
+    def __init__(self, controller: Any, gates: Mapping[Key, Gate], *, record: bool = False) -> None:
         if not callable(getattr(controller, "correction", None)):
             raise TypeError(f"controller: {type(controller).__name__} has no correction(context) method")
         self.controller = controller
         self.gates = _Keyed([((k if isinstance(k, tuple) else (k, None)), g) for k, g in gates.items()])
         self.record = bool(record)
-        self.log = []
-        self._tensors = {}
-        self.applied = (0, 0)
+        self.log: List[Tuple[Optional[float], int, np.ndarray, np.ndarray]] = []
+        self._tensors: Dict[Tuple[int, Any], Tuple[Any, Any]] = {}
+        self.applied: Tuple[int, int] = (0, 0)
 
     @classmethod
-    def from_samples(cls, controller, clean, perturbed=None, *, directions=None, fpr=0.05, record=False):
+    def from_samples(cls, controller: Any, clean: Mapping[Key, Any], perturbed: Optional[Mapping[Key, Any]] = None, *,
+                     directions: Optional[Mapping[Key, Any]] = None, fpr: float = 0.05, record: bool = False) -> "Gated":
         """Gates from clean samples {(layer, timestep): [N, D]} and either perturbed samples (the
         direction: mean(perturbed) - mean(clean)) or directions {(layer, timestep): [D]}."""
         if (perturbed is None) == (directions is None):
             raise ValueError("give perturbed samples or directions, one of the two")
-        gates = {}
+        gates: Dict[Key, Gate] = {}
         for key, x in clean.items():
             if directions is not None:
                 d = directions[key]
             else:
+                assert perturbed is not None  # one of the two, checked above
                 d = np.asarray(perturbed[key], dtype=np.float64).mean(0) - np.asarray(x, dtype=np.float64).mean(0)
             gates[key] = Gate.fit(x, d, fpr)
         return cls(controller, gates, record=record)
 
     @classmethod
-    def from_dump(cls, controller, path, *, perturbation, task, layers, timesteps=None, fpr=0.05, record=False):
+    def from_dump(cls, controller: Any, path: Union[str, "os.PathLike[str]"], *, perturbation: str, task: str, layers: Iterable[int],
+                  timesteps: Optional[Iterable[float]] = None, fpr: float = 0.05, record: bool = False) -> "Gated":
         """Gates from a dump's clean (pos) and perturbed (neg) samples of one perturbation and task, at
         these layers (real block indices, as in /layers) and timesteps (values; None: every stored one)."""
         import h5py
@@ -118,7 +123,8 @@ class Gated(Controller):
                 from .timesteps import find_timestep
 
                 steps = stored_steps if timesteps is None else [float(t) for t in timesteps]
-                clean, perturbed = {}, {}
+                clean: Dict[Key, np.ndarray] = {}
+                perturbed: Dict[Key, np.ndarray] = {}
                 for layer in layers:
                     if int(layer) not in stored_layers:
                         raise ValueError(f"{path}: layer {layer} is not among its /layers {stored_layers}")
@@ -136,14 +142,15 @@ class Gated(Controller):
             raise ValueError(f"{where}: {error}") from None
         return cls.from_samples(controller, clean, perturbed, fpr=fpr, record=record)
 
-    def reset(self):
+    def reset(self) -> None:
         if hasattr(self.controller, "reset"):
             self.controller.reset()
 
-    def reset_counts(self):
+    def reset_counts(self) -> None:
+        """Sets `applied` back to (0, 0)."""
         self.applied = (0, 0)
 
-    def _tensor(self, gate, device):
+    def _tensor(self, gate: Gate, device: Any) -> Tuple[Any, Any]:
         import torch
 
         key = (id(gate), device)
@@ -152,7 +159,7 @@ class Gated(Controller):
                                   torch.as_tensor(gate.centre, dtype=torch.float64, device=device))
         return self._tensors[key]
 
-    def correction(self, context):
+    def correction(self, context: SteeringContext) -> Correction:
         import torch
 
         c = self.controller.correction(context)

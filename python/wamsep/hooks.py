@@ -4,7 +4,9 @@ the hook of the module at that position, and optionally `_rank` (where its hooks
 package's hooks on one module: 0 first, 1 in entry order, 2 last)."""
 from __future__ import annotations
 
-from typing import Any, Callable, Dict, List, Optional, Tuple
+from typing import Any, Callable, Dict, FrozenSet, List, Optional, Tuple, TypeVar
+
+Hooks = TypeVar("Hooks", bound="ForwardHooks")
 
 
 class ForwardHooks:
@@ -17,7 +19,7 @@ class ForwardHooks:
     def _hook(self, position: int) -> Callable[..., Any]:  # pragma: no cover - every subclass has one
         raise NotImplementedError
 
-    def attach(self) -> "ForwardHooks":
+    def attach(self: Hooks) -> Hooks:
         """Registers the hooks (a RuntimeError if they are attached already)."""
         if self._handles:
             raise RuntimeError(f"the {self._what} are attached already")
@@ -38,7 +40,7 @@ class ForwardHooks:
         while self._handles:
             self._handles.pop().remove()
 
-    def __enter__(self) -> "ForwardHooks":
+    def __enter__(self: Hooks) -> Hooks:
         return self.attach()
 
     def __exit__(self, *exc: Any) -> None:
@@ -67,7 +69,7 @@ def _order_hooks(module: Any) -> None:
         hooks.move_to_end(key)
 
 
-def passes_spec(name: str, passes: Any) -> Optional[frozenset]:
+def passes_spec(name: str, passes: Any) -> Optional[FrozenSet[int]]:
     """passes= of a Recorder or Steering as a set of pass indices (None: every pass)."""
     if passes is None or (isinstance(passes, str) and passes == "all"):
         return None

@@ -28,8 +28,12 @@ gets torch.manual_seed(seed) before each of the four runs (inside torch.random.f
 and every CUDA device, so the caller's generator states are left as they were).
 """
 import dataclasses
+from typing import TYPE_CHECKING, Any, Callable, Dict, Iterable, Optional, Tuple
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .steering import Steering
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,19 +41,20 @@ class ActionReach:
     """action_reach's result (definitions: the module's docstring). Arrays are per pair, float64."""
 
     reach: float
-    reach_interval: tuple
+    reach_interval: Tuple[float, float]
     clean_change: float
-    clean_change_interval: tuple
+    clean_change_interval: Tuple[float, float]
     error: np.ndarray
     residual: np.ndarray
     shift: np.ndarray
     level: float
 
     @property
-    def pairs(self):
+    def pairs(self) -> int:
+        """N: the pairs the reach was measured on."""
         return int(self.error.shape[0])
 
-    def __str__(self):
+    def __str__(self) -> str:
         lo, hi = self.reach_interval
         clo, chi = self.clean_change_interval
         return (f"reach {self.reach:.3f} [{lo:.3f}, {hi:.3f}], clean change {self.clean_change:.3f} "
@@ -57,7 +62,7 @@ class ActionReach:
                 f"{100 * self.level:g}% bootstrap intervals)")
 
 
-def _actions(sample, inputs, steps, seed):
+def _actions(sample: Callable[[Any, Any], Any], inputs: Any, steps: Any, seed: int) -> np.ndarray:
     import torch
 
     devices = list(range(torch.cuda.device_count())) if torch.cuda.is_available() else []
@@ -70,7 +75,8 @@ def _actions(sample, inputs, steps, seed):
     return array.reshape(array.shape[0], -1)
 
 
-def _ratio_interval(numerator, denominator, bootstrap, level, seed, transform):
+def _ratio_interval(numerator: np.ndarray, denominator: np.ndarray, bootstrap: int, level: float, seed: int,
+                    transform: Callable[[np.ndarray], np.ndarray]) -> Tuple[float, float]:
     rng = np.random.default_rng(seed)
     n = numerator.shape[0]
     picks = rng.integers(0, n, size=(bootstrap, n))
@@ -81,10 +87,12 @@ def _ratio_interval(numerator, denominator, bootstrap, level, seed, transform):
     if values.size == 0:
         return (float("nan"), float("nan"))
     tail = 50 * (1 - level)
-    return tuple(float(v) for v in np.percentile(values, [tail, 100 - tail]))
+    lo, hi = (float(v) for v in np.percentile(values, [tail, 100 - tail]))
+    return (lo, hi)
 
 
-def reach_from_actions(clean, perturbed, clean_steered, perturbed_steered, *, bootstrap=2000, level=0.95, seed=0):
+def reach_from_actions(clean: Any, perturbed: Any, clean_steered: Any, perturbed_steered: Any, *, bootstrap: int = 2000,
+                       level: float = 0.95, seed: int = 0) -> ActionReach:
     """ActionReach from the four runs' action chunks ([N, ...] each, sample k of each the same pair):
     the arithmetic of action_reach, for actions obtained some other way."""
     runs = [np.asarray(a, dtype=np.float64).reshape(np.shape(a)[0], -1) for a in
@@ -115,8 +123,9 @@ def reach_from_actions(clean, perturbed, clean_steered, perturbed_steered, *, bo
         error=error, residual=residual, shift=shift, level=float(level))
 
 
-def action_reach(model, clean, perturbed, steering, *, sample=None, timesteps=None, seed=0, bootstrap=2000,
-                 level=0.95):
+def action_reach(model: Any, clean: Any, perturbed: Any, steering: "Steering", *,
+                 sample: Optional[Callable[[Any, Any], Any]] = None, timesteps: Optional[Iterable[float]] = None,
+                 seed: int = 0, bootstrap: int = 2000, level: float = 0.95) -> ActionReach:
     """How much of the perturbation's action error the steer removes, and how far it moves clean actions.
 
     model: the policy (its `timesteps`, and `sample` unless `sample=` is given). clean, perturbed: the
@@ -134,7 +143,7 @@ def action_reach(model, clean, perturbed, steering, *, sample=None, timesteps=No
         raise RuntimeError("steering: its hooks are attached already; pass it un-entered, action_reach enters it")
     schedule = list(model.timesteps if timesteps is None else timesteps)
     run = sample if sample is not None else (lambda inputs, steps: model.sample(inputs, steps=steps))
-    actions = {}
+    actions: Dict[str, np.ndarray] = {}
     for name, inputs in (("clean", clean), ("perturbed", perturbed)):
         actions[name] = _actions(run, inputs, steering.clock.steps(schedule), seed)
     with steering:

@@ -19,18 +19,21 @@ equals the clean mean at every steered point exactly, up to rounding, whatever t
 them; on other inputs than these pairs it holds as well as the mean contrast transfers.
 Means are over `tokens` (default: the model's action_tokens) pooled per sample, as Recorder pools.
 """
+from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Set, Tuple
+
 import numpy as np
 
-from .steering import Controller, Steering
+from .steering import Controller, Steering, SteeringContext
 
 
 class _Means(Controller):
     """Records the batch mean of the pooled activation at each hooked (layer, timestep); corrects nothing."""
 
-    def __init__(self, layers):
-        self.layers, self.means = set(layers), {}
+    def __init__(self, layers: Iterable[int]) -> None:
+        self.layers: Set[int] = set(layers)
+        self.means: Dict[Tuple[int, Optional[float]], np.ndarray] = {}
 
-    def correction(self, context):
+    def correction(self, context: SteeringContext) -> None:
         if context.layer in self.layers:
             key = (int(context.layer), context.timestep)
             if key in self.means:
@@ -40,18 +43,19 @@ class _Means(Controller):
 
 
 class _Sequential(Controller):
-    def __init__(self, clean_means, layers, timesteps, gamma):
+    def __init__(self, clean_means: Dict[Tuple[int, Optional[float]], np.ndarray], layers: Iterable[int],
+                 timesteps: Optional[List[float]], gamma: float) -> None:
         self.clean, self.layers, self.timesteps, self.gamma = clean_means, set(layers), timesteps, gamma
-        self.vectors = {}
+        self.vectors: Dict[Tuple[int, Optional[float]], np.ndarray] = {}
 
-    def _steered(self, timestep):
+    def _steered(self, timestep: Optional[float]) -> bool:
         if self.timesteps is None:
             return True
         from .timesteps import find_timestep
 
         return timestep is not None and find_timestep(self.timesteps, timestep) is not None
 
-    def correction(self, context):
+    def correction(self, context: SteeringContext) -> Optional[np.ndarray]:
         if context.layer not in self.layers or not self._steered(context.timestep):
             return None
         key = (int(context.layer), context.timestep)
@@ -64,8 +68,11 @@ class _Sequential(Controller):
         return self.gamma * a
 
 
-def sequential_vectors(model, clean, perturbed, layers, *, modules=None, module_layers=None, tokens=None,
-                       timesteps=None, steer_timesteps=None, sample=None, gamma=1.0):
+def sequential_vectors(model: Any, clean: Any, perturbed: Any, layers: Iterable[int], *, modules: Optional[Iterable[Any]] = None,
+                       module_layers: Optional[Iterable[int]] = None, tokens: Any = None,
+                       timesteps: Optional[Iterable[float]] = None, steer_timesteps: Optional[Iterable[float]] = None,
+                       sample: Optional[Callable[[Any, Any], Any]] = None,
+                       gamma: float = 1.0) -> Dict[Tuple[int, Optional[float]], np.ndarray]:
     """{(layer, timestep): a [D] float64} for ActAdd(vectors, gamma) at `layers` (the module docstring).
 
     model: its `blocks` (default modules), `action_tokens` (default tokens), `timesteps` (the

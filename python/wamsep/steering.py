@@ -32,7 +32,8 @@ does not matter). Without `clock=` every Steering and Recorder share one clock.
 from __future__ import annotations
 
 import contextlib
-from typing import Any, Iterable, Iterator, Optional, Union
+import os
+from typing import TYPE_CHECKING, Any, Callable, Dict, Iterable, Iterator, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -40,6 +41,17 @@ from .capture import block_output
 from .hooks import ForwardHooks, passes_spec
 from .timesteps import Clock, find_timestep, shared_clock
 from .tokens import TokenSelection, TokenSpec
+
+if TYPE_CHECKING:
+    from .bases import Basis, BasisFile
+    from .episodes import Episode
+    from .gains import GainsFile
+
+#: A vector added at a block: [D] or [B, D], numpy or torch (None: no correction).
+Correction = Any
+#: The keys of a controller's vectors or bases: (layer, timestep value), a timestep of None meaning every
+#: step of that layer, or a layer alone (the same).
+Key = Union[int, Tuple[int, Optional[float]]]
 
 
 class SteeringContext:
@@ -53,10 +65,10 @@ class SteeringContext:
         self.timestep = timestep    # the clock's timestep value, None outside any step
         self.output = output        # the block output [B, S, D] (do not modify it)
         self.tokens = tokens        # the TokenSelection the correction is added to
-        self._pooled = None
+        self._pooled: Any = None
 
     @property
-    def pooled(self):
+    def pooled(self) -> Any:
         """The mean of the block output over the selected tokens, [B, D] (computed on first use)."""
         if self._pooled is None:
             self._pooled = self.tokens.pool(self.output.detach())
@@ -67,10 +79,10 @@ class Controller:
     """Decides the correction added at a hooked module. Override correction(); reset() is called at
     the start of each rollout (Steering.rollout()) for controllers that keep state across steps."""
 
-    def reset(self):
+    def reset(self) -> None:
         pass
 
-    def correction(self, context):
+    def correction(self, context: SteeringContext) -> Correction:
         """A vector [D] or [B, D] (numpy or torch) to add to every selected token, or None."""
         raise NotImplementedError
 
@@ -78,12 +90,12 @@ class Controller:
 class _Keyed:
     """Values by (layer, timestep); a timestep of None applies at every step of that layer."""
 
-    def __init__(self, items):
-        self.items = {}
+    def __init__(self, items: Iterable[Tuple[Tuple[Any, Any], Any]]) -> None:
+        self.items: Dict[int, List[Tuple[Optional[float], Any]]] = {}
         for (layer, timestep), value in items:
             self.items.setdefault(int(layer), []).append((None if timestep is None else float(timestep), value))
 
-    def get(self, layer, timestep):
+    def get(self, layer: int, timestep: Optional[float]) -> Any:
         entries = self.items.get(int(layer), [])
         if timestep is not None:
             timed = [(t, v) for t, v in entries if t is not None]
@@ -96,9 +108,10 @@ class _Keyed:
         return None
 
 
-def _bases_for(bases, perturbation, task, layers, timesteps, model):
+def _bases_for(bases: "BasisFile", perturbation: Optional[str], task: Optional[str], layers: Iterable[int],
+               timesteps: Optional[Iterable[float]], model: Optional[str]) -> List[Tuple[int, float, "Basis"]]:
     """(layer, timestep, basis) for each layer (and each timestep, or every one the file holds)."""
-    chosen = []
+    chosen: List[Tuple[int, float, "Basis"]] = []
     for layer in layers:
         if timesteps is None:
             found = bases.select(model=model, perturbation=perturbation, task=task, layer=layer)
@@ -117,7 +130,7 @@ def _bases_for(bases, perturbation, task, layers, timesteps, model):
 class ActAdd(Controller):
     """Adds gamma * a. vectors: {(layer, timestep): a} (timestep None: every step), or {layer: a}."""
 
-    def __init__(self, vectors, gamma=1.0):
+    def __init__(self, vectors: Mapping[Key, Any], gamma: float = 1.0) -> None:
         self.gamma = float(gamma)
         # gamma * a once: the hook converts each correction array to a tensor once per device
         items = [((k if isinstance(k, tuple) else (k, None)), self.gamma * np.asarray(v, dtype=np.float64))
@@ -125,33 +138,37 @@ class ActAdd(Controller):
         self.vectors = _Keyed(items)
 
     @classmethod
-    def from_bases(cls, bases, *, perturbation, task, layers, timesteps=None, gamma=1.0, model=None):
+    def from_bases(cls, bases: "BasisFile", *, perturbation: Optional[str], task: Optional[str], layers: Iterable[int],
+                   timesteps: Optional[Iterable[float]] = None, gamma: float = 1.0, model: Optional[str] = None) -> "ActAdd":
         """The ActAdd vectors of a BasisFile at these layers (real block indices) and timesteps
         (values; None: every timestep the file has a basis for)."""
         return cls({(layer, t): b.actadd for layer, t, b in _bases_for(bases, perturbation, task, layers, timesteps, model)},
                    gamma)
 
-    def correction(self, context):
+    def correction(self, context: SteeringContext) -> Correction:
         return self.vectors.get(context.layer, context.timestep)
 
 
 class SubspaceActAdd(Controller):
     """Adds gamma * V e^z = gamma * V V'a: ActAdd restricted to the basis' subspace."""
 
-    def __init__(self, bases_by_key, gamma=1.0):
+    def __init__(self, bases_by_key: Mapping[Key, "Basis"], gamma: float = 1.0) -> None:
         self.gamma = float(gamma)
 
-        def shift(b):
+        def shift(b: "Basis") -> np.ndarray:
             ez = b.ez if b.ez is not None else b.V.T.astype(np.float64) @ b.actadd
             return self.gamma * (b.V.astype(np.float64) @ np.asarray(ez, dtype=np.float64))
 
         self.shifts = _Keyed([((k if isinstance(k, tuple) else (k, None)), shift(b)) for k, b in bases_by_key.items()])
 
     @classmethod
-    def from_bases(cls, bases, *, perturbation, task, layers, timesteps=None, gamma=1.0, model=None):
+    def from_bases(cls, bases: "BasisFile", *, perturbation: Optional[str], task: Optional[str], layers: Iterable[int],
+                   timesteps: Optional[Iterable[float]] = None, gamma: float = 1.0,
+                   model: Optional[str] = None) -> "SubspaceActAdd":
+        """The subspace ActAdd of a BasisFile's bases at these layers and timesteps (as ActAdd.from_bases)."""
         return cls({(layer, t): b for layer, t, b in _bases_for(bases, perturbation, task, layers, timesteps, model)}, gamma)
 
-    def correction(self, context):
+    def correction(self, context: SteeringContext) -> Correction:
         return self.shifts.get(context.layer, context.timestep)
 
 
@@ -161,17 +178,20 @@ class SubspaceFeedback(Controller):
     steered pooled activation has V'x = target exactly (V is orthonormal). target: a [k] vector, or
     a callable (basis, context) -> [k] (e.g. lambda b, c: b.V.T @ clean_mean)."""
 
-    def __init__(self, bases_by_key, target, gain=1.0):
+    def __init__(self, bases_by_key: Mapping[Key, "Basis"], target: Any, gain: Any = 1.0) -> None:
         self.bases = _Keyed([((k if isinstance(k, tuple) else (k, None)), b) for k, b in bases_by_key.items()])
         self.target = target
         self.gain = gain
 
     @classmethod
-    def from_bases(cls, bases, *, perturbation, task, layers, target, gain=1.0, timesteps=None, model=None):
+    def from_bases(cls, bases: "BasisFile", *, perturbation: Optional[str], task: Optional[str], layers: Iterable[int],
+                   target: Any, gain: Any = 1.0, timesteps: Optional[Iterable[float]] = None,
+                   model: Optional[str] = None) -> "SubspaceFeedback":
+        """The feedback law on a BasisFile's bases at these layers and timesteps (as ActAdd.from_bases)."""
         return cls({(layer, t): b for layer, t, b in _bases_for(bases, perturbation, task, layers, timesteps, model)},
                    target, gain)
 
-    def correction(self, context):
+    def correction(self, context: SteeringContext) -> Correction:
         import torch
 
         b = self.bases.get(context.layer, context.timestep)
@@ -204,7 +224,8 @@ class WALQR(Controller):
     forward pass: (chunk, timestep, layer, alpha [B], |u| [B]) as numpy arrays (|u| = 0 at stage 0).
     """
 
-    def __init__(self, bases, gains, *, chunk=0, strict=True, record=False, model=None):
+    def __init__(self, bases: Union["BasisFile", str, "os.PathLike[str]"], gains: Union["GainsFile", str, "os.PathLike[str]"], *,
+                 chunk: int = 0, strict: bool = True, record: bool = False, model: Optional[str] = None) -> None:
         from .bases import BasisFile, read_bases
         from .gains import GainsFile, read_gains
 
@@ -222,17 +243,18 @@ class WALQR(Controller):
                   for t in range(len(g.timesteps))]
         self.strict = bool(strict)
         self.record = bool(record)
-        self.log = []
-        self._tensors = {}
-        self._state = {}
+        self.log: List[Tuple[int, float, int, np.ndarray, np.ndarray]] = []
+        self._tensors: Dict[Tuple[Any, Any], Any] = {}
+        self._state: Dict[int, Tuple[int, Any]] = {}
         self.chunk = chunk
 
     @classmethod
-    def from_files(cls, basis_path, gains_path, **options):
+    def from_files(cls, basis_path: Union[str, "os.PathLike[str]"], gains_path: Union[str, "os.PathLike[str]"],
+                   **options: Any) -> "WALQR":
         """The controller of a `basis` output and the `lqr` output made from it."""
         return cls(basis_path, gains_path, **options)
 
-    def _matching_basis(self, t, l, model):
+    def _matching_basis(self, t: int, l: int, model: Optional[str]) -> "Basis":
         """The basis of stage l at timestep t, checked against what the gains file says it was made from."""
         g, bases = self.gains, self.bases
         layer, timestep = self.layers[l], float(g.timesteps[t])
@@ -260,26 +282,27 @@ class WALQR(Controller):
 
     # -- the action chunk
     @property
-    def chunk(self):
+    def chunk(self) -> int:
+        """The action chunk tau whose gains apply (0 .. the file's chunks - 1)."""
         return self._chunk
 
     @chunk.setter
-    def chunk(self, tau):
+    def chunk(self, tau: int) -> None:
         if isinstance(tau, bool) or int(tau) != tau or not 0 <= int(tau) < self.gains.chunks:
             raise KeyError(f"{self.gains.path}: no gains for action chunk {tau!r}: the file holds chunks "
                            f"0 .. {self.gains.chunks - 1} (lqr --chunks)")
         self._chunk = int(tau)
         self._state = {}
 
-    def next_chunk(self):
+    def next_chunk(self) -> None:
         """The next action chunk (after a sampler call): a KeyError past the file's last chunk."""
         self.chunk = self._chunk + 1
 
-    def reset(self):
+    def reset(self) -> None:
         self._state = {}
 
     # -- the hook
-    def _tensor(self, key, value, device):
+    def _tensor(self, key: Tuple[Any, ...], value: Any, device: Any) -> Any:
         cached = self._tensors.get((key, device))
         if cached is None:
             import torch
@@ -288,7 +311,7 @@ class WALQR(Controller):
             self._tensors[(key, device)] = cached
         return cached
 
-    def correction(self, context):
+    def correction(self, context: SteeringContext) -> Correction:
         l = self._stage.get(int(context.layer))
         if l is None:
             return None
@@ -371,8 +394,8 @@ class Steering(ForwardHooks):
         self.clock = clock if clock is not None else shared_clock()
         self.passes = passes_spec("passes", passes)
         self.channels_first = bool(channels_first)
-        self._handles: list = []
-        self._tensors: dict = {}  # id of a numpy correction -> {(device, dtype): tensor}
+        self._handles: List[Any] = []
+        self._tensors: Dict[int, Tuple[Any, Dict[Tuple[Any, Any], Any]]] = {}  # id of a numpy correction -> {(device, dtype): tensor}
 
     def timestep(self, t: Any) -> "contextlib.AbstractContextManager[float]":
         """Context: forward passes inside it belong to timestep t (see Clock.timestep)."""
@@ -388,7 +411,7 @@ class Steering(ForwardHooks):
             if hasattr(c, "reset"):
                 c.reset()
 
-    def episode(self, *, first_timestep: Optional[float] = None) -> Any:
+    def episode(self, *, first_timestep: Optional[float] = None) -> "Episode":
         """Context for one episode of several sampler calls (action chunks): see wamsep.episodes.Episode.
 
         At its start every controller is reset and a WALQR's chunk set to 0; each later sampler
@@ -405,7 +428,7 @@ class Steering(ForwardHooks):
         return Episode(self.controllers, self.clock, first_timestep=first_timestep)
 
 
-    def _as_tensor(self, correction, like):
+    def _as_tensor(self, correction: Any, like: Any) -> Any:
         import torch
 
         if isinstance(correction, torch.Tensor):
@@ -421,8 +444,8 @@ class Steering(ForwardHooks):
             cached[1][key] = torch.as_tensor(np.asarray(correction), device=like.device).to(like.dtype)
         return cached[1][key]
 
-    def _hook(self, position):
-        def hook(module, inputs, output):
+    def _hook(self, position: int) -> Callable[[Any, Any, Any], Any]:
+        def hook(module: Any, inputs: Any, output: Any) -> Any:
             index = self._pass(position)
             if self.passes is not None and index not in self.passes:
                 return None

@@ -15,13 +15,18 @@ perturbation: "noise" (Gaussian image noise), "camera" (the crop shifted), "grip
 the proprio token's gripper entry).
 """
 import math
+from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Tuple
 
 import numpy as np
 import torch
 from torch import nn
 
+Tensor = Any  # torch.Tensor (torch is read as Any by the package's mypy check: its stubs are large)
+Inputs = Dict[str, Any]  # episodes(...): image, proprio, noise, task tensors
 
-def timestep_embedding(t, dim):
+
+def timestep_embedding(t: Tensor, dim: int) -> Tensor:
+    """The sinusoidal embedding [B, dim] of timesteps t [B] (cosines, then sines)."""
     half = dim // 2
     dtype = t.dtype if t.is_floating_point() else torch.float32  # float32, or float64 for a model after .double()
     frequencies = torch.exp(-math.log(10000.0) * torch.arange(half, dtype=dtype) / half)
@@ -32,7 +37,7 @@ def timestep_embedding(t, dim):
 class Block(nn.Module):
     """A DiT block with adaLN-Zero conditioning: x + g1 * attn(mod(LN(x))) then x + g2 * mlp(mod(LN(x)))."""
 
-    def __init__(self, dim, heads):
+    def __init__(self, dim: int, heads: int) -> None:
         super().__init__()
         self.heads = heads
         self.norm1 = nn.LayerNorm(dim, elementwise_affine=False, eps=1e-6)
@@ -42,19 +47,19 @@ class Block(nn.Module):
         self.mlp = nn.Sequential(nn.Linear(dim, 4 * dim), nn.GELU(approximate="tanh"), nn.Linear(4 * dim, dim))
         self.modulation = nn.Sequential(nn.SiLU(), nn.Linear(dim, 6 * dim))
 
-    def attention(self, x):
+    def attention(self, x: Tensor) -> Tensor:
         B, S, D = x.shape
         q, k, v = self.qkv(x).reshape(B, S, 3, self.heads, D // self.heads).permute(2, 0, 3, 1, 4)
         weights = torch.softmax(q @ k.transpose(-2, -1) / math.sqrt(D // self.heads), dim=-1)
         return self.proj((weights @ v).transpose(1, 2).reshape(B, S, D))
 
-    def forward(self, x, c):
+    def forward(self, x: Tensor, c: Tensor) -> Tensor:
         shift1, scale1, gate1, shift2, scale2, gate2 = self.modulation(c)[:, None, :].chunk(6, dim=2)
         x = x + gate1 * self.attention(self.norm1(x) * (1 + scale1) + shift1)
         return x + gate2 * self.mlp(self.norm2(x) * (1 + scale2) + shift2)
 
 
-def register_ddim_schedule(module, steps):
+def register_ddim_schedule(module: Any, steps: int) -> None:
     """DDIM over `steps` of a 1000-step linear beta schedule on `module`: the buffer alphas_cumprod and the
     list timesteps (the stored timesteps are these values)."""
     betas = torch.linspace(1e-4, 0.02, 1000, dtype=torch.float64)
@@ -65,8 +70,9 @@ def register_ddim_schedule(module, steps):
 class TinyDiT(nn.Module):
     """image [B, 3, H, W] -> patches; proprio [B, P]; actions [B, A, action_dim]; t [B]; task [B] (ints)."""
 
-    def __init__(self, *, image_size=16, patch=4, dim=32, depth=6, heads=2, action_dim=7, chunk=4, proprio_dim=8,
-                 tasks=3, steps=5, seed=0):
+    def __init__(self, *, image_size: int = 16, patch: int = 4, dim: int = 32, depth: int = 6, heads: int = 2,
+                 action_dim: int = 7, chunk: int = 4, proprio_dim: int = 8, tasks: int = 3, steps: int = 5,
+                 seed: int = 0) -> None:
         super().__init__()
         generator = torch.Generator().manual_seed(seed)
         self.image_size, self.patch, self.chunk, self.action_dim, self.proprio_dim = image_size, patch, chunk, action_dim, proprio_dim
@@ -93,23 +99,26 @@ class TinyDiT(nn.Module):
         self.eval()
 
     @property
-    def action_tokens(self):
+    def action_tokens(self) -> slice:
         """The positions of the action tokens in the sequence (a slice)."""
         return slice(self.patches + 1, self.patches + 1 + self.chunk)
 
     @property
-    def proprio_token(self):
+    def proprio_token(self) -> int:
+        """The position of the proprio token in the sequence."""
         return self.patches
 
-    def tokens(self, image, proprio, actions):
+    def tokens(self, image: Tensor, proprio: Tensor, actions: Tensor) -> Tensor:
+        """The token sequence [B, S, D] the first block reads: patches, the proprio token, the action tokens."""
         patches = self.patch_embed(image).flatten(2).transpose(1, 2)
         return torch.cat([patches, self.proprio_embed(proprio)[:, None], self.action_embed(actions)], dim=1) + self.position
 
-    def forward(self, image, proprio, actions, t, task, return_hidden=False):
+    def forward(self, image: Tensor, proprio: Tensor, actions: Tensor, t: Any, task: Any,
+                return_hidden: bool = False) -> Any:
         """The predicted noise of the action tokens [B, A, action_dim] (and each block's output if return_hidden)."""
         c = self.conditioning(t, task, image.shape[0])
         x = self.tokens(image, proprio, actions)
-        hidden = []
+        hidden: List[Tensor] = []
         for block in self.blocks:
             x = block(x, c)
             hidden.append(x)
@@ -117,36 +126,36 @@ class TinyDiT(nn.Module):
         eps = self.head(self.final_norm(x) * (1 + scale) + shift)[:, self.action_tokens]
         return (eps, hidden) if return_hidden else eps
 
-    def conditioning(self, t, task, batch):
+    def conditioning(self, t: Any, task: Any, batch: int) -> Tensor:
         """The blocks' conditioning c [batch, D] at timestep t for the tasks (an int or [batch])."""
         t = torch.as_tensor(t, dtype=self.position.dtype).reshape(-1).expand(batch)  # float32, or float64 after .double()
         return self.time_mlp(timestep_embedding(t, self.dim)) + self.task_embed(torch.as_tensor(task).reshape(-1).expand(batch))
 
     @torch.no_grad()
-    def trajectory(self, episode):
+    def trajectory(self, episode: Inputs) -> List[Tuple[Tensor, List[Tensor]]]:
         """The nominal trajectory of one sampler run: per timestep of self.timesteps, (c [B, D], the
         output of every block [B, S, D]): the states and conditioning wamsep.dynamics linearises at."""
         _, hidden = self.sample(episode, return_hidden=True)
         batch = episode["image"].shape[0]
         return [(self.conditioning(t, episode["task"], batch), h) for t, h in zip(self.timesteps, hidden)]
 
-    def stage_map(self, c, layers):
+    def stage_map(self, c: Tensor, layers: Sequence[int]) -> Callable[[int, Tensor], Tensor]:
         """stage_map(l, x) for wamsep.dynamics: the blocks after block layers[l] up to block layers[l + 1],
         conditioned on c, applied to x (the output of block layers[l])."""
-        def apply(l, x):
+        def apply(l: int, x: Tensor) -> Tensor:
             for block in self.blocks[layers[l] + 1:layers[l + 1] + 1]:
                 x = block(x, c)
             return x
         return apply
 
     @torch.no_grad()
-    def sample(self, episode, steps=None, return_hidden=False):
+    def sample(self, episode: Inputs, steps: Optional[Iterable[Any]] = None, return_hidden: bool = False) -> Any:
         """Deterministic DDIM from the episode's initial action noise: the action chunk [B, A, action_dim].
         steps: the timesteps to run, default self.timesteps; pass recorder.steps(model.timesteps) to
         run each step inside the recorder's timestep context. return_hidden: also every step's block
         outputs, [step][block] -> [B, S, D] (the direct forward pass the tests compare hooks with)."""
         x = episode["noise"].clone()
-        hidden = []
+        hidden: List[List[Tensor]] = []
         schedule = self.timesteps
         for t in (schedule if steps is None else steps):
             i = schedule.index(float(t))
@@ -164,7 +173,8 @@ class TinyDiT(nn.Module):
 PERTURBATIONS = ("noise", "camera", "gripper")
 
 
-def episodes(model, task, n, *, seed, perturbation=None, strength=None):
+def episodes(model: TinyDiT, task: int, n: int, *, seed: int, perturbation: Optional[str] = None,
+             strength: Optional[float] = None) -> Inputs:
     """n episodes of `task` (an int) as a dict of tensors: image, proprio, noise (the sampler's initial
     actions), task. The same seed gives the same scenes, proprio and noise, so that a clean and a
     perturbed call with one seed are pairs that differ by the perturbation only. perturbation: None,
