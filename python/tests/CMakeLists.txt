@@ -4,7 +4,7 @@
 # missing; .ci/setup installs it. bit_identity and errors test the compiled extension. OMP_NUM_THREADS=1:
 # torch's intra-op threads spun against ctest -j2's other test (python_walqr_end_to_end took 77 s in the
 # full suite with two, 20 s with one).
-set(tests package api dump_writer interrupted_capture full_disk untrusted_files capture clients steering dynamics walqr walqr_end_to_end reach gating sequential steering_checks dynamics_figures readme_pytorch docs install)
+set(tests package api dump_writer interrupted_capture full_disk untrusted_files capture clients steering dynamics walqr walqr_end_to_end reach gating sequential steering_checks dynamics_figures readme_pytorch docs doctests install)
 if(WAM_BUILD_PYTHON)
   list(PREPEND tests bit_identity errors paired_contrast)
 endif()
@@ -17,6 +17,9 @@ foreach(name IN LISTS tests)
                    ${WAM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_${name}.py)
   set_tests_properties(python_${name} PROPERTIES TIMEOUT 120 LABELS python SKIP_RETURN_CODE 77)
 endforeach()
+# The docstrings' examples (doctest, test_doctests.py): a few seconds of CPU, but some twenty examples that
+# each start a sampler, so more wall time under a loaded machine than the others.
+set_tests_properties(python_doctests PROPERTIES TIMEOUT 240)
 
 # The committed wamsep/_formats.py (the result files' names for the Python writer and readers) is what
 # python/format_names.cmake makes of the C++ headers io/{basis,dynamics,gains}_format.hpp.

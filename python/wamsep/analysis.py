@@ -61,9 +61,17 @@ def separability(pos: ArrayLike, neg: ArrayLike, pairs: Optional[ArrayLike] = No
     Returns:
         Every column of a CLI separability row and the arrays behind it (points, labels, null_hinge, ...).
 
+    Raises:
+        ValueError: arrays of the wrong shape or not finite, an option out of range.
+
     Example:
-        >>> row = wamsep.separability(pos, neg, permutations=0)
-        >>> row["hinge"], row["points"].shape
+        >>> import numpy as np, wamsep
+        >>> rng = np.random.default_rng(0)
+        >>> pos = rng.normal(size=(12, 64)).astype(np.float32)
+        >>> neg = pos + rng.normal(size=(12, 64)).astype(np.float32) + 0.5  # pairs: pos[i], neg[i]
+        >>> row = wamsep.separability(pos, neg, permutations=20)
+        >>> row["points"].shape, round(row["hinge_loss"], 3), round(row["null_hinge_median"], 3), row["beats_chance"]
+        ((24, 3), 0.05, 0.74, 1)
     """
     return _core("separability")(pos, neg, pairs, names=names, components=components, center=center, scale=scale, C=C,
                                  svm_tolerance=svm_tolerance, max_iterations=max_iterations, permutations=permutations,
@@ -100,9 +108,15 @@ def sweep(paths: Paths, *, perturbations: Names = None, tasks: Names = None, lay
     Returns:
         'rows' (OUT.csv's columns as arrays), 'summary', the arrays of OUT.h5, 'warnings', 'dropped_samples'.
 
+    Raises:
+        wamsep.InputError: a bad or unreadable dump (the CLI's exit 1), named by file and object.
+        ValueError: an option out of range.
+
     Example:
-        >>> result = wamsep.sweep("noise.h5", tasks="task_0", permutations=0)
-        >>> result["rows"]["hinge"]
+        >>> import wamsep
+        >>> result = wamsep.sweep("noise.h5", tasks="task_0", layers=[1, 3], permutations=0)  # a TinyDiT dump
+        >>> result["rows"]["layer"], result["rows"]["hinge_loss"].round(3)[:3]  # 2 layers x 5 timesteps
+        (array([1, 1, 1, 1, 1, 3, 3, 3, 3, 3]), array([0.465, 0.259, 0.322]))
     """
     return _core("sweep")(paths, perturbations=perturbations, tasks=tasks, layers=layers, timesteps=timesteps,
                           threads=threads, drop_nonfinite=drop_nonfinite, components=components, center=center,
@@ -139,6 +153,17 @@ def pairwise(paths: Paths, *, perturbations: Names = None, tasks: Names = None, 
 
     Returns:
         'rows', 'matrices' (one dict per (model, perturbation)), 'warnings', 'dropped_samples'.
+
+    Raises:
+        wamsep.InputError: a bad or unreadable dump, named by file and object.
+
+    Example:
+        >>> import wamsep
+        >>> result = wamsep.pairwise("noise.h5", layers=[3], timesteps=[999], permutations=0)  # 2 tasks
+        >>> list(zip(result["rows"]["task_a"], result["rows"]["task_b"]))  # each task alone, then the pair pooled
+        [('task_0', 'task_0'), ('task_1', 'task_1'), ('task_0', 'task_1')]
+        >>> result["rows"]["hinge_loss"].round(3)
+        array([0.406, 0.659, 0.873])
     """
     return _core("pairwise")(paths, perturbations=perturbations, tasks=tasks, layers=layers, timesteps=timesteps,
                              threads=threads, drop_nonfinite=drop_nonfinite, components=components, center=center,
@@ -167,9 +192,16 @@ def basis(rows: Optional[ArrayLike] = None, *, pos: Optional[ArrayLike] = None, 
     Returns:
         V (D, k) float64, singular_values, ez, vz, ez_norm, actadd, n_rows, rank, ...
 
+    Raises:
+        ValueError: arrays of the wrong shape or not finite, k out of range.
+
     Example:
-        >>> b = wamsep.basis(pos=clean, neg=noisy, k=8)
-        >>> b["V"].shape
+        >>> import numpy as np, wamsep
+        >>> rng = np.random.default_rng(0)
+        >>> clean = rng.normal(size=(40, 32)).astype(np.float32)  # float16 / float32, as a dump holds
+        >>> b = wamsep.basis(pos=clean, neg=clean + rng.normal(size=(40, 32)).astype(np.float32) + 1, k=8)
+        >>> b["V"].shape, bool(np.allclose(b["V"].T @ b["V"], np.eye(8)))  # orthonormal columns
+        ((32, 8), True)
     """
     return _core("basis")(rows, pos=pos, neg=neg, pairs=pairs, k=k, oversampling=oversampling,
                           power_iterations=power_iterations, seed=seed, threads=threads, memory=memory)
@@ -199,6 +231,15 @@ def basis_sweep(paths: Paths, *, perturbations: Names = None, tasks: Names = Non
 
     Returns:
         One dict per basis, basis()'s plus model, perturbation, task, layer_group, layers and timestep.
+
+    Raises:
+        wamsep.InputError: a bad or unreadable dump, named by file and object.
+
+    Example:
+        >>> import wamsep
+        >>> bases = wamsep.basis_sweep("noise.h5", tasks="task_0", layers=[3], k=4)  # a TinyDiT dump
+        >>> [(b["layer_group"], b["timestep"], b["V"].shape) for b in bases][:2]  # one per timestep
+        [('3', 999.0, (32, 4)), ('3', 749.0, (32, 4))]
     """
     return _core("basis_sweep")(paths, perturbations=perturbations, tasks=tasks, layers=layers, timesteps=timesteps,
                                 layer_groups=layer_groups, pool_tasks=pool_tasks, k=k, oversampling=oversampling,
@@ -213,6 +254,14 @@ def benjamini_hochberg(p: ArrayLike) -> np.ndarray:
 
     Returns:
         The q-values, float64.
+
+    Raises:
+        ValueError: a p-value that is NaN or outside [0, 1].
+
+    Example:
+        >>> import wamsep
+        >>> wamsep.benjamini_hochberg([0.01, 0.04, 0.03, 0.5])
+        array([0.04      , 0.05333333, 0.05333333, 0.5       ])
     """
     return _core("benjamini_hochberg")(p)
 

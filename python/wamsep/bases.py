@@ -220,5 +220,25 @@ def read_bases(path: Union[str, "os.PathLike[str]"], *, trusted: bool = False, t
     and object when it is not one, incomplete, its shapes disagree, a value is not finite or HDF5
     cannot read it. The file is first read in a child process (wamsep._contained: a damaged file
     that crashes or hangs HDF5 is a ValueError, `timeout` seconds without progress a hang);
-    trusted=True skips the child, for files you made."""
+    trusted=True skips the child, for files you made.
+
+    Args:
+        path: the `basis` command's output.
+        trusted: read it in this process only (no child).
+        timeout: seconds without progress after which the child's read is a hang.
+
+    Returns:
+        The BasisFile: its bases in the file's order, found by get(...) / select(...).
+
+    Raises:
+        ValueError: not a complete basis output, or damaged (named by file and object).
+        FileNotFoundError: no such file.
+
+    Example:
+        >>> import wamsep
+        >>> bases = wamsep.read_bases("noise_basis.h5")  # `wam-separability basis noise.h5 -k 4 -o noise_basis.h5`
+        >>> b = bases.get(perturbation="noise", task="task_0", layer=3, timestep=999)
+        >>> b.V.shape, b.actadd.shape, b.k
+        ((32, 4), (32,), 4)
+    """
     return BasisFile(path, trusted=trusted, timeout=timeout)

@@ -50,7 +50,18 @@ def block_output(output: Any) -> Any:
 
 
 class MemorySink:
-    """Keeps captured samples in memory: arrays(perturbation, task, side) -> [N, L, T, D] float32."""
+    """Keeps captured samples in memory: arrays(perturbation, task, side) -> [N, L, T, D] float32.
+
+    Example:
+        >>> import numpy as np, wamsep
+        >>> sink = wamsep.MemorySink()
+        >>> sink.append("noise", "task_0", "pos", np.zeros((2, 6, 5, 32), np.float32))
+        array([0, 1])
+        >>> sink.append("noise", "task_0", "pos", np.ones((3, 6, 5, 32), np.float32))
+        array([2, 3, 4])
+        >>> sink.keys(), sink.arrays("noise", "task_0", "pos").shape
+        ([('noise', 'task_0', 'pos')], (5, 6, 5, 32))
+    """
 
     def __init__(self) -> None:
         self._values: Dict[Tuple[str, str, str], List[np.ndarray]] = {}
@@ -193,11 +204,23 @@ class Recorder(ForwardHooks):
         channels_first: the block outputs are [B, D, S] (channels first: a 1-D U-Net's [B, C, T],
             as LeRobot's diffusion policy has), not [B, S, D]; tokens select along the last axis.
 
+    Raises:
+        TypeError: `modules` is empty or holds something other than torch modules.
+        ValueError: layers, timesteps, passes or steered that do not fit the modules or the sink.
+        RuntimeError: (while recording) a forward pass outside any step, a sample block that ends
+            with a (layer, timestep) missing, one timestep value run in two separate steps.
+
     Example:
+        >>> import wamsep
+        >>> from wamsep.tinydit import TinyDiT, episodes
+        >>> model = TinyDiT(seed=0)  # 6 blocks, D = 32, DDIM over 999, 749, 500, 250, 0
         >>> with wamsep.Recorder(model.blocks, timesteps=model.timesteps, tokens=model.action_tokens) as recorder:
-        ...     with recorder.sample("pos", "task_0", "clean"):
-        ...         model.sample(batch, steps=recorder.steps(model.timesteps))
+        ...     with recorder.sample("pos", "task_0", "clean") as block:  # one sampler run of 4 samples
+        ...         actions = model.sample(episodes(model, 0, 4, seed=1), steps=recorder.steps(model.timesteps))
         >>> recorder.sink.arrays("clean", "task_0", "pos").shape   # [N, L, T, D]
+        (4, 6, 5, 32)
+        >>> block.indices  # each sample's index in its set
+        array([0, 1, 2, 3])
     """
 
     _what = "recorder's hooks"

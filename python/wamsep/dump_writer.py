@@ -153,6 +153,32 @@ class DumpWriter:
     dtype: "float32" (default), "float16" or "float64", the stored activations' type.
     buffer_bytes: the bound on pending samples (see the module's docstring); chunk_samples: the
     sample count c of a streamed set's chunks (default: buffer_bytes / (4 x one sample's bytes)).
+
+    Args:
+        path: the dump's file name (its folder must exist).
+        model: the root attribute `model`.
+        module: the root attribute `module`.
+        layers: the real block index of each stored layer.
+        timesteps: the value of each stored timestep.
+        dtype: the stored activations' type.
+        buffer_bytes: the bound on pending samples.
+        chunk_samples: c, the sample count of a streamed set's chunks.
+
+    Raises:
+        ValueError: bad layers, timesteps or dtype; at append(), values of the wrong shape or not
+            finite; at close(), a dump that would be invalid (no file is then written).
+        OSError: the disk is full or a write fails (the temporary is removed; nothing under `path`).
+
+    Example:
+        >>> import h5py, numpy as np, wamsep
+        >>> rng = np.random.default_rng(0)
+        >>> with wamsep.DumpWriter("tiny.h5", model="my-wam", module="action", layers=[0, 1],
+        ...                        timesteps=[999, 0]) as dump:
+        ...     for side in ("pos", "neg"):  # [B, L, T, D] per append, as samples come
+        ...         indices = dump.append("noise", "task_0", side, rng.normal(size=(3, 2, 2, 8)))
+        >>> with h5py.File("tiny.h5") as f:  # complete under its name only after the with-block
+        ...     f["perturbations/noise/task_0/neg"].shape, int(f.attrs["format_version"])
+        ((3, 2, 2, 8), 1)
     """
 
     def __init__(self, path: Union[str, "os.PathLike[str]"], *, model: str, module: str, layers: Iterable[int],

@@ -88,7 +88,18 @@ def latent_jacobians(stage_map: StageMap, states: Sequence[Any], V: Sequence[Any
         (A [B, L, k, k] float64 per sample, z [B, L + 1, k] float64: the nominal latent states).
 
     Example:
-        >>> A, z = wamsep.latent_jacobians(trajectory.stage_map(0, layers), trajectory.states(0, layers), V, tokens)
+        >>> import numpy as np
+        >>> import wamsep
+        >>> from wamsep.tinydit import TinyDiT, episodes
+        >>> model = TinyDiT(seed=0)  # 6 blocks, D = 32, DDIM over 999, 749, 500, 250, 0
+        >>> with wamsep.ForwardTimesteps(model, "t"), wamsep.Trajectory(model.blocks) as trajectory:
+        ...     actions = model.sample(episodes(model, 0, 4, seed=3))  # the model's own loop
+        >>> layers = [1, 2, 4]  # stages: the outputs of blocks 1, 2 and 4
+        >>> V = [np.linalg.qr(np.random.default_rng(l).standard_normal((32, 3)))[0] for l in range(3)]
+        >>> A, z = wamsep.latent_jacobians(trajectory.stage_map(0, layers), trajectory.states(0, layers), V,
+        ...                                model.action_tokens)  # at the first step, t = 999
+        >>> A.shape, z.shape
+        ((4, 2, 3, 3), (4, 3, 3))
     """
     torch = _torch()
     tokens = _selection(tokens)

@@ -33,7 +33,16 @@ from .steering import Controller, Correction, Key, SteeringContext, _Keyed
 
 @dataclasses.dataclass(frozen=True)
 class Gate:
-    """One (layer, timestep)'s test: perturbed when (x - centre) . direction > threshold."""
+    """One (layer, timestep)'s test: perturbed when (x - centre) . direction > threshold.
+
+    Example:
+        >>> import numpy as np, wamsep
+        >>> rng = np.random.default_rng(0)
+        >>> clean, perturbed = rng.normal(size=(199, 8)), rng.normal(size=(50, 8)) + 3 * np.eye(8)[0]
+        >>> gate = wamsep.Gate.fit(clean, direction=np.eye(8)[0], fpr=0.05)  # the threshold: clean quantile
+        >>> int((gate.coordinates(clean) > gate.threshold).sum()), int((gate.coordinates(perturbed) > gate.threshold).sum())
+        (9, 45)
+    """
 
     direction: np.ndarray   # [D], unit: from the clean mean toward the perturbed one
     centre: np.ndarray      # [D]: the clean samples' mean
@@ -77,7 +86,31 @@ class Gated(Controller):
     gates: {(layer, timestep): Gate} (timestep None: every step), or {layer: Gate}. Where the wrapped
     controller corrects at a (layer, timestep) without a gate, that is a RuntimeError. record=True
     keeps `log`: per corrected hook call, (timestep, layer, gated on [B] bool, coordinates [B]).
-    `applied` counts (samples gated on, samples seen) over all calls since the last reset_counts()."""
+    `applied` counts (samples gated on, samples seen) over all calls since the last reset_counts().
+
+    Args:
+        controller: the controller whose correction is gated.
+        gates: the Gate of each (layer, timestep), or of each layer.
+        record: keep `log`.
+
+    Raises:
+        TypeError: the controller has no correction().
+        RuntimeError: (while steering) a correction where no gate was set.
+
+    Example:
+        >>> import wamsep
+        >>> from wamsep.tinydit import TinyDiT, episodes
+        >>> model = TinyDiT(seed=0)  # 6 blocks, D = 32, DDIM over 999, 749, 500, 250, 0
+        >>> actadd = wamsep.ActAdd.from_bases(wamsep.read_bases("noise_basis.h5"), perturbation="noise",
+        ...                                   task="task_0", layers=[3])
+        >>> gated = wamsep.Gated.from_dump(actadd, "noise.h5", perturbation="noise", task="task_0", layers=[3], fpr=0.2)
+        >>> with wamsep.Steering(model.blocks, gated, tokens=model.action_tokens) as steering:
+        ...     for perturbation in (None, "noise"):  # 8 clean, then 8 perturbed samples, 5 steps each
+        ...         actions = model.sample(episodes(model, 0, 8, seed=5, perturbation=perturbation),
+        ...                                steps=steering.steps(model.timesteps))
+        >>> gated.applied  # (samples gated on, samples seen) at block 3: 40 clean, 40 perturbed
+        (32, 80)
+    """
 
     def __init__(self, controller: Any, gates: Mapping[Key, Gate], *, record: bool = False) -> None:
         if not callable(getattr(controller, "correction", None)):

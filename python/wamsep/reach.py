@@ -134,6 +134,35 @@ def action_reach(model: Any, clean: Any, perturbed: Any, steering: "Steering", *
     calls its rollout() before each). sample: sample(inputs, steps) -> actions [N, ...] (default:
     model.sample(inputs, steps=steps)). timesteps: the sampler's schedule (default model.timesteps).
     seed: torch's seed before each sampler run, and the bootstrap's. Returns an ActionReach.
+
+    Args:
+        model: the policy.
+        clean: the clean inputs.
+        perturbed: the perturbed inputs, paired with `clean`.
+        steering: the Steering to measure, not entered.
+        sample: the sampler, sample(inputs, steps) -> actions.
+        timesteps: the sampler's schedule.
+        seed: the seed of the sampler runs and of the bootstrap.
+        bootstrap: the bootstrap's resamples.
+        level: the intervals' level.
+
+    Returns:
+        The ActionReach: reach and clean_change with their intervals, and the per-pair errors.
+
+    Raises:
+        TypeError: `steering` is not a Steering.
+        RuntimeError: `steering` is entered already.
+        ValueError: unpaired batches, or perturbed inputs with no action error to remove.
+
+    Example:
+        >>> import wamsep
+        >>> from wamsep.tinydit import TinyDiT, episodes
+        >>> model = TinyDiT(seed=0)  # 6 blocks, D = 32, DDIM over 999, 749, 500, 250, 0
+        >>> clean, perturbed = (episodes(model, 0, 8, seed=2, perturbation=p) for p in (None, "noise"))
+        >>> nothing = wamsep.ActAdd({})  # a steer that adds nothing removes nothing
+        >>> result = wamsep.action_reach(model, clean, perturbed, wamsep.Steering(model.blocks, nothing), bootstrap=100)
+        >>> result.reach, result.clean_change, result.pairs
+        (0.0, 0.0, 8)
     """
     from .steering import Steering
 

@@ -81,6 +81,23 @@ def sequential_vectors(model: Any, clean: Any, perturbed: Any, layers: Iterable[
     module's, default 0 .. len - 1). steer_timesteps: the steered steps (default every step).
     sample(inputs, steps) -> actions, as for action_reach. gamma: the strength the vectors are
     measured under (use the same in ActAdd).
+
+    Returns:
+        {(layer, timestep): a [D] float64}, for wamsep.ActAdd(vectors, gamma).
+
+    Raises:
+        ValueError: a layer the hooked modules do not have, or no steered point reached.
+        RuntimeError: a layer that runs twice at one timestep in a sampler run.
+
+    Example:
+        >>> import wamsep
+        >>> from wamsep.tinydit import TinyDiT, episodes
+        >>> model = TinyDiT(seed=0)  # 6 blocks, D = 32, DDIM over 999, 749, 500, 250, 0
+        >>> clean, perturbed = (episodes(model, 0, 16, seed=1, perturbation=p) for p in (None, "camera"))  # pairs
+        >>> vectors = wamsep.sequential_vectors(model, clean, perturbed, layers=[1, 3])
+        >>> len(vectors), vectors[3, 999.0].shape  # 2 layers x 5 steps
+        (10, (32,))
+        >>> actadd = wamsep.ActAdd(vectors)  # block 3's vectors measured with block 1's applied
     """
     import torch
 

@@ -128,7 +128,29 @@ def _bases_for(bases: "BasisFile", perturbation: Optional[str], task: Optional[s
 
 
 class ActAdd(Controller):
-    """Adds gamma * a. vectors: {(layer, timestep): a} (timestep None: every step), or {layer: a}."""
+    """Adds gamma * a. vectors: {(layer, timestep): a} (timestep None: every step), or {layer: a}.
+
+    Args:
+        vectors: the ActAdd vectors a [D] by (layer, timestep) or by layer.
+        gamma: the strength.
+
+    Example:
+        >>> import numpy as np
+        >>> import wamsep
+        >>> from wamsep.tinydit import TinyDiT, episodes
+        >>> model = TinyDiT(seed=0)  # 6 blocks, D = 32, DDIM over 999, 749, 500, 250, 0
+        >>> batch = episodes(model, 0, 4, seed=1, perturbation="noise")
+        >>> def pooled(*controllers):  # the block outputs [N, L, T, D], pooled over the action tokens
+        ...     with wamsep.Steering(model.blocks, list(controllers), tokens=model.action_tokens), \\
+        ...          wamsep.Recorder(model.blocks, timesteps=model.timesteps, tokens=model.action_tokens,
+        ...                          steered=True) as recorder:
+        ...         with recorder.sample("neg", "task_0", "noise"):
+        ...             actions = model.sample(batch, steps=recorder.steps(model.timesteps))
+        ...     return recorder.sink.arrays("noise", "task_0", "neg")
+        >>> moved = pooled(wamsep.ActAdd({2: np.full(32, 0.5)})) - pooled()  # a at block 2, every step
+        >>> bool(np.abs(moved[:, 2, 0] - 0.5).max() < 1e-5), bool((moved[:, :2, 0] == 0).all())  # at the first step
+        (True, True)
+    """
 
     def __init__(self, vectors: Mapping[Key, Any], gamma: float = 1.0) -> None:
         self.gamma = float(gamma)
@@ -141,7 +163,11 @@ class ActAdd(Controller):
     def from_bases(cls, bases: "BasisFile", *, perturbation: Optional[str], task: Optional[str], layers: Iterable[int],
                    timesteps: Optional[Iterable[float]] = None, gamma: float = 1.0, model: Optional[str] = None) -> "ActAdd":
         """The ActAdd vectors of a BasisFile at these layers (real block indices) and timesteps
-        (values; None: every timestep the file has a basis for)."""
+        (values; None: every timestep the file has a basis for).
+
+        Raises:
+            KeyError: no basis (or several) for one of them; the message says what the file holds.
+        """
         return cls({(layer, t): b.actadd for layer, t, b in _bases_for(bases, perturbation, task, layers, timesteps, model)},
                    gamma)
 
@@ -150,7 +176,21 @@ class ActAdd(Controller):
 
 
 class SubspaceActAdd(Controller):
-    """Adds gamma * V e^z = gamma * V V'a: ActAdd restricted to the basis' subspace."""
+    """Adds gamma * V e^z = gamma * V V'a: ActAdd restricted to the basis' subspace.
+
+    Args:
+        bases_by_key: the bases (wamsep.bases.Basis) by (layer, timestep) or by layer.
+        gamma: the strength.
+
+    Example:
+        >>> import numpy as np, wamsep
+        >>> bases = wamsep.read_bases("noise_basis.h5")
+        >>> subspace = wamsep.SubspaceActAdd.from_bases(bases, perturbation="noise", task="task_0", layers=[3])
+        >>> b = bases.get(perturbation="noise", task="task_0", layer=3, timestep=999)
+        >>> shift = subspace.shifts.get(3, 999.0)  # what it adds at block 3, t = 999
+        >>> bool(np.allclose(shift, b.V @ (b.V.T @ b.actadd), atol=1e-6))  # the part of a inside span V
+        True
+    """
 
     def __init__(self, bases_by_key: Mapping[Key, "Basis"], gamma: float = 1.0) -> None:
         self.gamma = float(gamma)
@@ -222,6 +262,34 @@ class WALQR(Controller):
     forward pass and keeps tau. A timestep the gains file lacks is a KeyError, unless
     strict=False (such steps are left alone). `log`: when record=True, one entry per stage and
     forward pass: (chunk, timestep, layer, alpha [B], |u| [B]) as numpy arrays (|u| = 0 at stage 0).
+
+    Args:
+        bases: the `basis` output (a path or a BasisFile) the gains were made from.
+        gains: the `lqr` output (a path or a GainsFile).
+        chunk: tau to start with.
+        strict: a timestep without gains is a KeyError (False: left alone).
+        record: keep `log`.
+        model: the model name to pick the bases by (a file of several models).
+
+    Raises:
+        ValueError: gains that do not match the bases (another basis file, d_z, v^z, the model),
+            or of `lqr --control dynamics`.
+        KeyError: (while steering) a timestep without gains (strict), a chunk past `lqr --chunks`.
+        RuntimeError: (while steering) a stage reached before the one ahead of it.
+
+    Example:
+        >>> import wamsep
+        >>> from wamsep.tinydit import TinyDiT, episodes
+        >>> model = TinyDiT(seed=0)  # 6 blocks, D = 32, DDIM over 999, 749, 500, 250, 0
+        >>> walqr = wamsep.WALQR("noise_basis.h5", "gains.h5", record=True)  # `basis` and `lqr --chunks 3` outputs
+        >>> walqr.layers, walqr.gains.chunks
+        ([0, 1, 2, 3, 4, 5], 3)
+        >>> with wamsep.Steering(model.blocks, walqr, tokens=model.action_tokens) as steering:
+        ...     with steering.episode():
+        ...         for call in range(3):  # one episode of three sampler calls: tau = 0, 1, 2
+        ...             actions = model.sample(episodes(model, 0, 4, seed=call), steps=steering.steps(model.timesteps))
+        >>> sorted({chunk for chunk, *_ in walqr.log})
+        [0, 1, 2]
     """
 
     def __init__(self, bases: Union["BasisFile", str, "os.PathLike[str]"], gains: Union["GainsFile", str, "os.PathLike[str]"], *,
@@ -367,10 +435,22 @@ class Steering(ForwardHooks):
             of them (classifier-free guidance: 0 is the model's first call in the step).
         channels_first: the block outputs are [B, D, S] (a 1-D U-Net's [B, C, T]), as for Recorder.
 
+    Raises:
+        TypeError: `modules` is not a list of torch modules, or a controller has no correction().
+        ValueError: layers that do not fit the modules, a bad `passes`; (while steering) a
+            correction whose shape is neither [D] nor [B, D].
+
     Example:
+        >>> import wamsep
+        >>> from wamsep.tinydit import TinyDiT, episodes
+        >>> model = TinyDiT(seed=0)  # 6 blocks, D = 32, DDIM over 999, 749, 500, 250, 0
+        >>> bases = wamsep.read_bases("noise_basis.h5")  # `wam-separability basis noise.h5 -k 4 -o noise_basis.h5`
         >>> actadd = wamsep.ActAdd.from_bases(bases, perturbation="noise", task="task_0", layers=[3])
         >>> with wamsep.Steering(model.blocks, actadd, tokens=model.action_tokens) as steering:
-        ...     model.sample(batch, steps=steering.steps(model.timesteps))
+        ...     actions = model.sample(episodes(model, 0, 4, seed=1, perturbation="noise"),
+        ...                            steps=steering.steps(model.timesteps))
+        >>> tuple(actions.shape)  # the steered action chunk [B, A, action_dim]
+        (4, 4, 7)
     """
 
     _what = "steering hooks"
@@ -417,11 +497,27 @@ class Steering(ForwardHooks):
         At its start every controller is reset and a WALQR's chunk set to 0; each later sampler
         call sets the chunk to tau = 1, 2, ... and resets the controllers' state.
 
+        Args:
+            first_timestep: the step value that starts each sampler call (default: the first one seen).
+
+        Returns:
+            The Episode (a context manager): `.calls` counts the sampler calls, `.chunk` is tau.
+
+        Raises:
+            KeyError: (during the episode) a sampler call past the gains' chunks (`lqr --chunks`).
+
         Example:
-            >>> with wamsep.SchedulerTimesteps(policy.scheduler), wamsep.Steering(policy.blocks, walqr) as steering:
+            >>> import wamsep
+            >>> from wamsep.tinydit import TinyDiT, episodes
+            >>> model = TinyDiT(seed=0)  # 6 blocks, D = 32, DDIM over 999, 749, 500, 250, 0
+            >>> walqr = wamsep.WALQR("noise_basis.h5", "gains.h5")  # `basis` and `lqr --chunks 3` outputs
+            >>> with wamsep.ForwardTimesteps(model, "t"), \\
+            ...      wamsep.Steering(model.blocks, walqr, tokens=model.action_tokens) as steering:
             ...     with steering.episode() as episode:
-            ...         for _ in range(3):
-            ...             policy.select_action(observation)       # tau = 0, 1, 2
+            ...         for call in range(3):  # three sampler calls, the model's own loop: tau = 0, 1, 2
+            ...             actions = model.sample(episodes(model, 0, 4, seed=call))
+            >>> episode.calls, walqr.chunk
+            (3, 2)
         """
         from .episodes import Episode
 

@@ -80,10 +80,13 @@ class Clock:
     f(event, value) at each new step ("step") and at each new sampler call a driver sees ("call").
 
     Example:
-        >>> clock = Clock()
+        >>> import wamsep
+        >>> clock = wamsep.Clock()
         >>> with clock.timestep(999):
         ...     clock.current
         999.0
+        >>> [(t, clock.current) for t in clock.steps([999, 500])]
+        [(999, 999.0), (500, 500.0)]
     """
 
     def __init__(self) -> None:
@@ -208,10 +211,20 @@ class ForwardTimesteps:
         timestep: where its timestep argument is.
         clock: the clock to drive (default: the shared one).
 
+    Raises:
+        ValueError: `timestep` names no parameter of the denoiser's forward.
+        TypeError: `timestep` is not a name, a position or a function.
+
     Example:
-        >>> with wamsep.ForwardTimesteps(model, "t"), wamsep.Recorder(model.blocks, sink, timesteps=ts):
+        >>> import wamsep
+        >>> from wamsep.tinydit import TinyDiT, episodes
+        >>> model = TinyDiT(seed=0)  # 6 blocks, D = 32, DDIM over 999, 749, 500, 250, 0
+        >>> with wamsep.ForwardTimesteps(model, "t"), \\
+        ...      wamsep.Recorder(model.blocks, timesteps=model.timesteps) as recorder:
         ...     with recorder.sample("pos", "task_0", "clean"):
-        ...         model.sample(batch)          # the model's own loop, unedited
+        ...         actions = model.sample(episodes(model, 0, 4, seed=1))  # the model's own loop, unedited
+        >>> recorder.sink.arrays("clean", "task_0", "pos").shape  # [N, L, T, D]
+        (4, 6, 5, 32)
     """
 
     def __init__(self, denoiser: Any, timestep: TimestepArgument, *, clock: Optional[Clock] = None) -> None:
@@ -267,6 +280,25 @@ class SchedulerTimesteps:
     Args:
         scheduler: the scheduler the sampler loop uses.
         clock: the clock to drive (default: the shared one).
+
+    Raises:
+        TypeError: the scheduler has no set_timesteps() or step().
+
+    Example:
+        >>> import wamsep
+        >>> class Scheduler:  # what the driver uses of a diffusers scheduler
+        ...     def set_timesteps(self, steps):
+        ...         self.timesteps = [999.0, 500.0, 0.0][:steps]
+        ...     def step(self, model_output, timestep):
+        ...         return model_output
+        >>> scheduler, seen = Scheduler(), []
+        >>> with wamsep.SchedulerTimesteps(scheduler) as driver:
+        ...     scheduler.set_timesteps(3)
+        ...     for t in scheduler.timesteps:  # a loop that never mentions the clock
+        ...         seen.append(driver.clock.current)
+        ...         x = scheduler.step(None, t)
+        >>> seen
+        [999.0, 500.0, 0.0]
     """
 
     def __init__(self, scheduler: Any, *, clock: Optional[Clock] = None) -> None:

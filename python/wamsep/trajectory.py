@@ -44,6 +44,20 @@ class Trajectory:
 
     Attributes:
         timesteps: the step values in the order they ran.
+
+    Raises:
+        TypeError: `blocks` is empty or holds something other than torch modules.
+
+    Example:
+        >>> import wamsep
+        >>> from wamsep.tinydit import TinyDiT, episodes
+        >>> model = TinyDiT(seed=0)  # 6 blocks, D = 32, DDIM over 999, 749, 500, 250, 0
+        >>> with wamsep.ForwardTimesteps(model, "t"), wamsep.Trajectory(model.blocks) as trajectory:
+        ...     actions = model.sample(episodes(model, 0, 4, seed=3))  # the model's own loop
+        >>> trajectory.timesteps
+        [999.0, 749.0, 500.0, 250.0, 0.0]
+        >>> [tuple(x.shape) for x in trajectory.states(0, [1, 4])]  # blocks 1 and 4 at t = 999: [B, S, D]
+        [(4, 21, 32), (4, 21, 32)]
     """
 
     def __init__(self, blocks: Sequence[Any], *, clock: Optional[Clock] = None, passes: int = 0) -> None:
@@ -135,7 +149,30 @@ class Trajectory:
 
     def stage_map(self, step: int, layers: Sequence[int]) -> Callable[[int, Any], Any]:
         """stage_map(l, x) for wamsep.dynamics: the blocks after layers[l] up to layers[l + 1] applied
-        to x, each with the arguments it had at this step of the run."""
+        to x, each with the arguments it had at this step of the run.
+
+        Args:
+            step: the step's index in `timesteps` (step_of(value) finds it).
+            layers: increasing block positions, the stages.
+
+        Returns:
+            stage_map(l, x): x [B, S, D] through the blocks after layers[l] up to layers[l + 1].
+
+        Raises:
+            ValueError: layers that do not increase.
+            KeyError: a step or block that did not run.
+
+        Example:
+            >>> import torch
+            >>> import wamsep
+            >>> from wamsep.tinydit import TinyDiT, episodes
+            >>> model = TinyDiT(seed=0)  # 6 blocks, D = 32, DDIM over 999, 749, 500, 250, 0
+            >>> with wamsep.ForwardTimesteps(model, "t"), wamsep.Trajectory(model.blocks) as trajectory:
+            ...     actions = model.sample(episodes(model, 0, 4, seed=3))  # the model's own loop
+            >>> stage_map, states = trajectory.stage_map(0, [1, 4]), trajectory.states(0, [1, 4])
+            >>> torch.allclose(stage_map(0, states[0]), states[1], atol=1e-6)  # blocks 2, 3, 4 with the run's conditioning
+            True
+        """
         layers = [int(x) for x in layers]
         if any(b <= a for a, b in zip(layers, layers[1:])):
             raise ValueError(f"layers: expected increasing block positions, got {layers}")
