@@ -40,3 +40,6 @@ foreach(what IN LISTS torch2_tests)
                    ${WAM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/torch2_runner.py ${what})
   set_tests_properties(python_${name} PROPERTIES TIMEOUT 180 LABELS "python;torch2" SKIP_RETURN_CODE 77)
 endforeach()
+# The README's diffusers example imports torch 2 and diffusers, then runs the pipeline twice: about 8 s of
+# CPU, but 160 s of wall time were measured at load 11 on 2 cores, near the 180 above.
+set_tests_properties(python_torch2_readme PROPERTIES TIMEOUT 300)
