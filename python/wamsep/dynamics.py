@@ -87,6 +87,9 @@ def latent_jacobians(stage_map: StageMap, states: Sequence[Any], V: Sequence[Any
     Returns:
         (A [B, L, k, k] float64 per sample, z [B, L + 1, k] float64: the nominal latent states).
 
+    Raises:
+        ValueError: a token selection that does not fit the states (as Recorder's, which it is).
+
     Example:
         >>> import numpy as np
         >>> import wamsep
