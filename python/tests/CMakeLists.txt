@@ -4,7 +4,7 @@
 # missing; .ci/setup installs it. bit_identity and errors test the compiled extension. OMP_NUM_THREADS=1:
 # torch's intra-op threads spun against ctest -j2's other test (python_walqr_end_to_end took 77 s in the
 # full suite with two, 20 s with one).
-set(tests package api dump_writer interrupted_capture full_disk untrusted_files capture clients steering dynamics walqr walqr_end_to_end reach reach_verdicts gating sequential steering_checks dynamics_figures readme_pytorch docs install)
+set(tests package api dump_writer interrupted_capture full_disk untrusted_files capture clients steering dynamics walqr walqr_end_to_end reach reach_verdicts gating sequential steering_checks dynamics_figures readme_pytorch docs doctests install)
 if(WAM_BUILD_PYTHON)
   list(PREPEND tests bit_identity errors paired_contrast)
 endif()
@@ -17,6 +17,9 @@ foreach(name IN LISTS tests)
                    ${WAM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_${name}.py)
   set_tests_properties(python_${name} PROPERTIES TIMEOUT 120 LABELS python SKIP_RETURN_CODE 77)
 endforeach()
+# The docstrings' examples (doctest, test_doctests.py): a few seconds of CPU, but some twenty examples that
+# each start a sampler, so more wall time under a loaded machine than the others.
+set_tests_properties(python_doctests PROPERTIES TIMEOUT 240)
 
 # The committed wamsep/_formats.py (the result files' names for the Python writer and readers) is what
 # python/format_names.cmake makes of the C++ headers io/{basis,dynamics,gains}_format.hpp.
@@ -27,7 +30,7 @@ add_test(NAME python_format_names
 # The torch 2.x clients and mypy, in .venv-torch2 (.ci/setup; torch2_runner.py: skipped only under
 # WAM_NO_VENV=1, a failure when the environment is missing otherwise). The package comes from the build
 # tree as for the tests above; the environment's torch 2.x shadows Debian's 1.13.
-set(torch2_tests mypy test_torch2_diffusers.py test_torch2_lerobot.py peers)
+set(torch2_tests mypy test_torch2_diffusers.py test_torch2_lerobot.py test_torch2_readme.py peers)
 foreach(what IN LISTS torch2_tests)
   string(REGEX REPLACE "^test_|\\.py$" "" name "${what}")
   add_test(NAME python_${name}
@@ -37,3 +40,6 @@ foreach(what IN LISTS torch2_tests)
                    ${WAM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/torch2_runner.py ${what})
   set_tests_properties(python_${name} PROPERTIES TIMEOUT 180 LABELS "python;torch2" SKIP_RETURN_CODE 77)
 endforeach()
+# The README's diffusers example imports torch 2 and diffusers, then runs the pipeline twice: about 8 s of
+# CPU, but 160 s of wall time were measured at load 11 on 2 cores, near the 180 above.
+set_tests_properties(python_torch2_readme PROPERTIES TIMEOUT 300)

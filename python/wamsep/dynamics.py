@@ -21,7 +21,7 @@ from __future__ import annotations
 import io
 import itertools
 import os
-from typing import Any, Callable, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -34,7 +34,7 @@ StageMap = Callable[[int, Any], Any]
 _temporary_numbers = itertools.count()
 
 
-def _torch():
+def _torch() -> Any:
     import torch
 
     return torch
@@ -87,8 +87,22 @@ def latent_jacobians(stage_map: StageMap, states: Sequence[Any], V: Sequence[Any
     Returns:
         (A [B, L, k, k] float64 per sample, z [B, L + 1, k] float64: the nominal latent states).
 
+    Raises:
+        ValueError: a token selection that does not fit the states (as Recorder's, which it is).
+
     Example:
-        >>> A, z = wamsep.latent_jacobians(trajectory.stage_map(0, layers), trajectory.states(0, layers), V, tokens)
+        >>> import numpy as np
+        >>> import wamsep
+        >>> from wamsep.tinydit import TinyDiT, episodes
+        >>> model = TinyDiT(seed=0)  # 6 blocks, D = 32, DDIM over 999, 749, 500, 250, 0
+        >>> with wamsep.ForwardTimesteps(model, "t"), wamsep.Trajectory(model.blocks) as trajectory:
+        ...     actions = model.sample(episodes(model, 0, 4, seed=3))  # the model's own loop
+        >>> layers = [1, 2, 4]  # stages: the outputs of blocks 1, 2 and 4
+        >>> V = [np.linalg.qr(np.random.default_rng(l).standard_normal((32, 3)))[0] for l in range(3)]
+        >>> A, z = wamsep.latent_jacobians(trajectory.stage_map(0, layers), trajectory.states(0, layers), V,
+        ...                                model.action_tokens)  # at the first step, t = 999
+        >>> A.shape, z.shape
+        ((4, 2, 3, 3), (4, 3, 3))
     """
     torch = _torch()
     tokens = _selection(tokens)
@@ -138,7 +152,7 @@ def linearity(stage_map: StageMap, states: Sequence[Any], V: Sequence[Any], toke
     return cosine, ratio
 
 
-def _checked(name, value, dims=None):
+def _checked(name: str, value: Any, dims: Optional[int] = None) -> np.ndarray:
     """value as float64, refused (ValueError naming it) when it holds a value that is not finite."""
     array = np.asarray(value, dtype=np.float64)
     if dims is not None and array.ndim != dims:
@@ -149,7 +163,7 @@ def _checked(name, value, dims=None):
     return array
 
 
-def _dataset(f, name, data):
+def _dataset(f: Any, name: str, data: Any) -> None:
     """A dataset with its values checksummed (fletcher32, one chunk: the files are small), as the dump
     writer stores its samples: a flipped bit in a value is a read error, not a different number."""
     data = np.ascontiguousarray(data)
@@ -159,7 +173,7 @@ def _dataset(f, name, data):
         f.create_dataset(name, data=data, chunks=data.shape, fletcher32=True)
 
 
-def _write_new_file(path, image):
+def _write_new_file(path: Union[str, "os.PathLike[str]"], image: Any) -> None:
     """Writes bytes to a temporary in path's folder (created with the umask's mode, as open() does),
     fsyncs it and renames it to path: path is either its earlier file or the whole new one. A full
     disk or any other write error is an OSError, and the temporary is removed."""
@@ -196,7 +210,8 @@ def _write_new_file(path, image):
         pass
 
 
-def _checked_optional(A, z_nominal, B, A_inputs, linearity):
+def _checked_optional(A: np.ndarray, z_nominal: Any, B: Any, A_inputs: Any,
+                      linearity: Any) -> Tuple[Optional[np.ndarray], Optional[np.ndarray], Optional[np.ndarray], Any]:
     """write_dynamics' optional arguments as float64 of the shapes A [T, L, k, k] fixes, finite
     (a ValueError naming the argument otherwise); linearity as (cosine, ratio, scale)."""
     T, L, k = A.shape[0], A.shape[1], A.shape[2]
@@ -222,7 +237,9 @@ def _checked_optional(A, z_nominal, B, A_inputs, linearity):
     return z_nominal, B, A_inputs, linearity
 
 
-def _dynamics_image(text, inputs, layers, timesteps, A, z_nominal, B, A_inputs, linearity):
+def _dynamics_image(text: Dict[str, str], inputs: Optional[int], layers: np.ndarray, timesteps: np.ndarray, A: np.ndarray,
+                    z_nominal: Optional[np.ndarray], B: Optional[np.ndarray], A_inputs: Optional[np.ndarray],
+                    linearity: Any) -> io.BytesIO:
     """The dynamics file in memory (io.BytesIO), from write_dynamics' checked arguments; the names
     are the C++ headers' (wamsep._formats.dynamics)."""
     import h5py
@@ -256,8 +273,9 @@ def _dynamics_image(text, inputs, layers, timesteps, A, z_nominal, B, A_inputs, 
     return buffer
 
 
-def write_dynamics(path, *, layers, timesteps, A, z_nominal=None, B=None, model="", perturbation="", task="",
-                   source="jvp", inputs=None, linearity=None, A_inputs=None):
+def write_dynamics(path: Union[str, "os.PathLike[str]"], *, layers: Any, timesteps: Any, A: Any, z_nominal: Any = None, B: Any = None,
+                   model: str = "", perturbation: str = "", task: str = "", source: str = "jvp", inputs: Optional[int] = None,
+                   linearity: Optional[Tuple[Any, Any, float]] = None, A_inputs: Any = None) -> None:
     """The dynamics file (docs/dynamics-format.md; the names: wamsep._formats.dynamics): A [T, L, k, k], z_nominal [T, L + 1, k], B
     [T, L, k, d_u] optional; linearity: optional (cosine [T, L], ratio [T, L], scale) stored under
     /linearity; A_inputs: optional per-input maps [N, T, L, k, k] (latent_jacobians' per-sample A,

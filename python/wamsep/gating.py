@@ -23,15 +23,26 @@ captured with (the same tokens).
 """
 import dataclasses
 import math
+import os
+from typing import Any, Dict, Iterable, List, Mapping, Optional, Tuple, Union
 
 import numpy as np
 
-from .steering import Controller, _Keyed
+from .steering import Controller, Correction, Key, SteeringContext, _Keyed
 
 
 @dataclasses.dataclass(frozen=True)
 class Gate:
-    """One (layer, timestep)'s test: perturbed when (x - centre) . direction > threshold."""
+    """One (layer, timestep)'s test: perturbed when (x - centre) . direction > threshold.
+
+    Example:
+        >>> import numpy as np, wamsep
+        >>> rng = np.random.default_rng(0)
+        >>> clean, perturbed = rng.normal(size=(199, 8)), rng.normal(size=(50, 8)) + 3 * np.eye(8)[0]
+        >>> gate = wamsep.Gate.fit(clean, direction=np.eye(8)[0], fpr=0.05)  # the threshold: clean quantile
+        >>> int((gate.coordinates(clean) > gate.threshold).sum()), int((gate.coordinates(perturbed) > gate.threshold).sum())
+        (9, 45)
+    """
 
     direction: np.ndarray   # [D], unit: from the clean mean toward the perturbed one
     centre: np.ndarray      # [D]: the clean samples' mean
@@ -39,12 +50,12 @@ class Gate:
     fpr: float = float("nan")       # the false-positive rate it was set at (nan: given, not fitted)
     clean_samples: int = 0          # how many clean samples set it
 
-    def coordinates(self, pooled):
+    def coordinates(self, pooled: Any) -> np.ndarray:
         """The contrast coordinate of each row of pooled ([N, D]), as numpy float64."""
         return (np.asarray(pooled, dtype=np.float64) - self.centre) @ self.direction
 
     @classmethod
-    def fit(cls, clean, direction, fpr=0.05):
+    def fit(cls, clean: Any, direction: Any, fpr: float = 0.05) -> "Gate":
         """The gate at false-positive rate fpr from clean samples [N, D] and a direction [D] (any norm)."""
         clean = np.asarray(clean, dtype=np.float64)
         direction = np.asarray(direction, dtype=np.float64).reshape(-1)
@@ -75,35 +86,62 @@ class Gated(Controller):
     gates: {(layer, timestep): Gate} (timestep None: every step), or {layer: Gate}. Where the wrapped
     controller corrects at a (layer, timestep) without a gate, that is a RuntimeError. record=True
     keeps `log`: per corrected hook call, (timestep, layer, gated on [B] bool, coordinates [B]).
-    `applied` counts (samples gated on, samples seen) over all calls since the last reset_counts()."""
+    `applied` counts (samples gated on, samples seen) over all calls since the last reset_counts().
 
-    def __init__(self, controller, gates, *, record=False):
+    Args:
+        controller: the controller whose correction is gated.
+        gates: the Gate of each (layer, timestep), or of each layer.
+        record: keep `log`.
+
+    Raises:
+        TypeError: the controller has no correction().
+        RuntimeError: (while steering) a correction where no gate was set.
+
+    Example:
+        >>> import wamsep
+        >>> from wamsep.tinydit import TinyDiT, episodes
+        >>> model = TinyDiT(seed=0)  # 6 blocks, D = 32, DDIM over 999, 749, 500, 250, 0
+        >>> actadd = wamsep.ActAdd.from_bases(wamsep.read_bases("noise_basis.h5"), perturbation="noise",
+        ...                                   task="task_0", layers=[3])
+        >>> gated = wamsep.Gated.from_dump(actadd, "noise.h5", perturbation="noise", task="task_0", layers=[3], fpr=0.2)
+        >>> with wamsep.Steering(model.blocks, gated, tokens=model.action_tokens) as steering:
+        ...     for perturbation in (None, "noise"):  # 8 clean, then 8 perturbed samples, 5 steps each
+        ...         actions = model.sample(episodes(model, 0, 8, seed=5, perturbation=perturbation),
+        ...                                steps=steering.steps(model.timesteps))
+        >>> gated.applied  # (samples gated on, samples seen) at block 3: 40 clean, 40 perturbed
+        (32, 80)
+    """
+
+    def __init__(self, controller: Any, gates: Mapping[Key, Gate], *, record: bool = False) -> None:
         if not callable(getattr(controller, "correction", None)):
             raise TypeError(f"controller: {type(controller).__name__} has no correction(context) method")
         self.controller = controller
         self.gates = _Keyed([((k if isinstance(k, tuple) else (k, None)), g) for k, g in gates.items()])
         self.record = bool(record)
-        self.log = []
-        self._tensors = {}
-        self.applied = (0, 0)
+        self.log: List[Tuple[Optional[float], int, np.ndarray, np.ndarray]] = []
+        self._tensors: Dict[Tuple[int, Any], Tuple[Any, Any]] = {}
+        self.applied: Tuple[int, int] = (0, 0)
 
     @classmethod
-    def from_samples(cls, controller, clean, perturbed=None, *, directions=None, fpr=0.05, record=False):
+    def from_samples(cls, controller: Any, clean: Mapping[Key, Any], perturbed: Optional[Mapping[Key, Any]] = None, *,
+                     directions: Optional[Mapping[Key, Any]] = None, fpr: float = 0.05, record: bool = False) -> "Gated":
         """Gates from clean samples {(layer, timestep): [N, D]} and either perturbed samples (the
         direction: mean(perturbed) - mean(clean)) or directions {(layer, timestep): [D]}."""
         if (perturbed is None) == (directions is None):
             raise ValueError("give perturbed samples or directions, one of the two")
-        gates = {}
+        gates: Dict[Key, Gate] = {}
         for key, x in clean.items():
             if directions is not None:
                 d = directions[key]
             else:
+                assert perturbed is not None  # one of the two, checked above
                 d = np.asarray(perturbed[key], dtype=np.float64).mean(0) - np.asarray(x, dtype=np.float64).mean(0)
             gates[key] = Gate.fit(x, d, fpr)
         return cls(controller, gates, record=record)
 
     @classmethod
-    def from_dump(cls, controller, path, *, perturbation, task, layers, timesteps=None, fpr=0.05, record=False):
+    def from_dump(cls, controller: Any, path: Union[str, "os.PathLike[str]"], *, perturbation: str, task: str, layers: Iterable[int],
+                  timesteps: Optional[Iterable[float]] = None, fpr: float = 0.05, record: bool = False) -> "Gated":
         """Gates from a dump's clean (pos) and perturbed (neg) samples of one perturbation and task, at
         these layers (real block indices, as in /layers) and timesteps (values; None: every stored one)."""
         import h5py
@@ -118,7 +156,8 @@ class Gated(Controller):
                 from .timesteps import find_timestep
 
                 steps = stored_steps if timesteps is None else [float(t) for t in timesteps]
-                clean, perturbed = {}, {}
+                clean: Dict[Key, np.ndarray] = {}
+                perturbed: Dict[Key, np.ndarray] = {}
                 for layer in layers:
                     if int(layer) not in stored_layers:
                         raise ValueError(f"{path}: layer {layer} is not among its /layers {stored_layers}")
@@ -136,14 +175,15 @@ class Gated(Controller):
             raise ValueError(f"{where}: {error}") from None
         return cls.from_samples(controller, clean, perturbed, fpr=fpr, record=record)
 
-    def reset(self):
+    def reset(self) -> None:
         if hasattr(self.controller, "reset"):
             self.controller.reset()
 
-    def reset_counts(self):
+    def reset_counts(self) -> None:
+        """Sets `applied` back to (0, 0)."""
         self.applied = (0, 0)
 
-    def _tensor(self, gate, device):
+    def _tensor(self, gate: Gate, device: Any) -> Tuple[Any, Any]:
         import torch
 
         key = (id(gate), device)
@@ -152,7 +192,7 @@ class Gated(Controller):
                                   torch.as_tensor(gate.centre, dtype=torch.float64, device=device))
         return self._tensors[key]
 
-    def correction(self, context):
+    def correction(self, context: SteeringContext) -> Correction:
         import torch
 
         c = self.controller.correction(context)

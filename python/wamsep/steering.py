@@ -32,7 +32,8 @@ does not matter). Without `clock=` every Steering and Recorder share one clock.
 from __future__ import annotations
 
 import contextlib
-from typing import Any, Iterable, Iterator, Optional, Union
+import os
+from typing import TYPE_CHECKING, Any, Callable, Dict, Iterable, Iterator, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -40,6 +41,17 @@ from .capture import block_output
 from .hooks import ForwardHooks, passes_spec
 from .timesteps import Clock, find_timestep, shared_clock
 from .tokens import TokenSelection, TokenSpec
+
+if TYPE_CHECKING:
+    from .bases import Basis, BasisFile
+    from .episodes import Episode
+    from .gains import GainsFile
+
+#: A vector added at a block: [D] or [B, D], numpy or torch (None: no correction).
+Correction = Any
+#: The keys of a controller's vectors or bases: (layer, timestep value), a timestep of None meaning every
+#: step of that layer, or a layer alone (the same).
+Key = Union[int, Tuple[int, Optional[float]]]
 
 
 class SteeringContext:
@@ -53,10 +65,10 @@ class SteeringContext:
         self.timestep = timestep    # the clock's timestep value, None outside any step
         self.output = output        # the block output [B, S, D] (do not modify it)
         self.tokens = tokens        # the TokenSelection the correction is added to
-        self._pooled = None
+        self._pooled: Any = None
 
     @property
-    def pooled(self):
+    def pooled(self) -> Any:
         """The mean of the block output over the selected tokens, [B, D] (computed on first use)."""
         if self._pooled is None:
             self._pooled = self.tokens.pool(self.output.detach())
@@ -67,10 +79,10 @@ class Controller:
     """Decides the correction added at a hooked module. Override correction(); reset() is called at
     the start of each rollout (Steering.rollout()) for controllers that keep state across steps."""
 
-    def reset(self):
+    def reset(self) -> None:
         pass
 
-    def correction(self, context):
+    def correction(self, context: SteeringContext) -> Correction:
         """A vector [D] or [B, D] (numpy or torch) to add to every selected token, or None."""
         raise NotImplementedError
 
@@ -78,12 +90,12 @@ class Controller:
 class _Keyed:
     """Values by (layer, timestep); a timestep of None applies at every step of that layer."""
 
-    def __init__(self, items):
-        self.items = {}
+    def __init__(self, items: Iterable[Tuple[Tuple[Any, Any], Any]]) -> None:
+        self.items: Dict[int, List[Tuple[Optional[float], Any]]] = {}
         for (layer, timestep), value in items:
             self.items.setdefault(int(layer), []).append((None if timestep is None else float(timestep), value))
 
-    def get(self, layer, timestep):
+    def get(self, layer: int, timestep: Optional[float]) -> Any:
         entries = self.items.get(int(layer), [])
         if timestep is not None:
             timed = [(t, v) for t, v in entries if t is not None]
@@ -96,9 +108,10 @@ class _Keyed:
         return None
 
 
-def _bases_for(bases, perturbation, task, layers, timesteps, model):
+def _bases_for(bases: "BasisFile", perturbation: Optional[str], task: Optional[str], layers: Iterable[int],
+               timesteps: Optional[Iterable[float]], model: Optional[str]) -> List[Tuple[int, float, "Basis"]]:
     """(layer, timestep, basis) for each layer (and each timestep, or every one the file holds)."""
-    chosen = []
+    chosen: List[Tuple[int, float, "Basis"]] = []
     for layer in layers:
         if timesteps is None:
             found = bases.select(model=model, perturbation=perturbation, task=task, layer=layer)
@@ -115,9 +128,31 @@ def _bases_for(bases, perturbation, task, layers, timesteps, model):
 
 
 class ActAdd(Controller):
-    """Adds gamma * a. vectors: {(layer, timestep): a} (timestep None: every step), or {layer: a}."""
+    """Adds gamma * a. vectors: {(layer, timestep): a} (timestep None: every step), or {layer: a}.
 
-    def __init__(self, vectors, gamma=1.0):
+    Args:
+        vectors: the ActAdd vectors a [D] by (layer, timestep) or by layer.
+        gamma: the strength.
+
+    Example:
+        >>> import numpy as np
+        >>> import wamsep
+        >>> from wamsep.tinydit import TinyDiT, episodes
+        >>> model = TinyDiT(seed=0)  # 6 blocks, D = 32, DDIM over 999, 749, 500, 250, 0
+        >>> batch = episodes(model, 0, 4, seed=1, perturbation="noise")
+        >>> def pooled(*controllers):  # the block outputs [N, L, T, D], pooled over the action tokens
+        ...     with wamsep.Steering(model.blocks, list(controllers), tokens=model.action_tokens), \\
+        ...          wamsep.Recorder(model.blocks, timesteps=model.timesteps, tokens=model.action_tokens,
+        ...                          steered=True) as recorder:
+        ...         with recorder.sample("neg", "task_0", "noise"):
+        ...             actions = model.sample(batch, steps=recorder.steps(model.timesteps))
+        ...     return recorder.sink.arrays("noise", "task_0", "neg")
+        >>> moved = pooled(wamsep.ActAdd({2: np.full(32, 0.5)})) - pooled()  # a at block 2, every step
+        >>> bool(np.abs(moved[:, 2, 0] - 0.5).max() < 1e-5), bool((moved[:, :2, 0] == 0).all())  # at the first step
+        (True, True)
+    """
+
+    def __init__(self, vectors: Mapping[Key, Any], gamma: float = 1.0) -> None:
         self.gamma = float(gamma)
         # gamma * a once: the hook converts each correction array to a tensor once per device
         items = [((k if isinstance(k, tuple) else (k, None)), self.gamma * np.asarray(v, dtype=np.float64))
@@ -125,33 +160,55 @@ class ActAdd(Controller):
         self.vectors = _Keyed(items)
 
     @classmethod
-    def from_bases(cls, bases, *, perturbation, task, layers, timesteps=None, gamma=1.0, model=None):
+    def from_bases(cls, bases: "BasisFile", *, perturbation: Optional[str], task: Optional[str], layers: Iterable[int],
+                   timesteps: Optional[Iterable[float]] = None, gamma: float = 1.0, model: Optional[str] = None) -> "ActAdd":
         """The ActAdd vectors of a BasisFile at these layers (real block indices) and timesteps
-        (values; None: every timestep the file has a basis for)."""
+        (values; None: every timestep the file has a basis for).
+
+        Raises:
+            KeyError: no basis (or several) for one of them; the message says what the file holds.
+        """
         return cls({(layer, t): b.actadd for layer, t, b in _bases_for(bases, perturbation, task, layers, timesteps, model)},
                    gamma)
 
-    def correction(self, context):
+    def correction(self, context: SteeringContext) -> Correction:
         return self.vectors.get(context.layer, context.timestep)
 
 
 class SubspaceActAdd(Controller):
-    """Adds gamma * V e^z = gamma * V V'a: ActAdd restricted to the basis' subspace."""
+    """Adds gamma * V e^z = gamma * V V'a: ActAdd restricted to the basis' subspace.
 
-    def __init__(self, bases_by_key, gamma=1.0):
+    Args:
+        bases_by_key: the bases (wamsep.bases.Basis) by (layer, timestep) or by layer.
+        gamma: the strength.
+
+    Example:
+        >>> import numpy as np, wamsep
+        >>> bases = wamsep.read_bases("noise_basis.h5")
+        >>> subspace = wamsep.SubspaceActAdd.from_bases(bases, perturbation="noise", task="task_0", layers=[3])
+        >>> b = bases.get(perturbation="noise", task="task_0", layer=3, timestep=999)
+        >>> shift = subspace.shifts.get(3, 999.0)  # what it adds at block 3, t = 999
+        >>> bool(np.allclose(shift, b.V @ (b.V.T @ b.actadd), atol=1e-6))  # the part of a inside span V
+        True
+    """
+
+    def __init__(self, bases_by_key: Mapping[Key, "Basis"], gamma: float = 1.0) -> None:
         self.gamma = float(gamma)
 
-        def shift(b):
+        def shift(b: "Basis") -> np.ndarray:
             ez = b.ez if b.ez is not None else b.V.T.astype(np.float64) @ b.actadd
             return self.gamma * (b.V.astype(np.float64) @ np.asarray(ez, dtype=np.float64))
 
         self.shifts = _Keyed([((k if isinstance(k, tuple) else (k, None)), shift(b)) for k, b in bases_by_key.items()])
 
     @classmethod
-    def from_bases(cls, bases, *, perturbation, task, layers, timesteps=None, gamma=1.0, model=None):
+    def from_bases(cls, bases: "BasisFile", *, perturbation: Optional[str], task: Optional[str], layers: Iterable[int],
+                   timesteps: Optional[Iterable[float]] = None, gamma: float = 1.0,
+                   model: Optional[str] = None) -> "SubspaceActAdd":
+        """The subspace ActAdd of a BasisFile's bases at these layers and timesteps (as ActAdd.from_bases)."""
         return cls({(layer, t): b for layer, t, b in _bases_for(bases, perturbation, task, layers, timesteps, model)}, gamma)
 
-    def correction(self, context):
+    def correction(self, context: SteeringContext) -> Correction:
         return self.shifts.get(context.layer, context.timestep)
 
 
@@ -161,17 +218,20 @@ class SubspaceFeedback(Controller):
     steered pooled activation has V'x = target exactly (V is orthonormal). target: a [k] vector, or
     a callable (basis, context) -> [k] (e.g. lambda b, c: b.V.T @ clean_mean)."""
 
-    def __init__(self, bases_by_key, target, gain=1.0):
+    def __init__(self, bases_by_key: Mapping[Key, "Basis"], target: Any, gain: Any = 1.0) -> None:
         self.bases = _Keyed([((k if isinstance(k, tuple) else (k, None)), b) for k, b in bases_by_key.items()])
         self.target = target
         self.gain = gain
 
     @classmethod
-    def from_bases(cls, bases, *, perturbation, task, layers, target, gain=1.0, timesteps=None, model=None):
+    def from_bases(cls, bases: "BasisFile", *, perturbation: Optional[str], task: Optional[str], layers: Iterable[int],
+                   target: Any, gain: Any = 1.0, timesteps: Optional[Iterable[float]] = None,
+                   model: Optional[str] = None) -> "SubspaceFeedback":
+        """The feedback law on a BasisFile's bases at these layers and timesteps (as ActAdd.from_bases)."""
         return cls({(layer, t): b for layer, t, b in _bases_for(bases, perturbation, task, layers, timesteps, model)},
                    target, gain)
 
-    def correction(self, context):
+    def correction(self, context: SteeringContext) -> Correction:
         import torch
 
         b = self.bases.get(context.layer, context.timestep)
@@ -202,9 +262,38 @@ class WALQR(Controller):
     forward pass and keeps tau. A timestep the gains file lacks is a KeyError, unless
     strict=False (such steps are left alone). `log`: when record=True, one entry per stage and
     forward pass: (chunk, timestep, layer, alpha [B], |u| [B]) as numpy arrays (|u| = 0 at stage 0).
+
+    Args:
+        bases: the `basis` output (a path or a BasisFile) the gains were made from.
+        gains: the `lqr` output (a path or a GainsFile).
+        chunk: tau to start with.
+        strict: a timestep without gains is a KeyError (False: left alone).
+        record: keep `log`.
+        model: the model name to pick the bases by (a file of several models).
+
+    Raises:
+        ValueError: gains that do not match the bases (another basis file, d_z, v^z, the model),
+            or of `lqr --control dynamics`.
+        KeyError: (while steering) a timestep without gains (strict), a chunk past `lqr --chunks`.
+        RuntimeError: (while steering) a stage reached before the one ahead of it.
+
+    Example:
+        >>> import wamsep
+        >>> from wamsep.tinydit import TinyDiT, episodes
+        >>> model = TinyDiT(seed=0)  # 6 blocks, D = 32, DDIM over 999, 749, 500, 250, 0
+        >>> walqr = wamsep.WALQR("noise_basis.h5", "gains.h5", record=True)  # `basis` and `lqr --chunks 3` outputs
+        >>> walqr.layers, walqr.gains.chunks
+        ([0, 1, 2, 3, 4, 5], 3)
+        >>> with wamsep.Steering(model.blocks, walqr, tokens=model.action_tokens) as steering:
+        ...     with steering.episode():
+        ...         for call in range(3):  # one episode of three sampler calls: tau = 0, 1, 2
+        ...             actions = model.sample(episodes(model, 0, 4, seed=call), steps=steering.steps(model.timesteps))
+        >>> sorted({chunk for chunk, *_ in walqr.log})
+        [0, 1, 2]
     """
 
-    def __init__(self, bases, gains, *, chunk=0, strict=True, record=False, model=None):
+    def __init__(self, bases: Union["BasisFile", str, "os.PathLike[str]"], gains: Union["GainsFile", str, "os.PathLike[str]"], *,
+                 chunk: int = 0, strict: bool = True, record: bool = False, model: Optional[str] = None) -> None:
         from .bases import BasisFile, read_bases
         from .gains import GainsFile, read_gains
 
@@ -222,17 +311,18 @@ class WALQR(Controller):
                   for t in range(len(g.timesteps))]
         self.strict = bool(strict)
         self.record = bool(record)
-        self.log = []
-        self._tensors = {}
-        self._state = {}
+        self.log: List[Tuple[int, float, int, np.ndarray, np.ndarray]] = []
+        self._tensors: Dict[Tuple[Any, Any], Any] = {}
+        self._state: Dict[int, Tuple[int, Any]] = {}
         self.chunk = chunk
 
     @classmethod
-    def from_files(cls, basis_path, gains_path, **options):
+    def from_files(cls, basis_path: Union[str, "os.PathLike[str]"], gains_path: Union[str, "os.PathLike[str]"],
+                   **options: Any) -> "WALQR":
         """The controller of a `basis` output and the `lqr` output made from it."""
         return cls(basis_path, gains_path, **options)
 
-    def _matching_basis(self, t, l, model):
+    def _matching_basis(self, t: int, l: int, model: Optional[str]) -> "Basis":
         """The basis of stage l at timestep t, checked against what the gains file says it was made from."""
         g, bases = self.gains, self.bases
         layer, timestep = self.layers[l], float(g.timesteps[t])
@@ -260,26 +350,27 @@ class WALQR(Controller):
 
     # -- the action chunk
     @property
-    def chunk(self):
+    def chunk(self) -> int:
+        """The action chunk tau whose gains apply (0 .. the file's chunks - 1)."""
         return self._chunk
 
     @chunk.setter
-    def chunk(self, tau):
+    def chunk(self, tau: int) -> None:
         if isinstance(tau, bool) or int(tau) != tau or not 0 <= int(tau) < self.gains.chunks:
             raise KeyError(f"{self.gains.path}: no gains for action chunk {tau!r}: the file holds chunks "
                            f"0 .. {self.gains.chunks - 1} (lqr --chunks)")
         self._chunk = int(tau)
         self._state = {}
 
-    def next_chunk(self):
+    def next_chunk(self) -> None:
         """The next action chunk (after a sampler call): a KeyError past the file's last chunk."""
         self.chunk = self._chunk + 1
 
-    def reset(self):
+    def reset(self) -> None:
         self._state = {}
 
     # -- the hook
-    def _tensor(self, key, value, device):
+    def _tensor(self, key: Tuple[Any, ...], value: Any, device: Any) -> Any:
         cached = self._tensors.get((key, device))
         if cached is None:
             import torch
@@ -288,7 +379,7 @@ class WALQR(Controller):
             self._tensors[(key, device)] = cached
         return cached
 
-    def correction(self, context):
+    def correction(self, context: SteeringContext) -> Correction:
         l = self._stage.get(int(context.layer))
         if l is None:
             return None
@@ -344,10 +435,22 @@ class Steering(ForwardHooks):
             of them (classifier-free guidance: 0 is the model's first call in the step).
         channels_first: the block outputs are [B, D, S] (a 1-D U-Net's [B, C, T]), as for Recorder.
 
+    Raises:
+        TypeError: `modules` is not a list of torch modules, or a controller has no correction().
+        ValueError: layers that do not fit the modules, a bad `passes`; (while steering) a
+            correction whose shape is neither [D] nor [B, D].
+
     Example:
+        >>> import wamsep
+        >>> from wamsep.tinydit import TinyDiT, episodes
+        >>> model = TinyDiT(seed=0)  # 6 blocks, D = 32, DDIM over 999, 749, 500, 250, 0
+        >>> bases = wamsep.read_bases("noise_basis.h5")  # `wam-separability basis noise.h5 -k 4 -o noise_basis.h5`
         >>> actadd = wamsep.ActAdd.from_bases(bases, perturbation="noise", task="task_0", layers=[3])
         >>> with wamsep.Steering(model.blocks, actadd, tokens=model.action_tokens) as steering:
-        ...     model.sample(batch, steps=steering.steps(model.timesteps))
+        ...     actions = model.sample(episodes(model, 0, 4, seed=1, perturbation="noise"),
+        ...                            steps=steering.steps(model.timesteps))
+        >>> tuple(actions.shape)  # the steered action chunk [B, A, action_dim]
+        (4, 4, 7)
     """
 
     _what = "steering hooks"
@@ -371,8 +474,8 @@ class Steering(ForwardHooks):
         self.clock = clock if clock is not None else shared_clock()
         self.passes = passes_spec("passes", passes)
         self.channels_first = bool(channels_first)
-        self._handles: list = []
-        self._tensors: dict = {}  # id of a numpy correction -> {(device, dtype): tensor}
+        self._handles: List[Any] = []
+        self._tensors: Dict[int, Tuple[Any, Dict[Tuple[Any, Any], Any]]] = {}  # id of a numpy correction -> {(device, dtype): tensor}
 
     def timestep(self, t: Any) -> "contextlib.AbstractContextManager[float]":
         """Context: forward passes inside it belong to timestep t (see Clock.timestep)."""
@@ -388,24 +491,40 @@ class Steering(ForwardHooks):
             if hasattr(c, "reset"):
                 c.reset()
 
-    def episode(self, *, first_timestep: Optional[float] = None) -> Any:
+    def episode(self, *, first_timestep: Optional[float] = None) -> "Episode":
         """Context for one episode of several sampler calls (action chunks): see wamsep.episodes.Episode.
 
         At its start every controller is reset and a WALQR's chunk set to 0; each later sampler
         call sets the chunk to tau = 1, 2, ... and resets the controllers' state.
 
+        Args:
+            first_timestep: the step value that starts each sampler call (default: the first one seen).
+
+        Returns:
+            The Episode (a context manager): `.calls` counts the sampler calls, `.chunk` is tau.
+
+        Raises:
+            KeyError: (during the episode) a sampler call past the gains' chunks (`lqr --chunks`).
+
         Example:
-            >>> with wamsep.SchedulerTimesteps(policy.scheduler), wamsep.Steering(policy.blocks, walqr) as steering:
+            >>> import wamsep
+            >>> from wamsep.tinydit import TinyDiT, episodes
+            >>> model = TinyDiT(seed=0)  # 6 blocks, D = 32, DDIM over 999, 749, 500, 250, 0
+            >>> walqr = wamsep.WALQR("noise_basis.h5", "gains.h5")  # `basis` and `lqr --chunks 3` outputs
+            >>> with wamsep.ForwardTimesteps(model, "t"), \\
+            ...      wamsep.Steering(model.blocks, walqr, tokens=model.action_tokens) as steering:
             ...     with steering.episode() as episode:
-            ...         for _ in range(3):
-            ...             policy.select_action(observation)       # tau = 0, 1, 2
+            ...         for call in range(3):  # three sampler calls, the model's own loop: tau = 0, 1, 2
+            ...             actions = model.sample(episodes(model, 0, 4, seed=call))
+            >>> episode.calls, walqr.chunk
+            (3, 2)
         """
         from .episodes import Episode
 
         return Episode(self.controllers, self.clock, first_timestep=first_timestep)
 
 
-    def _as_tensor(self, correction, like):
+    def _as_tensor(self, correction: Any, like: Any) -> Any:
         import torch
 
         if isinstance(correction, torch.Tensor):
@@ -421,8 +540,8 @@ class Steering(ForwardHooks):
             cached[1][key] = torch.as_tensor(np.asarray(correction), device=like.device).to(like.dtype)
         return cached[1][key]
 
-    def _hook(self, position):
-        def hook(module, inputs, output):
+    def _hook(self, position: int) -> Callable[[Any, Any, Any], Any]:
+        def hook(module: Any, inputs: Any, output: Any) -> Any:
             index = self._pass(position)
             if self.passes is not None and index not in self.passes:
                 return None
