@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <functional>
 
+#include "analysis/contrast_flip_tables.hpp"
 #include "analysis/random_stream.hpp"
 
 namespace wam::analysis {
@@ -23,15 +24,6 @@ const char* flip_scheme_name(FlipScheme scheme) {
 }
 
 namespace {
-
-// A ratio whose denominator (an s.d.) is 0 is capped at 2^23, the float32 resolution of the inputs:
-// the s.d. is floored at 2^-23 of the numerator.
-constexpr double kRatioCap = 0x1p23;
-
-double capped_ratio(double numerator, double sd) {
-  if (numerator == 0.0) return 0.0;
-  return numerator / std::max(sd, std::abs(numerator) / kRatioCap);
-}
 
 // Sample standard deviation (n - 1) of a column; 0 for fewer than 2 values.
 double column_sd(const Eigen::Ref<const Eigen::VectorXd>& values) {
@@ -53,38 +45,27 @@ bool reaches(double flipped, double observed) {
 }
 
 // Sign vectors v = first .. first + count - 1 of the exact enumeration: s_k = -1 where bit k of v
-// is set (k < free_signs), s_k = +1 for the others.
-Eigen::MatrixXd exact_signs(Eigen::Index n, Eigen::Index free_signs, std::uint64_t first, Eigen::Index count) {
-  Eigen::MatrixXd S(n, count);
-  for (Eigen::Index b = 0; b < count; ++b) {
-    const std::uint64_t v = first + static_cast<std::uint64_t>(b);
-    for (Eigen::Index k = 0; k < n; ++k) S(k, b) = (k < free_signs && ((v >> k) & 1u)) ? -1.0 : 1.0;
-  }
-  return S;
+// is set (k < free_signs <= 63), s_k = +1 for the others.
+void exact_signs(std::uint64_t first, Eigen::Index count, SignWords& signs) {
+  signs.per_flip = 1;
+  signs.count = count;
+  signs.words.resize(static_cast<std::size_t>(count));
+  for (Eigen::Index b = 0; b < count; ++b) signs.words[static_cast<std::size_t>(b)] = first + static_cast<std::uint64_t>(b);
 }
 
-Eigen::MatrixXd random_signs(Eigen::Index n, Eigen::Index count, std::uint64_t seed, std::uint64_t key, std::uint64_t index) {
+// ceil(n / 64) words per flip from RandomStream(seed, key, index), in order.
+void random_signs(Eigen::Index n, Eigen::Index count, std::uint64_t seed, std::uint64_t key, std::uint64_t index, SignWords& signs) {
   RandomStream random(seed, key, index);
-  const Eigen::Index words = (n + 63) / 64;
-  Eigen::MatrixXd S(n, count);
-  std::vector<std::uint64_t> word(static_cast<std::size_t>(words));
-  for (Eigen::Index b = 0; b < count; ++b) {
-    for (auto& w : word) w = random.next();
-    for (Eigen::Index k = 0; k < n; ++k) S(k, b) = ((word[static_cast<std::size_t>(k / 64)] >> (k % 64)) & 1u) ? -1.0 : 1.0;
-  }
-  return S;
+  signs.per_flip = (n + 63) / 64;
+  signs.count = count;
+  signs.words.resize(static_cast<std::size_t>(count * signs.per_flip));
+  for (auto& word : signs.words) word = random.next();
 }
 
-}  // namespace
-
-double consistency_bound(std::int64_t n, double consistency) {
-  const double ratio = std::sqrt(static_cast<double>(n) * consistency);  // |sum_k d_k| / sqrt(sum_k |d_k|^2)
-  return ratio > 1 ? std::exp(-0.5 * (ratio - 1) * (ratio - 1)) : 1.0;
-}
-
-FlipTest flip_test(Eigen::Index n, bool even, const std::vector<double>& observed,
-                   const std::function<Eigen::MatrixXd(const Eigen::MatrixXd&)>& evaluate, std::uint64_t seed, std::uint64_t key,
-                   std::uint64_t stream_base, int max_flips, const std::vector<double>& bounds) {
+// flip_test on sign words: evaluate(signs, values) fills values (K x signs.count).
+template <class Evaluate>
+FlipTest flip_test_words(Eigen::Index n, bool even, const std::vector<double>& observed, Evaluate&& evaluate, std::uint64_t seed,
+                         std::uint64_t key, std::uint64_t stream_base, int max_flips, const std::vector<double>& bounds) {
   if (max_flips < 1) throw std::invalid_argument(fmt::format("flip_test: max_flips {} < 1", max_flips));
   const std::size_t K = observed.size();
   std::vector<std::int64_t> reached(K, 0), stopped_at(K, 0);  // stopped_at 0: not stopped
@@ -97,13 +78,16 @@ FlipTest flip_test(Eigen::Index n, bool even, const std::vector<double>& observe
   };
   FlipTest test;
   test.p.assign(K, 1.0);
+  SignWords signs;
+  Eigen::MatrixXd values;
   const Eigen::Index free_signs = even ? n - 1 : n;
   if (free_signs <= kExactFlipPairs - 1) {
     test.scheme = FlipScheme::exact;
     const std::int64_t total = std::int64_t{1} << free_signs;
     for (std::int64_t first = 0; first < total; first += kFlipBatch) {
-      const auto count_here = static_cast<Eigen::Index>(std::min<std::int64_t>(kFlipBatch, total - first));
-      count(evaluate(exact_signs(n, free_signs, static_cast<std::uint64_t>(first), count_here)), first, false);
+      exact_signs(static_cast<std::uint64_t>(first), static_cast<Eigen::Index>(std::min<std::int64_t>(kFlipBatch, total - first)), signs);
+      evaluate(signs, values);
+      count(values, first, false);
     }
     test.flips = total;
     for (std::size_t i = 0; i < K; ++i) test.p[i] = static_cast<double>(reached[i]) / static_cast<double>(total);
@@ -114,7 +98,9 @@ FlipTest flip_test(Eigen::Index n, bool even, const std::vector<double>& observe
   auto all_stopped = [&] { return std::all_of(stopped_at.begin(), stopped_at.end(), [](std::int64_t v) { return v != 0; }); };
   for (std::uint64_t batch = 0; drawn < max_flips && !all_stopped(); ++batch) {
     const auto count_here = static_cast<Eigen::Index>(std::min<std::int64_t>(kFlipBatch, max_flips - drawn));
-    count(evaluate(random_signs(n, count_here, seed, key, stream_base + batch)), drawn, true);
+    random_signs(n, count_here, seed, key, stream_base + batch, signs);
+    evaluate(signs, values);
+    count(values, drawn, true);
     drawn += count_here;
   }
   for (std::size_t i = 0; i < K; ++i) {
@@ -125,6 +111,21 @@ FlipTest flip_test(Eigen::Index n, bool even, const std::vector<double>& observe
     test.flips = std::max(test.flips, stopped_at[i] ? stopped_at[i] : std::int64_t{max_flips});
   }
   return test;
+}
+
+}  // namespace
+
+double consistency_bound(std::int64_t n, double consistency) {
+  const double ratio = std::sqrt(static_cast<double>(n) * consistency);  // |sum_k d_k| / sqrt(sum_k |d_k|^2)
+  return ratio > 1 ? std::exp(-0.5 * (ratio - 1) * (ratio - 1)) : 1.0;
+}
+
+FlipTest flip_test(Eigen::Index n, bool even, const std::vector<double>& observed,
+                   const std::function<Eigen::MatrixXd(const Eigen::MatrixXd&)>& evaluate, std::uint64_t seed, std::uint64_t key,
+                   std::uint64_t stream_base, int max_flips, const std::vector<double>& bounds) {
+  return flip_test_words(
+      n, even, observed, [&](const SignWords& signs, Eigen::MatrixXd& values) { values = evaluate(sign_matrix(signs, n)); }, seed, key,
+      stream_base, max_flips, bounds);
 }
 
 std::vector<ContrastStatistics> flipped_statistics(const Eigen::MatrixXd& G, const Eigen::MatrixXd& C,
@@ -209,17 +210,26 @@ PairedContrast paired_contrast(const std::vector<const float*>& contrasts, const
     result.note = "zero contrast (every d_k = 0): every statistic is 0 and every p-value 1";
     return result;
   }
-  const FlipTest test = flip_test(
-      P, true, {observed.consistency, observed.effect_size, observed.shift_to_spread},
-      [&](const Eigen::MatrixXd& S) {
-        const auto batch = flipped_statistics(G, C, clean_pair, S);
-        Eigen::MatrixXd values(3, S.cols());
-        for (Eigen::Index b = 0; b < S.cols(); ++b)
-          values.col(b) << batch[static_cast<std::size_t>(b)].consistency, batch[static_cast<std::size_t>(b)].effect_size,
-              batch[static_cast<std::size_t>(b)].shift_to_spread;
-        return values;
-      },
-      seed, key, kContrastStreamBase, max_flips, {consistency_bound(P, observed.consistency)});
+  const std::vector<double> observed_values{observed.consistency, observed.effect_size, observed.shift_to_spread};
+  const std::vector<double> bounds{consistency_bound(P, observed.consistency)};
+  FlipTest test;
+  if (P <= ContrastFlipTables::kMaxPairs) {
+    ContrastFlipTables tables(G, C, clean_pair);
+    test = flip_test_words(
+        P, true, observed_values, [&](const SignWords& signs, Eigen::MatrixXd& values) { tables.evaluate(signs, values); }, seed, key,
+        kContrastStreamBase, max_flips, bounds);
+  } else {
+    test = flip_test_words(
+        P, true, observed_values,
+        [&](const SignWords& signs, Eigen::MatrixXd& values) {
+          const auto batch = flipped_statistics(G, C, clean_pair, sign_matrix(signs, P));
+          values.resize(3, signs.count);
+          for (Eigen::Index b = 0; b < signs.count; ++b)
+            values.col(b) << batch[static_cast<std::size_t>(b)].consistency, batch[static_cast<std::size_t>(b)].effect_size,
+                batch[static_cast<std::size_t>(b)].shift_to_spread;
+        },
+        seed, key, kContrastStreamBase, max_flips, bounds);
+  }
   result.scheme = test.scheme;
   result.flips = test.flips;
   result.p_consistency = test.p[0];
@@ -264,10 +274,12 @@ ContrastTransfer contrast_transfer(const std::vector<const float*>& source, cons
   // The statistic of the test: the target's contrasts along m_a, sum_k s_k u_k (a cosine would not
   // do: a consistent target's flipped mean keeps |cos| near 1 whatever the signs). Hoeffding's bound
   // exp(-(sum u)^2 / (2 sum u^2)) on its tail joins the sequential p-value (Bonferroni).
-  auto along = [&](const Eigen::MatrixXd& S) { return Eigen::MatrixXd(u.transpose() * S); };
+  const LinearFlipTable along(u);
   const double observed = u.sum(), energy = u.squaredNorm();
   const double bound = observed > 0 && energy > 0 ? std::exp(-observed * observed / (2 * energy)) : 1.0;
-  const FlipTest test = flip_test(P, false, {observed}, along, seed, key, stream_base, max_flips, {bound});
+  const FlipTest test = flip_test_words(
+      P, false, {observed}, [&](const SignWords& signs, Eigen::MatrixXd& values) { along.evaluate(signs, values); }, seed, key,
+      stream_base, max_flips, {bound});
   out.p_cosine = test.p[0];
   out.scheme = test.scheme;
   out.flips = test.flips;

@@ -8,6 +8,7 @@
 #include <random>
 #include <vector>
 
+#include "analysis/contrast_flip_tables.hpp"
 #include "analysis/random_stream.hpp"
 #include "wamsep/paired_contrast.hpp"
 
@@ -259,4 +260,48 @@ TEST_CASE("contrast_transfer: on null targets p_cosine is at most 0.05 in a bino
   }
   INFO(small << " of 200 null targets at p <= 0.05");
   CHECK(small <= 21);  // Binomial(200, 0.05) exceeds 21 with probability < 1e-3
+}
+
+TEST_CASE("contrast flip tables: every flipped statistic equals flipped_statistics' within 1e-12, words as the flips draw them") {
+  // Pair counts around the table's chunk (4) and fold (5) sizes, up to its limit; clean samples with
+  // and without a pair (-1), more clean samples than pairs; sign words as random as the stream's.
+  for (const int n : {2, 3, 5, 7, 16, 33, 64}) {
+    const Row row = make_row(n, 9, 1.5, 0.8, 0.6, true, 40u + static_cast<unsigned>(n));
+    const Eigen::MatrixXd D = row.d.cast<double>();
+    Eigen::MatrixXd X(n + 2, 9);
+    X.topRows(n) = row.neg.cast<double>();
+    X.bottomRows(2).setRandom();
+    std::vector<int> clean_pair = row.clean_pair();
+    clean_pair[0] = -1;
+    clean_pair.push_back(-1);
+    clean_pair.push_back(-1);
+    const Eigen::MatrixXd G = D * D.transpose(), C = X * D.transpose();
+    analysis::ContrastFlipTables tables(G, C, clean_pair);
+    analysis::SignWords signs;
+    signs.count = 40;
+    analysis::RandomStream stream(3, static_cast<std::uint64_t>(n), 0);
+    for (Eigen::Index b = 0; b < signs.count; ++b) signs.words.push_back(b == 0 ? 0 : b == 1 ? ~std::uint64_t{0} : stream.next());
+    Eigen::MatrixXd values;
+    tables.evaluate(signs, values);
+    const auto want = analysis::flipped_statistics(G, C, clean_pair, analysis::sign_matrix(signs, n));
+    REQUIRE(values.cols() == signs.count);
+    for (Eigen::Index b = 0; b < signs.count; ++b) {
+      const auto& w = want[static_cast<std::size_t>(b)];
+      CHECK_THAT(values(0, b), WithinAbs(w.consistency, 1e-12 * std::max(1.0, std::abs(w.consistency))));
+      CHECK_THAT(values(1, b), WithinAbs(w.effect_size, 1e-12 * std::max(1.0, std::abs(w.effect_size))));
+      CHECK_THAT(values(2, b), WithinAbs(w.shift_to_spread, 1e-12 * std::max(1.0, std::abs(w.shift_to_spread))));
+    }
+  }
+  // The linear table (contrast_transfer's statistic) over several words: 150 signs, 3 words per flip.
+  Eigen::VectorXd u = Eigen::VectorXd::LinSpaced(150, -2.0, 3.0);
+  const analysis::LinearFlipTable along(u);
+  analysis::SignWords signs;
+  signs.per_flip = 3;
+  signs.count = 20;
+  analysis::RandomStream stream(5, 6, 7);
+  for (int i = 0; i < 60; ++i) signs.words.push_back(stream.next());
+  Eigen::MatrixXd values;
+  along.evaluate(signs, values);
+  const Eigen::MatrixXd want = u.transpose() * analysis::sign_matrix(signs, 150);
+  for (Eigen::Index b = 0; b < signs.count; ++b) CHECK_THAT(values(0, b), WithinAbs(want(0, b), 1e-12 * std::max(1.0, std::abs(want(0, b)))));
 }
