@@ -34,9 +34,11 @@ double column_sd(const Eigen::Ref<const Eigen::VectorXd>& values) {
 }
 
 Eigen::MatrixXd rows_of(const std::vector<const float*>& rows, std::int64_t dim) {
-  Eigen::MatrixXd out(static_cast<Eigen::Index>(rows.size()), dim);
-  for (std::size_t i = 0; i < rows.size(); ++i)
-    out.row(static_cast<Eigen::Index>(i)) = Eigen::Map<const Eigen::RowVectorXf>(rows[i], dim).cast<double>();
+  // Column by column: contiguous writes into the column-major matrix (row by row strides them by N).
+  const auto n = static_cast<Eigen::Index>(rows.size());
+  Eigen::MatrixXd out(n, dim);
+  for (Eigen::Index j = 0; j < dim; ++j)
+    for (Eigen::Index i = 0; i < n; ++i) out(i, j) = static_cast<double>(rows[static_cast<std::size_t>(i)][j]);
   return out;
 }
 
@@ -267,9 +269,6 @@ ContrastTransfer contrast_transfer(const std::vector<const float*>& source, cons
     out.note = "fewer than 2 target pairs: p-value 1 (no null to compare with)";
     return out;
   }
-  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(P, P);
-  G.selfadjointView<Eigen::Lower>().rankUpdate(B);
-  G = G.selfadjointView<Eigen::Lower>();
   const Eigen::VectorXd u = B * ma / na;  // d_bk . m_a / |m_a|
   // The statistic of the test: the target's contrasts along m_a, sum_k s_k u_k (a cosine would not
   // do: a consistent target's flipped mean keeps |cos| near 1 whatever the signs). Hoeffding's bound
