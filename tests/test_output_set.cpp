@@ -64,8 +64,11 @@ void make_result_inputs(const std::string& command) {
 }
 
 std::vector<WritingCommand> writing_commands() {
-  // A few permutations: every null column is written, at a small fraction of the default's cost.
-  const std::string metric = example + " --permutations 5 ";
+  // A few permutations: every null column is written, at a small fraction of the default's cost; 4
+  // tasks and 4 layers of the example: every file of each set is written (1 to 160 KB each, so the
+  // limits below still cut inside the set), at a twentieth of the whole example's cost (pairwise: 6
+  // task pairs, not 45; each run pays its contrasts' sign flips).
+  const std::string metric = example + " --permutations 5 --tasks task_0,task_1,task_2,task_3 --layers 0-3 ";
 
   std::vector<std::string> analyze(std::begin(analyze_files), std::end(analyze_files));
   for (auto& name : analyze) name = "/" + name;

@@ -146,8 +146,9 @@ TEST_CASE("safe outputs: -o refuses an empty name, a folder for a prefix and a d
   refused("predict " + example + " -o " + dir + "/missing/out", "does not exist");
   CHECK(fs::is_empty(dir));
   CHECK(!fs::exists("/dev/null.csv"));
-  // analyze's -o is a folder: a trailing slash names it.
-  const CliResult analyze = run_cli("analyze " + example + " -o " + dir + "/report/");
+  // analyze's -o is a folder: a trailing slash names it (2 tasks, 2 layers, 5 permutations: the
+  // folder's name is the point, not the numbers).
+  const CliResult analyze = run_cli("analyze " + example + " --permutations 5 --tasks task_0,task_1 --layers 0-1 -o " + dir + "/report/");
   CHECK(analyze.exit_code == 0);
   CHECK(fs::exists(dir + "/report/report.md"));
 }
