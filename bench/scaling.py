@@ -36,7 +36,7 @@ here = os.path.dirname(os.path.abspath(__file__))
 parser = argparse.ArgumentParser()
 parser.add_argument("--build", default=os.path.join(here, "..", "build"))
 parser.add_argument("--dir", default="/tmp/wam-bench/scaling")
-parser.add_argument("--quick", action="store_true", help="tiny sizes: N = 30, 700; D = 256; both dtypes and commands")
+parser.add_argument("--quick", action="store_true", help="tiny sizes: N = 30, 350; D = 256; both dtypes and commands")
 parser.add_argument("--threads", type=int, default=2)
 parser.add_argument("--sizes", default="30,100,300,1000,3000")
 parser.add_argument("--dims", default="2048,4096")
@@ -48,7 +48,9 @@ parser.add_argument("--check-hinge", type=float, default=1e-3)
 parser.add_argument("--openblas-dir", help="as bench/separability_bench.py")
 args = parser.parse_args()
 if args.quick:
-    args.sizes, args.dims, args.ref_rows, args.target_mb = "30,700", "256", 4, 8.0
+    # N = 350: the pooled rows (700) take the Krylov route, the task rows (350 > D) the covariance one,
+    # N = 30 the Gram one, at a quarter of N = 700's sign flips (O(N^2) each).
+    args.sizes, args.dims, args.ref_rows, args.target_mb = "30,350", "256", 4, 8.0
 tool = os.path.join(args.build, "cli", "wam-separability")
 bench_read = os.path.join(args.build, "bench", "bench_read")
 os.makedirs(args.dir, exist_ok=True)
