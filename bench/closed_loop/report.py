@@ -245,7 +245,11 @@ def write(path, args, results):
         lines += _bars(args, cells)
         lines += _controllers(args, info, cells)
         lines += _verdicts(info)
-    lines += ["## Time per stage (seconds, this machine, 2 cores shared)", "", "| stage | s |", "|---|---|"]
+    lines += ["## Time per stage (seconds, this machine, 2 cores shared)", ""]
+    if getattr(args, "cache", False):
+        lines += ["With `--cache`, the stages that run episodes (evaluate, select, steer) count only the cells this "
+                  "invocation computed; cells kept from an earlier invocation of the same command cost nothing here.", ""]
+    lines += ["| stage | s |", "|---|---|"]
     for stage, seconds in results["times"].items():
         lines.append(f"| {stage} | {seconds:.0f} |")
     lines.append("")
