@@ -6,32 +6,36 @@
 
 #include "io/csv_reader.hpp"
 #include "io/printable_text.hpp"
+#include "io/reach_format.hpp"
 #include "wamsep/error.hpp"
 
 namespace wam::cli {
 
+namespace names = io::reach_format::names;
+
 std::vector<analysis::ReachMeasure> read_reach(const std::string& path) {
   const auto csv = io::CsvTable::read(path);
-  csv.require({"model", "perturbation", "source_task", "task", "layer", "timesteps", "gamma", "pairs", "reach", "reach_low", "reach_high",
-               "clean_change", "clean_change_low", "clean_change_high"},
+  csv.require({names::model, names::perturbation, names::source_task, names::task, names::layer, names::timesteps, names::gamma,
+               names::pairs, names::reach, names::reach_low, names::reach_high, names::clean_change, names::clean_change_low,
+               names::clean_change_high},
               "--reach (wamsep.write_reach_table's columns)");
   std::vector<analysis::ReachMeasure> measures;
   std::set<std::tuple<std::string, std::string, std::string, std::string, int>> seen;
   for (std::size_t r = 0; r < csv.rows(); ++r) {
     analysis::ReachMeasure m;
-    m.model = csv.text(r, "model"), m.perturbation = csv.text(r, "perturbation");
-    m.source_task = csv.text(r, "source_task"), m.task = csv.text(r, "task");
-    m.layer = static_cast<int>(csv.number_in(r, "layer", 0, 1e9, "a block index", true));
-    m.timesteps = csv.text(r, "timesteps");
-    m.gamma = csv.number(r, "gamma");
-    m.pairs = static_cast<std::int64_t>(csv.number_in(r, "pairs", 1, 1e12, "a count of pairs >= 1", true));
+    m.model = csv.text(r, names::model), m.perturbation = csv.text(r, names::perturbation);
+    m.source_task = csv.text(r, names::source_task), m.task = csv.text(r, names::task);
+    m.layer = static_cast<int>(csv.number_in(r, names::layer, 0, 1e9, "a block index", true));
+    m.timesteps = csv.text(r, names::timesteps);
+    m.gamma = csv.number(r, names::gamma);
+    m.pairs = static_cast<std::int64_t>(csv.number_in(r, names::pairs, 1, 1e12, "a count of pairs >= 1", true));
     // reach = 1 - residual / error can be below -1 when the steer makes the actions much worse
-    m.reach = csv.number_in(r, "reach", -1e12, 1, "a reach <= 1");
-    m.reach_low = csv.number_in(r, "reach_low", -1e12, 1, "a reach <= 1");
-    m.reach_high = csv.number_in(r, "reach_high", -1e12, 1, "a reach <= 1");
-    m.clean_change = csv.number_in(r, "clean_change", 0, 1e12, "a clean change >= 0");
-    m.clean_change_low = csv.number_in(r, "clean_change_low", 0, 1e12, "a clean change >= 0");
-    m.clean_change_high = csv.number_in(r, "clean_change_high", 0, 1e12, "a clean change >= 0");
+    m.reach = csv.number_in(r, names::reach, -1e12, 1, "a reach <= 1");
+    m.reach_low = csv.number_in(r, names::reach_low, -1e12, 1, "a reach <= 1");
+    m.reach_high = csv.number_in(r, names::reach_high, -1e12, 1, "a reach <= 1");
+    m.clean_change = csv.number_in(r, names::clean_change, 0, 1e12, "a clean change >= 0");
+    m.clean_change_low = csv.number_in(r, names::clean_change_low, 0, 1e12, "a clean change >= 0");
+    m.clean_change_high = csv.number_in(r, names::clean_change_high, 0, 1e12, "a clean change >= 0");
     if (!(m.reach_low <= m.reach && m.reach <= m.reach_high) || !(m.clean_change_low <= m.clean_change && m.clean_change <= m.clean_change_high))
       throw InputError(fmt::format("{}: line {}: expected reach_low <= reach <= reach_high and the same for clean_change, got {} <= {} <= {} "
                                    "and {} <= {} <= {}",

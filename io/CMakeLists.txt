@@ -15,7 +15,7 @@ wam_layer_library(wam_io LAYER io
   EXPORTED_HEADERS
     atomic_output.hpp csv_reader.hpp dump_writer.hpp fnv1a.hpp hdf5_document.hpp hdf5_reader.hpp input_file.hpp json_writer.hpp
     output_set.hpp printable_text.hpp read_limits.hpp read_trace.hpp result_table.hpp value.hpp value_digest.hpp
-    half_to_float.hpp basis_format.hpp dynamics_format.hpp gains_format.hpp
+    half_to_float.hpp basis_format.hpp dynamics_format.hpp gains_format.hpp reach_format.hpp
     hdf5_walk.hpp
   PRIVATE_LIBRARIES wam_hdf5_headers fmt::fmt
   LINK_ONLY ${WAM_IO_HDF5} fmt::fmt)

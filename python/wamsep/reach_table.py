@@ -16,11 +16,14 @@ import os
 import pathlib
 from typing import Iterable, Optional, Sequence, Union
 
+from . import _formats
 from .reach import ActionReach
 
-# The columns, in order; predict's reader requires these names (cli/reach_input.cpp).
-COLUMNS = ("model", "perturbation", "source_task", "task", "layer", "timesteps", "gamma", "pairs", "reach", "reach_low",
-           "reach_high", "clean_change", "clean_change_low", "clean_change_high")
+# The columns, in order: io/reach_format.hpp's names (through _formats.py), which predict's reader requires.
+_names = _formats.reach
+COLUMNS = (_names.model, _names.perturbation, _names.source_task, _names.task, _names.layer, _names.timesteps, _names.gamma,
+           _names.pairs, _names.reach, _names.reach_low, _names.reach_high, _names.clean_change, _names.clean_change_low,
+           _names.clean_change_high)
 
 
 @dataclasses.dataclass(frozen=True)
