@@ -176,10 +176,20 @@ GainInterval gain_interval(double success_steered, double n_steered, double succ
           gain + std::hypot(us - success_steered, success_unsteered - lu)};
 }
 
+namespace {
+// Success rates are counts over episodes; a difference of two such rates that equals the threshold
+// exactly (0.6 - 0.4 against 0.2) may land one ulp below it in binary.
+constexpr double kRateRounding = 1e-12;
+}  // namespace
+
 bool measured_steerable(const Outcome& outcome, double threshold) {
   const double gain = outcome.success_steered - outcome.success_unsteered;
-  if (!(gain >= threshold)) return false;
+  if (!(gain >= threshold - kRateRounding)) return false;
   return !(outcome.n_trials > 0) || gain_interval(outcome.success_steered, outcome.n_trials, outcome.success_unsteered, outcome.n_trials).low > 0;
+}
+
+bool has_room_to_gain(const Outcome& outcome, double threshold) {
+  return 1.0 - outcome.success_unsteered >= threshold - kRateRounding;
 }
 
 }  // namespace wam::analysis

@@ -67,11 +67,26 @@ io::ResultTable statistics_table(const std::vector<CalibrationRow>& rows) {
 
 namespace {
 
+// The agreement of the constant verdict matching most of `n` outcomes (`measured` of them measured
+// steerable): the chance level a verdict's `agree` must beat. Where it does not, says so in `caveat`.
+double constant_verdict_check(std::size_t agree, std::size_t measured, std::size_t n, const std::string& subset,
+                              std::string& caveat) {
+  if (n == 0) return 0;
+  const std::size_t majority = std::max(measured, n - measured);
+  if (agree <= majority) {
+    const std::string constant = fmt::format("{}the constant verdict '{}' agrees as often or more ({}/{})", subset,
+                                             measured * 2 > n ? "steerable" : "not steerable", majority, n);
+    caveat = caveat.empty() ? constant : caveat + "; " + constant;
+  }
+  return static_cast<double>(majority) / static_cast<double>(n);
+}
+
 void calibrate_predictors(const std::vector<analysis::Outcome>& outcomes, const std::vector<Predictor>& predictors, Calibration& c) {
   std::vector<std::string> name, meaning, caveat;
   std::vector<std::int64_t> n, agree;
   std::vector<double> r, rho, rmse, share, constant;
-  std::vector<std::int64_t> measured_count;
+  std::vector<std::int64_t> measured_count, room_n, room_agree;
+  std::vector<double> room_constant;
   for (const auto& p : predictors) {
     PredictorCalibration row{p.name, p.meaning};
     std::vector<double> values, gains;
@@ -82,6 +97,11 @@ void calibrate_predictors(const std::vector<analysis::Outcome>& outcomes, const 
       const bool measured = analysis::measured_steerable(o, c.gain_threshold);
       row.agree += it->second.steerable == measured;
       row.measured += measured;
+      if (analysis::has_room_to_gain(o, c.gain_threshold)) {
+        ++row.room_n;
+        row.room_agree += it->second.steerable == measured;
+        row.room_measured += measured;
+      }
     }
     row.n = values.size();
     try {
@@ -91,21 +111,17 @@ void calibrate_predictors(const std::vector<analysis::Outcome>& outcomes, const 
     } catch (const InputError& error) {
       row.caveat = error.what();
     }
-    if (row.n > 0) {
-      const std::size_t majority = std::max(row.measured, row.n - row.measured);
-      row.constant_agreement = static_cast<double>(majority) / static_cast<double>(row.n);
-      if (row.agree <= majority) {
-        const std::string constant = fmt::format("the constant verdict '{}' agrees as often or more ({}/{})",
-                                                 row.measured * 2 > row.n ? "steerable" : "not steerable", majority, row.n);
-        row.caveat = row.caveat.empty() ? constant : row.caveat + "; " + constant;
-      }
-    }
+    row.constant_agreement = constant_verdict_check(row.agree, row.measured, row.n, "", row.caveat);
+    row.room_constant_agreement =
+        constant_verdict_check(row.room_agree, row.room_measured, row.room_n, "with room to gain, ", row.caveat);
     name.push_back(row.name), meaning.push_back(row.meaning), caveat.push_back(row.caveat);
     n.push_back(static_cast<std::int64_t>(row.n)), agree.push_back(static_cast<std::int64_t>(row.agree));
     r.push_back(row.correlated ? row.report.pearson_r : 0.0), rho.push_back(row.correlated ? row.report.spearman_rho : 0.0);
     rmse.push_back(row.correlated ? row.report.loo_rmse : 0.0);
     share.push_back(row.n ? static_cast<double>(row.agree) / static_cast<double>(row.n) : 0.0);
     constant.push_back(row.constant_agreement), measured_count.push_back(static_cast<std::int64_t>(row.measured));
+    room_n.push_back(static_cast<std::int64_t>(row.room_n)), room_agree.push_back(static_cast<std::int64_t>(row.room_agree));
+    room_constant.push_back(row.room_constant_agreement);
     c.predictors.push_back(std::move(row));
   }
   auto& t = c.predictor_statistics;
@@ -120,7 +136,12 @@ void calibrate_predictors(const std::vector<analysis::Outcome>& outcomes, const 
   t.add("measured_steerable", "outcomes measured steerable among the n", measured_count);
   t.add("constant_agreement", "the agreement of the constant verdict matching most outcomes: the chance level agreement must beat",
         constant);
-  t.add("caveat", "why chance could give the correlation, or why there is none; else empty", caveat);
+  t.add("room_n", "outcomes among the n with room to gain (1 - success_unsteered >= the gain threshold): the only ones "
+        "that can be measured steerable", room_n);
+  t.add("room_agree", "outcomes among those where the verdict matches the measured one", room_agree);
+  t.add("room_constant_agreement", "the constant verdict's agreement on those outcomes (0 where there are none)", room_constant);
+  t.add("caveat", "why chance could give the correlation, or why there is none; where the constant verdict agrees as "
+        "often or more (on all outcomes, or with room to gain); else empty", caveat);
 }
 
 // Each predictor's value and verdict beside every outcome ("no value": a case it makes no claim on).
@@ -219,16 +240,20 @@ std::string calibration_text(const Calibration& calibration, bool markdown) {
 
 std::string predictor_calibration_text(const Calibration& calibration, bool markdown) {
   if (calibration.predictors.empty()) return "";
-  TextTable table({"predictor", "n", "pearson r", "spearman rho", "LOO RMSE", "verdict agrees", "constant verdict", "meaning", "caveat"},
-                  {false, true, true, true, true, true, true, false, false});
+  TextTable table({"predictor", "n", "pearson r", "spearman rho", "LOO RMSE", "verdict agrees", "constant verdict",
+                   "with room: agrees", "constant", "meaning", "caveat"},
+                  {false, true, true, true, true, true, true, true, true, false, false});
   for (const auto& p : calibration.predictors)
     table.add_row({p.name, std::to_string(p.n), p.correlated ? fmt::format("{:.3f}", p.report.pearson_r) : "-",
                    p.correlated ? fmt::format("{:.3f}", p.report.spearman_rho) : "-",
                    p.correlated ? fmt::format("{:.4f}", p.report.loo_rmse) : "-",
                    fmt::format("{}/{} ({:.0f} %)", p.agree, p.n, p.n ? 100.0 * static_cast<double>(p.agree) / static_cast<double>(p.n) : 0.0),
-                   fmt::format("{:.0f} %", 100.0 * p.constant_agreement), p.meaning, p.caveat.empty() ? "-" : p.caveat});
-  return fmt::format("every predictor on the same outcomes (a verdict agrees where steerable <=> gain >= {} and, where the "
-                     "outcomes give n_trials, the gain's 95 % interval lies above 0):\n{}",
+                   fmt::format("{:.0f} %", 100.0 * p.constant_agreement), fmt::format("{}/{}", p.room_agree, p.room_n),
+                   p.room_n ? fmt::format("{:.0f} %", 100.0 * p.room_constant_agreement) : "-", p.meaning,
+                   p.caveat.empty() ? "-" : p.caveat});
+  return fmt::format("every predictor on the same outcomes (a verdict agrees where steerable <=> gain >= {0} and, where the "
+                     "outcomes give n_trials, the gain's 95 % interval lies above 0; 'with room': the outcomes where "
+                     "1 - success_unsteered >= {0}, the only ones that can be measured steerable):\n{1}",
                      calibration.gain_threshold, table.render(markdown));
 }
 

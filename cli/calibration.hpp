@@ -41,6 +41,10 @@ struct PredictorCalibration {
   // The agreement of the constant verdict that matches most of the n outcomes (all "not steerable"
   // where few are steerable): the chance level an agreement must beat.
   double constant_agreement = 0;
+  // The same on the outcomes with room to gain (analysis::has_room_to_gain): the only ones a
+  // verdict can be wrong about in both directions.
+  std::size_t room_n = 0, room_agree = 0, room_measured = 0;
+  double room_constant_agreement = 0;
   std::string caveat;                  // correlation_caveat, or why no correlation; and the constant's
   bool correlated = false;
 };

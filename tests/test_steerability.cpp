@@ -245,4 +245,9 @@ TEST_CASE("a measured gain's interval is Newcombe's hybrid score interval, and s
   CHECK_FALSE(analysis::measured_steerable({"m", "p", "a", "a", 0.4, 0.65, 5}, 0.2));  // +0.25 on 5 episodes: spans 0
   CHECK(analysis::measured_steerable({"m", "p", "a", "a", 0.4, 0.65, 0}, 0.2));        // no trials: the gain alone
   CHECK_FALSE(analysis::measured_steerable({"m", "p", "a", "a", 0.4, 0.55, 1000}, 0.2));
+  CHECK(analysis::measured_steerable({"m", "p", "a", "a", 0.4, 0.6, 0}, 0.2));  // exactly 0.2, one ulp below in binary
+  // Room to gain: 1 - unsteered >= threshold; without it no steer can be measured steerable.
+  CHECK(analysis::has_room_to_gain({"m", "p", "a", "a", 0.8, 0.8, 30}, 0.2));
+  CHECK_FALSE(analysis::has_room_to_gain({"m", "p", "a", "a", 0.85, 1.0, 30}, 0.2));
+  CHECK_FALSE(analysis::measured_steerable({"m", "p", "a", "a", 0.85, 1.0, 0}, 0.2));
 }

@@ -20,7 +20,7 @@ def _gain(on, base):
 
 def _measured(on, base):
     gain, low = _gain(on, base)
-    return gain >= 0.2 and low > 0
+    return gain >= 0.2 - 1e-12 and low > 0  # as the tool's measured_steerable: a gain of exactly 0.2 counts
 
 
 def _controllers(args, info, cells):
@@ -189,11 +189,18 @@ def _verdicts(info):
     lines += ["", "### Every predictor on the same outcomes (`predict_predictors.csv`)", ""]
     table = info.get("predictors_reach") or info.get("predictors") or []
     if table:
-        lines += ["| predictor | n | verdict agrees | constant verdict agrees | Pearson r | Spearman ρ | LOO RMSE | caveat |",
-                  "|---|---|---|---|---|---|---|---|"]
+        lines += ["With room to gain: the outcomes whose unsteered success leaves room for the gain threshold "
+                  "(1 − unsteered ≥ 0.20); elsewhere \"not steerable\" is right by construction.", "",
+                  "| predictor | n | verdict agrees | constant verdict agrees | with room: agrees | constant | "
+                  "Pearson r | Spearman ρ | LOO RMSE | caveat |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
         for p in table:
             constant = f"{100 * float(p['constant_agreement']):.0f}%" if "constant_agreement" in p else "—"
+            room = f"{p['room_agree']}/{p['room_n']}" if "room_n" in p else "—"
+            room_constant = (f"{100 * float(p['room_constant_agreement']):.0f}%"
+                             if "room_n" in p and int(p["room_n"]) else "—")
             lines.append(f"| {p['predictor']} | {p['n']} | {int(p['agree'])}/{p['n']} ({100 * float(p['agreement']):.0f}%) | {constant} | "
+                         f"{room} | {room_constant} | "
                          f"{float(p['pearson_r']):+.3f} | {float(p['spearman_rho']):+.3f} | {float(p['loo_rmse']):.3f} | "
                          f"{p['caveat'] or '—'} |")
     reach = info.get("reach") or []

@@ -42,6 +42,11 @@ GainInterval gain_interval(double success_steered, double n_steered, double succ
 // interval (n_trials episodes each) lies above 0 (issue 29's "gain >= 0.2 with its interval above 0").
 bool measured_steerable(const Outcome& outcome, double threshold);
 
+// Whether the outcome leaves room for a gain of `threshold`: 1 - success_unsteered >= threshold.
+// Outcomes without it cannot be measured steerable whatever the steer does (the perturbation costs
+// too little), so a verdict's agreement there says nothing about the predictor.
+bool has_room_to_gain(const Outcome& outcome, double threshold);
+
 // Below this many matched (hinge loss, gain) cases a correlation is reported with a warning beside
 // it: one case moves r a lot, and its p-value rests on the t-test's normality assumption.
 inline constexpr std::size_t kFewOutcomes = 10;

@@ -79,7 +79,8 @@ class ReachVerdicts(unittest.TestCase):
 
     def test_outcomes_calibrate_the_reach_predictor(self):
         outcomes = WORK / "reach_outcomes.csv"
-        gains = {"good": (0.2, 0.9), "weak": (0.2, 0.25), "harsh": (0.5, 0.3), "unmeasured": (0.3, 0.7)}
+        # weak: unsteered 0.85, so no room for a gain of 0.2 whatever the steer does
+        gains = {"good": (0.2, 0.9), "weak": (0.85, 0.9), "harsh": (0.5, 0.3), "unmeasured": (0.3, 0.7)}
         with open(outcomes, "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(["model", "perturbation", "source_task", "target_task", "success_unsteered", "success_steered", "n_trials"])
@@ -92,6 +93,13 @@ class ReachVerdicts(unittest.TestCase):
         self.assertEqual(predictors["reach"]["n"], "3")  # the three replayed cases
         self.assertEqual(predictors["reach"]["agree"], "3")  # good (+0.7) yes; weak (+0.05), harsh (-0.2) no
         self.assertEqual(predictors["contrast"]["agree"], "2")  # every case steerable: good and unmeasured agree
+        # with room to gain (unsteered <= 0.8): good and harsh for reach; good, harsh and unmeasured for contrast
+        self.assertEqual((predictors["reach"]["room_n"], predictors["reach"]["room_agree"]), ("2", "2"))
+        self.assertEqual((predictors["contrast"]["room_n"], predictors["contrast"]["room_agree"]), ("3", "2"))
+        self.assertAlmostEqual(float(predictors["contrast"]["room_constant_agreement"]), 2 / 3)
+        self.assertIn("with room to gain, the constant verdict 'steerable' agrees as often or more (2/3)",
+                      predictors["contrast"]["caveat"])
+        self.assertNotIn("with room to gain", predictors["reach"]["caveat"])
         with open(WORK / "cal_outcomes.csv") as f:
             points = {r["target_task"]: r for r in csv.DictReader(f)}
         self.assertEqual(points["good"]["measured_steerable"], "true")
