@@ -59,9 +59,11 @@ def _controllers(args, info, cells):
                 return f"{clean['success'] - arms[arm][1]['success']:+.2f}"
 
             actadd, subspace = v["actadd_verdict"], v["subspace_verdict"]
-            scores["ActAdd"].append((actadd == "steerable") == _measured(arms["ActAdd (own)"][0], base))
-            scores["subspace (WA-LQR)"].append((subspace == "steerable") == _measured(arms["WA-LQR"][0], base))
-            scores["subspace (SubspaceActAdd)"].append((subspace == "steerable") == _measured(arms["SubspaceActAdd"][0], base))
+            room = 1 - base["success"] >= 0.2 - 1e-12  # elsewhere no arm can be measured steerable
+            for name, verdict, arm in (("ActAdd", actadd, "ActAdd (own)"), ("subspace (WA-LQR)", subspace, "WA-LQR"),
+                                       ("subspace (SubspaceActAdd)", subspace, "SubspaceActAdd")):
+                measured = _measured(arms[arm][0], base)
+                scores[name].append(((verdict == "steerable") == measured, room, measured))
             if _measured(arms["ActAdd (own)"][0], base):
                 best = arms["ActAdd (own)"][0]["success"] - base["success"]
                 advised = arms["ActAdd (as advised)"][0]["success"] - base["success"]
@@ -71,13 +73,24 @@ def _controllers(args, info, cells):
                          f"{gain('ActAdd (as advised)')} | {cost('ActAdd (as advised)')} | {subspace} | "
                          f"{gain('SubspaceActAdd')} | {gain('WA-LQR')} | {cost('WA-LQR')} | {gain('ActAdd (gated)')} | "
                          f"{cost('ActAdd (gated)')} |")
-    lines += [""] + [f"Agreement of the {name} verdict with its arm measured steerable: {sum(s)}/{len(s)} cells "
-                     f"({100 * sum(s) / len(s):.0f}%)." for name, s in scores.items() if s]
+    lines += [""] + [_agreement_line(name, s) for name, s in scores.items() if s]
     if advice:
         lines += ["", f"The advised steer as printed (verdict's layer and timesteps, γ = 1) where validated ActAdd is measured "
                       f"steerable ({len(advice)} cells): ≥ 90% of the validated gain in {sum(a for a, _ in advice)}, clean cost ≤ 5 "
                       f"points (as advised, or gated) in {sum(c for _, c in advice)}, both in {sum(a and c for a, c in advice)}."]
     return lines + [""]
+
+
+def _agreement_line(name, scores):
+    """The verdict's agreement over every cell and over the cells with room to gain (unsteered ≤ 0.80), each beside
+    the constant verdict's (the chance level an agreement must beat)."""
+    def part(subset):
+        n, agree, measured = len(subset), sum(a for a, _, _ in subset), sum(m for _, _, m in subset)
+        constant = max(measured, n - measured)
+        return f"{agree}/{n} ({100 * agree / n:.0f}%; the constant verdict {100 * constant / n:.0f}%)" if n else "none"
+    room = [s for s in scores if s[1]]
+    return (f"Agreement of the {name} verdict with its arm measured steerable: {part(scores)} of the cells; "
+            f"{part(room)} of the {len(room)} with room to gain (unsteered ≤ 0.80).")
 
 
 def _settings(row):
