@@ -17,6 +17,8 @@ void write_metric_result(ByteWriter& out, const MetricResult& r) {
   out.value(r.pca_rank);
   out.value(r.components);
   out.value(r.pca_method);
+  out.value(r.pca_gap);
+  out.value(r.pca_gap_flat);
   out.value(r.n_pairs);
   out.value(r.n_pos);
   out.value(r.n_neg);
@@ -73,6 +75,8 @@ MetricResult read_metric_result(ByteReader& in) {
   r.pca_rank = in.value<int>();
   r.components = in.value<int>();
   r.pca_method = in.value<pca::PcaMethod>();
+  r.pca_gap = in.value<double>();
+  r.pca_gap_flat = in.value<bool>();
   r.n_pairs = in.value<std::int64_t>();
   r.n_pos = in.value<std::int64_t>();
   r.n_neg = in.value<std::int64_t>();

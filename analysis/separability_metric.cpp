@@ -92,6 +92,68 @@ RowPoints row_points(const std::vector<PooledSlab>& sets, std::int64_t dim) {
   return row;
 }
 
+// The projected, scaled points of a row on directions V and the SVM on them.
+struct FittedRow {
+  Eigen::MatrixXd projected;  // as given to the SVM: every set's pos, then every set's neg (the labels' order)
+  PointTransform transform;
+  svm::SvmResult svm;
+};
+
+FittedRow fit_row(const std::vector<PooledSlab>& sets, std::int64_t dim, const Eigen::Ref<const Eigen::MatrixXd>& V,
+                  const Eigen::VectorXd& y, const MetricOptions& options) {
+  FittedRow fit;
+  // Projections in double.
+  fit.projected.resize(y.size(), V.cols());
+  std::int64_t point_row = 0;
+  for (int side = 0; side < 2; ++side)
+    for (const auto& set : sets) {
+      const std::int64_t n = side == 0 ? set.n_pos : set.n_neg;
+      const Eigen::Map<const RowMatrixXf> points(side == 0 ? set.pos : set.neg, n, dim);
+      if (V.cols() > 0) pca::project_rows(points, V, fit.projected.middleRows(point_row, n));
+      point_row += n;
+    }
+  if (!fit.projected.allFinite()) return fit;
+  fit.transform = fit_point_transform(fit.projected, options.scaling);
+  apply_point_transform(fit.transform, fit.projected);
+  fit.svm = svm::train_linear_svm(fit.projected, y, options.svm);
+  return fit;
+}
+
+// What a point can move in D dimensions, the factor of loss_change_bound: rms, the RMS distance of
+// the points to their centroid, sqrt(mean |x_i|^2 - |mean x|^2); none, their mean norm.
+double point_spread(const RowPoints& row, PointScaling scaling) {
+  const auto n = static_cast<double>(row.rows.size());
+  if (row.rows.empty()) return 0.0;
+  if (scaling == PointScaling::none) {
+    double sum = 0.0;
+    for (double s : row.squared_norms) sum += std::sqrt(s);
+    return sum / n;
+  }
+  Eigen::VectorXd centroid = Eigen::VectorXd::Zero(row.dim);
+  double squared = 0.0;
+  for (std::size_t i = 0; i < row.rows.size(); ++i) {
+    centroid += Eigen::Map<const Eigen::VectorXf>(row.rows[i], row.dim).cast<double>();
+    squared += row.squared_norms[i];
+  }
+  centroid /= n;
+  return std::sqrt(std::max(squared / n - centroid.squaredNorm(), 0.0));
+}
+
+// docs/method.md, "Flat spectra": the directions V are within eps = sqrt(2) ||R||_F / delta of an
+// orthonormal basis of the exact top-k subspace (Davis-Kahan's sin-theta theorem, residual form),
+// so each centred projected point moves by at most eps |x_i - centroid|; after the rms scaling the
+// points move by at most 2 eps rho / s on average (s the scale), and the mean hinge loss at the
+// SVM's (w, b) by at most |w| times that (the hinge is 1-Lipschitz). none: eps mean |x_i|.
+double loss_change_bound(const FittedRow& fit, PointScaling scaling, double spread, double residual_norm, double separation) {
+  const double eps = std::sqrt(2.0) * residual_norm / separation;
+  double moved = eps * spread;
+  if (scaling == PointScaling::rms) {
+    if (!(fit.transform.scale > 0.0)) return 0.0;  // every point at the centroid: nothing to separate, nothing moves
+    moved = 2.0 * moved / fit.transform.scale;
+  }
+  return fit.svm.w.norm() * moved;
+}
+
 }  // namespace
 
 MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int64_t dim, const MetricOptions& options,
@@ -124,9 +186,19 @@ MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int6
   const RowPoints row = row_points(sets, dim);
   result.labels = row.labels;
 
+  Eigen::VectorXd y(n_points);
+  for (std::int64_t i = 0; i < n_points; ++i) y[i] = result.labels[static_cast<std::size_t>(i)];
   pca::DirectionsOptions pca_options = options.pca;
   pca_options.k = static_cast<int>(std::min<std::int64_t>(pca_options.k, dim));
   pca_options.noise_floor = row.noise_floor(row.pairs);
+  double spread = -1.0;  // the points' spread in D dimensions (loss_change_bound), once
+  if (options.scaling != PointScaling::standardize)
+    pca_options.loss_check = [&](const pca::Directions& candidate, double residual_norm, double separation) {
+      const FittedRow fit = fit_row(sets, dim, candidate.V.leftCols(candidate.rank), y, options);
+      if (!fit.projected.allFinite()) return 0.0;  // the final fit below says so
+      if (spread < 0.0) spread = point_spread(row, options.scaling);
+      return loss_change_bound(fit, options.scaling, spread, residual_norm, separation) / kFlatLossTolerance;
+    };
   pca::Directions directions;
   try {
     directions = pca::top_directions(differences, pca_options);
@@ -139,29 +211,17 @@ MetricResult measure_separability(const std::vector<PooledSlab>& sets, std::int6
   result.cos_pc1_mean_difference = directions.cos_pc1_mean_difference;
   result.pca_rank = directions.rank;
   result.pca_method = directions.method;
+  result.pca_gap = directions.relative_gap;
+  result.pca_gap_flat = pca::has_flat_gap(directions, static_cast<Eigen::Index>(differences.rows.size()));
   // Only the numerically real directions: a completion of a rank-deficient set is arbitrary.
   result.components = directions.rank;
-  const Eigen::MatrixXd V = directions.V.leftCols(directions.rank);
-
-  // Projections in double. Order: every set's pos, then every set's neg (the labels').
-  Eigen::MatrixXd projected(n_points, V.cols());
-  std::int64_t point_row = 0;
-  for (int side = 0; side < 2; ++side)
-    for (const auto& set : sets) {
-      const std::int64_t n = side == 0 ? set.n_pos : set.n_neg;
-      const Eigen::Map<const RowMatrixXf> points(side == 0 ? set.pos : set.neg, n, dim);
-      if (V.cols() > 0) pca::project_rows(points, V, projected.middleRows(point_row, n));
-      point_row += n;
-    }
+  FittedRow fit = fit_row(sets, dim, directions.V.leftCols(directions.rank), y, options);
+  Eigen::MatrixXd& projected = fit.projected;
   // The squared norms also catch a non-finite value that no real direction sees (rank 0).
   const bool finite = std::all_of(row.squared_norms.begin(), row.squared_norms.end(), [](double v) { return std::isfinite(v); });
   if (!projected.allFinite() || !finite) throw NonFiniteInput("non-finite projected point");
-  const PointTransform transform = fit_point_transform(projected, options.scaling);
-  apply_point_transform(transform, projected);
-  result.scale = transform.scale;
-  Eigen::VectorXd y(n_points);
-  for (std::int64_t i = 0; i < n_points; ++i) y[i] = result.labels[static_cast<std::size_t>(i)];
-  result.svm = svm::train_linear_svm(projected, y, options.svm);
+  result.scale = fit.transform.scale;
+  result.svm = std::move(fit.svm);
   fill_chance_level(row, projected, options, set_key, result);
   fill_held_out_loss(row, differences, options, set_key, result);
   // The clean samples (every x-), each with its pair where every sample serves in at most one (the

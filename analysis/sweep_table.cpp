@@ -91,7 +91,12 @@ const TableSchema<SweepRow>& metric_schema() {
       {"pca_method",
        "how the principal directions were computed (all exact): gram (P x P Gram matrix), covariance (D x D, more pairs "
        "than D) or krylov (matrix-free block Krylov, certified by its residuals; large P)",
-       +[](const SweepRow& r) { return std::string(pca::pca_method_name(r.result->pca_method)); }}};
+       +[](const SweepRow& r) { return std::string(pca::pca_method_name(r.result->pca_method)); }},
+      {"pca_gap",
+       "relative gap (sigma_c - sigma_c+1) / sigma_c after the row's last principal direction c = components (1 where the "
+       "rank ends before k, 0 at rank 0); below 1 / sqrt(n_pairs) the c-th direction is not determined by the data and "
+       "only the loss is certified (docs/method.md, \"Flat spectra\")",
+       +[](const SweepRow& r) { return r.result->pca_gap; }}};
   return schema;
 }
 

@@ -28,11 +28,12 @@ std::vector<std::string> sweep_warnings(const io::DumpSet& dumps, const std::vec
     warnings.push_back(fmt::format("N+ != N- in {}: paired cyclically (k mod N+, k mod N-), so some samples serve in several "
                                    "pairs; the chance level permutes the labels instead of flipping pairs",
                                    fmt::join(cyclic, ", ")));
-  std::size_t deficient = 0, rows = 0;
+  std::size_t deficient = 0, flat = 0, rows = 0;
   for (std::size_t s = 0; s < sets.size(); ++s)
     for (const auto& r : results.results[s]) {
       ++rows;
       if (r.pca_rank < std::min<std::int64_t>(k, dumps.entries()[sets[s].entries.front()].dim)) ++deficient;
+      if (r.pca_gap_flat) ++flat;
     }
   if (deficient > 0)
     warnings.push_back(fmt::format(
@@ -40,6 +41,12 @@ std::vector<std::string> sweep_warnings(const io::DumpSet& dumps, const std::vec
         "2^-23 times the norm of the paired samples and 8 P eps of the Gram trace): they are measured in their "
         "pca_rank real directions only (column 'components')",
         deficient, rows, k));
+  if (flat > 0)
+    warnings.push_back(fmt::format(
+        "{} of {} rows have a flat spectrum at their last principal direction (pca_gap < 1/sqrt(n_pairs), the spread "
+        "resampling the pairs gives): that direction is not determined by the data, only the subspace's loss is "
+        "(docs/method.md, \"Flat spectra\")",
+        flat, rows));
   return warnings;
 }
 

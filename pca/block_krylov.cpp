@@ -62,7 +62,8 @@ void fill_normal(NormalSampler& sampler, Eigen::MatrixXd& s, Eigen::Index from) 
 }  // namespace
 
 KrylovEigenpairs top_covariance_eigenpairs(const kernels::FloatRows& x, const double* mean, Eigen::Index k,
-                                           const double* hint, double floor, int max_products) {
+                                           const double* hint, double floor, int max_products,
+                                           const KrylovCertificate* certify) {
   const Eigen::Index n = x.cols;
   const Eigen::Index block = std::min<Eigen::Index>(n, std::max<Eigen::Index>(k + 1, 4));
   const Eigen::Index capacity =
@@ -92,12 +93,23 @@ KrylovEigenpairs top_covariance_eigenpairs(const kernels::FloatRows& x, const do
     y.leftCols(count).noalias() = q.leftCols(used) * c;
     ay.leftCols(count).noalias() = aq.leftCols(used) * c;
   };
+  Eigen::VectorXd next_y(n), next_ay(n);
   const auto finish = [&](Eigen::Index count, bool converged) {
     result.converged = converged;
     result.values = theta.head(count);
     result.vectors = y.leftCols(count);
+    result.residual_norm = residual.leftCols(count).norm();
+    result.next_value = 0.0, result.next_residual = 0.0;
+    if (used > count) {  // the next Ritz pair, apart from the returned ones (their bytes stay as they are)
+      result.next_value = rayleigh_ritz.eigenvalues()(used - 1 - count);
+      const auto c = rayleigh_ritz.eigenvectors().col(used - 1 - count);
+      next_y.noalias() = q.leftCols(used) * c;
+      next_ay.noalias() = aq.leftCols(used) * c;
+      result.next_residual = (next_ay - result.next_value * next_y).norm();
+    }
     return result;
   };
+  double target = kKrylovResidual;  // the residual certificate, relative; certify may tighten it
   std::vector<std::pair<int, double>> progress;  // (products, worst residual / its tolerance) per block
   for (;;) {
     const Eigen::Index fresh = orthogonalise_block(q, used, s, h);
@@ -121,8 +133,17 @@ KrylovEigenpairs top_covariance_eigenpairs(const kernels::FloatRows& x, const do
     residual.leftCols(count).noalias() = ay.leftCols(count) - y.leftCols(count) * theta.head(count).asDiagonal();
     double worst = 0.0;  // the largest residual in units of its tolerance
     for (Eigen::Index i = 0; i < count; ++i)
-      worst = std::max(worst, residual.col(i).norm() / (kKrylovResidual * std::max({theta(i), floor, 1e-300})));
-    if (worst <= 1.0 || invariant || used == n) return finish(count, true);
+      worst = std::max(worst, residual.col(i).norm() / (target * std::max({theta(i), floor, 1e-300})));
+    if (invariant || used == n) return finish(count, true);
+    if (worst <= 1.0) {
+      if (!certify || !*certify) return finish(count, true);
+      const double excess = (*certify)(finish(count, true));
+      if (!(excess > 1.0)) return result;
+      if (!std::isfinite(excess) || target < 1e-13) return finish(count, false);  // beyond double: the explicit route
+      target /= 2.0 * excess;
+      worst *= 2.0 * excess;  // in units of the new target
+      progress.clear();  // the rate of decrease starts again at the new target
+    }
     // Give up where the products would exceed the budget: now, or, past a third of it, at the rate
     // of decrease of the residuals over the last six blocks (restarts make it uneven).
     progress.emplace_back(result.products, worst);

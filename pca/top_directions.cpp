@@ -74,13 +74,27 @@ void finish_directions(Eigen::Index rank, Eigen::Index k, double total, Directio
   result.singular_values.tail(k - rank).setZero();
   complete_orthonormal_basis(result.V, rank);
   result.rank = static_cast<int>(rank);
+  if (rank < k) result.next_singular_value = 0.0;
+  if (rank == 0) {
+    result.relative_gap = 0.0;
+  } else if (rank < k) {
+    result.relative_gap = 1.0;
+  } else {
+    const double last = result.singular_values(k - 1);
+    result.relative_gap = std::clamp((last - result.next_singular_value) / last, 0.0, 1.0);
+  }
   result.explained_variance_ratio =
       total > 0.0 ? Eigen::VectorXd(result.singular_values.array().square() / total) : Eigen::VectorXd::Zero(k);
   apply_sign_convention(result);
 }
 
-void finish_from_covariance(const Eigen::VectorXd& values, const Eigen::MatrixXd& vectors, Eigen::Index k, double total,
-                            double tolerance, PcaMethod method, Directions& result) {
+// sigma_{k+1} from the (k+1)-th eigenvalue: 0 where it is at or below the rank threshold.
+double next_singular_value(double next_value, double tolerance) {
+  return next_value > tolerance ? std::sqrt(next_value) : 0.0;
+}
+
+void finish_from_covariance(const Eigen::VectorXd& values, const Eigen::MatrixXd& vectors, double next_value, Eigen::Index k,
+                            double total, double tolerance, PcaMethod method, Directions& result) {
   const Eigen::Index dim = result.mean_difference.size();
   Eigen::Index rank = 0;
   while (total > 0.0 && rank < values.size() && values(rank) > tolerance) ++rank;
@@ -89,6 +103,7 @@ void finish_from_covariance(const Eigen::VectorXd& values, const Eigen::MatrixXd
   result.V.resize(dim, k);
   if (rank > 0) result.V.leftCols(rank) = vectors.leftCols(rank);
   result.method = method;
+  result.next_singular_value = next_singular_value(next_value, tolerance);
   finish_directions(rank, k, total, result);
 }
 
@@ -119,7 +134,7 @@ Directions covariance_directions(const kernels::FloatRows& x_rows, const Directi
   if (!std::isfinite(total)) throw std::invalid_argument("top_directions: input is not finite");
   const double tolerance = rank_tolerance(rows, total, options);
   const TopEigenpairs top = top_eigenpairs(ws.gram, k, tolerance);
-  finish_from_covariance(top.values, top.vectors, k, total, tolerance, PcaMethod::covariance, result);
+  finish_from_covariance(top.values, top.vectors, top.next_value, k, total, tolerance, PcaMethod::covariance, result);
   return result;
 }
 
@@ -141,13 +156,35 @@ bool krylov_directions(const kernels::FloatRows& x_rows, const DirectionsOptions
   const int budget = options.route == DirectionsOptions::Route::krylov
                          ? kMaxKrylovProducts
                          : static_cast<int>(std::clamp<Eigen::Index>(std::min(rows, x_rows.cols) / 2, 24, kMaxKrylovProducts));
-  const KrylovEigenpairs top = top_covariance_eigenpairs(x_rows, centre, k, hint ? mean.data() : nullptr, tolerance, budget);
+  // The loss certificate (DirectionsOptions::loss_check): asked only where the gap is flat.
+  KrylovCertificate certify;
+  if (options.loss_check)
+    certify = [&](const KrylovEigenpairs& candidate_pairs) {
+      Directions candidate;
+      candidate.mean_difference = mean;
+      finish_from_covariance(candidate_pairs.values, candidate_pairs.vectors, candidate_pairs.next_value, k, total, tolerance,
+                             PcaMethod::krylov, candidate);
+      if (!has_flat_gap(candidate, rows)) return 0.0;
+      const double separation =
+          candidate_pairs.values(candidate_pairs.values.size() - 1) - candidate_pairs.next_value - candidate_pairs.next_residual;
+      // No separation yet: the next Ritz pair's residual is not below the gap; tighten tenfold.
+      if (!(separation > 0.0)) return 10.0;
+      return options.loss_check(candidate, candidate_pairs.residual_norm, separation);
+    };
+  const KrylovEigenpairs top =
+      top_covariance_eigenpairs(x_rows, centre, k, hint ? mean.data() : nullptr, tolerance, budget, certify ? &certify : nullptr);
   if (!top.converged || !top.values.allFinite() || !top.vectors.allFinite()) return false;
-  finish_from_covariance(top.values, top.vectors, k, total, tolerance, PcaMethod::krylov, result);
+  finish_from_covariance(top.values, top.vectors, top.next_value, k, total, tolerance, PcaMethod::krylov, result);
   return true;
 }
 
 }  // namespace
+
+double flat_gap_threshold(Eigen::Index rows) { return rows > 0 ? 1.0 / std::sqrt(static_cast<double>(rows)) : 1.0; }
+
+bool has_flat_gap(const Directions& directions, Eigen::Index rows) {
+  return directions.rank >= 1 && directions.relative_gap < flat_gap_threshold(rows);
+}
 
 const char* pca_method_name(PcaMethod method) {
   switch (method) {
@@ -210,6 +247,7 @@ Directions top_directions(const FloatRowTable& d, const DirectionsOptions& optio
   if (options.center && rank > 0) product.leftCols(rank) -= mean * weights.leftCols(rank).colwise().sum();
   result.V.resize(dim, k);
   if (rank > 0) result.V.leftCols(rank) = product.leftCols(rank);
+  result.next_singular_value = next_singular_value(top.next_value, tolerance);
   finish_directions(rank, k, total, result);
   return result;
 }

@@ -2,6 +2,7 @@
 
 #include <Spectra/SymEigsSolver.h>
 #include <algorithm>
+#include <cmath>
 #include <exception>
 
 namespace wam::pca {
@@ -27,7 +28,30 @@ TopEigenpairs dense(const Eigen::Ref<Eigen::MatrixXd>& gram, Eigen::Index k) {
     top.values(i) = solver.eigenvalues()(n - 1 - i);
     top.vectors.col(i) = solver.eigenvectors().col(n - 1 - i);
   }
+  if (n > k) top.next_value = solver.eigenvalues()(n - 1 - k);
   return top;
+}
+
+// The (k+1)-th eigenvalue where Lanczos gave the top k: a second Lanczos run for the top k + 1
+// (the first run's pairs stay as they were, so the directions do not change), or the dense
+// eigenvalues where that run cannot serve. Only the value is used: its accuracy (a residual of
+// 1e-10 |lambda| bounds its error by that much) is far finer than the gaps it is compared with.
+double next_eigenvalue(DenseProduct& product, const Eigen::Ref<Eigen::MatrixXd>& gram, Eigen::Index k) {
+  const Eigen::Index n = gram.rows(), count = k + 1;
+  if (count + 2 <= n) {
+    Spectra::SymEigsSolver<DenseProduct> lanczos(product, count, std::min<Eigen::Index>(n, 2 * count + 6));
+    try {
+      lanczos.init();
+      lanczos.compute(Spectra::SortRule::LargestAlge, 1000, 1e-10);
+      if (lanczos.info() == Spectra::CompInfo::Successful && lanczos.eigenvalues().size() == count &&
+          std::isfinite(lanczos.eigenvalues()(k)))
+        return lanczos.eigenvalues()(k);
+    } catch (const std::exception&) {
+    }
+  }
+  thread_local Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> values_only;
+  values_only.compute(gram, Eigen::EigenvaluesOnly);
+  return values_only.eigenvalues()(n - 1 - k);
 }
 
 // Lanczos on (numerically) rank-deficient input can break down and still report success with
@@ -63,7 +87,9 @@ TopEigenpairs top_eigenpairs(Eigen::Ref<Eigen::MatrixXd> gram, Eigen::Index k, d
   if (lanczos.info() != Spectra::CompInfo::Successful || lanczos.eigenvalues().size() != k ||
       !(lanczos.eigenvalues()(k - 1) > floor) || !are_eigenpairs(gram, lanczos.eigenvalues(), lanczos.eigenvectors()))
     return dense(gram, k);
-  return {lanczos.eigenvalues(), lanczos.eigenvectors()};
+  TopEigenpairs top{lanczos.eigenvalues(), lanczos.eigenvectors()};
+  top.next_value = next_eigenvalue(product, gram, k);
+  return top;
 }
 
 }  // namespace wam::pca

@@ -15,6 +15,7 @@ inline constexpr Eigen::Index kDenseEigenRows = 40;
 struct TopEigenpairs {
   Eigen::VectorXd values;   // min(k, n), descending
   Eigen::MatrixXd vectors;  // n x min(k, n), unit columns
+  double next_value = 0.0;  // the (k+1)-th eigenvalue (0 where n <= k): the gap after the k-th
 };
 
 // gram: n x n, lower triangle used (the upper one is overwritten). `floor`: eigenvalues at or below

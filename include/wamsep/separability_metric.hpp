@@ -55,6 +55,13 @@ struct MetricOptions {
   std::uint64_t memory_bytes = 0;
 };
 
+// The loss certificate of rows whose last principal direction has a flat gap (pca::has_flat_gap;
+// docs/method.md, "Flat spectra"): on the matrix-free route the eigensolver stops there only once
+// its residuals bound the change of the mean hinge loss, against the exact top-k subspace's, below
+// this (rms and none scaling; standardize is not rotation invariant and keeps the residual
+// certificate alone).
+inline constexpr double kFlatLossTolerance = 1e-4;
+
 // The ranges check_metric_options holds MetricOptions to (svm.C: (0, svm::kMaxExactC]).
 inline constexpr int kMaxComponents = 16;         // pca.k: 1 to 16
 inline constexpr double kMaxSvmTolerance = 0.1;   // svm.tolerance: (0, 0.1]
@@ -91,6 +98,8 @@ struct MetricResult {
   int pca_rank = 0;
   int components = 0;                        // principal directions used: min(k, D)
   pca::PcaMethod pca_method = pca::PcaMethod::gram;  // how the directions were computed
+  double pca_gap = 0.0;                      // pca::Directions::relative_gap (column pca_gap)
+  bool pca_gap_flat = false;                 // pca::has_flat_gap: the last direction is not determined by the data
   std::int64_t n_pairs = 0, n_pos = 0, n_neg = 0;
   Eigen::MatrixXf points;                    // (n_pos + n_neg) x components, as given to the SVM
   std::vector<std::int8_t> labels;           // +1 pos, -1 neg, in the order of `points`
