@@ -20,6 +20,10 @@ checksums, settled in the page cache, with as many (layer, timestep) cells as ke
     at the larger sizes; timed at libsvm's default tol, compared at tol = 1e-8 (tight);
   * the ratio of the times per row, the largest |delta hinge| over the compared rows, and which
     PCA route each row took (column pca_method).
+--baseline BINARY: a second wam-separability (e.g. the one before a change) timed the same way on
+the same dumps in the same run, right after ours, with its own columns (ms/row, marginal, ratios)
+and the largest |delta hinge| between the two; scikit-learn runs once for both.
+Where the CSV has pca_gap, the column "flat" counts the rows it flags (pca_gap < 1 / sqrt(n_pairs)).
 Exits 1 if any |delta hinge| exceeds --check-hinge. --quick: tiny sizes (a smoke run; CTest runs it).
 Benchmarks are not tests: timings are from the same run, so ratios hold on a loaded machine; the
 load average is printed with the table.
@@ -46,6 +50,7 @@ parser.add_argument("--ref-rows", type=int, default=4, help="rows scikit-learn c
 parser.add_argument("--target-mb", type=float, default=256.0, help="dump size the number of cells aims at")
 parser.add_argument("--check-hinge", type=float, default=1e-3)
 parser.add_argument("--openblas-dir", help="as bench/separability_bench.py")
+parser.add_argument("--baseline", help="a second wam-separability binary, timed on the same dumps in the same run")
 args = parser.parse_args()
 if args.quick:
     # N = 350: the pooled rows (700) take the Krylov route, the task rows (350 > D) the covariance one,
@@ -105,16 +110,29 @@ for command in commands:
                 _, _, read_out = run([bench_read, dump])
                 read_seconds = float(read_out.split(" in ")[1].split(" s")[0])
                 prefix = os.path.join(args.dir, f"{command}_n{n}_d{dim}_{dtype}")
-                ours_cmd = [tool, command, dump, "--threads", str(args.threads), "--permutations", "0", "--trusted"]
-                ours_seconds, ours_rss, _ = run(ours_cmd + ["-o", prefix])
-                if ours_seconds < 2.0:
-                    ours_seconds, ours_rss, _ = best_of(ours_cmd + ["-o", prefix])
+
+                def timed(binary, out):
+                    """(whole-run seconds, peak RSS, marginal seconds per row or None, rows) of one binary."""
+                    ours_cmd = [binary, command, dump, "--threads", str(args.threads), "--permutations", "0", "--trusted"]
+                    seconds, rss, _ = run(ours_cmd + ["-o", out])
+                    if seconds < 2.0:
+                        seconds, rss, _ = best_of(ours_cmd + ["-o", out])
+                    count = len(load_rows(out + ".csv"))
+                    one_cmd = ours_cmd + ["--layers", "0", "--timestep-index", "0", "-o", out + "_one_cell"]
+                    one_seconds = (best_of(one_cmd) if seconds < 2.0 else run(one_cmd))[0]
+                    one_rows = len(load_rows(out + "_one_cell.csv"))
+                    margin = (seconds - one_seconds) / (count - one_rows) if count > one_rows else None
+                    return seconds, rss, margin, count
+
+                ours_seconds, ours_rss, marginal, rows = timed(tool, prefix)
                 ours = load_rows(prefix + ".csv")
-                rows = len(ours)
-                one_cmd = ours_cmd + ["--layers", "0", "--timestep-index", "0", "-o", prefix + "_one_cell"]
-                one_seconds = (best_of(one_cmd) if ours_seconds < 2.0 else run(one_cmd))[0]
-                one_rows = len(load_rows(prefix + "_one_cell.csv"))
-                marginal = (ours_seconds - one_seconds) / (rows - one_rows) if rows > one_rows else None
+                base = timed(args.baseline, prefix + "_baseline") if args.baseline else None
+                flat = sum(1 for r in ours.values() if "pca_gap" in r and float(r["pca_gap"]) < float(r["n_pairs"]) ** -0.5
+                           and int(r["pca_rank"]) >= 1)
+                base_delta = None
+                if base:
+                    base_rows = load_rows(prefix + "_baseline.csv")
+                    base_delta = max(abs(float(ours[key]["hinge_loss"]) - float(r["hinge_loss"])) for key, r in base_rows.items())
                 methods = collections.Counter(r["pca_method"] for r in ours.values())
                 ref_rows = rows if n < 1000 else min(rows, args.ref_rows)
                 ref_cmd = ["/usr/bin/python3", os.path.join(here, "sklearn_separability.py"), dump, prefix + "_sklearn.csv",
@@ -129,12 +147,17 @@ for command in commands:
                 table.append(dict(command=command, dtype=dtype, D=dim, N=n, rows=rows, ms_row=1e3 * ours_seconds / rows,
                                   marginal_ms_row=None if marginal is None else 1e3 * max(marginal, 0.0),
                                   rss=ours_rss, read_ms_row=1e3 * read_seconds / cells, ref_rows=len(tight),
-                                  ref_ms_row=1e3 * ref_seconds / len(tight), delta=delta,
+                                  ref_ms_row=1e3 * ref_seconds / len(tight), delta=delta, flat=flat,
                                   methods=" ".join(f"{m}:{c}" for m, c in sorted(methods.items()))))
+                if base:
+                    table[-1].update(base_ms_row=1e3 * base[0] / base[3],
+                                     base_marginal=None if base[2] is None else 1e3 * max(base[2], 0.0), base_delta=base_delta)
                 t = table[-1]
                 print(f"{command} {dtype} D={dim} N={n}: {t['ms_row']:.2f} ms/row ({fmt_ms(t['marginal_ms_row'])} marginal), "
                       f"{ours_rss:.0f} MiB, sklearn "
-                      f"{t['ref_ms_row']:.1f} ms/row over {len(tight)} rows, |dhinge| {delta:.1e} [{t['methods']}]", flush=True)
+                      f"{t['ref_ms_row']:.1f} ms/row over {len(tight)} rows, |dhinge| {delta:.1e} [{t['methods']}], flat {flat}"
+                      + (f"; baseline {t['base_ms_row']:.2f} ms/row ({fmt_ms(t['base_marginal'])} marginal), "
+                         f"|dhinge| vs baseline {base_delta:.1e}" if base else ""), flush=True)
 
 print()
 print(f"load average after: {load_average()}; scikit-learn's BLAS: {kernels}")
@@ -142,17 +165,24 @@ print("ms/row = the whole run (reads, outputs, process start) / its rows; margin
       "(layer, timestep) alone) / the other rows; read floor = bench_read per (layer, timestep) slab of both tasks;\n"
       "sklearn's time is taken inside Python after its imports, so 'sklearn / ours (marginal)' compares like with like")
 header = ["command", "dtype", "D", "N", "rows", "ms/row", "marginal ms/row", "peak RSS MiB", "read floor ms/row",
-          "sklearn ms/row (rows)", "sklearn / ours", "sklearn / ours (marginal)", "max |dhinge|", "pca_method"]
+          "sklearn ms/row (rows)", "sklearn / ours", "sklearn / ours (marginal)", "max |dhinge|", "pca_method", "flat"]
+if args.baseline:
+    header += ["baseline ms/row", "baseline marginal", "sklearn / baseline", "sklearn / baseline (marginal)",
+               "max |dhinge| vs baseline"]
 lines = [header]
 for t in table:
     marginal = t["marginal_ms_row"]
     lines.append([t["command"], t["dtype"], str(t["D"]), str(t["N"]), str(t["rows"]), f"{t['ms_row']:.2f}", fmt_ms(marginal),
                   f"{t['rss']:.0f}", f"{t['read_ms_row']:.2f}", f"{t['ref_ms_row']:.1f} ({t['ref_rows']})",
                   f"{t['ref_ms_row'] / t['ms_row']:.0f}x",
-                  f"{t['ref_ms_row'] / marginal:.0f}x" if marginal else "n/a", f"{t['delta']:.1e}", t["methods"]])
+                  f"{t['ref_ms_row'] / marginal:.0f}x" if marginal else "n/a", f"{t['delta']:.1e}", t["methods"], str(t["flat"])])
+    if args.baseline:
+        bm = t["base_marginal"]
+        lines[-1] += [f"{t['base_ms_row']:.2f}", fmt_ms(bm), f"{t['ref_ms_row'] / t['base_ms_row']:.0f}x",
+                      f"{t['ref_ms_row'] / bm:.0f}x" if bm else "n/a", f"{t['base_delta']:.1e}"]
 widths = [max(len(line[i]) for line in lines) for i in range(len(header))]
 for i, line in enumerate(lines):
-    print("| " + " | ".join(cell.rjust(w) if j >= 2 and j < 13 else cell.ljust(w) for j, (cell, w) in enumerate(zip(line, widths))) + " |")
+    print("| " + " | ".join(cell.rjust(w) if j >= 2 and j != 13 else cell.ljust(w) for j, (cell, w) in enumerate(zip(line, widths))) + " |")
     if i == 0:
         print("|" + "|".join("-" * (w + 2) for w in widths) + "|")
 
