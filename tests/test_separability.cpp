@@ -1,5 +1,6 @@
 // The separability sweep end to end: planted structure is recovered, every row converges,
 // outputs carry the options, and --threads changes no byte.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
@@ -129,7 +130,9 @@ TEST_CASE("separability CLI writes CSV, JSON and HDF5 with options, identical fo
     const CliResult result = run_cli("separability " + planted_dump() + " --threads " + std::to_string(threads) + " -o " + prefix);
     INFO(result.err);
     REQUIRE(result.exit_code == 0);
-    CHECK(result.err.empty());
+    // The one warning: with 20 pairs every row's third direction lies in the dump's flat noise bulk.
+    CHECK(result.err.rfind("wam-separability: warning: 64 of 64 rows have a flat spectrum", 0) == 0);
+    CHECK(std::count(result.err.begin(), result.err.end(), '\n') == 1);
     outputs[threads]["stdout"] = result.out;
     for (const std::string ext : {".csv", ".json", ".h5"}) outputs[threads][ext] = read_whole_file(prefix + ext);
   }
