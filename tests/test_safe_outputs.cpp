@@ -65,7 +65,9 @@ TEST_CASE("safe outputs: a full disk fails cleanly and keeps the earlier output"
   INFO(err);
   CHECK(WIFEXITED(status));
   CHECK(WEXITSTATUS(status) != 0);
-  CHECK(count_lines(err) == 1);
+  // One error line, after the example's one warning (its rows' flat spectra: docs/method.md).
+  CHECK(count_lines(err) == 2);
+  CHECK(err.rfind("wam-separability: warning: ", 0) == 0);
   CHECK(err.find("cannot write output") != std::string::npos);
   CHECK(read_whole_file(prefix + ".csv") == csv);
   CHECK(read_whole_file(prefix + ".json") == json);
