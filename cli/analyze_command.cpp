@@ -6,6 +6,7 @@
 #include <fmt/ranges.h>
 #include <optional>
 
+#include "analysis/sweep_warnings.hpp"
 #include "cli/calibration.hpp"
 #include "cli/command.hpp"
 #include "cli/rank_output.hpp"
@@ -96,6 +97,10 @@ int run_analyze(const std::vector<std::string>& args) {
   const auto separability_rows = analysis::sweep_table(dumps, groups, singles, separability, metric.alpha, analysis::TaskColumns::single);
   const auto separability_arrays = io::array_document(analysis::sweep_point_arrays(separability, metric.save_null));
   const auto separability_summary = analysis::summary_table(summaries);
+  // The separability files carry the warnings of their own rows (the singleton sets), as a
+  // separate `separability` run does: counts of rows (rank, flat spectra) differ from pairwise's.
+  RunRecord separability_record = sweep.record;
+  separability_record.warnings = analysis::sweep_warnings(dumps, groups, singles, separability, metric.components);
   const auto pairwise = pairwise_tables(dumps, groups, metric.alpha, run);
   const auto groupings = analysis::group_matrices(dumps, groups, run.matrices, rule);
   const auto grouping_rows = grouping_table(groupings, rule);
@@ -110,7 +115,7 @@ int run_analyze(const std::vector<std::string>& args) {
   // The folder's files are one set: all new, or all as before (README, "Outputs").
   const auto add_tables = [&](io::OutputSet& set, const std::string& prefix) {
     add_sweep_outputs(set, prefix + "separability", separability_rows, separability_summary,
-                      metric.metadata("separability", sweep.record), separability_arrays);
+                      metric.metadata("separability", separability_record), separability_arrays);
     add_pairwise_outputs(set, prefix + "pairwise", pairwise, metric.metadata("pairwise", sweep.record));
     set.csv_and_json(prefix + "groups", grouping_rows, grouping_metadata(metric.metadata("groups", sweep.record), rule));
     add_prediction_outputs(set, prefix + "predict", prediction_rows,

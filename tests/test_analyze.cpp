@@ -184,7 +184,9 @@ TEST_CASE("analyze --figures: a failing figure or a missing Python exits 4 with 
   const CliResult failed = run_cli("analyze " + dump + " -o " + dir + "/report --figures",
                                    python_state(dir) + "WAM_NOTEBOOK_DIR=" + dir + "/broken_figures ");
   CHECK(failed.exit_code == 4);
-  CHECK(count_lines(failed.err) == 1);
+  // One error line, after the sweep's one warning (the example-like dump's flat spectra).
+  CHECK(count_lines(failed.err) == 2);
+  CHECK(failed.err.rfind("wam-separability: warning: ", 0) == 0);
   CHECK(failed.err.find("drawing the figures failed (pairwise: RuntimeError: a planted failure)") != std::string::npos);
   const std::string log = dir + "/report/figures.log";
   CHECK(failed.err.find("its log: " + log) != std::string::npos);
