@@ -18,9 +18,19 @@ def _gain(on, base):
     return d, d - math.hypot(on["success"] - on["low"], base["high"] - base["success"])
 
 
+# As the tool's --gain-threshold default and measured_steerable: rates are counts over episodes, so a gain of
+# exactly the threshold (0.6 - 0.4) may land one ulp below it and still counts.
+GAIN_THRESHOLD, _RATE_ROUNDING = 0.2, 1e-12
+
+
 def _measured(on, base):
     gain, low = _gain(on, base)
-    return gain >= 0.2 - 1e-12 and low > 0  # as the tool's measured_steerable: a gain of exactly 0.2 counts
+    return gain >= GAIN_THRESHOLD - _RATE_ROUNDING and low > 0
+
+
+def _has_room(base):
+    """Whether the unsteered cell leaves room for a gain of the threshold (elsewhere no arm can be measured steerable)."""
+    return 1 - base["success"] >= GAIN_THRESHOLD - _RATE_ROUNDING
 
 
 def _controllers(args, info, cells):
@@ -37,7 +47,8 @@ def _controllers(args, info, cells):
     lines = ["### Verdicts per controller beside each arm's gain", "",
              "Verdicts from `predict_verdicts.csv` (with `--reach` where it ran); gain = arm − unsteered on the same "
              "test seeds, with Newcombe's 95% interval low end; clean cost = unsteered clean − the arm on clean "
-             "episodes. An arm counts as measured steerable where its gain is ≥ 0.20 with the interval above 0.", "",
+             f"episodes. An arm counts as measured steerable where its gain is ≥ {GAIN_THRESHOLD:.2f} with the interval "
+             "above 0.", "",
              "| perturbation | task | ActAdd verdict | ActAdd gain | clean cost | as advised: gain | clean cost | subspace verdict | "
              "SubspaceActAdd gain | WA-LQR gain | WA-LQR clean cost | gated gain | gated clean cost |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -59,12 +70,11 @@ def _controllers(args, info, cells):
                 return f"{clean['success'] - arms[arm][1]['success']:+.2f}"
 
             actadd, subspace = v["actadd_verdict"], v["subspace_verdict"]
-            room = 1 - base["success"] >= 0.2 - 1e-12  # elsewhere no arm can be measured steerable
+            room, measured = _has_room(base), {a: _measured(arms[a][0], base) for a in ARMS}
             for name, verdict, arm in (("ActAdd", actadd, "ActAdd (own)"), ("subspace (WA-LQR)", subspace, "WA-LQR"),
                                        ("subspace (SubspaceActAdd)", subspace, "SubspaceActAdd")):
-                measured = _measured(arms[arm][0], base)
-                scores[name].append(((verdict == "steerable") == measured, room, measured))
-            if _measured(arms["ActAdd (own)"][0], base):
+                scores[name].append(((verdict == "steerable") == measured[arm], room, measured[arm]))
+            if measured["ActAdd (own)"]:
                 best = arms["ActAdd (own)"][0]["success"] - base["success"]
                 advised = arms["ActAdd (as advised)"][0]["success"] - base["success"]
                 costs = [clean["success"] - arms[a][1]["success"] for a in ("ActAdd (as advised)", "ActAdd (gated)")]
@@ -90,7 +100,7 @@ def _agreement_line(name, scores):
         return f"{agree}/{n} ({100 * agree / n:.0f}%; the constant verdict {100 * constant / n:.0f}%)" if n else "none"
     room = [s for s in scores if s[1]]
     return (f"Agreement of the {name} verdict with its arm measured steerable: {part(scores)} of the cells; "
-            f"{part(room)} of the {len(room)} with room to gain (unsteered ≤ 0.80).")
+            f"{part(room)} of the {len(room)} with room to gain (unsteered ≤ {1 - GAIN_THRESHOLD:.2f}).")
 
 
 def _settings(row):
@@ -184,7 +194,7 @@ def _verdicts(info):
              "`analyze DUMP --outcomes` (its `predict_outcomes.csv`): per outcome, the verdict of each predictor "
              "(`contrast` is the default, `hinge` the paper's rule) on whether the source's vector serves the target, "
              "and the measured gain = ActAdd success − unsteered success on the same test seeds, with its 95% "
-             "interval (Newcombe). Measured steerable = gain ≥ 0.20 with the interval above 0.", ""]
+             f"interval (Newcombe). Measured steerable = gain ≥ {GAIN_THRESHOLD:.2f} with the interval above 0.", ""]
     rows = info.get("outcome_rows_reach") or info.get("outcome_rows") or []
     predictors = [c[:-len("_verdict")] for c in (rows[0] if rows else {}) if c.endswith("_verdict")]
     if rows:
@@ -203,7 +213,7 @@ def _verdicts(info):
     table = info.get("predictors_reach") or info.get("predictors") or []
     if table:
         lines += ["With room to gain: the outcomes whose unsteered success leaves room for the gain threshold "
-                  "(1 − unsteered ≥ 0.20); elsewhere \"not steerable\" is right by construction.", "",
+                  f"(1 − unsteered ≥ {GAIN_THRESHOLD:.2f}); elsewhere \"not steerable\" is right by construction.", "",
                   "| predictor | n | verdict agrees | constant verdict agrees | with room: agrees | constant | "
                   "Pearson r | Spearman ρ | LOO RMSE | caveat |",
                   "|---|---|---|---|---|---|---|---|---|---|"]
