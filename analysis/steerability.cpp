@@ -158,6 +158,10 @@ std::vector<GroupPrediction> predict_groups(const std::vector<SteeringCase>& cas
 
 namespace {
 
+// Success rates are counts over episodes; a difference of two such rates that equals the threshold
+// exactly (0.6 - 0.4 against 0.2) may land one ulp below it in binary.
+constexpr double kRateRounding = 1e-12;
+
 // Wilson's score interval of a success rate over n trials.
 std::pair<double, double> wilson(double rate, double n, double z) {
   const double z2 = z * z, centre = (rate + z2 / (2 * n)) / (1 + z2 / n);
@@ -175,12 +179,6 @@ GainInterval gain_interval(double success_steered, double n_steered, double succ
   return {gain - std::hypot(success_steered - ls, uu - success_unsteered),
           gain + std::hypot(us - success_steered, success_unsteered - lu)};
 }
-
-namespace {
-// Success rates are counts over episodes; a difference of two such rates that equals the threshold
-// exactly (0.6 - 0.4 against 0.2) may land one ulp below it in binary.
-constexpr double kRateRounding = 1e-12;
-}  // namespace
 
 bool measured_steerable(const Outcome& outcome, double threshold) {
   const double gain = outcome.success_steered - outcome.success_unsteered;

@@ -81,7 +81,9 @@ double constant_verdict_check(std::size_t agree, std::size_t measured, std::size
   return static_cast<double>(majority) / static_cast<double>(n);
 }
 
-void calibrate_predictors(const std::vector<analysis::Outcome>& outcomes, const std::vector<Predictor>& predictors, Calibration& c) {
+// `measured`: analysis::measured_steerable of each outcome, what every verdict is scored against.
+void calibrate_predictors(const std::vector<analysis::Outcome>& outcomes, const std::vector<bool>& measured,
+                          const std::vector<Predictor>& predictors, Calibration& c) {
   std::vector<std::string> name, meaning, caveat;
   std::vector<std::int64_t> n, agree;
   std::vector<double> r, rho, rmse, share, constant;
@@ -90,17 +92,18 @@ void calibrate_predictors(const std::vector<analysis::Outcome>& outcomes, const 
   for (const auto& p : predictors) {
     PredictorCalibration row{p.name, p.meaning};
     std::vector<double> values, gains;
-    for (const auto& o : outcomes) {
+    for (std::size_t i = 0; i < outcomes.size(); ++i) {
+      const auto& o = outcomes[i];
       const auto it = p.cases.find({o.model, o.perturbation, o.source_task, o.target_task});
       if (it == p.cases.end()) continue;
       values.push_back(it->second.value), gains.push_back(o.success_steered - o.success_unsteered);
-      const bool measured = analysis::measured_steerable(o, c.gain_threshold);
-      row.agree += it->second.steerable == measured;
-      row.measured += measured;
+      const bool agrees = it->second.steerable == measured[i];
+      row.agree += agrees;
+      row.measured += measured[i];
       if (analysis::has_room_to_gain(o, c.gain_threshold)) {
         ++row.room_n;
-        row.room_agree += it->second.steerable == measured;
-        row.room_measured += measured;
+        row.room_agree += agrees;
+        row.room_measured += measured[i];
       }
     }
     row.n = values.size();
@@ -177,7 +180,6 @@ Calibration calibrate(const std::vector<analysis::SteeringCase>& pairs, const st
   bool has_trials = false;
   calibration.gain_threshold = gain_threshold;
   const auto outcomes = read_outcomes(outcomes_path);
-  if (!predictors.empty()) calibrate_predictors(outcomes, predictors, calibration);
   for (const auto& o : outcomes) {
     const auto it = hinge_of.find({o.model, o.perturbation, o.source_task, o.target_task});
     if (it == hinge_of.end())
@@ -194,6 +196,7 @@ Calibration calibrate(const std::vector<analysis::SteeringCase>& pairs, const st
     by_model[o.model].first.push_back(it->second);
     by_model[o.model].second.push_back(g);
   }
+  if (!predictors.empty()) calibrate_predictors(outcomes, measured, predictors, calibration);
   if (by_model.size() > 1)
     for (const auto& name : model_order) {
       const auto& [h, g] = by_model[name];
