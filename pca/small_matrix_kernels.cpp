@@ -2,25 +2,20 @@
 
 #include <algorithm>
 #include <cstring>
-#if defined(__AVX512F__)
+#if defined(__AVX__)
 #include <immintrin.h>
 #endif
 
 namespace wam::pca::kernels {
 namespace {
 
-typedef double Vec8d __attribute__((vector_size(64)));
-typedef float Vec8f __attribute__((vector_size(32)));
 constexpr Eigen::Index kLanes = 8;
 
-inline Vec8d load8(const float* p) {
 #if defined(__AVX512F__)
+typedef double Vec8d __attribute__((vector_size(64)));
+
+inline Vec8d load8(const float* p) {
   return reinterpret_cast<Vec8d>(_mm512_cvtps_pd(_mm256_loadu_ps(p)));  // GCC splits the generic form in two
-#else
-  Vec8f f;
-  std::memcpy(&f, p, sizeof f);
-  return __builtin_convertvector(f, Vec8d);
-#endif
 }
 inline Vec8d load8(const double* p) {
   Vec8d v;
@@ -28,6 +23,63 @@ inline Vec8d load8(const double* p) {
   return v;
 }
 inline void store(double* p, const Vec8d& v) { std::memcpy(p, &v, sizeof v); }
+#else
+// Eight double lanes as two 256-bit halves. GCC keeps a 64-byte generic vector in memory where the
+// machine's registers are narrower (every multiply-add of a tile then loads and stores its
+// accumulator); two 32-byte halves stay in registers. Lane l is lo[l] for l < 4, hi[l - 4] above:
+// the same lanes, and the same operation on each, as the 64-byte vector.
+typedef double Vec4d __attribute__((vector_size(32)));
+typedef float Vec4f __attribute__((vector_size(16)));
+struct Vec8d {
+  Vec4d lo{}, hi{};
+  double operator[](int lane) const { return lane < 4 ? lo[lane] : hi[lane - 4]; }
+};
+inline Vec8d operator+(const Vec8d& a, const Vec8d& b) { return {a.lo + b.lo, a.hi + b.hi}; }
+inline Vec8d operator-(const Vec8d& a, const Vec8d& b) { return {a.lo - b.lo, a.hi - b.hi}; }
+inline Vec8d operator*(const Vec8d& a, const Vec8d& b) { return {a.lo * b.lo, a.hi * b.hi}; }
+inline Vec8d operator*(const Vec8d& a, double b) { return {a.lo * b, a.hi * b}; }
+inline Vec8d& operator+=(Vec8d& a, const Vec8d& b) { return a = a + b; }
+
+inline Vec8d load8(const float* p) {
+#if defined(__AVX__)
+  // GCC lowers the generic conversion of 4 floats through the stack, two at a time.
+  return {reinterpret_cast<Vec4d>(_mm256_cvtps_pd(_mm_loadu_ps(p))), reinterpret_cast<Vec4d>(_mm256_cvtps_pd(_mm_loadu_ps(p + 4)))};
+#else
+  Vec4f low, high;
+  std::memcpy(&low, p, sizeof low);
+  std::memcpy(&high, p + 4, sizeof high);
+  return {__builtin_convertvector(low, Vec4d), __builtin_convertvector(high, Vec4d)};
+#endif
+}
+inline Vec8d load8(const double* p) {
+  Vec8d v;
+  std::memcpy(&v.lo, p, sizeof v.lo);
+  std::memcpy(&v.hi, p + 4, sizeof v.hi);
+  return v;
+}
+inline void store(double* p, const Vec8d& v) {
+  std::memcpy(p, &v.lo, sizeof v.lo);
+  std::memcpy(p + 4, &v.hi, sizeof v.hi);
+}
+#endif
+
+// Tile shapes by the vector registers there are. With AVX-512's 32 registers of 512 bits, a 4 x 4
+// tile of Vec8d accumulators and its operands stay in registers; with AVX2's 16 of 256 bits (a
+// Vec8d takes two) that tile does not fit, so the tiles there hold a quarter of the outputs. A
+// tile's shape only chooses which outputs are computed together, never the arithmetic of one
+// output (its lanes, the order of its sum): results are the same either way.
+#if defined(__AVX512F__)
+constexpr int kGramTile = 4;                          // rows x rows of the Gram matrix
+constexpr int kMultiplyRows = 4, kMultiplyWidth = 3;  // X v
+constexpr bool kPanelPairs = true;                    // X' w: two chunks of 8 columns a step
+constexpr int kCovarianceWidth = 4;                   // columns of v a covariance tile takes (its rows are 4)
+#else
+constexpr int kGramTile = 2;
+constexpr int kMultiplyRows = 2, kMultiplyWidth = 2;
+constexpr bool kPanelPairs = false;
+constexpr int kCovarianceWidth = 1;
+#endif
+
 // A fixed summation order, so that results do not depend on anything but the input.
 inline double sum_lanes(const Vec8d& v) { return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7])); }
 
@@ -69,7 +121,7 @@ void dot_tile(const float* const (&a)[kTile], const float* const (&b)[kTile], co
 
 template <bool kCenter>
 void gram_lower_impl(const FloatRows& x, const double* mean, double* g, Eigen::Index ldg) {
-  constexpr int kTile = 4;
+  constexpr int kTile = kGramTile;
   for (Eigen::Index r0 = 0; r0 < x.rows; r0 += kTile)
     for (Eigen::Index c0 = 0; c0 <= r0; c0 += kTile) {
       const float* a[kTile];
@@ -88,7 +140,7 @@ void gram_lower_impl(const FloatRows& x, const double* mean, double* g, Eigen::I
 // (the order of that sum, and so every result, is the same as one chunk at a time).
 template <int kWidth>
 void multiply_transposed_panel(const FloatRows& x, const double* w, Eigen::Index c0, double* out) {
-  const Eigen::Index full = x.cols / kLanes * kLanes, pairs = x.cols / (2 * kLanes) * (2 * kLanes);
+  const Eigen::Index full = x.cols / kLanes * kLanes, pairs = kPanelPairs ? x.cols / (2 * kLanes) * (2 * kLanes) : 0;
   for (Eigen::Index j = 0; j < pairs; j += 2 * kLanes) {
     Vec8d low[kWidth] = {}, high[kWidth] = {};
     for (Eigen::Index r = 0; r < x.rows; ++r) {
@@ -122,11 +174,10 @@ void multiply_transposed_panel(const FloatRows& x, const double* w, Eigen::Index
     }
 }
 
-// out rows [r0, r0 + 4) x columns [c0, c0 + kWidth) of X v.
-template <int kWidth>
+// out rows [r0, r0 + kTile) x columns [c0, c0 + kWidth) of X v.
+template <int kTile, int kWidth>
 void multiply_tile(const FloatRows& x, const double* v, Eigen::Index ldv, Eigen::Index r0, Eigen::Index c0,
                    double* out, Eigen::Index ldo) {
-  constexpr int kTile = 4;
   const float* a[kTile];
   tile_rows(x, r0, a);
   Vec8d acc[kTile][kWidth] = {};
@@ -189,7 +240,14 @@ void covariance_tile(const FloatRows& x, const double* mean, const double* v, Ei
 #pragma GCC unroll 4
     for (int c = 0; c < kWidth; ++c) {
       Vec8d o = load8(out + (c0 + c) * ldo + j);
-      o += ((rows[0] * s[0][c] + rows[1] * s[1][c]) + (rows[2] * s[2][c] + rows[3] * s[3][c]));
+      // The products one statement each, in this order: where the compiler fuses a product with
+      // the sum it feeds, it fuses the first one (r0 s0 + r1 s1 -> fma(r0, s0, r1 s1)), whatever
+      // the vector type is.
+      const Vec8d p0 = rows[0] * s[0][c];
+      const Vec8d p1 = rows[1] * s[1][c];
+      const Vec8d p2 = rows[2] * s[2][c];
+      const Vec8d p3 = rows[3] * s[3][c];
+      o += ((p0 + p1) + (p2 + p3));
       store(out + (c0 + c) * ldo + j, o);
     }
   }
@@ -207,8 +265,8 @@ template <bool kCenter>
 void covariance_product_impl(const FloatRows& x, const double* mean, const double* v, Eigen::Index ldv,
                              Eigen::Index width, double* out, Eigen::Index ldo) {
   for (Eigen::Index r0 = 0; r0 < x.rows; r0 += 4)
-    for (Eigen::Index c0 = 0; c0 < width; c0 += 4) {
-      switch (std::min<Eigen::Index>(4, width - c0)) {
+    for (Eigen::Index c0 = 0; c0 < width; c0 += kCovarianceWidth) {
+      switch (std::min<Eigen::Index>(kCovarianceWidth, width - c0)) {
         case 4: covariance_tile<4, kCenter>(x, mean, v, ldv, r0, c0, out, ldo); break;
         case 3: covariance_tile<3, kCenter>(x, mean, v, ldv, r0, c0, out, ldo); break;
         case 2: covariance_tile<2, kCenter>(x, mean, v, ldv, r0, c0, out, ldo); break;
@@ -269,12 +327,12 @@ void multiply_transposed(const FloatRows& x, const double* w, Eigen::Index width
 void multiply(const FloatRows& x, const double* v, Eigen::Index ldv, Eigen::Index width, double* out,
               Eigen::Index ldo) {
   if (x.rows == 0) return;
-  for (Eigen::Index r0 = 0; r0 < x.rows; r0 += 4) {
-    for (Eigen::Index c0 = 0; c0 < width; c0 += 3) {
-      switch (std::min<Eigen::Index>(3, width - c0)) {
-        case 3: multiply_tile<3>(x, v, ldv, r0, c0, out, ldo); break;
-        case 2: multiply_tile<2>(x, v, ldv, r0, c0, out, ldo); break;
-        default: multiply_tile<1>(x, v, ldv, r0, c0, out, ldo);
+  for (Eigen::Index r0 = 0; r0 < x.rows; r0 += kMultiplyRows) {
+    for (Eigen::Index c0 = 0; c0 < width; c0 += kMultiplyWidth) {
+      switch (std::min<Eigen::Index>(kMultiplyWidth, width - c0)) {
+        case 3: multiply_tile<kMultiplyRows, 3>(x, v, ldv, r0, c0, out, ldo); break;
+        case 2: multiply_tile<kMultiplyRows, 2>(x, v, ldv, r0, c0, out, ldo); break;
+        default: multiply_tile<kMultiplyRows, 1>(x, v, ldv, r0, c0, out, ldo);
       }
     }
   }
