@@ -2,4 +2,4 @@
 wam_layer_library(wam_svm LAYER svm
   SOURCES kkt_polish.cpp linear_svm.cpp small_solver.cpp smoothed_cg.cpp solve_scaled.cpp)
 # small_solver.cpp's reductions are written as '#pragma omp simd' loops (no OpenMP runtime).
-set_source_files_properties(small_solver.cpp PROPERTIES COMPILE_OPTIONS -fopenmp-simd)
+set_source_files_properties(small_solver.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-trapping-math")

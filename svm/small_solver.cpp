@@ -34,7 +34,7 @@ class SmallSolver {
  public:
   SmallSolver(const ScaledProblem& pb, double tolerance)
       : N_(pb.N()), np_(pb.positives), c_(pb.c), tol_(tolerance),
-        buf_(6 * static_cast<std::size_t>(N_)), zone_(N_), last_(N_, -1) {
+        buf_(8 * static_cast<std::size_t>(N_)), zone_(N_), last_(N_, -1) {
     for (int j = 0; j < n; ++j) z_[j] = pb.Z.data() + static_cast<std::ptrdiff_t>(j) * N_;
     m_ = buf_.data();
     s_ = m_ + N_;
@@ -42,6 +42,8 @@ class SmallSolver {
     best_alpha_ = alpha_ + N_;
     pm_ = best_alpha_ + N_;
     a_ = pm_ + N_;
+    terms_ = a_ + N_;
+    more_terms_ = terms_ + N_;
     ZtZ_.setZero();
     for (int i = 0; i < N_; ++i) ZtZ_.template selfadjointView<Eigen::Lower>().rankUpdate(row(i));
     ZtZ_ = ZtZ_.template selfadjointView<Eigen::Lower>();
@@ -153,16 +155,24 @@ class SmallSolver {
   void class_sums(int begin, int end, double& hinge, double& smooth, double& q, Vec& g) const {
     const double* __restrict m = m_;
     double* __restrict a = a_;
+    double* __restrict above = terms_;       // max(r, 0)
+    double* __restrict smoothed = more_terms_;  // the smoothed hinge
     const double inv_mu = inv_mu_;
-    double h = 0.0, sm = 0.0, qq = 0.0;
-#pragma omp simd reduction(+ : h, sm, qq)
+#pragma omp simd
     for (int i = begin; i < end; ++i) {
       const double r = (1.0 - m[i]) * inv_mu;
-      const double ai = std::min(std::max(r, 0.0), 1.0);
-      h += std::max(r, 0.0);
-      sm += r >= 1.0 ? r - 0.5 : 0.5 * ai * ai;
-      qq += ai * ai;
+      const double positive = r < 0.0 ? 0.0 : r;  // std::max(r, 0.0), as a select
+      const double ai = 1.0 < positive ? 1.0 : positive;
+      const double linear = r - 0.5, quadratic = 0.5 * ai * ai;  // both arms first: a select, no branch
+      above[i] = positive;
+      smoothed[i] = r >= 1.0 ? linear : quadratic;
       a[i] = ai;
+    }
+    double h = 0.0, sm = 0.0, qq = 0.0;
+    for (int i = begin; i < end; ++i) {
+      h += above[i];
+      sm += smoothed[i];
+      qq += a[i] * a[i];
     }
     hinge += h;
     smooth += sm;
@@ -217,15 +227,24 @@ class SmallSolver {
   // phi'(t) for phi(t) = F_mu(theta + t p): continuous, piecewise linear, nondecreasing;
   // slope is its derivative on the piece containing t.
   double derivative(double t, double tPp, double pPp, double& slope) const {
-    const double* m = m_;
-    const double* s = s_;
+    const double* __restrict m = m_;
+    const double* __restrict s = s_;
+    double* __restrict clamped = terms_;
+    double* __restrict band = more_terms_;  // s_i^2 where 0 < r_i < 1
     const double inv_mu = inv_mu_;
-    double sum = 0.0, curvature = 0.0;
-#pragma omp simd reduction(+ : sum, curvature)
-    for (int i = 0; i < N_; ++i) {
+    const int N = N_;
+#pragma omp simd
+    for (int i = 0; i < N; ++i) {
       const double r = (1.0 - m[i] - t * s[i]) * inv_mu;
-      sum += s[i] * std::min(std::max(r, 0.0), 1.0);
-      curvature += (r > 0.0 && r < 1.0) ? s[i] * s[i] : 0.0;
+      const double positive = r < 0.0 ? 0.0 : r;
+      const double square = s[i] * s[i];
+      clamped[i] = 1.0 < positive ? 1.0 : positive;
+      band[i] = (r > 0.0) & (r < 1.0) ? square : 0.0;
+    }
+    double sum = 0.0, curvature = 0.0;
+    for (int i = 0; i < N; ++i) {
+      sum += s[i] * clamped[i];
+      curvature += band[i];
     }
     slope = pPp + c_ * inv_mu * curvature;
     return tPp + t * pPp - c_ * sum;
@@ -382,6 +401,7 @@ class SmallSolver {
   const double* z_[n];
   std::vector<double> buf_;
   double *m_, *s_, *alpha_, *best_alpha_, *pm_, *a_;
+  double *terms_, *more_terms_;  // a pass's pointwise terms, summed in index order after it
   std::vector<signed char> zone_, last_;
   double mu_ = 1.0, inv_mu_ = 1.0;
   Vec g_;
