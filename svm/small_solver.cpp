@@ -5,7 +5,10 @@
 // these sizes: fixed-size n-vectors and n x n matrices (the preconditioner's LDLT, the
 // polish's Cholesky factor where Z_M'Z_M is well conditioned, else its eigen-decompositions),
 // one buffer allocated per call, and the passes over the points as '#pragma omp simd' loops over one
-// column at a time (compiled with -fopenmp-simd; no OpenMP runtime). The line search is the
+// column at a time (compiled with -fopenmp-simd, no OpenMP runtime, and -fno-trapping-math, without
+// which GCC leaves the clamps of the hinge's pointwise passes as branches). Those passes write their
+// terms and the sums follow in index order, one add at a time: a vector reduction would reorder
+// them and move the last bits of every solve. The line search is the
 // general path's own template (line_search.hpp). The partition polish stays written out for these
 // sizes: the same statements as kkt_polish.cpp's, but one template for both changed where GCC
 // contracts a*b+c into FMAs (-march=native), and with it the last bits of w and b.
