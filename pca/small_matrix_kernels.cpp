@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cstring>
+#include <type_traits>
+#include <vector>
 #if defined(__AVX__)
 #include <immintrin.h>
 #endif
@@ -79,6 +81,8 @@ constexpr int kMultiplyRows = 2, kMultiplyWidth = 2;
 constexpr bool kPanelPairs = false;
 constexpr int kCovarianceWidth = 1;
 #endif
+// gram_lower converts rows up to this many values (4 MiB of doubles) to double once.
+constexpr Eigen::Index kGramCopyLimit = Eigen::Index{1} << 19;
 
 // A fixed summation order, so that results do not depend on anything but the input.
 inline double sum_lanes(const Vec8d& v) { return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7])); }
@@ -90,8 +94,8 @@ void tile_rows(const FloatRows& x, Eigen::Index first, const float* (&rows)[kTil
 }
 
 // out[a][b] = sum_j (a_j - m_j)(b_j - m_j) for kTile x kTile row pairs, m = 0 unless kCenter.
-template <int kTile, bool kCenter>
-void dot_tile(const float* const (&a)[kTile], const float* const (&b)[kTile], const double* mean, Eigen::Index cols,
+template <int kTile, bool kCenter, class T>
+void dot_tile(const T* const (&a)[kTile], const T* const (&b)[kTile], const double* mean, Eigen::Index cols,
               double (&out)[kTile][kTile]) {
   Vec8d acc[kTile][kTile] = {};
   const Eigen::Index full = cols / kLanes * kLanes;
@@ -119,18 +123,22 @@ void dot_tile(const float* const (&a)[kTile], const float* const (&b)[kTile], co
     }
 }
 
-template <bool kCenter>
-void gram_lower_impl(const FloatRows& x, const double* mean, double* g, Eigen::Index ldg) {
+// Rows as pointers to kTile-row tiles; missing rows repeat the last one (their results are dropped).
+template <class Rows>
+void gram_lower_tiles(const Rows& rows, Eigen::Index n, Eigen::Index cols, const double* mean, double* g, Eigen::Index ldg) {
   constexpr int kTile = kGramTile;
-  for (Eigen::Index r0 = 0; r0 < x.rows; r0 += kTile)
+  using T = std::remove_cv_t<std::remove_pointer_t<decltype(rows(0))>>;
+  for (Eigen::Index r0 = 0; r0 < n; r0 += kTile)
     for (Eigen::Index c0 = 0; c0 <= r0; c0 += kTile) {
-      const float* a[kTile];
-      const float* b[kTile];
-      tile_rows(x, r0, a);
-      tile_rows(x, c0, b);
+      const T* a[kTile];
+      const T* b[kTile];
+      for (int i = 0; i < kTile; ++i) a[i] = rows(std::min(r0 + i, n - 1)), b[i] = rows(std::min(c0 + i, n - 1));
       double out[kTile][kTile];
-      dot_tile<kTile, kCenter>(a, b, mean, x.cols, out);
-      for (int i = 0; i < kTile && r0 + i < x.rows; ++i)
+      if (mean)
+        dot_tile<kTile, true>(a, b, mean, cols, out);
+      else
+        dot_tile<kTile, false>(a, b, mean, cols, out);
+      for (int i = 0; i < kTile && r0 + i < n; ++i)
         for (int k = 0; k < kTile && c0 + k <= r0 + i; ++k) g[(c0 + k) * ldg + r0 + i] = out[i][k];
     }
 }
@@ -305,12 +313,24 @@ void row_mean(const FloatRows& x, double* mean) {
   }
 }
 
-void gram_lower(const FloatRows& x, const double* mean, double* g, Eigen::Index ldg) {
+void gram_lower(const FloatRows& x, const double* mean, double* g, Eigen::Index ldg, std::vector<double>& copy) {
   if (x.rows == 0) return;
-  if (mean)
-    gram_lower_impl<true>(x, mean, g, ldg);
-  else
-    gram_lower_impl<false>(x, nullptr, g, ldg);
+  if (x.rows * x.cols > kGramCopyLimit) {
+    gram_lower_tiles([&](Eigen::Index i) { return x.row(i); }, x.rows, x.cols, mean, g, ldg);
+    return;
+  }
+  // Each row is read by every tile of its row and column of the triangle: converted to double
+  // once, the tiles' loads no longer convert (the same values, so the same results).
+  if (copy.size() < static_cast<std::size_t>(x.rows * x.cols)) copy.resize(static_cast<std::size_t>(x.rows * x.cols));
+  for (Eigen::Index r = 0; r < x.rows; ++r) {
+    const float* source = x.row(r);
+    double* target = copy.data() + r * x.cols;
+    const Eigen::Index full = x.cols / kLanes * kLanes;
+    for (Eigen::Index j = 0; j < full; j += kLanes) store(target + j, load8(source + j));
+    for (Eigen::Index j = full; j < x.cols; ++j) target[j] = source[j];
+  }
+  const double* rows = copy.data();
+  gram_lower_tiles([&](Eigen::Index i) { return rows + i * x.cols; }, x.rows, x.cols, mean, g, ldg);
 }
 
 void multiply_transposed(const FloatRows& x, const double* w, Eigen::Index width, double* out) {

@@ -5,6 +5,7 @@
 // directly, eight columns at a time, written with GCC/Clang vector extensions so that -O2
 // vectorises them.
 #include <Eigen/Dense>
+#include <vector>
 
 #include "wamsep/matrix_types.hpp"
 
@@ -28,8 +29,9 @@ double squared_norm(const float* data, Eigen::Index count);
 void row_mean(const FloatRows& x, double* mean);
 
 // g (x.rows x x.rows, column-major, leading dimension ldg) = (X - 1 m')(X - 1 m')' with m = mean,
-// or X X' if mean is null; only entries on and below the diagonal are written.
-void gram_lower(const FloatRows& x, const double* mean, double* g, Eigen::Index ldg);
+// or X X' if mean is null; only entries on and below the diagonal are written. `copy` holds the
+// rows converted to double where they are few enough (reused between calls; any contents).
+void gram_lower(const FloatRows& x, const double* mean, double* g, Eigen::Index ldg, std::vector<double>& copy);
 
 // out (x.cols x width, column-major) = X' w, for w (x.rows x width) column-major.
 void multiply_transposed(const FloatRows& x, const double* w, Eigen::Index width, double* out);

@@ -40,7 +40,7 @@ namespace {
 constexpr Eigen::Index kMaxTallGramRows = 64;
 
 struct Workspace {
-  std::vector<double> converted;  // blocks of rows in double (the covariance route)
+  std::vector<double> converted;  // rows in double (blocks of them on the covariance route, all of them for a small Gram)
   Eigen::MatrixXd gram;
   Eigen::MatrixXd product;  // D x (k + 1)
 };
@@ -219,7 +219,7 @@ Directions top_directions(const FloatRowTable& d, const DirectionsOptions& optio
   // The Gram matrix of the (centred) data, in double (its lower triangle).
   ws.gram.resize(rows, rows);
   if (options.center) kernels::row_mean(x_rows, mean.data());
-  kernels::gram_lower(x_rows, options.center ? mean.data() : nullptr, ws.gram.data(), rows);
+  kernels::gram_lower(x_rows, options.center ? mean.data() : nullptr, ws.gram.data(), rows, ws.converted);
   const double total = ws.gram.trace();  // ||X||_F^2
   if (!std::isfinite(total)) throw std::invalid_argument("top_directions: input is not finite");
 

@@ -1,6 +1,6 @@
 // pca/small_matrix_kernels against a plain double loop: every kernel, centred and not, at shapes
 // that leave partial tiles (rows not a multiple of the tile, widths 1-5) and partial lanes (columns
-// not a multiple of 8). The kernels' own summation order differs from the loop's, so the bound is
+// not a multiple of 8), and the Gram matrix from double copies and from the floats. The kernels' own summation order differs from the loop's, so the bound is
 // relative to the sum of |terms| (a few ulps of it), not bit-equality.
 #include "pca/small_matrix_kernels.hpp"
 
@@ -40,7 +40,7 @@ void require_close(double a, double b, double scale) { REQUIRE(std::abs(a - b) <
 }  // namespace
 
 TEST_CASE("small matrix kernels equal a plain double loop at partial tiles and lanes", "[kernels]") {
-  for (const auto& [rows, cols] : std::vector<std::pair<Eigen::Index, Eigen::Index>>{{1, 5}, {3, 13}, {7, 37}, {30, 2048}, {61, 2047}}) {
+  for (const auto& [rows, cols] : std::vector<std::pair<Eigen::Index, Eigen::Index>>{{1, 5}, {3, 13}, {7, 37}, {30, 2048}, {61, 2047}, {300, 1800}}) {
     const RowSet x(rows, cols, static_cast<unsigned>(rows * 131 + cols));
     const FloatRows view = x.view();
     const Eigen::VectorXd mean = column_mean(x);
@@ -48,7 +48,8 @@ TEST_CASE("small matrix kernels equal a plain double loop at partial tiles and l
       const double* m = centred ? mean.data() : nullptr;
       auto centred_at = [&](Eigen::Index i, Eigen::Index j) { return x.at(i, j) - (centred ? mean[j] : 0.0); };
       Eigen::MatrixXd g = Eigen::MatrixXd::Zero(rows, rows);
-      wam::pca::kernels::gram_lower(view, m, g.data(), rows);
+      std::vector<double> copy;  // 300 x 1800 is above the copy limit: the float path
+      wam::pca::kernels::gram_lower(view, m, g.data(), rows, copy);
       for (Eigen::Index a = 0; a < rows; ++a)
         for (Eigen::Index b = 0; b <= a; ++b) {
           double sum = 0, scale = 0;
