@@ -42,6 +42,28 @@ Eigen::MatrixXd rows_of(const std::vector<const float*>& rows, std::int64_t dim)
   return out;
 }
 
+using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// The same values row-major: each row one contiguous, vectorised float -> double conversion.
+RowMatrixXd row_major_rows_of(const std::vector<const float*>& rows, std::int64_t dim) {
+  const auto n = static_cast<Eigen::Index>(rows.size());
+  RowMatrixXd out(n, dim);
+  for (Eigen::Index i = 0; i < n; ++i) out.row(i) = Eigen::Map<const Eigen::RowVectorXf>(rows[static_cast<std::size_t>(i)], dim).cast<double>();
+  return out;
+}
+
+// G = D D' (lower triangle computed, then mirrored) and C = X- D'. Eigen's matrix products pack
+// their operands, so a row-major D and X- give the same bits as column-major ones; below Eigen's
+// GEMM threshold (depth + rows + cols < 20) the product is a coefficient-wise one whose sums run
+// in a storage-dependent order, so tiny rows keep the column-major copies.
+template <class Matrix>
+void gram_and_clean(const Matrix& D, const Matrix& X, Eigen::MatrixXd& G, Eigen::MatrixXd& C) {
+  G = Eigen::MatrixXd::Zero(D.rows(), D.rows());
+  G.selfadjointView<Eigen::Lower>().rankUpdate(D);
+  G = G.selfadjointView<Eigen::Lower>();
+  C = X * D.transpose();
+}
+
 bool reaches(double flipped, double observed) {
   return flipped >= observed - kContrastTieTolerance * std::max(1.0, std::abs(observed));
 }
@@ -189,16 +211,23 @@ PairedContrast paired_contrast(const std::vector<const float*>& contrasts, const
     throw std::invalid_argument(fmt::format("paired_contrast: {} clean pairs for {} clean samples", clean_pair.size(), clean.size()));
   PairedContrast result;
   const auto P = static_cast<Eigen::Index>(contrasts.size());
-  const Eigen::MatrixXd D = rows_of(contrasts, dim);
-  result.mean = P > 0 ? Eigen::VectorXf(D.colwise().mean().transpose().cast<float>()) : Eigen::VectorXf::Zero(dim);
   if (P == 0) {
+    result.mean = Eigen::VectorXf::Zero(dim);
     result.note = "no pairs: every statistic is 0 and every p-value 1";
     return result;
   }
-  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(P, P);
-  G.selfadjointView<Eigen::Lower>().rankUpdate(D);
-  G = G.selfadjointView<Eigen::Lower>();
-  const Eigen::MatrixXd C = rows_of(clean, dim) * D.transpose();
+  Eigen::MatrixXd G, C;
+  if (dim + P + static_cast<Eigen::Index>(clean.size()) < 20) {
+    const Eigen::MatrixXd D = rows_of(contrasts, dim);
+    result.mean = D.colwise().mean().transpose().cast<float>();
+    gram_and_clean(D, rows_of(clean, dim), G, C);
+  } else {
+    // m is kept in float: its double sums run in another order than the column-major ones', which
+    // changes at most their last bit (and, on every row compared, none of the float values).
+    const RowMatrixXd D = row_major_rows_of(contrasts, dim);
+    result.mean = D.colwise().mean().transpose().cast<float>();
+    gram_and_clean(D, row_major_rows_of(clean, dim), G, C);
+  }
   const ContrastStatistics observed = flipped_statistics(G, C, clean_pair, Eigen::MatrixXd::Ones(P, 1)).front();
   result.observed = observed;
   const double q = Eigen::VectorXd::Ones(P).dot(G * Eigen::VectorXd::Ones(P));
