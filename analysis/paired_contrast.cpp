@@ -44,13 +44,21 @@ Eigen::MatrixXd rows_of(const std::vector<const float*>& rows, std::int64_t dim)
 
 using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-// The same values row-major: each row one contiguous, vectorised float -> double conversion.
-RowMatrixXd row_major_rows_of(const std::vector<const float*>& rows, std::int64_t dim) {
-  const auto n = static_cast<Eigen::Index>(rows.size());
-  RowMatrixXd out(n, dim);
-  for (Eigen::Index i = 0; i < n; ++i) out.row(i) = Eigen::Map<const Eigen::RowVectorXf>(rows[static_cast<std::size_t>(i)], dim).cast<double>();
-  return out;
-}
+// The same values row-major, each row one contiguous, vectorised float -> double conversion. The rows
+// are held 8 doubles apart beyond `dim` (a block of a wider matrix): at D = 2048 a stride of 16 KiB
+// would map the rows' elements to one cache set, which GEMM's packing and the column sums read
+// together.
+struct RowMajorRows {
+  RowMatrixXd storage;
+  Eigen::Block<const RowMatrixXd> rows;
+  RowMajorRows(const std::vector<const float*>& source, std::int64_t dim)
+      : storage(static_cast<Eigen::Index>(source.size()), dim + 8), rows(storage, 0, 0, storage.rows(), dim) {
+    for (Eigen::Index i = 0; i < storage.rows(); ++i)
+      storage.row(i).head(dim) = Eigen::Map<const Eigen::RowVectorXf>(source[static_cast<std::size_t>(i)], dim).cast<double>();
+  }
+  RowMajorRows(const RowMajorRows&) = delete;  // `rows` views `storage`
+  RowMajorRows& operator=(const RowMajorRows&) = delete;
+};
 
 // G = D D' (lower triangle computed, then mirrored) and C = X- D'. Eigen's matrix products pack
 // their operands, so a row-major D and X- give the same bits as column-major ones; below Eigen's
@@ -222,11 +230,13 @@ PairedContrast paired_contrast(const std::vector<const float*>& contrasts, const
     result.mean = D.colwise().mean().transpose().cast<float>();
     gram_and_clean(D, rows_of(clean, dim), G, C);
   } else {
-    // m is kept in float: its double sums run in another order than the column-major ones', which
-    // changes at most their last bit (and, on every row compared, none of the float values).
-    const RowMatrixXd D = row_major_rows_of(contrasts, dim);
-    result.mean = D.colwise().mean().transpose().cast<float>();
-    gram_and_clean(D, row_major_rows_of(clean, dim), G, C);
+    const RowMajorRows D(contrasts, dim);
+    // m, in float: its double sums run row by row, in another order than the column-major sums,
+    // which can change their last bit only (and changed no float value on any row compared).
+    Eigen::RowVectorXd sum = D.rows.row(0);
+    for (Eigen::Index k = 1; k < P; ++k) sum += D.rows.row(k);
+    result.mean = (sum / static_cast<double>(P)).transpose().cast<float>();
+    gram_and_clean(D.rows, RowMajorRows(clean, dim).rows, G, C);
   }
   const ContrastStatistics observed = flipped_statistics(G, C, clean_pair, Eigen::MatrixXd::Ones(P, 1)).front();
   result.observed = observed;
