@@ -99,13 +99,13 @@ ContrastFlipTables::ContrastFlipTables(const Eigen::MatrixXd& G, const Eigen::Ma
   norm2_.resize(static_cast<std::size_t>(folds_));
 }
 
-void ContrastFlipTables::evaluate(const SignWords& signs, Eigen::MatrixXd& values) {
+void ContrastFlipTables::evaluate(const SignSpan& signs, Eigen::MatrixXd& values) {
   values.resize(3, signs.count);
   const Eigen::Index P = pairs_;
   const auto n_clean = static_cast<Eigen::Index>(cs_.size());
   Values gs(gs_.data(), P), out(out_.data(), P), sign(signs_.data(), P), z(z_.data(), P), cs(cs_.data(), n_clean);
   for (Eigen::Index b = 0; b < signs.count; ++b) {
-    const std::uint64_t* words = signs.words.data() + b * signs.per_flip;
+    const std::uint64_t* words = signs.flip(b);
     const std::uint64_t word = words[0];  // N <= 64
     gram_.multiply(words, gs_.data());      // G s
     outside_.multiply(words, out_.data());  // (G s_{-f})_k, k in fold f
@@ -140,15 +140,15 @@ void ContrastFlipTables::evaluate(const SignWords& signs, Eigen::MatrixXd& value
   }
 }
 
-void LinearFlipTable::evaluate(const SignWords& signs, Eigen::MatrixXd& values) const {
+void LinearFlipTable::evaluate(const SignSpan& signs, Eigen::MatrixXd& values) const {
   values.resize(1, signs.count);
-  for (Eigen::Index b = 0; b < signs.count; ++b) table_.multiply(signs.words.data() + b * signs.per_flip, &values(0, b));
+  for (Eigen::Index b = 0; b < signs.count; ++b) table_.multiply(signs.flip(b), &values(0, b));
 }
 
-Eigen::MatrixXd sign_matrix(const SignWords& signs, Eigen::Index n) {
+Eigen::MatrixXd sign_matrix(const SignSpan& signs, Eigen::Index n) {
   Eigen::MatrixXd S(n, signs.count);
   for (Eigen::Index b = 0; b < signs.count; ++b)
-    for (Eigen::Index k = 0; k < n; ++k) S(k, b) = flipped(signs.words.data() + b * signs.per_flip, k) ? -1.0 : 1.0;
+    for (Eigen::Index k = 0; k < n; ++k) S(k, b) = flipped(signs.flip(b), k) ? -1.0 : 1.0;
   return S;
 }
 

@@ -15,10 +15,20 @@
 
 namespace wam::analysis {
 
+// Sign vectors held elsewhere: flip b's words are words[b * per_flip, (b + 1) * per_flip).
+struct SignSpan {
+  const std::uint64_t* words = nullptr;
+  Eigen::Index per_flip = 1, count = 0;
+  const std::uint64_t* flip(Eigen::Index b) const { return words + b * per_flip; }
+};
+
 // A batch of sign vectors: flip b's words are words[b * per_flip, (b + 1) * per_flip).
 struct SignWords {
   std::vector<std::uint64_t> words;
   Eigen::Index per_flip = 1, count = 0;
+  operator SignSpan() const { return {words.data(), per_flip, count}; }
+  // Flips [first, first + n) of the batch.
+  SignSpan span(Eigen::Index first, Eigen::Index n) const { return {words.data() + first * per_flip, per_flip, n}; }
 };
 
 // Signed sums of 4 columns at a time of a rows x N matrix (see above).
@@ -43,7 +53,7 @@ class ContrastFlipTables {
   static constexpr Eigen::Index kMaxPairs = 64;
   ContrastFlipTables(const Eigen::MatrixXd& G, const Eigen::MatrixXd& C, const std::vector<int>& clean_pair);
   // values: 3 x signs.count.
-  void evaluate(const SignWords& signs, Eigen::MatrixXd& values);
+  void evaluate(const SignSpan& signs, Eigen::MatrixXd& values);
 
  private:
   Eigen::Index pairs_ = 0, folds_ = 0;
@@ -61,14 +71,14 @@ class ContrastFlipTables {
 class LinearFlipTable {
  public:
   explicit LinearFlipTable(const Eigen::VectorXd& u) : table_(Eigen::MatrixXd(u.transpose())) {}
-  void evaluate(const SignWords& signs, Eigen::MatrixXd& values) const;
+  void evaluate(const SignSpan& signs, Eigen::MatrixXd& values) const;
 
  private:
   SubsetSumTable table_;
 };
 
 // The ±1 matrix (N x count) of the sign words.
-Eigen::MatrixXd sign_matrix(const SignWords& signs, Eigen::Index n);
+Eigen::MatrixXd sign_matrix(const SignSpan& signs, Eigen::Index n);
 
 // A ratio whose denominator (an s.d.) is 0 is capped at 2^23, the float32 resolution of the inputs:
 // the s.d. is floored at 2^-23 of the numerator.

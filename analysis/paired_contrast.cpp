@@ -97,7 +97,8 @@ void random_signs(Eigen::Index n, Eigen::Index count, std::uint64_t seed, std::u
 // flip_test on sign words: evaluate(signs, values) fills values (K x signs.count).
 template <class Evaluate>
 FlipTest flip_test_words(Eigen::Index n, bool even, const std::vector<double>& observed, Evaluate&& evaluate, std::uint64_t seed,
-                         std::uint64_t key, std::uint64_t stream_base, int max_flips, const std::vector<double>& bounds) {
+                         std::uint64_t key, std::uint64_t stream_base, int max_flips, const std::vector<double>& bounds,
+                         bool chunked = true) {
   if (max_flips < 1) throw std::invalid_argument(fmt::format("flip_test: max_flips {} < 1", max_flips));
   const std::size_t K = observed.size();
   std::vector<std::int64_t> reached(K, 0), stopped_at(K, 0);  // stopped_at 0: not stopped
@@ -120,6 +121,7 @@ FlipTest flip_test_words(Eigen::Index n, bool even, const std::vector<double>& o
       exact_signs(static_cast<std::uint64_t>(first), static_cast<Eigen::Index>(std::min<std::int64_t>(kFlipBatch, total - first)), signs);
       evaluate(signs, values);
       count(values, first, false);
+      test.evaluated += signs.count;
     }
     test.flips = total;
     for (std::size_t i = 0; i < K; ++i) test.p[i] = static_cast<double>(reached[i]) / static_cast<double>(total);
@@ -131,8 +133,17 @@ FlipTest flip_test_words(Eigen::Index n, bool even, const std::vector<double>& o
   for (std::uint64_t batch = 0; drawn < max_flips && !all_stopped(); ++batch) {
     const auto count_here = static_cast<Eigen::Index>(std::min<std::int64_t>(kFlipBatch, max_flips - drawn));
     random_signs(n, count_here, seed, key, stream_base + batch, signs);
-    evaluate(signs, values);
-    count(values, drawn, true);
+    // The batch's flips in order, chunk by chunk, until every statistic has stopped: the flips a
+    // whole batch would evaluate beyond that point change no count.
+    Eigen::Index done = 0;
+    for (std::size_t c = 0; done < count_here && !all_stopped(); ++c) {
+      const Eigen::Index size =
+          std::min<Eigen::Index>(chunked && c < kFlipChunks.size() ? kFlipChunks[c] : kFlipBatch, count_here - done);
+      evaluate(signs.span(done, size), values);
+      count(values, drawn + done, true);
+      done += size;
+      test.evaluated += size;
+    }
     drawn += count_here;
   }
   for (std::size_t i = 0; i < K; ++i) {
@@ -154,10 +165,10 @@ double consistency_bound(std::int64_t n, double consistency) {
 
 FlipTest flip_test(Eigen::Index n, bool even, const std::vector<double>& observed,
                    const std::function<Eigen::MatrixXd(const Eigen::MatrixXd&)>& evaluate, std::uint64_t seed, std::uint64_t key,
-                   std::uint64_t stream_base, int max_flips, const std::vector<double>& bounds) {
+                   std::uint64_t stream_base, int max_flips, const std::vector<double>& bounds, bool chunked) {
   return flip_test_words(
-      n, even, observed, [&](const SignWords& signs, Eigen::MatrixXd& values) { values = evaluate(sign_matrix(signs, n)); }, seed, key,
-      stream_base, max_flips, bounds);
+      n, even, observed, [&](const SignSpan& signs, Eigen::MatrixXd& values) { values = evaluate(sign_matrix(signs, n)); }, seed, key,
+      stream_base, max_flips, bounds, chunked);
 }
 
 std::vector<ContrastStatistics> flipped_statistics(const Eigen::MatrixXd& G, const Eigen::MatrixXd& C,
@@ -231,8 +242,9 @@ PairedContrast paired_contrast(const std::vector<const float*>& contrasts, const
     gram_and_clean(D, rows_of(clean, dim), G, C);
   } else {
     const RowMajorRows D(contrasts, dim);
-    // m, in float: its double sums run row by row, in another order than the column-major sums,
-    // which can change their last bit only (and changed no float value on any row compared).
+    // m, in float: its double sums run row by row, in another order than the column-major ones, so
+    // they may differ by rounding (where the sums are inexact) and the float m by an ulp at worst;
+    // on every row compared (synthetic float32 / float16-valued rows, N = 2-1000) no float differed.
     Eigen::RowVectorXd sum = D.rows.row(0);
     for (Eigen::Index k = 1; k < P; ++k) sum += D.rows.row(k);
     result.mean = (sum / static_cast<double>(P)).transpose().cast<float>();
@@ -257,12 +269,12 @@ PairedContrast paired_contrast(const std::vector<const float*>& contrasts, const
   if (P <= ContrastFlipTables::kMaxPairs) {
     ContrastFlipTables tables(G, C, clean_pair);
     test = flip_test_words(
-        P, true, observed_values, [&](const SignWords& signs, Eigen::MatrixXd& values) { tables.evaluate(signs, values); }, seed, key,
+        P, true, observed_values, [&](const SignSpan& signs, Eigen::MatrixXd& values) { tables.evaluate(signs, values); }, seed, key,
         kContrastStreamBase, max_flips, bounds);
   } else {
     test = flip_test_words(
         P, true, observed_values,
-        [&](const SignWords& signs, Eigen::MatrixXd& values) {
+        [&](const SignSpan& signs, Eigen::MatrixXd& values) {
           const auto batch = flipped_statistics(G, C, clean_pair, sign_matrix(signs, P));
           values.resize(3, signs.count);
           for (Eigen::Index b = 0; b < signs.count; ++b)
@@ -316,7 +328,7 @@ ContrastTransfer contrast_transfer(const std::vector<const float*>& source, cons
   const double observed = u.sum(), energy = u.squaredNorm();
   const double bound = observed > 0 && energy > 0 ? std::exp(-observed * observed / (2 * energy)) : 1.0;
   const FlipTest test = flip_test_words(
-      P, false, {observed}, [&](const SignWords& signs, Eigen::MatrixXd& values) { along.evaluate(signs, values); }, seed, key,
+      P, false, {observed}, [&](const SignSpan& signs, Eigen::MatrixXd& values) { along.evaluate(signs, values); }, seed, key,
       stream_base, max_flips, {bound});
   out.p_cosine = test.p[0];
   out.scheme = test.scheme;

@@ -305,3 +305,95 @@ TEST_CASE("contrast flip tables: every flipped statistic equals flipped_statisti
   const Eigen::MatrixXd want = u.transpose() * analysis::sign_matrix(signs, 150);
   for (Eigen::Index b = 0; b < signs.count; ++b) CHECK_THAT(values(0, b), WithinAbs(want(0, b), 1e-12 * std::max(1.0, std::abs(want(0, b)))));
 }
+
+namespace {
+
+// The FlipTest of a row's three statistics with flipped_statistics as the evaluation (the reference
+// route), on the flips paired_contrast draws; chunked or with every batch whole.
+analysis::FlipTest reference_flip_test(const Row& row, std::uint64_t seed, std::uint64_t key, int max_flips, bool chunked) {
+  const Eigen::MatrixXd D = row.d.cast<double>();
+  const Eigen::MatrixXd G = D * D.transpose(), C = row.neg.cast<double>() * D.transpose();
+  const auto clean_pair = row.clean_pair();
+  const auto observed = analysis::flipped_statistics(G, C, clean_pair, Eigen::MatrixXd::Ones(D.rows(), 1)).front();
+  const auto evaluate = [&](const Eigen::MatrixXd& S) {
+    const auto stats = analysis::flipped_statistics(G, C, clean_pair, S);
+    Eigen::MatrixXd values(3, S.cols());
+    for (Eigen::Index b = 0; b < S.cols(); ++b) values.col(b) << stats[b].consistency, stats[b].effect_size, stats[b].shift_to_spread;
+    return values;
+  };
+  return analysis::flip_test(D.rows(), true, {observed.consistency, observed.effect_size, observed.shift_to_spread}, evaluate, seed, key,
+                             analysis::kContrastStreamBase, max_flips, {analysis::consistency_bound(D.rows(), observed.consistency)},
+                             chunked);
+}
+
+}  // namespace
+
+TEST_CASE("paired_contrast: batches evaluated in chunks give the FlipTest of whole batches and stop inside a batch") {
+  struct Case {
+    const char* name;
+    Row row;
+    int max_flips;
+  };
+  const std::vector<Case> cases{
+      {"null, N = 24 (stops at flip 22, in the first batch)", make_row(24, 6, 1.0, 0.0, 1.0, false, 8), 2048},
+      {"weak offset, N = 24 (stops at flip 548, in the third batch)", make_row(24, 6, 1.0, 0.45, 1.0, false, 12), 2048},
+      {"strong offset, N = 24 (draws all 1000)", make_row(24, 6, 1.0, 1.0, 1.0, false, 12), 1000},
+      {"weak offset, N = 70 (the Eigen route, stops at flip 101)", make_row(70, 6, 1.0, 0.3, 1.0, false, 8), 2048},
+      {"random signs, N = 70 (the Eigen route, stops at flip 797)", make_row(70, 6, 1.0, 2.0, 1.0, true, 12), 2048},
+      {"strong offset, N = 70 (the Eigen route, draws all 600)", make_row(70, 6, 1.0, 2.0, 1.0, false, 8), 600},
+  };
+  int stopped_inside = 0, drew_all = 0, later_batch = 0;
+  for (const auto& c : cases) {
+    INFO(c.name);
+    const auto whole = reference_flip_test(c.row, 1, 2, c.max_flips, false);
+    const auto chunked = reference_flip_test(c.row, 1, 2, c.max_flips, true);
+    REQUIRE(whole.scheme == analysis::FlipScheme::sequential);
+    CHECK(chunked.scheme == whole.scheme);
+    CHECK(chunked.flips == whole.flips);
+    CHECK(chunked.p == whole.p);
+    // Whole batches evaluate up to the batch's end; chunks up to the first chunk end at or past the stop.
+    const std::int64_t batch_end = std::min<std::int64_t>((whole.flips + analysis::kFlipBatch - 1) / analysis::kFlipBatch * analysis::kFlipBatch, c.max_flips);
+    CHECK(whole.evaluated == batch_end);
+    CHECK(chunked.evaluated >= chunked.flips);
+    CHECK(chunked.evaluated <= whole.evaluated);
+    if (whole.flips < c.max_flips) {
+      CHECK(chunked.evaluated < whole.evaluated);
+      ++stopped_inside;
+      later_batch += whole.flips > analysis::kFlipBatch;
+    } else {
+      CHECK(chunked.evaluated == c.max_flips);
+      ++drew_all;
+    }
+    // paired_contrast (the tables at N <= 64, the Eigen products above) gives the same p-values.
+    const auto result = c.row.contrast(1, 2, c.max_flips);
+    CHECK(result.flips == whole.flips);
+    CHECK(result.p_consistency == whole.p[0]);
+    CHECK(result.p_effect_size == whole.p[1]);
+    CHECK(result.p_shift_to_spread == whole.p[2]);
+  }
+  CHECK(stopped_inside == 4);
+  CHECK(later_batch == 2);
+  CHECK(drew_all == 2);
+}
+
+TEST_CASE("contrast_transfer: chunked batches give the p-value of whole batches") {
+  const Row source = make_row(20, 8, 1.0, 1.0, 0.1, false, 40);
+  for (const unsigned seed : {2000u, 2001u, 2002u}) {
+    const Row target = make_row(20, 8, 1.0, 0.3, 1.0, false, seed);
+    const auto transfer = analysis::contrast_transfer(source.contrasts(), target.contrasts(), 8, 7, seed, analysis::kTransferStreamBase);
+    const Eigen::VectorXd ma = source.d.cast<double>().colwise().mean().transpose();
+    const Eigen::VectorXd u = target.d.cast<double>() * ma / ma.norm();
+    const double observed = u.sum(), energy = u.squaredNorm();
+    const double bound = observed > 0 ? std::exp(-observed * observed / (2 * energy)) : 1.0;
+    const auto evaluate = [&](const Eigen::MatrixXd& S) { return Eigen::MatrixXd(u.transpose() * S); };
+    const auto whole = analysis::flip_test(20, false, {observed}, evaluate, 7, seed, analysis::kTransferStreamBase,
+                                           analysis::kDefaultContrastFlips, {bound}, false);
+    const auto chunked = analysis::flip_test(20, false, {observed}, evaluate, 7, seed, analysis::kTransferStreamBase,
+                                             analysis::kDefaultContrastFlips, {bound}, true);
+    INFO("target seed " << seed << ": " << whole.flips << " flips");
+    CHECK(chunked.p == whole.p);
+    CHECK(chunked.flips == whole.flips);
+    CHECK(transfer.flips == whole.flips);
+    CHECK_THAT(transfer.p_cosine, WithinRel(whole.p[0], 1e-12));
+  }
+}

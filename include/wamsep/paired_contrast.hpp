@@ -23,6 +23,7 @@
 // RandomStream(seed, key, kContrastStreamBase + b): ceil(N / 64) words per flip, in order; pair k is
 // flipped when bit k % 64 of the flip's word k / 64 is set.
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -37,6 +38,10 @@ inline constexpr int kExactFlipPairs = 13;         // 4096 sign vectors
 inline constexpr int kDefaultContrastFlips = 1 << 11;
 inline constexpr int kStopExceedances = 10;
 inline constexpr int kFlipBatch = 256;
+// A sequential batch's flips are evaluated in these chunks, in order (the rest of the batch after
+// the last), and the batch ends at the first chunk after which every statistic has stopped: the
+// counts, p-values and flips are those of whole batches, the flips past the stopping point unpaid.
+inline constexpr std::array<int, 4> kFlipChunks{16, 32, 64, 144};
 inline constexpr std::uint64_t kContrastStreamBase = std::uint64_t{1} << 63;
 // A flipped statistic counts as reaching the observed one within this relative tolerance (the
 // identity flip reproduces it exactly; others equal to it up to rounding are ties).
@@ -92,14 +97,17 @@ ContrastTransfer contrast_transfer(const std::vector<const float*>& source, cons
 // at most kExactFlipPairs - 1; sequential flips from RandomStream(seed, key, stream_base + batch).
 struct FlipTest {
   FlipScheme scheme = FlipScheme::none;
-  std::int64_t flips = 0;
+  std::int64_t flips = 0;      // as PairedContrast::flips
+  std::int64_t evaluated = 0;  // sign vectors evaluate() was given (>= flips; the batch's rest is skipped)
   std::vector<double> p;
 };
 // bounds[i] < 1: an analytic bound on statistic i's sign-flip p-value, combined with the sequential
 // one as p = min(1, 2 min(p_sequential, bound)) (Bonferroni: valid, and below the flips' floor).
+// chunked = false evaluates every sequential batch whole (the former schedule: the same FlipTest but
+// for `evaluated`).
 FlipTest flip_test(Eigen::Index n, bool even, const std::vector<double>& observed,
                    const std::function<Eigen::MatrixXd(const Eigen::MatrixXd&)>& evaluate, std::uint64_t seed, std::uint64_t key,
-                   std::uint64_t stream_base, int max_flips, const std::vector<double>& bounds = {});
+                   std::uint64_t stream_base, int max_flips, const std::vector<double>& bounds = {}, bool chunked = true);
 // McDiarmid's bound on P(|sum_k s_k d_k| >= observed) under random signs s, from N and the observed
 // consistency c: exp(-(sqrt(N c) - 1)^2 / 2) where N c > 1, else 1 (|sum s_k d_k| changes by at most
 // 2 |d_k| with s_k, and its mean is at most sqrt(sum |d_k|^2)).
