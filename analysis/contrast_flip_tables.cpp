@@ -140,6 +140,71 @@ void ContrastFlipTables::evaluate(const SignSpan& signs, Eigen::MatrixXd& values
   }
 }
 
+ContrastFlipProducts::ContrastFlipProducts(const Eigen::MatrixXd& G, const Eigen::MatrixXd& C, const std::vector<int>& clean_pair)
+    : pairs_(G.rows()), folds_(std::min<Eigen::Index>(kContrastFolds, G.rows())), clean_(C.rows()), trace_(G.trace()) {
+  zero_norm_ = 8.0 * static_cast<double>(pairs_) * std::numeric_limits<double>::epsilon() * trace_;
+  std::vector<Eigen::Index> position(static_cast<std::size_t>(pairs_));
+  for (Eigen::Index f = 0; f < folds_; ++f) {
+    fold_begin_.push_back(static_cast<Eigen::Index>(order_.size()));
+    for (Eigen::Index k = f; k < pairs_; k += folds_) {
+      position[static_cast<std::size_t>(k)] = static_cast<Eigen::Index>(order_.size());
+      order_.push_back(k);
+    }
+  }
+  fold_begin_.push_back(pairs_);
+  stacked_.resize(pairs_ + clean_, pairs_);
+  for (Eigen::Index j = 0; j < pairs_; ++j) {
+    const Eigen::Index k = order_[static_cast<std::size_t>(j)];
+    for (Eigen::Index i = 0; i < pairs_; ++i) stacked_(i, j) = G(order_[static_cast<std::size_t>(i)], k);
+    stacked_.col(j).tail(clean_) = C.col(k);
+  }
+  for (std::size_t i = 0; i < clean_pair.size(); ++i)
+    if (clean_pair[i] >= 0) links_.push_back({static_cast<Eigen::Index>(i), position[static_cast<std::size_t>(clean_pair[i])]});
+}
+
+void ContrastFlipProducts::evaluate(const SignSpan& signs, Eigen::MatrixXd& values) {
+  const Eigen::Index P = pairs_, B = signs.count;
+  values.resize(3, B);
+  signs_.resize(P, B);
+  for (Eigen::Index b = 0; b < B; ++b) {
+    const std::uint64_t* words = signs.flip(b);
+    double* column = signs_.col(b).data();
+    for (Eigen::Index i = 0; i < P; ++i) {
+      const auto k = static_cast<std::uint64_t>(order_[static_cast<std::size_t>(i)]);
+      column[i] = sign_of_bit((words[k / 64] >> (k % 64)) & 1u);
+    }
+  }
+  products_.resize(P + clean_, B);
+  products_.noalias() = stacked_ * signs_;
+  const auto GS = products_.topRows(P);
+  const Eigen::RowVectorXd q = (signs_.array() * GS.array()).colwise().sum();  // s'Gs
+  z_.resize(P, B);
+  for (Eigen::Index f = 0; f < folds_; ++f) {
+    const Eigen::Index begin = fold_begin_[static_cast<std::size_t>(f)], n = fold_begin_[static_cast<std::size_t>(f + 1)] - begin;
+    const auto Sf = signs_.middleRows(begin, n);
+    const auto GSf = GS.middleRows(begin, n);
+    own_.resize(n, B);
+    own_.noalias() = stacked_.block(begin, begin, n, n) * Sf;  // the fold's own part of G s
+    // |sum_{j not in f} s_j d_j|^2 = s'Gs - 2 s_f'(Gs)_f + s_f' G_ff s_f
+    const Eigen::ArrayXXd outside = Sf.array() * (GSf - own_).array();  // s_k (G s_{-f})_k
+    const Eigen::ArrayXd norm2 = q.transpose().array() - (Sf.array() * GSf.array()).colwise().sum().transpose() -
+                                 outside.colwise().sum().transpose();
+    const Eigen::ArrayXd inv = (norm2 > zero_norm_).select(norm2.sqrt().inverse(), 0.0);
+    z_.middleRows(begin, n) = (outside.rowwise() * inv.transpose()).matrix();
+  }
+  // Clean sample i of pair k gains (1 - s_k) / 2 (G s)_k along sum_j s_j d_j.
+  auto CS = products_.bottomRows(clean_);
+  for (const Link& link : links_)
+    CS.row(link.clean).array() += 0.5 * (1.0 - signs_.row(link.position).array()) * GS.row(link.position).array();
+  for (Eigen::Index b = 0; b < B; ++b) {
+    const double mean = z_.col(b).mean();
+    values(0, b) = trace_ > 0 ? q[b] / (static_cast<double>(P) * trace_) : 0.0;
+    values(1, b) = capped_ratio(mean, sample_sd(z_.col(b).array(), mean));
+    const auto cs = CS.col(b).array();
+    values(2, b) = capped_ratio(q[b] / static_cast<double>(P), clean_ >= 2 ? sample_sd(cs, cs.mean()) : 0.0);
+  }
+}
+
 void LinearFlipTable::evaluate(const SignSpan& signs, Eigen::MatrixXd& values) const {
   values.resize(1, signs.count);
   for (Eigen::Index b = 0; b < signs.count; ++b) table_.multiply(signs.flip(b), &values(0, b));

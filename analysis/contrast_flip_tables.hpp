@@ -67,6 +67,29 @@ class ContrastFlipTables {
   std::vector<double> gs_, out_, signs_, z_, cs_, norm2_;
 };
 
+// The same statistics for N > ContrastFlipTables::kMaxPairs, by matrix products: G (rows and
+// columns) and C's columns are held fold by fold once per row, so that a batch of B flips is one
+// GEMM, [G; C] S, with S (N x B, +-1, built branch-free from the words) in fold order, the F
+// diagonal blocks G_ff S_f, and column-wise reductions; no copy per batch.
+class ContrastFlipProducts {
+ public:
+  ContrastFlipProducts(const Eigen::MatrixXd& G, const Eigen::MatrixXd& C, const std::vector<int>& clean_pair);
+  // values: 3 x signs.count.
+  void evaluate(const SignSpan& signs, Eigen::MatrixXd& values);
+
+ private:
+  Eigen::Index pairs_ = 0, folds_ = 0, clean_ = 0;
+  double trace_ = 0, zero_norm_ = 0;
+  std::vector<Eigen::Index> order_, fold_begin_;  // order_[i]: the pair at position i
+  struct Link {
+    Eigen::Index clean, position;  // a clean sample and its pair's position
+  };
+  std::vector<Link> links_;
+  Eigen::MatrixXd stacked_;  // [G; C], rows and columns by position ((N + clean) x N)
+  Eigen::MatrixXd signs_, products_, own_;  // S, [G; C] S and one fold's G_ff S_f
+  Eigen::MatrixXd z_;                       // the held-out projections, by position
+};
+
 // sum_k s_k u_k of each flip (contrast_transfer's statistic).
 class LinearFlipTable {
  public:

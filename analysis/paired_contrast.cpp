@@ -272,16 +272,10 @@ PairedContrast paired_contrast(const std::vector<const float*>& contrasts, const
         P, true, observed_values, [&](const SignSpan& signs, Eigen::MatrixXd& values) { tables.evaluate(signs, values); }, seed, key,
         kContrastStreamBase, max_flips, bounds);
   } else {
+    ContrastFlipProducts products(G, C, clean_pair);
     test = flip_test_words(
-        P, true, observed_values,
-        [&](const SignSpan& signs, Eigen::MatrixXd& values) {
-          const auto batch = flipped_statistics(G, C, clean_pair, sign_matrix(signs, P));
-          values.resize(3, signs.count);
-          for (Eigen::Index b = 0; b < signs.count; ++b)
-            values.col(b) << batch[static_cast<std::size_t>(b)].consistency, batch[static_cast<std::size_t>(b)].effect_size,
-                batch[static_cast<std::size_t>(b)].shift_to_spread;
-        },
-        seed, key, kContrastStreamBase, max_flips, bounds);
+        P, true, observed_values, [&](const SignSpan& signs, Eigen::MatrixXd& values) { products.evaluate(signs, values); }, seed,
+        key, kContrastStreamBase, max_flips, bounds);
   }
   result.scheme = test.scheme;
   result.flips = test.flips;

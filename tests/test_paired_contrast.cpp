@@ -338,9 +338,9 @@ TEST_CASE("paired_contrast: batches evaluated in chunks give the FlipTest of who
       {"null, N = 24 (stops at flip 22, in the first batch)", make_row(24, 6, 1.0, 0.0, 1.0, false, 8), 2048},
       {"weak offset, N = 24 (stops at flip 548, in the third batch)", make_row(24, 6, 1.0, 0.45, 1.0, false, 12), 2048},
       {"strong offset, N = 24 (draws all 1000)", make_row(24, 6, 1.0, 1.0, 1.0, false, 12), 1000},
-      {"weak offset, N = 70 (the Eigen route, stops at flip 101)", make_row(70, 6, 1.0, 0.3, 1.0, false, 8), 2048},
-      {"random signs, N = 70 (the Eigen route, stops at flip 797)", make_row(70, 6, 1.0, 2.0, 1.0, true, 12), 2048},
-      {"strong offset, N = 70 (the Eigen route, draws all 600)", make_row(70, 6, 1.0, 2.0, 1.0, false, 8), 600},
+      {"weak offset, N = 70 (the products route, stops at flip 101)", make_row(70, 6, 1.0, 0.3, 1.0, false, 8), 2048},
+      {"random signs, N = 70 (the products route, stops at flip 797)", make_row(70, 6, 1.0, 2.0, 1.0, true, 12), 2048},
+      {"strong offset, N = 70 (the products route, draws all 600)", make_row(70, 6, 1.0, 2.0, 1.0, false, 8), 600},
   };
   int stopped_inside = 0, drew_all = 0, later_batch = 0;
   for (const auto& c : cases) {
@@ -364,7 +364,7 @@ TEST_CASE("paired_contrast: batches evaluated in chunks give the FlipTest of who
       CHECK(chunked.evaluated == c.max_flips);
       ++drew_all;
     }
-    // paired_contrast (the tables at N <= 64, the Eigen products above) gives the same p-values.
+    // paired_contrast (the tables at N <= 64, the fold-ordered products above) gives the same p-values.
     const auto result = c.row.contrast(1, 2, c.max_flips);
     CHECK(result.flips == whole.flips);
     CHECK(result.p_consistency == whole.p[0]);
@@ -395,5 +395,44 @@ TEST_CASE("contrast_transfer: chunked batches give the p-value of whole batches"
     CHECK(chunked.flips == whole.flips);
     CHECK(transfer.flips == whole.flips);
     CHECK_THAT(transfer.p_cosine, WithinRel(whole.p[0], 1e-12));
+  }
+}
+
+TEST_CASE("contrast flip products: every flipped statistic equals flipped_statistics' within 1e-12 above the tables' limit") {
+  // N > 64 (several words per flip, folds of unequal size), clean samples with and without a pair.
+  for (const int n : {65, 71, 130}) {
+    const Row row = make_row(n, 9, 1.5, 0.8, 0.6, n == 71, 60u + static_cast<unsigned>(n));
+    const Eigen::MatrixXd D = row.d.cast<double>();
+    Eigen::MatrixXd X(n + 3, 9);
+    X.topRows(n) = row.neg.cast<double>();
+    X.bottomRows(3).setRandom();
+    std::vector<int> clean_pair = row.clean_pair();
+    clean_pair[1] = -1;
+    for (int i = 0; i < 3; ++i) clean_pair.push_back(-1);
+    const Eigen::MatrixXd G = D * D.transpose(), C = X * D.transpose();
+    analysis::ContrastFlipProducts products(G, C, clean_pair);
+    analysis::SignWords signs;
+    signs.per_flip = (n + 63) / 64;
+    signs.count = 37;
+    analysis::RandomStream stream(4, static_cast<std::uint64_t>(n), 0);
+    for (Eigen::Index b = 0; b < signs.count; ++b)
+      for (Eigen::Index w = 0; w < signs.per_flip; ++w) signs.words.push_back(b == 0 ? 0 : b == 1 ? ~std::uint64_t{0} : stream.next());
+    const auto want = analysis::flipped_statistics(G, C, clean_pair, analysis::sign_matrix(signs, n));
+    // A chunk of the batch (flips 5..16) gives the same values as the whole, up to the order of the
+    // product's sums (its blocking depends on the number of flips).
+    Eigen::MatrixXd values, part;
+    products.evaluate(signs, values);
+    products.evaluate(signs.span(5, 12), part);
+    REQUIRE(values.cols() == signs.count);
+    REQUIRE(part.cols() == 12);
+    for (Eigen::Index b = 0; b < signs.count; ++b) {
+      const auto& w = want[static_cast<std::size_t>(b)];
+      INFO("n = " << n << ", flip " << b);
+      CHECK_THAT(values(0, b), WithinAbs(w.consistency, 1e-12 * std::max(1.0, std::abs(w.consistency))));
+      CHECK_THAT(values(1, b), WithinAbs(w.effect_size, 1e-12 * std::max(1.0, std::abs(w.effect_size))));
+      CHECK_THAT(values(2, b), WithinAbs(w.shift_to_spread, 1e-12 * std::max(1.0, std::abs(w.shift_to_spread))));
+      if (b >= 5 && b < 17)
+        for (Eigen::Index i = 0; i < 3; ++i) CHECK_THAT(part(i, b - 5), WithinAbs(values(i, b), 1e-12 * std::max(1.0, std::abs(values(i, b)))));
+    }
   }
 }
