@@ -79,36 +79,35 @@ ContrastFlipTables::ContrastFlipTables(const Eigen::MatrixXd& G, const Eigen::Ma
     }
   }
   fold_begin_.push_back(pairs_);
-  Eigen::MatrixXd gram(pairs_, pairs_), outside(pairs_, pairs_);
+  // Rows [0, N): G by position; [N, 2N): G without each fold's own block; [2N, 2N + clean): C.
+  clean_rows_ = C.rows();
+  Eigen::MatrixXd stacked(2 * pairs_ + clean_rows_, pairs_);
   for (Eigen::Index i = 0; i < pairs_; ++i) {
     const Eigen::Index k = order_[static_cast<std::size_t>(i)];
-    gram.row(i) = G.row(k);
-    for (Eigen::Index j = 0; j < pairs_; ++j) outside(i, j) = j % folds_ == k % folds_ ? 0.0 : G(k, j);
+    stacked.row(i) = G.row(k);
+    for (Eigen::Index j = 0; j < pairs_; ++j) stacked(pairs_ + i, j) = j % folds_ == k % folds_ ? 0.0 : G(k, j);
   }
-  gram_ = SubsetSumTable(gram);
-  outside_ = SubsetSumTable(outside);
-  clean_ = SubsetSumTable(C);
+  stacked.bottomRows(clean_rows_) = C;
+  sums_ = SubsetSumTable(stacked);
   for (std::size_t i = 0; i < clean_pair.size(); ++i)
     if (clean_pair[i] >= 0)
       links_.push_back({static_cast<Eigen::Index>(i), clean_pair[i], position[static_cast<std::size_t>(clean_pair[i])]});
-  gs_.resize(static_cast<std::size_t>(pairs_));
-  out_.resize(static_cast<std::size_t>(pairs_));
+  all_.resize(static_cast<std::size_t>(stacked.rows()));
   signs_.resize(static_cast<std::size_t>(pairs_));
   z_.resize(static_cast<std::size_t>(pairs_));
-  cs_.resize(static_cast<std::size_t>(C.rows()));
   norm2_.resize(static_cast<std::size_t>(folds_));
+  inv_.resize(static_cast<std::size_t>(folds_));
 }
 
 void ContrastFlipTables::evaluate(const SignSpan& signs, Eigen::MatrixXd& values) {
   values.resize(3, signs.count);
   const Eigen::Index P = pairs_;
-  const auto n_clean = static_cast<Eigen::Index>(cs_.size());
-  Values gs(gs_.data(), P), out(out_.data(), P), sign(signs_.data(), P), z(z_.data(), P), cs(cs_.data(), n_clean);
+  const Eigen::Index n_clean = clean_rows_;
+  Values gs(all_.data(), P), out(all_.data() + P, P), cs(all_.data() + 2 * P, n_clean), sign(signs_.data(), P), z(z_.data(), P);
   for (Eigen::Index b = 0; b < signs.count; ++b) {
     const std::uint64_t* words = signs.flip(b);
     const std::uint64_t word = words[0];  // N <= 64
-    gram_.multiply(words, gs_.data());      // G s
-    outside_.multiply(words, out_.data());  // (G s_{-f})_k, k in fold f
+    sums_.multiply(words, all_.data());  // G s, (G s_{-f})_k for k in fold f, and C s, in one pass
     for (Eigen::Index i = 0; i < P; ++i) sign[i] = sign_of_bit((word >> order_[static_cast<std::size_t>(i)]) & 1u);
     gs *= sign;  // s_k (G s)_k
     z = sign * out;  // s_k (G s_{-f})_k
@@ -123,7 +122,8 @@ void ContrastFlipTables::evaluate(const SignSpan& signs, Eigen::MatrixXd& values
         norm2_[static_cast<std::size_t>(f)] = q - own - outer;
       }
       const Eigen::Map<Eigen::ArrayXd> norm2(norm2_.data(), folds_);
-      const Eigen::ArrayXd inv = (norm2 > zero_norm_).select(norm2.sqrt().inverse(), 0.0);
+      Values inv(inv_.data(), folds_);  // held: an ArrayXd here was an allocation per flip
+      inv = (norm2 > zero_norm_).select(norm2.sqrt().inverse(), 0.0);
       for (Eigen::Index f = 0; f < folds_; ++f) {
         const Eigen::Index begin = fold_begin_[static_cast<std::size_t>(f)], end = fold_begin_[static_cast<std::size_t>(f + 1)];
         for (Eigen::Index k = begin; k < end; ++k) z[k] *= inv[f];
@@ -131,8 +131,7 @@ void ContrastFlipTables::evaluate(const SignSpan& signs, Eigen::MatrixXd& values
       const double mean = z.mean();
       effect = capped_ratio(mean, sample_sd(z, mean));
     }
-    clean_.multiply(words, cs_.data());  // C s
-    for (const Link& link : links_)      // + (1 - s_k) / 2 (G s)_k
+    for (const Link& link : links_)  // C s + (1 - s_k) / 2 (G s)_k
       cs[link.clean] += static_cast<double>((word >> link.pair) & 1u) * sign[link.position] * gs[link.position];
     values(0, b) = trace_ > 0 ? q / (static_cast<double>(P) * trace_) : 0.0;
     values(1, b) = effect;

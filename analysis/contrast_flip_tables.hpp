@@ -4,7 +4,8 @@
 // tables: for a matrix M whose columns are the pairs, the table holds, for every 4 consecutive pairs
 // and each of their 16 sign patterns, the signed sum of those 4 columns; M s is then the sum of
 // ceil(N / 4) table rows (a quarter of the multiply-adds of M s, no ±1 matrix, no allocation).
-// The pairs are held fold by fold (fold f = pairs f, f + F, ...), so each fold is one block.
+// The pairs are held fold by fold (fold f = pairs f, f + F, ...), so each fold is one block; G s,
+// the folds' held-out parts and C s come from one table of 2 N + clean rows (one pass a flip).
 //
 // Each flipped value equals flipped_statistics' up to the order of the sums (a few ulps): the flips
 // are only compared with the observed statistic, within kContrastTieTolerance (1e-9 relative), so
@@ -63,8 +64,10 @@ class ContrastFlipTables {
     Eigen::Index clean, pair, position;  // a clean sample, its pair and the pair's position
   };
   std::vector<Link> links_;
-  SubsetSumTable gram_, outside_, clean_;  // rows by position: G, G without each fold's own block; C
-  std::vector<double> gs_, out_, signs_, z_, cs_, norm2_;
+  Eigen::Index clean_rows_ = 0;
+  // One table, rows by position: G, G without each fold's own block; then C (one pass a flip)
+  SubsetSumTable sums_;
+  std::vector<double> all_, signs_, z_, norm2_, inv_;  // all_: G s, (G s_{-f}), C s
 };
 
 // The same statistics for N > ContrastFlipTables::kMaxPairs, by matrix products: G (rows and
