@@ -79,36 +79,35 @@ ContrastFlipTables::ContrastFlipTables(const Eigen::MatrixXd& G, const Eigen::Ma
     }
   }
   fold_begin_.push_back(pairs_);
-  Eigen::MatrixXd gram(pairs_, pairs_), outside(pairs_, pairs_);
+  // Rows [0, N): G by position; [N, 2N): G without each fold's own block; [2N, 2N + clean): C.
+  clean_rows_ = C.rows();
+  Eigen::MatrixXd stacked(2 * pairs_ + clean_rows_, pairs_);
   for (Eigen::Index i = 0; i < pairs_; ++i) {
     const Eigen::Index k = order_[static_cast<std::size_t>(i)];
-    gram.row(i) = G.row(k);
-    for (Eigen::Index j = 0; j < pairs_; ++j) outside(i, j) = j % folds_ == k % folds_ ? 0.0 : G(k, j);
+    stacked.row(i) = G.row(k);
+    for (Eigen::Index j = 0; j < pairs_; ++j) stacked(pairs_ + i, j) = j % folds_ == k % folds_ ? 0.0 : G(k, j);
   }
-  gram_ = SubsetSumTable(gram);
-  outside_ = SubsetSumTable(outside);
-  clean_ = SubsetSumTable(C);
+  stacked.bottomRows(clean_rows_) = C;
+  sums_ = SubsetSumTable(stacked);
   for (std::size_t i = 0; i < clean_pair.size(); ++i)
     if (clean_pair[i] >= 0)
       links_.push_back({static_cast<Eigen::Index>(i), clean_pair[i], position[static_cast<std::size_t>(clean_pair[i])]});
-  gs_.resize(static_cast<std::size_t>(pairs_));
-  out_.resize(static_cast<std::size_t>(pairs_));
+  all_.resize(static_cast<std::size_t>(stacked.rows()));
   signs_.resize(static_cast<std::size_t>(pairs_));
   z_.resize(static_cast<std::size_t>(pairs_));
-  cs_.resize(static_cast<std::size_t>(C.rows()));
   norm2_.resize(static_cast<std::size_t>(folds_));
+  inv_.resize(static_cast<std::size_t>(folds_));
 }
 
-void ContrastFlipTables::evaluate(const SignWords& signs, Eigen::MatrixXd& values) {
+void ContrastFlipTables::evaluate(const SignSpan& signs, Eigen::MatrixXd& values) {
   values.resize(3, signs.count);
   const Eigen::Index P = pairs_;
-  const auto n_clean = static_cast<Eigen::Index>(cs_.size());
-  Values gs(gs_.data(), P), out(out_.data(), P), sign(signs_.data(), P), z(z_.data(), P), cs(cs_.data(), n_clean);
+  const Eigen::Index n_clean = clean_rows_;
+  Values gs(all_.data(), P), out(all_.data() + P, P), cs(all_.data() + 2 * P, n_clean), sign(signs_.data(), P), z(z_.data(), P);
   for (Eigen::Index b = 0; b < signs.count; ++b) {
-    const std::uint64_t* words = signs.words.data() + b * signs.per_flip;
+    const std::uint64_t* words = signs.flip(b);
     const std::uint64_t word = words[0];  // N <= 64
-    gram_.multiply(words, gs_.data());      // G s
-    outside_.multiply(words, out_.data());  // (G s_{-f})_k, k in fold f
+    sums_.multiply(words, all_.data());  // G s, (G s_{-f})_k for k in fold f, and C s, in one pass
     for (Eigen::Index i = 0; i < P; ++i) sign[i] = sign_of_bit((word >> order_[static_cast<std::size_t>(i)]) & 1u);
     gs *= sign;  // s_k (G s)_k
     z = sign * out;  // s_k (G s_{-f})_k
@@ -123,7 +122,8 @@ void ContrastFlipTables::evaluate(const SignWords& signs, Eigen::MatrixXd& value
         norm2_[static_cast<std::size_t>(f)] = q - own - outer;
       }
       const Eigen::Map<Eigen::ArrayXd> norm2(norm2_.data(), folds_);
-      const Eigen::ArrayXd inv = (norm2 > zero_norm_).select(norm2.sqrt().inverse(), 0.0);
+      Values inv(inv_.data(), folds_);  // held: an ArrayXd here was an allocation per flip
+      inv = (norm2 > zero_norm_).select(norm2.sqrt().inverse(), 0.0);
       for (Eigen::Index f = 0; f < folds_; ++f) {
         const Eigen::Index begin = fold_begin_[static_cast<std::size_t>(f)], end = fold_begin_[static_cast<std::size_t>(f + 1)];
         for (Eigen::Index k = begin; k < end; ++k) z[k] *= inv[f];
@@ -131,8 +131,7 @@ void ContrastFlipTables::evaluate(const SignWords& signs, Eigen::MatrixXd& value
       const double mean = z.mean();
       effect = capped_ratio(mean, sample_sd(z, mean));
     }
-    clean_.multiply(words, cs_.data());  // C s
-    for (const Link& link : links_)      // + (1 - s_k) / 2 (G s)_k
+    for (const Link& link : links_)  // C s + (1 - s_k) / 2 (G s)_k
       cs[link.clean] += static_cast<double>((word >> link.pair) & 1u) * sign[link.position] * gs[link.position];
     values(0, b) = trace_ > 0 ? q / (static_cast<double>(P) * trace_) : 0.0;
     values(1, b) = effect;
@@ -140,15 +139,80 @@ void ContrastFlipTables::evaluate(const SignWords& signs, Eigen::MatrixXd& value
   }
 }
 
-void LinearFlipTable::evaluate(const SignWords& signs, Eigen::MatrixXd& values) const {
-  values.resize(1, signs.count);
-  for (Eigen::Index b = 0; b < signs.count; ++b) table_.multiply(signs.words.data() + b * signs.per_flip, &values(0, b));
+ContrastFlipProducts::ContrastFlipProducts(const Eigen::MatrixXd& G, const Eigen::MatrixXd& C, const std::vector<int>& clean_pair)
+    : pairs_(G.rows()), folds_(std::min<Eigen::Index>(kContrastFolds, G.rows())), clean_(C.rows()), trace_(G.trace()) {
+  zero_norm_ = 8.0 * static_cast<double>(pairs_) * std::numeric_limits<double>::epsilon() * trace_;
+  std::vector<Eigen::Index> position(static_cast<std::size_t>(pairs_));
+  for (Eigen::Index f = 0; f < folds_; ++f) {
+    fold_begin_.push_back(static_cast<Eigen::Index>(order_.size()));
+    for (Eigen::Index k = f; k < pairs_; k += folds_) {
+      position[static_cast<std::size_t>(k)] = static_cast<Eigen::Index>(order_.size());
+      order_.push_back(k);
+    }
+  }
+  fold_begin_.push_back(pairs_);
+  stacked_.resize(pairs_ + clean_, pairs_);
+  for (Eigen::Index j = 0; j < pairs_; ++j) {
+    const Eigen::Index k = order_[static_cast<std::size_t>(j)];
+    for (Eigen::Index i = 0; i < pairs_; ++i) stacked_(i, j) = G(order_[static_cast<std::size_t>(i)], k);
+    stacked_.col(j).tail(clean_) = C.col(k);
+  }
+  for (std::size_t i = 0; i < clean_pair.size(); ++i)
+    if (clean_pair[i] >= 0) links_.push_back({static_cast<Eigen::Index>(i), position[static_cast<std::size_t>(clean_pair[i])]});
 }
 
-Eigen::MatrixXd sign_matrix(const SignWords& signs, Eigen::Index n) {
+void ContrastFlipProducts::evaluate(const SignSpan& signs, Eigen::MatrixXd& values) {
+  const Eigen::Index P = pairs_, B = signs.count;
+  values.resize(3, B);
+  signs_.resize(P, B);
+  for (Eigen::Index b = 0; b < B; ++b) {
+    const std::uint64_t* words = signs.flip(b);
+    double* column = signs_.col(b).data();
+    for (Eigen::Index i = 0; i < P; ++i) {
+      const auto k = static_cast<std::uint64_t>(order_[static_cast<std::size_t>(i)]);
+      column[i] = sign_of_bit((words[k / 64] >> (k % 64)) & 1u);
+    }
+  }
+  products_.resize(P + clean_, B);
+  products_.noalias() = stacked_ * signs_;
+  const auto GS = products_.topRows(P);
+  const Eigen::RowVectorXd q = (signs_.array() * GS.array()).colwise().sum();  // s'Gs
+  z_.resize(P, B);
+  for (Eigen::Index f = 0; f < folds_; ++f) {
+    const Eigen::Index begin = fold_begin_[static_cast<std::size_t>(f)], n = fold_begin_[static_cast<std::size_t>(f + 1)] - begin;
+    const auto Sf = signs_.middleRows(begin, n);
+    const auto GSf = GS.middleRows(begin, n);
+    own_.resize(n, B);
+    own_.noalias() = stacked_.block(begin, begin, n, n) * Sf;  // the fold's own part of G s
+    // |sum_{j not in f} s_j d_j|^2 = s'Gs - 2 s_f'(Gs)_f + s_f' G_ff s_f
+    const Eigen::ArrayXXd outside = Sf.array() * (GSf - own_).array();  // s_k (G s_{-f})_k
+    const Eigen::ArrayXd norm2 = q.transpose().array() - (Sf.array() * GSf.array()).colwise().sum().transpose() -
+                                 outside.colwise().sum().transpose();
+    const Eigen::ArrayXd inv = (norm2 > zero_norm_).select(norm2.sqrt().inverse(), 0.0);
+    z_.middleRows(begin, n) = (outside.rowwise() * inv.transpose()).matrix();
+  }
+  // Clean sample i of pair k gains (1 - s_k) / 2 (G s)_k along sum_j s_j d_j.
+  auto CS = products_.bottomRows(clean_);
+  for (const Link& link : links_)
+    CS.row(link.clean).array() += 0.5 * (1.0 - signs_.row(link.position).array()) * GS.row(link.position).array();
+  for (Eigen::Index b = 0; b < B; ++b) {
+    const double mean = z_.col(b).mean();
+    values(0, b) = trace_ > 0 ? q[b] / (static_cast<double>(P) * trace_) : 0.0;
+    values(1, b) = capped_ratio(mean, sample_sd(z_.col(b).array(), mean));
+    const auto cs = CS.col(b).array();
+    values(2, b) = capped_ratio(q[b] / static_cast<double>(P), clean_ >= 2 ? sample_sd(cs, cs.mean()) : 0.0);
+  }
+}
+
+void LinearFlipTable::evaluate(const SignSpan& signs, Eigen::MatrixXd& values) const {
+  values.resize(1, signs.count);
+  for (Eigen::Index b = 0; b < signs.count; ++b) table_.multiply(signs.flip(b), &values(0, b));
+}
+
+Eigen::MatrixXd sign_matrix(const SignSpan& signs, Eigen::Index n) {
   Eigen::MatrixXd S(n, signs.count);
   for (Eigen::Index b = 0; b < signs.count; ++b)
-    for (Eigen::Index k = 0; k < n; ++k) S(k, b) = flipped(signs.words.data() + b * signs.per_flip, k) ? -1.0 : 1.0;
+    for (Eigen::Index k = 0; k < n; ++k) S(k, b) = flipped(signs.flip(b), k) ? -1.0 : 1.0;
   return S;
 }
 
