@@ -4,6 +4,9 @@
 #include <bit>
 #include <cmath>
 #include <limits>
+#if defined(__AVX__)
+#include <immintrin.h>
+#endif
 
 #include "wamsep/paired_contrast.hpp"
 
@@ -92,50 +95,152 @@ ContrastFlipTables::ContrastFlipTables(const Eigen::MatrixXd& G, const Eigen::Ma
   for (std::size_t i = 0; i < clean_pair.size(); ++i)
     if (clean_pair[i] >= 0)
       links_.push_back({static_cast<Eigen::Index>(i), clean_pair[i], position[static_cast<std::size_t>(clean_pair[i])]});
-  all_.resize(static_cast<std::size_t>(stacked.rows()));
-  signs_.resize(static_cast<std::size_t>(pairs_));
+  stride_ = (stacked.rows() + 3) / 4 * 4;
+  all_.assign(static_cast<std::size_t>(kLanes * stride_), 0.0);
+  lanes_.resize(static_cast<std::size_t>(stride_));
+  sign_.resize(static_cast<std::size_t>(pairs_));
+  gs_.resize(static_cast<std::size_t>(pairs_));
   z_.resize(static_cast<std::size_t>(pairs_));
-  norm2_.resize(static_cast<std::size_t>(folds_));
-  inv_.resize(static_cast<std::size_t>(folds_));
+  cs_.resize(static_cast<std::size_t>(clean_rows_));
 }
+
+namespace {
+
+// Lane l of pattern p: bit l of p (0 or 1), and the sign it gives (+1 or -1).
+template <bool sign>
+std::array<ContrastFlipTables::Lanes, 16> lanes_of_patterns() {
+  std::array<ContrastFlipTables::Lanes, 16> out;
+  for (std::size_t p = 0; p < 16; ++p)
+    for (Eigen::Index l = 0; l < ContrastFlipTables::kLanes; ++l) {
+      const double bit = static_cast<double>((p >> l) & 1u);
+      out[p][l] = sign ? 1.0 - 2.0 * bit : bit;
+    }
+  return out;
+}
+alignas(32) const std::array<ContrastFlipTables::Lanes, 16> kBitLanes = lanes_of_patterns<false>();
+alignas(32) const std::array<ContrastFlipTables::Lanes, 16> kSignLanes = lanes_of_patterns<true>();
+
+// lanes[r][l] = values[l * stride + r] for r < rows (rows and stride multiples of 4): four flips'
+// vectors made one vector of lanes per row, by 4 x 4 transposes in registers.
+void transpose_lanes(const double* values, Eigen::Index stride, Eigen::Index rows, ContrastFlipTables::Lanes* lanes) {
+#if defined(__AVX__)
+  for (Eigen::Index r = 0; r < rows; r += 4) {
+    const __m256d a0 = _mm256_loadu_pd(values + r), a1 = _mm256_loadu_pd(values + stride + r);
+    const __m256d a2 = _mm256_loadu_pd(values + 2 * stride + r), a3 = _mm256_loadu_pd(values + 3 * stride + r);
+    const __m256d low01 = _mm256_unpacklo_pd(a0, a1), high01 = _mm256_unpackhi_pd(a0, a1);  // rows 0, 2 / 1, 3
+    const __m256d low23 = _mm256_unpacklo_pd(a2, a3), high23 = _mm256_unpackhi_pd(a2, a3);
+    _mm256_storeu_pd(lanes[r].data(), _mm256_permute2f128_pd(low01, low23, 0x20));
+    _mm256_storeu_pd(lanes[r + 1].data(), _mm256_permute2f128_pd(high01, high23, 0x20));
+    _mm256_storeu_pd(lanes[r + 2].data(), _mm256_permute2f128_pd(low01, low23, 0x31));
+    _mm256_storeu_pd(lanes[r + 3].data(), _mm256_permute2f128_pd(high01, high23, 0x31));
+  }
+#else
+  for (Eigen::Index r = 0; r < rows; ++r)
+    for (Eigen::Index l = 0; l < ContrastFlipTables::kLanes; ++l) lanes[r][l] = values[l * stride + r];
+#endif
+}
+
+// Sums over n rows of lanes, with two accumulators (the chain of one is the loop's bound).
+ContrastFlipTables::Lanes sum(const ContrastFlipTables::Lanes* values, Eigen::Index n) {
+  ContrastFlipTables::Lanes even = ContrastFlipTables::Lanes::Zero(), odd = ContrastFlipTables::Lanes::Zero();
+  Eigen::Index i = 0;
+  for (; i + 2 <= n; i += 2) even += values[i], odd += values[i + 1];
+  if (i < n) even += values[i];
+  return even + odd;
+}
+ContrastFlipTables::Lanes sum_of_squares(const ContrastFlipTables::Lanes* values, Eigen::Index n, const ContrastFlipTables::Lanes& mean) {
+  ContrastFlipTables::Lanes even = ContrastFlipTables::Lanes::Zero(), odd = ContrastFlipTables::Lanes::Zero();
+  Eigen::Index i = 0;
+  for (; i + 2 <= n; i += 2) even += (values[i] - mean).square(), odd += (values[i + 1] - mean).square();
+  if (i < n) even += (values[i] - mean).square();
+  return even + odd;
+}
+
+// 1 / sqrt(norm2) where norm2 > zero, else 0, lane by lane.
+ContrastFlipTables::Lanes inverse_norm(const ContrastFlipTables::Lanes& norm2, double zero) {
+  const ContrastFlipTables::Lanes inverse = norm2.sqrt().inverse();
+#if defined(__AVX__)
+  ContrastFlipTables::Lanes out;
+  const __m256d positive = _mm256_cmp_pd(_mm256_loadu_pd(norm2.data()), _mm256_set1_pd(zero), _CMP_GT_OQ);
+  _mm256_storeu_pd(out.data(), _mm256_and_pd(positive, _mm256_loadu_pd(inverse.data())));
+  return out;
+#else
+  return (norm2 > zero).select(inverse, 0.0);
+#endif
+}
+
+}  // namespace
 
 void ContrastFlipTables::evaluate(const SignSpan& signs, Eigen::MatrixXd& values) {
   values.resize(3, signs.count);
-  const Eigen::Index P = pairs_;
-  const Eigen::Index n_clean = clean_rows_;
-  Values gs(all_.data(), P), out(all_.data() + P, P), cs(all_.data() + 2 * P, n_clean), sign(signs_.data(), P), z(z_.data(), P);
-  for (Eigen::Index b = 0; b < signs.count; ++b) {
-    const std::uint64_t* words = signs.flip(b);
-    const std::uint64_t word = words[0];  // N <= 64
-    sums_.multiply(words, all_.data());  // G s, (G s_{-f})_k for k in fold f, and C s, in one pass
-    for (Eigen::Index i = 0; i < P; ++i) sign[i] = sign_of_bit((word >> order_[static_cast<std::size_t>(i)]) & 1u);
-    gs *= sign;  // s_k (G s)_k
-    z = sign * out;  // s_k (G s_{-f})_k
-    const double q = gs.sum();  // s'Gs
-    double effect = 0;
-    if (P >= 2) {
-      for (Eigen::Index f = 0; f < folds_; ++f) {
-        const Eigen::Index begin = fold_begin_[static_cast<std::size_t>(f)], end = fold_begin_[static_cast<std::size_t>(f + 1)];
-        double own = 0, outer = 0;  // s_f'(G s)_f and s_f'(G s_{-f})_f
-        for (Eigen::Index k = begin; k < end; ++k) own += gs[k], outer += z[k];
-        // |sum_{j not in f} s_j d_j|^2 = s'Gs - 2 s_f'(Gs)_f + s_f' G_ff s_f, s_f' G_ff s_f = own - outer
-        norm2_[static_cast<std::size_t>(f)] = q - own - outer;
-      }
-      const Eigen::Map<Eigen::ArrayXd> norm2(norm2_.data(), folds_);
-      Values inv(inv_.data(), folds_);  // held: an ArrayXd here was an allocation per flip
-      inv = (norm2 > zero_norm_).select(norm2.sqrt().inverse(), 0.0);
-      for (Eigen::Index f = 0; f < folds_; ++f) {
-        const Eigen::Index begin = fold_begin_[static_cast<std::size_t>(f)], end = fold_begin_[static_cast<std::size_t>(f + 1)];
-        for (Eigen::Index k = begin; k < end; ++k) z[k] *= inv[f];
-      }
-      const double mean = z.mean();
-      effect = capped_ratio(mean, sample_sd(z, mean));
+  const Eigen::Index P = pairs_, n_clean = clean_rows_, R = stride_;
+  const double pairs = static_cast<double>(P);
+  // kLanes flips at a time, one a vector lane: every step below is a vertical operation on the
+  // lanes (no horizontal reductions, no scalar stores read back as vectors). The sums run in
+  // position order, so a value differs from flipped_statistics' by the rounding of the order only.
+  for (Eigen::Index first = 0; first < signs.count; first += kLanes) {
+    const Eigen::Index used = std::min<Eigen::Index>(kLanes, signs.count - first);
+    std::array<std::uint64_t, kLanes> word{};
+    static_assert(kLanes == 4);  // the pattern tables below
+    for (Eigen::Index l = 0; l < kLanes; ++l) {
+      const std::uint64_t* words = signs.flip(first + std::min(l, used - 1));  // a short group repeats its last flip
+      word[static_cast<std::size_t>(l)] = words[0];                              // N <= 64
+      sums_.multiply(words, all_.data() + l * R);  // G s, (G s_{-f})_k for k in fold f, and C s, in one pass
     }
-    for (const Link& link : links_)  // C s + (1 - s_k) / 2 (G s)_k
-      cs[link.clean] += static_cast<double>((word >> link.pair) & 1u) * sign[link.position] * gs[link.position];
-    values(0, b) = trace_ > 0 ? q / (static_cast<double>(P) * trace_) : 0.0;
-    values(1, b) = effect;
-    values(2, b) = capped_ratio(q / static_cast<double>(P), n_clean >= 2 ? sample_sd(cs, cs.mean()) : 0.0);
+    transpose_lanes(all_.data(), R, R, lanes_.data());
+    auto lanes = [&](Eigen::Index row) -> const Lanes& { return lanes_[static_cast<std::size_t>(row)]; };
+    // Bit k of the kLanes words as a pattern (lane l: bit l), which picks its lanes from a table
+    // (lanes built element by element on the stack and read back as a vector stall the pipeline).
+    auto pattern = [&](Eigen::Index k) {
+      std::size_t out = 0;
+      for (std::size_t l = 0; l < kLanes; ++l) out |= static_cast<std::size_t>((word[l] >> k) & 1u) << l;
+      return out;
+    };
+    auto bits = [&](Eigen::Index k) -> const Lanes& { return kBitLanes[pattern(k)]; };
+    Lanes q = Lanes::Zero();  // s'Gs
+    for (Eigen::Index i = 0; i < P; ++i) {
+      const Lanes& sign = kSignLanes[pattern(order_[static_cast<std::size_t>(i)])];
+      sign_[static_cast<std::size_t>(i)] = sign;
+      gs_[static_cast<std::size_t>(i)] = sign * lanes(i);     // s_k (G s)_k
+      z_[static_cast<std::size_t>(i)] = sign * lanes(P + i);  // s_k (G s_{-f})_k
+    }
+    q = sum(gs_.data(), P);
+    Lanes effect = Lanes::Zero();
+    if (P >= 2) {
+      Lanes mean = Lanes::Zero();
+      for (Eigen::Index f = 0; f < folds_; ++f) {
+        const Eigen::Index begin = fold_begin_[static_cast<std::size_t>(f)], end = fold_begin_[static_cast<std::size_t>(f + 1)];
+        Lanes own = Lanes::Zero(), outer = Lanes::Zero();  // s_f'(G s)_f and s_f'(G s_{-f})_f
+        for (Eigen::Index k = begin; k < end; ++k) own += gs_[static_cast<std::size_t>(k)], outer += z_[static_cast<std::size_t>(k)];
+        // |sum_{j not in f} s_j d_j|^2 = s'Gs - 2 s_f'(Gs)_f + s_f' G_ff s_f, s_f' G_ff s_f = own - outer
+        const Lanes norm2 = q - own - outer;
+        const Lanes inv = inverse_norm(norm2, zero_norm_);
+        for (Eigen::Index k = begin; k < end; ++k) mean += (z_[static_cast<std::size_t>(k)] *= inv);
+      }
+      mean /= pairs;
+      Lanes squares = Lanes::Zero();
+      squares = sum_of_squares(z_.data(), P, mean);
+      const Lanes sd = (squares / (pairs - 1)).sqrt();
+      for (Eigen::Index l = 0; l < kLanes; ++l) effect[l] = capped_ratio(mean[l], sd[l]);
+    }
+    Lanes sd_clean = Lanes::Zero();
+    if (n_clean >= 2) {
+      Lanes mean = Lanes::Zero();
+      for (Eigen::Index i = 0; i < n_clean; ++i) cs_[static_cast<std::size_t>(i)] = lanes(2 * P + i);  // C s
+      for (const Link& link : links_)  // + (1 - s_k) / 2 (G s)_k
+        cs_[static_cast<std::size_t>(link.clean)] +=
+            bits(link.pair) * sign_[static_cast<std::size_t>(link.position)] * gs_[static_cast<std::size_t>(link.position)];
+      mean = sum(cs_.data(), n_clean);
+      mean /= static_cast<double>(n_clean);
+      Lanes squares = Lanes::Zero();
+      squares = sum_of_squares(cs_.data(), n_clean, mean);
+      sd_clean = (squares / static_cast<double>(n_clean - 1)).sqrt();
+    }
+    for (Eigen::Index l = 0; l < used; ++l) {
+      values(0, first + l) = trace_ > 0 ? q[l] / (pairs * trace_) : 0.0;
+      values(1, first + l) = effect[l];
+      values(2, first + l) = capped_ratio(q[l] / pairs, sd_clean[l]);
+    }
   }
 }
 

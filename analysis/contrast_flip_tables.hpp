@@ -7,10 +7,12 @@
 // The pairs are held fold by fold (fold f = pairs f, f + F, ...), so each fold is one block; G s,
 // the folds' held-out parts and C s come from one table of 2 N + clean rows (one pass a flip).
 //
+// ContrastFlipTables evaluates 4 flips at a time, one a vector lane (AVX where the build has it).
 // Each flipped value equals flipped_statistics' up to the order of the sums (a few ulps): the flips
 // are only compared with the observed statistic, within kContrastTieTolerance (1e-9 relative), so
 // the counts, and every p-value, are the same; the observed statistics are computed as before.
 #include <Eigen/Core>
+#include <Eigen/StdVector>
 #include <cstdint>
 #include <vector>
 
@@ -55,6 +57,8 @@ class ContrastFlipTables {
   ContrastFlipTables(const Eigen::MatrixXd& G, const Eigen::MatrixXd& C, const std::vector<int>& clean_pair);
   // values: 3 x signs.count.
   void evaluate(const SignSpan& signs, Eigen::MatrixXd& values);
+  static constexpr Eigen::Index kLanes = 4;  // flips evaluated together, one a vector lane
+  using Lanes = Eigen::Array<double, kLanes, 1>;
 
  private:
   Eigen::Index pairs_ = 0, folds_ = 0;
@@ -67,7 +71,11 @@ class ContrastFlipTables {
   Eigen::Index clean_rows_ = 0;
   // One table, rows by position: G, G without each fold's own block; then C (one pass a flip)
   SubsetSumTable sums_;
-  std::vector<double> all_, signs_, z_, norm2_, inv_;  // all_: G s, (G s_{-f}), C s
+  using LaneValues = std::vector<Lanes, Eigen::aligned_allocator<Lanes>>;
+  Eigen::Index stride_ = 0;   // the table's rows, rounded up to a multiple of 4
+  std::vector<double> all_;  // flip l's G s, (G s_{-f}), C s at [l * stride_, l * stride_ + rows)
+  LaneValues lanes_;         // the same by row, one lane a flip
+  LaneValues sign_, gs_, z_, cs_;  // by position (sign_, gs_, z_) and by clean sample (cs_)
 };
 
 // The same statistics for N > ContrastFlipTables::kMaxPairs, by matrix products: G (rows and

@@ -281,10 +281,15 @@ TEST_CASE("contrast flip tables: every flipped statistic equals flipped_statisti
     signs.count = 40;
     analysis::RandomStream stream(3, static_cast<std::uint64_t>(n), 0);
     for (Eigen::Index b = 0; b < signs.count; ++b) signs.words.push_back(b == 0 ? 0 : b == 1 ? ~std::uint64_t{0} : stream.next());
-    Eigen::MatrixXd values;
+    Eigen::MatrixXd values, part;
     tables.evaluate(signs, values);
     const auto want = analysis::flipped_statistics(G, C, clean_pair, analysis::sign_matrix(signs, n));
     REQUIRE(values.cols() == signs.count);
+    // The flips are evaluated 4 at a time, one a vector lane: a flip's values do not depend on the
+    // flips beside it (flips 1..7: groups of 4 and 3, shifted by one against the whole batch's).
+    tables.evaluate(signs.span(1, 7), part);
+    REQUIRE(part.cols() == 7);
+    for (Eigen::Index b = 0; b < 7; ++b) CHECK((part.col(b).array() == values.col(b + 1).array()).all());
     for (Eigen::Index b = 0; b < signs.count; ++b) {
       const auto& w = want[static_cast<std::size_t>(b)];
       CHECK_THAT(values(0, b), WithinAbs(w.consistency, 1e-12 * std::max(1.0, std::abs(w.consistency))));
