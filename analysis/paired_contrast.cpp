@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fmt/format.h>
 #include <limits>
+#include <span>
 #include <stdexcept>
 #include <functional>
 
@@ -98,7 +99,7 @@ void random_signs(Eigen::Index n, Eigen::Index count, std::uint64_t seed, std::u
 template <class Evaluate>
 FlipTest flip_test_words(Eigen::Index n, bool even, const std::vector<double>& observed, Evaluate&& evaluate, std::uint64_t seed,
                          std::uint64_t key, std::uint64_t stream_base, int max_flips, const std::vector<double>& bounds,
-                         bool chunked = true) {
+                         std::span<const int> chunks = kFlipChunks) {
   if (max_flips < 1) throw std::invalid_argument(fmt::format("flip_test: max_flips {} < 1", max_flips));
   const std::size_t K = observed.size();
   std::vector<std::int64_t> reached(K, 0), stopped_at(K, 0);  // stopped_at 0: not stopped
@@ -138,7 +139,7 @@ FlipTest flip_test_words(Eigen::Index n, bool even, const std::vector<double>& o
     Eigen::Index done = 0;
     for (std::size_t c = 0; done < count_here && !all_stopped(); ++c) {
       const Eigen::Index size =
-          std::min<Eigen::Index>(chunked && c < kFlipChunks.size() ? kFlipChunks[c] : kFlipBatch, count_here - done);
+          std::min<Eigen::Index>(c < chunks.size() ? chunks[c] : kFlipBatch, count_here - done);
       evaluate(signs.span(done, size), values);
       count(values, drawn + done, true);
       done += size;
@@ -168,7 +169,7 @@ FlipTest flip_test(Eigen::Index n, bool even, const std::vector<double>& observe
                    std::uint64_t stream_base, int max_flips, const std::vector<double>& bounds, bool chunked) {
   return flip_test_words(
       n, even, observed, [&](const SignSpan& signs, Eigen::MatrixXd& values) { values = evaluate(sign_matrix(signs, n)); }, seed, key,
-      stream_base, max_flips, bounds, chunked);
+      stream_base, max_flips, bounds, chunked ? std::span<const int>(kFlipChunks) : std::span<const int>());
 }
 
 std::vector<ContrastStatistics> flipped_statistics(const Eigen::MatrixXd& G, const Eigen::MatrixXd& C,
@@ -275,7 +276,7 @@ PairedContrast paired_contrast(const std::vector<const float*>& contrasts, const
     ContrastFlipProducts products(G, C, clean_pair);
     test = flip_test_words(
         P, true, observed_values, [&](const SignSpan& signs, Eigen::MatrixXd& values) { products.evaluate(signs, values); }, seed,
-        key, kContrastStreamBase, max_flips, bounds);
+        key, kContrastStreamBase, max_flips, bounds, kProductFlipChunks);
   }
   result.scheme = test.scheme;
   result.flips = test.flips;

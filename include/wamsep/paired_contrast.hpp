@@ -42,6 +42,9 @@ inline constexpr int kFlipBatch = 256;
 // the last), and the batch ends at the first chunk after which every statistic has stopped: the
 // counts, p-values and flips are those of whole batches, the flips past the stopping point unpaid.
 inline constexpr std::array<int, 4> kFlipChunks{16, 32, 64, 144};
+// Above 64 pairs each chunk is a matrix product whose packing of [G; C] costs about as much as 10
+// flips (at N = 1000), so the chunks are fewer and larger there.
+inline constexpr std::array<int, 2> kProductFlipChunks{64, 192};
 inline constexpr std::uint64_t kContrastStreamBase = std::uint64_t{1} << 63;
 // A flipped statistic counts as reaching the observed one within this relative tolerance (the
 // identity flip reproduces it exactly; others equal to it up to rounding are ties).
