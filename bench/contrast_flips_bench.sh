@@ -22,7 +22,7 @@ trap 'rm -rf "$work"' EXIT
 for side in ref new; do
   tree=$REF
   [ "$side" = new ] && tree=$NEW
-  ${CXX:-g++} -std=c++20 -O2 -DNDEBUG -march=native -I"$tree" -I"$tree/include" -I/usr/include/eigen3 \
+  ${CXX:-g++} -std=c++20 -O2 -DNDEBUG -march=native -DEIGEN_MAX_ALIGN_BYTES=64 -I"$tree" -I"$tree/include" -I/usr/include/eigen3 \
     "$ROOT/bench/contrast_flips_bench.cpp" "$tree/analysis/paired_contrast.cpp" "$tree/analysis/contrast_flip_tables.cpp" \
     -lfmt -o "$work/$side"
 done
