@@ -31,6 +31,22 @@ double sign_of_bit(std::uint64_t bit) { return std::bit_cast<double>(std::uint64
 
 bool flipped(const std::uint64_t* words, Eigen::Index k) { return ((words[k / 64] >> (k % 64)) & 1u) != 0; }
 
+// Pairs fold by fold (fold f = pairs f, f + F, ...): order[i] is the pair at position i, begin[f]
+// fold f's first position (begin[F] = N); returns each pair's position.
+std::vector<Eigen::Index> fold_order(Eigen::Index pairs, Eigen::Index folds, std::vector<Eigen::Index>& order,
+                                     std::vector<Eigen::Index>& begin) {
+  std::vector<Eigen::Index> position(static_cast<std::size_t>(pairs));
+  for (Eigen::Index f = 0; f < folds; ++f) {
+    begin.push_back(static_cast<Eigen::Index>(order.size()));
+    for (Eigen::Index k = f; k < pairs; k += folds) {
+      position[static_cast<std::size_t>(k)] = static_cast<Eigen::Index>(order.size());
+      order.push_back(k);
+    }
+  }
+  begin.push_back(pairs);
+  return position;
+}
+
 }  // namespace
 
 double capped_ratio(double numerator, double sd) {
@@ -73,15 +89,7 @@ void SubsetSumTable::multiply(const std::uint64_t* words, double* out) const {
 ContrastFlipTables::ContrastFlipTables(const Eigen::MatrixXd& G, const Eigen::MatrixXd& C, const std::vector<int>& clean_pair)
     : pairs_(G.rows()), folds_(std::min<Eigen::Index>(kContrastFolds, G.rows())), trace_(G.trace()) {
   zero_norm_ = 8.0 * static_cast<double>(pairs_) * std::numeric_limits<double>::epsilon() * trace_;
-  std::vector<Eigen::Index> position(static_cast<std::size_t>(pairs_));
-  for (Eigen::Index f = 0; f < folds_; ++f) {
-    fold_begin_.push_back(static_cast<Eigen::Index>(order_.size()));
-    for (Eigen::Index k = f; k < pairs_; k += folds_) {
-      position[static_cast<std::size_t>(k)] = static_cast<Eigen::Index>(order_.size());
-      order_.push_back(k);
-    }
-  }
-  fold_begin_.push_back(pairs_);
+  const std::vector<Eigen::Index> position = fold_order(pairs_, folds_, order_, fold_begin_);
   // Rows [0, N): G by position; [N, 2N): G without each fold's own block; [2N, 2N + clean): C.
   clean_rows_ = C.rows();
   Eigen::MatrixXd stacked(2 * pairs_ + clean_rows_, pairs_);
@@ -247,15 +255,7 @@ void ContrastFlipTables::evaluate(const SignSpan& signs, Eigen::MatrixXd& values
 ContrastFlipProducts::ContrastFlipProducts(const Eigen::MatrixXd& G, const Eigen::MatrixXd& C, const std::vector<int>& clean_pair)
     : pairs_(G.rows()), folds_(std::min<Eigen::Index>(kContrastFolds, G.rows())), clean_(C.rows()), trace_(G.trace()) {
   zero_norm_ = 8.0 * static_cast<double>(pairs_) * std::numeric_limits<double>::epsilon() * trace_;
-  std::vector<Eigen::Index> position(static_cast<std::size_t>(pairs_));
-  for (Eigen::Index f = 0; f < folds_; ++f) {
-    fold_begin_.push_back(static_cast<Eigen::Index>(order_.size()));
-    for (Eigen::Index k = f; k < pairs_; k += folds_) {
-      position[static_cast<std::size_t>(k)] = static_cast<Eigen::Index>(order_.size());
-      order_.push_back(k);
-    }
-  }
-  fold_begin_.push_back(pairs_);
+  const std::vector<Eigen::Index> position = fold_order(pairs_, folds_, order_, fold_begin_);
   stacked_.resize(pairs_ + clean_, pairs_);
   for (Eigen::Index j = 0; j < pairs_; ++j) {
     const Eigen::Index k = order_[static_cast<std::size_t>(j)];
