@@ -123,7 +123,8 @@ void dot_tile(const T* const (&a)[kTile], const T* const (&b)[kTile], const doub
     }
 }
 
-// Rows as pointers to kTile-row tiles; missing rows repeat the last one (their results are dropped).
+// The lower triangle of the Gram matrix of the n rows rows(i) (float or double), kTile x kTile
+// outputs a tile; a tile past the last row repeats it (those results are dropped).
 template <class Rows>
 void gram_lower_tiles(const Rows& rows, Eigen::Index n, Eigen::Index cols, const double* mean, double* g, Eigen::Index ldg) {
   constexpr int kTile = kGramTile;
