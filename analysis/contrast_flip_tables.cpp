@@ -205,14 +205,13 @@ void ContrastFlipTables::evaluate(const SignSpan& signs, Eigen::MatrixXd& values
       return out;
     };
     auto bits = [&](Eigen::Index k) -> const Lanes& { return kBitLanes[pattern(k)]; };
-    Lanes q = Lanes::Zero();  // s'Gs
     for (Eigen::Index i = 0; i < P; ++i) {
       const Lanes& sign = kSignLanes[pattern(order_[static_cast<std::size_t>(i)])];
       sign_[static_cast<std::size_t>(i)] = sign;
       gs_[static_cast<std::size_t>(i)] = sign * lanes(i);     // s_k (G s)_k
       z_[static_cast<std::size_t>(i)] = sign * lanes(P + i);  // s_k (G s_{-f})_k
     }
-    q = sum(gs_.data(), P);
+    const Lanes q = sum(gs_.data(), P);  // s'Gs
     Lanes effect = Lanes::Zero();
     if (P >= 2) {
       Lanes mean = Lanes::Zero();
@@ -226,22 +225,18 @@ void ContrastFlipTables::evaluate(const SignSpan& signs, Eigen::MatrixXd& values
         for (Eigen::Index k = begin; k < end; ++k) mean += (z_[static_cast<std::size_t>(k)] *= inv);
       }
       mean /= pairs;
-      Lanes squares = Lanes::Zero();
-      squares = sum_of_squares(z_.data(), P, mean);
+      const Lanes squares = sum_of_squares(z_.data(), P, mean);
       const Lanes sd = (squares / (pairs - 1)).sqrt();
       for (Eigen::Index l = 0; l < kLanes; ++l) effect[l] = capped_ratio(mean[l], sd[l]);
     }
     Lanes sd_clean = Lanes::Zero();
     if (n_clean >= 2) {
-      Lanes mean = Lanes::Zero();
       for (Eigen::Index i = 0; i < n_clean; ++i) cs_[static_cast<std::size_t>(i)] = lanes(2 * P + i);  // C s
       for (const Link& link : links_)  // + (1 - s_k) / 2 (G s)_k
         cs_[static_cast<std::size_t>(link.clean)] +=
             bits(link.pair) * sign_[static_cast<std::size_t>(link.position)] * gs_[static_cast<std::size_t>(link.position)];
-      mean = sum(cs_.data(), n_clean);
-      mean /= static_cast<double>(n_clean);
-      Lanes squares = Lanes::Zero();
-      squares = sum_of_squares(cs_.data(), n_clean, mean);
+      const Lanes mean = sum(cs_.data(), n_clean) / static_cast<double>(n_clean);
+      const Lanes squares = sum_of_squares(cs_.data(), n_clean, mean);
       sd_clean = (squares / static_cast<double>(n_clean - 1)).sqrt();
     }
     for (Eigen::Index l = 0; l < used; ++l) {
@@ -274,8 +269,7 @@ void ContrastFlipProducts::evaluate(const SignSpan& signs, Eigen::MatrixXd& valu
     const std::uint64_t* words = signs.flip(b);
     double* column = signs_.col(b).data();
     for (Eigen::Index i = 0; i < P; ++i) {
-      const auto k = static_cast<std::uint64_t>(order_[static_cast<std::size_t>(i)]);
-      column[i] = sign_of_bit((words[k / 64] >> (k % 64)) & 1u);
+      column[i] = sign_of_bit(flipped(words, order_[static_cast<std::size_t>(i)]));
     }
   }
   products_.resize(P + clean_, B);
