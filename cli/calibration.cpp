@@ -89,14 +89,23 @@ void calibrate_predictors(const std::vector<analysis::Outcome>& outcomes, const 
   std::vector<double> r, rho, rmse, share, constant;
   std::vector<std::int64_t> measured_count, room_n, room_agree;
   std::vector<double> room_constant;
+  std::vector<std::string> fitted_rule;
+  std::vector<double> fitted_threshold;
+  std::vector<std::int64_t> fitted_agree, task_agree, task_folds, perturbation_agree, perturbation_folds;
   for (const auto& p : predictors) {
-    PredictorCalibration row{p.name, p.meaning};
-    std::vector<double> values, gains;
+    PredictorCalibration row;
+    row.name = p.name, row.meaning = p.meaning;
+    std::vector<double> values, gains, oriented;
+    std::vector<bool> case_measured;
+    std::vector<std::string> task_of, perturbation_of;
     for (std::size_t i = 0; i < outcomes.size(); ++i) {
       const auto& o = outcomes[i];
       const auto it = p.cases.find({o.model, o.perturbation, o.source_task, o.target_task});
       if (it == p.cases.end()) continue;
       values.push_back(it->second.value), gains.push_back(o.success_steered - o.success_unsteered);
+      oriented.push_back(p.higher_is_steerable ? it->second.value : -it->second.value);
+      case_measured.push_back(measured[i]);
+      task_of.push_back(o.model + "\n" + o.target_task), perturbation_of.push_back(o.model + "\n" + o.perturbation);
       const bool agrees = it->second.steerable == measured[i];
       row.agree += agrees;
       row.measured += measured[i];
@@ -117,6 +126,19 @@ void calibrate_predictors(const std::vector<analysis::Outcome>& outcomes, const 
     row.constant_agreement = constant_verdict_check(row.agree, row.measured, row.n, "", row.caveat);
     row.room_constant_agreement =
         constant_verdict_check(row.room_agree, row.room_measured, row.room_n, "with room to gain, ", row.caveat);
+    row.fitted = analysis::fit_threshold(oriented, case_measured);
+    row.task_held_out = analysis::held_out_agreement(oriented, case_measured, task_of);
+    row.perturbation_held_out = analysis::held_out_agreement(oriented, case_measured, perturbation_of);
+    const double threshold = p.higher_is_steerable ? row.fitted.threshold : -row.fitted.threshold;
+    fitted_rule.push_back(row.fitted.never ? "never steerable (no threshold agrees more often than the constant verdict)"
+                                           : fmt::format("steerable where the value {} {:.6g}", p.higher_is_steerable ? ">=" : "<=",
+                                                         threshold));
+    fitted_threshold.push_back(row.fitted.never ? 0.0 : threshold);
+    fitted_agree.push_back(static_cast<std::int64_t>(row.fitted.agree));
+    task_agree.push_back(static_cast<std::int64_t>(row.task_held_out.agree));
+    task_folds.push_back(static_cast<std::int64_t>(row.task_held_out.folds));
+    perturbation_agree.push_back(static_cast<std::int64_t>(row.perturbation_held_out.agree));
+    perturbation_folds.push_back(static_cast<std::int64_t>(row.perturbation_held_out.folds));
     name.push_back(row.name), meaning.push_back(row.meaning), caveat.push_back(row.caveat);
     n.push_back(static_cast<std::int64_t>(row.n)), agree.push_back(static_cast<std::int64_t>(row.agree));
     r.push_back(row.correlated ? row.report.pearson_r : 0.0), rho.push_back(row.correlated ? row.report.spearman_rho : 0.0);
@@ -143,6 +165,16 @@ void calibrate_predictors(const std::vector<analysis::Outcome>& outcomes, const 
         "that can be measured steerable", room_n);
   t.add("room_agree", "outcomes among those where the verdict matches the measured one", room_agree);
   t.add("room_constant_agreement", "the constant verdict's agreement on those outcomes (0 where there are none)", room_constant);
+  t.add("fitted_rule", "the threshold on the value that agrees most often with the outcomes (fit on all n; ties to the "
+        "constant verdict 'not steerable', then to the fewest steerable claims)", fitted_rule);
+  t.add("fitted_threshold", "that threshold (0 where the rule is 'never steerable')", fitted_threshold);
+  t.add("fitted_agree", "outcomes the fitted rule agrees with (in-sample: an optimistic count)", fitted_agree);
+  t.add("task_held_out_agree", "outcomes judged right by the rule fit on the other target tasks' outcomes (of n; 0 with "
+        "fewer than 2 tasks)", task_agree);
+  t.add("task_folds", "target tasks (one held-out fold each, per model)", task_folds);
+  t.add("perturbation_held_out_agree", "outcomes judged right by the rule fit on the other perturbations' outcomes (of n; "
+        "0 with fewer than 2 perturbations)", perturbation_agree);
+  t.add("perturbation_folds", "perturbations (one held-out fold each, per model)", perturbation_folds);
   t.add("caveat", "why chance could give the correlation, or why there is none; where the constant verdict agrees as "
         "often or more (on all outcomes, or with room to gain); else empty", caveat);
 }
@@ -161,6 +193,13 @@ void add_predictor_columns(const std::vector<analysis::Outcome>& outcomes, const
     points.add(p.name + "_value", "the " + p.name + " predictor's value (0 where its verdict is 'no value')", value);
     points.add(p.name + "_verdict", "the " + p.name + " predictor's verdict", verdict);
   }
+}
+
+// A held-out agreement as "agree/n (share %)", with the folds whose training outcomes supported no threshold.
+std::string held_out_text(const analysis::HeldOutAgreement& held_out) {
+  if (held_out.n == 0) return "-";
+  return fmt::format("{}/{} ({:.0f} %){}", held_out.agree, held_out.n, 100.0 * static_cast<double>(held_out.agree) / static_cast<double>(held_out.n),
+                     held_out.never_folds ? fmt::format(", {} of {} folds 'never'", held_out.never_folds, held_out.folds) : "");
 }
 
 }  // namespace
@@ -244,19 +283,21 @@ std::string calibration_text(const Calibration& calibration, bool markdown) {
 std::string predictor_calibration_text(const Calibration& calibration, bool markdown) {
   if (calibration.predictors.empty()) return "";
   TextTable table({"predictor", "n", "pearson r", "spearman rho", "LOO RMSE", "verdict agrees", "constant verdict",
-                   "with room: agrees", "constant", "meaning", "caveat"},
-                  {false, true, true, true, true, true, true, true, true, false, false});
+                   "with room: agrees", "constant", "fit on other tasks: agrees", "meaning", "caveat"},
+                  {false, true, true, true, true, true, true, true, true, true, false, false});
   for (const auto& p : calibration.predictors)
     table.add_row({p.name, std::to_string(p.n), p.correlated ? fmt::format("{:.3f}", p.report.pearson_r) : "-",
                    p.correlated ? fmt::format("{:.3f}", p.report.spearman_rho) : "-",
                    p.correlated ? fmt::format("{:.4f}", p.report.loo_rmse) : "-",
                    fmt::format("{}/{} ({:.0f} %)", p.agree, p.n, p.n ? 100.0 * static_cast<double>(p.agree) / static_cast<double>(p.n) : 0.0),
                    fmt::format("{:.0f} %", 100.0 * p.constant_agreement), fmt::format("{}/{}", p.room_agree, p.room_n),
-                   p.room_n ? fmt::format("{:.0f} %", 100.0 * p.room_constant_agreement) : "-", p.meaning,
+                   p.room_n ? fmt::format("{:.0f} %", 100.0 * p.room_constant_agreement) : "-", held_out_text(p.task_held_out), p.meaning,
                    p.caveat.empty() ? "-" : p.caveat});
   return fmt::format("every predictor on the same outcomes (a verdict agrees where steerable <=> gain >= {0} and, where the "
                      "outcomes give n_trials, the gain's 95 % interval lies above 0; 'with room': the outcomes where "
-                     "1 - success_unsteered >= {0}, the only ones that can be measured steerable):\n{1}",
+                     "1 - success_unsteered >= {0}, the only ones that can be measured steerable; 'fit on other tasks': each target "
+                     "task's outcomes judged by the threshold on the value that agrees most often on the other tasks' "
+                     "outcomes, the predictor's own threshold set aside):\n{1}",
                      calibration.gain_threshold, table.render(markdown));
 }
 

@@ -8,6 +8,7 @@
 #include <tuple>
 #include <vector>
 
+#include "analysis/threshold_fit.hpp"
 #include "wamsep/steerability.hpp"
 #include "io/output_set.hpp"
 #include "io/result_table.hpp"
@@ -30,6 +31,7 @@ struct CasePrediction {
 struct Predictor {
   std::string name, meaning;
   std::map<std::tuple<std::string, std::string, std::string, std::string>, CasePrediction> cases;
+  bool higher_is_steerable = true;  // the direction a threshold on the value is fit in (the hinge: lower)
 };
 // Steerable by the outcome: gain >= this (issue 29's "gain >= 0.2").
 inline constexpr double kDefaultGainThreshold = 0.2;
@@ -47,6 +49,11 @@ struct PredictorCalibration {
   double room_constant_agreement = 0;
   std::string caveat;                  // correlation_caveat, or why no correlation; and the constant's
   bool correlated = false;
+  // The threshold the outcomes support (analysis::fit_threshold, on the value oriented by
+  // higher_is_steerable), and its agreement on outcomes it was not fit on: each target task's (and
+  // each perturbation's) outcomes judged by the threshold fit on the others'.
+  analysis::ThresholdFit fitted;
+  analysis::HeldOutAgreement task_held_out, perturbation_held_out;
 };
 
 struct Calibration {
