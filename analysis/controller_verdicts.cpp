@@ -69,7 +69,8 @@ std::vector<ControllerVerdict> controller_verdicts(const io::DumpSet& dumps, con
     const auto& group = groups[run.sets[s].group];
     const auto& entry = dumps.entries()[run.sets[s].entries.front()];
     const auto& file = dumps.file_of(entry);
-    ControllerVerdict v{group.model, group.perturbation, entry.task};
+    ControllerVerdict v;
+    v.model = group.model, v.perturbation = group.perturbation, v.task = entry.task;
     std::vector<VerdictCell> cells;
     std::size_t cell = 0;
     for (int l : group.layer_positions)
@@ -244,6 +245,8 @@ io::ResultTable verdict_table(const std::vector<ControllerVerdict>& verdicts) {
   flag("actadd_activation_steerable", "the ActAdd (own) verdict from the activations alone, before a replay on the model joined it",
        [](const V& v) { return v.actadd_activation; });
   flag("actadd_reach_measured", "true where a replay of the own steer on the model was given", [](const V& v) { return v.actadd_reach_known; });
+  flag("actadd_no_action_error", "true where that replay found no action error (the perturbed inputs gave the clean actions): "
+       "the reach columns are 0 there, not measured", [](const V& v) { return v.actadd_reach_known && v.actadd_reach.no_action_error; });
   number("actadd_reach", "that replay's reach: the share of the action error the steer removes (0 where not measured)",
          [](const V& v) { return v.actadd_reach_known ? v.actadd_reach.reach : 0.0; });
   number("actadd_reach_low", "its interval's low end", [](const V& v) { return v.actadd_reach_known ? v.actadd_reach.reach_low : 0.0; });

@@ -13,6 +13,11 @@ void check_reach_options(const ReachOptions& o) {
 }
 
 ReachTest test_reach(const ReachMeasure& m, const ReachOptions& o) {
+  if (m.no_action_error)
+    return {false, fmt::format("replayed on the model ({} pairs, layer {}, gamma {:g}): the perturbed inputs gave the clean inputs' "
+                               "actions (action error 0: the perturbation changes the state, not what the model reads), so no steer "
+                               "has an error to remove and any it makes only adds one",
+                               m.pairs, m.layer, m.gamma)};
   const std::string measured =
       fmt::format("replayed on the model ({} pairs, layer {}, gamma {:g}): reach {:.3f} [{:.3f}, {:.3f}], clean change {:.3f} [{:.3f}, {:.3f}]",
                   m.pairs, m.layer, m.gamma, m.reach, m.reach_low, m.reach_high, m.clean_change, m.clean_change_low, m.clean_change_high);

@@ -21,6 +21,11 @@ struct ReachMeasure {
   std::int64_t pairs = 0;
   double reach = 0, reach_low = 0, reach_high = 0;
   double clean_change = 0, clean_change_low = 0, clean_change_high = 0;
+  // The mean action error per pair, where the table gives it. no_action_error: it is 0, the
+  // perturbed inputs gave the clean actions, and the six ratios above are 0 (not measured: no steer
+  // has an error to remove there, and whatever it moves only adds error).
+  bool action_error_known = false, no_action_error = false;
+  double action_error = 0;
 };
 
 struct ReachOptions {

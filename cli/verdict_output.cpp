@@ -76,6 +76,9 @@ io::Metadata VerdictCli::with_options(io::Metadata metadata) const {
 
 namespace {
 
+// The reach predictor's value where a replay found no action error: below a steer that removes none (0).
+constexpr double kNoActionErrorReach = -1;
+
 bool hinge_steerable(const std::vector<analysis::GroupPrediction>& hinge, const analysis::ControllerVerdict& v) {
   for (const auto& g : hinge)
     if (g.model == v.model && g.perturbation == v.perturbation && g.steerable &&
@@ -154,6 +157,7 @@ std::vector<Predictor> outcome_predictors(const std::vector<analysis::SteeringCa
   std::vector<Predictor> predictors;
   Predictor hinge{"hinge", fmt::format("the pooled hinge loss of source and target; steerable where <= {} (the paper's rule)", hinge_threshold),
                   {}};
+  hinge.higher_is_steerable = false;
   for (const auto& c : pairs)
     hinge.cases[{c.model, c.perturbation, c.source_task, c.target_task}] = {c.hinge_loss, c.hinge_loss <= hinge_threshold};
   predictors.push_back(std::move(hinge));
@@ -179,17 +183,20 @@ std::vector<Predictor> outcome_predictors(const std::vector<analysis::SteeringCa
   predictors.push_back(std::move(contrast));
   if (verdicts->reach.empty()) return predictors;
   Predictor reach{"reach",
-                  "the replayed steer's reach (--reach) where it was measured; steerable where the activation verdict holds and the "
-                  "replay passes --min-reach and --max-clean-change",
+                  fmt::format("the replayed steer's reach (--reach) where it was measured ({} where the replay found no action error: "
+                              "a steer there only adds error); steerable where the activation verdict holds and the replay passes "
+                              "--min-reach and --max-clean-change",
+                              kNoActionErrorReach),
                   {}};
+  const auto value = [](const analysis::ReachMeasure& m) { return m.no_action_error ? kNoActionErrorReach : m.reach; };
   for (const auto& v : verdicts->verdicts)
-    if (v.actadd_reach_known) reach.cases[{v.model, v.perturbation, v.task, v.task}] = {v.actadd_reach.reach, v.actadd};
+    if (v.actadd_reach_known) reach.cases[{v.model, v.perturbation, v.task, v.task}] = {value(v.actadd_reach), v.actadd};
   for (const auto& l : verdicts->links) {
     const auto* source = find(l.model, l.perturbation, l.source);
     const auto* m = analysis::find_reach(verdicts->reach, l.model, l.perturbation, l.source, l.target, l.layer);
     if (!source || !m || l.source == l.target) continue;
     const bool steer = source->actadd_activation && l.links && analysis::test_reach(*m, verdicts->reach_options).passes;
-    reach.cases[{l.model, l.perturbation, l.source, l.target}] = {m->reach, steer};
+    reach.cases[{l.model, l.perturbation, l.source, l.target}] = {value(*m), steer};
   }
   predictors.push_back(std::move(reach));
   return predictors;

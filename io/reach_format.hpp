@@ -21,6 +21,10 @@ inline constexpr const char* reach_high = "reach_high";
 inline constexpr const char* clean_change = "clean_change";
 inline constexpr const char* clean_change_low = "clean_change_low";
 inline constexpr const char* clean_change_high = "clean_change_high";
+// Optional (tables written before it have none): the mean action error per pair. 0: the perturbed
+// inputs gave the clean actions (the perturbation changed the state, not what the model reads), and
+// the six reach and clean change columns are empty (their ratios have no error to divide by).
+inline constexpr const char* action_error = "action_error";
 }  // namespace names
 
 }  // namespace wam::io::reach_format

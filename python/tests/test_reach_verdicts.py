@@ -3,8 +3,9 @@ wamsep.write_reach_table writes join the activation verdicts. On a dump made her
 consistent offset hidden in a large spread (both ActAdd-steerable from the activations): a replay that
 removes most of the action error and leaves clean actions alone keeps the verdict, one that removes little
 or moves clean actions far turns it to "not steerable" with the reason; a task without a replay keeps its
-activation-only verdict; --outcomes calibrates the reach predictor beside the others; a damaged file is a
-one-line error naming it."""
+activation-only verdict; a replay whose perturbed inputs gave the clean actions (no action error) turns it
+too; --outcomes calibrates the reach predictor beside the others and fits each predictor's threshold on the
+outcomes; a damaged file is a one-line error naming it."""
 import csv
 import unittest
 
@@ -77,6 +78,42 @@ class ReachVerdicts(unittest.TestCase):
         self.assertEqual(strict["good"]["actadd_verdict"], "not steerable")
         self.assertIn('"min_reach"', (WORK / "strict.json").read_text())
 
+    def test_a_replay_with_no_action_error_turns_the_verdict(self):
+        # The perturbed inputs give the clean actions (a perturbation of the state, not of what the model reads):
+        # there is nothing to remove, so the steer cannot help, whatever the activations' contrast says.
+        same = np.random.default_rng(1).standard_normal((12, 8))
+        none = wamsep.reach_from_actions(same, same, same + 0.3, same + 0.3, bootstrap=50, allow_no_error=True)
+        self.assertTrue(none.no_action_error)
+        self.assertIn("no action error", str(none))
+        with self.assertRaises(wamsep.NoActionError):
+            wamsep.reach_from_actions(same, same, same + 0.3, same + 0.3, bootstrap=50)
+        table = WORK / "reach_none.csv"
+        wamsep.write_reach_table(table, [wamsep.ReachRow("m", "camera", "good", "good", 1, [0.0], 1.0, none)])
+        with open(table) as f:
+            row = next(csv.DictReader(f))
+        self.assertEqual((row["action_error"], row["pairs"], row["reach"], row["clean_change_high"]), ("0.0", "12", "", ""))
+        after, _ = self.verdicts("none", "--reach", table)
+        self.assertEqual(after["good"]["actadd_verdict"], "not steerable")
+        self.assertIn("action error 0", after["good"]["actadd_reason"])
+        self.assertEqual(after["good"]["actadd_no_action_error"], "true")
+        self.assertEqual(after["weak"]["actadd_no_action_error"], "false")
+        # a ratio beside action_error 0 contradicts it: refused, naming the file and the column
+        contradiction = WORK / "reach_none_bad.csv"
+        head, first = table.read_text().splitlines()
+        cells = first.split(",")
+        cells[head.split(",").index("reach")] = "0.5"
+        contradiction.write_text("\n".join([head, ",".join(cells)]) + "\n")
+        result = run_cli("predict", self.dump, "--reach", contradiction, "-o", WORK / "none_bad", "--permutations", "20",
+                         check=False)
+        self.assertNotEqual(result.returncode, 0)
+        self.assertEqual(len(result.stderr.strip().splitlines()), 1, result.stderr)
+        self.assertIn(str(contradiction), result.stderr)
+        self.assertIn("column 'reach': expected empty where action_error is 0", result.stderr)
+        # a measured replay's action_error is its mean error per pair
+        with open(self.reach) as f:
+            written = {r["task"]: r for r in csv.DictReader(f)}
+        self.assertAlmostEqual(float(written["good"]["action_error"]), float(measured(0.9, 0.1).error.mean()), places=12)
+
     def test_outcomes_calibrate_the_reach_predictor(self):
         outcomes = WORK / "reach_outcomes.csv"
         # weak: unsteered 0.85, so no room for a gain of 0.2 whatever the steer does
@@ -100,6 +137,13 @@ class ReachVerdicts(unittest.TestCase):
         self.assertIn("with room to gain, the constant verdict 'steerable' agrees as often or more (2/3)",
                       predictors["contrast"]["caveat"])
         self.assertNotIn("with room to gain", predictors["reach"]["caveat"])
+        # the threshold the outcomes support: good and harsh replay alike (reach 0.9 both), so no threshold on the
+        # reach tells them apart and none beats "never" (2/3); held out by task, each fold's rule is fit on the others
+        self.assertTrue(predictors["reach"]["fitted_rule"].startswith("never steerable"), predictors["reach"]["fitted_rule"])
+        self.assertEqual(predictors["reach"]["fitted_agree"], "2")
+        self.assertEqual(predictors["reach"]["task_folds"], "3")
+        self.assertEqual(predictors["reach"]["perturbation_folds"], "1")
+        self.assertEqual(predictors["reach"]["perturbation_held_out_agree"], "0")  # one perturbation: no held-out test
         with open(WORK / "cal_outcomes.csv") as f:
             points = {r["target_task"]: r for r in csv.DictReader(f)}
         self.assertEqual(points["good"]["measured_steerable"], "true")

@@ -61,6 +61,7 @@ _LAZY = {
     "action_reach": "reach",
     "reach_from_actions": "reach",
     "ActionReach": "reach",
+    "NoActionError": "reach",
     "ReachRow": "reach_table",
     "write_reach_table": "reach_table",
     "Gated": "gating",

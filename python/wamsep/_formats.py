@@ -119,3 +119,4 @@ class reach:
     clean_change = "clean_change"
     clean_change_low = "clean_change_low"
     clean_change_high = "clean_change_high"
+    action_error = "action_error"

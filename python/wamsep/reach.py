@@ -17,6 +17,12 @@ and over the pairs (ratios of sums, so that pairs the perturbation barely moves 
     clean_change = sum_k shift_k / sum_k error_k          (0: clean inputs untouched; 1: it moves clean
                    actions as far as the perturbation moves them)
 Intervals: percentile bootstrap over pairs (`bootstrap` resamples drawn from numpy's default_rng(seed)).
+No action error (sum_k error_k = 0: the perturbed inputs gave the clean actions, as where a perturbation
+changes the state rather than what the model reads, and the pairs are the clean and perturbed readings of
+one state): there is nothing for a steer to remove, and the ratios are undefined. action_reach raises
+NoActionError then; with allow_no_error=True it returns an ActionReach with no_action_error True and the
+four ratios and their intervals NaN (write_reach_table writes such a row with action_error 0 and the
+ratios empty, and the verdicts call that steer not steerable).
 
 The sampler: `sample(inputs, steps)` returns the action chunks [N, A, action_dim] for a batch of
 inputs, running its denoising loop over `steps` (a Clock's steps over the timesteps: each loop body
@@ -50,16 +56,28 @@ class ActionReach:
     level: float
 
     @property
+    def no_action_error(self) -> bool:
+        """True where the perturbed inputs gave the clean actions: no error to remove, the ratios NaN."""
+        return not bool(self.error.sum() > 0)
+
+    @property
     def pairs(self) -> int:
         """N: the pairs the reach was measured on."""
         return int(self.error.shape[0])
 
     def __str__(self) -> str:
+        if self.no_action_error:
+            return (f"no action error: the perturbed inputs gave the clean actions ({self.pairs} pairs; the steer moves "
+                    f"clean actions by {self.shift.mean():.4g} on average)")
         lo, hi = self.reach_interval
         clo, chi = self.clean_change_interval
         return (f"reach {self.reach:.3f} [{lo:.3f}, {hi:.3f}], clean change {self.clean_change:.3f} "
                 f"[{clo:.3f}, {chi:.3f}] ({self.pairs} pairs, mean action error {self.error.mean():.4g}, "
                 f"{100 * self.level:g}% bootstrap intervals)")
+
+
+class NoActionError(ValueError):
+    """The perturbed inputs gave the clean inputs' actions exactly: there is no action error for a steer to remove."""
 
 
 def _actions(sample: Callable[[Any, Any], Any], inputs: Any, steps: Any, seed: int) -> np.ndarray:
@@ -92,9 +110,9 @@ def _ratio_interval(numerator: np.ndarray, denominator: np.ndarray, bootstrap: i
 
 
 def reach_from_actions(clean: Any, perturbed: Any, clean_steered: Any, perturbed_steered: Any, *, bootstrap: int = 2000,
-                       level: float = 0.95, seed: int = 0) -> ActionReach:
+                       level: float = 0.95, seed: int = 0, allow_no_error: bool = False) -> ActionReach:
     """ActionReach from the four runs' action chunks ([N, ...] each, sample k of each the same pair):
-    the arithmetic of action_reach, for actions obtained some other way."""
+    the arithmetic of action_reach, for actions obtained some other way (allow_no_error: as there)."""
     runs = [np.asarray(a, dtype=np.float64).reshape(np.shape(a)[0], -1) for a in
             (clean, perturbed, clean_steered, perturbed_steered)]
     if len({r.shape for r in runs}) != 1 or runs[0].shape[0] == 0:
@@ -107,14 +125,18 @@ def reach_from_actions(clean: Any, perturbed: Any, clean_steered: Any, perturbed
     residual = np.linalg.norm(p_s - a, axis=1)
     shift = np.linalg.norm(a_s - a, axis=1)
     total = error.sum()
-    if not total > 0:
-        raise ValueError("the perturbed inputs give the clean inputs' actions exactly: there is no action error "
-                         "for a steer to remove")
     if not 0 < level < 1:
         raise ValueError(f"level: expected a number in (0, 1), got {level}")
     bootstrap = int(bootstrap)
     if bootstrap < 1:
         raise ValueError(f"bootstrap: expected at least 1 resample, got {bootstrap}")
+    if not total > 0:
+        if not allow_no_error:
+            raise NoActionError("the perturbed inputs give the clean inputs' actions exactly: there is no action error "
+                                "for a steer to remove (allow_no_error=True records it)")
+        nan = float("nan")
+        return ActionReach(reach=nan, reach_interval=(nan, nan), clean_change=nan, clean_change_interval=(nan, nan),
+                           error=error, residual=residual, shift=shift, level=float(level))
     return ActionReach(
         reach=float(1 - residual.sum() / total),
         reach_interval=_ratio_interval(residual, error, bootstrap, level, seed, lambda r: 1 - r),
@@ -125,7 +147,7 @@ def reach_from_actions(clean: Any, perturbed: Any, clean_steered: Any, perturbed
 
 def action_reach(model: Any, clean: Any, perturbed: Any, steering: "Steering", *,
                  sample: Optional[Callable[[Any, Any], Any]] = None, timesteps: Optional[Iterable[float]] = None,
-                 seed: int = 0, bootstrap: int = 2000, level: float = 0.95) -> ActionReach:
+                 seed: int = 0, bootstrap: int = 2000, level: float = 0.95, allow_no_error: bool = False) -> ActionReach:
     """How much of the perturbation's action error the steer removes, and how far it moves clean actions.
 
     model: the policy (its `timesteps`, and `sample` unless `sample=` is given). clean, perturbed: the
@@ -133,7 +155,9 @@ def action_reach(model: Any, clean: Any, perturbed: Any, steering: "Steering", *
     steering: a wamsep.Steering (not entered: this function enters it for the two steered runs and
     calls its rollout() before each). sample: sample(inputs, steps) -> actions [N, ...] (default:
     model.sample(inputs, steps=steps)). timesteps: the sampler's schedule (default model.timesteps).
-    seed: torch's seed before each sampler run, and the bootstrap's. Returns an ActionReach.
+    seed: torch's seed before each sampler run, and the bootstrap's. allow_no_error: where the perturbed
+    inputs give the clean actions, return an ActionReach with no_action_error True (default: raise
+    NoActionError). Returns an ActionReach.
 
     Args:
         model: the policy.
@@ -145,6 +169,7 @@ def action_reach(model: Any, clean: Any, perturbed: Any, steering: "Steering", *
         seed: the seed of the sampler runs and of the bootstrap.
         bootstrap: the bootstrap's resamples.
         level: the intervals' level.
+        allow_no_error: record, rather than raise, inputs with no action error.
 
     Returns:
         The ActionReach: reach and clean_change with their intervals, and the per-pair errors.
@@ -152,7 +177,8 @@ def action_reach(model: Any, clean: Any, perturbed: Any, steering: "Steering", *
     Raises:
         TypeError: `steering` is not a Steering.
         RuntimeError: `steering` is entered already.
-        ValueError: unpaired batches, or perturbed inputs with no action error to remove.
+        ValueError: unpaired batches.
+        NoActionError: perturbed inputs with no action error to remove (a ValueError), unless allow_no_error.
 
     Example:
         >>> import wamsep
@@ -183,4 +209,5 @@ def action_reach(model: Any, clean: Any, perturbed: Any, steering: "Steering", *
         raise ValueError(f"clean and perturbed inputs gave actions of shapes {actions['clean'].shape} and "
                          f"{actions['perturbed'].shape}: expected paired batches of one size")
     return reach_from_actions(actions["clean"], actions["perturbed"], actions["clean_steered"],
-                              actions["perturbed_steered"], bootstrap=bootstrap, level=level, seed=seed)
+                              actions["perturbed_steered"], bootstrap=bootstrap, level=level, seed=seed,
+                              allow_no_error=allow_no_error)

@@ -23,7 +23,7 @@ from .reach import ActionReach
 _names = _formats.reach
 COLUMNS = (_names.model, _names.perturbation, _names.source_task, _names.task, _names.layer, _names.timesteps, _names.gamma,
            _names.pairs, _names.reach, _names.reach_low, _names.reach_high, _names.clean_change, _names.clean_change_low,
-           _names.clean_change_high)
+           _names.clean_change_high, _names.action_error)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,18 +41,24 @@ class ReachRow:
 
 
 def write_reach_table(path: Union[str, os.PathLike], rows: Iterable[ReachRow]) -> None:
-    """Writes the rows to `path` (CSV, written to a temporary name and renamed). timesteps None: "all"."""
+    """Writes the rows to `path` (CSV, written to a temporary name and renamed). timesteps None: "all".
+    action_error: the mean action error per pair; where it is 0 (ActionReach.no_action_error) the six
+    ratio columns are left empty."""
     path = pathlib.Path(path)
     lines = []
     for row in rows:
         r = row.reach
         values = [r.reach, *r.reach_interval, r.clean_change, *r.clean_change_interval]
-        if not all(math.isfinite(v) for v in values):
+        if r.no_action_error:
+            cells = [""] * len(values)
+        elif all(math.isfinite(v) for v in values):
+            cells = [repr(float(v)) for v in values]
+        else:
             raise ValueError(f"reach of {row.model} / {row.perturbation} / {row.source_task} -> {row.task}: a value is not "
                              f"finite ({values}): too few pairs for the bootstrap")
         times = "all" if row.timesteps is None else ";".join(f"{float(t):g}" for t in row.timesteps)
         lines.append([row.model, row.perturbation, row.source_task, row.task, int(row.layer), times, repr(float(row.gamma)),
-                      r.pairs, *(repr(float(v)) for v in values)])
+                      r.pairs, *cells, repr(0.0 if r.no_action_error else float(r.error.mean()))])
     tmp = path.with_name(f".{path.name}.partial")
     with open(tmp, "w", newline="") as f:
         writer = csv.writer(f)
