@@ -102,6 +102,25 @@ def first_observations(job):
     return np.array(images), np.array(proprios)
 
 
+def episode_pairs(job):
+    """Paired observations along the unsteered episodes of the job's seeds under its perturbation: at every
+    policy call, the observation the policy saw and the same state observed clean. Returns (clean images,
+    clean proprio, perturbed images, perturbed proprio, the calls' noise seeds)."""
+    deterministic()
+    net, saved = model(job["weights"])
+    sim = task(job["task"], job["pool"])
+    policy = policies.Policy(net, saved["proprio_mean"], saved["proprio_std"], saved["tasks"].index(job["task"]))
+    seen, clean, noise_seeds = [], [], []
+
+    def observed_policy(images, proprios, seeds):
+        noise_seeds.extend(int(s) for s in seeds)
+        return policy(images, proprios, seeds)
+    envs.rollouts(sim, job["seeds"], observed_policy, perturbation=job["perturbation"], horizon=job["horizon"],
+                  chunk=job.get("execute") or saved["chunk"], observations=seen, clean_observations=clean)
+    stack = lambda rows, i: np.array([row[i] for row in rows])  # noqa: E731
+    return stack(clean, 2), stack(clean, 3), stack(seen, 2), stack(seen, 3), np.array(noise_seeds)
+
+
 def _call(item):
     function, job = item
     return globals()[function](job)

@@ -193,12 +193,15 @@ def expert_demos(task, seeds, horizon, chunk, *, every=1, action_noise=0.0):
     return np.array(images), np.array(proprios), np.array(actions), successes / len(seeds)
 
 
-def rollouts(task, seeds, policy, *, perturbation=None, horizon, chunk, on_chunk=None, observations=None):
+def rollouts(task, seeds, policy, *, perturbation=None, horizon, chunk, on_chunk=None, observations=None,
+             clean_observations=None):
     """Run the episodes of `seeds` in lockstep, len(task.envs) at a time: at every chunk boundary all live
     episodes are observed and the policy is called once on them (policy(images [B,3,H,W], proprio [B,P],
     noise_seeds [B]) -> actions [B, chunk, 4]); then each live episode executes its chunk. An episode ends
     at success or after `horizon` steps. on_chunk(k) is called before the k-th policy call of a batch
     (WA-LQR's chunk index). observations: a list that receives (seed, k, image, proprio) of every call.
+    clean_observations: a list that receives the same of the same state observed without the perturbation
+    (what a clean sensor would have shown; for "gripper", a state change, the observation itself).
     Returns a bool array of successes, one per seed."""
     seeds = np.asarray(seeds)
     success = np.zeros(len(seeds), dtype=bool)
@@ -219,6 +222,8 @@ def rollouts(task, seeds, policy, *, perturbation=None, horizon, chunk, on_chunk
                 images.append(image), proprios.append(proprio)
                 if observations is not None:
                     observations.append((int(batch[i]), k, image, proprio))
+                if clean_observations is not None:
+                    clean_observations.append((int(batch[i]), k, *observe(task, i, None, None)))
             if on_chunk is not None:
                 on_chunk(k)
             actions = policy(np.array(images), np.array(proprios), batch[live] * 1000 + k)

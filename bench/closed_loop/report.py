@@ -113,13 +113,16 @@ def _settings(row):
 
 def _header(args, results):
     command = "PYTHONPATH=build/python .venv/bin/python bench/closed_loop/run.py " + " ".join(
-        a for a in sys.argv[1:] if a != "--report-only")
+        a for a in sys.argv[1:] if a not in ("--report-only", "--redo-reach"))
     lines = ["# The closed-loop benchmark: measured outcomes", "",
              "Written by `bench/closed_loop/run.py` (do not edit by hand; rerun it). This run's command, from the "
              "repository root:", "", "```sh", command.strip(), "```", "",
              *(["The calibration (`analyze --outcomes`, with and without `--reach`) was then rerun on the same outcomes by "
                 "the same command with `--report-only` and a newer CLI (no episode rerun).", ""]
-               if getattr(args, "report_only", False) else []),
+               if getattr(args, "report_only", False) and not results.get("reach_remeasured") else []),
+             *(["The open-loop reach table was then measured again (its unsteered episodes run; no steered episode) and "
+                "the calibration rerun on the same outcomes by the same command with `--report-only --redo-reach` and a "
+                "newer CLI.", ""] if results.get("reach_remeasured") else []),
              f"Tasks: {', '.join(args.tasks)} (MetaWorld v3, goal observable, object and goal positions randomised per "
              f"seed; horizon {results.get('horizon', '?')} steps, an episode ends at MetaWorld's success flag). "
              f"Test episodes per cell: {args.episodes} (seeds 400000+)"
@@ -214,27 +217,41 @@ def _verdicts(info):
     if table:
         lines += ["With room to gain: the outcomes whose unsteered success leaves room for the gain threshold "
                   f"(1 − unsteered ≥ {GAIN_THRESHOLD:.2f}); elsewhere \"not steerable\" is right by construction.", "",
+                  "Fit on other tasks: each target task's outcomes judged by the threshold on the predictor's value that "
+                  "agrees most often on the other tasks' outcomes (its own threshold set aside; ties go to \"never "
+                  "steerable\"); fitted rule: the same fit on all outcomes (in-sample).", "",
                   "| predictor | n | verdict agrees | constant verdict agrees | with room: agrees | constant | "
-                  "Pearson r | Spearman ρ | LOO RMSE | caveat |",
-                  "|---|---|---|---|---|---|---|---|---|---|"]
+                  "fit on other tasks: agrees | fitted rule | Pearson r | Spearman ρ | LOO RMSE | caveat |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for p in table:
             constant = f"{100 * float(p['constant_agreement']):.0f}%" if "constant_agreement" in p else "—"
             room = f"{p['room_agree']}/{p['room_n']}" if "room_n" in p else "—"
             room_constant = (f"{100 * float(p['room_constant_agreement']):.0f}%"
                              if "room_n" in p and int(p["room_n"]) else "—")
+            held_out = (f"{p['task_held_out_agree']}/{p['n']}" if int(p.get("task_folds", "0")) > 1 else "—")
+            fitted = (f"{p['fitted_rule']} ({p['fitted_agree']}/{p['n']})" if "fitted_rule" in p else "—")
             lines.append(f"| {p['predictor']} | {p['n']} | {int(p['agree'])}/{p['n']} ({100 * float(p['agreement']):.0f}%) | {constant} | "
-                         f"{room} | {room_constant} | "
+                         f"{room} | {room_constant} | {held_out} | {fitted} | "
                          f"{float(p['pearson_r']):+.3f} | {float(p['spearman_rho']):+.3f} | {float(p['loo_rmse']):.3f} | "
                          f"{p['caveat'] or '—'} |")
     reach = info.get("reach") or []
     if reach:
         lines += ["", "### Open-loop reach of the advised steer (`wamsep.action_reach`, no environment)", "",
-                  "ActAdd at the verdict's layer and timesteps, γ = 1, on paired clean / perturbed first observations of "
-                  "held-out seeds: reach = the share of the perturbation's action error the steer removes, clean change = "
-                  "how far it moves clean actions (in units of that error); 95% bootstrap intervals.", "",
-                  "| perturbation | source → target | layer | reach | clean change |", "|---|---|---|---|---|"]
+                  "ActAdd at the verdict's layer and timesteps, γ = 1. The pairs: along unsteered episodes under the "
+                  "perturbation (held-out seeds), at every policy call the observation the policy saw and the same state "
+                  "observed clean, with that call's sampler noise. Reach = the share of the perturbation's action error the "
+                  "steer removes, clean change = how far it moves clean actions (in units of that error); 95% bootstrap "
+                  "intervals. \"No action error\": the perturbed readings gave the clean actions (the perturbation moved "
+                  "the state, not what the policy reads), so there is nothing to remove.", "",
+                  "| perturbation | source → target | layer | pairs | action error | reach | clean change |",
+                  "|---|---|---|---|---|---|---|"]
         for r in reach:
-            lines.append(f"| {r['perturbation']} | {r['source_task']} → {r['task']} | {r['layer']} | "
+            if r.get("reach", "") == "":
+                lines.append(f"| {r['perturbation']} | {r['source_task']} → {r['task']} | {r['layer']} | {r['pairs']} | "
+                             "0 | no action error | — |")
+                continue
+            error = f"{float(r['action_error']):.3f}" if r.get("action_error") else "—"
+            lines.append(f"| {r['perturbation']} | {r['source_task']} → {r['task']} | {r['layer']} | {r['pairs']} | {error} | "
                          f"{float(r['reach']):+.2f} [{float(r['reach_low']):+.2f}, {float(r['reach_high']):+.2f}] | "
                          f"{float(r['clean_change']):.2f} [{float(r['clean_change_low']):.2f}, {float(r['clean_change_high']):.2f}] |")
     lines += ["", "### The hinge loss's calibration (paper Fig. 7; `predict_calibration.csv`)", ""]

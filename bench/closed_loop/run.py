@@ -350,25 +350,30 @@ class Bench:
 
     def reach(self, name, verdicts, groups, path):
         """Open-loop reach (wamsep.action_reach, no environment) of the steer the tool advises: ActAdd at the
-        verdict's layer and timesteps, gamma 1, with the task's own vector and with each source's the bench tries,
-        on paired clean / perturbed first observations of held-out seeds (REACH+, the same sampler noise)."""
+        verdict's layer and timesteps, gamma 1, with the task's own vector and with each source's the bench tries.
+        The pairs: along unsteered episodes under the perturbation (held-out seeds REACH+), at every policy call
+        the observation the policy saw and the same state observed clean, with that call's sampler noise. So the
+        error is the one the perturbation's reading of the states it leads to causes; a perturbation that moves
+        the state and not the reading ("gripper") has none, which the table records (action_error 0)."""
         args, net = self.args, self.net
-        seeds = np.arange(REACH, REACH + args.reach_pairs)
-        keys = [(t, p) for t in args.tasks for p in [None, *args.perturbations]]
-        observed = dict(zip(keys, self.workers.map("first_observations", [self.job(t, seeds, p) for t, p in keys])))
+        seeds = np.arange(REACH, REACH + args.reach_episodes)
+        keys = [(t, p) for t in args.tasks for p in args.perturbations]
+        paired = dict(zip(keys, self.workers.map("episode_pairs", [self.job(t, seeds, p) for t, p in keys])))
         advice = {(v["perturbation"], v["task"]): v for v in verdicts}
         rows = []
         for t in args.tasks:
             policy = self.policy(t)
-            clean = policy.episode(*observed[t, None], seeds * 1000)
             for p in args.perturbations:
-                perturbed = policy.episode(*observed[t, p], seeds * 1000)
+                clean_images, clean_proprio, images, proprio, noise_seeds = paired[t, p]
+                clean = policy.episode(clean_images, clean_proprio, noise_seeds)
+                perturbed = policy.episode(images, proprio, noise_seeds)
                 for source in [t, *self.sources(groups, p, t, args.tasks)]:
                     v = advice[p, source]
                     layer = int(v["actadd_layer"])
                     times = None if v["actadd_timesteps"] == "none" else [float(x) for x in v["actadd_timesteps"].split(";")]
                     actadd = wamsep.ActAdd.from_bases(self.bases, perturbation=p, task=source, layers=[layer], timesteps=times)
-                    result = wamsep.action_reach(net, clean, perturbed, wamsep.Steering(net.blocks, actadd, tokens=net.action_tokens))
+                    result = wamsep.action_reach(net, clean, perturbed, wamsep.Steering(net.blocks, actadd, tokens=net.action_tokens),
+                                                 allow_no_error=True)
                     rows.append(wamsep.ReachRow(name, p, source, t, layer, times, 1.0, result))
         wamsep.write_reach_table(path, rows)
 
@@ -433,7 +438,8 @@ def main():
     parser.add_argument("--validation", type=int, default=10, help="validation episodes per arm setting tried")
     parser.add_argument("--capture", type=int, default=32, help="pairs per (task, perturbation) in the dump")
     parser.add_argument("--nominal", type=int, default=16, help="clean inputs the latent Jacobians are averaged over")
-    parser.add_argument("--reach-pairs", type=int, default=32, help="paired first observations of the open-loop reach check")
+    parser.add_argument("--reach-episodes", type=int, default=8,
+                        help="unsteered perturbed episodes per cell whose every policy call is a pair of the open-loop reach check")
     parser.add_argument("--layers", type=int, nargs="+", default=[1, 2], help="ActAdd / SubspaceActAdd layers tried")
     parser.add_argument("--gammas", type=float, nargs="+", default=[0.5, 1.0, 2.0], help="their strengths tried")
     parser.add_argument("--lqr-grid", type=lqr_setting, nargs="+", default=[(1.0, 1.0), (10.0, 1.0), (10.0, 100.0)],
@@ -454,10 +460,13 @@ def main():
     parser.add_argument("--report-only", action="store_true",
                         help="from DIR/results.json of a finished run (give its options again): rerun the calibration "
                              "with this --cli and rewrite the doc, without running any episode")
+    parser.add_argument("--redo-reach", action="store_true",
+                        help="with --report-only: measure the open-loop reach table again (its episodes run, unsteered) "
+                             "before the calibration")
     args = parser.parse_args()
     if args.smoke:
         args.models, args.tasks, args.perturbations = ["joint"], training.TASKS[:2], ["camera", "proprio"]
-        args.episodes, args.validation, args.capture, args.nominal, args.reach_pairs = 3, 2, 10, 4, 8
+        args.episodes, args.validation, args.capture, args.nominal, args.reach_episodes = 3, 2, 10, 4, 2
         args.layers, args.gammas, args.lqr_grid, args.pool, args.no_doc = [1], [1.0], [(1.0, 1.0)], 3, True
         args.horizon, args.gate_fpr = 40, 0.1  # 10 clean samples set a threshold at fpr >= 1/11
     started = time.time()
@@ -476,13 +485,27 @@ def main():
 
 def main_report_only(args):
     results = json.loads((args.output / "results.json").read_text())
-    args.workers = 1  # no episodes run
+    if not args.redo_reach:
+        args.workers = 1  # no episodes run
     bench = Bench(args)
     for name, info in results["models"].items():
         out = args.output
         if info.get("arms") is False:
             continue
+        if args.redo_reach:
+            cells.deterministic()
+            bench.path, bench.net, bench.saved = bench.weights(name.removesuffix("-dit"))
+            bench.basis_path = out / f"{name}-basis.h5"
+            bench.bases = wamsep.read_bases(bench.basis_path)
+            with bench.stage("reach"):
+                bench.reach(name, info["verdicts"], read_csv(out / f"{name}-analyze" / "groups.csv"), out / f"{name}-reach.csv")
+            info["reach"] = read_csv(out / f"{name}-reach.csv")
+            results["times"]["reach"] = bench.times["reach"]
         bench.calibrate(info, out / f"{name}.h5", out / f"{name}-outcomes.csv", name, out / f"{name}-reach.csv")
+    bench.workers.close()
+    if args.redo_reach:
+        results["reach_remeasured"] = True  # the doc's header says how the reach table was made
+        (args.output / "results.json").write_text(json.dumps(results, indent=1, default=float))
     results["times"].setdefault("total", sum(results["times"].values()))
     import report
     report.write(args.doc, args, results)

@@ -48,9 +48,13 @@ with open(out / "joint-dit-reach.csv", newline="") as f:
 own = {(r["perturbation"], r["task"]) for r in reach if r["source_task"] == r["task"]}
 if own != {(p, t) for p in perturbations for t in tasks}:
     failures.append(f"reach: own-vector rows for {sorted(own)}")
-for r in reach:
-    if not float(r["reach_low"]) <= float(r["reach"]) <= float(r["reach_high"]) or int(r["pairs"]) != 8:
-        failures.append(f"reach: row {r} is not a value inside its interval over 8 pairs")
+for r in reach:  # the pairs: every policy call of the 2 replayed episodes (at least one each)
+    if int(r["pairs"]) < 2 or not float(r["action_error"]) >= 0:
+        failures.append(f"reach: row {r} has fewer than 2 pairs or no action error")
+    elif float(r["action_error"]) > 0 and not float(r["reach_low"]) <= float(r["reach"]) <= float(r["reach_high"]):
+        failures.append(f"reach: row {r} is not a value inside its interval")
+    elif float(r["action_error"]) == 0 and r["reach"] != "":
+        failures.append(f"reach: row {r} has no action error and a reach")
 with open(out / "joint-dit-outcomes.csv", newline="") as f:
     outcomes = list(csv.DictReader(f))
 expected = {(p, s, t) for p in perturbations for s in tasks for t in tasks}
