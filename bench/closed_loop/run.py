@@ -464,6 +464,8 @@ def main():
                         help="with --report-only: measure the open-loop reach table again (its episodes run, unsteered) "
                              "before the calibration")
     args = parser.parse_args()
+    if args.redo_reach and not args.report_only:
+        parser.error("--redo-reach: expected with --report-only (a full run measures the reach table anyway)")
     if args.smoke:
         args.models, args.tasks, args.perturbations = ["joint"], training.TASKS[:2], ["camera", "proprio"]
         args.episodes, args.validation, args.capture, args.nominal, args.reach_episodes = 3, 2, 10, 4, 2
