@@ -8,59 +8,17 @@
 #include <random>
 #include <vector>
 
-#include "analysis/contrast_flip_tables.hpp"
 #include "analysis/random_stream.hpp"
+#include "paired_contrast_rows.hpp"
 #include "wamsep/paired_contrast.hpp"
 
 using namespace wam;
 using Catch::Matchers::WithinAbs;
 using Catch::Matchers::WithinRel;
-using RowMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using testing::make_row;
+using testing::Row;
 
 namespace {
-
-struct Row {
-  RowMatrix pos, neg, d;
-  std::vector<const float*> contrasts() const {
-    std::vector<const float*> rows;
-    for (Eigen::Index k = 0; k < d.rows(); ++k) rows.push_back(d.data() + k * d.cols());
-    return rows;
-  }
-  std::vector<const float*> clean() const {
-    std::vector<const float*> rows;
-    for (Eigen::Index k = 0; k < neg.rows(); ++k) rows.push_back(neg.data() + k * neg.cols());
-    return rows;
-  }
-  std::vector<int> clean_pair() const {  // neg k is pair k's
-    std::vector<int> pairs;
-    for (int k = 0; k < static_cast<int>(neg.rows()); ++k) pairs.push_back(k);
-    return pairs;
-  }
-  analysis::PairedContrast contrast(std::uint64_t seed, std::uint64_t key, int max_flips = analysis::kDefaultContrastFlips) const {
-    return analysis::paired_contrast(contrasts(), clean(), clean_pair(), d.cols(), seed, key, max_flips);
-  }
-};
-
-// neg: N states of spread `spread`; pos = neg + sign_k offset + noise (independent: pos another
-// state of the same spread, plus the offset and noise).
-Row make_row(int n, int dim, double spread, double offset, double noise, bool random_signs, unsigned seed, bool independent = false) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<float> normal;
-  Row row;
-  row.neg.resize(n, dim);
-  row.pos.resize(n, dim);
-  Eigen::RowVectorXf direction = Eigen::RowVectorXf::Zero(dim);
-  direction[0] = 1;
-  std::bernoulli_distribution coin;
-  for (int k = 0; k < n; ++k) {
-    for (int j = 0; j < dim; ++j) row.neg(k, j) = static_cast<float>(spread) * normal(rng);
-    const float sign = random_signs && coin(rng) ? -1.0f : 1.0f;
-    for (int j = 0; j < dim; ++j)
-      row.pos(k, j) = (independent ? static_cast<float>(spread) * normal(rng) : row.neg(k, j)) + sign * static_cast<float>(offset) * direction[j] + static_cast<float>(noise) * normal(rng);
-  }
-  row.d = row.pos - row.neg;
-  return row;
-}
 
 // The statistics computed directly from the d_k (no Gram matrix), for the sign vector s.
 analysis::ContrastStatistics direct(const Row& row, const Eigen::VectorXd& s) {
@@ -262,55 +220,6 @@ TEST_CASE("contrast_transfer: on null targets p_cosine is at most 0.05 in a bino
   CHECK(small <= 21);  // Binomial(200, 0.05) exceeds 21 with probability < 1e-3
 }
 
-TEST_CASE("contrast flip tables: every flipped statistic equals flipped_statistics' within 1e-12, words as the flips draw them") {
-  // Pair counts around the table's chunk (4) and fold (5) sizes, up to its limit; clean samples with
-  // and without a pair (-1), more clean samples than pairs; sign words as random as the stream's.
-  for (const int n : {2, 3, 5, 7, 16, 33, 64}) {
-    const Row row = make_row(n, 9, 1.5, 0.8, 0.6, true, 40u + static_cast<unsigned>(n));
-    const Eigen::MatrixXd D = row.d.cast<double>();
-    Eigen::MatrixXd X(n + 2, 9);
-    X.topRows(n) = row.neg.cast<double>();
-    X.bottomRows(2).setRandom();
-    std::vector<int> clean_pair = row.clean_pair();
-    clean_pair[0] = -1;
-    clean_pair.push_back(-1);
-    clean_pair.push_back(-1);
-    const Eigen::MatrixXd G = D * D.transpose(), C = X * D.transpose();
-    analysis::ContrastFlipTables tables(G, C, clean_pair);
-    analysis::SignWords signs;
-    signs.count = 40;
-    analysis::RandomStream stream(3, static_cast<std::uint64_t>(n), 0);
-    for (Eigen::Index b = 0; b < signs.count; ++b) signs.words.push_back(b == 0 ? 0 : b == 1 ? ~std::uint64_t{0} : stream.next());
-    Eigen::MatrixXd values, part;
-    tables.evaluate(signs, values);
-    const auto want = analysis::flipped_statistics(G, C, clean_pair, analysis::sign_matrix(signs, n));
-    REQUIRE(values.cols() == signs.count);
-    // The flips are evaluated 4 at a time, one a vector lane: a flip's values do not depend on the
-    // flips beside it (flips 1..7: groups of 4 and 3, shifted by one against the whole batch's).
-    tables.evaluate(signs.span(1, 7), part);
-    REQUIRE(part.cols() == 7);
-    for (Eigen::Index b = 0; b < 7; ++b) CHECK((part.col(b).array() == values.col(b + 1).array()).all());
-    for (Eigen::Index b = 0; b < signs.count; ++b) {
-      const auto& w = want[static_cast<std::size_t>(b)];
-      CHECK_THAT(values(0, b), WithinAbs(w.consistency, 1e-12 * std::max(1.0, std::abs(w.consistency))));
-      CHECK_THAT(values(1, b), WithinAbs(w.effect_size, 1e-12 * std::max(1.0, std::abs(w.effect_size))));
-      CHECK_THAT(values(2, b), WithinAbs(w.shift_to_spread, 1e-12 * std::max(1.0, std::abs(w.shift_to_spread))));
-    }
-  }
-  // The linear table (contrast_transfer's statistic) over several words: 150 signs, 3 words per flip.
-  Eigen::VectorXd u = Eigen::VectorXd::LinSpaced(150, -2.0, 3.0);
-  const analysis::LinearFlipTable along(u);
-  analysis::SignWords signs;
-  signs.per_flip = 3;
-  signs.count = 20;
-  analysis::RandomStream stream(5, 6, 7);
-  for (int i = 0; i < 60; ++i) signs.words.push_back(stream.next());
-  Eigen::MatrixXd values;
-  along.evaluate(signs, values);
-  const Eigen::MatrixXd want = u.transpose() * analysis::sign_matrix(signs, 150);
-  for (Eigen::Index b = 0; b < signs.count; ++b) CHECK_THAT(values(0, b), WithinAbs(want(0, b), 1e-12 * std::max(1.0, std::abs(want(0, b)))));
-}
-
 namespace {
 
 // The FlipTest of a row's three statistics with flipped_statistics as the evaluation (the reference
@@ -400,44 +309,5 @@ TEST_CASE("contrast_transfer: chunked batches give the p-value of whole batches"
     CHECK(chunked.flips == whole.flips);
     CHECK(transfer.flips == whole.flips);
     CHECK_THAT(transfer.p_cosine, WithinRel(whole.p[0], 1e-12));
-  }
-}
-
-TEST_CASE("contrast flip products: every flipped statistic equals flipped_statistics' within 1e-12 above the tables' limit") {
-  // N > 64 (several words per flip, folds of unequal size), clean samples with and without a pair.
-  for (const int n : {65, 71, 130}) {
-    const Row row = make_row(n, 9, 1.5, 0.8, 0.6, n == 71, 60u + static_cast<unsigned>(n));
-    const Eigen::MatrixXd D = row.d.cast<double>();
-    Eigen::MatrixXd X(n + 3, 9);
-    X.topRows(n) = row.neg.cast<double>();
-    X.bottomRows(3).setRandom();
-    std::vector<int> clean_pair = row.clean_pair();
-    clean_pair[1] = -1;
-    for (int i = 0; i < 3; ++i) clean_pair.push_back(-1);
-    const Eigen::MatrixXd G = D * D.transpose(), C = X * D.transpose();
-    analysis::ContrastFlipProducts products(G, C, clean_pair);
-    analysis::SignWords signs;
-    signs.per_flip = (n + 63) / 64;
-    signs.count = 37;
-    analysis::RandomStream stream(4, static_cast<std::uint64_t>(n), 0);
-    for (Eigen::Index b = 0; b < signs.count; ++b)
-      for (Eigen::Index w = 0; w < signs.per_flip; ++w) signs.words.push_back(b == 0 ? 0 : b == 1 ? ~std::uint64_t{0} : stream.next());
-    const auto want = analysis::flipped_statistics(G, C, clean_pair, analysis::sign_matrix(signs, n));
-    // A chunk of the batch (flips 5..16) gives the same values as the whole, up to the order of the
-    // product's sums (its blocking depends on the number of flips).
-    Eigen::MatrixXd values, part;
-    products.evaluate(signs, values);
-    products.evaluate(signs.span(5, 12), part);
-    REQUIRE(values.cols() == signs.count);
-    REQUIRE(part.cols() == 12);
-    for (Eigen::Index b = 0; b < signs.count; ++b) {
-      const auto& w = want[static_cast<std::size_t>(b)];
-      INFO("n = " << n << ", flip " << b);
-      CHECK_THAT(values(0, b), WithinAbs(w.consistency, 1e-12 * std::max(1.0, std::abs(w.consistency))));
-      CHECK_THAT(values(1, b), WithinAbs(w.effect_size, 1e-12 * std::max(1.0, std::abs(w.effect_size))));
-      CHECK_THAT(values(2, b), WithinAbs(w.shift_to_spread, 1e-12 * std::max(1.0, std::abs(w.shift_to_spread))));
-      if (b >= 5 && b < 17)
-        for (Eigen::Index i = 0; i < 3; ++i) CHECK_THAT(part(i, b - 5), WithinAbs(values(i, b), 1e-12 * std::max(1.0, std::abs(values(i, b)))));
-    }
   }
 }
