@@ -3,7 +3,6 @@
 // a whole run's time on a shared machine). Built by bench/contrast_flips_bench.sh against two
 // source trees (e.g. main's and this one's), so that the two are timed in one invocation.
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <ctime>
 #include <random>
