@@ -1,7 +1,8 @@
 // pca/small_matrix_kernels against a plain double loop: every kernel, centred and not, at shapes
 // that leave partial tiles (rows not a multiple of the tile, widths 1-5) and partial lanes (columns
-// not a multiple of 8), and the Gram matrix from double copies and from the floats. The kernels' own summation order differs from the loop's, so the bound is
-// relative to the sum of |terms| (a few ulps of it), not bit-equality.
+// not a multiple of 8), and the Gram matrix from double copies and from the floats. The kernels' own
+// summation order differs from the loop's, so the bound is relative to the sum of |terms| (a few ulps
+// of it), not bit-equality.
 #include "pca/small_matrix_kernels.hpp"
 
 #include <catch2/catch.hpp>
@@ -56,13 +57,13 @@ TEST_CASE("small matrix kernels equal a plain double loop at partial tiles and l
           for (Eigen::Index j = 0; j < cols; ++j) sum += centred_at(a, j) * centred_at(b, j), scale += std::abs(centred_at(a, j) * centred_at(b, j));
           require_close(g(a, b), sum, scale);
         }
+      Eigen::MatrixXd xc(rows, cols);
+      for (Eigen::Index i = 0; i < rows; ++i)
+        for (Eigen::Index j = 0; j < cols; ++j) xc(i, j) = centred_at(i, j);
       for (Eigen::Index width = 1; width <= 5; ++width) {
         const Eigen::MatrixXd v = Eigen::MatrixXd::Random(cols, width);
         Eigen::MatrixXd out(cols, width);
         wam::pca::kernels::covariance_product(view, m, v.data(), cols, width, out.data(), cols);
-        Eigen::MatrixXd xc(rows, cols);
-        for (Eigen::Index i = 0; i < rows; ++i)
-          for (Eigen::Index j = 0; j < cols; ++j) xc(i, j) = centred_at(i, j);
         const Eigen::MatrixXd expected = xc.transpose() * (xc * v);
         const double scale = (xc.cwiseAbs().transpose() * (xc.cwiseAbs() * v.cwiseAbs())).maxCoeff();
         for (Eigen::Index k = 0; k < out.size(); ++k) require_close(out(k), expected(k), scale);
@@ -75,11 +76,11 @@ TEST_CASE("small matrix kernels equal a plain double loop at partial tiles and l
     Eigen::VectorXd kernel_mean(cols);
     wam::pca::kernels::row_mean(view, kernel_mean.data());
     for (Eigen::Index j = 0; j < cols; ++j) require_close(kernel_mean[j], mean[j], std::abs(mean[j]) + 10.0);
+    Eigen::MatrixXd xd(rows, cols);
+    for (Eigen::Index i = 0; i < rows; ++i)
+      for (Eigen::Index j = 0; j < cols; ++j) xd(i, j) = x.at(i, j);
     for (Eigen::Index width = 1; width <= 5; ++width) {
       const Eigen::MatrixXd w = Eigen::MatrixXd::Random(rows, width), v = Eigen::MatrixXd::Random(cols, width);
-      Eigen::MatrixXd xd(rows, cols);
-      for (Eigen::Index i = 0; i < rows; ++i)
-        for (Eigen::Index j = 0; j < cols; ++j) xd(i, j) = x.at(i, j);
       Eigen::MatrixXd xtw(cols, width), xv(rows, width);
       wam::pca::kernels::multiply_transposed(view, w.data(), width, xtw.data());
       wam::pca::kernels::multiply(view, v.data(), cols, width, xv.data(), rows);
