@@ -50,7 +50,7 @@ if own != {(p, t) for p in perturbations for t in tasks}:
     failures.append(f"reach: own-vector rows for {sorted(own)}")
 for r in reach:  # the pairs: every policy call of the 2 replayed episodes (at least one each)
     if int(r["pairs"]) < 2 or not float(r["action_error"]) >= 0:
-        failures.append(f"reach: row {r} has fewer than 2 pairs or no action error")
+        failures.append(f"reach: row {r} has fewer than 2 pairs or an action error that is not >= 0")
     elif float(r["action_error"]) > 0 and not float(r["reach_low"]) <= float(r["reach"]) <= float(r["reach_high"]):
         failures.append(f"reach: row {r} is not a value inside its interval")
     elif float(r["action_error"]) == 0 and r["reach"] != "":
